@@ -1,0 +1,32 @@
+"""Exceptions and warnings of ``handeye``.
+
+Every error the library raises on bad input is a :class:`HandEyeError`; subclasses keep the built-in
+meaning where one exists (``InvalidPoseError`` is also a ``ValueError``), so ``except ValueError`` in
+user code keeps working. The CLI prints a ``HandEyeError`` as one line and exits with code 1.
+"""
+
+from __future__ import annotations
+
+
+class HandEyeError(Exception):
+    """Root of every error raised by ``handeye`` on bad input or an unsolvable problem."""
+
+
+class InvalidPoseError(HandEyeError, ValueError):
+    """A pose, or a stack of poses, has the wrong shape, is not finite or is not a rigid transform."""
+
+
+class DegenerateMotionError(HandEyeError, ValueError):
+    """The robot motions do not determine the hand-eye transform (too small or parallel rotations)."""
+
+
+class DetectionError(HandEyeError):
+    """A calibration target could not be found, or was found ambiguously, in an image."""
+
+
+class DatasetError(HandEyeError):
+    """A data set on disk is missing files or has malformed contents."""
+
+
+class HandEyeWarning(UserWarning):
+    """A soft problem in the input: few views, small rotations, units that look like millimetres."""
