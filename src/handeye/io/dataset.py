@@ -1,0 +1,218 @@
+"""The in-memory form every dataset reader returns.
+
+A :class:`Dataset` holds one calibration capture in our frames and units (``CONVENTIONS.md``):
+robot poses ``T_base_flange`` in metres, optional camera-to-target poses ``T_cam_target`` (data
+sets that ship poses instead of images), optional image paths, the camera intrinsics and the
+target description when the source gives them. Readers translate every external convention before
+building one; ``docs/formats.md`` states each reader's translation.
+
+Camera dictionary
+-----------------
+``K``: ndarray (3, 3), pixels. ``dist``: ndarray (k,), OpenCV order ``k1, k2, p1, p2[, k3, ...]``
+(zeros when the source gives none). ``image_size``: ``(width, height)`` in pixels, or None.
+
+Target dictionary
+-----------------
+``type``: one of :data:`TARGET_TYPES`. ``rows``, ``cols``: for ``chessboard`` and ``charuco`` the
+number of squares, for circle grids the number of dots, for ``aprilgrid`` the number of tags.
+``pitch``: square side or dot-centre distance, metres. ``marker_size``: ArUco/AprilTag side,
+metres.
+``dictionary``: OpenCV dictionary name (``"DICT_6X6_250"``). ``origin_dot``: for
+``circle_grid_origin_dot``, a dict describing the larger dot that marks the origin. Other keys are
+kept as given.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from handeye.errors import DatasetError
+from handeye.io.poses import check_pose_stack
+
+__all__ = ["SETUPS", "TARGET_TYPES", "Dataset"]
+
+SETUPS = ("eye_in_hand", "eye_to_hand")
+
+TARGET_TYPES = (
+    "chessboard",
+    "charuco",
+    "circle_grid",
+    "asymmetric_circle_grid",
+    "circle_grid_origin_dot",
+    "aruco",
+    "aprilgrid",
+)
+
+
+@dataclass
+class Dataset:
+    """One calibration capture in our frames and units.
+
+    Parameters
+    ----------
+    name : str
+        Short name (e.g. the folder or file stem).
+    setup : {"eye_in_hand", "eye_to_hand"}
+        Eye-in-hand: the camera rides on the flange and the target is static (unknowns
+        ``T_flange_cam``, ``T_base_target``). Eye-to-hand: the flange holds the target and the
+        camera is static (unknowns ``T_base_cam``, ``T_flange_target``).
+    T_base_flange : ndarray, shape (N, 4, 4)
+        Pose of the flange in the robot base, one per view, metres.
+    T_cam_target : ndarray, shape (N, 4, 4) or None
+        Pose of the target in the camera, one per view, metres; None when only images are given.
+    image_paths : list of Path or None
+        One image per view, or None for pose-only data.
+    view_names : list of str
+        One unique name per view (e.g. the image file name).
+    camera : dict or None
+        ``K``, ``dist``, ``image_size`` (see the module docstring), or None if not given.
+    target : dict or None
+        Board description (see the module docstring), or None if not given.
+    source : Path
+        The file or folder the data came from.
+    notes : list of str
+        Human-readable remarks of the reader (what was skipped and why, assumptions made).
+    extra : dict
+        Format-specific extras (initial guesses, time stamps), documented per reader.
+
+    Raises
+    ------
+    DatasetError
+        Inconsistent lengths, an unknown setup, a malformed camera or target dictionary.
+    InvalidPoseError
+        A pose stack that is not a stack of rigid transforms.
+    """
+
+    name: str
+    setup: Literal["eye_in_hand", "eye_to_hand"]
+    T_base_flange: np.ndarray
+    T_cam_target: np.ndarray | None
+    image_paths: list[Path] | None
+    view_names: list[str]
+    camera: dict[str, Any] | None
+    target: dict[str, Any] | None
+    source: Path
+    notes: list[str] = field(default_factory=list)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.setup not in SETUPS:
+            raise DatasetError(
+                f"{self.name}: setup must be 'eye_in_hand' or 'eye_to_hand', got {self.setup!r}"
+            )
+        self.T_base_flange = check_pose_stack(self.T_base_flange, "T_base_flange")
+        n = len(self.T_base_flange)
+        if n == 0:
+            raise DatasetError(f"{self.name}: no views")
+        if self.T_cam_target is not None:
+            self.T_cam_target = check_pose_stack(self.T_cam_target, "T_cam_target")
+            if len(self.T_cam_target) != n:
+                raise DatasetError(
+                    f"{self.name}: {n} robot poses but {len(self.T_cam_target)} camera poses"
+                )
+        self.view_names = [str(v) for v in self.view_names]
+        if len(self.view_names) != n:
+            raise DatasetError(f"{self.name}: {n} views but {len(self.view_names)} view names")
+        if len(set(self.view_names)) != n:
+            dup = sorted({v for v in self.view_names if self.view_names.count(v) > 1})
+            raise DatasetError(f"{self.name}: duplicate view names {dup}")
+        if self.image_paths is not None:
+            self.image_paths = [Path(p) for p in self.image_paths]
+            if len(self.image_paths) != n:
+                raise DatasetError(f"{self.name}: {n} views but {len(self.image_paths)} images")
+        self.source = Path(self.source)
+        self.notes = list(self.notes)
+        if self.camera is not None:
+            self.camera = _check_camera(self.camera, self.name)
+        if self.target is not None:
+            self.target = _check_target(self.target, self.name)
+
+    def __len__(self) -> int:
+        return len(self.T_base_flange)
+
+    @property
+    def n_views(self) -> int:
+        """Number of views."""
+        return len(self.T_base_flange)
+
+    def subset(self, indices: Sequence[int], note: str | None = None) -> Dataset:
+        """A dataset with only the given views, in the given order.
+
+        Parameters
+        ----------
+        indices : sequence of int
+            Views to keep.
+        note : str, optional
+            Appended to ``notes`` (e.g. why views were left out).
+        """
+        idx = list(indices)
+        return replace(
+            self,
+            T_base_flange=self.T_base_flange[idx],
+            T_cam_target=None if self.T_cam_target is None else self.T_cam_target[idx],
+            image_paths=None if self.image_paths is None else [self.image_paths[i] for i in idx],
+            view_names=[self.view_names[i] for i in idx],
+            notes=self.notes + ([note] if note else []),
+            extra=dict(self.extra),
+        )
+
+
+def _check_camera(camera: dict[str, Any], name: str) -> dict[str, Any]:
+    out = dict(camera)
+    if "K" not in out:
+        raise DatasetError(f"{name}: camera: missing 'K' (3x3 intrinsic matrix)")
+    K = np.asarray(out["K"], dtype=float)
+    if K.shape != (3, 3) or not np.all(np.isfinite(K)):
+        raise DatasetError(f"{name}: camera: K must be a finite 3x3 matrix, got shape {K.shape}")
+    if K[0, 0] <= 0 or K[1, 1] <= 0 or np.any(K[2] != [0.0, 0.0, 1.0]):
+        raise DatasetError(
+            f"{name}: camera: K must have fx, fy > 0 and last row [0, 0, 1], got {K.tolist()}"
+        )
+    out["K"] = K
+    dist = np.asarray(out.get("dist", np.zeros(5)), dtype=float).reshape(-1)
+    if dist.size not in (4, 5, 8, 12, 14) or not np.all(np.isfinite(dist)):
+        raise DatasetError(
+            f"{name}: camera: dist must hold 4, 5, 8, 12 or 14 finite coefficients, got "
+            f"{dist.size}"
+        )
+    out["dist"] = dist
+    size = out.get("image_size")
+    if size is not None:
+        if len(size) != 2 or any(int(s) != s or s <= 0 for s in size):
+            raise DatasetError(
+                f"{name}: camera: image_size must be (width, height) in pixels, got {size}"
+            )
+        out["image_size"] = (int(size[0]), int(size[1]))
+    else:
+        out["image_size"] = None
+    return out
+
+
+def _check_target(target: dict[str, Any], name: str) -> dict[str, Any]:
+    out = dict(target)
+    kind = out.get("type")
+    if kind not in TARGET_TYPES:
+        raise DatasetError(
+            f"{name}: target: type must be one of {', '.join(TARGET_TYPES)}, got {kind!r}"
+        )
+    for key in ("rows", "cols"):
+        if key in out and out[key] is not None:
+            if int(out[key]) != out[key] or out[key] <= 0:
+                raise DatasetError(f"{name}: target: {key} must be a positive integer")
+            out[key] = int(out[key])
+    for key in ("pitch", "marker_size"):
+        if key in out and out[key] is not None:
+            v = float(out[key])
+            if not np.isfinite(v) or v <= 0:
+                raise DatasetError(f"{name}: target: {key} must be a positive length in metres")
+            if v > 1.0:
+                raise DatasetError(
+                    f"{name}: target: {key} = {v} m is implausibly large (millimetres given?)"
+                )
+            out[key] = v
+    return out

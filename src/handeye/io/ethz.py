@@ -1,0 +1,262 @@
+"""Reader of the ETH ``hand_eye_calibration`` time-stamped pose streams (CSV pair).
+
+Each CSV row is ``t, x, y, z, qx, qy, qz, qw``: seconds, metres, Hamilton quaternion (scalar last).
+The robot stream (e.g. ``..._base_link_sr300_hinge.csv``) holds the pose of the hand (our
+``flange``) in the robot base, ``T_base_flange``. The camera stream (``..._target_ir.csv``) holds
+the pose of the CAMERA in the TARGET frame, ``T_target_cam``; the reader inverts it into
+``T_cam_target``. The streams are sampled at different rates: the robot pose is interpolated at
+each (sub-sampled) camera time stamp, spherical-linear for the rotation and linear for the
+translation, and never extrapolated.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.spatial.transform import Rotation, Slerp
+
+from handeye.errors import DatasetError
+from handeye.io.dataset import Dataset
+from handeye.io.poses import QUAT_NORM_TOL, _invert, _read_lines
+
+__all__ = ["interpolate_pose_stream", "load_ethz", "read_pose_stream"]
+
+
+def read_pose_stream(path: str | Path) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """Read one time-stamped pose CSV (``t, x, y, z, qx, qy, qz, qw`` per row).
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file; no header; ``#`` comments and blank lines are ignored.
+
+    Returns
+    -------
+    t : ndarray, shape (N,)
+        Time stamps in seconds, strictly increasing.
+    T : ndarray, shape (N, 4, 4)
+        The poses as written in the file (no inversion), metres.
+    lines : list of int
+        The 1-based line number of each row, for error messages downstream.
+
+    Raises
+    ------
+    DatasetError
+        Missing or empty file, a row without 8 fields, a non-numeric or non-finite value, a
+        quaternion whose norm is off by more than ``QUAT_NORM_TOL``, time stamps that do not
+        increase.
+    """
+    path = Path(path)
+    rows = _read_lines(path)
+    if not rows:
+        raise DatasetError(f"{path}: no data rows")
+    names = ("t", "x", "y", "z", "qx", "qy", "qz", "qw")
+    values = np.empty((len(rows), 8))
+    for r, (lineno, fields) in enumerate(rows):
+        if len(fields) != 8:
+            raise DatasetError(
+                f"{path}: line {lineno}: expected 8 fields (t, x, y, z, qx, qy, qz, qw), "
+                f"got {len(fields)}"
+            )
+        for j, f in enumerate(fields):
+            try:
+                values[r, j] = float(f)
+            except ValueError:
+                raise DatasetError(
+                    f"{path}: line {lineno}: column {names[j]}: {f!r} is not a number"
+                ) from None
+            if not np.isfinite(values[r, j]):
+                raise DatasetError(f"{path}: line {lineno}: column {names[j]}: non-finite value")
+        norm = float(np.linalg.norm(values[r, 4:]))
+        if abs(norm - 1.0) > QUAT_NORM_TOL:
+            raise DatasetError(
+                f"{path}: line {lineno}: quaternion norm is {norm:.6g}, not 1 "
+                f"(tolerance {QUAT_NORM_TOL:g})"
+            )
+    steps = np.diff(values[:, 0])
+    if np.any(steps <= 0):
+        k = int(np.argmax(steps <= 0)) + 1
+        raise DatasetError(
+            f"{path}: line {rows[k][0]}: time stamp {values[k, 0]!r} does not increase "
+            f"(previous {values[k - 1, 0]!r})"
+        )
+    T = np.tile(np.eye(4), (len(rows), 1, 1))
+    T[:, :3, :3] = Rotation.from_quat(values[:, 4:]).as_matrix()  # scipy default: x, y, z, w
+    T[:, :3, 3] = values[:, 1:4]
+    return values[:, 0], T, [lineno for lineno, _ in rows]
+
+
+def interpolate_pose_stream(t: ArrayLike, T: ArrayLike, t_query: ArrayLike) -> np.ndarray:
+    """Poses of a stream at query times: slerp for the rotation, linear for the translation.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Sample times, seconds, strictly increasing, N >= 2.
+    T : array_like, shape (N, 4, 4)
+        Sampled poses ``T_a_b`` (any frames), metres.
+    t_query : array_like, shape (M,)
+        Query times, seconds, each within ``[t[0], t[-1]]``.
+
+    Returns
+    -------
+    ndarray, shape (M, 4, 4)
+        The interpolated poses ``T_a_b``.
+
+    Raises
+    ------
+    DatasetError
+        Fewer than two samples, or a query time outside the sampled span (no extrapolation).
+    """
+    t = np.asarray(t, dtype=float)
+    T = np.asarray(T, dtype=float)
+    tq = np.atleast_1d(np.asarray(t_query, dtype=float))
+    if len(t) < 2:
+        raise DatasetError(f"pose stream: need at least 2 samples to interpolate, got {len(t)}")
+    outside = (tq < t[0]) | (tq > t[-1])
+    if np.any(outside):
+        k = int(np.argmax(outside))
+        raise DatasetError(
+            f"t_query[{k}] = {tq[k]!r} s is outside the stream's span [{t[0]!r}, {t[-1]!r}] s: "
+            "refusing to extrapolate"
+        )
+    rot = Slerp(t, Rotation.from_matrix(T[:, :3, :3]))(tq)
+    out = np.tile(np.eye(4), (len(tq), 1, 1))
+    out[:, :3, :3] = rot.as_matrix()
+    for axis in range(3):
+        out[:, axis, 3] = np.interp(tq, t, T[:, axis, 3])
+    return out
+
+
+def _find_pair(folder: Path) -> tuple[Path, Path]:
+    csvs = sorted(folder.glob("*.csv"))
+    cams = [p for p in csvs if "_target_" in p.name]
+    robots = [p for p in csvs if "_target_" not in p.name]
+    if len(cams) != 1 or len(robots) != 1:
+        found = ", ".join(p.name for p in csvs) or "no CSV files"
+        raise DatasetError(
+            f"{folder}: expected exactly two CSV streams, one robot stream and one camera stream "
+            f"whose name contains '_target_' (e.g. ..._base_link_<hand>.csv and "
+            f"..._target_<cam>.csv); found: {found}"
+        )
+    return robots[0], cams[0]
+
+
+def load_ethz(
+    path: str | Path,
+    camera_csv: str | Path | None = None,
+    *,
+    every: int = 25,
+    time_offset_s: float = 0.0,
+    outside: Literal["drop", "error"] = "drop",
+) -> Dataset:
+    """Load an ETH robot/camera pose-stream pair, interpolating the robot at camera times.
+
+    Parameters
+    ----------
+    path : str or Path
+        The robot stream CSV (then ``camera_csv`` is required), or a folder holding exactly one
+        robot stream and one camera stream (the one whose name contains ``_target_``).
+    camera_csv : str or Path, optional
+        The camera stream CSV (rows are ``T_target_cam``).
+    every : int
+        Keep camera rows 0, every, 2 * every, ... (the camera runs at about 30 Hz; neighbouring
+        views add no motion).
+    time_offset_s : float
+        Clock offset: the camera sample stamped ``t`` is paired with the robot pose at
+        ``t + time_offset_s``.
+    outside : {"drop", "error"}
+        What to do with a kept camera sample whose robot time falls outside the robot stream's
+        span (interpolation would be extrapolation): ``"drop"`` leaves it out and says so in
+        ``notes`` and ``extra["dropped_t_cam_s"]``; ``"error"`` raises DatasetError.
+
+    Returns
+    -------
+    Dataset
+        Eye-in-hand; ``T_base_flange`` interpolated, ``T_cam_target`` = inverse of the camera rows;
+        ``view_names`` are the camera time stamps; no images, camera or target (the intrinsics in
+        the original ``calib/`` folder are not tied to this recording). ``extra``: ``t_cam_s``
+        (kept camera time stamps), ``time_offset_s``, ``every``, ``robot_span_s``,
+        ``dropped_t_cam_s``.
+
+    Raises
+    ------
+    DatasetError
+        A malformed stream (see :func:`read_pose_stream`), a folder without exactly one pair, a
+        bad ``every`` or ``outside``, a camera sample outside the robot span with
+        ``outside="error"``, or no camera sample inside it.
+    """
+    path = Path(path)
+    if camera_csv is None:
+        if not path.is_dir():
+            raise DatasetError(
+                f"{path}: an ETH robot stream needs its camera stream: pass camera_csv= or the "
+                "folder holding both"
+            )
+        robot_csv, cam_csv = _find_pair(path)
+    else:
+        robot_csv, cam_csv = path, Path(camera_csv)
+    if int(every) != every or every < 1:
+        raise DatasetError(f"every: expected a positive integer, got {every!r}")
+    if outside not in ("drop", "error"):
+        raise DatasetError(f"outside: expected 'drop' or 'error', got {outside!r}")
+    if not np.isfinite(time_offset_s):
+        raise DatasetError(f"time_offset_s: expected a finite number, got {time_offset_s!r}")
+    t_rob, T_base_flange_stream, _ = read_pose_stream(robot_csv)
+    t_cam, T_target_cam, cam_lines = read_pose_stream(cam_csv)
+    if len(t_rob) < 2:
+        raise DatasetError(f"{robot_csv}: need at least 2 robot rows to interpolate")
+    keep = np.arange(0, len(t_cam), int(every))
+    t_query = t_cam[keep] + time_offset_s
+    inside = (t_query >= t_rob[0]) & (t_query <= t_rob[-1])
+    notes: list[str] = [
+        f"robot pose interpolated at every {every}th camera time stamp (+ {time_offset_s} s)"
+    ]
+    dropped = t_cam[keep[~inside]]
+    if dropped.size:
+        k = keep[~inside][0]
+        if outside == "error":
+            raise DatasetError(
+                f"{cam_csv}: line {cam_lines[k]}: camera time {t_cam[k]!r} s "
+                f"(+ offset {time_offset_s} s) is outside the robot stream's span "
+                f"[{t_rob[0]!r}, {t_rob[-1]!r}] s of {robot_csv.name}: refusing to extrapolate"
+            )
+        notes.append(
+            f"{dropped.size} camera sample(s) outside the robot stream's span dropped (no "
+            f"extrapolation): t = {', '.join(f'{x:.6f}' for x in dropped)} s"
+        )
+    keep = keep[inside]
+    if keep.size == 0:
+        raise DatasetError(
+            f"{cam_csv}: no camera sample falls inside the robot stream's span "
+            f"[{t_rob[0]!r}, {t_rob[-1]!r}] s with time_offset_s = {time_offset_s}"
+        )
+    T_base_flange = interpolate_pose_stream(
+        t_rob, T_base_flange_stream, t_cam[keep] + time_offset_s
+    )
+    T_cam_target = _invert(T_target_cam[keep])  # the camera rows are T_target_cam
+    stem = cam_csv.stem.split("_target_")[0] if "_target_" in cam_csv.stem else cam_csv.stem
+    return Dataset(
+        name=stem,
+        setup="eye_in_hand",
+        T_base_flange=T_base_flange,
+        T_cam_target=T_cam_target,
+        image_paths=None,
+        view_names=[f"{x:.6f}" for x in t_cam[keep]],
+        camera=None,
+        target=None,
+        source=path,
+        notes=notes,
+        extra={
+            "t_cam_s": t_cam[keep],
+            "time_offset_s": float(time_offset_s),
+            "every": int(every),
+            "robot_span_s": (float(t_rob[0]), float(t_rob[-1])),
+            "dropped_t_cam_s": dropped,
+            "robot_csv": robot_csv,
+            "camera_csv": cam_csv,
+        },
+    )

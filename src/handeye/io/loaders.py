@@ -1,0 +1,136 @@
+"""``load_dataset``: read a data set in any supported format, detected from its files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from handeye.errors import DatasetError
+from handeye.io._common import load_yaml
+from handeye.io.dataset import Dataset
+from handeye.io.ethz import load_ethz
+from handeye.io.fishros import is_fishros_csv, load_fishros
+from handeye.io.native import load_native
+from handeye.io.poses import _is_number, _split
+from handeye.io.ros_industrial import load_ros_industrial
+
+__all__ = ["detect_format", "load_dataset"]
+
+_EXPECTED = (
+    "expected one of: a native data set (dataset.yaml), a ROS-Industrial data set "
+    "(cal_data.yaml with poses/ and images/), an ETH pose-stream pair (two CSVs of "
+    "t,x,y,z,qx,qy,qz,qw, the camera one named *_target_*.csv) or one fishros CSV (hand/eye lines)"
+)
+
+
+def _is_stream_csv(path: Path) -> bool:
+    """True if the first data line has 8 numeric fields (t, x, y, z, qx, qy, qz, qw)."""
+    try:
+        with path.open(encoding="utf-8-sig") as fh:
+            for raw in fh:
+                line = raw.strip()
+                if line and not line.startswith("#"):
+                    fields = _split(line)
+                    return len(fields) == 8 and all(_is_number(f) for f in fields)
+    except (OSError, UnicodeDecodeError):
+        return False
+    return False
+
+
+def _is_ros_industrial_yaml(path: Path) -> bool:
+    try:
+        cfg = load_yaml(path)
+    except DatasetError:
+        return False
+    data = cfg.get("data") if isinstance(cfg, dict) else None
+    return (
+        isinstance(data, list) and bool(data) and isinstance(data[0], dict) and "pose" in data[0]
+    )
+
+
+def detect_format(path: str | Path) -> str:
+    """Name the format of a data set on disk.
+
+    Parameters
+    ----------
+    path : str or Path
+        A data-set folder, or its main file (``dataset.yaml``, ``cal_data.yaml``, a fishros CSV).
+
+    Returns
+    -------
+    str
+        ``"native"``, ``"ros_industrial"``, ``"ethz"`` or ``"fishros"``.
+
+    Raises
+    ------
+    DatasetError
+        If ``path`` does not exist or holds no recognisable data set; the message lists what was
+        found and what is expected.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise DatasetError(f"{path}: no such file or folder")
+    if path.is_file():
+        if path.name == "dataset.yaml":
+            return "native"
+        if path.suffix in (".yaml", ".yml") and _is_ros_industrial_yaml(path):
+            return "ros_industrial"
+        if path.suffix == ".csv" and is_fishros_csv(path):
+            return "fishros"
+        if path.suffix == ".csv" and _is_stream_csv(path):
+            raise DatasetError(
+                f"{path}: a time-stamped pose stream (ETH format) needs its pair: pass the folder "
+                "holding both streams, or call load_ethz(robot_csv, camera_csv)"
+            )
+        raise DatasetError(f"{path}: not a recognised data-set file; {_EXPECTED}")
+    if (path / "dataset.yaml").is_file():
+        return "native"
+    if (path / "cal_data.yaml").is_file():
+        return "ros_industrial"
+    csvs = sorted(path.glob("*.csv"))
+    fishros = [p for p in csvs if is_fishros_csv(p)]
+    streams = [p for p in csvs if _is_stream_csv(p)]
+    if len(streams) == 2 and not fishros:
+        return "ethz"
+    if len(fishros) == 1 and not streams:
+        return "fishros"
+    entries = sorted(p.name + ("/" if p.is_dir() else "") for p in path.iterdir())
+    found = ", ".join(entries[:20]) + (", ..." if len(entries) > 20 else "") or "nothing"
+    detail = ""
+    if len(fishros) > 1:
+        detail = (
+            f" ({len(fishros)} fishros CSV files: {', '.join(p.name for p in fishros)}; pass one "
+            "file)"
+        )
+    elif streams:
+        detail = f" ({len(streams)} pose-stream CSV file(s), an ETH pair needs exactly 2)"
+    raise DatasetError(f"{path}: no data set recognised{detail}; found: {found}; {_EXPECTED}")
+
+
+def load_dataset(path: str | Path, **options: Any) -> Dataset:
+    """Load a data set, detecting its format (see :func:`detect_format`).
+
+    Parameters
+    ----------
+    path : str or Path
+        A data-set folder or its main file.
+    **options
+        Passed to the format's reader (e.g. ``every=``, ``time_offset_s=`` for ETH streams).
+
+    Returns
+    -------
+    Dataset
+
+    Raises
+    ------
+    DatasetError
+        From :func:`detect_format` or from the reader.
+    """
+    kind = detect_format(path)
+    readers = {
+        "native": load_native,
+        "ros_industrial": load_ros_industrial,
+        "ethz": load_ethz,
+        "fishros": load_fishros,
+    }
+    return readers[kind](Path(path), **options)

@@ -1,0 +1,243 @@
+"""The native ``handeye`` dataset format: a folder with ``dataset.yaml``, pose tables and images.
+
+::
+
+    my_capture/
+      dataset.yaml      setup, camera, target, pose conventions (below)
+      poses.csv         one row per view: image file name (or view name) + T_base_flange
+      cam_target.csv    optional: one row per view, same names, + T_cam_target
+      images/           optional: the images named in poses.csv
+
+``dataset.yaml``::
+
+    format: handeye-dataset
+    version: 1
+    name: my_capture
+    setup: eye_in_hand            # or eye_to_hand
+    robot_poses:
+      file: poses.csv
+      convention: {preset: native}   # or e.g. {preset: kuka}, {rotation: quat, quat_order: xyzw}
+    cam_target_poses:             # optional
+      file: cam_target.csv
+      convention: {preset: native}
+    images: images                # optional; folder of the images, relative to dataset.yaml
+    camera:                       # optional
+      K: [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]
+      dist: [k1, k2, p1, p2, k3]
+      image_size: [width, height]
+    target:                       # optional; see handeye.io.dataset for the keys
+      {type: charuco, rows: 7, cols: 5, pitch: 0.036195, marker_size: 0.018256,
+       dictionary: DICT_6X6_250}
+    notes: []
+
+The pose tables are read by :func:`handeye.io.poses.read_named_pose_table` with the stated
+convention; the name column is ``image`` when the data set has images, ``view`` otherwise. With
+images, the view names are the image file names (relative to the images folder). See
+``docs/formats.md``.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from handeye.errors import DatasetError
+from handeye.io._common import load_yaml
+from handeye.io.dataset import Dataset
+from handeye.io.poses import PRESETS, PoseConvention, read_named_pose_table, write_pose_table
+
+__all__ = ["FORMAT_NAME", "FORMAT_VERSION", "load_native", "save_native"]
+
+FORMAT_NAME = "handeye-dataset"
+FORMAT_VERSION = 1
+
+
+def _convention(block: Any, where: str) -> PoseConvention:
+    if block is None:
+        return PRESETS["native"]
+    if not isinstance(block, dict):
+        raise DatasetError(f"{where}: convention must be a mapping, got {block!r}")
+    try:
+        return PoseConvention.from_dict(block)
+    except (TypeError, ValueError) as exc:
+        raise DatasetError(f"{where}: convention: {exc}") from None
+
+
+def _pose_block(cfg: dict[str, Any], key: str, yaml_path: Path) -> tuple[Path, PoseConvention]:
+    block = cfg[key]
+    where = f"{yaml_path}: {key}"
+    if not isinstance(block, dict) or "file" not in block:
+        raise DatasetError(f"{where}: expected a mapping with 'file' (and optional 'convention')")
+    return yaml_path.parent / str(block["file"]), _convention(block.get("convention"), where)
+
+
+def load_native(path: str | Path) -> Dataset:
+    """Load a data set in the native format.
+
+    Parameters
+    ----------
+    path : str or Path
+        The folder holding ``dataset.yaml``, or that file.
+
+    Returns
+    -------
+    Dataset
+        As described in ``dataset.yaml``; poses in metres (translated from the stated conventions).
+
+    Raises
+    ------
+    DatasetError
+        Missing ``dataset.yaml``, pose table or image; invalid YAML; a wrong ``format`` or
+        ``version``; a missing ``setup`` or ``robot_poses``; an unknown convention; a malformed
+        pose table (file and line named); camera-pose names that do not match the robot-pose names.
+    """
+    path = Path(path)
+    yaml_path = path / "dataset.yaml" if path.is_dir() else path
+    root = yaml_path.parent
+    cfg = load_yaml(yaml_path)
+    if not isinstance(cfg, dict):
+        raise DatasetError(f"{yaml_path}: expected a mapping at the top level")
+    if cfg.get("format") != FORMAT_NAME:
+        raise DatasetError(
+            f"{yaml_path}: format: expected {FORMAT_NAME!r}, got {cfg.get('format')!r}"
+        )
+    if cfg.get("version") != FORMAT_VERSION:
+        raise DatasetError(
+            f"{yaml_path}: version: expected {FORMAT_VERSION}, got {cfg.get('version')!r}"
+        )
+    for key in ("setup", "robot_poses"):
+        if key not in cfg:
+            raise DatasetError(f"{yaml_path}: missing required key {key!r}")
+    has_images = cfg.get("images") is not None
+    name_column = "image" if has_images else "view"
+    robot_file, robot_conv = _pose_block(cfg, "robot_poses", yaml_path)
+    names, T_base_flange = read_named_pose_table(robot_file, robot_conv, name_column=name_column)
+    assert names is not None
+    T_cam_target = None
+    if cfg.get("cam_target_poses") is not None:
+        cam_file, cam_conv = _pose_block(cfg, "cam_target_poses", yaml_path)
+        cam_names, T_cam_target = read_named_pose_table(
+            cam_file, cam_conv, name_column=name_column
+        )
+        if cam_names != names:
+            diff = next(
+                (i for i, (a, b) in enumerate(zip(names, cam_names, strict=False)) if a != b),
+                min(len(names), len(cam_names)),
+            )
+            raise DatasetError(
+                f"{cam_file}: view names differ from {robot_file.name} ({len(cam_names)} rows vs "
+                f"{len(names)}; first difference at data row {diff + 1})"
+            )
+    image_paths = None
+    if has_images:
+        image_dir = root / str(cfg["images"])
+        if not image_dir.is_dir():
+            raise DatasetError(f"{yaml_path}: images: folder not found: {image_dir}")
+        image_paths = [image_dir / n for n in names]
+        for i, p in enumerate(image_paths):
+            if not p.is_file():
+                raise DatasetError(f"{robot_file}: data row {i + 1}: image not found: {p}")
+    try:
+        return Dataset(
+            name=str(cfg.get("name", root.name)),
+            setup=cfg["setup"],
+            T_base_flange=T_base_flange,
+            T_cam_target=T_cam_target,
+            image_paths=image_paths,
+            view_names=names,
+            camera=cfg.get("camera"),
+            target=cfg.get("target"),
+            source=root,
+            notes=list(cfg.get("notes") or []),
+        )
+    except DatasetError as exc:
+        raise DatasetError(f"{yaml_path}: {exc}") from None
+
+
+def _plain(value: Any) -> Any:
+    """Numpy values to plain Python for YAML."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def save_native(
+    dataset: Dataset,
+    path: str | Path,
+    convention: PoseConvention | None = None,
+    overwrite: bool = False,
+) -> Path:
+    """Write a data set in the native format (images are copied into ``images/``).
+
+    Parameters
+    ----------
+    dataset : Dataset
+        The data set to write. With images, the view names written are the image file names.
+    path : str or Path
+        Output folder (created).
+    convention : PoseConvention, optional
+        Convention of the written pose tables; default the native one (metres, quaternion wxyz).
+    overwrite : bool
+        Allow writing into a folder that already holds a ``dataset.yaml``.
+
+    Returns
+    -------
+    Path
+        The written ``dataset.yaml``.
+
+    Raises
+    ------
+    DatasetError
+        The folder already holds a data set and ``overwrite`` is False, or two images share a file
+        name.
+
+    ``Dataset.extra`` is not written; everything else round-trips through :func:`load_native`.
+    """
+    out = Path(path)
+    conv = convention if convention is not None else PRESETS["native"]
+    yaml_path = out / "dataset.yaml"
+    if yaml_path.exists() and not overwrite:
+        raise DatasetError(f"{yaml_path}: already exists (pass overwrite=True to replace it)")
+    names = list(dataset.view_names)
+    if dataset.image_paths is not None:
+        names = [p.name for p in dataset.image_paths]
+        if len(set(names)) != len(names):
+            dup = sorted({n for n in names if names.count(n) > 1})
+            raise DatasetError(f"{dataset.name}: images share file names {dup}")
+    out.mkdir(parents=True, exist_ok=True)
+    name_column = "image" if dataset.image_paths is not None else "view"
+    cfg: dict[str, Any] = {
+        "format": FORMAT_NAME,
+        "version": FORMAT_VERSION,
+        "name": dataset.name,
+        "setup": dataset.setup,
+        "robot_poses": {"file": "poses.csv", "convention": conv.to_dict()},
+    }
+    write_pose_table(out / "poses.csv", dataset.T_base_flange, conv, names, name_column)
+    if dataset.T_cam_target is not None:
+        cfg["cam_target_poses"] = {"file": "cam_target.csv", "convention": conv.to_dict()}
+        write_pose_table(out / "cam_target.csv", dataset.T_cam_target, conv, names, name_column)
+    if dataset.image_paths is not None:
+        cfg["images"] = "images"
+        (out / "images").mkdir(exist_ok=True)
+        for src, name in zip(dataset.image_paths, names, strict=True):
+            dst = out / "images" / name
+            if src.resolve() != dst.resolve():
+                shutil.copy2(src, dst)
+    cfg["camera"] = _plain(dataset.camera)
+    cfg["target"] = _plain(dataset.target)
+    cfg["notes"] = list(dataset.notes)
+    yaml_path.write_text(yaml.safe_dump(cfg, sort_keys=False), encoding="utf-8")
+    return yaml_path

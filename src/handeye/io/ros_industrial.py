@@ -1,0 +1,205 @@
+"""Reader of ROS-Industrial ``industrial_calibration`` example data (``cal_data.yaml``).
+
+Layout: ``cal_data.yaml`` lists ``{pose: poses/N.yaml, image: images/N.png}`` pairs and holds the
+target finder settings, the intrinsics ``fx, fy, cx, cy`` and initial guesses. Each pose file has
+``x, y, z`` (metres) and ``qx, qy, qz, qw`` (Hamilton, any key order): the pose of the robot's
+flange (the camera mount, or the target mount when ``static_camera: true``) in the robot base.
+
+Frame translation: the pose files are ``T_base_flange`` unchanged. ``static_camera: false`` is
+eye-in-hand, ``true`` eye-to-hand. The initial guesses ``camera_mount_to_camera_guess`` and
+``target_mount_to_target_guess`` (pose of the camera / target in its mount) become, in
+``Dataset.extra["initial_guess"]``, ``T_flange_cam`` and ``T_base_target`` for eye-in-hand, and
+``T_base_cam`` and ``T_flange_target`` for eye-to-hand.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from handeye.errors import DatasetError
+from handeye.io._common import image_size_of, load_yaml, number, pose_from_xyz_quat_xyzw
+from handeye.io.dataset import Dataset
+
+__all__ = ["ARUCO_DICTIONARIES", "load_ros_industrial"]
+
+_DIST_KEYS = ("k1", "k2", "p1", "p2", "k3")
+
+#: OpenCV's predefined ArUco dictionaries by their enum value (``cv2.aruco.DICT_*``).
+ARUCO_DICTIONARIES: dict[int, str] = {
+    **{
+        4 * i + j: f"DICT_{s}X{s}_{n}"
+        for i, s in enumerate((4, 5, 6, 7))
+        for j, n in enumerate((50, 100, 250, 1000))
+    },
+    16: "DICT_ARUCO_ORIGINAL",
+    17: "DICT_APRILTAG_16h5",
+    18: "DICT_APRILTAG_25h9",
+    19: "DICT_APRILTAG_36h10",
+    20: "DICT_APRILTAG_36h11",
+    21: "DICT_ARUCO_MIP_36h12",
+}
+
+
+def _target(finder: Any, where: str) -> tuple[dict[str, Any] | None, str | None]:
+    """Our target description from a ``target_finder`` block, or (None, note)."""
+    if not isinstance(finder, dict) or "type" not in finder:
+        return None, "no target_finder block with a type: target left undescribed"
+    kind = finder["type"]
+
+    def need(key: str) -> Any:
+        if key not in finder:
+            raise DatasetError(f"{where}: target_finder ({kind}) lacks {key!r}")
+        return finder[key]
+
+    def dictionary() -> str:
+        d = need("dictionary")
+        if isinstance(d, str):
+            return d
+        code = int(number(d, f"{where}: target_finder: dictionary"))
+        if code not in ARUCO_DICTIONARIES:
+            raise DatasetError(f"{where}: target_finder: unknown ArUco dictionary {code}")
+        return ARUCO_DICTIONARIES[code]
+
+    if kind == "ModifiedCircleGridTargetFinder":
+        return {
+            "type": "circle_grid_origin_dot",
+            "rows": int(number(need("rows"), f"{where}: target_finder: rows")),
+            "cols": int(number(need("cols"), f"{where}: target_finder: cols")),
+            "pitch": number(need("spacing"), f"{where}: target_finder: spacing"),
+            "origin_dot": {
+                "description": "one larger dot at a corner marks the origin of the target frame",
+                "axes": "+x along the grid row through the large dot (large dot at bottom left, "
+                "x to the right), +y up the board, +z out of the board",
+            },
+        }, None
+    if kind == "CharucoGridTargetFinder":
+        return {
+            "type": "charuco",
+            "rows": int(number(need("rows"), f"{where}: target_finder: rows")),
+            "cols": int(number(need("cols"), f"{where}: target_finder: cols")),
+            "pitch": number(need("chessboard_dim"), f"{where}: target_finder: chessboard_dim"),
+            "marker_size": number(
+                need("aruco_marker_dim"), f"{where}: target_finder: aruco_marker_dim"
+            ),
+            "dictionary": dictionary(),
+        }, None
+    if kind == "ArucoGridTargetFinder":
+        return {
+            "type": "aruco",
+            "rows": int(number(need("rows"), f"{where}: target_finder: rows")),
+            "cols": int(number(need("cols"), f"{where}: target_finder: cols")),
+            "marker_size": number(
+                need("aruco_marker_dim"), f"{where}: target_finder: aruco_marker_dim"
+            ),
+            "marker_gap": number(need("marker_gap"), f"{where}: target_finder: marker_gap"),
+            "dictionary": dictionary(),
+        }, None
+    return None, f"target_finder type {kind!r} is not translated: target left undescribed"
+
+
+def load_ros_industrial(path: str | Path) -> Dataset:
+    """Load an ``industrial_calibration`` data set (``cal_data.yaml`` + poses/ + images/).
+
+    Parameters
+    ----------
+    path : str or Path
+        The folder holding ``cal_data.yaml``, or that file itself (any name).
+
+    Returns
+    -------
+    Dataset
+        ``T_base_flange`` from the pose files (metres), ``T_cam_target`` None, one image per view
+        (``view_names`` are the image file names, in the order of the ``data`` list), the camera
+        from ``intrinsics`` (no distortion in the file: ``dist`` zeros, stated in ``notes``) with
+        the image size read from the PNG headers, the target from ``target_finder``, and
+        ``extra["initial_guess"]`` (see the module docstring).
+
+    Raises
+    ------
+    DatasetError
+        Missing file (the YAML, a pose or an image), invalid YAML, a malformed ``data`` entry, a
+        pose with a missing, non-numeric or non-finite value or a non-unit quaternion, missing
+        intrinsics.
+    """
+    path = Path(path)
+    yaml_path = path / "cal_data.yaml" if path.is_dir() else path
+    root = yaml_path.parent
+    cfg = load_yaml(yaml_path)
+    if not isinstance(cfg, dict):
+        raise DatasetError(f"{yaml_path}: expected a mapping at the top level")
+    entries = cfg.get("data")
+    if not isinstance(entries, list) or not entries:
+        raise DatasetError(f"{yaml_path}: expected a non-empty list under 'data'")
+    notes: list[str] = []
+    poses, images = [], []
+    for i, entry in enumerate(entries):
+        where = f"{yaml_path}: data[{i}]"
+        if not isinstance(entry, dict) or "pose" not in entry or "image" not in entry:
+            raise DatasetError(
+                f"{where}: expected a mapping with 'pose' and 'image', got {entry!r}"
+            )
+        pose_file = root / str(entry["pose"])
+        image_file = root / str(entry["image"])
+        if not image_file.is_file():
+            raise DatasetError(f"{where}: image file not found: {image_file}")
+        pose_yaml = load_yaml(pose_file)
+        poses.append(pose_from_xyz_quat_xyzw(pose_yaml, str(pose_file)))
+        images.append(image_file)
+
+    intr = cfg.get("intrinsics")
+    if not isinstance(intr, dict):
+        raise DatasetError(f"{yaml_path}: missing 'intrinsics' (fx, fy, cx, cy)")
+    missing = [k for k in ("fx", "fy", "cx", "cy") if k not in intr]
+    if missing:
+        raise DatasetError(f"{yaml_path}: intrinsics: missing {', '.join(missing)}")
+    fx, fy, cx, cy = (
+        number(intr[k], f"{yaml_path}: intrinsics: {k}") for k in ("fx", "fy", "cx", "cy")
+    )
+    if any(k in intr for k in _DIST_KEYS):
+        dist = np.array(
+            [number(intr.get(k, 0.0), f"{yaml_path}: intrinsics: {k}") for k in _DIST_KEYS]
+        )
+    else:
+        dist = np.zeros(5)
+        notes.append("no distortion coefficients in cal_data.yaml: dist set to zeros")
+    size, size_note = image_size_of(images, str(yaml_path))
+    if size_note:
+        notes.append(size_note)
+    camera = {
+        "K": np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]]),
+        "dist": dist,
+        "image_size": size,
+    }
+
+    static = cfg.get("static_camera", False)
+    if not isinstance(static, bool):
+        raise DatasetError(f"{yaml_path}: static_camera must be true or false, got {static!r}")
+    setup = "eye_to_hand" if static else "eye_in_hand"
+    target, target_note = _target(cfg.get("target_finder"), str(yaml_path))
+    if target_note:
+        notes.append(target_note)
+
+    guess = {}
+    names = ("T_base_cam", "T_flange_target") if static else ("T_flange_cam", "T_base_target")
+    for key, name in zip(
+        ("camera_mount_to_camera_guess", "target_mount_to_target_guess"), names, strict=True
+    ):
+        if key in cfg:
+            guess[name] = pose_from_xyz_quat_xyzw(cfg[key], f"{yaml_path}: {key}")
+
+    return Dataset(
+        name=root.name,
+        setup=setup,
+        T_base_flange=np.stack(poses),
+        T_cam_target=None,
+        image_paths=images,
+        view_names=[p.name for p in images],
+        camera=camera,
+        target=target,
+        source=yaml_path,
+        notes=notes,
+        extra={"initial_guess": guess},
+    )
