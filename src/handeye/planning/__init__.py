@@ -1,0 +1,1 @@
+"""Capture-pose planning: pose plans, error prediction and robot kinematics for reachability."""

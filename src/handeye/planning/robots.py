@@ -1,0 +1,229 @@
+"""Kinematic models of serial robot arms: Denavit-Hartenberg parameters, joint limits, flange.
+
+A :class:`RobotModel` holds what forward and inverse kinematics need and nothing else. Two
+Denavit-Hartenberg conventions exist and both are in use by manufacturers, so every model states
+its own:
+
+``"standard"`` (distal DH, Denavit & Hartenberg 1955; used by Universal Robots)
+    Link ``i`` is ``T_{i-1,i} = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``; joint ``i`` turns about
+    the z axis of frame ``i - 1``.
+``"modified"`` (proximal DH, Craig 1989; used by Franka Emika)
+    Link ``i`` is ``T_{i-1,i} = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i)``; joint ``i``
+    turns about the z axis of frame ``i``. The arrays ``a`` and ``alpha`` are stored per link
+    row, i.e. row ``i`` holds ``a_{i-1}`` and ``alpha_{i-1}``, as the manufacturers print them.
+
+In both conventions ``theta_i = q_i + theta_offset_i``. The last DH frame ``n`` is carried to the
+flange by the fixed transform ``T_last_flange`` (pose of the flange in frame ``n``), and the base
+frame of the kinematics is frame 0 of the DH table. Lengths are in metres, angles in radians.
+
+Built-in models, from the manufacturers' published parameters:
+
+* :data:`UR5E`: Universal Robots UR5e, standard DH from Universal Robots' article "DH parameters
+  for calculations of kinematics and dynamics" (d1 = 0.1625, a2 = -0.425, a3 = -0.3922,
+  d4 = 0.1333, d5 = 0.0997, d6 = 0.0996 m; alpha = [pi/2, 0, 0, pi/2, -pi/2, 0]); frame 6 is the
+  tool flange, so ``T_last_flange`` is the identity; every joint is limited to +-2 pi (the
+  controller's +-360 degrees).
+* :data:`PANDA`: Franka Emika Panda, modified DH from Franka's "Robot and interface
+  specifications" (frames 1-7 plus the flange frame F at d = 0.107 m along z7); joint limits
+  from the same datasheet.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from handeye.errors import HandEyeError
+
+__all__ = ["PANDA", "UR5E", "RobotModel", "get_robot", "known_robots"]
+
+_CONVENTIONS = ("standard", "modified")
+_IK_METHODS = ("numeric", "ur_analytic")
+
+
+def _frozen_array(value: object, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    arr = np.array(value, dtype=np.float64)
+    if arr.shape != shape:
+        raise HandEyeError(f"{name}: expected shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise HandEyeError(f"{name}: contains non-finite values")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class RobotModel:
+    """Kinematic model of a serial arm with revolute joints.
+
+    Parameters
+    ----------
+    name : str
+        Registry name, e.g. ``"ur5e"``.
+    convention : {"standard", "modified"}
+        Denavit-Hartenberg convention of the table (see the module docstring).
+    a : array_like, shape (n,)
+        Link lengths in metres (``a_i`` for standard DH, ``a_{i-1}`` for modified DH).
+    alpha : array_like, shape (n,)
+        Link twists in radians (``alpha_i`` standard, ``alpha_{i-1}`` modified).
+    d : array_like, shape (n,)
+        Link offsets along the joint axes, in metres.
+    joint_lower, joint_upper : array_like, shape (n,)
+        Joint limits in radians, ``joint_lower < joint_upper``.
+    theta_offset : array_like, shape (n,), optional
+        Added to the joint angles before the DH transforms, radians. Zeros by default.
+    T_last_flange : array_like, shape (4, 4), optional
+        Pose of the flange in the last DH frame, metres. Identity by default.
+    ik_method : {"numeric", "ur_analytic"}
+        ``"ur_analytic"`` selects the closed-form solver for the Universal Robots geometry (six
+        joints, standard DH, ``a1 = a4 = a5 = a6 = 0``, ``d2 = d3 = 0``, three parallel middle
+        axes); the geometry is checked. ``"numeric"`` works for any chain.
+    description : str, optional
+        Where the parameters come from.
+
+    Notes
+    -----
+    Arrays are stored read-only, so a model can be shared freely. Derive variants with
+    :func:`dataclasses.replace`, e.g. narrower joint limits.
+    """
+
+    name: str
+    convention: str
+    a: np.ndarray
+    alpha: np.ndarray
+    d: np.ndarray
+    joint_lower: np.ndarray
+    joint_upper: np.ndarray
+    theta_offset: np.ndarray | None = None
+    T_last_flange: np.ndarray | None = None
+    ik_method: str = "numeric"
+    description: str = field(default="", repr=False)
+
+    def __post_init__(self) -> None:
+        if self.convention not in _CONVENTIONS:
+            raise HandEyeError(
+                f"convention: expected one of {_CONVENTIONS}, got {self.convention!r}"
+            )
+        if self.ik_method not in _IK_METHODS:
+            raise HandEyeError(f"ik_method: expected one of {_IK_METHODS}, got {self.ik_method!r}")
+        n = np.asarray(self.a).shape[0] if np.ndim(self.a) == 1 else -1
+        if n < 1:
+            raise HandEyeError(f"a: expected a 1-D array of link lengths, got {np.shape(self.a)}")
+        for name in ("a", "alpha", "d", "joint_lower", "joint_upper"):
+            object.__setattr__(self, name, _frozen_array(getattr(self, name), name, (n,)))
+        offset = np.zeros(n) if self.theta_offset is None else self.theta_offset
+        object.__setattr__(self, "theta_offset", _frozen_array(offset, "theta_offset", (n,)))
+        flange = np.eye(4) if self.T_last_flange is None else self.T_last_flange
+        flange = _frozen_array(flange, "T_last_flange", (4, 4))
+        R = flange[:3, :3]
+        if not np.allclose(flange[3], [0.0, 0.0, 0.0, 1.0], atol=1e-12) or not np.allclose(
+            R.T @ R, np.eye(3), atol=1e-9
+        ):
+            raise HandEyeError("T_last_flange: not a rigid transform")
+        object.__setattr__(self, "T_last_flange", flange)
+        bad = np.flatnonzero(~(self.joint_lower < self.joint_upper))
+        if bad.size:
+            i = int(bad[0])
+            raise HandEyeError(
+                f"joint_lower[{i}] = {self.joint_lower[i]:.6g} is not below "
+                f"joint_upper[{i}] = {self.joint_upper[i]:.6g}"
+            )
+        if self.ik_method == "ur_analytic":
+            self._check_ur_geometry()
+
+    def _check_ur_geometry(self) -> None:
+        ok = (
+            self.n_joints == 6
+            and self.convention == "standard"
+            and np.allclose(self.a[[0, 3, 4, 5]], 0.0)
+            and np.allclose(self.d[[1, 2]], 0.0)
+            and np.allclose(self.alpha, [np.pi / 2, 0.0, 0.0, np.pi / 2, -np.pi / 2, 0.0])
+            and abs(self.a[1]) > 0
+            and abs(self.a[2]) > 0
+            and abs(self.d[5]) > 0
+        )
+        if not ok:
+            raise HandEyeError(
+                f"{self.name}: ik_method 'ur_analytic' needs the Universal Robots geometry "
+                "(6 joints, standard DH, alpha = [pi/2, 0, 0, pi/2, -pi/2, 0], a1 = a4 = a5 = "
+                "a6 = 0, d2 = d3 = 0, a2, a3, d6 non-zero); use ik_method='numeric'"
+            )
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints ``n``."""
+        return int(self.a.shape[0])
+
+    @property
+    def joint_middle(self) -> np.ndarray:
+        """Middle of the joint ranges, radians, shape (n,)."""
+        return 0.5 * (self.joint_lower + self.joint_upper)
+
+
+UR5E = RobotModel(
+    name="ur5e",
+    convention="standard",
+    a=[0.0, -0.425, -0.3922, 0.0, 0.0, 0.0],
+    alpha=[np.pi / 2, 0.0, 0.0, np.pi / 2, -np.pi / 2, 0.0],
+    d=[0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996],
+    joint_lower=np.full(6, -2.0 * np.pi),
+    joint_upper=np.full(6, 2.0 * np.pi),
+    ik_method="ur_analytic",
+    description=(
+        "Universal Robots UR5e, standard DH from Universal Robots' published DH table; "
+        "frame 6 is the tool flange; joint limits +-2 pi."
+    ),
+)
+"""Universal Robots UR5e (standard DH, analytic IK)."""
+
+_PANDA_FLANGE = np.eye(4)
+_PANDA_FLANGE[2, 3] = 0.107
+
+PANDA = RobotModel(
+    name="panda",
+    convention="modified",
+    a=[0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088],
+    alpha=[0.0, -np.pi / 2, np.pi / 2, np.pi / 2, -np.pi / 2, np.pi / 2, np.pi / 2],
+    d=[0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0],
+    joint_lower=[-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973],
+    joint_upper=[2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973],
+    T_last_flange=_PANDA_FLANGE,
+    ik_method="numeric",
+    description=(
+        "Franka Emika Panda, modified (Craig) DH from Franka's robot and interface "
+        "specifications; flange F at d = 0.107 m along z7; datasheet joint limits."
+    ),
+)
+"""Franka Emika Panda (modified DH, numerical IK over 7 joints)."""
+
+_REGISTRY: dict[str, RobotModel] = {UR5E.name: UR5E, PANDA.name: PANDA}
+
+
+def known_robots() -> tuple[str, ...]:
+    """Names accepted by :func:`get_robot`, sorted."""
+    return tuple(sorted(_REGISTRY))
+
+
+def get_robot(name: str | RobotModel) -> RobotModel:
+    """Return a built-in robot model by name (case-insensitive), or a model unchanged.
+
+    Parameters
+    ----------
+    name : str or RobotModel
+        ``"ur5e"`` or ``"panda"``; a :class:`RobotModel` is returned as it is.
+
+    Returns
+    -------
+    RobotModel
+
+    Raises
+    ------
+    HandEyeError
+        If the name is unknown; the message lists the known names.
+    """
+    if isinstance(name, RobotModel):
+        return name
+    key = str(name).strip().lower()
+    if key not in _REGISTRY:
+        raise HandEyeError(f"unknown robot {name!r}; known robots: {', '.join(known_robots())}")
+    return _REGISTRY[key]
