@@ -1,0 +1,433 @@
+"""Find a calibration target in one image: image points, their ids and their model points.
+
+:func:`detect` returns a :class:`Detection` whose ids index ``target.object_points()`` and follow
+the target-frame convention of :mod:`handeye.vision.targets`. The ordering is made unambiguous
+wherever the printed pattern allows it:
+
+1. A grid detector (``findChessboardCorners``, ``findCirclesGrid``) returns its points in an order
+   that depends on how the board appears in the image: it may be any map of the point layout onto
+   itself, rotations *and* reflections. Every such relabelling is tried (the target's
+   ``layout_automorphisms``).
+2. Reflections are excluded geometrically: the camera sees the printed side, so the map from the
+   target plane to the image keeps its orientation (the determinant of its affine fit is > 0). A
+   view so oblique that this cannot be decided is rejected.
+3. The pattern's marks choose among the remaining rotations: the colours of the chessboard's inner
+   cells (sampled in the blurred image; the origin cell is dark), the one larger dot of an
+   origin-marked circle grid (rejected unless exactly one dot is outstanding, relative to the local
+   grid spacing, and it sits at a grid corner that can be the origin), the marker ids of ChArUco.
+4. What the pattern cannot fix, one image cannot either: a chessboard with ``rows + cols`` even, a
+   symmetric circle grid without origin dot, a square grid. Such a detection has
+   ``n_orientations > 1``; its order is the candidate whose point 0 is nearest the top-left image
+   corner, which is *not* consistent between views. :func:`handeye.vision.views.detect_views`
+   makes it consistent from the previous view's pose (or a robot-predicted pose) and rejects a view
+   that cannot be decided; the relabelling is :meth:`Detection.relabel`.
+
+Subpixel refinement: ``cornerSubPix`` on chessboard corners (window scaled to the square size in
+the image); ChArUco corners are interpolated from the markers and refined by OpenCV's
+``CharucoDetector``; circle centres are the blob detector's centroids (see OpenCV's note on the
+perspective bias of circle centres).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from handeye.errors import DetectionError
+from handeye.vision.targets import Charuco, Chessboard, CircleGrid, Target
+
+__all__ = ["Detection", "detect", "read_image"]
+
+#: Chessboard inner-cell contrast (grey levels, 0..255) below which colours are not trusted.
+MIN_CELL_CONTRAST = 5.0
+#: The origin dot's size / local spacing must exceed every other dot's by this factor.
+MIN_ORIGIN_DOT_RATIO = 1.2
+#: |sin| of the angle between the board's axes in the image below which a view is edge-on.
+MIN_AXIS_SINE = 0.1
+
+
+@dataclass(frozen=True, eq=False)
+class Detection:
+    """The target found in one image (or why not).
+
+    Attributes
+    ----------
+    name : str
+        The image's file name (or the name given), used in every message.
+    success : bool
+        Whether the target was found; if False, ``reason`` says why and the arrays are empty.
+    reason : str
+        Empty on success.
+    ids : ndarray, shape (M,), int
+        Indices into ``target.object_points()``, increasing.
+    uv : ndarray, shape (M, 2), float64
+        Image points, pixels (x right, y down, origin at the centre of the top-left pixel).
+    object_points : ndarray, shape (M, 3), float64
+        ``target.object_points()[ids]``, metres, target frame.
+    image_size : tuple of int
+        ``(width, height)`` in pixels.
+    n_orientations : int
+        How many rotations of the target the image cannot tell apart (1 = unambiguous).
+    """
+
+    name: str
+    success: bool
+    reason: str = ""
+    ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    uv: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    object_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    image_size: tuple[int, int] = (0, 0)
+    n_orientations: int = 1
+
+    @property
+    def ambiguous(self) -> bool:
+        """True when the orientation could not be fixed from this image alone."""
+        return self.n_orientations > 1
+
+    def raise_if_failed(self) -> Detection:
+        """Return self, or raise :class:`DetectionError` ``"<name>: <reason>"``."""
+        if not self.success:
+            raise DetectionError(f"{self.name}: {self.reason}")
+        return self
+
+    def relabel(self, perm: np.ndarray, target: Target) -> Detection:
+        """The same image points with point ``i`` renamed ``perm[i]`` (a target symmetry).
+
+        Parameters
+        ----------
+        perm : array_like, shape (N,), int
+            A row of ``target.symmetry_permutations()``.
+        target : Target
+            The detected target.
+        """
+        perm = np.asarray(perm)
+        ids = perm[self.ids]
+        order = np.argsort(ids)
+        return Detection(
+            name=self.name,
+            success=self.success,
+            reason=self.reason,
+            ids=ids[order],
+            uv=self.uv[order],
+            object_points=target.object_points()[ids[order]],
+            image_size=self.image_size,
+            n_orientations=self.n_orientations,
+        )
+
+
+def read_image(path: str | Path) -> np.ndarray:
+    """Read an image file as 8-bit grayscale, shape (H, W).
+
+    Raises
+    ------
+    DetectionError
+        ``"<path>: unreadable image (...)"`` if the file is missing or not an image.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise DetectionError(f"{p}: unreadable image (no such file)")
+    img = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE)
+    if img is None:
+        raise DetectionError(f"{p}: unreadable image (OpenCV cannot decode it)")
+    return img
+
+
+def _to_gray(image: np.ndarray) -> np.ndarray:
+    img = np.asarray(image)
+    if img.ndim == 3 and img.shape[2] == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+    elif img.ndim == 3 and img.shape[2] == 4:
+        img = cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY)
+    elif img.ndim != 2:
+        raise ValueError(f"image: expected shape (H, W) or (H, W, 3), got {img.shape}")
+    if img.dtype != np.uint8:
+        if img.dtype.kind == "f" and img.max(initial=0) <= 1.0:
+            img = img * 255.0
+        img = np.clip(img, 0, 255).astype(np.uint8)
+    return img
+
+
+def detect(
+    image: np.ndarray | str | Path,
+    target: Target,
+    *,
+    name: str | None = None,
+    min_points: int | None = None,
+    blob_params: Mapping[str, Any] | None = None,
+    aruco_params: Mapping[str, Any] | None = None,
+    raise_on_failure: bool = False,
+) -> Detection:
+    """Detect ``target`` in ``image`` and order its points unambiguously where possible.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W) or (H, W, 3) BGR, or path
+        The image; a path is read with :func:`read_image` (which raises on an unreadable file).
+    target : Chessboard, Charuco or CircleGrid
+        What to look for.
+    name : str, optional
+        Name used in messages; default the file name, or ``"image"``.
+    min_points : int, optional
+        Fewest points accepted (ChArUco only, default 6; grid targets need every point).
+    blob_params : mapping, optional
+        Overrides of ``cv2.SimpleBlobDetector_Params`` attributes for circle grids.
+    aruco_params : mapping, optional
+        Overrides of ``cv2.aruco.DetectorParameters`` attributes for ChArUco, e.g.
+        ``{"errorCorrectionRate": 1.0}`` for blurred markers.
+    raise_on_failure : bool
+        Raise :class:`DetectionError` instead of returning an unsuccessful detection.
+
+    Returns
+    -------
+    Detection
+        ``success`` False with a ``reason`` when the target is not found or is ambiguous in a
+        way that cannot be resolved later (a reflection, no outstanding origin dot, ...).
+    """
+    if isinstance(image, str | Path):
+        name = name or Path(image).name
+        image = read_image(image)
+    name = name or "image"
+    gray = _to_gray(image)
+    size = (int(gray.shape[1]), int(gray.shape[0]))
+    if isinstance(target, Chessboard):
+        det = _detect_chessboard(gray, target, name, size)
+    elif isinstance(target, Charuco):
+        det = _detect_charuco(gray, target, name, size, min_points, aruco_params)
+    elif isinstance(target, CircleGrid):
+        det = _detect_circles(gray, target, name, size, blob_params)
+    else:
+        raise TypeError(f"target: expected a Chessboard, Charuco or CircleGrid, got {target!r}")
+    if raise_on_failure:
+        det.raise_if_failed()
+    return det
+
+
+def _fail(name: str, size: tuple[int, int], reason: str) -> Detection:
+    return Detection(name=name, success=False, reason=reason, image_size=size)
+
+
+def _success(name, size, target, ids, uv, n_orientations=1) -> Detection:
+    ids = np.asarray(ids, dtype=np.int64)
+    order = np.argsort(ids)
+    ids = ids[order]
+    return Detection(
+        name=name,
+        success=True,
+        ids=ids,
+        uv=np.asarray(uv, dtype=np.float64).reshape(-1, 2)[order],
+        object_points=target.object_points()[ids],
+        image_size=size,
+        n_orientations=int(n_orientations),
+    )
+
+
+def _grid_spacing(raw_uv: np.ndarray, rows: int, cols: int) -> np.ndarray:
+    """Mean image distance from each raw grid point to its row/column neighbours, (N,)."""
+    g = raw_uv.reshape(rows, cols, 2)
+    total = np.zeros((rows, cols))
+    count = np.zeros((rows, cols))
+    dx = np.linalg.norm(np.diff(g, axis=1), axis=-1)
+    dy = np.linalg.norm(np.diff(g, axis=0), axis=-1)
+    total[:, 1:] += dx
+    total[:, :-1] += dx
+    count[:, 1:] += 1
+    count[:, :-1] += 1
+    total[1:, :] += dy
+    total[:-1, :] += dy
+    count[1:, :] += 1
+    count[:-1, :] += 1
+    return (total / count).ravel()
+
+
+def _orientations(
+    target: Target, raw_uv: np.ndarray, score, name: str, what: str
+) -> tuple[np.ndarray | None, int, str]:
+    """Choose the labelling of raw grid points (steps 1-4 of the module docstring).
+
+    ``score(perm)`` rates a proper labelling (raw point k is target point perm[k]); lower is
+    better, and labellings related by a target symmetry must score the same. ``score`` may return
+    a string: the reason to reject the view. Returns (perm, n_orientations, reason).
+    """
+    P = target.object_points()[:, :2]
+    proper = []
+    for _M, perm, _ in target.layout_automorphisms():
+        X = np.column_stack([P[perm], np.ones(len(perm))])
+        coef, *_ = np.linalg.lstsq(X, raw_uv, rcond=None)
+        A = coef[:2].T  # uv ~ A @ xy + b
+        sine = np.linalg.det(A) / (np.linalg.norm(A[:, 0]) * np.linalg.norm(A[:, 1]))
+        if abs(sine) < MIN_AXIS_SINE:
+            return None, 0, f"{what} seen edge-on (|sin| of the axis angle {abs(sine):.3f})"
+        if sine > 0:
+            proper.append(perm)
+    scores = []
+    for perm in proper:
+        s = score(perm)
+        if isinstance(s, str):
+            return None, 0, s
+        scores.append(float(s))
+    scores = np.array(scores)
+    best = scores.min()
+    group = [p for p, s in zip(proper, scores, strict=True) if s <= best + 1e-9 * (1 + abs(best))]
+    # Symmetric candidates score alike; among them take the one whose point 0 is nearest the
+    # top-left image corner (deterministic, but not consistent across views).
+    pick = min(group, key=lambda p: float(raw_uv[np.argmax(p == 0)].sum()))
+    return pick, len(group), ""
+
+
+def _detect_chessboard(gray, target: Chessboard, name, size) -> Detection:
+    pattern = (target.cols, target.rows)
+    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+    ok, corners = cv2.findChessboardCorners(gray, pattern, flags=flags)
+    if ok:
+        raw = corners.reshape(-1, 2).astype(np.float64)
+        spacing = _grid_spacing(raw, target.rows, target.cols).min()
+        half = int(np.clip(0.4 * spacing, 2, 11))
+        criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 50, 1e-3)
+        refined = cv2.cornerSubPix(
+            gray, corners.astype(np.float32), (half, half), (-1, -1), criteria
+        )
+        raw = refined.reshape(-1, 2).astype(np.float64)
+    else:
+        ok, corners = cv2.findChessboardCornersSB(gray, pattern, flags=cv2.CALIB_CB_EXHAUSTIVE)
+        if not ok:
+            return _fail(
+                name,
+                size,
+                f"no chessboard with {target.rows}x{target.cols} inner corners found",
+            )
+        raw = corners.reshape(-1, 2).astype(np.float64)  # the SB detector is subpixel already
+    blurred = cv2.GaussianBlur(gray, (5, 5), 0).astype(np.float64)
+    r, c = np.mgrid[0 : target.rows - 1, 0 : target.cols - 1]
+    r, c = r.ravel(), c.ravel()
+    dark = target.cell_is_dark(r, c)
+    corner_ids = np.stack(
+        [
+            r * target.cols + c,
+            r * target.cols + c + 1,
+            (r + 1) * target.cols + c,
+            (r + 1) * target.cols + c + 1,
+        ]
+    )
+
+    def score(perm):
+        uv_by_id = np.empty_like(raw)
+        uv_by_id[perm] = raw
+        centres = uv_by_id[corner_ids].mean(axis=0)
+        xi = np.clip(np.rint(centres[:, 0]).astype(int), 0, size[0] - 1)
+        yi = np.clip(np.rint(centres[:, 1]).astype(int), 0, size[1] - 1)
+        values = blurred[yi, xi]
+        if dark.all():  # a single cell: compare it with the image around the board
+            return float(values[dark].mean() - np.median(blurred))
+        return float(values[dark].mean() - values[~dark].mean())
+
+    perm, n, reason = _orientations(target, raw, score, name, "chessboard")
+    if perm is None:
+        return _fail(name, size, reason)
+    contrast = -score(perm)
+    if contrast < MIN_CELL_CONTRAST:
+        return _fail(
+            name,
+            size,
+            f"chessboard cell colours not distinguishable (contrast {contrast:.1f} grey levels "
+            f"< {MIN_CELL_CONTRAST})",
+        )
+    return _success(name, size, target, perm, raw, n)
+
+
+def _blob_detector(size, blob_params):
+    params = cv2.SimpleBlobDetector_Params()
+    params.maxArea = max(5000.0, 0.02 * size[0] * size[1])
+    for key, value in (blob_params or {}).items():
+        if not hasattr(params, key):
+            raise ValueError(f"blob_params: SimpleBlobDetector_Params has no attribute {key!r}")
+        setattr(params, key, value)
+    return cv2.SimpleBlobDetector_create(params)
+
+
+def _detect_circles(gray, target: CircleGrid, name, size, blob_params) -> Detection:
+    detector = _blob_detector(size, blob_params)
+    pattern = (target.cols, target.rows)
+    kind = cv2.CALIB_CB_ASYMMETRIC_GRID if target.asymmetric else cv2.CALIB_CB_SYMMETRIC_GRID
+    ok, centres = cv2.findCirclesGrid(gray, pattern, flags=kind, blobDetector=detector)
+    if not ok:
+        ok, centres = cv2.findCirclesGrid(
+            gray, pattern, flags=kind | cv2.CALIB_CB_CLUSTERING, blobDetector=detector
+        )
+    what = "asymmetric" if target.asymmetric else "symmetric"
+    if not ok:
+        return _fail(
+            name, size, f"no {what} circle grid of {target.rows}x{target.cols} dots found"
+        )
+    raw = centres.reshape(-1, 2).astype(np.float64)
+    if not target.origin_marker:
+        perm, n, reason = _orientations(target, raw, lambda perm: 0.0, name, "circle grid")
+        if perm is None:
+            return _fail(name, size, reason)
+        return _success(name, size, target, perm, raw, n)
+
+    keypoints = detector.detect(gray)
+    kp_xy = np.array([k.pt for k in keypoints])
+    kp_size = np.array([k.size for k in keypoints])
+    nearest = np.argmin(np.linalg.norm(raw[:, None] - kp_xy[None], axis=-1), axis=1)
+    spacing = _grid_spacing(raw, target.rows, target.cols)
+    if np.any(np.linalg.norm(kp_xy[nearest] - raw, axis=1) > 0.25 * spacing):
+        return _fail(name, size, "circle grid centres do not match the detected blobs")
+    ratio = kp_size[nearest] / spacing
+    order = np.argsort(ratio)
+    big, runner_up = order[-1], order[-2]
+    if ratio[big] < MIN_ORIGIN_DOT_RATIO * ratio[runner_up]:
+        return _fail(
+            name,
+            size,
+            "no single larger origin dot: the largest dot is only "
+            f"{ratio[big] / ratio[runner_up]:.2f} times the next (need >= {MIN_ORIGIN_DOT_RATIO})",
+        )
+    corners = {0, target.cols - 1, (target.rows - 1) * target.cols, target.rows * target.cols - 1}
+    if int(big) not in corners:
+        return _fail(name, size, "the larger dot is not at a corner of the circle grid")
+
+    def score(perm):
+        return 0.0 if perm[big] == 0 else 1.0
+
+    perm, n, reason = _orientations(target, raw, score, name, "circle grid")
+    if perm is None:
+        return _fail(name, size, reason)
+    if perm[big] != 0:
+        return _fail(
+            name,
+            size,
+            f"the larger dot is at a grid corner that cannot be the origin of a {target.rows}x"
+            f"{target.cols} grid seen from the front (rows and cols swapped?)",
+        )
+    return _success(name, size, target, perm, raw, n)
+
+
+def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params) -> Detection:
+    min_points = 6 if min_points is None else int(min_points)
+    if min_points < 4:
+        raise ValueError(f"min_points: PnP needs at least 4 points, got {min_points}")
+    board = target.cv_board()
+    params = cv2.aruco.DetectorParameters()
+    for key, value in (aruco_params or {}).items():
+        if not hasattr(params, key):
+            raise ValueError(f"aruco_params: DetectorParameters has no attribute {key!r}")
+        setattr(params, key, value)
+    detector = cv2.aruco.CharucoDetector(board, cv2.aruco.CharucoParameters(), params)
+    corners, ids, marker_corners, marker_ids = detector.detectBoard(gray)
+    n_markers = 0 if marker_ids is None else len(marker_ids)
+    n = 0 if ids is None else len(ids)
+    if n < min_points:
+        return _fail(
+            name,
+            size,
+            f"only {n} ChArUco corners found from {n_markers} markers (need >= {min_points})",
+        )
+    ids = ids.ravel().astype(np.int64)
+    if board.checkCharucoCornersCollinear(ids.astype(np.int32).reshape(-1, 1)):
+        return _fail(name, size, f"the {n} ChArUco corners found are collinear")
+    return _success(name, size, target, ids, corners.reshape(-1, 2))

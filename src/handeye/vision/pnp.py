@@ -1,0 +1,146 @@
+"""Camera-to-target pose of one view from its detection (PnP), and projection of target points.
+
+Poses follow the project's convention: ``T_cam_target`` maps target-frame points (metres) to the
+camera frame (OpenCV's ``target2cam``, the ``rvec, tvec`` of ``cv2.solvePnP``). The reprojection
+RMSE is ``sqrt(mean_i |uv_i - project(p_i)|^2)`` in pixels, the definition ``cv2.calibrateCamera``
+uses, so the two figures compare.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import cv2
+import numpy as np
+
+from handeye.errors import DetectionError
+from handeye.vision.detect import Detection
+
+__all__ = ["PoseEstimate", "check_intrinsics", "estimate_pose", "project_points"]
+
+
+class PoseEstimate(NamedTuple):
+    """Result of :func:`estimate_pose` (unpacks as ``T, rmse, residuals``).
+
+    Attributes
+    ----------
+    T_cam_target : ndarray, shape (4, 4)
+        Pose of the target in the camera frame, metres.
+    reproj_rmse_px : float
+        Reprojection RMSE over the detected points, pixels.
+    residuals_px : ndarray, shape (M, 2)
+        Detected minus projected image points, pixels.
+    """
+
+    T_cam_target: np.ndarray
+    reproj_rmse_px: float
+    residuals_px: np.ndarray
+
+
+def check_intrinsics(K, dist) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a camera matrix and distortion vector; return them as float64 arrays.
+
+    Parameters
+    ----------
+    K : array_like, shape (3, 3)
+        Camera matrix ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]``, pixels.
+    dist : array_like, shape (n,) with n in (0, 4, 5, 8, 12, 14), or None
+        OpenCV distortion coefficients (k1, k2, p1, p2[, k3[, ...]]); None means none.
+    """
+    K = np.asarray(K, dtype=np.float64)
+    if K.shape != (3, 3):
+        raise ValueError(f"K: expected shape (3, 3), got {K.shape}")
+    if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise ValueError(f"K: focal lengths must be finite and positive, got {K[0, 0]}, {K[1, 1]}")
+    if not np.allclose(K[2], [0, 0, 1]) or K[1, 0] != 0:
+        raise ValueError(f"K: expected last row [0, 0, 1] and K[1, 0] == 0, got {K.tolist()}")
+    dist = np.zeros(5) if dist is None else np.asarray(dist, dtype=np.float64).ravel()
+    if dist.size not in (0, 4, 5, 8, 12, 14):
+        raise ValueError(f"dist: expected 0, 4, 5, 8, 12 or 14 coefficients, got {dist.size}")
+    if not np.all(np.isfinite(dist)):
+        raise ValueError("dist: coefficients must be finite")
+    return K, (np.zeros(5) if dist.size == 0 else dist)
+
+
+def _pose_from_rt(rvec, tvec) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = cv2.Rodrigues(np.asarray(rvec, dtype=np.float64).reshape(3))[0]
+    T[:3, 3] = np.asarray(tvec, dtype=np.float64).reshape(3)
+    return T
+
+
+def project_points(T_cam_target, object_points, K, dist=None) -> np.ndarray:
+    """Project target-frame points into the image.
+
+    Parameters
+    ----------
+    T_cam_target : array_like, shape (4, 4)
+        Pose of the target in the camera frame, metres.
+    object_points : array_like, shape (M, 3)
+        Points in the target frame, metres.
+    K, dist : camera matrix (3, 3) and distortion coefficients (see :func:`check_intrinsics`).
+
+    Returns
+    -------
+    uv : ndarray, shape (M, 2)
+        Pixels.
+    """
+    K, dist = check_intrinsics(K, dist)
+    T = np.asarray(T_cam_target, dtype=np.float64)
+    if T.shape != (4, 4):
+        raise ValueError(f"T_cam_target: expected shape (4, 4), got {T.shape}")
+    P = np.asarray(object_points, dtype=np.float64).reshape(-1, 3)
+    if len(P) == 0:
+        return np.zeros((0, 2))
+    rvec = cv2.Rodrigues(T[:3, :3])[0]
+    uv, _ = cv2.projectPoints(P, rvec, T[:3, 3].copy(), K, dist)
+    return uv.reshape(-1, 2)
+
+
+def estimate_pose(detection: Detection, K, dist=None) -> PoseEstimate:
+    """Pose of the target in the camera from one detection.
+
+    ``cv2.solvePnP`` with ``SOLVEPNP_IPPE`` (the planar-target solver, which returns the better of
+    the two planar solutions), then Levenberg-Marquardt refinement of the reprojection error
+    (``cv2.solvePnPRefineLM``).
+
+    Parameters
+    ----------
+    detection : Detection
+        A successful detection (at least 4 points).
+    K, dist : camera matrix (3, 3) and distortion coefficients (see :func:`check_intrinsics`).
+
+    Returns
+    -------
+    PoseEstimate
+        ``(T_cam_target (4, 4) metres, reproj_rmse_px, residuals_px (M, 2))``.
+
+    Raises
+    ------
+    DetectionError
+        ``"<name>: ..."`` if the detection failed, has fewer than 4 points, PnP fails, or the
+        target would lie behind the camera.
+    """
+    K, dist = check_intrinsics(K, dist)
+    if not detection.success:
+        raise DetectionError(f"{detection.name}: no pose, detection failed ({detection.reason})")
+    P = np.ascontiguousarray(detection.object_points, dtype=np.float64)
+    uv = np.ascontiguousarray(detection.uv, dtype=np.float64)
+    if len(P) < 4:
+        raise DetectionError(f"{detection.name}: PnP needs at least 4 points, got {len(P)}")
+    ok, rvec, tvec = cv2.solvePnP(P, uv, K, dist, flags=cv2.SOLVEPNP_IPPE)
+    if not ok:
+        raise DetectionError(f"{detection.name}: solvePnP (IPPE) failed")
+    rvec, tvec = cv2.solvePnPRefineLM(P, uv, K, dist, rvec, tvec)
+    T = _pose_from_rt(rvec, tvec)
+    if not np.all(np.isfinite(T)):
+        raise DetectionError(f"{detection.name}: PnP returned a non-finite pose")
+    depth = (P @ T[:3, :3].T + T[:3, 3])[:, 2]
+    if np.any(depth <= 0):
+        raise DetectionError(
+            f"{detection.name}: PnP pose puts {int(np.sum(depth <= 0))} target points behind the "
+            "camera"
+        )
+    residuals = uv - project_points(T, P, K, dist)
+    rmse = float(np.sqrt(np.mean(np.sum(residuals**2, axis=1))))
+    return PoseEstimate(T, rmse, residuals)
