@@ -536,17 +536,48 @@ def _ur_candidates(
     singular = (s5abs < 1e-12)[..., None]
     th6 = np.where(singular, theta6_ref[:, None, None], th6)
 
-    # Strip links 6 and 5: T14 = T16 T56^-1 T45^-1.
-    q56 = np.zeros((N, 2, 2, 6))
-    q56[..., 4] = th5 - robot.theta_offset[4]
-    q56[..., 5] = th6 - robot.theta_offset[5]
-    L = _link_transforms(robot, q56)
-    T14 = T16[:, :, None] @ _rigid_inverse(L[..., 5, :, :]) @ _rigid_inverse(L[..., 4, :, :])
-    th234 = np.arctan2(T14[..., 1, 0], T14[..., 0, 0])
-    px, py = T14[..., 0, 3], T14[..., 1, 3]
+    def strip_wrist(th6: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # Remove links 6 and 5: T14 = T16 T56^-1 T45^-1; joints 2-4 then form a planar arm.
+        q56 = np.zeros((N, 2, 2, 6))
+        q56[..., 4] = th5 - robot.theta_offset[4]
+        q56[..., 5] = th6 - robot.theta_offset[5]
+        L = _link_transforms(robot, q56)
+        T14 = T16[:, :, None] @ _rigid_inverse(L[..., 5, :, :]) @ _rigid_inverse(L[..., 4, :, :])
+        px, py = T14[..., 0, 3], T14[..., 1, 3]
+        c3 = (px**2 + py**2 - a2**2 - a3**2) / (2.0 * a2 * a3)
+        return np.arctan2(T14[..., 1, 0], T14[..., 0, 0]), px, py, c3
+
+    th234, px, py, c3 = strip_wrist(th6)
+    # Near the wrist singularity theta6 trades against theta2 + theta3 + theta4, but not for
+    # free: it moves frame 4 on a circle of radius d5 around the wrist point. If the elbow
+    # cannot reach with the seed's theta6, turn frame 4 towards (or away from) the shoulder.
+    elbow_tol = 1e-7  # a slightly out-of-range c3 is clipped; the Gauss-Newton polish finishes
+    retry = (s5abs < 1e-6)[..., None] & (np.abs(c3) > 1.0 + elbow_tol)
+    if retry.any():
+        p15 = T16[..., :3, 3] - d6 * T16[..., :3, 2]  # (N, 2, 3), wrist point in frame 1
+        too_far = np.hypot(px, py) > abs(a2) + abs(a3)
+        toward = np.where(too_far, 1.0, -1.0)
+        # z4 in frame 1 is (sin theta234, -cos theta234, 0); frame 4 = p15 - d5 z4.
+        th234_alt = np.arctan2(toward * p15[..., None, 0], -toward * p15[..., None, 1])
+        # theta6 from R16 = Rz(theta234) Ry(-theta5) Rz(theta6).
+        c5_, s5_ = np.cos(th5), np.sin(th5)
+        c, s_ = np.cos(th234_alt), np.sin(th234_alt)
+        R16 = T16[:, :, None, :3, :3]
+        Rz_inv = np.zeros(th234_alt.shape + (3, 3))
+        Rz_inv[..., 0, 0], Rz_inv[..., 0, 1], Rz_inv[..., 1, 0] = c, s_, -s_
+        Rz_inv[..., 1, 1], Rz_inv[..., 2, 2] = c, 1.0
+        Ry = np.zeros(th5.shape + (3, 3))
+        Ry[..., 0, 0], Ry[..., 0, 2], Ry[..., 2, 0] = c5_, s5_, -s5_
+        Ry[..., 2, 2], Ry[..., 1, 1] = c5_, 1.0
+        R = Ry @ Rz_inv @ R16  # Ry(theta5) Rz(-theta234) R16 = Rz(theta6)
+        th6 = np.where(retry, np.arctan2(R[..., 1, 0], R[..., 0, 0]), th6)
+        th234_r, px_r, py_r, c3_r = strip_wrist(th6)
+        th234, px, py, c3 = (
+            np.where(retry, x, y)
+            for x, y in ((th234_r, th234), (px_r, px), (py_r, py), (c3_r, c3))
+        )
     dist = np.hypot(px, py)
-    c3 = (px**2 + py**2 - a2**2 - a3**2) / (2.0 * a2 * a3)
-    elbow_ok = np.abs(c3) <= 1.0 + 1e-9
+    elbow_ok = np.abs(c3) <= 1.0 + elbow_tol
     th3_pos = np.arccos(np.clip(c3, -1.0, 1.0))
     th3 = np.stack([th3_pos, -th3_pos], axis=-1)  # (N, 2, 2, 2)
     th2 = np.arctan2(py, px)[..., None] - np.arctan2(a3 * np.sin(th3), a2 + a3 * np.cos(th3))

@@ -116,8 +116,10 @@ class RobotModel:
         flange = np.eye(4) if self.T_last_flange is None else self.T_last_flange
         flange = _frozen_array(flange, "T_last_flange", (4, 4))
         R = flange[:3, :3]
-        if not np.allclose(flange[3], [0.0, 0.0, 0.0, 1.0], atol=1e-12) or not np.allclose(
-            R.T @ R, np.eye(3), atol=1e-9
+        if (
+            not np.allclose(flange[3], [0.0, 0.0, 0.0, 1.0], atol=1e-12)
+            or not np.allclose(R.T @ R, np.eye(3), atol=1e-9)
+            or np.linalg.det(R) < 0
         ):
             raise HandEyeError("T_last_flange: not a rigid transform")
         object.__setattr__(self, "T_last_flange", flange)
