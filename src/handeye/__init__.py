@@ -1,5 +1,10 @@
-"""handeye: robot hand-eye calibration."""
+"""handeye: robot hand-eye calibration.
 
+Frame-explicit API: :func:`calibrate` takes ``T_base_flange`` and ``T_cam_target`` stacks and a
+``setup``; OpenCV drop-ins: :func:`calibrate_hand_eye`, :func:`calibrate_robot_world_hand_eye`.
+"""
+
+from handeye.calibration import CalibrationResult, calibrate, calibrate_all, closing_spread
 from handeye.errors import (
     DatasetError,
     DegenerateMotionError,
@@ -8,15 +13,27 @@ from handeye.errors import (
     HandEyeWarning,
     InvalidPoseError,
 )
+from handeye.opencv_compat import calibrate_hand_eye, calibrate_robot_world_hand_eye
+from handeye.solvers import AXXB_METHODS, AXYB_METHODS, SOLVERS, UnknownMethodError
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "AXXB_METHODS",
+    "AXYB_METHODS",
+    "SOLVERS",
+    "CalibrationResult",
     "DatasetError",
     "DegenerateMotionError",
     "DetectionError",
     "HandEyeError",
     "HandEyeWarning",
     "InvalidPoseError",
+    "UnknownMethodError",
     "__version__",
+    "calibrate",
+    "calibrate_all",
+    "calibrate_hand_eye",
+    "calibrate_robot_world_hand_eye",
+    "closing_spread",
 ]

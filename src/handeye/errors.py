@@ -1,8 +1,9 @@
 """Exceptions and warnings of ``handeye``.
 
-Every error the library raises on bad input is a :class:`HandEyeError`; subclasses keep the built-in
-meaning where one exists (``InvalidPoseError`` is also a ``ValueError``), so ``except ValueError`` in
-user code keeps working. The CLI prints a ``HandEyeError`` as one line and exits with code 1.
+Every error the library raises on bad input is a :class:`HandEyeError`; subclasses keep the
+built-in meaning where one exists (``InvalidPoseError`` is also a ``ValueError``), so
+``except ValueError`` in user code keeps working. The CLI prints a ``HandEyeError`` as one
+line and exits with code 1.
 """
 
 from __future__ import annotations
@@ -13,11 +14,11 @@ class HandEyeError(Exception):
 
 
 class InvalidPoseError(HandEyeError, ValueError):
-    """A pose, or a stack of poses, has the wrong shape, is not finite or is not a rigid transform."""
+    """A pose or a stack of poses has the wrong shape, is not finite or is not rigid."""
 
 
 class DegenerateMotionError(HandEyeError, ValueError):
-    """The robot motions do not determine the hand-eye transform (too small or parallel rotations)."""
+    """The robot motions do not determine the hand-eye transform (small or parallel rotations)."""
 
 
 class DetectionError(HandEyeError):
@@ -29,4 +30,4 @@ class DatasetError(HandEyeError):
 
 
 class HandEyeWarning(UserWarning):
-    """A soft problem in the input: few views, small rotations, units that look like millimetres."""
+    """A soft problem in the input: few views, small rotations, units that look like mm."""

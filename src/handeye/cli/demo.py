@@ -1,0 +1,93 @@
+"""``handeye demo``: simulate a capture with exact ground truth, solve with every method, and
+print the errors against the truth and the self-consistency of each result."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from handeye.calibration import calibrate
+from handeye.errors import HandEyeError
+from handeye.geometry.se3 import pose_distance
+from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+from handeye.solvers.registry import SOLVERS
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "demo",
+        help="simulate a capture and compare every solver against the ground truth",
+        description=__doc__,
+    )
+    p.add_argument("--views", type=int, default=15, help="number of views (default 15)")
+    p.add_argument(
+        "--setup",
+        choices=("eye_in_hand", "eye_to_hand", "both"),
+        default="both",
+        help="which setup to simulate (default both)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--cam-rot-deg",
+        type=float,
+        default=0.05,
+        help="camera pose noise, rotation std per axis in degrees (default 0.05)",
+    )
+    p.add_argument(
+        "--cam-trans-mm",
+        type=float,
+        default=0.5,
+        help="camera pose noise, translation std per axis in mm (default 0.5)",
+    )
+    p.add_argument(
+        "--robot-rot-deg",
+        type=float,
+        default=0.01,
+        help="robot pose noise, rotation std per axis in degrees (default 0.01)",
+    )
+    p.add_argument(
+        "--robot-trans-mm",
+        type=float,
+        default=0.1,
+        help="robot pose noise, translation std per axis in mm (default 0.1)",
+    )
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.views < 3:
+        raise HandEyeError(f"--views: need at least 3 views, got {args.views}")
+    rng = np.random.default_rng(args.seed)
+    noise = NoiseModel(
+        args.cam_rot_deg, args.cam_trans_mm, args.robot_rot_deg, args.robot_trans_mm
+    )
+    setups = ("eye_in_hand", "eye_to_hand") if args.setup == "both" else (args.setup,)
+    print(f"handeye demo: {args.views} simulated views, seed {args.seed}")
+    print(
+        f"noise (std per axis): camera {noise.cam_rot_deg} deg / {noise.cam_trans_mm} mm, "
+        f"robot {noise.robot_rot_deg} deg / {noise.robot_trans_mm} mm"
+    )
+    for setup in setups:
+        cap = simulate_capture(random_camera_poses(args.views, rng), rng, setup, noise)
+        x_name = "T_flange_cam" if setup == "eye_in_hand" else "T_base_cam"
+        print(f"\n{setup}: error of {x_name} against the ground truth")
+        print(
+            f"{'method':<11} {'rot_err_deg':>11} {'trans_err_mm':>12} "
+            f"{'spread_deg':>10} {'spread_mm':>9} {'time_ms':>8}"
+        )
+        for name in SOLVERS:
+            t0 = time.perf_counter()
+            res = calibrate(cap.T_base_flange, cap.T_cam_target, setup, name)
+            dt = 1e3 * (time.perf_counter() - t0)
+            ang, dist = pose_distance(res.X, cap.X_true)
+            print(
+                f"{name:<11} {np.degrees(ang):>11.4f} {1e3 * dist:>12.3f} "
+                f"{res.spread_deg:>10.4f} {res.spread_mm:>9.3f} {dt:>8.2f}"
+            )
+    print(
+        "\nspread = RMS deviation of the per-view estimates of the constant transform "
+        "(T_base_target or T_flange_target)."
+    )
+    return 0

@@ -1,0 +1,51 @@
+"""Entry point of the ``handeye`` command.
+
+A :class:`~handeye.errors.HandEyeError` is printed as one line on stderr with exit code 1; any
+other exception is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from handeye import __version__
+from handeye.errors import HandEyeError
+
+#: Subcommand modules under handeye.cli, imported lazily so that --help stays fast.
+SUBCOMMANDS = ("demo",)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand registered."""
+    parser = argparse.ArgumentParser(
+        prog="handeye",
+        description="Robot hand-eye calibration: closed forms, refinement, pose planning.",
+    )
+    parser.add_argument("--version", action="version", version=f"handeye {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in SUBCOMMANDS:
+        module = importlib.import_module(f"handeye.cli.{name}")
+        p = module.add_parser(sub)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except HandEyeError as exc:
+        print(f"handeye {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

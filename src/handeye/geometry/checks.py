@@ -1,0 +1,169 @@
+"""Validation of poses at public entry points, with errors that name the argument and the index.
+
+``check_transform`` / ``check_transforms`` return the converted float64 array so that callers can
+write ``T = check_transforms(T, "T_base_flange")``. Nothing is normalised silently: a rotation that
+is not orthonormal raises unless the caller passes ``normalize=True``.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from handeye.errors import HandEyeWarning, InvalidPoseError
+from handeye.geometry.so3 import project_to_so3
+
+#: Default tolerance on max |R^T R - I| for a rotation to count as orthonormal.
+ORTHONORMAL_ATOL = 1e-6
+#: Beyond this deviation ``normalize=True`` refuses: the matrix is no rotation at all.
+_NORMALIZE_LIMIT = 0.1
+#: Translations above this (metres) look like millimetres given as metres.
+_MM_SUSPECT_M = 10.0
+
+
+def _where(name: str, index: int | None) -> str:
+    return name if index is None else f"{name}[{index}]"
+
+
+def check_rotations(
+    R: ArrayLike, name: str, *, normalize: bool = False, atol: float = ORTHONORMAL_ATOL
+) -> NDArray[np.float64]:
+    """Check a stack of rotation matrices (N, 3, 3); return it as float64 (re-orthonormalised
+    when ``normalize`` is true). Raises :class:`InvalidPoseError` naming ``name[i]``."""
+    try:
+        R = np.asarray(R, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidPoseError(f"{name}: cannot be read as a numeric array ({exc})") from None
+    if R.ndim != 3 or R.shape[1:] != (3, 3):
+        raise InvalidPoseError(f"{name}: expected shape (N, 3, 3), got {R.shape}")
+    _check_finite(R, name)
+    return _check_orthonormal(R, name, normalize=normalize, atol=atol)
+
+
+def _check_finite(a: NDArray, name: str) -> None:
+    bad = ~np.isfinite(a.reshape(a.shape[0], -1)).all(axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InvalidPoseError(
+            f"{name}[{i}]: contains non-finite values (NaN or inf); "
+            f"{int(bad.sum())} of {a.shape[0]} poses are affected"
+        )
+
+
+def _check_orthonormal(R: NDArray, name: str, *, normalize: bool, atol: float) -> NDArray:
+    dev = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
+    det = np.linalg.det(R)
+    neg = det < 0
+    if neg.any():
+        i = int(np.argmax(neg))
+        raise InvalidPoseError(
+            f"{name}[{i}]: rotation has det = {det[i]:.3f} < 0 (a reflection, not a rotation); "
+            "check the handedness of the frames or a sign flip in one axis"
+        )
+    worst = int(np.argmax(dev))
+    if dev[worst] > atol:
+        if not normalize:
+            raise InvalidPoseError(
+                f"{name}[{worst}]: rotation is not orthonormal (max |R^T R - I| = "
+                f"{dev[worst]:.1e} > {atol:.0e}); check for a transposed or scaled matrix, or "
+                "pass normalize=True to re-orthonormalise rounded rotations"
+            )
+        if dev[worst] > _NORMALIZE_LIMIT:
+            raise InvalidPoseError(
+                f"{name}[{worst}]: rotation is too far from orthonormal to re-orthonormalise "
+                f"(max |R^T R - I| = {dev[worst]:.2e} > {_NORMALIZE_LIMIT}); it is not a "
+                "rounded rotation: check the input"
+            )
+        R = project_to_so3(R)
+    return R
+
+
+def check_transforms(
+    T: ArrayLike,
+    name: str,
+    *,
+    normalize: bool = False,
+    atol: float = ORTHONORMAL_ATOL,
+    min_count: int = 1,
+    warn_units: bool = True,
+) -> NDArray[np.float64]:
+    """Check a stack of rigid transforms (N, 4, 4) and return it as float64.
+
+    Parameters
+    ----------
+    T : array_like, shape (N, 4, 4)
+        Homogeneous transforms, translations in metres.
+    name : str
+        Argument name used in messages, e.g. ``"T_base_flange"``.
+    normalize : bool
+        Re-orthonormalise rotations that are off by more than ``atol`` (but below 0.1).
+    atol : float
+        Tolerance on max |R^T R - I|.
+    min_count : int
+        Minimum number of poses.
+    warn_units : bool
+        Warn (:class:`HandEyeWarning`) when translations exceed 10 m, which suggests millimetres.
+
+    Raises
+    ------
+    InvalidPoseError
+        Wrong shape, non-finite entries, last row not [0, 0, 0, 1], det < 0, not orthonormal.
+    """
+    try:
+        T = np.array(T, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidPoseError(f"{name}: cannot be read as a numeric array ({exc})") from None
+    if T.ndim != 3 or T.shape[1:] != (4, 4):
+        raise InvalidPoseError(f"{name}: expected shape (N, 4, 4), got {T.shape}")
+    if T.shape[0] < min_count:
+        raise InvalidPoseError(f"{name}: need at least {min_count} poses, got {T.shape[0]}")
+    _check_finite(T, name)
+    last = np.abs(T[:, 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=1)
+    if (last > 1e-12).any():
+        i = int(np.argmax(last > 1e-12))
+        raise InvalidPoseError(
+            f"{name}[{i}]: last row of the transformation matrix must be [0, 0, 0, 1], got "
+            f"{np.array2string(T[i, 3], precision=4)}"
+        )
+    T[:, :3, :3] = _check_orthonormal(T[:, :3, :3], name, normalize=normalize, atol=atol)
+    if warn_units:
+        warn_if_millimetres(T[:, :3, 3], name)
+    return T
+
+
+def check_transform(T: ArrayLike, name: str, **kwargs) -> NDArray[np.float64]:
+    """Check one rigid transform (4, 4); the keywords are those of :func:`check_transforms`."""
+    arr = np.asarray(T)
+    if arr.shape != (4, 4):
+        raise InvalidPoseError(f"{name}: expected shape (4, 4), got {arr.shape}")
+    return check_transforms(arr[None], name, **kwargs)[0]
+
+
+def warn_if_millimetres(t: NDArray, name: str) -> None:
+    """Warn when translations (N, 3) look like millimetres passed where metres are expected."""
+    norms = np.linalg.norm(t, axis=-1)
+    if norms.size and norms.max() > _MM_SUSPECT_M:
+        warnings.warn(
+            f"{name}: translations up to {norms.max():.1f} (median {np.median(norms):.1f}) "
+            "look like millimetres; handeye works in metres: divide them by 1000",
+            HandEyeWarning,
+            stacklevel=3,
+        )
+
+
+def check_pose_pairs(
+    T_a: NDArray, T_b: NDArray, name_a: str, name_b: str, *, min_views: int = 3
+) -> None:
+    """Check that two validated stacks pair one to one and hold at least ``min_views`` views."""
+    if T_a.shape[0] != T_b.shape[0]:
+        raise InvalidPoseError(
+            f"{name_a} and {name_b} must pair one to one (view i in both), got "
+            f"{T_a.shape[0]} and {T_b.shape[0]} poses"
+        )
+    if T_a.shape[0] < min_views:
+        raise InvalidPoseError(
+            f"{name_a}: need at least {min_views} views for hand-eye calibration, got "
+            f"{T_a.shape[0]}; capture more robot poses"
+        )

@@ -1,0 +1,225 @@
+"""Rotations: matrices, unit quaternions (w, x, y, z), rotation vectors, slerp, geodesic distance.
+
+Every function broadcasts over leading axes: a rotation matrix argument has shape (..., 3, 3), a
+quaternion (..., 4) in Hamilton convention, scalar first, and a rotation vector (..., 3) in radians
+(axis times angle). Rotations are active: ``v_a = R_a_b @ v_b``. Quaternions are returned in the
+canonical hemisphere w >= 0 unless a function says otherwise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+# Below this angle (radians) the Taylor branches of exp/log are used: the closed forms lose
+# precision as sin(theta)/theta -> 0/0.
+_SMALL_ANGLE = 1e-6
+
+
+def hat(v: ArrayLike) -> NDArray[np.float64]:
+    """Skew-symmetric matrix of a 3-vector: ``hat(v) @ u == cross(v, u)``, shape (..., 3, 3)."""
+    v = np.asarray(v, dtype=float)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1] = -v[..., 2]
+    out[..., 0, 2] = v[..., 1]
+    out[..., 1, 0] = v[..., 2]
+    out[..., 1, 2] = -v[..., 0]
+    out[..., 2, 0] = -v[..., 1]
+    out[..., 2, 1] = v[..., 0]
+    return out
+
+
+def vee(M: ArrayLike) -> NDArray[np.float64]:
+    """Inverse of :func:`hat`: the 3-vector of the skew part of M, shape (..., 3)."""
+    M = np.asarray(M, dtype=float)
+    return 0.5 * np.stack(
+        [M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]],
+        axis=-1,
+    )
+
+
+def matrix_from_rotvec(rotvec: ArrayLike) -> NDArray[np.float64]:
+    """Rotation matrix (..., 3, 3) from a rotation vector (..., 3) in radians (SO(3) exp)."""
+    w = np.asarray(rotvec, dtype=float)
+    theta = np.linalg.norm(w, axis=-1)
+    small = theta < _SMALL_ANGLE
+    safe = np.where(small, 1.0, theta)
+    # sin(t)/t and (1 - cos t)/t^2 with their Taylor series near zero.
+    a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    K = hat(w)
+    eye = np.broadcast_to(np.eye(3), K.shape)
+    return eye + a[..., None, None] * K + b[..., None, None] * (K @ K)
+
+
+def rotvec_from_matrix(R: ArrayLike) -> NDArray[np.float64]:
+    """Rotation vector (..., 3) in radians, angle in [0, pi], from a rotation matrix (SO(3) log).
+
+    Goes through the quaternion, which stays accurate near 0 and near pi, where the textbook
+    ``acos((trace - 1) / 2)`` formula loses half its digits.
+    """
+    return rotvec_from_quat_wxyz(quat_wxyz_from_matrix(R))
+
+
+def quat_wxyz_from_matrix(R: ArrayLike) -> NDArray[np.float64]:
+    """Unit quaternion (w, x, y, z), canonical w >= 0, from a rotation matrix (..., 3, 3).
+
+    Shepperd's method: of the four candidate pivots (w, x, y, z) it divides by the largest, so
+    no branch divides by a small number.
+    """
+    R = np.asarray(R, dtype=float)
+    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    tr = m00 + m11 + m22
+    diag = np.stack([tr, m00, m11, m22], axis=-1)
+    pivot = np.argmax(diag, axis=-1)
+    d21, d12 = R[..., 2, 1], R[..., 1, 2]
+    d02, d20 = R[..., 0, 2], R[..., 2, 0]
+    d10, d01 = R[..., 1, 0], R[..., 0, 1]
+    cand = np.empty(R.shape[:-2] + (4, 4))
+    # Row p holds 4*q_p*q when pivoting on component p.
+    cand[..., 0, :] = np.stack([1 + tr, d21 - d12, d02 - d20, d10 - d01], axis=-1)
+    cand[..., 1, :] = np.stack([d21 - d12, 1 + m00 - m11 - m22, d01 + d10, d02 + d20], axis=-1)
+    cand[..., 2, :] = np.stack([d02 - d20, d01 + d10, 1 - m00 + m11 - m22, d12 + d21], axis=-1)
+    cand[..., 3, :] = np.stack([d10 - d01, d02 + d20, d12 + d21, 1 - m00 - m11 + m22], axis=-1)
+    q = np.take_along_axis(cand, pivot[..., None, None], axis=-2)[..., 0, :]
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return quat_wxyz_canonical(q)
+
+
+def matrix_from_quat_wxyz(q: ArrayLike) -> NDArray[np.float64]:
+    """Rotation matrix (..., 3, 3) from a unit quaternion (w, x, y, z); q is not renormalised."""
+    q = np.asarray(q, dtype=float)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    R = np.empty(q.shape[:-1] + (3, 3))
+    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    R[..., 0, 1] = 2 * (x * y - z * w)
+    R[..., 0, 2] = 2 * (x * z + y * w)
+    R[..., 1, 0] = 2 * (x * y + z * w)
+    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    R[..., 1, 2] = 2 * (y * z - x * w)
+    R[..., 2, 0] = 2 * (x * z - y * w)
+    R[..., 2, 1] = 2 * (y * z + x * w)
+    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+def quat_wxyz_canonical(q: ArrayLike) -> NDArray[np.float64]:
+    """The same rotation's quaternion with w >= 0 (at w = 0 the first non-zero part > 0)."""
+    q = np.array(q, dtype=float)
+    # The first non-zero component decides the sign, so w = 0 quaternions get a unique form too.
+    nz = np.abs(q) > 1e-15
+    first = np.argmax(nz, axis=-1)
+    lead = np.take_along_axis(q, first[..., None], axis=-1)
+    return np.where(lead < 0, -q, q)
+
+
+def quat_wxyz_multiply(p: ArrayLike, q: ArrayLike) -> NDArray[np.float64]:
+    """Hamilton product p * q of quaternions (w, x, y, z), broadcasting; not canonicalised."""
+    p = np.asarray(p, dtype=float)
+    q = np.asarray(q, dtype=float)
+    pw, px, py, pz = np.moveaxis(p, -1, 0)
+    qw, qx, qy, qz = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+        ],
+        axis=-1,
+    )
+
+
+def quat_wxyz_conjugate(q: ArrayLike) -> NDArray[np.float64]:
+    """Conjugate (w, -x, -y, -z); the inverse of a unit quaternion."""
+    q = np.array(q, dtype=float)
+    q[..., 1:] *= -1.0
+    return q
+
+
+def quat_wxyz_from_xyzw(q_xyzw: ArrayLike) -> NDArray[np.float64]:
+    """Reorder a scalar-last quaternion (x, y, z, w) to scalar-first (w, x, y, z)."""
+    return np.roll(np.asarray(q_xyzw, dtype=float), 1, axis=-1)
+
+
+def quat_xyzw_from_wxyz(q_wxyz: ArrayLike) -> NDArray[np.float64]:
+    """Reorder a scalar-first quaternion (w, x, y, z) to scalar-last (x, y, z, w)."""
+    return np.roll(np.asarray(q_wxyz, dtype=float), -1, axis=-1)
+
+
+def quat_wxyz_from_rotvec(rotvec: ArrayLike) -> NDArray[np.float64]:
+    """Unit quaternion (w, x, y, z) from a rotation vector in radians; w >= 0 for angles <= pi."""
+    w = np.asarray(rotvec, dtype=float)
+    theta = np.linalg.norm(w, axis=-1)
+    small = theta < _SMALL_ANGLE
+    safe = np.where(small, 1.0, theta)
+    s = np.where(small, 0.5 - theta**2 / 48.0, np.sin(safe / 2) / safe)
+    return np.concatenate([np.cos(theta / 2)[..., None], s[..., None] * w], axis=-1)
+
+
+def rotvec_from_quat_wxyz(q: ArrayLike) -> NDArray[np.float64]:
+    """Rotation vector (..., 3), angle in [0, pi], from a unit quaternion (w, x, y, z)."""
+    q = quat_wxyz_canonical(q)
+    v = q[..., 1:]
+    s = np.linalg.norm(v, axis=-1)
+    # atan2 keeps full precision at both ends, unlike acos(w) near 0 or asin(s) near pi.
+    theta = 2.0 * np.arctan2(s, q[..., 0])
+    small = s < _SMALL_ANGLE
+    safe = np.where(small, 1.0, s)
+    # Near zero theta / s -> 2 / w; w ~ 1 there, so no division by a small number.
+    scale = np.where(small, 2.0 / np.maximum(q[..., 0], 0.5), theta / safe)
+    return scale[..., None] * v
+
+
+def rotation_angle(R: ArrayLike) -> NDArray[np.float64]:
+    """Rotation angle in radians, in [0, pi], of rotation matrices (..., 3, 3)."""
+    return np.linalg.norm(rotvec_from_matrix(R), axis=-1)
+
+
+def rotation_distance(R1: ArrayLike, R2: ArrayLike) -> NDArray[np.float64]:
+    """Geodesic distance in radians, in [0, pi], between rotations: the angle of R1^T R2."""
+    R1 = np.asarray(R1, dtype=float)
+    R2 = np.asarray(R2, dtype=float)
+    return rotation_angle(np.swapaxes(R1, -1, -2) @ R2)
+
+
+def slerp_quat_wxyz(q0: ArrayLike, q1: ArrayLike, t: ArrayLike) -> NDArray[np.float64]:
+    """Spherical linear interpolation between unit quaternions, along the shorter arc.
+
+    ``t`` in [0, 1] broadcasts against the leading axes of ``q0`` and ``q1``; t = 0 gives q0 and
+    t = 1 gives q1 (up to sign). Returns canonical quaternions (w >= 0).
+    """
+    q0 = np.asarray(q0, dtype=float)
+    q1 = np.asarray(q1, dtype=float)
+    t = np.asarray(t, dtype=float)[..., None]
+    d = np.sum(q0 * q1, axis=-1, keepdims=True)
+    q1 = np.where(d < 0, -q1, q1)  # shorter arc
+    d = np.abs(d)
+    omega = np.arccos(np.clip(d, -1.0, 1.0))
+    so = np.sin(omega)
+    near = so < 1e-9
+    safe = np.where(near, 1.0, so)
+    w0 = np.where(near, 1.0 - t, np.sin((1.0 - t) * omega) / safe)
+    w1 = np.where(near, t, np.sin(t * omega) / safe)
+    q = w0 * q0 + w1 * q1
+    return quat_wxyz_canonical(q / np.linalg.norm(q, axis=-1, keepdims=True))
+
+
+def slerp_matrix(R0: ArrayLike, R1: ArrayLike, t: ArrayLike) -> NDArray[np.float64]:
+    """Geodesic interpolation between rotation matrices: ``R0 @ exp(t log(R0^T R1))``."""
+    R0 = np.asarray(R0, dtype=float)
+    R1 = np.asarray(R1, dtype=float)
+    w = rotvec_from_matrix(np.swapaxes(R0, -1, -2) @ R1)
+    t = np.asarray(t, dtype=float)[..., None]
+    return R0 @ matrix_from_rotvec(t * w)
+
+
+def project_to_so3(M: ArrayLike) -> NDArray[np.float64]:
+    """Nearest rotation matrix (Frobenius) to each 3x3 matrix, det = +1 enforced (SVD)."""
+    M = np.asarray(M, dtype=float)
+    U, _, Vt = np.linalg.svd(M)
+    d = np.sign(np.linalg.det(U @ Vt))
+    d = np.where(d == 0, 1.0, d)
+    D = np.ones(M.shape[:-2] + (3,))
+    D[..., 2] = d
+    return (U * D[..., None, :]) @ Vt

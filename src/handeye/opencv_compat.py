@@ -1,0 +1,159 @@
+"""Drop-in replacements for OpenCV's ``calibrateHandEye`` and ``calibrateRobotWorldHandEye``.
+
+Same arguments, same meaning, same outputs (``R`` (3, 3) and ``t`` (3, 1), float64), and the same
+all-pairs motions in OpenCV's order, so results agree with OpenCV's to rounding wherever OpenCV
+is right. The differences are deliberate: bad input raises a :class:`~handeye.HandEyeError`
+naming the view instead of an assertion or NaN, degenerate motions raise
+:class:`~handeye.DegenerateMotionError` instead of returning garbage, and quaternion signs are
+made consistent.
+
+OpenCV's names read ``a2b`` = the pose of frame a in frame b (it maps a-coordinates to b):
+``gripper2base`` is our ``T_base_flange``, ``target2cam`` is ``T_cam_target`` and the result
+``cam2gripper`` is ``T_flange_cam``. For eye-to-hand, OpenCV's recipe is to pass ``base2gripper``
+in the ``gripper2base`` slot and read ``cam2base`` from the output; that works here too. The
+frame-explicit :func:`handeye.calibrate` does that inversion for you.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from handeye.errors import InvalidPoseError
+from handeye.geometry.checks import check_pose_pairs, check_transforms
+from handeye.geometry.se3 import invert, make_transform
+from handeye.geometry.so3 import matrix_from_rotvec
+from handeye.solvers.diagnostics import diagnose_motions, require_solvable
+from handeye.solvers.motions import motions_from_poses
+from handeye.solvers.registry import get_solver
+from handeye.solvers.tsai import OPENCV_P_WINDOW, solve_tsai
+
+
+def _rotations(R: ArrayLike | Sequence[ArrayLike], name: str) -> NDArray[np.float64]:
+    """3x3 matrices or Rodrigues vectors (3,), (3, 1), (1, 3), one per view, as (N, 3, 3)."""
+    try:
+        items = [np.asarray(r, dtype=float) for r in R]
+    except (TypeError, ValueError) as exc:
+        raise InvalidPoseError(f"{name}: cannot be read as numeric arrays ({exc})") from None
+    out = np.empty((len(items), 3, 3))
+    for i, r in enumerate(items):
+        if r.shape == (3, 3):
+            out[i] = r
+        elif r.size == 3 and r.ndim <= 2:
+            out[i] = matrix_from_rotvec(r.reshape(3))
+        else:
+            raise InvalidPoseError(
+                f"{name}[{i}]: expected a 3x3 rotation matrix or a 3x1 Rodrigues vector, "
+                f"got shape {r.shape}"
+            )
+    return out
+
+
+def _translations(t: ArrayLike | Sequence[ArrayLike], name: str) -> NDArray[np.float64]:
+    try:
+        items = [np.asarray(v, dtype=float) for v in t]
+    except (TypeError, ValueError) as exc:
+        raise InvalidPoseError(f"{name}: cannot be read as numeric arrays ({exc})") from None
+    out = np.empty((len(items), 3))
+    for i, v in enumerate(items):
+        if v.size != 3 or v.ndim > 2:
+            raise InvalidPoseError(f"{name}[{i}]: expected a 3x1 translation, got {v.shape}")
+        out[i] = v.reshape(3)
+    return out
+
+
+def _poses(R, t, r_name: str, t_name: str) -> NDArray[np.float64]:
+    Rs = _rotations(R, r_name)
+    ts = _translations(t, t_name)
+    if len(Rs) != len(ts):
+        raise InvalidPoseError(
+            f"{r_name} and {t_name} must have one entry per view, got {len(Rs)} and {len(ts)}"
+        )
+    return check_transforms(make_transform(Rs, ts), r_name.replace("R_", "T_"))
+
+
+def _opencv_pairs(n: int) -> NDArray[np.int64]:
+    # OpenCV forms Hg_ij = inv(Hg[j]) Hg[i], Hc_ij = Hc[j] inv(Hc[i]) for i < j: our pair (j, i).
+    i, j = np.triu_indices(n, k=1)
+    return np.stack([j, i], axis=1).astype(np.int64)
+
+
+def calibrate_hand_eye(
+    R_gripper2base: ArrayLike,
+    t_gripper2base: ArrayLike,
+    R_target2cam: ArrayLike,
+    t_target2cam: ArrayLike,
+    method: str | int = "tsai",
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """OpenCV-compatible ``calibrateHandEye``: returns ``(R_cam2gripper, t_cam2gripper)``.
+
+    Parameters
+    ----------
+    R_gripper2base : sequence of (3, 3) or (3,) / (3, 1) Rodrigues vectors
+        Rotation of the flange pose in the robot base (``T_base_flange``), per view.
+    t_gripper2base : sequence of (3,) or (3, 1)
+        Flange position in the base, per view (metres, or any unit used consistently).
+    R_target2cam, t_target2cam : sequences
+        Target pose in the camera (``T_cam_target``), per view.
+    method : str or int
+        ``"tsai"``, ``"park"``, ``"horaud"``, ``"andreff"``, ``"daniilidis"`` or OpenCV's
+        ``cv2.CALIB_HAND_EYE_*`` constant (0 to 4).
+
+    Returns
+    -------
+    R_cam2gripper : ndarray, shape (3, 3)
+        Rotation of the camera pose in the flange (``T_flange_cam``).
+    t_cam2gripper : ndarray, shape (3, 1)
+        Camera position in the flange, in the unit of the inputs.
+    """
+    info = get_solver(method, kind="AX=XB")
+    F = _poses(R_gripper2base, t_gripper2base, "R_gripper2base", "t_gripper2base")
+    C = _poses(R_target2cam, t_target2cam, "R_target2cam", "t_target2cam")
+    check_pose_pairs(F, C, "R_gripper2base", "R_target2cam")
+    m = motions_from_poses(F, C, "eye_in_hand", _opencv_pairs(len(F)))
+    require_solvable(diagnose_motions(m.A, len(F)))
+    if info.name == "tsai":
+        X = solve_tsai(m.A, m.B, p_window=OPENCV_P_WINDOW)
+    else:
+        X = info.func(m.A, m.B)
+    return X[:3, :3].copy(), X[:3, 3:].copy()
+
+
+def calibrate_robot_world_hand_eye(
+    R_world2cam: ArrayLike,
+    t_world2cam: ArrayLike,
+    R_base2gripper: ArrayLike,
+    t_base2gripper: ArrayLike,
+    method: str | int = "shah",
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """OpenCV-compatible ``calibrateRobotWorldHandEye``.
+
+    Solves ``T_cam_world[i] @ T_world_base = T_cam_flange @ T_flange_base[i]`` for every view.
+
+    Parameters
+    ----------
+    R_world2cam, t_world2cam : sequences
+        Pose of the world (calibration target) frame in the camera, ``T_cam_world``, per view.
+    R_base2gripper, t_base2gripper : sequences
+        Pose of the robot base in the flange, ``T_flange_base``, per view.
+    method : str or int
+        ``"shah"`` or ``"li"``, or OpenCV's ``cv2.CALIB_ROBOT_WORLD_HAND_EYE_*`` (0 or 1).
+
+    Returns
+    -------
+    R_base2world, t_base2world : ndarray, shapes (3, 3), (3, 1)
+        ``T_world_base``: the robot base in the world (target) frame.
+    R_gripper2cam, t_gripper2cam : ndarray, shapes (3, 3), (3, 1)
+        ``T_cam_flange``: the flange in the camera frame.
+    """
+    info = get_solver(method, kind="AX=YB")
+    P = _poses(R_world2cam, t_world2cam, "R_world2cam", "t_world2cam")
+    Q = _poses(R_base2gripper, t_base2gripper, "R_base2gripper", "t_base2gripper")
+    check_pose_pairs(P, Q, "R_world2cam", "R_base2gripper")
+    # The hand motions of this chain are those of T_base_flange = inv(Q).
+    m = motions_from_poses(invert(Q), P, "eye_in_hand", "all")
+    require_solvable(diagnose_motions(m.A, len(P)))
+    U, V = info.func(P, Q)
+    return U[:3, :3].copy(), U[:3, 3:].copy(), V[:3, :3].copy(), V[:3, 3:].copy()

@@ -1,0 +1,46 @@
+"""Andreff-Horaud-Espiau linear closed form for AX = XB.
+
+N. Andreff, R. Horaud and B. Espiau, "On-line hand-eye calibration", 3DIM 1999, pp. 430-436.
+
+Mapping: A_k = hand motion, B_k = camera motion, X = the hand-eye transform.
+
+One linear system in the 12 unknowns [vec(R_X) (row-major), t_X] (eq. 10):
+``(I_9 - R_A (x) R_B) vec(R_X) = 0`` and ``(I_3 (x) t_B^T) vec(R_X) + (I_3 - R_A) t_X = t_A``.
+R_X is then scaled to unit determinant and projected onto SO(3) (eq. 15); t_X is taken from the
+same linear solve. Same as OpenCV's ``CALIB_HAND_EYE_ANDREFF``. The 12x12 normal matrix is
+accumulated in closed form: (R_A (x) R_B) is orthogonal, so its Gram block is the identity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.geometry.se3 import make_transform
+from handeye.solvers.common import lstsq_normal
+from handeye.solvers.scaled import normalize_rotation
+
+
+def solve_andreff(A: NDArray, B: NDArray) -> NDArray[np.float64]:
+    """X (4, 4) from motions A, B (M, 4, 4) with A[k] @ X ~= X @ B[k]; metres."""
+    M = len(A)
+    RA, RB = A[:, :3, :3], B[:, :3, :3]
+    ta, tb = A[:, :3, 3], B[:, :3, 3]
+    eye3 = np.eye(3)
+    # Sum of kron(RA, RB) laid out as [(i, a), (j, b)] = RA[i, j] RB[a, b].
+    K = (RA.reshape(M, 9).T @ RB.reshape(M, 9)).reshape(3, 3, 3, 3)
+    K = K.transpose(0, 2, 1, 3).reshape(9, 9)
+    G = np.zeros((12, 12))
+    # (I - K_k)^T (I - K_k) = 2 I - K_k - K_k^T, plus the translation rows' Gram I_3 (x) t t^T.
+    G[:9, :9] = 2.0 * M * np.eye(9) - K - K.T + np.kron(eye3, tb.T @ tb)
+    C = eye3 - RA
+    # (I_3 (x) t_B)^T... block: [(i, b), c] = t_B[b] (I - R_A)[i, c].
+    G[:9, 9:] = np.einsum("kb,kic->ibc", tb, C).reshape(9, 3)
+    G[9:, :9] = G[:9, 9:].T
+    G[9:, 9:] = np.einsum("kji,kjl->il", C, C)
+    rhs = np.concatenate(
+        [np.einsum("kb,ki->ib", tb, ta).reshape(9), np.einsum("kji,kj->i", C, ta)]
+    )
+    x = lstsq_normal(G, rhs)
+    R = normalize_rotation(x[:9].reshape(3, 3))
+    return make_transform(R, x[9:])

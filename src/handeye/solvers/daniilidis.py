@@ -1,0 +1,82 @@
+"""Daniilidis dual-quaternion closed form for AX = XB.
+
+K. Daniilidis, "Hand-eye calibration using dual quaternions", Int. J. Robotics Research
+18(3):286-298, 1999.
+
+Mapping: A_k = hand motion, B_k = camera motion, X = the hand-eye transform.
+
+Each motion pair with dual quaternions (a, a') and (b, b') gives six rows of eq. (31):
+``[a - b, [a + b]x, 0, 0; a' - b', [a' + b']x, a - b, [a + b]x] [q; q'] = 0`` (vector parts).
+The solution lies in the span of the two right singular vectors v7, v8 of the smallest singular
+values; eqs. (34)-(35) fix the combination lambda1 v7 + lambda2 v8 with |q| = 1 and q . q' = 0.
+Same as OpenCV's ``CALIB_HAND_EYE_DANIILIDIS`` with three repairs: dual quaternion signs are made
+consistent (OpenCV's branch-dependent sign makes motions above 120 deg wrong), a negative
+discriminant of the quadratic (noise) is clamped to zero instead of returning NaN, and a
+vanishing leading coefficient is solved as the linear equation it becomes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.geometry.dualquat import transform_from_dualquat
+from handeye.geometry.so3 import hat, quat_wxyz_multiply
+from handeye.solvers.common import consistent_quaternions
+
+
+def _dual(q: NDArray, t: NDArray) -> NDArray:
+    pure = np.concatenate([np.zeros((len(t), 1)), t], axis=1)
+    return 0.5 * quat_wxyz_multiply(pure, q)
+
+
+def daniilidis_combination(v7: NDArray, v8: NDArray) -> tuple[NDArray, bool]:
+    """The unit dual quaternion lambda1 v7 + lambda2 v8 of eqs. (34)-(35).
+
+    Returns the 8-vector and whether the discriminant had to be clamped.
+    """
+    u1, w1 = v7[:4], v7[4:]
+    u2, w2 = v8[:4], v8[4:]
+    a = u1 @ w1
+    b = u1 @ w2 + u2 @ w1
+    c = u2 @ w2
+    disc = b * b - 4.0 * a * c
+    clamped = bool(disc < 0)
+    disc = max(disc, 0.0)
+    if abs(a) > 1e-12 * max(abs(b), abs(c), 1e-300):
+        roots = [(-b + np.sqrt(disc)) / (2 * a), (-b - np.sqrt(disc)) / (2 * a)]
+    elif abs(b) > 0:
+        roots = [-c / b]  # a = 0: one finite root; the other is v7 alone, handled below
+    else:
+        roots = []
+    best, best_val = None, -np.inf
+    for s in roots:
+        val = s * s * (u1 @ u1) + 2 * s * (u1 @ u2) + u2 @ u2
+        if val > best_val:
+            best, best_val = s, val
+    if best is None or (abs(a) <= 1e-12 * max(abs(b), abs(c), 1e-300) and u1 @ u1 > best_val):
+        # lambda2 = 0: the solution is v7 scaled to |q| = 1.
+        return v7 / np.sqrt(u1 @ u1), clamped
+    lam2 = np.sqrt(1.0 / best_val)
+    return best * lam2 * v7 + lam2 * v8, clamped
+
+
+def solve_daniilidis(A: NDArray, B: NDArray) -> NDArray[np.float64]:
+    """X (4, 4) from motions A, B (M, 4, 4) with A[k] @ X ~= X @ B[k]; metres."""
+    qa, qb = consistent_quaternions(A[:, :3, :3], B[:, :3, :3])
+    da = _dual(qa, A[:, :3, 3])
+    db = _dual(qb, B[:, :3, 3])
+    a, b = qa[:, 1:], qb[:, 1:]
+    ap, bp = da[:, 1:], db[:, 1:]
+    M = len(A)
+    T = np.zeros((M, 6, 8))
+    T[:, :3, 0] = a - b
+    T[:, :3, 1:4] = hat(a + b)
+    T[:, 3:, 0] = ap - bp
+    T[:, 3:, 1:4] = hat(ap + bp)
+    T[:, 3:, 4] = a - b
+    T[:, 3:, 5:8] = hat(a + b)
+    G = np.einsum("kri,krj->ij", T, T)
+    _, vecs = np.linalg.eigh(G)  # ascending: vecs[:, 0] is v8, vecs[:, 1] is v7
+    dq, _ = daniilidis_combination(vecs[:, 1], vecs[:, 0])
+    return transform_from_dualquat(dq)

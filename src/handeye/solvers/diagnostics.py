@@ -1,0 +1,128 @@
+"""Whether a set of motions determines the hand-eye transform, and how well.
+
+AX = XB fixes X only when the hand rotates about at least two non-parallel axes. The rotation
+axes of the motions A_k are collected in a scatter matrix ``S = mean(a_k a_k^T)`` (unit axes of
+motions that rotate by at least ``min_angle_rad``); its eigenvalues ``l1 >= l2 >= l3`` say how the
+axes spread: parallel axes give l2 = l3 = 0, axes spread over a plane give l3 = 0, a full spread
+gives l1 = l2 = l3 = 1/3. The translation system ``(I - R_A) t = ...`` is then conditioned by
+``cond(sum (I - R_A)^T (I - R_A))``, reported as ``condition_number``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.errors import DegenerateMotionError
+from handeye.geometry.so3 import rotvec_from_matrix
+
+#: Below this rotation (radians) a motion carries no usable axis.
+MIN_ROTATION_RAD = 1e-3
+#: Below this middle eigenvalue of the axis scatter, the axes count as parallel.
+MIN_AXIS_SPREAD = 1e-6
+#: Soft limits: warn below these.
+WARN_MAX_ROTATION_RAD = np.radians(5.0)
+WARN_AXIS_SPREAD = 1e-2
+WARN_MIN_VIEWS = 5
+
+
+@dataclass(frozen=True)
+class MotionDiagnostics:
+    """What the motions say about the solvability of AX = XB.
+
+    Attributes
+    ----------
+    n_views, n_motions : int
+    rotation_angles_rad : ndarray, shape (M,)
+        Rotation angle of each hand motion A_k, radians.
+    min_rotation_rad, max_rotation_rad : float
+    axis_scatter_eigenvalues : ndarray, shape (3,)
+        Eigenvalues of the axis scatter matrix, descending.
+    condition_number : float
+        Condition number of the translation normal matrix (inf when singular).
+    warnings : tuple of str
+        Soft problems (few views, small rotations, nearly parallel axes).
+    """
+
+    n_views: int
+    n_motions: int
+    rotation_angles_rad: NDArray[np.float64]
+    min_rotation_rad: float
+    max_rotation_rad: float
+    axis_scatter_eigenvalues: NDArray[np.float64]
+    condition_number: float
+    warnings: tuple[str, ...] = field(default=())
+
+    def describe(self) -> str:
+        """One line with the figures, degrees for angles."""
+        ev = ", ".join(f"{v:.3g}" for v in self.axis_scatter_eigenvalues)
+        return (
+            f"{self.n_views} views, {self.n_motions} motions; hand rotations "
+            f"{np.degrees(self.min_rotation_rad):.3g}..{np.degrees(self.max_rotation_rad):.3g} "
+            f"deg; axis scatter eigenvalues ({ev}); condition number "
+            f"{self.condition_number:.3g}"
+        )
+
+
+def diagnose_motions(A: NDArray, n_views: int) -> MotionDiagnostics:
+    """Diagnostics of hand motions A (M, 4, 4); does not raise (see :func:`require_solvable`)."""
+    w = rotvec_from_matrix(A[:, :3, :3])
+    ang = np.linalg.norm(w, axis=-1)
+    use = ang >= MIN_ROTATION_RAD
+    if use.any():
+        axes = w[use] / ang[use, None]
+        S = axes.T @ axes / axes.shape[0]
+        ev = np.sort(np.linalg.eigvalsh(S))[::-1]
+    else:
+        ev = np.zeros(3)
+    R = A[:, :3, :3]
+    N = 2.0 * len(A) * np.eye(3) - (R + np.swapaxes(R, -1, -2)).sum(axis=0)
+    sv = np.linalg.svd(N, compute_uv=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 1e-300 else float("inf")
+    notes = []
+    if n_views < WARN_MIN_VIEWS:
+        notes.append(f"only {n_views} views: capture at least {WARN_MIN_VIEWS}, better 10 to 20")
+    if ang.size and ang.max() < WARN_MAX_ROTATION_RAD:
+        notes.append(
+            f"the largest hand rotation is {np.degrees(ang.max()):.2f} deg: rotations of 20 deg "
+            "or more between views make the result far less sensitive to noise"
+        )
+    if MIN_AXIS_SPREAD <= ev[1] < WARN_AXIS_SPREAD:
+        notes.append(
+            f"rotation axes are nearly parallel (axis scatter eigenvalues "
+            f"{ev[0]:.3g}, {ev[1]:.3g}, {ev[2]:.3g}): rotate about differing axes"
+        )
+    return MotionDiagnostics(
+        n_views=n_views,
+        n_motions=int(len(A)),
+        rotation_angles_rad=ang,
+        min_rotation_rad=float(ang.min()) if ang.size else 0.0,
+        max_rotation_rad=float(ang.max()) if ang.size else 0.0,
+        axis_scatter_eigenvalues=ev,
+        condition_number=cond,
+        warnings=tuple(notes),
+    )
+
+
+def require_solvable(diag: MotionDiagnostics) -> None:
+    """Raise :class:`DegenerateMotionError` when the motions cannot determine X.
+
+    The message names the failed condition and its figures.
+    """
+    if diag.max_rotation_rad < MIN_ROTATION_RAD:
+        raise DegenerateMotionError(
+            f"all hand rotations are tiny: the largest is {np.degrees(diag.max_rotation_rad):.3g} "
+            f"deg (< {np.degrees(MIN_ROTATION_RAD):.3g} deg), so the hand-eye rotation is "
+            f"undetermined ({diag.describe()}); rotate the flange between views"
+        )
+    ev = diag.axis_scatter_eigenvalues
+    if ev[1] < MIN_AXIS_SPREAD:
+        raise DegenerateMotionError(
+            "fewer than two non-parallel rotation axes: the hand motions all rotate about one "
+            f"axis (axis scatter eigenvalues {ev[0]:.3g}, {ev[1]:.3g}, {ev[2]:.3g}; second "
+            f"< {MIN_AXIS_SPREAD:.0e}; condition number {diag.condition_number:.3g}), which "
+            "leaves the translation along that axis undetermined; add views rotated about a "
+            "different axis"
+        )

@@ -1,0 +1,25 @@
+"""Projection of a linear solve's 3x3 block onto SO(3), as the linear methods prescribe."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.errors import DegenerateMotionError
+from handeye.geometry.so3 import project_to_so3
+
+
+def normalize_rotation(M: NDArray) -> NDArray[np.float64]:
+    """Nearest rotation to M after scaling it to |det| = 1; a negative det flips its sign first.
+
+    A linear solve returns the rotation only up to scale, and up to sign when the null vector's
+    sign is arbitrary; dividing by cbrt(det) fixes both before the SVD projection, which then
+    cannot return a reflection (det(R) < 0 is corrected explicitly as a last resort).
+    """
+    det = np.linalg.det(M)
+    if not np.isfinite(det) or abs(det) < np.finfo(np.float32).eps:
+        raise DegenerateMotionError(
+            f"the linear solve returned a singular rotation block (det = {det:.3g}); the motions "
+            "do not determine the rotation"
+        )
+    return project_to_so3(np.cbrt(np.sign(det) / abs(det)) * M)

@@ -1,0 +1,68 @@
+"""Tsai-Lenz closed form for AX = XB.
+
+R. Y. Tsai and R. K. Lenz, "A new technique for fully autonomous and efficient 3D robotics
+hand/eye calibration", IEEE Trans. Robotics and Automation 5(3):345-358, 1989.
+
+Mapping: A_k = hand motion, B_k = camera motion, X = the hand-eye transform (``T_flange_cam``
+eye-in-hand, ``T_base_cam`` eye-to-hand); see :mod:`handeye.solvers.motions`.
+
+Rotation: with P = 2 sin(theta/2) n the modified Rodrigues vector of a motion (the vector part of
+its quaternion, times 2), eq. (12) ``skew(P_A + P_B) P'_X = P_B - P_A`` is solved for
+P'_X = tan(theta_X/2) n_X in least squares, then eq. (14) P_X = 2 P'_X / sqrt(1 + |P'_X|^2).
+Translation: eq. (15) ``(R_A - I) t_X = R_X t_B - t_A``. Same equations as OpenCV's
+``CALIB_HAND_EYE_TSAI``, with consistent quaternion signs (OpenCV's branch-dependent signs break
+motions above 120 deg). The parametrisation cannot express a hand-eye rotation of exactly pi.
+
+Since 4.10 (PR 24897) OpenCV's Tsai discards every motion with |P| = 2 sin(theta/2) outside
+[0.3, 1.7], i.e. rotations below 17.3 deg or above 116.4 deg; ``OPENCV_P_WINDOW`` reproduces
+that for the OpenCV drop-in. The default here keeps every motion: with consistent signs no motion
+is harmful, small rotations weigh little by construction (both sides of eq. 12 scale with
+sin(theta/2)), and the paper's star scheme moves by about 15 deg between views, which the window
+would discard entirely.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.errors import DegenerateMotionError
+from handeye.geometry.se3 import make_transform
+from handeye.geometry.so3 import hat, matrix_from_quat_wxyz
+from handeye.solvers.common import consistent_quaternions, translation_lstsq
+
+#: OpenCV's window on |P| = 2 sin(theta/2) (rotations of 17.3 to 116.4 deg).
+OPENCV_P_WINDOW = (0.3, 1.7)
+
+
+def solve_tsai(
+    A: NDArray, B: NDArray, p_window: tuple[float, float] | None = None
+) -> NDArray[np.float64]:
+    """X (4, 4) from motions A, B (M, 4, 4) with A[k] @ X ~= X @ B[k]; metres.
+
+    ``p_window = (lo, hi)`` keeps only motions with lo <= |P_A|, |P_B| <= hi, as OpenCV
+    does with :data:`OPENCV_P_WINDOW`; None keeps every motion.
+    """
+    qa, qb = consistent_quaternions(A[:, :3, :3], B[:, :3, :3])
+    pa, pb = 2.0 * qa[:, 1:], 2.0 * qb[:, 1:]
+    if p_window is not None:
+        lo, hi = p_window
+        na, nb = np.linalg.norm(pa, axis=1), np.linalg.norm(pb, axis=1)
+        keep = (na >= lo) & (nb >= lo) & (na <= hi) & (nb <= hi)
+        if keep.sum() < 2:
+            raise DegenerateMotionError(
+                f"Tsai with OpenCV's motion window keeps {int(keep.sum())} of {len(A)} motions "
+                f"(it discards rotations below {np.degrees(2 * np.arcsin(lo / 2)):.1f} deg and "
+                f"above {np.degrees(2 * np.arcsin(hi / 2)):.1f} deg) and needs 2; OpenCV "
+                "returns the identity here without an error. Include larger rotations"
+            )
+        A, B, pa, pb = A[keep], B[keep], pa[keep], pb[keep]
+    s = pa + pb
+    d = pb - pa
+    S = hat(s)
+    N = np.einsum("kji,kjl->il", S, S)
+    rhs = np.einsum("kji,kj->i", S, d)
+    x = np.linalg.solve(N, rhs)
+    q = np.concatenate([[1.0], x]) / np.sqrt(1.0 + x @ x)
+    R = matrix_from_quat_wxyz(q)
+    return make_transform(R, translation_lstsq(A, B, R))
