@@ -80,8 +80,8 @@ def read_pose_stream(path: str | Path) -> tuple[np.ndarray, np.ndarray, list[int
     if np.any(steps <= 0):
         k = int(np.argmax(steps <= 0)) + 1
         raise DatasetError(
-            f"{path}: line {rows[k][0]}: time stamp {values[k, 0]!r} does not increase "
-            f"(previous {values[k - 1, 0]!r})"
+            f"{path}: line {rows[k][0]}: time stamp {float(values[k, 0])!r} does not increase "
+            f"(previous {float(values[k - 1, 0])!r})"
         )
     T = np.tile(np.eye(4), (len(rows), 1, 1))
     T[:, :3, :3] = Rotation.from_quat(values[:, 4:]).as_matrix()  # scipy default: x, y, z, w
@@ -120,8 +120,8 @@ def interpolate_pose_stream(t: ArrayLike, T: ArrayLike, t_query: ArrayLike) -> n
     if np.any(outside):
         k = int(np.argmax(outside))
         raise DatasetError(
-            f"t_query[{k}] = {tq[k]!r} s is outside the stream's span [{t[0]!r}, {t[-1]!r}] s: "
-            "refusing to extrapolate"
+            f"t_query[{k}] = {float(tq[k])!r} s is outside the stream's span "
+            f"[{float(t[0])!r}, {float(t[-1])!r}] s: refusing to extrapolate"
         )
     rot = Slerp(t, Rotation.from_matrix(T[:, :3, :3]))(tq)
     out = np.tile(np.eye(4), (len(tq), 1, 1))
@@ -220,9 +220,10 @@ def load_ethz(
         k = keep[~inside][0]
         if outside == "error":
             raise DatasetError(
-                f"{cam_csv}: line {cam_lines[k]}: camera time {t_cam[k]!r} s "
+                f"{cam_csv}: line {cam_lines[k]}: camera time {float(t_cam[k])!r} s "
                 f"(+ offset {time_offset_s} s) is outside the robot stream's span "
-                f"[{t_rob[0]!r}, {t_rob[-1]!r}] s of {robot_csv.name}: refusing to extrapolate"
+                f"[{float(t_rob[0])!r}, {float(t_rob[-1])!r}] s of {robot_csv.name}: "
+                "refusing to extrapolate"
             )
         notes.append(
             f"{dropped.size} camera sample(s) outside the robot stream's span dropped (no "
@@ -232,7 +233,7 @@ def load_ethz(
     if keep.size == 0:
         raise DatasetError(
             f"{cam_csv}: no camera sample falls inside the robot stream's span "
-            f"[{t_rob[0]!r}, {t_rob[-1]!r}] s with time_offset_s = {time_offset_s}"
+            f"[{float(t_rob[0])!r}, {float(t_rob[-1])!r}] s with time_offset_s = {time_offset_s}"
         )
     T_base_flange = interpolate_pose_stream(
         t_rob, T_base_flange_stream, t_cam[keep] + time_offset_s

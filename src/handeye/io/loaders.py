@@ -127,10 +127,13 @@ def load_dataset(path: str | Path, **options: Any) -> Dataset:
         From :func:`detect_format` or from the reader.
     """
     kind = detect_format(path)
+    path = Path(path)
+    if kind == "fishros" and path.is_dir():
+        path = next(p for p in sorted(path.glob("*.csv")) if is_fishros_csv(p))
     readers = {
         "native": load_native,
         "ros_industrial": load_ros_industrial,
         "ethz": load_ethz,
         "fishros": load_fishros,
     }
-    return readers[kind](Path(path), **options)
+    return readers[kind](path, **options)
