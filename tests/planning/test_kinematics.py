@@ -539,3 +539,5 @@ def test_shape_and_q_validation_messages():
         solve_ik(UR5E, forward_kinematics(UR5E, np.zeros(6)), q_seed=np.zeros((2, 6)))
     with pytest.raises(HandEyeError, match=r"position_tol: expected a positive finite number"):
         solve_ik(UR5E, np.eye(4), position_tol=0.0)
+    with pytest.raises(HandEyeError, match=r"max_iterations: expected an integer >= 1, got 0"):
+        is_reachable(PANDA, np.eye(4)[None], max_iterations=0)

@@ -807,10 +807,19 @@ def _solve_numeric(
 # --------------------------------------------------------------------------------------------
 
 
-def _check_tolerances(position_tol: float, rotation_tol: float) -> None:
+def _check_options(
+    position_tol: float, rotation_tol: float, n_det: int, n_rand: int, max_iter: int
+) -> None:
     for name, val in (("position_tol", position_tol), ("rotation_tol", rotation_tol)):
         if not (np.isfinite(val) and val > 0):
             raise HandEyeError(f"{name}: expected a positive finite number, got {val!r}")
+    for name, val, least in (
+        ("n_deterministic_starts", n_det, 0),
+        ("n_random_starts", n_rand, 0),
+        ("max_iterations", max_iter, 1),
+    ):
+        if int(val) != val or val < least:
+            raise HandEyeError(f"{name}: expected an integer >= {least}, got {val!r}")
 
 
 def solve_ik(
@@ -855,8 +864,11 @@ def solve_ik(
     Returns
     -------
     IKResult
-        ``reachable``, ``q`` (closest to the seed), all ``solutions`` within the joint limits,
-        the errors of ``q`` and the ``reason`` when unreachable.
+        ``reachable``, ``q`` (closest to the seed), all ``solutions`` within the joint limits
+        that meet ``position_tol`` and ``rotation_tol``, the errors of ``q`` and the ``reason``
+        when unreachable. The solvers themselves converge to ~1e-13 m and rad; the tolerances
+        only decide what counts (the defaults accept poses whose rotation is orthonormal to
+        1e-6, as input validation does).
 
     Raises
     ------
@@ -864,7 +876,9 @@ def solve_ik(
         If ``T_base_flange`` is not a rigid transform or ``q_seed`` has the wrong shape.
     """
     robot = get_robot(robot)
-    _check_tolerances(position_tol, rotation_tol)
+    _check_options(
+        position_tol, rotation_tol, n_deterministic_starts, n_random_starts, max_iterations
+    )
     T = _check_poses(T_base_flange, "T_base_flange", single=True)
     seed = None if q_seed is None else _check_q(robot, q_seed, "q_seed", exact=True)
     return _solve_one(
@@ -995,7 +1009,9 @@ def is_reachable(
         the index.
     """
     robot = get_robot(robot)
-    _check_tolerances(position_tol, rotation_tol)
+    _check_options(
+        position_tol, rotation_tol, n_deterministic_starts, n_random_starts, max_iterations
+    )
     T = _check_poses(T_base_flange, "T_base_flange", single=False)
     seed = None if q_seed is None else _check_q(robot, q_seed, "q_seed", exact=True)
     N, n = T.shape[0], robot.n_joints
