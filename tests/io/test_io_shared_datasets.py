@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from handeye.errors import DatasetError
 from handeye.io import (
     check_pose_stack,
     detect_format,
@@ -213,7 +214,9 @@ def test_ethz_options() -> None:
     assert len(d) == 17  # rows 0, 100, ..., 1700 minus row 0
     lo, hi = d.extra["robot_span_s"]
     assert np.all((d.extra["t_cam_s"] >= lo) & (d.extra["t_cam_s"] <= hi))
-    with pytest.raises(Exception, match=r"line 1: camera time .* outside the robot stream's span"):
+    with pytest.raises(
+        DatasetError, match=r"line 1: camera time .* outside the robot stream's span"
+    ):
         load_ethz(robot, cam, outside="error")
     shifted = load_ethz(robot, cam, every=100, time_offset_s=0.1)
     assert not np.allclose(shifted.T_base_flange[1], d.T_base_flange[0])
