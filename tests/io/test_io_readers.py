@@ -313,6 +313,9 @@ def test_ethz_argument_and_layout_errors(tmp_path) -> None:
     cam.unlink()
     with pytest.raises(DatasetError, match=r"expected exactly two CSV streams.*found: bag_base"):
         load_ethz(tmp_path / "eth")
+    (tmp_path / "h.csv").write_text("t,x,y,z,qx,qy,qz,qw\n1.5,1,2,3,0,0,0,1\n")
+    t, T, lines = read_pose_stream(tmp_path / "h.csv")
+    assert (t.tolist(), lines) == ([1.5], [2])
     (tmp_path / "e.csv").write_text("# nothing\n")
     with pytest.raises(DatasetError, match=r"e\.csv: no data rows"):
         read_pose_stream(tmp_path / "e.csv")

@@ -20,7 +20,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from handeye.errors import DatasetError
 from handeye.io.dataset import Dataset
-from handeye.io.poses import QUAT_NORM_TOL, _invert, _read_lines
+from handeye.io.poses import QUAT_NORM_TOL, _invert, _is_number, _read_lines
 
 __all__ = ["interpolate_pose_stream", "load_ethz", "read_pose_stream"]
 
@@ -31,7 +31,8 @@ def read_pose_stream(path: str | Path) -> tuple[np.ndarray, np.ndarray, list[int
     Parameters
     ----------
     path : str or Path
-        The CSV file; no header; ``#`` comments and blank lines are ignored.
+        The CSV file; an optional header line (no numbers in it) is skipped; ``#`` comments and
+        blank lines are ignored.
 
     Returns
     -------
@@ -51,6 +52,8 @@ def read_pose_stream(path: str | Path) -> tuple[np.ndarray, np.ndarray, list[int
     """
     path = Path(path)
     rows = _read_lines(path)
+    if rows and not any(_is_number(f) for f in rows[0][1]):
+        rows = rows[1:]  # a header line such as "t, x, y, z, qx, qy, qz, qw"
     if not rows:
         raise DatasetError(f"{path}: no data rows")
     names = ("t", "x", "y", "z", "qx", "qy", "qz", "qw")
