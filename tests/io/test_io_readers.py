@@ -388,7 +388,7 @@ def make_dataset(rng, tmp_path: Path, images: bool) -> Dataset:
         image_paths=paths,
         view_names=[f"v{i}.png" for i in range(4)],
         camera={"K": [[600, 0, 320], [0, 600, 240], [0, 0, 1]], "dist": [0.1, -0.2, 0, 0, 0.01]},
-        target={"type": "chessboard", "rows": 7, "cols": 9, "pitch": 0.025},
+        target={"type": "chessboard", "rows": 7, "cols": 9, "square_m": 0.025},
         source=tmp_path,
         notes=["made up"],
     )
@@ -492,8 +492,8 @@ def _native(tmp_path: Path, rng) -> Path:
             r"dataset\.yaml: .*camera: K must be a finite 3x3 matrix",
         ),
         (
-            lambda r: _edit_yaml(r / "dataset.yaml", lambda c: c["target"].update(pitch=25.0)),
-            r"target: pitch = 25\.0 m is implausibly large",
+            lambda r: _edit_yaml(r / "dataset.yaml", lambda c: c["target"].update(square_m=25.0)),
+            r"target: square_m = 25\.0 m is implausibly large",
         ),
     ],
 )
@@ -551,9 +551,9 @@ def test_dataset_validation(rng, tmp_path) -> None:
         ({"target": {"type": "dots"}}, DatasetError, r"target: type must be one of"),
         ({"target": {"type": "chessboard", "rows": 0}}, DatasetError, r"rows must be a positive"),
         (
-            {"target": {"type": "chessboard", "pitch": -1}},
+            {"target": {"type": "chessboard", "square_m": -1}},
             DatasetError,
-            r"pitch must be a positive",
+            r"square_m must be a positive",
         ),
     ]
     for change, err, match in cases:

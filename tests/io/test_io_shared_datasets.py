@@ -82,8 +82,14 @@ def test_ric_10x10_loads() -> None:
     np.testing.assert_allclose(d.camera["K"], [[550, 0, 320], [0, 550, 240], [0, 0, 1]])
     assert d.camera["image_size"] == (640, 480)
     assert np.all(d.camera["dist"] == 0)
-    assert d.target["type"] == "circle_grid_origin_dot"
-    assert (d.target["rows"], d.target["cols"], d.target["pitch"]) == (10, 10, 0.0254)
+    assert d.target == {
+        "type": "circle_grid",
+        "rows": 10,
+        "cols": 10,
+        "pitch_m": 0.0254,
+        "asymmetric": False,
+        "origin_marker": True,
+    }
     assert set(d.extra["initial_guess"]) == {"T_flange_cam", "T_base_target"}
     # initial guess in the file: rotation about -90 deg about z
     guess = d.extra["initial_guess"]["T_flange_cam"]
@@ -126,10 +132,10 @@ def test_ric_charuco_loads_as_eye_to_hand() -> None:
     np.testing.assert_allclose(d.camera["K"][:2, 2], [789.67065, 627.2995])
     assert d.target == {
         "type": "charuco",
-        "rows": 7,
-        "cols": 5,
-        "pitch": 0.036195,
-        "marker_size": 0.018256,
+        "squares_x": 5,
+        "squares_y": 7,
+        "square_m": 0.036195,
+        "marker_m": 0.018256,
         "dictionary": "DICT_6X6_250",
     }
     assert set(d.extra["initial_guess"]) == {"T_base_cam", "T_flange_target"}
@@ -147,9 +153,9 @@ def test_ric_charuco_eye_to_hand_frames_are_consistent() -> None:
     d = load_dataset(DATA / "ric_charuco")
     t = d.target
     board = cv2.aruco.CharucoBoard(
-        (t["cols"], t["rows"]),
-        t["pitch"],
-        t["marker_size"],
+        (t["squares_x"], t["squares_y"]),
+        t["square_m"],
+        t["marker_m"],
         cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, t["dictionary"])),
     )
     detector = cv2.aruco.CharucoDetector(board)
@@ -175,6 +181,16 @@ def test_ric_charuco_eye_to_hand_frames_are_consistent() -> None:
     assert rot_deg == pytest.approx(1.11, rel=REL)
     wrong_mm, _ = park_spread(d.T_base_flange[keep], T_cam_target)
     assert wrong_mm > 5 * trans_mm
+
+
+@pytest.mark.parametrize("name", ["ric_10x10", "ric_charuco"])
+def test_ric_target_feeds_the_vision_module(name) -> None:
+    """The reader's target dict is what handeye.vision.targets.target_from_dict reads."""
+    from handeye.vision.targets import target_from_dict
+
+    d = load_dataset(DATA / name)
+    board = target_from_dict(d.target)
+    assert board.n_points == {"ric_10x10": 100, "ric_charuco": 4 * 6}[name]
 
 
 # ------------------------------------------------------------------ ETH streams

@@ -13,13 +13,13 @@ Camera dictionary
 
 Target dictionary
 -----------------
-``type``: one of :data:`TARGET_TYPES`. ``rows``, ``cols``: for ``chessboard`` and ``charuco`` the
-number of squares, for circle grids the number of dots, for ``aprilgrid`` the number of tags.
-``pitch``: square side or dot-centre distance, metres. ``marker_size``: ArUco/AprilTag side,
-metres.
-``dictionary``: OpenCV dictionary name (``"DICT_6X6_250"``). ``origin_dot``: for
-``circle_grid_origin_dot``, a dict describing the larger dot that marks the origin. Other keys are
-kept as given.
+The schema of :func:`handeye.vision.targets.target_from_dict`, lengths in metres: ``type`` is one
+of :data:`TARGET_TYPES`; ``chessboard``: ``rows``, ``cols`` (inner corners), ``square_m``;
+``charuco``: ``squares_x``, ``squares_y``, ``square_m``, ``marker_m``, ``dictionary`` (OpenCV name
+such as ``"DICT_6X6_250"``); ``circle_grid``: ``rows``, ``cols`` (dots), ``pitch_m``,
+``asymmetric``, ``origin_marker`` (one larger dot marks the origin). ``aruco`` (a grid of markers:
+``rows``, ``cols``, ``marker_m``, ``gap_m``, ``dictionary``) and ``aprilgrid`` are described for
+the record; the vision module does not detect them.
 """
 
 from __future__ import annotations
@@ -38,15 +38,7 @@ __all__ = ["SETUPS", "TARGET_TYPES", "Dataset"]
 
 SETUPS = ("eye_in_hand", "eye_to_hand")
 
-TARGET_TYPES = (
-    "chessboard",
-    "charuco",
-    "circle_grid",
-    "asymmetric_circle_grid",
-    "circle_grid_origin_dot",
-    "aruco",
-    "aprilgrid",
-)
+TARGET_TYPES = ("chessboard", "charuco", "circle_grid", "aruco", "aprilgrid")
 
 
 @dataclass
@@ -200,13 +192,13 @@ def _check_target(target: dict[str, Any], name: str) -> dict[str, Any]:
         raise DatasetError(
             f"{name}: target: type must be one of {', '.join(TARGET_TYPES)}, got {kind!r}"
         )
-    for key in ("rows", "cols"):
+    for key in ("rows", "cols", "squares_x", "squares_y"):
         if key in out and out[key] is not None:
-            if int(out[key]) != out[key] or out[key] <= 0:
+            if isinstance(out[key], bool) or int(out[key]) != out[key] or out[key] <= 0:
                 raise DatasetError(f"{name}: target: {key} must be a positive integer")
             out[key] = int(out[key])
-    for key in ("pitch", "marker_size"):
-        if key in out and out[key] is not None:
+    for key in [k for k in out if k.endswith("_m")]:
+        if out[key] is not None:
             v = float(out[key])
             if not np.isfinite(v) or v <= 0:
                 raise DatasetError(f"{name}: target: {key} must be a positive length in metres")

@@ -26,7 +26,7 @@
       dist: [k1, k2, p1, p2, k3]
       image_size: [width, height]
     target:                       # optional; see handeye.io.dataset for the keys
-      {type: charuco, rows: 7, cols: 5, pitch: 0.036195, marker_size: 0.018256,
+      {type: charuco, squares_x: 5, squares_y: 7, square_m: 0.036195, marker_m: 0.018256,
        dictionary: DICT_6X6_250}
     notes: []
 

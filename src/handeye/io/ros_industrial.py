@@ -65,23 +65,20 @@ def _target(finder: Any, where: str) -> tuple[dict[str, Any] | None, str | None]
 
     if kind == "ModifiedCircleGridTargetFinder":
         return {
-            "type": "circle_grid_origin_dot",
+            "type": "circle_grid",
             "rows": int(number(need("rows"), f"{where}: target_finder: rows")),
             "cols": int(number(need("cols"), f"{where}: target_finder: cols")),
-            "pitch": number(need("spacing"), f"{where}: target_finder: spacing"),
-            "origin_dot": {
-                "description": "one larger dot at a corner marks the origin of the target frame",
-                "axes": "+x along the grid row through the large dot (large dot at bottom left, "
-                "x to the right), +y up the board, +z out of the board",
-            },
+            "pitch_m": number(need("spacing"), f"{where}: target_finder: spacing"),
+            "asymmetric": False,
+            "origin_marker": True,
         }, None
     if kind == "CharucoGridTargetFinder":
         return {
             "type": "charuco",
-            "rows": int(number(need("rows"), f"{where}: target_finder: rows")),
-            "cols": int(number(need("cols"), f"{where}: target_finder: cols")),
-            "pitch": number(need("chessboard_dim"), f"{where}: target_finder: chessboard_dim"),
-            "marker_size": number(
+            "squares_x": int(number(need("cols"), f"{where}: target_finder: cols")),
+            "squares_y": int(number(need("rows"), f"{where}: target_finder: rows")),
+            "square_m": number(need("chessboard_dim"), f"{where}: target_finder: chessboard_dim"),
+            "marker_m": number(
                 need("aruco_marker_dim"), f"{where}: target_finder: aruco_marker_dim"
             ),
             "dictionary": dictionary(),
@@ -91,10 +88,10 @@ def _target(finder: Any, where: str) -> tuple[dict[str, Any] | None, str | None]
             "type": "aruco",
             "rows": int(number(need("rows"), f"{where}: target_finder: rows")),
             "cols": int(number(need("cols"), f"{where}: target_finder: cols")),
-            "marker_size": number(
+            "marker_m": number(
                 need("aruco_marker_dim"), f"{where}: target_finder: aruco_marker_dim"
             ),
-            "marker_gap": number(need("marker_gap"), f"{where}: target_finder: marker_gap"),
+            "gap_m": number(need("marker_gap"), f"{where}: target_finder: marker_gap"),
             "dictionary": dictionary(),
         }, None
     return None, f"target_finder type {kind!r} is not translated: target left undescribed"
