@@ -63,7 +63,8 @@ def check_setup(setup: str) -> str:
 def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
     """View index pairs (M, 2) for ``n`` views.
 
-    ``"all"``: every i < j (n(n-1)/2 motions; the result does not depend on view order);
+    ``"all"``: every pair once (n(n-1)/2 motions); :func:`motions_from_poses` orients them by a
+    canonical order of the views, so the result does not depend on the order they are given in;
     ``"consecutive"``: (i, i+1), the paper's choice; ``"first"``: (0, j). An explicit integer
     array of shape (M, 2) is checked and returned.
     """
@@ -93,6 +94,21 @@ def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
     return p.astype(np.int64)
 
 
+def _canonical_orientation(p: NDArray, F: NDArray, C: NDArray) -> NDArray[np.int64]:
+    """Orient each pair from the canonically earlier view to the later one.
+
+    The rotation equations of every solver are unchanged when a motion is reversed, but under
+    noise their translation equations are not: OpenCV's i < j orientation makes the result
+    depend on the order of the views. Ranking the views by their poses (lexicographically on
+    the entries of T_base_flange, then T_cam_target) makes "all" depend on the set of views only.
+    """
+    keys = np.concatenate([F.reshape(len(F), -1), C.reshape(len(C), -1)], axis=1)
+    rank = np.empty(len(F), dtype=np.int64)
+    rank[np.lexsort(keys.T[::-1])] = np.arange(len(F))
+    swap = rank[p[:, 0]] > rank[p[:, 1]]
+    return np.where(swap[:, None], p[:, ::-1], p)
+
+
 def hand_poses(T_base_flange: NDArray, setup: str) -> NDArray[np.float64]:
     """The hand poses H_i of the chain ``H_i @ X @ C_i = const`` for the given setup."""
     return T_base_flange if setup == "eye_in_hand" else invert(T_base_flange)
@@ -118,6 +134,8 @@ def motions_from_poses(
     check_setup(setup)
     H = hand_poses(T_base_flange, setup)
     p = pair_indices(H.shape[0], pairs)
+    if isinstance(pairs, str) and pairs == "all":
+        p = _canonical_orientation(p, T_base_flange, T_cam_target)
     A = invert(H[p[:, 0]]) @ H[p[:, 1]]
     B = T_cam_target[p[:, 0]] @ invert(T_cam_target[p[:, 1]])
     return Motions(A=A, B=B, pairs=p, setup=setup)

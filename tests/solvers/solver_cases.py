@@ -1,0 +1,71 @@
+"""Synthetic hand-eye problems with exact ground truth, independent of handeye.simulation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+def rigid(R, t):
+    T = np.zeros(np.shape(R)[:-2] + (4, 4))
+    T[..., :3, :3] = R
+    T[..., :3, 3] = t
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def inv(T):
+    return np.linalg.inv(T)
+
+
+@dataclass
+class Case:
+    setup: str
+    T_base_flange: np.ndarray
+    T_cam_target: np.ndarray
+    X: np.ndarray
+    Y: np.ndarray
+
+
+def make_case(
+    seed: int,
+    setup: str = "eye_in_hand",
+    n: int = 10,
+    max_rot_deg: float = 90.0,
+    trans_scale: float = 0.2,
+    cam_noise: tuple[float, float] = (0.0, 0.0),
+) -> Case:
+    """Random X, Y and hand poses; T_cam_target from the closed chain, optionally noisy.
+
+    cam_noise = (rotation std in radians, translation std in metres), per axis, applied to
+    T_cam_target in its own frame.
+    """
+    rng = np.random.default_rng(seed)
+    X = rigid(Rotation.random(random_state=rng).as_matrix(), rng.normal(scale=0.1, size=3))
+    Y = rigid(Rotation.random(random_state=rng).as_matrix(), rng.normal(scale=0.5, size=3))
+    base = Rotation.random(random_state=rng)
+    rv = rng.normal(size=(n, 3))
+    rv *= (np.radians(max_rot_deg) * rng.uniform(0.2, 1.0, n) / np.linalg.norm(rv, axis=1))[
+        :, None
+    ]
+    H = rigid(
+        (base * Rotation.from_rotvec(rv)).as_matrix(),
+        rng.normal(scale=trans_scale, size=(n, 3)) + [0.4, 0.0, 0.3],
+    )
+    # Chain H_i X C_i = Y with H = T_base_flange (eye-in-hand) or T_flange_base (eye-to-hand).
+    C = inv(X) @ inv(H) @ Y
+    F = H if setup == "eye_in_hand" else inv(H)
+    if cam_noise != (0.0, 0.0):
+        dR = Rotation.from_rotvec(rng.normal(scale=cam_noise[0], size=(n, 3))).as_matrix()
+        C = C @ rigid(dR, rng.normal(scale=cam_noise[1], size=(n, 3)))
+    return Case(setup, F, C, X, Y)
+
+
+def pose_error(T_est, T_true):
+    """(rotation angle in radians, translation distance in metres) between two poses."""
+    dR = T_est[:3, :3].T @ T_true[:3, :3]
+    # scipy's magnitude stays accurate near zero, where arccos((trace - 1) / 2) does not.
+    ang = Rotation.from_matrix(dR).magnitude()
+    return ang, np.linalg.norm(T_est[:3, 3] - T_true[:3, 3])
