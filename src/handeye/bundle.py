@@ -1,0 +1,195 @@
+"""Joint local least-squares refinement of X and the constant transform Y over all views.
+
+Two costs, both minimised with ``scipy.optimize.least_squares`` from a closed-form start:
+
+``"reprojection"`` (needs image points and intrinsics)
+    For each view the board pose is predicted through the robot chain, ``C_i = inv(H_i @ X) @ Y``
+    (``H_i`` = ``T_base_flange[i]`` eye-in-hand, its inverse eye-to-hand), the target's model
+    points are projected, and the residual is detected minus projected image points (pixels).
+    This is the maximum-likelihood estimate under isotropic Gaussian corner noise and exact robot
+    poses, the quantity the held-out pixel error measures.
+``"pose"`` (pose-only data)
+    ``E_i = inv(Y) @ H_i @ X @ C_i`` should be the identity; the residual is
+    ``[w * rotvec(E_i), t(E_i)]`` with ``w`` in metres per radian. By default ``w`` is the ratio of
+    the start's RMS translation and rotation deviations (the closing spread), so both halves weigh
+    the same at the start, as in Strobl & Hirzinger's weighting of translation against rotation.
+
+Parametrisation: ``X = X0 @ exp(dx)``, ``Y = Y0 @ exp(dy)``, 12 unknowns (twists [omega, v]).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.errors import HandEyeError
+from handeye.geometry.se3 import exp_se3, invert
+from handeye.geometry.so3 import rotvec_from_matrix
+from handeye.solvers.motions import check_setup, hand_poses
+
+__all__ = ["BundleResult", "refine_xy"]
+
+BUNDLE_COSTS = ("reprojection", "pose")
+
+
+@dataclass(frozen=True)
+class BundleResult:
+    """Result of :func:`refine_xy`.
+
+    Attributes
+    ----------
+    X, Y : ndarray, shape (4, 4)
+        Refined hand-eye and constant transforms, metres.
+    cost : str
+        ``"reprojection"`` or ``"pose"``.
+    rms_start, rms_final : float
+        RMS residual at the start and at the end (pixels, or metres-equivalent for ``"pose"``).
+    nfev : int
+        Residual evaluations used.
+    history : ndarray, shape (K, 2)
+        ``(evaluation index, RMS residual)`` each time the best value improved.
+    rot_weight_m : float or None
+        The ``"pose"`` cost's metres per radian.
+    """
+
+    X: NDArray[np.float64]
+    Y: NDArray[np.float64]
+    cost: str
+    rms_start: float
+    rms_final: float
+    nfev: int
+    history: NDArray[np.float64]
+    rot_weight_m: float | None = None
+
+
+def _project(p_cam: NDArray, K: NDArray, dist: NDArray) -> NDArray:
+    from handeye.report.metrics import project_points_np
+
+    return project_points_np(p_cam, K, dist)
+
+
+def refine_xy(
+    T_base_flange: NDArray,
+    T_cam_target: NDArray,
+    X0: NDArray,
+    Y0: NDArray,
+    setup: str = "eye_in_hand",
+    cost: str = "reprojection",
+    *,
+    object_points: Sequence[NDArray] | None = None,
+    uv: Sequence[NDArray] | None = None,
+    K: NDArray | None = None,
+    dist: NDArray | None = None,
+    rot_weight_m: float | None = None,
+    loss: str = "linear",
+    max_nfev: int = 2000,
+) -> BundleResult:
+    """Refine (X, Y) jointly by local least squares over every view.
+
+    Parameters
+    ----------
+    T_base_flange : ndarray, shape (N, 4, 4)
+        Flange pose in the robot base per view, metres.
+    T_cam_target : ndarray, shape (N, 4, 4)
+        Board pose in the camera per view, metres (used by ``"pose"``).
+    X0, Y0 : ndarray, shape (4, 4)
+        Start: ``T_flange_cam`` and ``T_base_target`` (eye-in-hand) or ``T_base_cam`` and
+        ``T_flange_target`` (eye-to-hand), e.g. from a closed form.
+    setup : {"eye_in_hand", "eye_to_hand"}
+    cost : {"reprojection", "pose"}
+        See the module docstring.
+    object_points, uv : sequence of ndarray
+        Per view: model points (M_i, 3) in the target frame, metres, and detected image points
+        (M_i, 2), pixels (``"reprojection"`` only).
+    K, dist : ndarray
+        Camera matrix (3, 3) and distortion (``"reprojection"`` only).
+    rot_weight_m : float, optional
+        Metres per radian for ``"pose"``; default the start's spread ratio.
+    loss : str
+        ``least_squares`` loss (``"linear"``, ``"soft_l1"``, ``"huber"``, ...).
+    max_nfev : int
+        Budget of residual evaluations.
+
+    Returns
+    -------
+    BundleResult
+    """
+    from scipy.optimize import least_squares
+
+    check_setup(setup)
+    if cost not in BUNDLE_COSTS:
+        raise HandEyeError(f"cost: expected one of {BUNDLE_COSTS}, got {cost!r}")
+    H = hand_poses(np.asarray(T_base_flange, float), setup)
+    C = np.asarray(T_cam_target, float)
+    X0 = np.asarray(X0, float)
+    Y0 = np.asarray(Y0, float)
+    weight = None
+    if cost == "reprojection":
+        if object_points is None or uv is None or K is None:
+            raise HandEyeError("cost 'reprojection' needs object_points, uv and K")
+        view = np.concatenate([np.full(len(q), i) for i, q in enumerate(uv)])
+        P = np.concatenate([np.asarray(p, float) for p in object_points])
+        Q = np.concatenate([np.asarray(q, float) for q in uv])
+        K = np.asarray(K, float)
+        dist = np.zeros(5) if dist is None else np.asarray(dist, float)
+
+        def residuals(z: NDArray) -> NDArray:
+            X = X0 @ exp_se3(z[:6])
+            Y = Y0 @ exp_se3(z[6:])
+            Cp = invert(H @ X) @ Y  # predicted T_cam_target per view
+            Cv = Cp[view]
+            p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
+            return (Q - _project(p_cam, K, dist)).ravel()
+
+        n_per = 2  # residual components per point, for the RMS
+    else:
+        E0 = invert(Y0) @ H @ X0 @ C
+        if rot_weight_m is None:
+            r = np.linalg.norm(rotvec_from_matrix(E0[:, :3, :3]), axis=1)
+            t = np.linalg.norm(E0[:, :3, 3], axis=1)
+            rr = float(np.sqrt(np.mean(r**2)))
+            weight = float(np.sqrt(np.mean(t**2))) / rr if rr > 0 else 1.0
+        else:
+            weight = float(rot_weight_m)
+        HC = (H, C)
+
+        def residuals(z: NDArray) -> NDArray:
+            X = X0 @ exp_se3(z[:6])
+            Y = Y0 @ exp_se3(z[6:])
+            E = invert(Y) @ HC[0] @ X @ HC[1]
+            return np.concatenate(
+                [weight * rotvec_from_matrix(E[:, :3, :3]), E[:, :3, 3]], axis=1
+            ).ravel()
+
+        n_per = 6
+
+    trace: list[tuple[int, float]] = []
+    counter = [0]
+
+    def tracked(z: NDArray) -> NDArray:
+        r = residuals(z)
+        counter[0] += 1
+        rms = float(np.sqrt(np.mean(r**2) * n_per))
+        if not trace or rms < trace[-1][1]:
+            trace.append((counter[0], rms))
+        return r
+
+    z0 = np.zeros(12)
+    rms_start = float(np.sqrt(np.mean(residuals(z0) ** 2) * n_per))
+    sol = least_squares(tracked, z0, method="trf", loss=loss, max_nfev=max_nfev, x_scale="jac")
+    X = X0 @ exp_se3(sol.x[:6])
+    Y = Y0 @ exp_se3(sol.x[6:])
+    rms_final = float(np.sqrt(np.mean(residuals(sol.x) ** 2) * n_per))
+    return BundleResult(
+        X=X,
+        Y=Y,
+        cost=cost,
+        rms_start=rms_start,
+        rms_final=rms_final,
+        nfev=int(counter[0]),
+        history=np.array(trace, dtype=float).reshape(-1, 2),
+        rot_weight_m=weight,
+    )

@@ -1,0 +1,132 @@
+"""``handeye calibrate DATASET --out DIR``: detect, run every closed form, refine, measure each
+method's closing spread and leave-one-view-out error, choose the best, and write result.json,
+easy_handeye YAML, a ROS 2 launch file, a URDF joint snippet and an HTML report into DIR."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from handeye.cli.progress import ProgressBar
+
+#: Shared by ``handeye demo``.
+TABLE_HEADER = (
+    f"{'method':<20} {'spread_mm':>9} {'spread_deg':>10} {'heldout_px':>10} "
+    f"{'heldout_mm':>10} {'heldout_deg':>11}"
+)
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "calibrate",
+        help="calibrate from a data set folder and write the result and a report",
+        description=__doc__,
+    )
+    p.add_argument("dataset", type=Path, help="data-set folder or main file (any known format)")
+    p.add_argument("--out", type=Path, required=True, help="output folder (created)")
+    p.add_argument(
+        "--intrinsics",
+        choices=("auto", "given", "estimate", "refine"),
+        default="auto",
+        help="camera intrinsics with images: auto = refine the given ones if any, else estimate",
+    )
+    p.add_argument(
+        "--refiner",
+        action="append",
+        default=None,
+        help="refiner to run (repeatable; default lsq-pose and lsq-reproj; dlh-gwo-de etc. "
+        "when handeye.refine is installed)",
+    )
+    p.add_argument("--method", default="auto", help="force the reported method (default: best)")
+    p.add_argument("--no-heldout", action="store_true", help="skip the leave-one-view-out loop")
+    p.add_argument("--no-html", action="store_true", help="do not write report.html")
+    p.add_argument("--every", type=int, default=None, help="ETH streams: keep every k-th view")
+    p.add_argument("--seed", type=int, default=0, help="seed of stochastic refiners")
+    p.add_argument("--base-frame", default="base_link", help="ROS name of the robot base frame")
+    p.add_argument("--flange-frame", default="tool0", help="ROS name of the flange frame")
+    p.add_argument(
+        "--camera-frame", default="camera_optical_frame", help="ROS name of the camera frame"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    return p
+
+
+def print_table(result) -> None:
+    """The per-method table, the chosen method marked with ``*``."""
+    print(TABLE_HEADER)
+
+    def f(v, nd):
+        return "n/a" if v is None else f"{v:.{nd}f}"
+
+    for n, m in result.methods.items():
+        h = m.heldout
+        mark = "*" if n == result.method else " "
+        print(
+            f"{mark}{n:<19} {m.spread_mm:>9.2f} {m.spread_deg:>10.3f} {f(m.heldout_px, 3):>10} "
+            f"{f(h and h.trans_rms_mm, 2):>10} {f(h and h.rot_rms_deg, 3):>11}"
+        )
+
+
+def make_progress(quiet: bool):
+    """A ``progress(step, i, n)`` callback drawing one bar per step on stderr (or None)."""
+    if quiet:
+        return None
+    bars: dict[str, ProgressBar] = {}
+
+    def progress(step: str, i: int, n: int) -> None:
+        if step not in bars:
+            bars[step] = ProgressBar(step)
+        bars[step](i, n)
+
+    return progress
+
+
+def calibrate_and_write(dataset, args) -> int:
+    """Run the pipeline on a loaded data set, print the summary, write the outputs."""
+    from handeye.io.ros import RosFrames
+    from handeye.pipeline import run_pipeline, write_outputs
+
+    refiners = tuple(args.refiner) if args.refiner else ("lsq-pose", "lsq-reproj")
+    result = run_pipeline(
+        dataset,
+        refiners=refiners,
+        intrinsics=args.intrinsics,
+        heldout=not args.no_heldout,
+        select=args.method,
+        seed=args.seed,
+        progress=make_progress(args.quiet),
+    )
+    print(
+        f"{dataset.name}: {result.setup}, {len(result.view_names)} views used, "
+        f"{len(result.skipped)} left out"
+    )
+    for f, r in result.skipped:
+        print(f"  skipped {f}: {r}")
+    if result.intrinsics is not None:
+        i = result.intrinsics
+        K = i["K"]
+        print(
+            f"intrinsics {i['mode']}: fx {K[0, 0]:.2f} fy {K[1, 1]:.2f} cx {K[0, 2]:.2f} "
+            f"cy {K[1, 2]:.2f} px, RMSE {i['rmse_px']:.3f} px"
+        )
+    print_table(result)
+    print(f"chosen: {result.reason}")
+    frames = RosFrames(args.base_frame, args.flange_frame, args.camera_frame)
+    paths = write_outputs(result, args.out, frames, html=not args.no_html)
+    print(
+        f"{result.frames[0]} written to {paths['json']} (and {paths['yaml'].name}, "
+        f"{paths['launch'].name}, {paths['urdf'].name})"
+    )
+    if "html" in paths:
+        print(f"report: {paths['html']}")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    from handeye.io import load_dataset
+
+    options = {}
+    if args.every is not None:
+        options["every"] = args.every
+    dataset = load_dataset(args.dataset, **options)
+    return calibrate_and_write(dataset, args)

@@ -1,0 +1,204 @@
+"""Writers of a calibration for ROS users: easy_handeye YAML, ROS 2 launch file, URDF joint.
+
+The transform written is X: eye-in-hand ``T_flange_cam`` (parent = the robot's flange frame,
+child = the camera frame), eye-to-hand ``T_base_cam`` (parent = the robot's base frame). The
+camera frame is the one PnP works in (OpenCV's optical frame: x right, y down, z forward), so
+the default child name is ``camera_optical_frame``.
+
+External conventions translated here (and nowhere else):
+
+- quaternions are written **xyzw** (ROS ``geometry_msgs/Quaternion``, easy_handeye), translated
+  from our wxyz with w >= 0;
+- URDF ``rpy`` are fixed-axis roll-pitch-yaw, ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``;
+- easy_handeye (ROS 1) stores ``eye_on_hand``, the two frame names and ``transformation: {x, y,
+  z, qx, qy, qz, qw}`` (metres); easy_handeye2 (ROS 2) stores ``parameters`` and ``transform:
+  {translation: {x, y, z}, rotation: {x, y, z, w}}``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+import yaml
+from numpy.typing import ArrayLike
+from scipy.spatial.transform import Rotation
+
+from handeye.geometry.checks import check_transform
+from handeye.geometry.so3 import quat_wxyz_from_matrix
+
+__all__ = [
+    "RosFrames",
+    "easy_handeye2_dict",
+    "easy_handeye_dict",
+    "launch_file_text",
+    "quat_xyzw_from_transform",
+    "rpy_from_transform",
+    "urdf_joint_text",
+    "write_ros_files",
+]
+
+
+@dataclass(frozen=True)
+class RosFrames:
+    """ROS frame names of the calibration.
+
+    Attributes
+    ----------
+    base : str
+        The robot's base frame (parent of X eye-to-hand).
+    flange : str
+        The robot's flange / tool frame (parent of X eye-in-hand).
+    camera : str
+        The camera frame PnP works in (child of X).
+    target : str
+        The board's frame (easy_handeye's ``tracking_marker_frame``).
+    """
+
+    base: str = "base_link"
+    flange: str = "tool0"
+    camera: str = "camera_optical_frame"
+    target: str = "calibration_target"
+
+    def parent(self, setup: str) -> str:
+        """The frame X is expressed in: flange (eye-in-hand) or base (eye-to-hand)."""
+        return self.flange if setup == "eye_in_hand" else self.base
+
+
+def quat_xyzw_from_transform(X: ArrayLike) -> list[float]:
+    """Rotation of X (4, 4) as a ROS quaternion [x, y, z, w] with w >= 0."""
+    w, x, y, z = quat_wxyz_from_matrix(check_transform(X, "X")[:3, :3])
+    return [float(x), float(y), float(z), float(w)]
+
+
+def rpy_from_transform(X: ArrayLike) -> list[float]:
+    """URDF roll, pitch, yaw (radians) of X: ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
+    R = check_transform(X, "X")[:3, :3]
+    return [float(v) for v in Rotation.from_matrix(R).as_euler("xyz")]
+
+
+def easy_handeye_dict(X: ArrayLike, setup: str, frames: RosFrames) -> dict:
+    """easy_handeye's (ROS 1) calibration dictionary, as its ``HandeyeCalibration.to_dict``."""
+    X = check_transform(X, "X")
+    qx, qy, qz, qw = quat_xyzw_from_transform(X)
+    x, y, z = (float(v) for v in X[:3, 3])
+    out = {
+        "eye_on_hand": setup == "eye_in_hand",
+        "tracking_base_frame": frames.camera,
+        "transformation": {"x": x, "y": y, "z": z, "qx": qx, "qy": qy, "qz": qz, "qw": qw},
+    }
+    key = "robot_effector_frame" if setup == "eye_in_hand" else "robot_base_frame"
+    out[key] = frames.parent(setup)
+    return out
+
+
+def easy_handeye2_dict(X: ArrayLike, setup: str, frames: RosFrames, name: str) -> dict:
+    """easy_handeye2's (ROS 2) calibration dictionary."""
+    X = check_transform(X, "X")
+    qx, qy, qz, qw = quat_xyzw_from_transform(X)
+    x, y, z = (float(v) for v in X[:3, 3])
+    return {
+        "parameters": {
+            "name": name,
+            "calibration_type": "eye_in_hand" if setup == "eye_in_hand" else "eye_on_base",
+            "robot_base_frame": frames.base,
+            "robot_effector_frame": frames.flange,
+            "tracking_base_frame": frames.camera,
+            "tracking_marker_frame": frames.target,
+        },
+        "transform": {
+            "translation": {"x": x, "y": y, "z": z},
+            "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
+        },
+    }
+
+
+def launch_file_text(X: ArrayLike, setup: str, frames: RosFrames) -> str:
+    """A ROS 2 Python launch file publishing X with ``tf2_ros static_transform_publisher``."""
+    X = check_transform(X, "X")
+    qx, qy, qz, qw = quat_xyzw_from_transform(X)
+    x, y, z = (float(v) for v in X[:3, 3])
+    args = [
+        ("--x", x),
+        ("--y", y),
+        ("--z", z),
+        ("--qx", qx),
+        ("--qy", qy),
+        ("--qz", qz),
+        ("--qw", qw),
+    ]
+    lines = ",\n".join(f'                "{k}", "{v!r}"' for k, v in args)
+    parent = frames.parent(setup)
+    return f'''"""Publish the hand-eye calibration written by handeye ({setup}):
+{parent} -> {frames.camera}. Run: ros2 launch handeye_calibration.launch.py"""
+
+from launch import LaunchDescription
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    return LaunchDescription([
+        Node(
+            package="tf2_ros",
+            executable="static_transform_publisher",
+            name="handeye_calibration_publisher",
+            arguments=[
+{lines},
+                "--frame-id", "{frames.parent(setup)}",
+                "--child-frame-id", "{frames.camera}",
+            ],
+        ),
+    ])
+'''
+
+
+def urdf_joint_text(X: ArrayLike, setup: str, frames: RosFrames, name: str = "handeye") -> str:
+    """A URDF fixed joint placing the camera frame at X (``origin xyz rpy``)."""
+    X = check_transform(X, "X")
+    xyz = " ".join(f"{float(v)!r}" for v in X[:3, 3])
+    rpy = " ".join(f"{v!r}" for v in rpy_from_transform(X))
+    joint = quoteattr(f"{name}_camera_joint")
+    return (
+        f"<!-- hand-eye calibration ({setup}) written by handeye; add the link if your URDF "
+        "lacks it -->\n"
+        f'<joint name={joint} type="fixed">\n'
+        f"  <parent link={quoteattr(frames.parent(setup))}/>\n"
+        f"  <child link={quoteattr(frames.camera)}/>\n"
+        f'  <origin xyz="{xyz}" rpy="{rpy}"/>\n'
+        "</joint>\n"
+    )
+
+
+def write_ros_files(
+    X: ArrayLike, setup: str, out_dir: str | Path, frames: RosFrames | None = None, name: str = ""
+) -> dict[str, Path]:
+    """Write ``result.yaml`` (easy_handeye), ``result_easy_handeye2.yaml``,
+    ``handeye_calibration.launch.py`` and ``handeye_joint.urdf`` into ``out_dir``.
+
+    Returns
+    -------
+    dict of str to Path
+        The written files by kind (``"yaml"``, ``"yaml2"``, ``"launch"``, ``"urdf"``).
+    """
+    frames = frames or RosFrames()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    X = np.asarray(check_transform(X, "X"))
+    paths = {
+        "yaml": out / "result.yaml",
+        "yaml2": out / "result_easy_handeye2.yaml",
+        "launch": out / "handeye_calibration.launch.py",
+        "urdf": out / "handeye_joint.urdf",
+    }
+    paths["yaml"].write_text(
+        yaml.safe_dump(easy_handeye_dict(X, setup, frames), sort_keys=False), encoding="utf-8"
+    )
+    paths["yaml2"].write_text(
+        yaml.safe_dump(easy_handeye2_dict(X, setup, frames, name or "handeye"), sort_keys=False),
+        encoding="utf-8",
+    )
+    paths["launch"].write_text(launch_file_text(X, setup, frames), encoding="utf-8")
+    paths["urdf"].write_text(urdf_joint_text(X, setup, frames), encoding="utf-8")
+    return paths
