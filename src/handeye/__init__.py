@@ -14,6 +14,7 @@ from handeye.errors import (
     InvalidPoseError,
 )
 from handeye.opencv_compat import calibrate_hand_eye, calibrate_robot_world_hand_eye
+from handeye.planning.star import plan_star
 from handeye.solvers import AXXB_METHODS, AXYB_METHODS, SOLVERS, UnknownMethodError
 
 __version__ = "0.1.0"
@@ -36,4 +37,5 @@ __all__ = [
     "calibrate_hand_eye",
     "calibrate_robot_world_hand_eye",
     "closing_spread",
+    "plan_star",
 ]
