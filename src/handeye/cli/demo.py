@@ -1,10 +1,13 @@
-"""``handeye demo``: simulate a capture with exact ground truth, solve with every method, and
-print the errors against the truth and the self-consistency of each result."""
+"""``handeye demo``: simulate a capture with exact ground truth, write it as a native (pose-only)
+data set, run the ``handeye calibrate`` pipeline on it (every closed form, refinement, spread and
+leave-one-view-out error, result files and HTML report), and print each method's error against
+the ground truth. Ends with where the report was written."""
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -26,9 +29,16 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "--setup",
         choices=("eye_in_hand", "eye_to_hand", "both"),
         default="both",
-        help="which setup to simulate (default both)",
+        help="which setup to simulate (default both; the first is calibrated end to end)",
     )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out") / "demo",
+        help="output folder of the calibrated data set and its report (default out/demo)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument(
         "--cam-rot-deg",
         type=float,
@@ -69,8 +79,10 @@ def run(args: argparse.Namespace) -> int:
         f"noise (std per axis): camera {noise.cam_rot_deg} deg / {noise.cam_trans_mm} mm, "
         f"robot {noise.robot_rot_deg} deg / {noise.robot_trans_mm} mm"
     )
+    captures = {}
     for setup in setups:
         cap = simulate_capture(random_camera_poses(args.views, rng), rng, setup, noise)
+        captures[setup] = cap
         x_name = "T_flange_cam" if setup == "eye_in_hand" else "T_base_cam"
         print(f"\n{setup}: error of {x_name} against the ground truth")
         print(
@@ -90,4 +102,57 @@ def run(args: argparse.Namespace) -> int:
         "\nspread = RMS deviation of the per-view estimates of the constant transform "
         "(T_base_target or T_flange_target)."
     )
-    return 0
+    return _end_to_end(args, setups[0], captures[setups[0]])
+
+
+def _end_to_end(args: argparse.Namespace, setup: str, cap) -> int:
+    """Write ``cap`` as a native data set, calibrate it like ``handeye calibrate`` would."""
+    from handeye.cli.calibrate import calibrate_and_write
+    from handeye.io import Dataset, load_native, save_native
+
+    out = Path(args.out)
+    names = [f"view{i:02d}" for i in range(len(cap.T_base_flange))]
+    ds = Dataset(
+        name=f"demo_{setup}",
+        setup=setup,
+        T_base_flange=cap.T_base_flange,
+        T_cam_target=cap.T_cam_target,
+        image_paths=None,
+        view_names=names,
+        camera=None,
+        target=None,
+        source=out / "dataset",
+        notes=[
+            f"simulated by handeye demo, seed {args.seed}; noise per axis: camera "
+            f"{cap.noise.cam_rot_deg} deg / {cap.noise.cam_trans_mm} mm, robot "
+            f"{cap.noise.robot_rot_deg} deg / {cap.noise.robot_trans_mm} mm"
+        ],
+    )
+    yaml_path = save_native(ds, out / "dataset", overwrite=True)
+    print(f"\n{setup}: simulated capture written as a native data set: {yaml_path}")
+    print(f"handeye calibrate {yaml_path.parent} --out {out}\n")
+    calib_args = argparse.Namespace(
+        intrinsics="auto",
+        refiner=None,
+        method="auto",
+        no_heldout=False,
+        no_html=False,
+        seed=args.seed,
+        base_frame="base_link",
+        flange_frame="tool0",
+        camera_frame="camera_optical_frame",
+        quiet=args.quiet,
+        out=out,
+    )
+    code = calibrate_and_write(load_native(yaml_path), calib_args)
+    import json
+
+    chosen = json.loads((out / "result.json").read_text(encoding="utf-8"))
+    X = np.array(chosen["X"])
+    ang, dist = pose_distance(X, cap.X_true)
+    print(
+        f"chosen method's error against the ground truth: {np.degrees(ang):.4f} deg, "
+        f"{1e3 * dist:.3f} mm"
+    )
+    print(f"\nreport written to {(out / 'report.html').resolve()}")
+    return code
