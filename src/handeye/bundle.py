@@ -8,13 +8,15 @@ Two costs, both minimised with ``scipy.optimize.least_squares`` from a closed-fo
     points are projected, and the residual is detected minus projected image points (pixels).
     This is the maximum-likelihood estimate under isotropic Gaussian corner noise and exact robot
     poses, the quantity the held-out pixel error measures.
-``"pose"`` (pose-only data)
-    ``E_i = inv(Y) @ H_i @ X @ C_i`` should be the identity; the residual is
-    ``[w * rotvec(E_i), t(E_i)]`` with ``w`` in metres per radian. By default ``w`` is the ratio of
-    the start's RMS translation and rotation deviations (the closing spread), so both halves weigh
-    the same at the start, as in Strobl & Hirzinger's weighting of translation against rotation.
+``"pose"`` (works without images)
+    ``E_i = inv(Y) @ H_i @ X @ C_i`` should be the identity. Separably, as in the two-step
+    closed forms: first the rotations minimise ``sum_i |rotvec(R_E_i)|^2`` (6 unknowns, from the
+    start), then the translations solve the linear least squares ``t_H_i + R_H_i t_X + R_H_i R_X
+    t_C_i = t_Y`` exactly, which minimises the closing spread's translation part for those
+    rotations. No weight between metres and radians is needed.
 
-Parametrisation: ``X = X0 @ exp(dx)``, ``Y = Y0 @ exp(dy)``, 12 unknowns (twists [omega, v]).
+Parametrisation: ``X = X0 @ exp(dx)``, ``Y = Y0 @ exp(dy)`` (twists [omega, v]; rotation vectors
+only for the first stage of ``"pose"``).
 """
 
 from __future__ import annotations
@@ -26,8 +28,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.errors import HandEyeError
-from handeye.geometry.se3 import exp_se3, invert
-from handeye.geometry.so3 import rotvec_from_matrix
+from handeye.geometry.se3 import exp_se3, invert, make_transform
+from handeye.geometry.so3 import matrix_from_rotvec, rotvec_from_matrix
 from handeye.solvers.motions import check_setup, hand_poses
 
 __all__ = ["BundleResult", "refine_xy"]
@@ -46,13 +48,12 @@ class BundleResult:
     cost : str
         ``"reprojection"`` or ``"pose"``.
     rms_start, rms_final : float
-        RMS residual at the start and at the end (pixels, or metres-equivalent for ``"pose"``).
+        RMS residual at the start and at the end (pixels, or radians for ``"pose"``'s rotation
+        stage).
     nfev : int
         Residual evaluations used.
     history : ndarray, shape (K, 2)
         ``(evaluation index, RMS residual)`` each time the best value improved.
-    rot_weight_m : float or None
-        The ``"pose"`` cost's metres per radian.
     """
 
     X: NDArray[np.float64]
@@ -62,7 +63,6 @@ class BundleResult:
     rms_final: float
     nfev: int
     history: NDArray[np.float64]
-    rot_weight_m: float | None = None
 
 
 def _project(p_cam: NDArray, K: NDArray, dist: NDArray) -> NDArray:
@@ -83,7 +83,6 @@ def refine_xy(
     uv: Sequence[NDArray] | None = None,
     K: NDArray | None = None,
     dist: NDArray | None = None,
-    rot_weight_m: float | None = None,
     loss: str = "linear",
     max_nfev: int = 2000,
 ) -> BundleResult:
@@ -106,8 +105,6 @@ def refine_xy(
         (M_i, 2), pixels (``"reprojection"`` only).
     K, dist : ndarray
         Camera matrix (3, 3) and distortion (``"reprojection"`` only).
-    rot_weight_m : float, optional
-        Metres per radian for ``"pose"``; default the start's spread ratio.
     loss : str
         ``least_squares`` loss (``"linear"``, ``"soft_l1"``, ``"huber"``, ...).
     max_nfev : int
@@ -126,7 +123,6 @@ def refine_xy(
     C = np.asarray(T_cam_target, float)
     X0 = np.asarray(X0, float)
     Y0 = np.asarray(Y0, float)
-    weight = None
     if cost == "reprojection":
         if object_points is None or uv is None or K is None:
             raise HandEyeError("cost 'reprojection' needs object_points, uv and K")
@@ -146,26 +142,17 @@ def refine_xy(
 
         n_per = 2  # residual components per point, for the RMS
     else:
-        E0 = invert(Y0) @ H @ X0 @ C
-        if rot_weight_m is None:
-            r = np.linalg.norm(rotvec_from_matrix(E0[:, :3, :3]), axis=1)
-            t = np.linalg.norm(E0[:, :3, 3], axis=1)
-            rr = float(np.sqrt(np.mean(r**2)))
-            weight = float(np.sqrt(np.mean(t**2))) / rr if rr > 0 else 1.0
-        else:
-            weight = float(rot_weight_m)
-        HC = (H, C)
+        # Stage 1: rotations only (the translations do not enter the rotation residuals).
+        RH, RC = H[:, :3, :3], C[:, :3, :3]
+        RX0, RY0 = X0[:3, :3], Y0[:3, :3]
 
         def residuals(z: NDArray) -> NDArray:
-            X = X0 @ exp_se3(z[:6])
-            Y = Y0 @ exp_se3(z[6:])
-            E = invert(Y) @ HC[0] @ X @ HC[1]
-            return np.concatenate(
-                [weight * rotvec_from_matrix(E[:, :3, :3]), E[:, :3, 3]], axis=1
-            ).ravel()
+            RX = RX0 @ matrix_from_rotvec(z[:3])
+            RY = RY0 @ matrix_from_rotvec(z[3:6])
+            E = np.swapaxes(RY, -1, -2) @ RH @ RX @ RC
+            return rotvec_from_matrix(E).ravel()
 
-        n_per = 6
-
+        n_per = 3
     trace: list[tuple[int, float]] = []
     counter = [0]
 
@@ -177,12 +164,24 @@ def refine_xy(
             trace.append((counter[0], rms))
         return r
 
-    z0 = np.zeros(12)
+    z0 = np.zeros(12 if cost == "reprojection" else 6)
     rms_start = float(np.sqrt(np.mean(residuals(z0) ** 2) * n_per))
     sol = least_squares(tracked, z0, method="trf", loss=loss, max_nfev=max_nfev, x_scale="jac")
-    X = X0 @ exp_se3(sol.x[:6])
-    Y = Y0 @ exp_se3(sol.x[6:])
     rms_final = float(np.sqrt(np.mean(residuals(sol.x) ** 2) * n_per))
+    if cost == "reprojection":
+        X = X0 @ exp_se3(sol.x[:6])
+        Y = Y0 @ exp_se3(sol.x[6:])
+    else:
+        RX = RX0 @ matrix_from_rotvec(sol.x[:3])
+        RY = RY0 @ matrix_from_rotvec(sol.x[3:])
+        # Stage 2, exact: t_Y = t_H + R_H t_X + R_H R_X t_C is linear in (t_X, t_Y); its least
+        # squares solution minimises the translation spread for these rotations.
+        n = len(H)
+        A = np.concatenate([RH, -np.broadcast_to(np.eye(3), (n, 3, 3))], axis=2).reshape(-1, 6)
+        b = -(H[:, :3, 3] + np.einsum("nij,nj->ni", RH @ RX, C[:, :3, 3])).ravel()
+        u = np.linalg.lstsq(A, b, rcond=None)[0]
+        X = make_transform(RX, u[:3])
+        Y = make_transform(RY, u[3:])
     return BundleResult(
         X=X,
         Y=Y,
@@ -191,5 +190,4 @@ def refine_xy(
         rms_final=rms_final,
         nfev=int(counter[0]),
         history=np.array(trace, dtype=float).reshape(-1, 2),
-        rot_weight_m=weight,
     )

@@ -115,7 +115,7 @@ def _lsq(F, C, X0, Y0, setup, ctx: RefineContext, cost: str | None = None):
         K=ctx.K,
         dist=ctx.dist,
     )
-    unit = "px" if cost == "reprojection" else "m (pose residual, rotation weighted)"
+    unit = "px" if cost == "reprojection" else "rad, rotation stage"
     info = {
         "objective": f"{cost} RMS ({unit})",
         "history": r.history,
