@@ -59,7 +59,7 @@ from handeye.geometry.checks import check_transform, check_transforms
 from handeye.geometry.se3 import invert, pose_distance
 from handeye.geometry.so3 import rotvec_from_matrix
 from handeye.simulation import NoiseModel, default_ground_truth, simulate_capture
-from handeye.solvers.diagnostics import MotionDiagnostics, diagnose_motions
+from handeye.solvers.diagnostics import MIN_ROTATION_RAD, MotionDiagnostics, diagnose_motions
 from handeye.solvers.motions import check_setup, pair_indices
 
 __all__ = [
@@ -71,6 +71,9 @@ __all__ = [
     "predict_monte_carlo",
     "tsai_bound",
 ]
+
+#: Below this sine of the angle between two motions' axes, they count as parallel.
+_MIN_SIN_AXES = 1e-9
 
 
 def _plan(T_target_cam: ArrayLike, X: ArrayLike | None) -> tuple[NDArray, NDArray]:
@@ -179,7 +182,8 @@ def tsai_bound(
             + 4.0 * s_pg**2
         )
         trans = np.sqrt(inner) / (2.0 * np.sin(th12 / 2.0))
-    bad = ~np.isfinite(rot) | (th12 <= 0) | (sin_axes <= 0)
+    # Parallel axes or no rotation: the triple does not determine X (Tsai's bound diverges).
+    bad = ~np.isfinite(rot) | (th12 < MIN_ROTATION_RAD) | (sin_axes < _MIN_SIN_AXES)
     rot = np.where(bad, np.inf, rot)
     trans = np.where(bad | ~np.isfinite(trans), np.inf, trans)
     n_pairs = (T.shape[0] - 1) // 2
