@@ -1,0 +1,310 @@
+"""``handeye plan``: plan capture poses with the paper's star-polygon scheme, predict the
+calibration error before the robot moves (Tsai's bound and a Monte-Carlo simulation), check the
+robot can reach every view, and write the plan as JSON (and CSV).
+
+Frames: the board frame has its origin at the board centre and z along the board normal towards
+the camera; poses are given as 'x y z qw qx qy qz' (metres, unit quaternion scalar first).
+Exit code 0, or 1 when a robot is given and some view stays unreachable (the plan file is
+written either way, with null joint angles for those views)."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from handeye.errors import HandEyeError
+from handeye.geometry.se3 import make_transform
+from handeye.geometry.so3 import matrix_from_quat_wxyz
+
+
+def _pose(text: str) -> np.ndarray:
+    try:
+        v = np.array([float(x) for x in text.replace(",", " ").split()])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not numbers: {text!r}") from None
+    if v.shape != (7,):
+        raise argparse.ArgumentTypeError(
+            f"expected 7 numbers 'x y z qw qx qy qz' (metres, wxyz), got {v.size}"
+        )
+    n = np.linalg.norm(v[3:])
+    if abs(n - 1.0) > 1e-6:
+        raise argparse.ArgumentTypeError(f"quaternion norm is {n:.6g}, expected 1 (order wxyz)")
+    return make_transform(matrix_from_quat_wxyz(v[3:] / n), v[:3])
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "plan",
+        help="plan capture poses (star-polygon scheme), predict their errors, write the plan",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    g = p.add_argument_group("the star plan")
+    g.add_argument("--views", type=int, default=19, help="number of views N (default 19)")
+    g.add_argument(
+        "--radius",
+        type=float,
+        default=0.06,
+        help="circumradius r of the star, metres (default 0.06)",
+    )
+    g.add_argument(
+        "--distance",
+        type=float,
+        default=0.38,
+        help="height |Pc| of the star's plane above the board centre, metres (default 0.38)",
+    )
+    g.add_argument(
+        "--step",
+        type=int,
+        default=None,
+        help="star step s, coprime with N (s = 1: polygon, 5 views s = 2: pentagram); default: "
+        "the s minimising Tsai's translation bound at the default noise levels",
+    )
+    g = p.add_argument_group("the setup (rough values, e.g. from CAD)")
+    g.add_argument(
+        "--setup",
+        choices=("eye_in_hand", "eye_to_hand"),
+        default="eye_in_hand",
+        help="camera on the flange, or fixed camera and board on the flange (default eye_in_hand)",
+    )
+    g.add_argument(
+        "--board-pose",
+        type=_pose,
+        default=None,
+        metavar="'x y z qw qx qy qz'",
+        help="eye-in-hand: board pose in the robot base T_base_target; eye-to-hand: board pose "
+        "on the flange T_flange_target; metres and a unit wxyz quaternion. Default eye-in-hand: "
+        "the board flat on the table 0.5 m in front of the base (0.5 0 0 1 0 0 0); eye-to-hand: "
+        "the simulator's default",
+    )
+    g.add_argument(
+        "--hand-eye",
+        type=_pose,
+        default=None,
+        metavar="'x y z qw qx qy qz'",
+        help="rough hand-eye transform: T_flange_cam (eye-in-hand) or T_base_cam (eye-to-hand), "
+        "metres and a unit wxyz quaternion. Default: the simulator's default ground truth",
+    )
+    g = p.add_argument_group("reachability")
+    g.add_argument(
+        "--robot",
+        default=None,
+        help="robot model for inverse kinematics: ur5e or panda (default: none, no check)",
+    )
+    g.add_argument(
+        "--adapt",
+        action="store_true",
+        help="if a view is unreachable, try other star centres (see --centre-search) and then "
+        "smaller radii until every view is reachable",
+    )
+    g.add_argument(
+        "--min-radius",
+        type=float,
+        default=None,
+        help="smallest radius --adapt may use, metres (default radius / 4)",
+    )
+    g.add_argument(
+        "--shrink",
+        type=float,
+        default=0.8,
+        help="factor between successive radii tried by --adapt, in (0, 1) (default 0.8)",
+    )
+    g.add_argument(
+        "--centre-search",
+        type=float,
+        default=0.0,
+        help="half-width of the square of star centres on the board tried by --adapt, metres "
+        "(default 0: keep the board centre)",
+    )
+    g = p.add_argument_group("error prediction")
+    g.add_argument(
+        "--trials",
+        type=int,
+        default=200,
+        help="Monte-Carlo trials (simulated captures), 0 to skip (default 200)",
+    )
+    g.add_argument("--seed", type=int, default=0, help="random seed of the simulation (default 0)")
+    g.add_argument(
+        "--method", default="tsai", help="solver for the Monte-Carlo prediction (default tsai)"
+    )
+    g.add_argument(
+        "--pairs",
+        choices=("all", "consecutive"),
+        default="all",
+        help="view pairing of the solver: every pair or consecutive views (default all)",
+    )
+    g.add_argument(
+        "--compare-random",
+        action="store_true",
+        help="also predict the paper's random baseline (scheme one) with the same N and |Pc|",
+    )
+    g.add_argument(
+        "--cam-rot-deg",
+        type=float,
+        default=0.05,
+        help="camera pose noise, rotation std per axis in degrees (default 0.05)",
+    )
+    g.add_argument(
+        "--cam-trans-mm",
+        type=float,
+        default=0.5,
+        help="camera pose noise, translation std per axis in mm (default 0.5)",
+    )
+    g.add_argument(
+        "--robot-rot-deg",
+        type=float,
+        default=0.01,
+        help="robot pose noise, rotation std per axis in degrees (default 0.01)",
+    )
+    g.add_argument(
+        "--robot-trans-mm",
+        type=float,
+        default=0.1,
+        help="robot pose noise, translation std per axis in mm (default 0.1)",
+    )
+    g = p.add_argument_group("output")
+    g.add_argument(
+        "-o",
+        "--output",
+        default="plan.json",
+        help="plan file, JSON (default plan.json): flange poses in the robot base (metres, "
+        "wxyz quaternion), camera poses in the board frame, joint angles in radians",
+    )
+    g.add_argument(
+        "--csv", default=None, help="also write the flange poses (and joints) as CSV to this path"
+    )
+    return p
+
+
+def _mc_line(label: str, mc) -> str:
+    return (
+        f"{label:<22} rotation median {np.degrees(mc.rot_median_rad):.4f} deg, 95% "
+        f"{np.degrees(mc.rot_p95_rad):.4f} deg; translation median "
+        f"{1e3 * mc.trans_median_m:.3f} mm, 95% {1e3 * mc.trans_p95_m:.3f} mm"
+        + (f" ({mc.n_failed} degenerate trials)" if mc.n_failed else "")
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from handeye.planning import (
+        default_step,
+        describe_motions,
+        flange_poses_from_camera,
+        plan_star,
+        predict_monte_carlo,
+        random_baseline,
+        reachable_star_plan,
+        tsai_bound,
+        write_plan_csv,
+        write_plan_json,
+    )
+    from handeye.simulation import NoiseModel, default_ground_truth
+
+    if args.trials < 0:
+        raise HandEyeError(f"--trials: expected 0 or more, got {args.trials}")
+    noise = NoiseModel(
+        args.cam_rot_deg, args.cam_trans_mm, args.robot_rot_deg, args.robot_trans_mm
+    )
+    X0, Y0 = default_ground_truth(args.setup)
+    if args.setup == "eye_in_hand":
+        Y0 = make_transform(np.eye(3), [0.5, 0.0, 0.0])
+    X = X0 if args.hand_eye is None else args.hand_eye
+    Y = Y0 if args.board_pose is None else args.board_pose
+    step = args.step
+    if args.robot is not None:
+        rp = reachable_star_plan(
+            args.robot,
+            args.views,
+            args.radius,
+            args.distance,
+            X,
+            Y,
+            step=step,
+            setup=args.setup,
+            adapt=args.adapt,
+            min_radius=args.min_radius,
+            shrink=args.shrink,
+            centre_search_m=args.centre_search,
+        )
+        T, F, q, radius, step = rp.T_target_cam, rp.T_base_flange, rp.q, rp.radius, rp.step
+        centre = rp.centre_m
+    else:
+        rp = None
+        step = default_step(args.views, args.radius, args.distance) if step is None else step
+        T = plan_star(args.views, args.radius, args.distance, step)
+        F = flange_poses_from_camera(T, X, Y, args.setup)
+        q, radius, centre = None, args.radius, np.zeros(2)
+    print(
+        f"handeye plan: star {{{args.views}/{step}}}, r = {1e3 * radius:.1f} mm, |Pc| = "
+        f"{1e3 * args.distance:.1f} mm, {args.setup}"
+    )
+    print(
+        f"noise (std per axis): camera {noise.cam_rot_deg} deg / {noise.cam_trans_mm} mm, "
+        f"robot {noise.robot_rot_deg} deg / {noise.robot_trans_mm} mm"
+    )
+    print("\nmotions between consecutive views:")
+    print(describe_motions(T, X).describe())
+    b = tsai_bound(T, noise, X)
+    print(
+        f"\nTsai bound (eq. 5-6): rotation {np.degrees(b.rot_sigma_rad):.4f} deg, translation "
+        f"{1e3 * b.trans_sigma_m:.3f} mm (cond(A) {np.median(b.cond_A):.3g})"
+    )
+    prediction = {
+        "tsai_rot_sigma_deg": float(np.degrees(b.rot_sigma_rad)),
+        "tsai_trans_sigma_mm": float(1e3 * b.trans_sigma_m),
+    }
+    if args.trials:
+        rng = np.random.default_rng(args.seed)
+        mc = predict_monte_carlo(
+            T, rng, args.trials, setup=args.setup, noise=noise, method=args.method,
+            pairs=args.pairs, X=X, Y=Y,
+        )  # fmt: skip
+        print(f"Monte Carlo ({args.trials} trials, {args.method}, pairs {args.pairs}, seed "
+              f"{args.seed}):")  # fmt: skip
+        print(_mc_line("  star plan", mc))
+        prediction.update(
+            mc_trials=args.trials,
+            mc_method=args.method,
+            mc_seed=args.seed,
+            mc_rot_median_deg=float(np.degrees(mc.rot_median_rad)),
+            mc_rot_p95_deg=float(np.degrees(mc.rot_p95_rad)),
+            mc_trans_median_mm=float(1e3 * mc.trans_median_m),
+            mc_trans_p95_mm=float(1e3 * mc.trans_p95_m),
+        )
+        if args.compare_random:
+            R = random_baseline(args.views, rng, args.distance)
+            mr = predict_monte_carlo(
+                R, rng, args.trials, setup=args.setup, noise=noise, method=args.method,
+                pairs=args.pairs, X=X, Y=Y,
+            )  # fmt: skip
+            print(_mc_line("  random baseline", mr))
+            br = tsai_bound(R, noise, X)
+            print(
+                f"  random baseline Tsai bound: rotation {np.degrees(br.rot_sigma_rad):.4f} deg, "
+                f"translation {1e3 * br.trans_sigma_m:.3f} mm"
+            )
+    if rp is not None:
+        print("\n" + rp.describe())
+    params = {
+        "views": args.views,
+        "radius_m": float(radius),
+        "requested_radius_m": args.radius,
+        "distance_m": args.distance,
+        "step": int(step),
+        "centre_m": [float(c) for c in centre],
+        "noise": {
+            "cam_rot_deg": noise.cam_rot_deg,
+            "cam_trans_mm": noise.cam_trans_mm,
+            "robot_rot_deg": noise.robot_rot_deg,
+            "robot_trans_mm": noise.robot_trans_mm,
+        },
+    }
+    out = write_plan_json(
+        args.output, F, T_target_cam=T, q=q, setup=args.setup,
+        robot=None if rp is None else rp.robot, parameters=params, prediction=prediction,
+    )  # fmt: skip
+    print(f"\nwrote {out}")
+    if args.csv:
+        print(f"wrote {write_plan_csv(args.csv, F, q)}")
+    return 0 if rp is None or rp.reachable else 1
