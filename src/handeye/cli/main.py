@@ -15,7 +15,7 @@ from handeye import __version__
 from handeye.errors import HandEyeError
 
 #: Subcommand modules under handeye.cli, imported lazily so that --help stays fast.
-SUBCOMMANDS = ("demo", "calibrate")
+SUBCOMMANDS = ("demo", "calibrate", "plan")
 
 
 def build_parser() -> argparse.ArgumentParser:
