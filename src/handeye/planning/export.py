@@ -9,7 +9,7 @@ of the quaternion conversion (about 1e-16) for the rotation.
 JSON layout (``"format": "handeye-plan"``, ``"version": 1``)::
 
     {"format": "handeye-plan", "version": 1, "setup": "eye_in_hand", "robot": "ur5e" | null,
-     "joint_unit": "rad", "position_unit": "m", "quaternion_order": "wxyz",
+     "joint_unit": "rad", "position_unit": "m", "quaternion_order": "wxyz", "n_joints": 6 | null,
      "parameters": {...}, "prediction": {...},
      "views": [{"index": 0, "flange_position_m": [x, y, z], "flange_quat_wxyz": [w, x, y, z],
                 "camera_position_m": [...], "camera_quat_wxyz": [...],  # in the board frame
@@ -156,6 +156,7 @@ def write_plan_json(
         "position_unit": "m",
         "joint_unit": "rad",
         "quaternion_order": "wxyz",
+        "n_joints": None if qa is None else int(qa.shape[1]),
         "parameters": parameters or {},
         "prediction": prediction or {},
         "views": views,
@@ -201,7 +202,7 @@ def read_plan_json(path: str | Path) -> PlanFile:
         raise DatasetError(f"{path}: malformed view ({exc!r})") from None
     q = None
     if has_q:
-        n = max((len(x) for x in Q if x is not None), default=0)
+        n = doc.get("n_joints") or max((len(x) for x in Q if x is not None), default=0)
         q = np.array([np.full(n, np.nan) if x is None else x for x in Q], dtype=float)
     return PlanFile(
         T_base_flange=np.stack(F),

@@ -1,0 +1,73 @@
+"""`handeye plan`: exit codes, printed predictions, written plan files, help."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+
+from handeye.cli.main import main
+from handeye.planning import forward_kinematics, plan_star, read_plan_csv, read_plan_json
+
+
+def test_plan_writes_a_reachable_plan(tmp_path, capsys):
+    """With a UR5e, the plan is reachable, its predictions printed and both files written; the
+    stored joints reproduce the stored flange poses and the camera poses are the star's."""
+    out, csv = tmp_path / "p.json", tmp_path / "p.csv"
+    argv = ["plan", "--views", "10", "--robot", "ur5e", "--trials", "20", "--seed", "1",
+            "-o", str(out), "--csv", str(csv)]  # fmt: skip
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "star {10/3}" in text and "Tsai bound (eq. 5-6): rotation" in text
+    assert "Monte Carlo (20 trials, tsai, pairs all, seed 1)" in text
+    assert "ur5e: 10 of 10 views reachable" in text
+    plan = read_plan_json(out)
+    assert plan.robot == "ur5e" and plan.parameters["step"] == 3
+    np.testing.assert_allclose(plan.T_target_cam, plan_star(10, 0.06, 0.38, 3), atol=1e-15)
+    T = forward_kinematics("ur5e", plan.q)
+    np.testing.assert_allclose(T, plan.T_base_flange, atol=1e-9)
+    assert plan.prediction["mc_trials"] == 20 and plan.prediction["tsai_trans_sigma_mm"] > 0
+    np.testing.assert_allclose(read_plan_csv(csv).q, plan.q, atol=0)
+
+
+def test_plan_without_robot_and_with_baseline(tmp_path, capsys):
+    """Without a robot no joints are stored; --compare-random adds the baseline's figures."""
+    out = tmp_path / "p.json"
+    argv = ["plan", "--views", "5", "--step", "1", "--trials", "10", "--compare-random",
+            "--setup", "eye_to_hand", "-o", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "star {5/1}" in text and "random baseline" in text
+    plan = read_plan_json(out)
+    assert plan.q is None and plan.setup == "eye_to_hand"
+
+
+def test_unreachable_plan_exits_1_and_still_writes(tmp_path, capsys):
+    """A board out of reach gives exit code 1, one line per unreachable view, and a file."""
+    out = tmp_path / "p.json"
+    argv = ["plan", "--views", "5", "--robot", "ur5e", "--trials", "0",
+            "--board-pose", "1.5 0 0 1 0 0 0", "-o", str(out)]  # fmt: skip
+    assert main(argv) == 1
+    text = capsys.readouterr().out
+    assert "0 of 5 views reachable" in text and "view 0: out of workspace" in text
+    assert read_plan_json(out).q.shape == (5, 6)
+
+
+def test_bad_parameters_are_one_line_errors(tmp_path, capsys):
+    """A step not coprime with N is a HandEyeError: one line on stderr, exit code 1."""
+    argv = ["plan", "--views", "10", "--step", "2", "--trials", "0", "-o",
+            str(tmp_path / "p.json")]  # fmt: skip
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "step: expected 1 <= s < 10" in err
+
+
+def test_plan_help_in_a_subprocess():
+    """`python -m handeye plan --help` states the units of the parameters."""
+    out = subprocess.run(
+        [sys.executable, "-m", "handeye", "plan", "--help"],
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    for phrase in ("circumradius r of the star, metres", "|Pc|", "in degrees", "in mm", "wxyz"):
+        assert phrase in out.stdout
