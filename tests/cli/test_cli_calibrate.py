@@ -1,0 +1,94 @@
+"""handeye calibrate and handeye demo: exit codes, files written, JSON keys, one-line errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from handeye.cli.main import main
+
+DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "datasets"
+I10 = DATA / "fishros_aubo" / "base_hand_on_eye_test_data_aubo_i10_test_data.csv"
+FILES = (
+    "result.json",
+    "result.yaml",
+    "result_easy_handeye2.yaml",
+    "handeye_calibration.launch.py",
+    "handeye_joint.urdf",
+    "report.html",
+)
+
+
+def _check_outputs(out: Path) -> dict:
+    for f in FILES:
+        assert (out / f).is_file(), f
+    d = json.loads((out / "result.json").read_text())
+    for key in ("setup", "method", "X", "methods", "views", "skipped"):
+        assert key in d, key
+    assert d["method"] in d["methods"]
+    for m in d["methods"].values():
+        assert {"X", "spread_mm", "spread_deg", "heldout_px"} <= set(m)
+    X = np.array(d["X"])
+    assert X.shape == (4, 4) and np.allclose(X[3], [0, 0, 0, 1])
+    np.testing.assert_allclose(X[:3, :3] @ X[:3, :3].T, np.eye(3), atol=1e-9)
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") >= 3 and "<script" not in html
+    return d
+
+
+@pytest.mark.skipif(not I10.is_file(), reason="shared data sets not present")
+def test_calibrate_pose_only_set(tmp_path, capsys):
+    """A pose-only set: exit 0, every file, held-out px not available, table printed."""
+    out = tmp_path / "i10"
+    assert main(["calibrate", str(I10), "--out", str(out), "--quiet"]) == 0
+    d = _check_outputs(out)
+    assert all(m["heldout_px"] is None for m in d["methods"].values())
+    assert d["setup"] == "eye_in_hand" and len(d["views"]) == 27
+    text = capsys.readouterr().out
+    assert "spread_mm" in text and "park" in text and "report:" in text
+    y = yaml.safe_load((out / "result.yaml").read_text())
+    np.testing.assert_allclose(
+        [y["transformation"][k] for k in "xyz"], np.array(d["X"])[:3, 3], atol=1e-12
+    )
+
+
+@pytest.mark.skipif(not (DATA / "ric_charuco").is_dir(), reason="shared data sets not present")
+def test_calibrate_image_set_reports_skipped_view(tmp_path, capsys):
+    """ric_charuco: image 2 is listed as skipped with its reason; held-out px per method."""
+    out = tmp_path / "charuco"
+    assert main(["calibrate", str(DATA / "ric_charuco"), "--out", str(out), "--quiet"]) == 0
+    d = _check_outputs(out)
+    assert [s["file"] for s in d["skipped"]] == ["2.png"]
+    assert all(m["heldout_px"] > 0 for m in d["methods"].values())
+    assert d["intrinsics"]["mode"] == "refine"
+    assert "skipped 2.png" in capsys.readouterr().out
+
+
+def test_calibrate_missing_dataset_is_one_line_error(tmp_path, capsys):
+    """A missing data set: exit code 1 and one line on stderr."""
+    assert main(["calibrate", str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("handeye calibrate: error:") and "\n" not in err
+
+
+def test_calibrate_unknown_refiner_is_error(tmp_path, capsys):
+    """An unknown refiner name: exit 1, the message lists the available ones."""
+    if not I10.is_file():
+        pytest.skip("shared data sets not present")
+    code = main(["calibrate", str(I10), "--out", str(tmp_path), "--refiner", "magic", "--quiet"])
+    assert code == 1
+    assert "refiner 'magic' is not available; available:" in capsys.readouterr().err
+
+
+def test_demo_runs_pipeline_end_to_end(tmp_path, capsys):
+    """handeye demo writes a native data set and a full report, ending with the report path."""
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--quiet", "--setup", "eye_to_hand"]) == 0
+    _check_outputs(out)
+    assert (out / "dataset" / "dataset.yaml").is_file()
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[-1] == f"report written to {(out / 'report.html').resolve()}"

@@ -1,0 +1,126 @@
+"""Accuracy metrics: projection vs OpenCV, held-out errors vs a hand-made fold, exact data."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from handeye.calibration import calibrate
+from handeye.errors import HandEyeError
+from handeye.geometry.se3 import invert, pose_distance, transform_points
+from handeye.report.metrics import (
+    closed_form_fit,
+    heldout_errors,
+    predict_cam_target,
+    project_points_np,
+    reprojection_residuals,
+    spread_mm_deg,
+)
+from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+
+K = np.array([[900.0, 0.0, 400.0], [0.0, 910.0, 300.0], [0.0, 0.0, 1.0]])
+GRID = np.array([[0.02 * i, 0.02 * j, 0.0] for i in range(6) for j in range(5)])
+NO_NOISE = NoiseModel(0.0, 0.0, 0.0, 0.0)
+
+
+def _capture(rng, setup, noise, n=10):
+    return simulate_capture(random_camera_poses(n, rng), rng, setup, noise)
+
+
+@pytest.mark.parametrize(
+    "dist",
+    [None, [0.1, -0.2, 0.001, -0.002, 0.05], [0.1, -0.2, 0.001, -0.002, 0.05, 0.01, -0.02, 0.003]],
+)
+def test_projection_matches_opencv(rng, dist):
+    """project_points_np equals cv2.projectPoints (plain, 5- and 8-coefficient distortion)."""
+    import cv2
+
+    T = invert(random_camera_poses(1, rng)[0])
+    p = transform_points(T, GRID)
+    d = np.zeros(5) if dist is None else np.array(dist)
+    ref = cv2.projectPoints(GRID, cv2.Rodrigues(T[:3, :3])[0], T[:3, 3].copy(), K, d)[0]
+    np.testing.assert_allclose(project_points_np(p, K, dist), ref.reshape(-1, 2), atol=1e-9)
+
+
+def test_projection_rejects_thin_prism():
+    """Non-zero thin-prism terms raise, naming dist."""
+    with pytest.raises(HandEyeError, match="dist: thin-prism"):
+        project_points_np(np.ones((1, 3)), K, np.r_[np.zeros(8), 0.1, 0, 0, 0])
+
+
+@pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
+def test_prediction_exact_on_noise_free_data(rng, setup):
+    """With the true X and Y the chain predicts every board pose exactly."""
+    cap = _capture(rng, setup, NO_NOISE)
+    C = predict_cam_target(cap.T_base_flange, cap.X_true, cap.Y_true, setup)
+    ang, dist = pose_distance(C, cap.T_cam_target)
+    assert ang.max() < 1e-9 and dist.max() < 1e-9
+
+
+@pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
+def test_heldout_zero_on_exact_data(rng, setup):
+    """Noise-free data: every held-out view is predicted to 1e-6 px and 1e-6 mm."""
+    cap = _capture(rng, setup, NO_NOISE)
+    uv = [project_points_np(transform_points(C, GRID), K) for C in cap.T_cam_target]
+    h = heldout_errors(
+        cap.T_base_flange,
+        cap.T_cam_target,
+        setup,
+        closed_form_fit("park", setup),
+        object_points=[GRID] * len(uv),
+        uv=uv,
+        K=K,
+    )
+    assert h.pooled_rmse_px < 1e-6 and h.trans_rms_mm < 1e-6 and h.rot_rms_deg < 1e-6
+    assert h.failed == []
+
+
+def test_heldout_matches_a_hand_made_fold(rng):
+    """Noisy data: view 3's held-out figures equal calibrating on the other views by hand."""
+    setup = "eye_in_hand"
+    cap = _capture(rng, setup, NoiseModel(), n=12)
+    uv = [
+        project_points_np(transform_points(C, GRID), K) + rng.normal(0, 0.3, (len(GRID), 2))
+        for C in cap.T_cam_target
+    ]
+    h = heldout_errors(
+        cap.T_base_flange,
+        cap.T_cam_target,
+        setup,
+        closed_form_fit("tsai", setup),
+        object_points=[GRID] * 12,
+        uv=uv,
+        K=K,
+    )
+    keep = np.arange(12) != 3
+    res = calibrate(cap.T_base_flange[keep], cap.T_cam_target[keep], setup, "tsai")
+    C3 = invert(cap.T_base_flange[3] @ res.X) @ res.Y
+    ang, dist = pose_distance(C3, cap.T_cam_target[3])
+    r = reprojection_residuals([C3], [GRID], [uv[3]], K, None)[0]
+    assert h.rot_err_deg[3] == pytest.approx(np.degrees(ang), rel=1e-12)
+    assert h.trans_err_mm[3] == pytest.approx(1e3 * dist, rel=1e-12)
+    assert h.rmse_px[3] == pytest.approx(np.sqrt(np.mean(np.sum(r**2, 1))), rel=1e-12)
+    pooled = np.sqrt(np.mean(np.concatenate([h.rmse_px**2])))  # equal point counts per view
+    assert h.pooled_rmse_px == pytest.approx(pooled, rel=1e-12)
+    assert h.pooled_rmse_px > 0.3
+
+
+def test_heldout_needs_four_views(rng):
+    """Three views cannot be held out one at a time: a clear error."""
+    cap = _capture(rng, "eye_in_hand", NO_NOISE, n=3)
+    with pytest.raises(HandEyeError, match="at least 4 views"):
+        heldout_errors(
+            cap.T_base_flange,
+            cap.T_cam_target,
+            "eye_in_hand",
+            closed_form_fit("park", "eye_in_hand"),
+        )
+
+
+def test_spread_is_calibrations_spread(rng):
+    """spread_mm_deg reports handeye.calibrate's own spread figures."""
+    cap = _capture(rng, "eye_to_hand", NoiseModel())
+    res = calibrate(cap.T_base_flange, cap.T_cam_target, "eye_to_hand", "park")
+    mm, deg = spread_mm_deg(cap.T_base_flange, cap.T_cam_target, res.X, "eye_to_hand")
+    assert mm == pytest.approx(res.spread_mm, rel=1e-9)
+    assert deg == pytest.approx(res.spread_deg, rel=1e-9)

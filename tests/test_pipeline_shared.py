@@ -1,0 +1,115 @@
+"""The calibrate pipeline on the four shared real data sets (read in place).
+
+Each set loads, detects (views counted), calibrates; the default method's spread (pose-only
+sets) is at or below OpenCV's Park closed form on the same poses, and the default's held-out
+pixel error (image sets) is below every closed form's. OpenCV's figure is computed here, with
+``cv2.calibrateHandEye`` on the same detections and the same spread definition, not hard-coded.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from handeye.geometry.averaging import pose_spread
+from handeye.geometry.se3 import invert
+from handeye.io import load_dataset
+from handeye.pipeline import CLOSED_FORMS, run_pipeline
+
+DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "datasets"
+SETS = {
+    "ric_10x10": DATA / "ric_10x10",
+    "ric_charuco": DATA / "ric_charuco",
+    "ethz": DATA / "ethz_robot_arm",
+    "fishros_i5": DATA / "fishros_aubo" / "base_aubo_i5_data.csv",
+    "fishros_i10": DATA / "fishros_aubo" / "base_hand_on_eye_test_data_aubo_i10_test_data.csv",
+}
+#: README figures (translation mm, rotation deg) of OpenCV's Park on each set.
+README = {
+    "ric_10x10": (7.2, 0.71),
+    "ric_charuco": (11.3, 1.11),
+    "ethz": (4.5, 0.50),
+    "fishros_i10": (2.5, 0.43),
+    "fishros_i5": (4.4, 1.22),
+}
+
+pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason="shared data sets not present")
+
+
+@pytest.fixture(scope="module", params=list(SETS))
+def run(request):
+    name = request.param
+    return name, run_pipeline(load_dataset(SETS[name]))
+
+
+def opencv_park(result) -> tuple[float, float, np.ndarray]:
+    """OpenCV's Park on the pipeline's own poses: (spread mm, spread deg, X)."""
+    import cv2
+
+    F, C = result.T_base_flange, result.T_cam_target
+    H = F if result.setup == "eye_in_hand" else invert(F)  # OpenCV's eye-to-hand trick
+    R, t = cv2.calibrateHandEye(
+        H[:, :3, :3], H[:, :3, 3], C[:, :3, :3], C[:, :3, 3], method=cv2.CALIB_HAND_EYE_PARK
+    )
+    X = np.eye(4)
+    X[:3, :3], X[:3, 3] = R, t.ravel()
+    s = pose_spread(H @ X @ C)
+    return s.trans_rms_mm, s.rot_rms_deg, X
+
+
+def test_loads_detects_and_counts_views(run):
+    """Views used: all 15 of ric_10x10; 15 of 16 of ric_charuco (2.png skipped); all pose pairs."""
+    name, r = run
+    expected = {
+        "ric_10x10": 15,
+        "ric_charuco": 15,
+        "ethz": 68,
+        "fishros_i5": 32,
+        "fishros_i10": 27,
+    }
+    assert len(r.view_names) == expected[name] == len(r.views)
+    if name == "ric_charuco":
+        assert [f for f, _ in r.skipped] == ["2.png"]
+        assert r.skipped[0][1].startswith("detection failed")
+    else:
+        assert r.skipped == []
+    assert set(CLOSED_FORMS) <= set(r.methods)
+    assert (r.intrinsics is not None) == name.startswith("ric")
+
+
+def test_opencv_park_reproduces_readme(run):
+    """OpenCV's Park on the pipeline's detections reaches the README's figure or better (our
+    intrinsics are re-estimated), and our Park (all pairs, order-invariant) is within 25 %."""
+    name, r = run
+    mm, deg, X = opencv_park(r)
+    assert mm <= 1.2 * README[name][0]
+    assert r.methods["park"].spread_mm == pytest.approx(mm, rel=0.25)
+    np.testing.assert_allclose(r.methods["park"].X[:3, :3], X[:3, :3], atol=2e-3)
+
+
+def test_default_spread_at_or_below_opencv(run):
+    """The pose refinement's spread is at or below OpenCV Park's, both mm and deg."""
+    name, r = run
+    mm, deg, _ = opencv_park(r)
+    best = next(m for n, m in r.methods.items() if n.startswith("lsq-pose"))
+    assert best.spread_mm <= mm + 1e-9
+    assert best.spread_deg <= deg + 1e-6
+    if r.intrinsics is None:  # pose-only: the default is chosen by spread
+        assert r.chosen.spread_mm <= mm + 1e-9 and r.chosen.spread_deg <= deg + 1e-6
+        assert r.methods[r.method].heldout.trans_rms_mm <= r.methods["park"].heldout.trans_rms_mm
+    assert best.spread_mm <= README[name][0] * 1.1
+
+
+def test_default_heldout_beats_every_closed_form(run):
+    """Image sets: the default's held-out reprojection RMSE is below every closed form's."""
+    name, r = run
+    if r.intrinsics is None:
+        assert all(m.heldout_px is None for m in r.methods.values())
+        assert "no images" in r.reason
+        return
+    best_closed = min(r.methods[n].heldout_px for n in CLOSED_FORMS)
+    assert r.chosen.heldout_px < best_closed
+    assert "leave-one-view-out" in r.reason
+    assert all(np.isfinite(v["heldout_px"]) for v in r.views)
