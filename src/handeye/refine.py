@@ -1,0 +1,275 @@
+"""Refinement of a hand-eye transform by a metaheuristic or by Levenberg-Marquardt (section 4).
+
+Eye-in-hand: X = ``T_flange_cam``; eye-to-hand: X = ``T_base_cam``. The motions are those of
+:func:`handeye.solvers.motions_from_poses` (``A_k @ X == X @ B_k``); the paper pairs consecutive
+views, the default here.
+
+The metaheuristics search x = ``[q0 qx qy qz Px Py Pz]`` (paper eq. 9) in a box centred on the
+start X0: ``+- box[0]`` on each quaternion component and ``+- box[1]`` metres on each
+translation component (default 0.01 and 0.01 m; the paper does not state its box). The start
+(and with ``seed_closed_forms=True`` every AX = XB closed form's solution, clipped into the box)
+replaces wolves of the initial population. The quaternion is normalised and sign-fixed inside
+the fitness.
+
+``optimizer="lm"`` runs ``scipy.optimize.least_squares(method="lm")`` from X0 on the residual
+vector of the same objective (its squared sum is ``e1^2 + e2^2`` for the paper's objective),
+parametrised by a local perturbation ``R = R0 exp([omega]), t = t0 + v``; it therefore minimises
+the sum of squares of the terms, not ``e1 + e2`` itself, and the reported ``fun`` is the objective.
+Its finite-difference Jacobian evaluations count towards the budget.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import least_squares
+
+from handeye.geometry.checks import check_pose_pairs, check_transform, check_transforms
+from handeye.geometry.so3 import matrix_from_rotvec
+from handeye.objectives import (
+    OBJECTIVES,
+    GeodesicObjective,
+    PaperObjective,
+    make_objective,
+    transform_from_vector,
+    vector_from_transform,
+)
+from handeye.optimizers import OPTIMIZERS, OptimizeResult
+from handeye.solvers.motions import Motions, check_setup, motions_from_poses
+from handeye.solvers.registry import AXXB_METHODS, UnknownMethodError, get_solver
+
+REFINE_OPTIMIZERS = (*OPTIMIZERS, "lm")
+
+
+@dataclass(frozen=True)
+class RefineResult:
+    """A refined hand-eye transform and how it was reached.
+
+    Attributes
+    ----------
+    X : ndarray, shape (4, 4)
+        Refined ``T_flange_cam`` (eye-in-hand) or ``T_base_cam`` (eye-to-hand), metres.
+    fun : float
+        Final value of the optimised objective.
+    e1, e2 : float
+        The paper's terms (eq. 7, e2 as norm ratio) at X, whatever objective was optimised.
+    nfe : int
+        Objective evaluations used (never above the budget).
+    time_s : float
+        Wall time of the optimisation, seconds.
+    history_nfe : ndarray of int, shape (K,)
+        Evaluation counts of the best-so-far curve.
+    history_fun : ndarray, shape (K,)
+        Best-so-far objective value at those counts.
+    X0 : ndarray, shape (4, 4)
+        The start.
+    fun0, e1_0, e2_0 : float
+        Objective and paper terms at the start.
+    optimizer, objective, setup : str
+        What was run.
+    lb, ub : ndarray, shape (7,)
+        The search box (empty for LM).
+    motions : Motions
+        The motions the objective was built on.
+    weight : float or None
+        The geodesic objective's weight (rad/m), else None.
+    """
+
+    X: NDArray[np.float64]
+    fun: float
+    e1: float
+    e2: float
+    nfe: int
+    time_s: float
+    history_nfe: NDArray[np.int64]
+    history_fun: NDArray[np.float64]
+    X0: NDArray[np.float64]
+    fun0: float
+    e1_0: float
+    e2_0: float
+    optimizer: str
+    objective: str
+    setup: str
+    lb: NDArray[np.float64]
+    ub: NDArray[np.float64]
+    motions: Motions
+    weight: float | None
+
+    @property
+    def history(self) -> NDArray[np.float64]:
+        """Best-so-far curve (K, 2): [evaluations, objective]."""
+        return np.column_stack([self.history_nfe.astype(float), self.history_fun])
+
+
+class _BudgetSpent(Exception):
+    pass
+
+
+def _run_lm(obj: PaperObjective | GeodesicObjective, X0: NDArray, budget: int) -> OptimizeResult:
+    """Levenberg-Marquardt on the objective's residuals from X0, counting every evaluation."""
+    t0 = time.perf_counter()
+    R0, p0 = X0[:3, :3], X0[:3, 3]
+    state = {"nfe": 0, "best_f": np.inf, "best_X": X0.copy(), "h_nfe": [], "h_f": []}
+
+    def transform(d: NDArray) -> NDArray:
+        T = np.eye(4)
+        T[:3, :3] = R0 @ matrix_from_rotvec(d[:3])
+        T[:3, 3] = p0 + d[3:]
+        return T
+
+    def residuals(d: NDArray) -> NDArray:
+        if state["nfe"] >= budget:
+            raise _BudgetSpent
+        T = transform(d)
+        state["nfe"] += 1
+        f = float(obj(T[None])[0])
+        if f < state["best_f"]:
+            state["best_f"], state["best_X"] = f, T
+        state["h_nfe"].append(state["nfe"])
+        state["h_f"].append(state["best_f"])
+        return obj.residuals(T)
+
+    try:
+        least_squares(residuals, np.zeros(6), method="lm", max_nfev=budget, x_scale=1.0)
+    except _BudgetSpent:
+        pass
+    return OptimizeResult(
+        x=vector_from_transform(state["best_X"]),
+        fun=state["best_f"],
+        nfe=state["nfe"],
+        nit=0,
+        history_nfe=np.asarray(state["h_nfe"], dtype=np.int64),
+        history_fun=np.asarray(state["h_f"], dtype=float),
+        time_s=time.perf_counter() - t0,
+        optimizer="lm",
+    )
+
+
+def refine(
+    T_base_flange: ArrayLike,
+    T_cam_target: ArrayLike,
+    X0: ArrayLike,
+    setup: str = "eye_in_hand",
+    optimizer: str = "dlh-gwo-de",
+    objective: str = "paper",
+    budget: int = 60000,
+    pop: int = 30,
+    seed: int | None = 0,
+    pairs: str | ArrayLike = "consecutive",
+    *,
+    box: tuple[float, float] = (0.01, 0.01),
+    seed_closed_forms: bool = False,
+    options: dict | None = None,
+) -> RefineResult:
+    """Refine a hand-eye transform X0 by minimising a consistency objective over the motions.
+
+    Parameters
+    ----------
+    T_base_flange : array_like, shape (N, 4, 4)
+        Pose of the flange in the robot base, one per view (metres).
+    T_cam_target : array_like, shape (N, 4, 4)
+        Pose of the target in the camera, one per view (metres; OpenCV's ``target2cam``).
+    X0 : array_like, shape (4, 4)
+        Start: ``T_flange_cam`` (eye-in-hand) or ``T_base_cam`` (eye-to-hand), e.g. a closed form.
+    setup : {"eye_in_hand", "eye_to_hand"}
+    optimizer : {"gwo", "igwo", "de", "dlh-gwo-de", "lm"}
+    objective : {"paper", "paper-elementwise", "geodesic"}
+        See :mod:`handeye.objectives`; the geodesic weight is re-estimated from X0's residuals.
+    budget : int
+        Maximum objective evaluations (initial population included; LM's Jacobian too).
+    pop : int
+        Population size of the metaheuristics.
+    seed : int or None
+        Seed of the run (the metaheuristics are deterministic per seed; LM is deterministic).
+    pairs : {"consecutive", "all", "first"} or array of int, shape (M, 2)
+        View pairs forming the motions.
+    box : (float, float)
+        Half-widths of the search box: per quaternion component, per translation component (m).
+    seed_closed_forms : bool
+        Also seed the population with every AX = XB closed form's solution (clipped to the box).
+    options : dict, optional
+        Extra keywords for the metaheuristic (e.g. ``F``, ``CR``, ``greedy``, ``repair``,
+        ``scale``).
+
+    Returns
+    -------
+    RefineResult
+
+    Raises
+    ------
+    InvalidPoseError
+        Malformed poses or X0, mismatched lengths, fewer than 3 views.
+    UnknownMethodError
+        Unknown optimizer or objective name.
+    """
+    check_setup(setup)
+    F = check_transforms(T_base_flange, "T_base_flange")
+    C = check_transforms(T_cam_target, "T_cam_target")
+    check_pose_pairs(F, C, "T_base_flange", "T_cam_target")
+    X0 = check_transform(X0, "X0")
+    if optimizer not in REFINE_OPTIMIZERS:
+        raise UnknownMethodError(
+            f"optimizer: unknown {optimizer!r}; choose one of {', '.join(REFINE_OPTIMIZERS)}"
+        )
+    if objective not in OBJECTIVES:
+        raise UnknownMethodError(
+            f"objective: unknown {objective!r}; choose one of {', '.join(OBJECTIVES)}"
+        )
+    motions = motions_from_poses(F, C, setup, pairs)
+    obj = make_objective(objective, motions, X_ref=X0)
+    paper = obj if objective == "paper" else PaperObjective(motions)
+    x0 = vector_from_transform(X0)
+    if optimizer == "lm":
+        lb = ub = np.empty(0)
+        res = _run_lm(obj, X0, int(budget))
+    else:
+        half = np.array([box[0]] * 4 + [box[1]] * 3, dtype=float)
+        if np.any(half <= 0):
+            raise ValueError(f"box: half-widths must be positive, got {box!r}")
+        lb, ub = x0 - half, x0 + half
+        starts = [x0]
+        if seed_closed_forms:
+            for name in AXXB_METHODS:
+                Xc = get_solver(name).func(motions.A, motions.B)
+                xc = vector_from_transform(Xc)
+                # Pick the quaternion sign nearest the box centre before clipping.
+                if np.dot(xc[:4], x0[:4]) < 0:
+                    xc[:4] = -xc[:4]
+                starts.append(np.clip(xc, lb, ub))
+        res = OPTIMIZERS[optimizer](
+            obj,
+            lb,
+            ub,
+            x0=np.array(starts),
+            budget=budget,
+            pop=pop,
+            seed=seed,
+            **(options or {}),
+        )
+    X = transform_from_vector(res.x)
+    e1, e2 = (float(v[0]) for v in paper.terms(X[None]))
+    e1_0, e2_0 = (float(v[0]) for v in paper.terms(X0[None]))
+    return RefineResult(
+        X=X,
+        fun=float(res.fun),
+        e1=e1,
+        e2=e2,
+        nfe=res.nfe,
+        time_s=res.time_s,
+        history_nfe=res.history_nfe,
+        history_fun=res.history_fun,
+        X0=X0,
+        fun0=float(obj(X0[None])[0]),
+        e1_0=e1_0,
+        e2_0=e2_0,
+        optimizer=optimizer,
+        objective=objective,
+        setup=setup,
+        lb=lb,
+        ub=ub,
+        motions=motions,
+        weight=obj.weight if isinstance(obj, GeodesicObjective) else None,
+    )
