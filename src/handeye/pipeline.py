@@ -139,7 +139,7 @@ def _metaheuristic(optimizer: str) -> Refiner:
             if len(r.history)
             else float("nan"),
             "final": float(r.fun),
-            "nfev": int(r.nfev),
+            "nfev": int(r.nfe),
         }
         return r.X, Y, info
 
