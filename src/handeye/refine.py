@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
+from handeye.calibration import calibrate
 from handeye.geometry.checks import check_pose_pairs, check_transform, check_transforms
 from handeye.geometry.so3 import matrix_from_rotvec
 from handeye.objectives import (
@@ -39,7 +40,7 @@ from handeye.objectives import (
 )
 from handeye.optimizers import OPTIMIZERS, OptimizeResult
 from handeye.solvers.motions import Motions, check_setup, motions_from_poses
-from handeye.solvers.registry import AXXB_METHODS, UnknownMethodError, get_solver
+from handeye.solvers.registry import AXXB_METHODS, UnknownMethodError
 
 REFINE_OPTIMIZERS = (*OPTIMIZERS, "lm")
 
@@ -233,7 +234,7 @@ def refine(
         starts = [x0]
         if seed_closed_forms:
             for name in AXXB_METHODS:
-                Xc = get_solver(name).func(motions.A, motions.B)
+                Xc = calibrate(F, C, setup, method=name, pairs=pairs).X
                 xc = vector_from_transform(Xc)
                 # Pick the quaternion sign nearest the box centre before clipping.
                 if np.dot(xc[:4], x0[:4]) < 0:

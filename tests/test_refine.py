@@ -1,0 +1,127 @@
+"""handeye.refine: every optimiser lowers the objective from the start, within its budget and
+box, deterministically; LM and DLH-GWO-DE recover X on exact data."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from handeye.errors import InvalidPoseError
+from handeye.geometry.se3 import exp_se3, pose_distance
+from handeye.objectives import vector_from_transform
+from handeye.refine import REFINE_OPTIMIZERS, RefineResult, refine
+from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+from handeye.solvers.registry import UnknownMethodError
+
+BUDGET = 3000
+
+
+def _capture(seed, setup="eye_in_hand", noise=None):
+    rng = np.random.default_rng(seed)
+    return simulate_capture(random_camera_poses(12, rng), rng, setup=setup, noise=noise)
+
+
+def _start(X_true):
+    # A start 0.2 deg and ~2 mm off the truth, like a closed form on noisy data.
+    return X_true @ exp_se3(np.array([2e-3, -2e-3, 1e-3, 1e-3, -1e-3, 1.5e-3]))
+
+
+@pytest.fixture(scope="module")
+def noisy():
+    cap = _capture(0)
+    return cap, _start(cap.X_true)
+
+
+@pytest.mark.parametrize("optimizer", REFINE_OPTIMIZERS)
+def test_every_optimizer_improves_within_budget(noisy, optimizer):
+    """Each optimiser returns a valid X with a lower objective than the start, nfe <= budget."""
+    cap, X0 = noisy
+    r = refine(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=BUDGET)
+    assert isinstance(r, RefineResult)
+    assert r.nfe <= BUDGET
+    assert r.fun < r.fun0
+    np.testing.assert_allclose(r.fun, r.e1 + r.e2, rtol=1e-9)
+    np.testing.assert_allclose(r.fun0, r.e1_0 + r.e2_0, rtol=1e-12)
+    R = r.X[:3, :3]
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) > 0
+    assert np.all(np.diff(r.history_fun) <= 0) and r.history_fun[-1] == r.fun
+    assert r.history.shape[1] == 2 and r.time_s > 0
+    if optimizer != "lm":
+        x = vector_from_transform(r.X)
+        assert np.all(x >= r.lb - 1e-12) and np.all(x <= r.ub + 1e-12)
+
+
+@pytest.mark.parametrize("optimizer", ["dlh-gwo-de", "igwo"])
+def test_deterministic_per_seed(noisy, optimizer):
+    """Same seed, same X and history; another seed, another run."""
+    cap, X0 = noisy
+    a = refine(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=1200, seed=5)
+    b = refine(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=1200, seed=5)
+    c = refine(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=1200, seed=6)
+    np.testing.assert_array_equal(a.X, b.X)
+    np.testing.assert_array_equal(a.history_fun, b.history_fun)
+    assert not np.array_equal(a.X, c.X)
+
+
+# LM stops at its default tolerances (errors near 1e-8) on exact data; the metaheuristics stall
+# near a 1e-5 objective (measured: DLH-GWO-DE 3e-5 rad from 3e-3 at 12,000 evaluations, 1e-5 at
+# 60,000), so their check is a factor of 30 at 30,000 evaluations.
+@pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
+@pytest.mark.parametrize(
+    ("optimizer", "budget", "factor", "terms"),
+    [("lm", 12000, 1e-4, 1e-6), ("dlh-gwo-de", 30000, 1 / 30, 1e-3)],
+)
+def test_exact_data_recovers_truth(setup, optimizer, budget, factor, terms):
+    """Without noise, refinement from a perturbed start moves X onto the truth."""
+    cap = _capture(1, setup, NoiseModel(0.0, 0.0, 0.0, 0.0))
+    X0 = _start(cap.X_true)
+    a0, d0 = pose_distance(X0, cap.X_true)
+    r = refine(
+        cap.T_base_flange, cap.T_cam_target, X0, setup=setup, optimizer=optimizer, budget=budget
+    )
+    a, d = pose_distance(r.X, cap.X_true)
+    assert a < factor * a0 and d < factor * d0
+    assert r.e1 < terms and r.e2 < terms
+
+
+def test_geodesic_objective_and_weight(noisy):
+    """The geodesic objective runs with a re-estimated positive weight; paper terms reported."""
+    cap, X0 = noisy
+    r = refine(cap.T_base_flange, cap.T_cam_target, X0, objective="geodesic", budget=1200)
+    assert r.weight is not None and r.weight > 0
+    assert r.fun < r.fun0 and r.e1 > 0 and r.e2 > 0
+    assert refine(cap.T_base_flange, cap.T_cam_target, X0, budget=300).weight is None
+
+
+def test_seed_closed_forms(noisy):
+    """Seeding with the closed forms' solutions (clipped into the box) runs and stays in it."""
+    cap, X0 = noisy
+    r = refine(
+        cap.T_base_flange, cap.T_cam_target, X0, budget=1200, seed_closed_forms=True, pairs="all"
+    )
+    assert r.fun <= r.fun0 and len(r.motions) == 66
+
+
+def test_options_reach_the_optimizer(noisy):
+    """Optimiser options pass through (the paper's literal selection rule differs)."""
+    cap, X0 = noisy
+    a = refine(cap.T_base_flange, cap.T_cam_target, X0, budget=1200)
+    b = refine(cap.T_base_flange, cap.T_cam_target, X0, budget=1200, options={"greedy": False})
+    assert not np.array_equal(a.history_fun, b.history_fun)
+
+
+def test_errors(noisy):
+    """Unknown names and malformed poses raise with the argument named."""
+    cap, X0 = noisy
+    F, C = cap.T_base_flange, cap.T_cam_target
+    with pytest.raises(UnknownMethodError, match="optimizer: unknown 'pso'"):
+        refine(F, C, X0, optimizer="pso")
+    with pytest.raises(UnknownMethodError, match="objective: unknown 'l1'"):
+        refine(F, C, X0, objective="l1")
+    with pytest.raises(InvalidPoseError, match=r"X0: expected shape \(4, 4\)"):
+        refine(F, C, X0[:3])
+    with pytest.raises(InvalidPoseError, match="must pair one to one"):
+        refine(F[:-1], C, X0)
+    with pytest.raises(ValueError, match="box: half-widths must be positive"):
+        refine(F, C, X0, box=(0.0, 0.01))
