@@ -15,6 +15,7 @@ from handeye.errors import (
 )
 from handeye.opencv_compat import calibrate_hand_eye, calibrate_robot_world_hand_eye
 from handeye.planning.star import plan_star
+from handeye.refine import RefineResult, refine
 from handeye.solvers import AXXB_METHODS, AXYB_METHODS, SOLVERS, UnknownMethodError
 
 __version__ = "0.1.0"
@@ -30,6 +31,7 @@ __all__ = [
     "HandEyeError",
     "HandEyeWarning",
     "InvalidPoseError",
+    "RefineResult",
     "UnknownMethodError",
     "__version__",
     "calibrate",
@@ -38,4 +40,5 @@ __all__ = [
     "calibrate_robot_world_hand_eye",
     "closing_spread",
     "plan_star",
+    "refine",
 ]
