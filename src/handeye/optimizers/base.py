@@ -141,7 +141,8 @@ class Problem:
             )
         f = np.asarray(self.fun(self.to_x(U)), dtype=float).reshape(n)
         # NaN (e.g. a degenerate candidate) must never win a comparison.
-        f = np.where(np.isnan(f), np.inf, f)
+        if np.isnan(f).any():
+            f = np.where(np.isnan(f), np.inf, f)
         self.nfe += n
         k = int(np.argmin(f))
         if f[k] < self.best_f:
@@ -209,10 +210,16 @@ def repair_bounds(
     """Bring V back into [lb, ub]: clip, or halfway between the previous value and the bound."""
     if rule == "clip":
         return np.clip(V, lb, ub)
-    low = V < lb
-    high = V > ub
-    V = np.where(low, 0.5 * (previous + lb), V)
-    return np.where(high, 0.5 * (previous + ub), V)
+    return repair_midpoint(V, lb, ub, 0.5 * (previous + lb), 0.5 * (previous + ub))
+
+
+def repair_midpoint(
+    V: NDArray, lb: NDArray, ub: NDArray, mid_lb: NDArray, mid_ub: NDArray
+) -> NDArray[np.float64]:
+    """The midpoint rule with the midpoints ``(previous + bound) / 2`` already computed (one
+    iteration repairs several packs against the same previous positions)."""
+    V = np.where(V < lb, mid_lb, V)
+    return np.where(V > ub, mid_ub, V)
 
 
 def iterations_affordable(problem: Problem, per_iteration: int) -> int:
@@ -262,7 +269,7 @@ def dlh_candidates(X: NDArray, X_gwo: NDArray, rng: np.random.Generator) -> NDAr
     sq = np.einsum("ij,ij->i", Xc, Xc)
     dist2 = (sq[:, None] + sq[None, :]) - 2.0 * (Xc @ Xc.T)
     mask = dist2 <= radius2[:, None]
-    mask[np.arange(P), np.arange(P)] = True  # X_i is its own neighbour even when R_i = 0
+    mask.ravel()[:: P + 1] = True  # X_i is its own neighbour even when R_i = 0
     cs = np.cumsum(mask, axis=1)
     r = rng.random((3, P, D))
     k = (r[0] * cs[:, -1:]).astype(np.int64)  # the k-th neighbour (0-based) of row i

@@ -40,7 +40,7 @@ from handeye.optimizers.base import (
     gwo_candidates,
     initial_population,
     iterations_affordable,
-    repair_bounds,
+    repair_midpoint,
 )
 from handeye.optimizers.de import check_f_cr
 
@@ -74,12 +74,21 @@ def candidate_packs(
         GWO coefficient for this iteration.
     """
     leaders = X[np.argsort(f, kind="stable")[:3]]
-    Xg = repair_bounds(gwo_candidates(X, leaders, a, rng), X, lb, ub, repair)
-    Xd = repair_bounds(dlh_candidates(X, Xg, rng), X, lb, ub, repair)
+    if repair == "midpoint":
+        mids = (0.5 * (X + lb), 0.5 * (X + ub))
+
+        def fix(V):
+            return repair_midpoint(V, lb, ub, *mids)
+    else:
+
+        def fix(V):
+            return np.clip(V, lb, ub)
+
+    Xg = fix(gwo_candidates(X, leaders, a, rng))
+    Xd = fix(dlh_candidates(X, Xg, rng))
     # Stages 3-4 for both packs at once: a (2, P, D) stack mutated pack by pack.
     XX = np.stack([Xg, Xd])
-    V = binomial_crossover(XX, de_best_1_mutation(XX, x_best, F, rng), CR, rng)
-    V = repair_bounds(V, X, lb, ub, repair)
+    V = fix(binomial_crossover(XX, de_best_1_mutation(XX, x_best, F, rng), CR, rng))
     return np.concatenate([XX, V])
 
 
