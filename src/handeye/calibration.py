@@ -117,7 +117,7 @@ def _solve(
 ) -> tuple[NDArray, NDArray | None]:
     info = get_solver(method)
     if info.kind == "AX=XB":
-        return info.func(motions.A, motions.B), None
+        return info.func(motions), None
     # H_i X C_i = Y  <=>  C_i inv(Y) = inv(X) inv(H_i): P = C, Q = inv(H), U = inv(Y), V = inv(X).
     H = hand_poses(T_base_flange, setup)
     U, V = info.func(T_cam_target, invert(H))
@@ -173,7 +173,7 @@ def calibrate(
     check_pose_pairs(F, C, "T_base_flange", "T_cam_target")
     info = get_solver(method)
     motions = motions_from_poses(F, C, setup, pairs)
-    diag = diagnose_motions(motions.A, F.shape[0])
+    diag = diagnose_motions(motions, F.shape[0])
     require_solvable(diag)
     for w in diag.warnings:
         warnings.warn(w, HandEyeWarning, stacklevel=2)

@@ -34,6 +34,14 @@ from handeye.solvers.tsai import OPENCV_P_WINDOW, solve_tsai
 def _rotations(R: ArrayLike | Sequence[ArrayLike], name: str) -> NDArray[np.float64]:
     """3x3 matrices or Rodrigues vectors (3,), (3, 1), (1, 3), one per view, as (N, 3, 3)."""
     try:
+        arr = np.asarray(R, dtype=float)
+    except (TypeError, ValueError):
+        arr = None  # ragged: fall through to the per-view loop, which names the bad view
+    if arr is not None and arr.ndim == 3 and arr.shape[1:] == (3, 3):
+        return arr
+    if arr is not None and arr.ndim in (2, 3) and arr[0].size == 3:
+        return matrix_from_rotvec(arr.reshape(len(arr), 3))
+    try:
         items = [np.asarray(r, dtype=float) for r in R]
     except (TypeError, ValueError) as exc:
         raise InvalidPoseError(f"{name}: cannot be read as numeric arrays ({exc})") from None
@@ -52,6 +60,12 @@ def _rotations(R: ArrayLike | Sequence[ArrayLike], name: str) -> NDArray[np.floa
 
 
 def _translations(t: ArrayLike | Sequence[ArrayLike], name: str) -> NDArray[np.float64]:
+    try:
+        arr = np.asarray(t, dtype=float)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is not None and arr.ndim in (2, 3) and arr.shape[1:] in ((3,), (3, 1), (1, 3)):
+        return arr.reshape(len(arr), 3)
     try:
         items = [np.asarray(v, dtype=float) for v in t]
     except (TypeError, ValueError) as exc:
@@ -113,11 +127,11 @@ def calibrate_hand_eye(
     C = _poses(R_target2cam, t_target2cam, "R_target2cam", "t_target2cam")
     check_pose_pairs(F, C, "R_gripper2base", "R_target2cam")
     m = motions_from_poses(F, C, "eye_in_hand", _opencv_pairs(len(F)))
-    require_solvable(diagnose_motions(m.A, len(F)))
+    require_solvable(diagnose_motions(m, len(F)))
     if info.name == "tsai":
-        X = solve_tsai(m.A, m.B, p_window=OPENCV_P_WINDOW)
+        X = solve_tsai(m, p_window=OPENCV_P_WINDOW)
     else:
-        X = info.func(m.A, m.B)
+        X = info.func(m)
     return X[:3, :3].copy(), X[:3, 3:].copy()
 
 
@@ -154,6 +168,6 @@ def calibrate_robot_world_hand_eye(
     check_pose_pairs(P, Q, "R_world2cam", "R_base2gripper")
     # The hand motions of this chain are those of T_base_flange = inv(Q).
     m = motions_from_poses(invert(Q), P, "eye_in_hand", "all")
-    require_solvable(diagnose_motions(m.A, len(P)))
+    require_solvable(diagnose_motions(m, len(P)))
     U, V = info.func(P, Q)
     return U[:3, :3].copy(), U[:3, 3:].copy(), V[:3, :3].copy(), V[:3, 3:].copy()

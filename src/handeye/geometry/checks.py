@@ -19,6 +19,7 @@ from handeye.geometry.so3 import project_to_so3
 ORTHONORMAL_ATOL = 1e-6
 #: Beyond this deviation ``normalize=True`` refuses: the matrix is no rotation at all.
 _NORMALIZE_LIMIT = 0.1
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 #: Translations above this (metres) look like millimetres given as metres.
 _MM_SUSPECT_M = 10.0
 
@@ -43,6 +44,8 @@ def check_rotations(
 
 
 def _check_finite(a: NDArray, name: str) -> None:
+    if np.isfinite(a).all():
+        return
     bad = ~np.isfinite(a.reshape(a.shape[0], -1)).all(axis=1)
     if bad.any():
         i = int(np.argmax(bad))
@@ -54,6 +57,7 @@ def _check_finite(a: NDArray, name: str) -> None:
 
 def _check_orthonormal(R: NDArray, name: str, *, normalize: bool, atol: float) -> NDArray:
     dev = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
+    # det of an orthonormal matrix is +-1; only the sign needs checking when dev is small.
     det = np.linalg.det(R)
     neg = det < 0
     if neg.any():
@@ -120,8 +124,8 @@ def check_transforms(
     if T.shape[0] < min_count:
         raise InvalidPoseError(f"{name}: need at least {min_count} poses, got {T.shape[0]}")
     _check_finite(T, name)
-    last = np.abs(T[:, 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=1)
-    if (last > 1e-12).any():
+    last = np.abs(T[:, 3, :] - _LAST_ROW).max(axis=1)
+    if last.max() > 1e-12:
         i = int(np.argmax(last > 1e-12))
         raise InvalidPoseError(
             f"{name}[{i}]: last row of the transformation matrix must be [0, 0, 0, 1], got "
@@ -143,8 +147,10 @@ def check_transform(T: ArrayLike, name: str, **kwargs) -> NDArray[np.float64]:
 
 def warn_if_millimetres(t: NDArray, name: str) -> None:
     """Warn when translations (N, 3) look like millimetres passed where metres are expected."""
+    if not t.size or np.abs(t).max() <= _MM_SUSPECT_M / np.sqrt(3):
+        return
     norms = np.linalg.norm(t, axis=-1)
-    if norms.size and norms.max() > _MM_SUSPECT_M:
+    if norms.max() > _MM_SUSPECT_M:
         warnings.warn(
             f"{name}: translations up to {norms.max():.1f} (median {np.median(norms):.1f}) "
             "look like millimetres; handeye works in metres: divide them by 1000",

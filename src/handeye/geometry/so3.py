@@ -61,29 +61,55 @@ def rotvec_from_matrix(R: ArrayLike) -> NDArray[np.float64]:
     return rotvec_from_quat_wxyz(quat_wxyz_from_matrix(R))
 
 
+def _shepperd_tensor() -> tuple[NDArray, NDArray]:
+    """Constant (9, 16) map and (16,) offset with ``cand = R.reshape(9) @ T + c``, where
+    ``cand.reshape(4, 4)[p]`` = 4 q_p q for pivot p in (w, x, y, z)."""
+    T = np.zeros((3, 3, 4, 4))
+    c = np.zeros((4, 4))
+    c[:, :] = 0.0
+    c[[0, 1, 2, 3], [0, 1, 2, 3]] = 1.0
+    tr = {0: (1, 1, 1), 1: (1, -1, -1), 2: (-1, 1, -1), 3: (-1, -1, 1)}
+    for p, signs in tr.items():
+        for k in range(3):
+            T[k, k, p, p] = signs[k]
+    # Off-diagonal entries: antisymmetric parts pair with w, symmetric parts pair x, y, z.
+    pairs = {
+        (0, 1): ((2, 1), (1, 2), -1),
+        (0, 2): ((0, 2), (2, 0), -1),
+        (0, 3): ((1, 0), (0, 1), -1),
+        (1, 2): ((0, 1), (1, 0), 1),
+        (1, 3): ((0, 2), (2, 0), 1),
+        (2, 3): ((1, 2), (2, 1), 1),
+    }
+    for (a, b), ((i, j), (k, m), sgn) in pairs.items():
+        for p, q in ((a, b), (b, a)):
+            T[i, j, p, q] += 1.0
+            T[k, m, p, q] += sgn
+    return T.reshape(9, 16), c.reshape(16)
+
+
+_SHEPPERD_T, _SHEPPERD_C = _shepperd_tensor()
+
+
 def quat_wxyz_from_matrix(R: ArrayLike) -> NDArray[np.float64]:
     """Unit quaternion (w, x, y, z), canonical w >= 0, from a rotation matrix (..., 3, 3).
 
     Shepperd's method: of the four candidate pivots (w, x, y, z) it divides by the largest, so
-    no branch divides by a small number.
+    no branch divides by a small number. The four candidate rows are one linear map of R.
     """
     R = np.asarray(R, dtype=float)
-    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
-    tr = m00 + m11 + m22
-    diag = np.stack([tr, m00, m11, m22], axis=-1)
-    pivot = np.argmax(diag, axis=-1)
-    d21, d12 = R[..., 2, 1], R[..., 1, 2]
-    d02, d20 = R[..., 0, 2], R[..., 2, 0]
-    d10, d01 = R[..., 1, 0], R[..., 0, 1]
-    cand = np.empty(R.shape[:-2] + (4, 4))
-    # Row p holds 4*q_p*q when pivoting on component p.
-    cand[..., 0, :] = np.stack([1 + tr, d21 - d12, d02 - d20, d10 - d01], axis=-1)
-    cand[..., 1, :] = np.stack([d21 - d12, 1 + m00 - m11 - m22, d01 + d10, d02 + d20], axis=-1)
-    cand[..., 2, :] = np.stack([d02 - d20, d01 + d10, 1 - m00 + m11 - m22, d12 + d21], axis=-1)
-    cand[..., 3, :] = np.stack([d10 - d01, d02 + d20, d12 + d21, 1 - m00 - m11 + m22], axis=-1)
-    q = np.take_along_axis(cand, pivot[..., None, None], axis=-2)[..., 0, :]
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return quat_wxyz_canonical(q)
+    lead = R.shape[:-2]
+    cand = (R.reshape(-1, 9) @ _SHEPPERD_T + _SHEPPERD_C).reshape(-1, 4, 4)
+    idx = np.arange(cand.shape[0])
+    pivot = np.argmax(cand.reshape(-1, 16)[:, ::5], axis=-1)
+    q = cand[idx, pivot]
+    # Row p is 4 q_p q: dividing by its norm with the sign of its w entry gives w >= 0.
+    w = q[:, 0]
+    scale = np.where(w < 0, -1.0, 1.0) / np.sqrt(np.einsum("ij,ij->i", q, q))
+    q = q * scale[:, None]
+    if not w.all():
+        q = quat_wxyz_canonical(q)
+    return q.reshape(lead + (4,))
 
 
 def matrix_from_quat_wxyz(q: ArrayLike) -> NDArray[np.float64]:
@@ -106,6 +132,9 @@ def matrix_from_quat_wxyz(q: ArrayLike) -> NDArray[np.float64]:
 def quat_wxyz_canonical(q: ArrayLike) -> NDArray[np.float64]:
     """The same rotation's quaternion with w >= 0 (at w = 0 the first non-zero part > 0)."""
     q = np.array(q, dtype=float)
+    w = q[..., :1]
+    if np.all(w != 0):
+        return np.where(w < 0, -q, q)
     # The first non-zero component decides the sign, so w = 0 quaternions get a unique form too.
     nz = np.abs(q) > 1e-15
     first = np.argmax(nz, axis=-1)
@@ -159,16 +188,18 @@ def quat_wxyz_from_rotvec(rotvec: ArrayLike) -> NDArray[np.float64]:
 
 def rotvec_from_quat_wxyz(q: ArrayLike) -> NDArray[np.float64]:
     """Rotation vector (..., 3), angle in [0, pi], from a unit quaternion (w, x, y, z)."""
-    q = quat_wxyz_canonical(q)
+    q = np.asarray(q, dtype=float)
+    w = q[..., 0]
+    sgn = np.where(w < 0, -1.0, 1.0)  # q and -q are one rotation: use the w >= 0 form
     v = q[..., 1:]
-    s = np.linalg.norm(v, axis=-1)
+    s = np.sqrt(np.einsum("...i,...i->...", v, v))
+    aw = w * sgn
     # atan2 keeps full precision at both ends, unlike acos(w) near 0 or asin(s) near pi.
-    theta = 2.0 * np.arctan2(s, q[..., 0])
+    theta = 2.0 * np.arctan2(s, aw)
     small = s < _SMALL_ANGLE
-    safe = np.where(small, 1.0, s)
     # Near zero theta / s -> 2 / w; w ~ 1 there, so no division by a small number.
-    scale = np.where(small, 2.0 / np.maximum(q[..., 0], 0.5), theta / safe)
-    return scale[..., None] * v
+    scale = np.where(small, 2.0 / np.maximum(aw, 0.5), theta / np.where(small, 1.0, s))
+    return (scale * sgn)[..., None] * v
 
 
 def rotation_angle(R: ArrayLike) -> NDArray[np.float64]:
@@ -223,3 +254,50 @@ def project_to_so3(M: ArrayLike) -> NDArray[np.float64]:
     D = np.ones(M.shape[:-2] + (3,))
     D[..., 2] = d
     return (U * D[..., None, :]) @ Vt
+
+
+def _quat_outer_to_matrix() -> NDArray[np.float64]:
+    """C (16, 9) with ``R.reshape(9) == kron(q, q) @ C`` for unit q = (w, x, y, z).
+
+    The homogeneous quadratic form of the rotation matrix (``1 - 2(y^2 + z^2)`` written as
+    ``w^2 + x^2 - y^2 - z^2``), so that sums of rotations over many quaternions are one matrix
+    product with the sum of their outer products.
+    """
+    w, x, y, z = range(4)
+    terms = {
+        (0, 0): [(w, w, 1), (x, x, 1), (y, y, -1), (z, z, -1)],
+        (0, 1): [(x, y, 2), (w, z, -2)],
+        (0, 2): [(x, z, 2), (w, y, 2)],
+        (1, 0): [(x, y, 2), (w, z, 2)],
+        (1, 1): [(w, w, 1), (x, x, -1), (y, y, 1), (z, z, -1)],
+        (1, 2): [(y, z, 2), (w, x, -2)],
+        (2, 0): [(x, z, 2), (w, y, -2)],
+        (2, 1): [(y, z, 2), (w, x, 2)],
+        (2, 2): [(w, w, 1), (x, x, -1), (y, y, -1), (z, z, 1)],
+    }
+    C = np.zeros((4, 4, 3, 3))
+    for (i, j), coeffs in terms.items():
+        for a, b, c in coeffs:
+            C[a, b, i, j] += 0.5 * c
+            C[b, a, i, j] += 0.5 * c
+    return C.reshape(16, 9)
+
+
+#: R.reshape(..., 9) == (q[..., :, None] * q[..., None, :]).reshape(..., 16) @ QUAT_OUTER_TO_MATRIX
+QUAT_OUTER_TO_MATRIX = _quat_outer_to_matrix()
+
+
+def _product_bases() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Bases (4, 4, 4) of the left and right product matrices: ``L(p) = sum_a p_a LB[a]`` with
+    ``p * q == L(p) @ q`` and ``W(q) = sum_b q_b RB[b]`` with ``p * q == W(q) @ p``."""
+    e = np.eye(4)
+    LB = np.stack(
+        [np.stack([quat_wxyz_multiply(e[a], e[b]) for b in range(4)], 1) for a in range(4)]
+    )
+    RB = np.stack(
+        [np.stack([quat_wxyz_multiply(e[a], e[b]) for a in range(4)], 1) for b in range(4)]
+    )
+    return LB, RB
+
+
+LEFT_PRODUCT_BASIS, RIGHT_PRODUCT_BASIS = _product_bases()

@@ -17,30 +17,35 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.geometry.se3 import make_transform
+from handeye.geometry.so3 import QUAT_OUTER_TO_MATRIX
 from handeye.solvers.common import lstsq_normal
+from handeye.solvers.motions import Motions
 from handeye.solvers.scaled import normalize_rotation
 
 
-def solve_andreff(A: NDArray, B: NDArray) -> NDArray[np.float64]:
-    """X (4, 4) from motions A, B (M, 4, 4) with A[k] @ X ~= X @ B[k]; metres."""
-    M = len(A)
-    RA, RB = A[:, :3, :3], B[:, :3, :3]
-    ta, tb = A[:, :3, 3], B[:, :3, 3]
+def solve_andreff(m: Motions) -> NDArray[np.float64]:
+    """X (4, 4), metres, from the motions m with A[k] @ X ~= X @ B[k]."""
+    M = len(m)
+    ta, tb = m.ta, m.tb
     eye3 = np.eye(3)
-    # Sum of kron(RA, RB) laid out as [(i, a), (j, b)] = RA[i, j] RB[a, b].
-    K = (RA.reshape(M, 9).T @ RB.reshape(M, 9)).reshape(3, 3, 3, 3)
+    C = QUAT_OUTER_TO_MATRIX
+    # Sum of kron(RA, RB) laid out as [(i, a), (j, b)] = RA[i, j] RB[a, b], from the (16, 16)
+    # moment of the quaternion outer products.
+    outer_b = (m.qb[:, :, None] * m.qb[:, None, :]).reshape(-1, 16)
+    K = (C.T @ (m.outer_a.T @ outer_b) @ C).reshape(3, 3, 3, 3)
     K = K.transpose(0, 2, 1, 3).reshape(9, 9)
+    SA = m.sum_RA
+    W_ta, W_tb = m.moments_RA_t  # W_v[i, j, l] = sum_k RA_k[i, j] v_k[l]
     G = np.zeros((12, 12))
     # (I - K_k)^T (I - K_k) = 2 I - K_k - K_k^T, plus the translation rows' Gram I_3 (x) t t^T.
     G[:9, :9] = 2.0 * M * np.eye(9) - K - K.T + np.kron(eye3, tb.T @ tb)
-    C = eye3 - RA
-    # (I_3 (x) t_B)^T... block: [(i, b), c] = t_B[b] (I - R_A)[i, c].
-    G[:9, 9:] = np.einsum("kb,kic->ibc", tb, C).reshape(9, 3)
-    G[9:, :9] = G[:9, 9:].T
-    G[9:, 9:] = np.einsum("kji,kjl->il", C, C)
-    rhs = np.concatenate(
-        [np.einsum("kb,ki->ib", tb, ta).reshape(9), np.einsum("kji,kj->i", C, ta)]
+    # Block [(i, b), c] = sum_k t_B[b] (I - R_A)[i, c].
+    G[:9, 9:] = (np.einsum("ic,b->ibc", eye3, tb.sum(axis=0)) - W_tb.transpose(0, 2, 1)).reshape(
+        9, 3
     )
+    G[9:, :9] = G[:9, 9:].T
+    G[9:, 9:] = 2.0 * M * eye3 - SA - SA.T
+    rhs = np.concatenate([(ta.T @ tb).reshape(9), ta.sum(axis=0) - np.einsum("iji->j", W_ta)])
     x = lstsq_normal(G, rhs)
     R = normalize_rotation(x[:9].reshape(3, 3))
     return make_transform(R, x[9:])

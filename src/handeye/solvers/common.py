@@ -9,14 +9,20 @@ ensures before any solver runs.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import NDArray
 
 from handeye.geometry.so3 import (
+    LEFT_PRODUCT_BASIS,
+    RIGHT_PRODUCT_BASIS,
     quat_wxyz_conjugate,
     quat_wxyz_from_matrix,
-    quat_wxyz_multiply,
 )
+
+if TYPE_CHECKING:
+    from handeye.solvers.motions import Motions
 
 # A quaternion whose |w| is below this belongs to a rotation within ~11 deg of pi, where the
 # canonical sign (w >= 0) of A's and B's quaternions may disagree under noise.
@@ -24,43 +30,52 @@ _NEAR_PI_W = 0.1
 
 
 def consistent_quaternions(
-    RA: NDArray, RB: NDArray, R_guess: NDArray | None = None
-) -> tuple[NDArray, NDArray]:
+    qa: NDArray, qb: NDArray, R_guess: NDArray | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Quaternions (M, 4) of motion rotations with matching signs, so that q_A q_X = q_X q_B.
 
-    Both are first put in the hemisphere w >= 0: A and B rotate by the same angle, so their
-    scalar parts agree. Near pi both scalars are close to 0 and noise can flip one; there the
+    Both come in the hemisphere w >= 0: A and B rotate by the same angle, so their scalar parts
+    agree. Near pi both scalars are close to 0 and noise can flip one; there the
     sign of q_B is chosen to agree with ``q_X q_B q_X^*`` for a rough ``R_guess`` of X's rotation
     (computed from the unambiguous motions when none is given).
     """
-    qa = quat_wxyz_from_matrix(RA)
-    qb = quat_wxyz_from_matrix(RB)
     near = (np.abs(qa[:, 0]) < _NEAR_PI_W) | (np.abs(qb[:, 0]) < _NEAR_PI_W)
     if not near.any():
         return qa, qb
     if R_guess is None:
-        from handeye.solvers.park import park_rotation
+        from handeye.solvers.horaud import horaud_rotation
 
         ok = ~near
-        R_guess = park_rotation(RA[ok], RB[ok]) if ok.sum() >= 2 else park_rotation(RA, RB)
+        # The unambiguous motions give the guess; their signs are already right.
+        R_guess = horaud_rotation(qa[ok], qb[ok]) if ok.sum() >= 2 else horaud_rotation(qa, qb)
     qx = quat_wxyz_from_matrix(R_guess)
-    pred = quat_wxyz_multiply(quat_wxyz_multiply(qx, qb[near]), quat_wxyz_conjugate(qx))
-    flip = np.sum(pred * qa[near], axis=-1) < 0
+    # q_x q_B q_x^* = L(q_x) W(q_x^*) q_B: one 4x4 map for every motion.
+    Lx = (qx @ LEFT_PRODUCT_BASIS.reshape(4, 16)).reshape(4, 4)
+    Wx = (quat_wxyz_conjugate(qx) @ RIGHT_PRODUCT_BASIS.reshape(4, 16)).reshape(4, 4)
+    flip = np.sum(qa[near] * (qb[near] @ (Lx @ Wx).T), axis=1) < 0
     idx = np.flatnonzero(near)[flip]
+    qb = qb.copy()
     qb[idx] *= -1.0
     return qa, qb
 
 
-def translation_lstsq(A: NDArray, B: NDArray, R: NDArray) -> NDArray[np.float64]:
+def translation_lstsq(m: Motions, R: NDArray) -> NDArray[np.float64]:
     """Least-squares t of ``(R_A - I) t = R t_B - t_A`` over all motions, for a fixed rotation R.
 
-    Solved through the 3x3 normal matrix ``sum (R_A - I)^T (R_A - I) = sum (2I - R_A - R_A^T)``.
+    Normal matrix ``sum (R_A - I)^T (R_A - I) = 2 M I - S - S^T`` with ``S = sum R_A``; the
+    right-hand side ``sum (R_A - I)^T (R t_B - t_A)`` from the motion moments of
+    :class:`~handeye.solvers.motions.Motions`, so no per-motion work happens here.
     """
-    RA = A[:, :3, :3]
-    C = RA - np.eye(3)
-    d = B[:, :3, 3] @ R.T - A[:, :3, 3]
-    N = 2.0 * len(A) * np.eye(3) - (RA + np.swapaxes(RA, -1, -2)).sum(axis=0)
-    rhs = np.einsum("kji,kj->i", C, d)
+    S = m.sum_RA
+    N = 2.0 * len(m) * np.eye(3) - S - S.T
+    W_ta, W_tb = m.moments_RA_t
+    # sum_k R_A^T R t_B = sum_{i,l} R[i, l] W_tb[i, :, l]; sum_k R_A^T t_A = sum_i W_ta[i, :, i].
+    rhs = (
+        np.einsum("il,ijl->j", R, W_tb)
+        - np.einsum("iji->j", W_ta)
+        - R @ m.tb.sum(axis=0)
+        + m.ta.sum(axis=0)
+    )
     return np.linalg.solve(N, rhs)
 
 

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from handeye.geometry.dualquat import transform_from_dualquat
 from handeye.geometry.so3 import hat, quat_wxyz_multiply
-from handeye.solvers.common import consistent_quaternions
+from handeye.solvers.motions import Motions
 
 
 def _dual(q: NDArray, t: NDArray) -> NDArray:
@@ -61,22 +61,32 @@ def daniilidis_combination(v7: NDArray, v8: NDArray) -> tuple[NDArray, bool]:
     return best * lam2 * v7 + lam2 * v8, clamped
 
 
-def solve_daniilidis(A: NDArray, B: NDArray) -> NDArray[np.float64]:
-    """X (4, 4) from motions A, B (M, 4, 4) with A[k] @ X ~= X @ B[k]; metres."""
-    qa, qb = consistent_quaternions(A[:, :3, :3], B[:, :3, :3])
-    da = _dual(qa, A[:, :3, 3])
-    db = _dual(qb, B[:, :3, 3])
-    a, b = qa[:, 1:], qb[:, 1:]
-    ap, bp = da[:, 1:], db[:, 1:]
-    M = len(A)
-    T = np.zeros((M, 6, 8))
-    T[:, :3, 0] = a - b
-    T[:, :3, 1:4] = hat(a + b)
-    T[:, 3:, 0] = ap - bp
-    T[:, 3:, 1:4] = hat(ap + bp)
-    T[:, 3:, 4] = a - b
-    T[:, 3:, 5:8] = hat(a + b)
-    G = np.einsum("kri,krj->ij", T, T)
+def _rows(z: NDArray) -> NDArray[np.float64]:
+    """The six rows of eq. (31), (..., 6, 8), from z = [a, b, a', b'] (..., 12)."""
+    a, b, ap, bp = z[..., 0:3], z[..., 3:6], z[..., 6:9], z[..., 9:12]
+    T = np.zeros(z.shape[:-1] + (6, 8))
+    T[..., :3, 0] = a - b
+    T[..., :3, 1:4] = hat(a + b)
+    T[..., 3:, 0] = ap - bp
+    T[..., 3:, 1:4] = hat(ap + bp)
+    T[..., 3:, 4] = a - b
+    T[..., 3:, 5:8] = hat(a + b)
+    return T
+
+
+# The rows are linear in z: T = sum_m z_m G_m, so sum_k T_k^T T_k = sum_mn Z_mn G_m^T G_n with
+# Z = sum_k z_k z_k^T, a (12, 12) moment.
+_ROW_BASIS = _rows(np.eye(12))  # (12, 6, 8)
+_GRAM_BASIS = np.einsum("mri,nrj->mnij", _ROW_BASIS, _ROW_BASIS).reshape(144, 64)
+
+
+def solve_daniilidis(m: Motions) -> NDArray[np.float64]:
+    """X (4, 4), metres, from the motions m with A[k] @ X ~= X @ B[k]."""
+    qa, qb = m.quats
+    z = np.concatenate(
+        [qa[:, 1:], qb[:, 1:], _dual(qa, m.ta)[:, 1:], _dual(qb, m.tb)[:, 1:]], axis=1
+    )
+    G = ((z.T @ z).reshape(144) @ _GRAM_BASIS).reshape(8, 8)
     _, vecs = np.linalg.eigh(G)  # ascending: vecs[:, 0] is v8, vecs[:, 1] is v7
     dq, _ = daniilidis_combination(vecs[:, 1], vecs[:, 0])
     return transform_from_dualquat(dq)

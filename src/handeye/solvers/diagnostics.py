@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.errors import DegenerateMotionError
-from handeye.geometry.so3 import rotvec_from_matrix
+from handeye.solvers.motions import Motions
 
 #: Below this rotation (radians) a motion carries no usable axis.
 MIN_ROTATION_RAD = 1e-3
@@ -66,21 +66,26 @@ class MotionDiagnostics:
         )
 
 
-def diagnose_motions(A: NDArray, n_views: int) -> MotionDiagnostics:
-    """Diagnostics of hand motions A (M, 4, 4); does not raise (see :func:`require_solvable`)."""
-    w = rotvec_from_matrix(A[:, :3, :3])
-    ang = np.linalg.norm(w, axis=-1)
+def diagnose_motions(motions: Motions | NDArray, n_views: int) -> MotionDiagnostics:
+    """Diagnostics of the hand motions; does not raise (see :func:`require_solvable`).
+
+    ``motions`` is a :class:`~handeye.solvers.motions.Motions` or a stack A (M, 4, 4) of hand
+    motions.
+    """
+    m = motions if isinstance(motions, Motions) else Motions.from_matrices(motions, motions)
+    v = m.qa[:, 1:]
+    s = np.sqrt(np.einsum("ij,ij->i", v, v))
+    ang = 2.0 * np.arctan2(s, m.qa[:, 0])
     use = ang >= MIN_ROTATION_RAD
     if use.any():
-        axes = w[use] / ang[use, None]
+        axes = v[use] / s[use, None]
         S = axes.T @ axes / axes.shape[0]
         ev = np.sort(np.linalg.eigvalsh(S))[::-1]
     else:
         ev = np.zeros(3)
-    R = A[:, :3, :3]
-    N = 2.0 * len(A) * np.eye(3) - (R + np.swapaxes(R, -1, -2)).sum(axis=0)
-    sv = np.linalg.svd(N, compute_uv=False)
-    cond = float(sv[0] / sv[-1]) if sv[-1] > 1e-300 else float("inf")
+    SA = m.sum_RA
+    ew = np.linalg.eigvalsh(2.0 * len(m) * np.eye(3) - SA - SA.T)
+    cond = float(ew[-1] / ew[0]) if ew[0] > 1e-12 * max(ew[-1], 1e-300) else float("inf")
     notes = []
     if n_views < WARN_MIN_VIEWS:
         notes.append(f"only {n_views} views: capture at least {WARN_MIN_VIEWS}, better 10 to 20")
@@ -96,7 +101,7 @@ def diagnose_motions(A: NDArray, n_views: int) -> MotionDiagnostics:
         )
     return MotionDiagnostics(
         n_views=n_views,
-        n_motions=int(len(A)),
+        n_motions=len(m),
         rotation_angles_rad=ang,
         min_rotation_rad=float(ang.min()) if ang.size else 0.0,
         max_rotation_rad=float(ang.max()) if ang.size else 0.0,

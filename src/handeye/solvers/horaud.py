@@ -16,8 +16,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.geometry.se3 import make_transform
-from handeye.geometry.so3 import matrix_from_quat_wxyz
-from handeye.solvers.common import consistent_quaternions, translation_lstsq
+from handeye.geometry.so3 import LEFT_PRODUCT_BASIS, RIGHT_PRODUCT_BASIS, matrix_from_quat_wxyz
+from handeye.solvers.common import translation_lstsq
+from handeye.solvers.motions import Motions
 
 
 def quat_left_matrix(q: NDArray) -> NDArray[np.float64]:
@@ -48,11 +49,24 @@ def quat_right_matrix(q: NDArray) -> NDArray[np.float64]:
     )
 
 
-def solve_horaud(A: NDArray, B: NDArray) -> NDArray[np.float64]:
-    """X (4, 4) from motions A, B (M, 4, 4) with A[k] @ X ~= X @ B[k]; metres."""
-    qa, qb = consistent_quaternions(A[:, :3, :3], B[:, :3, :3])
-    D = quat_left_matrix(qa) - quat_right_matrix(qb)
-    S = np.einsum("kji,kjl->il", D, D)
+# sum_k Q(q_A)^T W(q_B) = sum_ab (sum_k q_A,a q_B,b) LB[a]^T RB[b]: a constant (16, 16) map.
+_HORAUD_BASIS = np.einsum("aji,bjl->abil", LEFT_PRODUCT_BASIS, RIGHT_PRODUCT_BASIS).reshape(16, 16)
+
+
+def horaud_rotation(qa: NDArray, qb: NDArray) -> NDArray[np.float64]:
+    """R_X (3, 3) from sign-consistent motion quaternions (M, 4) by eq. (47).
+
+    For unit quaternions ``(Q - W)^T (Q - W) = 2 I - Q^T W - W^T Q``, and ``sum Q(q_A)^T W(q_B)``
+    is bilinear in the quaternions: one (4, M) @ (M, 4) product and a constant contraction.
+    """
+    K = ((qa.T @ qb).reshape(16) @ _HORAUD_BASIS).reshape(4, 4)
+    S = 2.0 * len(qa) * np.eye(4) - K - K.T
     _, vecs = np.linalg.eigh(S)
-    R = matrix_from_quat_wxyz(vecs[:, 0])
-    return make_transform(R, translation_lstsq(A, B, R))
+    return matrix_from_quat_wxyz(vecs[:, 0])
+
+
+def solve_horaud(m: Motions) -> NDArray[np.float64]:
+    """X (4, 4), metres, from the motions m with A[k] @ X ~= X @ B[k]."""
+    qa, qb = m.quats
+    R = horaud_rotation(qa, qb)
+    return make_transform(R, translation_lstsq(m, R))

@@ -15,42 +15,133 @@ B with the indices swapped; the form here is the one that holds exactly on noise
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import InvalidPoseError
-from handeye.geometry.se3 import invert
+from handeye.geometry.se3 import invert, make_transform
+from handeye.geometry.so3 import (
+    LEFT_PRODUCT_BASIS,
+    QUAT_OUTER_TO_MATRIX,
+    matrix_from_quat_wxyz,
+    quat_wxyz_canonical,
+    quat_wxyz_from_matrix,
+)
 
 Setup = Literal["eye_in_hand", "eye_to_hand"]
 SETUPS = ("eye_in_hand", "eye_to_hand")
 PAIRINGS = ("all", "consecutive", "first")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Motions:
-    """Relative motions of one data set.
+    """Relative motions of one data set, stored as quaternions and translations.
 
     Attributes
     ----------
-    A : ndarray, shape (M, 4, 4)
-        Hand motions ``inv(H_i) @ H_j`` (metres).
-    B : ndarray, shape (M, 4, 4)
-        Camera motions ``C_i @ inv(C_j)`` (metres), so that ``A[k] @ X == X @ B[k]``.
+    qa, qb : ndarray, shape (M, 4)
+        Unit quaternions (w, x, y, z), w >= 0, of the rotations of the hand motions
+        ``A_k = inv(H_i) @ H_j`` and the camera motions ``B_k = C_i @ inv(C_j)``.
+    ta, tb : ndarray, shape (M, 3)
+        Their translations (metres).
     pairs : ndarray of int, shape (M, 2)
         The view indices (i, j) of each motion.
     setup : str
         ``"eye_in_hand"`` or ``"eye_to_hand"``.
+
+    The matrices ``A``, ``B`` (M, 4, 4), ``RA``, ``RB`` (M, 3, 3) and the sign-consistent
+    quaternions ``quats`` are derived on first use and cached, so each solver pays only for
+    what it reads.
     """
 
-    A: NDArray[np.float64]
-    B: NDArray[np.float64]
+    qa: NDArray[np.float64]
+    ta: NDArray[np.float64]
+    qb: NDArray[np.float64]
+    tb: NDArray[np.float64]
     pairs: NDArray[np.int64]
     setup: str
 
+    @classmethod
+    def from_matrices(
+        cls, A: NDArray, B: NDArray, pairs: NDArray | None = None, setup: str = "eye_in_hand"
+    ) -> Motions:
+        """Motions from stacks of transforms A, B (M, 4, 4) with A[k] @ X == X @ B[k]."""
+        A = np.asarray(A, dtype=float)
+        B = np.asarray(B, dtype=float)
+        if pairs is None:
+            pairs = np.stack([np.arange(len(A)), np.arange(len(A))], axis=1)
+        return cls(
+            quat_wxyz_from_matrix(A[:, :3, :3]),
+            A[:, :3, 3].copy(),
+            quat_wxyz_from_matrix(B[:, :3, :3]),
+            B[:, :3, 3].copy(),
+            np.asarray(pairs, dtype=np.int64),
+            setup,
+        )
+
     def __len__(self) -> int:
-        return int(self.A.shape[0])
+        return int(self.qa.shape[0])
+
+    @cached_property
+    def quats(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(qa, qb) with the signs of qb made consistent with qa near pi (see
+        :func:`handeye.solvers.common.consistent_quaternions`); shared by the diagnostics and
+        every quaternion-based solver."""
+        from handeye.solvers.common import consistent_quaternions
+
+        return consistent_quaternions(self.qa, self.qb)
+
+    def subset(self, keep: NDArray) -> Motions:
+        """The motions selected by a boolean mask or index array."""
+        return Motions(
+            self.qa[keep],
+            self.ta[keep],
+            self.qb[keep],
+            self.tb[keep],
+            self.pairs[keep],
+            self.setup,
+        )
+
+    @cached_property
+    def outer_a(self) -> NDArray[np.float64]:
+        """Outer products kron(q_A, q_A) per motion, (M, 16): sums of rotations are linear in
+        them (see :data:`handeye.geometry.so3.QUAT_OUTER_TO_MATRIX`)."""
+        return (self.qa[:, :, None] * self.qa[:, None, :]).reshape(-1, 16)
+
+    @cached_property
+    def sum_RA(self) -> NDArray[np.float64]:
+        """sum_k R_A_k, (3, 3)."""
+        return (self.outer_a.sum(axis=0) @ QUAT_OUTER_TO_MATRIX).reshape(3, 3)
+
+    @cached_property
+    def moments_RA_t(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(W_ta, W_tb), each (3, 3, 3): ``W_v[i, j, l] = sum_k R_A_k[i, j] v_k[l]``."""
+        E = self.outer_a.T @ np.concatenate([self.ta, self.tb], axis=1)  # (16, 6)
+        W = (QUAT_OUTER_TO_MATRIX.T @ E).reshape(3, 3, 6)
+        return W[:, :, :3], W[:, :, 3:]
+
+    @cached_property
+    def RA(self) -> NDArray[np.float64]:
+        """Rotations of the hand motions, (M, 3, 3)."""
+        return matrix_from_quat_wxyz(self.qa)
+
+    @cached_property
+    def RB(self) -> NDArray[np.float64]:
+        """Rotations of the camera motions, (M, 3, 3)."""
+        return matrix_from_quat_wxyz(self.qb)
+
+    @cached_property
+    def A(self) -> NDArray[np.float64]:
+        """Hand motions ``inv(H_i) @ H_j``, (M, 4, 4), metres."""
+        return make_transform(self.RA, self.ta)
+
+    @cached_property
+    def B(self) -> NDArray[np.float64]:
+        """Camera motions ``C_i @ inv(C_j)``, (M, 4, 4), metres."""
+        return make_transform(self.RB, self.tb)
 
 
 def check_setup(setup: str) -> str:
@@ -114,6 +205,32 @@ def hand_poses(T_base_flange: NDArray, setup: str) -> NDArray[np.float64]:
     return T_base_flange if setup == "eye_in_hand" else invert(T_base_flange)
 
 
+def _canonical_rows(q: NDArray) -> NDArray[np.float64]:
+    """Quaternion rows (M, 4) flipped into the hemisphere w >= 0."""
+    w = q[:, 0]
+    q = q * np.where(w < 0, -1.0, 1.0)[:, None]
+    return q if w.all() else quat_wxyz_canonical(q)
+
+
+# Left-product matrices of conj(p): conj(p) * q == (p @ _LCONJ)[...] @ q, and of p times D,
+# with D = diag(1, -1, -1, -1): p * conj(q) == (p @ _LD) @ q.
+_D = np.diag([1.0, -1.0, -1.0, -1.0])
+_LCONJ = np.einsum("aij,ab->bij", LEFT_PRODUCT_BASIS, _D).reshape(4, 16)
+_LD = (LEFT_PRODUCT_BASIS @ _D).reshape(4, 16)
+
+
+def _pair_products(p: NDArray, q: NDArray, basis: NDArray, i: NDArray, j: NDArray) -> NDArray:
+    """Rows ``L(p_i) @ q_j`` (M, 4) for pairs (i, j), L = p @ basis (4, 16) reshaped (4, 4).
+
+    With many pairs, every (i, j) product comes from one (4n, 4) @ (4, n) matrix product.
+    """
+    n = p.shape[0]
+    L = (p @ basis).reshape(n, 4, 4)
+    if len(i) > 4 * n:
+        return (L.reshape(4 * n, 4) @ q.T).reshape(n, 4, n)[i, :, j]
+    return np.einsum("kab,kb->ka", L[i], q[j])
+
+
 def motions_from_poses(
     T_base_flange: NDArray,
     T_cam_target: NDArray,
@@ -130,12 +247,31 @@ def motions_from_poses(
         Target (board) pose in the camera, one per view (metres).
     setup : {"eye_in_hand", "eye_to_hand"}
     pairs : {"all", "consecutive", "first"} or ndarray of int, shape (M, 2)
+
+    The motions are composed from per-view quaternions and per-view products, so that all
+    n(n-1)/2 pairs of a large capture cost a few matrix products, not M 4x4 products.
     """
     check_setup(setup)
     H = hand_poses(T_base_flange, setup)
-    p = pair_indices(H.shape[0], pairs)
+    n = H.shape[0]
+    p = pair_indices(n, pairs)
     if isinstance(pairs, str) and pairs == "all":
         p = _canonical_orientation(p, T_base_flange, T_cam_target)
-    A = invert(H[p[:, 0]]) @ H[p[:, 1]]
-    B = T_cam_target[p[:, 0]] @ invert(T_cam_target[p[:, 1]])
-    return Motions(A=A, B=B, pairs=p, setup=setup)
+    i, j = p[:, 0], p[:, 1]
+    RH, tH = H[:, :3, :3], H[:, :3, 3]
+    RC, tC = T_cam_target[:, :3, :3], T_cam_target[:, :3, 3]
+    qH = quat_wxyz_from_matrix(RH)
+    qC = quat_wxyz_from_matrix(RC)
+    qa = _canonical_rows(_pair_products(qH, qH, _LCONJ, i, j))  # conj(qH_i) * qH_j
+    qb = _canonical_rows(_pair_products(qC, qC, _LD, i, j))  # qC_i * conj(qC_j)
+    # t_A = R_Hi^T (t_Hj - t_Hi); t_B = t_Ci - R_Ci R_Cj^T t_Cj.
+    u = np.einsum("nba,nb->na", RC, tC)  # R_Cj^T t_Cj
+    if len(p) > 4 * n:
+        P = (np.swapaxes(RH, 1, 2).reshape(3 * n, 3) @ tH.T).reshape(n, 3, n)
+        ta = P[i, :, j] - P[i, :, i]
+        Q = (RC.reshape(3 * n, 3) @ u.T).reshape(n, 3, n)
+        tb = tC[i] - Q[i, :, j]
+    else:
+        ta = np.einsum("kba,kb->ka", RH[i], tH[j] - tH[i])
+        tb = tC[i] - np.einsum("kab,kb->ka", RC[i], u[j])
+    return Motions(qa=qa, ta=ta, qb=qb, tb=tb, pairs=p, setup=setup)

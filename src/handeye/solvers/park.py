@@ -17,14 +17,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.geometry.se3 import make_transform
-from handeye.geometry.so3 import rotvec_from_matrix
+from handeye.geometry.so3 import rotvec_from_quat_wxyz
 from handeye.solvers.common import translation_lstsq
+from handeye.solvers.motions import Motions
 
 
-def park_rotation(RA: NDArray, RB: NDArray) -> NDArray[np.float64]:
-    """R_X (3, 3) from motion rotations RA, RB (M, 3, 3) by Park and Martin's eq. (13)."""
-    alpha = rotvec_from_matrix(RA)
-    beta = rotvec_from_matrix(RB)
+def park_rotation(qa: NDArray, qb: NDArray) -> NDArray[np.float64]:
+    """R_X (3, 3) by Park and Martin's eq. (13) from the quaternions (M, 4) of the motions'
+    rotations (their log maps, angles in [0, pi], are taken through the quaternions)."""
+    ab = rotvec_from_quat_wxyz(np.concatenate([qa, qb]))
+    alpha, beta = ab[: len(qa)], ab[len(qa) :]
     M = beta.T @ alpha
     U, _, Vt = np.linalg.svd(M)
     V = Vt.T
@@ -32,7 +34,7 @@ def park_rotation(RA: NDArray, RB: NDArray) -> NDArray[np.float64]:
     return V @ D @ U.T
 
 
-def solve_park(A: NDArray, B: NDArray) -> NDArray[np.float64]:
-    """X (4, 4) from motions A, B (M, 4, 4) with A[k] @ X ~= X @ B[k]; metres."""
-    R = park_rotation(A[:, :3, :3], B[:, :3, :3])
-    return make_transform(R, translation_lstsq(A, B, R))
+def solve_park(m: Motions) -> NDArray[np.float64]:
+    """X (4, 4), metres, from the motions m with A[k] @ X ~= X @ B[k]."""
+    R = park_rotation(m.qa, m.qb)
+    return make_transform(R, translation_lstsq(m, R))

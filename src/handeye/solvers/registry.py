@@ -1,9 +1,9 @@
 """The closed-form solvers by name.
 
-Two kinds: ``"AX=XB"`` solvers take relative motions (A, B) and return X; ``"AX=YB"`` solvers take
-absolute per-view poses (P, Q) of ``P_i U = V Q_i`` and return (U, V). OpenCV's integer constants
-map onto the same names (``cv2.CALIB_HAND_EYE_TSAI`` = 0 ... ``DANIILIDIS`` = 4;
-``cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH`` = 0, ``LI`` = 1).
+Two kinds: ``"AX=XB"`` solvers take a :class:`~handeye.solvers.motions.Motions` and return X;
+``"AX=YB"`` solvers take absolute per-view poses (P, Q) of ``P_i U = V Q_i`` and return (U, V).
+OpenCV's integer constants map onto the same names (``cv2.CALIB_HAND_EYE_TSAI`` = 0 ...
+``DANIILIDIS`` = 4; ``cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH`` = 0, ``LI`` = 1).
 """
 
 from __future__ import annotations

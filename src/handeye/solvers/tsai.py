@@ -28,22 +28,21 @@ from numpy.typing import NDArray
 
 from handeye.errors import DegenerateMotionError
 from handeye.geometry.se3 import make_transform
-from handeye.geometry.so3 import hat, matrix_from_quat_wxyz
-from handeye.solvers.common import consistent_quaternions, translation_lstsq
+from handeye.geometry.so3 import matrix_from_quat_wxyz
+from handeye.solvers.common import translation_lstsq
+from handeye.solvers.motions import Motions
 
 #: OpenCV's window on |P| = 2 sin(theta/2) (rotations of 17.3 to 116.4 deg).
 OPENCV_P_WINDOW = (0.3, 1.7)
 
 
-def solve_tsai(
-    A: NDArray, B: NDArray, p_window: tuple[float, float] | None = None
-) -> NDArray[np.float64]:
-    """X (4, 4) from motions A, B (M, 4, 4) with A[k] @ X ~= X @ B[k]; metres.
+def solve_tsai(m: Motions, p_window: tuple[float, float] | None = None) -> NDArray[np.float64]:
+    """X (4, 4), metres, from the motions m with A[k] @ X ~= X @ B[k].
 
     ``p_window = (lo, hi)`` keeps only motions with lo <= |P_A|, |P_B| <= hi, as OpenCV
     does with :data:`OPENCV_P_WINDOW`; None keeps every motion.
     """
-    qa, qb = consistent_quaternions(A[:, :3, :3], B[:, :3, :3])
+    qa, qb = m.quats
     pa, pb = 2.0 * qa[:, 1:], 2.0 * qb[:, 1:]
     if p_window is not None:
         lo, hi = p_window
@@ -51,18 +50,22 @@ def solve_tsai(
         keep = (na >= lo) & (nb >= lo) & (na <= hi) & (nb <= hi)
         if keep.sum() < 2:
             raise DegenerateMotionError(
-                f"Tsai with OpenCV's motion window keeps {int(keep.sum())} of {len(A)} motions "
+                f"Tsai with OpenCV's motion window keeps {int(keep.sum())} of {len(m)} motions "
                 f"(it discards rotations below {np.degrees(2 * np.arcsin(lo / 2)):.1f} deg and "
                 f"above {np.degrees(2 * np.arcsin(hi / 2)):.1f} deg) and needs 2; OpenCV "
                 "returns the identity here without an error. Include larger rotations"
             )
-        A, B, pa, pb = A[keep], B[keep], pa[keep], pb[keep]
+        m = m.subset(keep)
+        pa, pb = pa[keep], pb[keep]
     s = pa + pb
     d = pb - pa
-    S = hat(s)
-    N = np.einsum("kji,kjl->il", S, S)
-    rhs = np.einsum("kji,kj->i", S, d)
+    # sum hat(s)^T hat(s) = sum (|s|^2 I - s s^T) and sum hat(s)^T d = sum d x s, the
+    # latter read off the skew part of G = sum d s^T.
+    SS = s.T @ s
+    N = np.trace(SS) * np.eye(3) - SS
+    G = d.T @ s
+    rhs = np.array([G[1, 2] - G[2, 1], G[2, 0] - G[0, 2], G[0, 1] - G[1, 0]])
     x = np.linalg.solve(N, rhs)
     q = np.concatenate([[1.0], x]) / np.sqrt(1.0 + x @ x)
     R = matrix_from_quat_wxyz(q)
-    return make_transform(R, translation_lstsq(A, B, R))
+    return make_transform(R, translation_lstsq(m, R))
