@@ -99,7 +99,9 @@ def speed(repeats: int = 7) -> None:
     t = time.perf_counter()
     for _ in range(2000):
         obj(np.repeat(x0[None], 120, axis=0))
-    print(f"  objective alone, (120, 7) population: {(time.perf_counter() - t) / 2000 * 1e6:.1f} us")
+    print(
+        f"  objective alone, (120, 7) population: {(time.perf_counter() - t) / 2000 * 1e6:.1f} us"
+    )
 
     try:
         import mealpy
@@ -119,7 +121,10 @@ def speed(repeats: int = 7) -> None:
     nfe = model.nfe_counter
     mealpy_us = min(mt) / nfe * 1e6
     print(f"mealpy {mealpy.__version__} GWO.OriginalGWO 30 x 500: nfe = {nfe}")
-    print(f"  best {min(mt):.3f} s, median {statistics.median(mt):.3f} s, best f {g.target.fitness:.6g}")
+    print(
+        f"  best {min(mt):.3f} s, median {statistics.median(mt):.3f} s, "
+        f"best f {g.target.fitness:.6g}"
+    )
     print(f"  {mealpy_us:.1f} us per evaluation")
     t = time.perf_counter()
     for _ in range(3000):
@@ -191,8 +196,12 @@ def quality(seeds: int, budget: int) -> None:
         f = {o: np.array(rows[o])[:, 0] for o in OPTIMIZERS}
         rot = {o: np.array(rows[o])[:, 3] for o in OPTIMIZERS}
         tr = {o: np.array(rows[o])[:, 4] for o in OPTIMIZERS}
-        for a_, b_ in [("dlh-gwo-de", "igwo"), ("dlh-gwo-de", "lm"), ("igwo", "lm"),
-                       ("dlh-gwo-de", "de")]:
+        for a_, b_ in [
+            ("dlh-gwo-de", "igwo"),
+            ("dlh-gwo-de", "lm"),
+            ("igwo", "lm"),
+            ("dlh-gwo-de", "de"),
+        ]:
             print(
                 f"\n{a_} vs {b_}: lower fobj in {np.sum(f[a_] < f[b_])}/{seeds} seeds "
                 f"(ties {np.sum(f[a_] == f[b_])}); median fobj ratio "
@@ -213,12 +222,14 @@ def quality(seeds: int, budget: int) -> None:
             lo, med, hi = np.percentile(c, [25, 50, 75], axis=0)
             x = grid if o != "lm" else np.maximum(grid, 1)
             (line,) = ax.plot(x, np.maximum(med, 1e-9), label=o)
-            ax.fill_between(x, np.maximum(lo, 1e-9), np.maximum(hi, 1e-9), alpha=0.2,
-                            color=line.get_color())
+            ax.fill_between(
+                x, np.maximum(lo, 1e-9), np.maximum(hi, 1e-9), alpha=0.2, color=line.get_color()
+            )
         ax.set_yscale("log")
         ax.set_xscale("symlog", linthresh=100)
+        ax.set_xlim(0, budget)
         ax.set_xlabel("objective evaluations")
-        ax.set_ylabel("(best-so-far fobj - best fobj of the seed) / fobj(start)")
+        ax.set_ylabel("(best-so-far fobj - seed's best) / fobj(start), floor 1e-9")
         ax.set_title(f"{layout} poses, N = 19, {seeds} seeds: median and IQR")
         ax.legend()
     fig.tight_layout()
