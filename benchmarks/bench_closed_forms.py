@@ -5,35 +5,41 @@ including input validation and the degeneracy check) against ``cv2.calibrateHand
 run, interleaved, and reports the median of repeated runs and the speed ratio. Run:
 
     .venv/bin/python benchmarks/bench_closed_forms.py [--sizes 19 200 1000] [--json out.json]
+
+Both sides run single-threaded (OpenBLAS and OpenCV thread pools set to 1 before import): on a
+shared 2-core machine, BLAS threads fighting other processes turn a 3x3 product into a
+millisecond stall, which measures the machine's load rather than either library.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import platform
-import time
+import os
 
-import cv2
-import numpy as np
-import scipy
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-import handeye
-from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
-from handeye.solvers import AXXB_METHODS, SOLVERS
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+import scipy  # noqa: E402
+
+import handeye  # noqa: E402
+from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture  # noqa: E402
+from handeye.solvers import AXXB_METHODS, SOLVERS  # noqa: E402
 
 
 def _repeats(n: int) -> int:
     return {19: 30, 200: 5}.get(n, 2)
 
 
-def _time(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+def _time(fn, *args, **kwargs) -> float:
+    t0 = time.perf_counter()
+    fn(*args, **kwargs)
+    return time.perf_counter() - t0
 
 
 def run(sizes: list[int]) -> list[dict]:
@@ -49,8 +55,8 @@ def run(sizes: list[int]) -> list[dict]:
             # Interleave the two so that machine noise hits both alike.
             t_cv, t_he = [], []
             for _ in range(reps):
-                t_cv.append(_time(lambda: cv2.calibrateHandEye(*args, method=code), 1))
-                t_he.append(_time(lambda: handeye.calibrate_hand_eye(*args, method=name), 1))
+                t_cv.append(_time(cv2.calibrateHandEye, *args, method=code))
+                t_he.append(_time(handeye.calibrate_hand_eye, *args, method=name))
             R_cv, t_cv_vec = cv2.calibrateHandEye(*args, method=code)
             R, t = handeye.calibrate_hand_eye(*args, method=name)
             diff = max(np.abs(R - R_cv).max(), np.abs(t - t_cv_vec).max())
@@ -78,6 +84,7 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[19, 200, 1000])
     ap.add_argument("--json", help="write the rows to this JSON file")
     args = ap.parse_args()
+    cv2.setNumThreads(1)
     print(
         f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
         f"opencv {cv2.__version__}, handeye {handeye.__version__}, {platform.machine()}"

@@ -17,16 +17,17 @@ frame-explicit :func:`handeye.calibrate` does that inversion for you.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import InvalidPoseError
-from handeye.geometry.checks import check_pose_pairs, check_transforms
+from handeye.geometry.checks import check_pose_pairs, check_rotations, warn_if_millimetres
 from handeye.geometry.se3 import invert, make_transform
 from handeye.geometry.so3 import matrix_from_rotvec
 from handeye.solvers.diagnostics import diagnose_motions, require_solvable
-from handeye.solvers.motions import motions_from_poses
+from handeye.solvers.motions import motions_from_parts, motions_from_poses
 from handeye.solvers.registry import get_solver
 from handeye.solvers.tsai import OPENCV_P_WINDOW, solve_tsai
 
@@ -78,20 +79,32 @@ def _translations(t: ArrayLike | Sequence[ArrayLike], name: str) -> NDArray[np.f
     return out
 
 
-def _poses(R, t, r_name: str, t_name: str) -> NDArray[np.float64]:
-    Rs = _rotations(R, r_name)
+def _parts(R, t, r_name: str, t_name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Validated rotations (N, 3, 3) and translations (N, 3) of OpenCV-style pose lists."""
+    Rs = check_rotations(_rotations(R, r_name), r_name)
     ts = _translations(t, t_name)
     if len(Rs) != len(ts):
         raise InvalidPoseError(
             f"{r_name} and {t_name} must have one entry per view, got {len(Rs)} and {len(ts)}"
         )
-    return check_transforms(make_transform(Rs, ts), r_name.replace("R_", "T_"))
+    if not np.isfinite(ts).all():
+        i = int(np.argmax(~np.isfinite(ts).all(axis=1)))
+        raise InvalidPoseError(f"{t_name}[{i}]: contains non-finite values (NaN or inf)")
+    warn_if_millimetres(ts, t_name)
+    return Rs, ts
 
 
+def _poses(R, t, r_name: str, t_name: str) -> NDArray[np.float64]:
+    return make_transform(*_parts(R, t, r_name, t_name))
+
+
+@lru_cache(maxsize=32)
 def _opencv_pairs(n: int) -> NDArray[np.int64]:
     # OpenCV forms Hg_ij = inv(Hg[j]) Hg[i], Hc_ij = Hc[j] inv(Hc[i]) for i < j: our pair (j, i).
     i, j = np.triu_indices(n, k=1)
-    return np.stack([j, i], axis=1).astype(np.int64)
+    p = np.stack([j, i], axis=1).astype(np.int64)
+    p.flags.writeable = False
+    return p
 
 
 def calibrate_hand_eye(
@@ -123,11 +136,11 @@ def calibrate_hand_eye(
         Camera position in the flange, in the unit of the inputs.
     """
     info = get_solver(method, kind="AX=XB")
-    F = _poses(R_gripper2base, t_gripper2base, "R_gripper2base", "t_gripper2base")
-    C = _poses(R_target2cam, t_target2cam, "R_target2cam", "t_target2cam")
-    check_pose_pairs(F, C, "R_gripper2base", "R_target2cam")
-    m = motions_from_poses(F, C, "eye_in_hand", _opencv_pairs(len(F)))
-    require_solvable(diagnose_motions(m, len(F)))
+    RF, tF = _parts(R_gripper2base, t_gripper2base, "R_gripper2base", "t_gripper2base")
+    RC, tC = _parts(R_target2cam, t_target2cam, "R_target2cam", "t_target2cam")
+    check_pose_pairs(RF, RC, "R_gripper2base", "R_target2cam")
+    m = motions_from_parts(RF, tF, RC, tC, _opencv_pairs(len(RF)), "eye_in_hand")
+    require_solvable(diagnose_motions(m, len(RF)))
     if info.name == "tsai":
         X = solve_tsai(m, p_window=OPENCV_P_WINDOW)
     else:

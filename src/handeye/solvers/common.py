@@ -43,12 +43,13 @@ def consistent_quaternions(
     if not near.any():
         return qa, qb
     if R_guess is None:
-        from handeye.solvers.horaud import horaud_rotation
+        from handeye.solvers.horaud import horaud_quaternion
 
         ok = ~near
         # The unambiguous motions give the guess; their signs are already right.
-        R_guess = horaud_rotation(qa[ok], qb[ok]) if ok.sum() >= 2 else horaud_rotation(qa, qb)
-    qx = quat_wxyz_from_matrix(R_guess)
+        qx = horaud_quaternion(qa[ok], qb[ok]) if ok.sum() >= 2 else horaud_quaternion(qa, qb)
+    else:
+        qx = quat_wxyz_from_matrix(R_guess)
     # q_x q_B q_x^* = L(q_x) W(q_x^*) q_B: one 4x4 map for every motion.
     Lx = (qx @ LEFT_PRODUCT_BASIS.reshape(4, 16)).reshape(4, 4)
     Wx = (quat_wxyz_conjugate(qx) @ RIGHT_PRODUCT_BASIS.reshape(4, 16)).reshape(4, 4)

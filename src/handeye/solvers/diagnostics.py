@@ -77,14 +77,14 @@ def diagnose_motions(motions: Motions | NDArray, n_views: int) -> MotionDiagnost
     s = np.sqrt(np.einsum("ij,ij->i", v, v))
     ang = 2.0 * np.arctan2(s, m.qa[:, 0])
     use = ang >= MIN_ROTATION_RAD
-    if use.any():
-        axes = v[use] / s[use, None]
-        S = axes.T @ axes / axes.shape[0]
-        ev = np.sort(np.linalg.eigvalsh(S))[::-1]
-    else:
-        ev = np.zeros(3)
+    n_use = int(use.sum())
+    axes = v[use] / s[use, None]
     SA = m.sum_RA
-    ew = np.linalg.eigvalsh(2.0 * len(m) * np.eye(3) - SA - SA.T)
+    # One batched call for the axis scatter and the translation normal matrix.
+    both = np.stack([axes.T @ axes / max(n_use, 1), 2.0 * len(m) * np.eye(3) - SA - SA.T])
+    eig = np.linalg.eigvalsh(both)
+    ev = eig[0, ::-1] if n_use else np.zeros(3)
+    ew = eig[1]
     cond = float(ew[-1] / ew[0]) if ew[0] > 1e-12 * max(ew[-1], 1e-300) else float("inf")
     notes = []
     if n_views < WARN_MIN_VIEWS:

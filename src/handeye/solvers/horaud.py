@@ -53,8 +53,8 @@ def quat_right_matrix(q: NDArray) -> NDArray[np.float64]:
 _HORAUD_BASIS = np.einsum("aji,bjl->abil", LEFT_PRODUCT_BASIS, RIGHT_PRODUCT_BASIS).reshape(16, 16)
 
 
-def horaud_rotation(qa: NDArray, qb: NDArray) -> NDArray[np.float64]:
-    """R_X (3, 3) from sign-consistent motion quaternions (M, 4) by eq. (47).
+def horaud_quaternion(qa: NDArray, qb: NDArray) -> NDArray[np.float64]:
+    """q_X (4,) from sign-consistent motion quaternions (M, 4) by eq. (47).
 
     For unit quaternions ``(Q - W)^T (Q - W) = 2 I - Q^T W - W^T Q``, and ``sum Q(q_A)^T W(q_B)``
     is bilinear in the quaternions: one (4, M) @ (M, 4) product and a constant contraction.
@@ -62,7 +62,12 @@ def horaud_rotation(qa: NDArray, qb: NDArray) -> NDArray[np.float64]:
     K = ((qa.T @ qb).reshape(16) @ _HORAUD_BASIS).reshape(4, 4)
     S = 2.0 * len(qa) * np.eye(4) - K - K.T
     _, vecs = np.linalg.eigh(S)
-    return matrix_from_quat_wxyz(vecs[:, 0])
+    return vecs[:, 0]
+
+
+def horaud_rotation(qa: NDArray, qb: NDArray) -> NDArray[np.float64]:
+    """R_X (3, 3) from sign-consistent motion quaternions (M, 4) by eq. (47)."""
+    return matrix_from_quat_wxyz(horaud_quaternion(qa, qb))
 
 
 def solve_horaud(m: Motions) -> NDArray[np.float64]:

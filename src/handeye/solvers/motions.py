@@ -257,9 +257,18 @@ def motions_from_poses(
     p = pair_indices(n, pairs)
     if isinstance(pairs, str) and pairs == "all":
         p = _canonical_orientation(p, T_base_flange, T_cam_target)
+    return motions_from_parts(
+        H[:, :3, :3], H[:, :3, 3], T_cam_target[:, :3, :3], T_cam_target[:, :3, 3], p, setup
+    )
+
+
+def motions_from_parts(
+    RH: NDArray, tH: NDArray, RC: NDArray, tC: NDArray, p: NDArray, setup: str
+) -> Motions:
+    """Motions from trusted hand poses (rotations (N, 3, 3), translations (N, 3)), camera poses
+    ``T_cam_target`` in the same two parts, and checked view pairs (M, 2); no validation."""
+    n = RH.shape[0]
     i, j = p[:, 0], p[:, 1]
-    RH, tH = H[:, :3, :3], H[:, :3, 3]
-    RC, tC = T_cam_target[:, :3, :3], T_cam_target[:, :3, 3]
     qH = quat_wxyz_from_matrix(RH)
     qC = quat_wxyz_from_matrix(RC)
     qa = _canonical_rows(_pair_products(qH, qH, _LCONJ, i, j))  # conj(qH_i) * qH_j
