@@ -35,9 +35,14 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
 
+# mealpy 3.0 (the refinement speed reference) pins numpy <= 1.26, which would break OpenCV 5:
+# install it without its pins, and its own dependencies separately.
 bench: $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[test,bench]'
+	$(BIN)/python -m pip install --quiet pandas opfunu
+	$(BIN)/python -m pip install --quiet --no-deps 'mealpy==3.0.*'
 	$(BIN)/python benchmarks/bench_closed_forms.py
+	$(BIN)/python benchmarks/bench_refine.py speed
+	$(BIN)/python benchmarks/bench_refine.py quality --seeds 30 --budget 60000
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
