@@ -1,20 +1,25 @@
 """A synthetic capture: true poses, the measurements a user would get, and stated noise.
 
-Noise model (this module): each measured pose is the true pose right-multiplied by a random
-perturbation ``exp(xi)``, xi = [omega, v] with independent zero-mean Gaussian components of the
-stated standard deviations (per axis), i.e. noise in the pose's own frame. Camera noise perturbs
-``T_cam_target`` (what PnP reports); robot noise perturbs ``T_base_flange``.
+Noise models. :class:`NoiseModel` (the default): each measured pose is the true pose
+right-multiplied by a random perturbation ``exp(xi)``, xi = [omega, v] with independent zero-mean
+Gaussian components of the stated standard deviations (per axis), i.e. noise in the pose's own
+frame. Camera noise perturbs ``T_cam_target`` (what PnP reports); robot noise perturbs
+``T_base_flange``. :class:`handeye.simulation.PnPNoise` is the realistic alternative: board
+corners projected through a distorting camera, pixel noise (or rendered images), PnP, and robot
+noise on the flange pose or on the joints (:mod:`handeye.simulation.measure`). Any object with
+``measure_robot`` and ``measure_camera`` methods (that module's protocol) is accepted.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from handeye.geometry.se3 import exp_se3, invert, make_transform
 from handeye.geometry.so3 import matrix_from_rotvec
+from handeye.simulation.measure import CameraMeasurement
 from handeye.solvers.motions import check_setup
 
 
@@ -36,6 +41,33 @@ class NoiseModel:
         )
         return T @ exp_se3(xi)
 
+    def measure_robot(self, T_base_flange: NDArray, rng: np.random.Generator) -> NDArray:
+        """Reported flange poses (N, 4, 4): :meth:`perturb` with the robot's deviations."""
+        return self.perturb(T_base_flange, self.robot_rot_deg, self.robot_trans_mm, rng)
+
+    def measure_camera(self, T_cam_target: NDArray, rng: np.random.Generator) -> CameraMeasurement:
+        """PnP-like target poses (N, 4, 4): :meth:`perturb` with the camera's deviations; every
+        view is visible and has no reprojection error (NaN)."""
+        n = T_cam_target.shape[0]
+        C = self.perturb(T_cam_target, self.cam_rot_deg, self.cam_trans_mm, rng)
+        return CameraMeasurement(C, np.ones(n, dtype=bool), np.full(n, np.nan))
+
+    def scaled(self, factor: float) -> NoiseModel:
+        """The same model with every standard deviation times ``factor``."""
+        return NoiseModel(
+            self.cam_rot_deg * factor,
+            self.cam_trans_mm * factor,
+            self.robot_rot_deg * factor,
+            self.robot_trans_mm * factor,
+        )
+
+    def describe(self) -> str:
+        """One line stating the model."""
+        return (
+            f"Gaussian pose noise (camera {self.cam_rot_deg:g} deg / {self.cam_trans_mm:g} mm, "
+            f"robot {self.robot_rot_deg:g} deg / {self.robot_trans_mm:g} mm, per axis)"
+        )
+
 
 @dataclass(frozen=True)
 class SimulatedCapture:
@@ -52,7 +84,14 @@ class SimulatedCapture:
         ``T_flange_cam`` (eye-in-hand) or ``T_base_cam`` (eye-to-hand).
     Y_true : ndarray, shape (4, 4)
         ``T_base_target`` (eye-in-hand) or ``T_flange_target`` (eye-to-hand).
-    noise : NoiseModel
+    noise : NoiseModel or PnPNoise
+    view_index : ndarray of int, shape (N,)
+        Which of the requested views were kept (the others did not see the whole board or
+        failed detection/PnP); all of them under :class:`NoiseModel`.
+    reproj_rmse_px : ndarray, shape (N,)
+        PnP reprojection RMSE of each kept view, pixels (NaN under :class:`NoiseModel`).
+    n_requested : int
+        Number of requested views.
     """
 
     setup: str
@@ -62,7 +101,29 @@ class SimulatedCapture:
     T_cam_target_true: NDArray[np.float64]
     X_true: NDArray[np.float64]
     Y_true: NDArray[np.float64]
-    noise: NoiseModel
+    noise: object
+    view_index: NDArray[np.int64] = field(default=None)  # type: ignore[assignment]
+    reproj_rmse_px: NDArray[np.float64] = field(default=None)  # type: ignore[assignment]
+    n_requested: int = -1
+
+    def __post_init__(self) -> None:
+        n = self.T_base_flange.shape[0]
+        if self.view_index is None:
+            object.__setattr__(self, "view_index", np.arange(n))
+        if self.reproj_rmse_px is None:
+            object.__setattr__(self, "reproj_rmse_px", np.full(n, np.nan))
+        if self.n_requested < 0:
+            object.__setattr__(self, "n_requested", n)
+
+    @property
+    def n_views(self) -> int:
+        """Number of kept views."""
+        return int(self.T_base_flange.shape[0])
+
+    @property
+    def n_rejected(self) -> int:
+        """Requested views that were not kept."""
+        return self.n_requested - self.n_views
 
 
 def default_ground_truth(setup: str) -> tuple[NDArray, NDArray]:
@@ -100,10 +161,16 @@ def simulate_capture(
         :func:`~handeye.simulation.random_camera_poses` or a pose plan.
     rng : numpy.random.Generator
     setup : {"eye_in_hand", "eye_to_hand"}
-    noise : NoiseModel, optional
-        Default: ``NoiseModel()``.
+    noise : NoiseModel or PnPNoise, optional
+        Default: ``NoiseModel()`` (Gaussian pose noise). Any object with ``measure_robot`` and
+        ``measure_camera`` (:mod:`handeye.simulation.measure`); the robot is measured first.
     X, Y : ndarray, shape (4, 4), optional
         Ground truth; default :func:`default_ground_truth`.
+
+    Returns
+    -------
+    SimulatedCapture
+        Only the views the camera model kept (``view_index``); with :class:`NoiseModel`, all.
 
     Eye-in-hand: ``T_base_flange = Y @ T_target_cam @ inv(X)``. Eye-to-hand: the camera is fixed
     at X = T_base_cam and the board moves, so ``T_base_flange = X @ inv(T_target_cam) @ inv(Y)``
@@ -119,15 +186,19 @@ def simulate_capture(
         F = Y @ T_target_cam @ invert(X)
     else:
         F = X @ T_cam_target @ invert(Y)
-    F_meas = noise.perturb(F, noise.robot_rot_deg, noise.robot_trans_mm, rng)
-    C_meas = noise.perturb(T_cam_target, noise.cam_rot_deg, noise.cam_trans_mm, rng)
+    F_meas = noise.measure_robot(F, rng)
+    cam = noise.measure_camera(T_cam_target, rng)
+    keep = np.flatnonzero(cam.visible)
     return SimulatedCapture(
         setup=setup,
-        T_base_flange=F_meas,
-        T_cam_target=C_meas,
-        T_base_flange_true=F,
-        T_cam_target_true=T_cam_target,
+        T_base_flange=F_meas[keep],
+        T_cam_target=cam.T_cam_target[keep],
+        T_base_flange_true=F[keep],
+        T_cam_target_true=T_cam_target[keep],
         X_true=X,
         Y_true=Y,
         noise=noise,
+        view_index=keep,
+        reproj_rmse_px=cam.reproj_rmse_px[keep],
+        n_requested=int(T_cam_target.shape[0]),
     )
