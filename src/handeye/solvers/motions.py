@@ -113,8 +113,8 @@ class Motions:
 
     @cached_property
     def sum_RA(self) -> NDArray[np.float64]:
-        """sum_k R_A_k, (3, 3)."""
-        return (self.outer_a.sum(axis=0) @ QUAT_OUTER_TO_MATRIX).reshape(3, 3)
+        """sum_k R_A_k, (3, 3), from the (4, 4) moment sum_k q_A q_A^T."""
+        return ((self.qa.T @ self.qa).reshape(16) @ QUAT_OUTER_TO_MATRIX).reshape(3, 3)
 
     @cached_property
     def moments_RA_t(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -227,7 +227,9 @@ def _pair_products(p: NDArray, q: NDArray, basis: NDArray, i: NDArray, j: NDArra
     n = p.shape[0]
     L = (p @ basis).reshape(n, 4, 4)
     if len(i) > 4 * n:
-        return (L.reshape(4 * n, 4) @ q.T).reshape(n, 4, n)[i, :, j]
+        # all[j, i, c] = sum_b q[j, b] L[i, c, b], laid out so that each pair is one row.
+        every = (q @ L.reshape(4 * n, 4).T).reshape(n * n, 4)
+        return every[j * n + i]
     return np.einsum("kab,kb->ka", L[i], q[j])
 
 
@@ -276,10 +278,11 @@ def motions_from_parts(
     # t_A = R_Hi^T (t_Hj - t_Hi); t_B = t_Ci - R_Ci R_Cj^T t_Cj.
     u = np.einsum("nba,nb->na", RC, tC)  # R_Cj^T t_Cj
     if len(p) > 4 * n:
-        P = (np.swapaxes(RH, 1, 2).reshape(3 * n, 3) @ tH.T).reshape(n, 3, n)
-        ta = P[i, :, j] - P[i, :, i]
-        Q = (RC.reshape(3 * n, 3) @ u.T).reshape(n, 3, n)
-        tb = tC[i] - Q[i, :, j]
+        # Row j * n + i of P holds R_Hi^T t_Hj; of Q, R_Ci u_j: one product each, row gathers.
+        P = (tH @ RH.transpose(1, 0, 2).reshape(3, 3 * n)).reshape(n * n, 3)
+        ta = P[j * n + i] - P[i * n + i]
+        Q = (u @ RC.reshape(3 * n, 3).T).reshape(n * n, 3)
+        tb = tC[i] - Q[j * n + i]
     else:
         ta = np.einsum("kba,kb->ka", RH[i], tH[j] - tH[i])
         tb = tC[i] - np.einsum("kab,kb->ka", RC[i], u[j])

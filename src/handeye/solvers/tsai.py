@@ -46,7 +46,8 @@ def solve_tsai(m: Motions, p_window: tuple[float, float] | None = None) -> NDArr
     pa, pb = 2.0 * qa[:, 1:], 2.0 * qb[:, 1:]
     if p_window is not None:
         lo, hi = p_window
-        na, nb = np.linalg.norm(pa, axis=1), np.linalg.norm(pb, axis=1)
+        na = np.sqrt(np.einsum("ij,ij->i", pa, pa))
+        nb = np.sqrt(np.einsum("ij,ij->i", pb, pb))
         keep = (na >= lo) & (nb >= lo) & (na <= hi) & (nb <= hi)
         if keep.sum() < 2:
             raise DegenerateMotionError(
