@@ -1,0 +1,94 @@
+"""``handeye reproduce``: rerun one of the paper's experiments in simulation (Table 1, figures
+4-7) and write its CSV of every trial, a markdown table and (for figures) a PNG into --out.
+
+Experiments: table1 (random views vs the star scheme, four closed forms), fig4 / fig5 / fig6 (the
+scheme's errors against N, r and |Pc|), fig7 (refinement from the scheme's Tsai solution:
+DLH-GWO-DE, IGWO, GWO, DE, LM). Noise models: pnp (pixel noise + PnP, flange noise), pnp-joint
+(pixel noise + PnP, UR5e joint offsets and encoder noise), gaussian (pose noise). See
+docs/reproduction.md for the results and verdicts."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+EXPERIMENTS = ("table1", "fig4", "fig5", "fig6", "fig7")
+#: Default trials: each experiment finishes within about a minute on 2 cores.
+DEFAULT_TRIALS = {"table1": 300, "fig4": 100, "fig5": 100, "fig6": 100, "fig7": 30}
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "reproduce",
+        help="rerun one of the paper's experiments in simulation (table1, fig4-fig7)",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("experiment", choices=EXPERIMENTS, help="which table or figure")
+    p.add_argument(
+        "--trials",
+        type=int,
+        default=None,
+        help="trials per setting and noise model (default: "
+        + ", ".join(f"{k} {v}" for k, v in DEFAULT_TRIALS.items())
+        + ")",
+    )
+    p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    p.add_argument(
+        "--out", type=Path, default=Path("reproduce"), help="output folder (default ./reproduce)"
+    )
+    p.add_argument(
+        "--noise",
+        default="pnp,pnp-joint",
+        help="comma-separated noise models: pnp, pnp-joint, gaussian (default pnp,pnp-joint)",
+    )
+    p.add_argument(
+        "--budget",
+        type=int,
+        default=12000,
+        help="fig7: objective evaluations per optimiser (default 12000)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from handeye.errors import HandEyeError
+    from handeye.experiments.common import NOISE_MODELS
+
+    noise = tuple(s.strip() for s in args.noise.split(",") if s.strip())
+    bad = [n for n in noise if n not in NOISE_MODELS]
+    if bad or not noise:
+        raise HandEyeError(
+            f"--noise: unknown model(s) {', '.join(bad) or '(none)'}; choose from "
+            f"{', '.join(NOISE_MODELS)}"
+        )
+    trials = DEFAULT_TRIALS[args.experiment] if args.trials is None else args.trials
+    if trials < 1:
+        raise HandEyeError(f"--trials: expected a positive integer, got {trials}")
+    progress = None
+    if not args.quiet:
+        from handeye.cli.progress import ProgressBar
+
+        progress = ProgressBar(args.experiment)
+    out = args.out
+    if args.experiment == "table1":
+        from handeye.experiments.table1 import run_table1
+
+        run_table1(trials, args.seed, out, noise, progress)
+        files = ["table1.csv", "table1.md"]
+    elif args.experiment == "fig7":
+        from handeye.experiments.fig7 import run_fig7
+
+        if args.budget < 100:
+            raise HandEyeError(f"--budget: expected at least 100 evaluations, got {args.budget}")
+        run_fig7(trials, args.seed, out, noise, args.budget, progress)
+        files = ["fig7.csv", "fig7_curves.csv", "fig7.md", "fig7.png"]
+    else:
+        from handeye.experiments.sweeps import run_sweep
+
+        run_sweep(args.experiment, trials, args.seed, out, noise, progress)
+        files = [f"{args.experiment}.{ext}" for ext in ("csv", "md", "png")]
+    for f in files:
+        print(out / f)
+    return 0

@@ -1,0 +1,130 @@
+"""Experiment runners: a few trials of every experiment; structure and sanity of the outputs."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from handeye.experiments.common import (
+    METHODS,
+    evaluate,
+    make_noise,
+    random_plan,
+    read_csv,
+    scheme_plan,
+    simulate,
+)
+from handeye.experiments.fig7 import OPTIMIZERS, run_fig7
+from handeye.experiments.sweeps import SWEEPS, run_sweep
+from handeye.experiments.table1 import COLUMNS, run_table1
+
+
+def test_table1_outputs(tmp_path):
+    """table1.csv has one row per trial, scheme and method with the required columns first;
+    every scheme view sees the board; errors are finite; the markdown has the paper's layout."""
+    rows = run_table1(3, 7, tmp_path, ("pnp",))
+    assert len(rows) == 3 * 2 * len(METHODS)
+    with (tmp_path / "table1.csv").open() as f:
+        header = next(csv.reader(f))
+    assert header[:7] == ["scheme", "method", "trial", "e1", "e2", "rot_err_deg", "trans_err_mm"]
+    assert tuple(header) == COLUMNS
+    back = read_csv(tmp_path / "table1.csv")
+    assert len(back) == len(rows)
+    assert all(r["n_views"] == 19 for r in back)
+    for key in ("e1", "e2", "rot_err_deg", "trans_err_mm"):
+        v = np.array([r[key] for r in back])
+        assert np.all(np.isfinite(v)) and np.all(v > 0)
+    np.testing.assert_allclose([r["e1"] for r in back], [r["e1"] for r in rows], rtol=0)
+    md = (tmp_path / "table1.md").read_text()
+    assert "| scheme | Tsai e1 | Tsai e2 | Park e1" in md and "4.6795" in md and "-74%" in md
+
+
+def test_table1_is_reproducible_per_trial():
+    """A trial's rows do not depend on how many trials run (per-trial generators)."""
+    a = run_table1(1, 3, None, ("gaussian",))
+    b = run_table1(2, 3, None, ("gaussian",))
+    assert [r["e1"] for r in a] == [r["e1"] for r in b if r["trial"] == 0]
+
+
+@pytest.mark.parametrize("name", ["pnp", "pnp-joint", "gaussian"])
+def test_ground_truth_errors_shrink_with_the_noise(name):
+    """With the noise scaled by 0.1, the scheme's and the random views' errors against the truth
+    and e1, e2 fall by at least a factor 3 (median over a few captures)."""
+    for kind in ("scheme", "random"):
+        med = {}
+        for scale in (1.0, 0.1):
+            vals = []
+            for k in range(4):
+                rng = np.random.default_rng([11, k])
+                plan = scheme_plan() if kind == "scheme" else random_plan(19, rng)
+                m, _, _ = evaluate(simulate(plan, rng, make_noise(name, scale)), ("tsai",))
+                vals.append([m["tsai"][c] for c in ("e1", "e2", "rot_err_deg", "trans_err_mm")])
+            med[scale] = np.median(vals, axis=0)
+        assert np.all(np.isfinite(med[1.0]))
+        assert np.all(med[0.1] < med[1.0] / 3), (kind, med)
+
+
+@pytest.mark.parametrize("fig", ["fig4", "fig5", "fig6"])
+def test_sweeps_outputs(tmp_path, fig):
+    """A sweep writes a row per value, trial and method, a markdown table per value and a PNG;
+    every view of every star sees the board."""
+    rows = run_sweep(fig, 1, 0, tmp_path, ("pnp",))
+    sw = SWEEPS[fig]
+    assert len(rows) == len(sw.values) * len(METHODS)
+    assert {r[sw.variable] for r in rows} == set(sw.values)
+    for r in rows:
+        n = sw.plan_args(r[sw.variable])[0]
+        assert r["n_views"] == n
+        assert np.isfinite(r["trans_err_mm"]) and np.isfinite(r["e2"])
+    md = (tmp_path / f"{fig}.md").read_text()
+    assert md.count("\n| ") >= len(sw.values) and "Spearman" in md
+    png = (tmp_path / f"{fig}.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_fig7_outputs(tmp_path):
+    """Every optimiser's best-so-far curve starts at Tsai's objective, never rises and respects
+    the budget; the refined objective is never above Tsai's; the claims table is written."""
+    rows, curves = run_fig7(2, 0, tmp_path, ("pnp",), budget=600)
+    for opt in OPTIMIZERS:
+        g, v = curves[("pnp", opt)]
+        assert g[-1] <= 600 and v.shape == (2, g.size)
+        assert np.all(v <= 1.0 + 1e-15) and np.all(np.diff(v, axis=1) <= 1e-15)
+    by = {(r["seed"], r["method"]): r for r in rows}
+    for k in range(2):
+        for opt in OPTIMIZERS:
+            assert by[(k, opt)]["fobj"] <= by[(k, "tsai")]["fobj"] * (
+                1 + 1e-9
+            )  # quaternion round trip
+            assert by[(k, opt)]["nfe"] <= 600
+    md = (tmp_path / "fig7.md").read_text()
+    assert "19%" in md and "dlh-gwo-de" in md
+    assert (tmp_path / "fig7.png").stat().st_size > 10_000
+    assert len(read_csv(tmp_path / "fig7_curves.csv")) == len(OPTIMIZERS) * g.size
+
+
+def test_reproduce_cli(tmp_path, capsys):
+    """handeye reproduce writes the files it names; a bad noise model is one error line, exit 1."""
+    from handeye.cli.main import main
+
+    code = main(
+        [
+            "reproduce",
+            "table1",
+            "--trials",
+            "2",
+            "--noise",
+            "gaussian",
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ]
+    )
+    assert code == 0
+    printed = capsys.readouterr().out.split()
+    assert printed == [str(tmp_path / "table1.csv"), str(tmp_path / "table1.md")]
+    assert len(read_csv(tmp_path / "table1.csv")) == 2 * 2 * len(METHODS)
+    assert main(["reproduce", "fig4", "--noise", "nope", "--out", str(tmp_path)]) == 1
+    assert "--noise: unknown model(s) nope" in capsys.readouterr().err
