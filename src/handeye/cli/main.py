@@ -15,7 +15,7 @@ from handeye import __version__
 from handeye.errors import HandEyeError
 
 #: Subcommand modules under handeye.cli, imported lazily so that --help stays fast.
-SUBCOMMANDS = ("demo", "calibrate", "plan")
+SUBCOMMANDS = ("demo", "calibrate", "plan", "reproduce")
 
 
 def build_parser() -> argparse.ArgumentParser:
