@@ -287,3 +287,24 @@ def test_calibrate_all_runs_every_method():
     c = make_case(3)
     out = handeye.calibrate_all(c.T_base_flange, c.T_cam_target)
     assert tuple(out) == ALL_METHODS
+
+
+def test_opencv_daniilidis_sign_failure_near_pi():
+    """Where noise flips quaternion signs of ~180-deg motions, OpenCV's Daniilidis goes wrong.
+
+    OpenCV fixes signs by w >= 0 alone; handeye re-signs those motions against a first estimate
+    of X. On this capture (seed found by search, 40 views with roll +-180 deg) OpenCV's rotation
+    error is ~0.8 deg while handeye's stays at the noise level.
+    """
+    from handeye.geometry import make_transform, pose_distance
+    from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+
+    rng = np.random.default_rng(2)
+    cap = simulate_capture(random_camera_poses(40, rng), rng, "eye_in_hand", NoiseModel())
+    args = (*_cv_lists(cap.T_base_flange), *_cv_lists(cap.T_cam_target))
+    R_cv, t_cv = cv2.calibrateHandEye(*args, method=cv2.CALIB_HAND_EYE_DANIILIDIS)
+    R, t = handeye.calibrate_hand_eye(*args, method="daniilidis")
+    err_cv = pose_distance(make_transform(R_cv, t_cv[:, 0]), cap.X_true)[0]
+    err = pose_distance(make_transform(R, t[:, 0]), cap.X_true)[0]
+    assert np.degrees(err) < 0.05
+    assert err_cv > 10 * err
