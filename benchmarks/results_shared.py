@@ -5,8 +5,14 @@ Writes docs/results.md. Run from the repository root:
     .venv/bin/python benchmarks/results_shared.py
 
 OpenCV's figures use ``cv2.calibrateHandEye`` (eye-to-hand by passing the inverted flange poses,
-as OpenCV documents) on the pipeline's own ``T_cam_target``; its held-out error re-runs OpenCV
-on each leave-one-view-out fold, with Y the mean of the training views' estimates.
+as OpenCV documents) on the pipeline's own ``T_cam_target`` (same detections, same intrinsics);
+its held-out error re-runs OpenCV on each leave-one-view-out fold, with Y the mean of the
+training views' estimates, and projects with the same intrinsics.
+
+Two alternatives for the image sets are measured too (section "Alternatives measured"):
+a chain bundle adjustment that also refines the intrinsics (X, Y, fx, fy, cx, cy, k1, k2, p1, p2,
+k3 over every corner through the robot chain, then PnP again with the new intrinsics), and a
+joint pose cost whose rotation/translation weight is estimated from its own residuals.
 """
 
 from __future__ import annotations
@@ -16,13 +22,18 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import least_squares
 
-from handeye.calibration import constant_transform_estimates
+from handeye.bundle import refine_xy
+from handeye.calibration import calibrate, constant_transform_estimates
 from handeye.geometry.averaging import mean_transform
-from handeye.geometry.se3 import invert
+from handeye.geometry.se3 import exp_se3, invert
+from handeye.geometry.so3 import rotvec_from_matrix
 from handeye.io import load_dataset
 from handeye.pipeline import run_pipeline
-from handeye.report.metrics import heldout_errors, spread_mm_deg
+from handeye.report.metrics import heldout_errors, project_points_np, spread_mm_deg
+from handeye.solvers.motions import hand_poses
+from handeye.vision.pnp import estimate_pose
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / ".." / "shared" / "datasets"
@@ -50,6 +61,115 @@ def opencv_fit(method: int, setup: str):
     return fit
 
 
+def chain_bundle_with_intrinsics(F, setup, X0, Y0, P_views, uv_views, K0, dist0):
+    """Bundle adjustment of X, Y, fx, fy, cx, cy and five distortion terms over every corner.
+
+    Residual: detected minus projected corners, the board pose predicted through the robot
+    chain ``inv(H_i @ X) @ Y`` (no per-view pose). Returns (X, Y, K, dist).
+    """
+    H = hand_poses(F, setup)
+    view = np.concatenate([np.full(len(q), i) for i, q in enumerate(uv_views)])
+    P = np.concatenate(P_views)
+    Q = np.concatenate(uv_views)
+    d0 = np.r_[dist0, np.zeros(max(0, 5 - len(dist0)))][:5]
+
+    def unpack(z):
+        K = K0.copy()
+        K[0, 0] *= np.exp(z[12])
+        K[1, 1] *= np.exp(z[13])
+        K[0, 2] += z[14]
+        K[1, 2] += z[15]
+        return X0 @ exp_se3(z[:6]), Y0 @ exp_se3(z[6:12]), K, d0 + z[16:21]
+
+    def residuals(z):
+        X, Y, K, d = unpack(z)
+        Cv = (invert(H @ X) @ Y)[view]
+        p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
+        return (Q - project_points_np(p_cam, K, d)).ravel()
+
+    sol = least_squares(residuals, np.zeros(21), method="trf", x_scale="jac", max_nfev=2000)
+    return unpack(sol.x)
+
+
+def joint_pose_fit(F, C, setup, X0, Y0, iterations=10):
+    """Pose consistency with rotation and translation in one cost, weighted by variance components.
+
+    Minimises ``sum |rotvec(E_i)|^2 / s_r^2 + |t(E_i)|^2 / s_t^2`` with ``E_i = inv(Y) H_i X C_i``,
+    starting from ``lsq-pose``; ``s_r`` and ``s_t`` are re-estimated from the residuals
+    (per-component RMS) after each solve, ``iterations`` times.
+    """
+    H = hand_poses(F, setup)
+    r = refine_xy(F, C, X0, Y0, setup, "pose")
+    X0, Y0 = r.X, r.Y
+
+    def parts(z):
+        E = invert(Y0 @ exp_se3(z[6:])) @ H @ (X0 @ exp_se3(z[:6])) @ C
+        return rotvec_from_matrix(E[:, :3, :3]).ravel(), E[:, :3, 3].ravel()
+
+    z = np.zeros(12)
+    for _ in range(iterations):
+        rot, tr = parts(z)
+        s_r, s_t = np.sqrt(np.mean(rot**2)), np.sqrt(np.mean(tr**2))
+
+        def weighted(z, s_r=s_r, s_t=s_t):
+            rot, tr = parts(z)
+            return np.concatenate([rot / s_r, tr / s_t])
+
+        z = least_squares(weighted, z, method="lm").x
+    return X0 @ exp_se3(z[:6]), Y0 @ exp_se3(z[6:])
+
+
+def alternatives(r, cv_methods) -> list[str]:
+    """Measured figures of the two alternatives on an image set, as report lines."""
+    vs = r.viewset
+    F, C, setup = r.T_base_flange, r.T_cam_target, r.setup
+    P = [d.object_points for d in vs.detections]
+    uv = list(vs.uv)
+    n = len(F)
+    start_name = r.chosen.refined_from or r.method
+    start = r.methods[start_name]
+    # (a) chain bundle with intrinsics: held-out px with each fold's own intrinsics.
+    sq, npts = 0.0, 0
+    for i in range(n):
+        tr = np.flatnonzero(np.arange(n) != i)
+        s = calibrate(F[tr], C[tr], setup, start_name)
+        X, Y, K, d = chain_bundle_with_intrinsics(
+            F[tr], setup, s.X, s.Y, [P[k] for k in tr], [uv[k] for k in tr], vs.K, vs.dist
+        )
+        Cp = invert(hand_poses(F[i : i + 1], setup) @ X)[0] @ Y
+        e = uv[i] - project_points_np(P[i] @ Cp[:3, :3].T + Cp[:3, 3], K, d)
+        sq, npts = sq + float(np.sum(e**2)), npts + len(e)
+    reproj_px = next(m.heldout_px for k, m in r.methods.items() if k.startswith("lsq-reproj"))
+    X, Y, K, d = chain_bundle_with_intrinsics(F, setup, start.X, start.Y, P, uv, vs.K, vs.dist)
+    C2 = np.array([estimate_pose(det, K, d).T_cam_target for det in vs.detections])
+    lp = refine_xy(F, C2, start.X, start.Y, setup, "pose")
+    ours = spread_mm_deg(F, C2, lp.X, setup)
+    cv = [spread_mm_deg(F, C2, opencv_fit(c, setup)(F, C2, None)[0], setup) for c in cv_methods]
+    cv_old = [spread_mm_deg(F, C, opencv_fit(c, setup)(F, C, None)[0], setup) for c in cv_methods]
+    lines = [
+        f"- Chain bundle with intrinsics (fx {K[0, 0]:.1f}, fy {K[1, 1]:.1f}, cx {K[0, 2]:.1f}, "
+        f"cy {K[1, 2]:.1f} on all views): held-out {np.sqrt(sq / npts):.3f} px with each "
+        f"fold's own intrinsics, against {reproj_px:.3f} px for `lsq-reproj` with the fixed "
+        f"intrinsics; PnP again with these intrinsics: `lsq-pose` spread {ours[0]:.2f} mm / "
+        f"{ours[1]:.3f} deg, OpenCV's best {min(c[0] for c in cv):.2f} mm / "
+        f"{min(c[1] for c in cv):.3f} deg on the same new poses (with the table's intrinsics: "
+        f"{min(c[0] for c in cv_old):.2f} mm / {min(c[1] for c in cv_old):.3f} deg).",
+    ]
+
+    def fit_joint(Ft, Ct, train):
+        s = calibrate(Ft, Ct, setup, start_name)
+        return joint_pose_fit(Ft, Ct, setup, s.X, s.Y)
+
+    Xj, _ = fit_joint(F, C, None)
+    mm, deg = spread_mm_deg(F, C, Xj, setup)
+    h = heldout_errors(F, C, setup, fit_joint, object_points=P, uv=uv, K=vs.K, dist=vs.dist)
+    lines.append(
+        f"- Joint pose cost, weight from variance components: spread {mm:.2f} mm / {deg:.3f} deg, "
+        f"held-out {h.pooled_rmse_px:.3f} px, {h.trans_rms_mm:.2f} mm."
+    )
+    return lines
+
+
 def fmt(v, nd):
     return "n/a" if v is None else f"{v:.{nd}f}"
 
@@ -69,17 +189,30 @@ def main() -> int:
         "",
         "Generated by `.venv/bin/python benchmarks/results_shared.py` (which runs the same "
         "pipeline as `handeye calibrate DATASET --out DIR` with its defaults: intrinsics refined "
-        "from the given ones, closed forms with all view pairs, refiners `lsq-pose` and "
-        "`lsq-reproj`). Columns: closing-transform spread (RMS deviation of the per-view "
-        "estimates of the constant transform, mm and deg), and leave-one-view-out error: "
-        "reprojection RMSE of the held-out view's board points predicted through the robot "
-        "chain (px, image sets only) and predicted-vs-measured board pose (mm, deg). "
-        "OpenCV rows: `cv2.calibrateHandEye` on the same detections (consecutive pairs, as "
-        "OpenCV forms them). **Bold**: the project's default (chosen method).",
+        "from the given ones by `cv2.calibrateCamera`, closed forms with all view pairs, "
+        "refiners `lsq-pose` and `lsq-reproj`, the default chosen by the closing-spread score). "
+        "Columns: closing-transform spread (RMS deviation of the per-view estimates of the "
+        "constant transform, mm and deg), and leave-one-view-out error: reprojection RMSE of the "
+        "held-out view's board points predicted through the robot chain (px, image sets only) "
+        "and predicted-vs-measured board pose (mm, deg). **Bold**: the project's default (chosen "
+        "method).",
         "",
-        "Caveat of the held-out figures: intrinsics and board orientation are settled once on "
-        "all views; only the hand-eye calibration is held out. The default is chosen by the same "
-        "held-out figure it is reported with (image sets), a mild optimistic bias.",
+        "OpenCV rows: `cv2.calibrateHandEye` on the same detections and the same `T_cam_target` "
+        "(PnP with the intrinsics stated under each image set; every row of a table, ours and "
+        "OpenCV's, uses those intrinsics for its poses and its held-out projection). OpenCV forms "
+        "a motion from every pair of views i < j, oriented i -> j in input order; our "
+        '`pairs="all"` uses the same pairs but orients each by a canonical order of the views '
+        "(`handeye.solvers.motions`), so that the result does not depend on the order of the "
+        "views, which is why our Park, Horaud and Tsai differ slightly from OpenCV's under noise. "
+        "OpenCV's Tsai (since 4.10) also discards motions whose rotation is below 17.3 deg or "
+        "above 116.4 deg; ours keeps every motion.",
+        "",
+        "The default is chosen by the closing-spread score `spread_mm / best_mm + spread_deg / "
+        "best_deg` over the methods on all views, the same rule on every set (also for the "
+        "refiners' start, re-chosen inside each held-out fold); the held-out figures take no "
+        "part in the choice, so they are an out-of-sample check of it. Caveat of the held-out "
+        "figures: intrinsics and board orientation are settled once on all views; only the "
+        "hand-eye calibration is held out.",
         "",
     ]
     verdicts = []
@@ -158,6 +291,9 @@ def main() -> int:
             + ("beats" if d[4] < bh[4] else "does NOT beat")
         )
         lines += ["", "Default against OpenCV's best closed form: " + "; ".join(verdict) + ".", ""]
+        if r.viewset is not None:
+            lines += ["Alternatives measured (not in the table, not selectable by default):", ""]
+            lines += alternatives(r, list(cv_methods.values())) + [""]
         verdicts.append(f"- {label}: " + "; ".join(verdict) + ".")
         print(label, "done", file=sys.stderr)
     lines += [
@@ -165,11 +301,27 @@ def main() -> int:
         "",
         *verdicts,
         "",
-        "On the image sets the default minimises reprojection error through the robot chain; "
-        "that is what the pixel held-out error measures, and it wins there by a wide margin, "
-        "but it moves the PnP-based pose figures (spread, held-out mm) the other way: PnP "
-        "depth is the poorly observed direction, and the pose figures trust it. The "
-        "`lsq-pose` row is the method to read for the pose figures.",
+        "### Reading the verdict",
+        "",
+        "The spread has two components and they trade against each other: a rotation of X that "
+        "is a little worse for the rotation spread can lower the translation spread. `lsq-pose` "
+        "takes them in order (rotation spread minimised first, then the translation spread "
+        "exactly for that rotation), so its rotation spread is the minimum any method reaches "
+        "(Horaud and Park reach it too: a tie, not a win) and its translation spread is the "
+        "lowest among X with that rotation. A closed form that beats it on millimetres, as "
+        "OpenCV's Daniilidis can, does so with a larger rotation spread; no X beats it on both. "
+        "The joint pose cost above shows the other end of that trade (fewer mm, more deg).",
+        "",
+        "On the image sets the two refiners answer different questions. `lsq-reproj` is the "
+        "maximum-likelihood X if the robot poses were exact: it predicts the held-out view's "
+        "corners best by a wide margin, but it is the worst refiner on the PnP-based figures, "
+        "because PnP depth is poorly observed and those figures trust it. `lsq-pose` makes the "
+        "measured poses most consistent and still predicts held-out corners better than every "
+        "OpenCV closed form. The default follows the spread rule; `--select` with the "
+        "`lsq-reproj(...)` row gives the pixel-optimal X when image-space prediction is what "
+        "matters. Refining the intrinsics through the chain as well does not help: each fold's "
+        "own chain-fitted intrinsics predict the held-out corners worse than the fixed ones (the "
+        "intrinsics absorb robot pose errors), see the alternatives above.",
         "",
     ]
     (ROOT / "docs" / "results.md").write_text("\n".join(lines), encoding="utf-8")

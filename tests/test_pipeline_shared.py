@@ -1,9 +1,10 @@
 """The calibrate pipeline on the four shared real data sets (read in place).
 
-Each set loads, detects (views counted), calibrates; the default method's spread (pose-only
-sets) is at or below OpenCV's Park closed form on the same poses, and the default's held-out
-pixel error (image sets) is below every closed form's. OpenCV's figure is computed here, with
-``cv2.calibrateHandEye`` on the same detections and the same spread definition, not hard-coded.
+Each set loads, detects (views counted), calibrates; the default method's spread is at or below
+OpenCV's Park closed form on the same poses, and on the image sets the default's held-out pixel
+error is below OpenCV Park's on the same folds, detections and intrinsics. OpenCV's figures are
+computed here, with ``cv2.calibrateHandEye`` on the same detections and the same definitions,
+not hard-coded.
 """
 
 from __future__ import annotations
@@ -90,26 +91,71 @@ def test_opencv_park_reproduces_readme(run):
 
 
 def test_default_spread_at_or_below_opencv(run):
-    """The pose refinement's spread is at or below OpenCV Park's, both mm and deg."""
+    """The default (chosen by spread) and the pose refinement are at or below OpenCV Park's
+    spread, both mm and deg, and the default's held-out pose error is below our Park's."""
     name, r = run
     mm, deg, _ = opencv_park(r)
     best = next(m for n, m in r.methods.items() if n.startswith("lsq-pose"))
     assert best.spread_mm <= mm + 1e-9
     assert best.spread_deg <= deg + 1e-6
-    if r.intrinsics is None:  # pose-only: the default is chosen by spread
-        assert r.chosen.spread_mm <= mm + 1e-9 and r.chosen.spread_deg <= deg + 1e-6
-        assert r.methods[r.method].heldout.trans_rms_mm <= r.methods["park"].heldout.trans_rms_mm
+    assert r.chosen.spread_mm <= mm + 1e-9 and r.chosen.spread_deg <= deg + 1e-6
+    assert r.chosen.heldout.trans_rms_mm <= r.methods["park"].heldout.trans_rms_mm
     assert best.spread_mm <= README[name][0] * 1.1
 
 
-def test_default_heldout_beats_every_closed_form(run):
-    """Image sets: the default's held-out reprojection RMSE is below every closed form's."""
+def test_choice_ignores_heldout_and_refiners_start_from_best_spread(run):
+    """Choice and refiners' start follow the spread score; held-out figures are only reported."""
+    name, r = run
+    mm = min(m.spread_mm for m in r.methods.values())
+    deg = min(m.spread_deg for m in r.methods.values())
+    score = {n: m.spread_mm / mm + m.spread_deg / deg for n, m in r.methods.items()}
+    assert r.method == min(score, key=score.get)
+    assert "lowest closing spread" in r.reason
+    closed = {n: r.methods[n] for n in CLOSED_FORMS}
+    cmm = min(m.spread_mm for m in closed.values())
+    cdeg = min(m.spread_deg for m in closed.values())
+    start = min(closed, key=lambda n: closed[n].spread_mm / cmm + closed[n].spread_deg / cdeg)
+    assert all(m.refined_from == start for m in r.methods.values() if m.refined_from)
+
+
+def test_default_heldout_px_beats_opencv_park(run):
+    """Image sets: the default's held-out reprojection RMSE is below OpenCV Park's on the same
+    leave-one-view-out folds, detections and intrinsics; the pixel-optimal refiner is lower
+    still (it is reported, not chosen)."""
+    import cv2
+
+    from handeye.calibration import constant_transform_estimates
+    from handeye.geometry.averaging import mean_transform
+    from handeye.report.metrics import heldout_errors
+
     name, r = run
     if r.intrinsics is None:
         assert all(m.heldout_px is None for m in r.methods.values())
         assert "no images" in r.reason
         return
-    best_closed = min(r.methods[n].heldout_px for n in CLOSED_FORMS)
-    assert r.chosen.heldout_px < best_closed
-    assert "leave-one-view-out" in r.reason
+
+    def fit(F, C, train):
+        H = F if r.setup == "eye_in_hand" else invert(F)
+        R, t = cv2.calibrateHandEye(
+            H[:, :3, :3], H[:, :3, 3], C[:, :3, :3], C[:, :3, 3], method=cv2.CALIB_HAND_EYE_PARK
+        )
+        X = np.eye(4)
+        X[:3, :3], X[:3, 3] = R, t.ravel()
+        return X, mean_transform(constant_transform_estimates(F, C, X, r.setup))
+
+    vs = r.viewset
+    h = heldout_errors(
+        r.T_base_flange,
+        r.T_cam_target,
+        r.setup,
+        fit,
+        object_points=[d.object_points for d in vs.detections],
+        uv=vs.uv,
+        K=vs.K,
+        dist=vs.dist,
+    )
+    assert r.chosen.heldout_px < h.pooled_rmse_px
+    reproj = next(m for n, m in r.methods.items() if n.startswith("lsq-reproj"))
+    assert reproj.heldout_px < r.chosen.heldout_px
+    assert "held-out errors not used for the choice" in r.reason
     assert all(np.isfinite(v["heldout_px"]) for v in r.views)

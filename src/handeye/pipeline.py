@@ -6,16 +6,27 @@ Steps of :func:`run_pipeline`:
    the board, settles the intrinsics and estimates ``T_cam_target`` per view; views it rejects
    are listed in ``skipped`` with their reason. Pose-only data sets use their ``T_cam_target``.
 2. **Closed forms.** Every solver of :func:`handeye.calibrate_all`.
-3. **Refinement** (pluggable, :data:`REFINERS`): each refiner starts from the best closed form.
-   Built in: ``"lsq"``, the joint least squares of :mod:`handeye.bundle` (reprojection error with
-   images, pose consistency without). When ``handeye.refine`` (the metaheuristic refinement) is
-   importable, ``"dlh-gwo-de"`` and the other optimisers of that module are registered too.
+3. **Refinement** (pluggable, :data:`REFINERS`): each refiner starts from the closed form with
+   the best closing-spread score (below). Built in: ``"lsq"``, the joint least squares of
+   :mod:`handeye.bundle` (reprojection error with images, pose consistency without), and its
+   two costs by name, ``"lsq-pose"`` and ``"lsq-reproj"``. When ``handeye.refine`` (the
+   metaheuristic refinement) is importable, ``"dlh-gwo-de"`` and the other optimisers of that
+   module are registered too.
 4. **Accuracy** per method (:mod:`handeye.report.metrics`): the closing-transform spread on all
    views and the leave-one-view-out error (each fold re-runs the method, refiners included, on
    the other views).
-5. **Choice** (``select="auto"``): the lowest pooled held-out pixel RMSE when image points exist;
-   otherwise the lowest closing spread, scored as ``spread_mm / best_mm + spread_deg / best_deg``
-   over the methods. The reason is stated in ``PipelineResult.reason``.
+5. **Choice** (``select="auto"``), the same rule on every data set: the lowest closing-spread
+   score ``spread_mm / best_mm + spread_deg / best_deg`` over the methods (best = the lowest
+   value of that column). The held-out errors are measured and reported but take no part in
+   the choice, so they are an out-of-sample check of the chosen method and not a selection
+   criterion (choosing by them would bias them optimistically). The reason is stated in
+   ``PipelineResult.reason``.
+
+With images the two refiners answer different questions: ``lsq-reproj`` is the maximum-likelihood
+X if the robot poses were exact and predicts image points best (lowest held-out pixel error),
+``lsq-pose`` makes the PnP poses most consistent through the chain (lowest spread). On the shared
+sets they do not agree (docs/results.md); the spread rule chooses ``lsq-pose``, and
+``select="lsq-reproj(<closed form>)"`` picks the other.
 """
 
 from __future__ import annotations
@@ -32,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.bundle import refine_xy
-from handeye.calibration import calibrate, calibrate_all, constant_transform_estimates
+from handeye.calibration import calibrate_all, constant_transform_estimates
 from handeye.errors import DatasetError, HandEyeError
 from handeye.geometry.averaging import mean_transform
 from handeye.geometry.se3 import pose_distance
@@ -288,13 +299,21 @@ def _detect(dataset: Dataset, intrinsics: str, progress: Progress | None):
     return vs
 
 
-def _score_spread(methods: dict[str, MethodResult]) -> dict[str, float]:
+def _score_spread(methods: dict[str, Any]) -> dict[str, float]:
+    """``spread_mm / best_mm + spread_deg / best_deg`` per method (anything with those fields)."""
     mm = min(m.spread_mm for m in methods.values())
     deg = min(m.spread_deg for m in methods.values())
     return {
         n: m.spread_mm / max(mm, 1e-12) + m.spread_deg / max(deg, 1e-12)
         for n, m in methods.items()
     }
+
+
+def _best_closed_form(F: NDArray, C: NDArray, setup: str, names: Sequence[str]):
+    """The closed form of ``names`` with the best spread score on these views (its result)."""
+    res = calibrate_all(F, C, setup, names)
+    score = _score_spread(res)
+    return res[min(score, key=score.get)]
 
 
 def run_pipeline(
@@ -411,13 +430,10 @@ def run_pipeline(
             )
             step[0] += 1
 
-    def key_closed(n: str) -> float:
-        m = results[n]
-        if do_heldout and with_px:
-            return m.heldout_px
-        return _score_spread({k: results[k] for k in names})[n]
-
-    start = min(names, key=key_closed)
+    # The refiners start from the closed form with the best in-sample spread score: no held-out
+    # figure enters the start (or the choice below).
+    closed_score = _score_spread({k: results[k] for k in names})
+    start = min(names, key=closed_score.get)
     for rname in refiners:
         refiner = all_refiners[rname]
         try:
@@ -430,7 +446,8 @@ def run_pipeline(
         if do_heldout:
 
             def fit(Ft, Ct, train, _r=refiner):
-                r0 = calibrate(Ft, Ct, setup, start)
+                # The whole method is re-run on the fold, the choice of its start included.
+                r0 = _best_closed_form(Ft, Ct, setup, names)
                 X_, Y_, _ = _r(Ft, Ct, r0.X, r0.Y, setup, ctx.subset(train))
                 return X_, Y_
 
@@ -445,24 +462,24 @@ def run_pipeline(
         if select not in results:
             raise HandEyeError(f"select: unknown method {select!r}; have {', '.join(results)}")
         chosen, reason = select, f"{select}: chosen by the user"
-    elif do_heldout and with_px:
-        chosen = min(results, key=lambda k: results[k].heldout_px)
-        ranked = sorted(results, key=lambda k: results[k].heldout_px)
-        runner = ranked[1] if len(ranked) > 1 else None
-        reason = (
-            f"{chosen}: lowest leave-one-view-out reprojection RMSE "
-            f"({results[chosen].heldout_px:.3f} px"
-            + (f"; next {runner} {results[runner].heldout_px:.3f} px)" if runner else ")")
-        )
     else:
         score = _score_spread(results)
         chosen = min(score, key=score.get)
         m = results[chosen]
-        why = "no images, so no pixel error" if not with_px else "held-out error not computed"
         reason = (
             f"{chosen}: lowest closing spread ({m.spread_mm:.2f} mm / {m.spread_deg:.3f} deg, "
-            f"score spread_mm/best_mm + spread_deg/best_deg = {score[chosen]:.3f}; {why})"
+            f"score spread_mm/best_mm + spread_deg/best_deg = {score[chosen]:.3f})"
         )
+        if not with_px:
+            reason += "; no images, so no pixel error"
+        elif do_heldout:
+            px_best = min(results, key=lambda k: results[k].heldout_px)
+            reason += (
+                f"; held-out errors not used for the choice: {m.heldout_px:.3f} px "
+                f"(lowest: {px_best} {results[px_best].heldout_px:.3f} px)"
+            )
+        else:
+            reason += "; held-out error not computed"
     best = results[chosen]
 
     Y_views = constant_transform_estimates(F, C, best.X, setup)
