@@ -90,7 +90,11 @@ def test_array_round_trip_every_convention(name: str, seed: int, regime: str, n:
     T = random_poses(np.random.default_rng(seed), n, regime)
     rows = array_from_poses(T, conv)
     assert rows.shape == (n, conv.n_values)
-    np.testing.assert_allclose(poses_from_array(rows, conv), T, atol=EXACT)
+    # Proper Euler sequences (ZXZ, ...) are singular at the identity (gimbal lock: the first and
+    # third angles merge), so near it the angles only recover the rotation to ~sqrt(eps).
+    proper = conv.rotation == "euler" and conv.euler_seq[0].lower() == conv.euler_seq[2].lower()
+    atol = 1e-7 if proper and regime == "near_identity" else EXACT
+    np.testing.assert_allclose(poses_from_array(rows, conv), T, atol=atol)
 
 
 @settings(max_examples=20, deadline=None)
@@ -321,15 +325,18 @@ def test_array_from_poses_errors() -> None:
         array_from_poses(bad, PRESETS["native"])
     bad = np.tile(np.eye(4), (2, 1, 1))
     bad[1, 3, 0] = 1.0
-    with pytest.raises(InvalidPoseError, match=r"T\[1\]: last row is"):
+    with pytest.raises(
+        InvalidPoseError,
+        match=r"T\[1\]: last row of the transformation matrix must be \[0, 0, 0, 1\]",
+    ):
         array_from_poses(bad, PRESETS["native"])
     bad = np.eye(4)
     bad[2, 2] = -1.0
-    with pytest.raises(InvalidPoseError, match=r"T\[0\]: rotation has determinant -1"):
+    with pytest.raises(InvalidPoseError, match=r"T\[0\]: rotation has det = -1\.000 < 0"):
         check_pose_stack(bad[None], "T")
     bad = np.eye(4)
     bad[0, 3] = np.inf
-    with pytest.raises(InvalidPoseError, match=r"T_x\[0\]: non-finite"):
+    with pytest.raises(InvalidPoseError, match=r"T_x\[0\]: contains non-finite"):
         check_pose_stack(bad[None], "T_x")
     with pytest.raises(InvalidPoseError, match=r"names: expected 1 names, got 2"):
         write_pose_table("unused.csv", np.eye(4)[None], PRESETS["native"], names=["a", "b"])

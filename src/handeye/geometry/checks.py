@@ -123,6 +123,8 @@ def check_transforms(
         raise InvalidPoseError(f"{name}: expected shape (N, 4, 4), got {T.shape}")
     if T.shape[0] < min_count:
         raise InvalidPoseError(f"{name}: need at least {min_count} poses, got {T.shape[0]}")
+    if T.shape[0] == 0:
+        return T
     _check_finite(T, name)
     last = np.abs(T[:, 3, :] - _LAST_ROW).max(axis=1)
     if last.max() > 1e-12:

@@ -39,6 +39,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from handeye.errors import DatasetError, InvalidPoseError
+from handeye.geometry.checks import check_transforms
 
 __all__ = [
     "PRESETS",
@@ -320,12 +321,8 @@ def _invert(T: np.ndarray) -> np.ndarray:
 def check_pose_stack(T: ArrayLike, name: str = "T") -> np.ndarray:
     """Validate a stack of rigid transforms and return it as a float64 (N, 4, 4) array.
 
-    Parameters
-    ----------
-    T : array_like, shape (N, 4, 4)
-        Poses to check.
-    name : str
-        Argument name used in error messages.
+    The readers' name for :func:`handeye.geometry.check_transforms` (no unit warning: the
+    readers convert units themselves, from the stated convention).
 
     Raises
     ------
@@ -333,28 +330,7 @@ def check_pose_stack(T: ArrayLike, name: str = "T") -> np.ndarray:
         Wrong shape, non-finite entries, last row not [0, 0, 0, 1], or a rotation that is not
         orthonormal with determinant +1 (tolerance 1e-6); the message names the index.
     """
-    arr = np.asarray(T, dtype=float)
-    if arr.ndim != 3 or arr.shape[1:] != (4, 4):
-        raise InvalidPoseError(f"{name}: expected shape (N, 4, 4), got {arr.shape}")
-    for i, Ti in enumerate(arr):
-        if not np.all(np.isfinite(Ti)):
-            raise InvalidPoseError(f"{name}[{i}]: non-finite entries")
-        last = np.max(np.abs(Ti[3] - [0.0, 0.0, 0.0, 1.0]))
-        if last > _ORTHO_TOL:
-            raise InvalidPoseError(
-                f"{name}[{i}]: last row is {Ti[3].tolist()}, expected [0, 0, 0, 1]"
-            )
-        R = Ti[:3, :3]
-        err = float(np.max(np.abs(R.T @ R - np.eye(3))))
-        if err > _ORTHO_TOL:
-            raise InvalidPoseError(
-                f"{name}[{i}]: rotation is not orthonormal (max |R^T R - I| = {err:.1e} > "
-                f"{_ORTHO_TOL:g})"
-            )
-        det = float(np.linalg.det(R))
-        if det < 0:
-            raise InvalidPoseError(f"{name}[{i}]: rotation has determinant {det:.3g} (reflection)")
-    return arr
+    return check_transforms(T, name, warn_units=False, min_count=0)
 
 
 def array_from_poses(T: ArrayLike, convention: PoseConvention) -> np.ndarray:
