@@ -21,6 +21,7 @@ ALL_METHODS = AXXB_METHODS + AXYB_METHODS
 SETUPS = ("eye_in_hand", "eye_to_hand")
 
 
+@pytest.mark.filterwarnings("ignore::handeye.HandEyeWarning")  # few views, narrow axes: on purpose
 @pytest.mark.parametrize("method", ALL_METHODS)
 @pytest.mark.parametrize("setup", SETUPS)
 @given(
