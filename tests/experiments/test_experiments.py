@@ -38,7 +38,7 @@ def test_table1_outputs(tmp_path):
         assert np.all(np.isfinite(v)) and np.all(v > 0)
     np.testing.assert_allclose([r["e1"] for r in back], [r["e1"] for r in rows], rtol=0)
     md = (tmp_path / "table1.md").read_text()
-    assert "| scheme | Tsai e1 | Tsai e2 | Park e1" in md and "4.6795" in md and "-74%" in md
+    assert "| scheme | Tsai e1 | Tsai e2 | Park e1" in md and "4.6795" in md and "e1 +74%" in md
 
 
 def test_table1_is_reproducible_per_trial():

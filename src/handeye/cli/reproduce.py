@@ -14,7 +14,7 @@ from pathlib import Path
 
 EXPERIMENTS = ("table1", "fig4", "fig5", "fig6", "fig7")
 #: Default trials: each experiment finishes within about a minute on 2 cores.
-DEFAULT_TRIALS = {"table1": 300, "fig4": 100, "fig5": 100, "fig6": 100, "fig7": 30}
+DEFAULT_TRIALS = {"table1": 300, "fig4": 100, "fig5": 100, "fig6": 100, "fig7": 100}
 
 
 def add_parser(sub) -> argparse.ArgumentParser:

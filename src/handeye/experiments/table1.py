@@ -178,7 +178,7 @@ def table1_markdown(rows: list[dict]) -> str:
         lines += [
             "",
             "Reduction of the median, scheme two against scheme one (positive = the scheme is "
-            "better; the paper: e1 -74%, e2 -92%):",
+            "better; the paper: e1 +74%, e2 +92%):",
             "",
             "| method | e1 | e2 | rotation error | translation error |",
             "|---|---|---|---|---|",
