@@ -10,6 +10,9 @@ from typing import TextIO
 class ProgressBar:
     """Redraws ``label [#####.....] i/n  t s`` on one line of ``stream``; ends it at ``i == n``.
 
+    On a stream that is not a terminal (a log file, CI) carriage returns would pile up into one
+    long line, so there it writes a line at each quarter instead.
+
     Parameters
     ----------
     label : str
@@ -27,11 +30,22 @@ class ProgressBar:
         self.t0 = time.perf_counter()
         self.done = False
         self._last = -1
+        isatty = getattr(self.stream, "isatty", None)
+        self.tty = bool(isatty and isatty())
 
     def __call__(self, i: int, n: int) -> None:
         if self.done or n <= 0:
             return
         i = min(max(i, 0), n)
+        if not self.tty:
+            quarter = (4 * i) // n
+            if quarter > self._last or i == n:
+                self._last = quarter
+                dt = time.perf_counter() - self.t0
+                self.stream.write(f"{self.label:<9} {i}/{n} {dt:5.1f} s\n")
+                self.stream.flush()
+            self.done = i == n
+            return
         filled = int(round(self.width * i / n))
         if filled == self._last and i != n:
             return  # redraw only when the bar moves
