@@ -91,9 +91,10 @@ def test_array_round_trip_every_convention(name: str, seed: int, regime: str, n:
     rows = array_from_poses(T, conv)
     assert rows.shape == (n, conv.n_values)
     # Proper Euler sequences (ZXZ, ...) are singular at the identity (gimbal lock: the first and
-    # third angles merge), so near it the angles only recover the rotation to ~sqrt(eps).
+    # third angles merge). These rotations are ~1e-7 rad, where scipy declares gimbal lock and
+    # sets the third angle to zero, so the round trip is only good to the rotation's own size.
     proper = conv.rotation == "euler" and conv.euler_seq[0].lower() == conv.euler_seq[2].lower()
-    atol = 1e-7 if proper and regime == "near_identity" else EXACT
+    atol = 1e-6 if proper and regime == "near_identity" else EXACT
     np.testing.assert_allclose(poses_from_array(rows, conv), T, atol=atol)
 
 

@@ -309,3 +309,46 @@ def test_opencv_daniilidis_sign_failure_near_pi():
     err = pose_distance(make_transform(R, t[:, 0]), cap.X_true)[0]
     assert np.degrees(err) < 0.05
     assert err_cv > 10 * err
+
+
+@pytest.mark.parametrize("method", ALL_METHODS)
+def test_exact_recovery_on_the_star_plan_all_pairs(method):
+    """The paper's N = 19 star plan with all pairs (the many-pairs fast path) is solved exactly."""
+    from handeye.planning import plan_star
+    from handeye.simulation import default_ground_truth
+
+    X, Y = default_ground_truth("eye_in_hand")
+    T_target_cam = plan_star(19, 0.06, 0.38)
+    F = Y @ T_target_cam @ inv(X)
+    res = handeye.calibrate(F, inv(T_target_cam), method=method, pairs="all")
+    assert len(res.motions) == 171
+    ang, dist = pose_error(res.X, X)
+    assert ang < EXACT_TOL and dist < EXACT_TOL
+
+
+@pytest.mark.parametrize("method", ["andreff", "li"])
+def test_linear_methods_on_a_common_rotation_centre(method):
+    """On the star plan every camera motion rotates about the board centre, which leaves the
+    joint linear systems of Andreff and Li without a scale: OpenCV's answers are hundreds of mm
+    off on exact data; handeye warns, re-solves in two steps and is exact."""
+    from handeye.planning import plan_star
+    from handeye.simulation import default_ground_truth
+
+    X, Y = default_ground_truth("eye_in_hand")
+    T_target_cam = plan_star(19, 0.06, 0.38)
+    F = Y @ T_target_cam @ inv(X)
+    C = inv(T_target_cam)
+    if method == "andreff":
+        R_cv, t_cv = cv2.calibrateHandEye(*_cv_lists(F), *_cv_lists(C), method=3)
+        cv_err = np.linalg.norm(t_cv[:, 0] - X[:3, 3])
+    else:
+        out = cv2.calibrateRobotWorldHandEye(*_cv_lists(C), *_cv_lists(inv(F)), method=1)
+        cv_err = np.linalg.norm(out[3][:, 0] - inv(X)[:3, 3])
+    assert cv_err > 0.1  # OpenCV: more than 100 mm off
+    with pytest.warns(
+        handeye.HandEyeWarning,
+        match=f"{method}: the joint linear system does not fix the rotation",
+    ):
+        res = handeye.calibrate(F, C, method=method)
+    ang, dist = pose_error(res.X, X)
+    assert ang < EXACT_TOL and dist < EXACT_TOL

@@ -211,8 +211,9 @@ class MonteCarloPrediction:
         Error of the estimated X per successful trial: rotation angle (radians) and translation
         distance (metres) between the estimate and the truth.
     n_trials : int
-        Trials run; ``n_trials - K`` raised :class:`DegenerateMotionError` (counted in
-        ``n_failed``).
+        Trials run; ``n_trials - K`` failed (counted in ``n_failed``): their motions raised
+        :class:`DegenerateMotionError`, or fewer than 3 views survived the measurement model's
+        visibility checks.
     n_failed : int
     method, setup, pairs : str
     noise : NoiseModel
@@ -315,6 +316,11 @@ def predict_monte_carlo(
         warnings.simplefilter("ignore", HandEyeWarning)
         for _ in range(int(n_trials)):
             cap = simulate_capture(T, rng, setup, noise, X, Y)
+            if cap.T_base_flange.shape[0] < 3:
+                # A measurement model that rejects views (board out of the image) can leave too
+                # few to calibrate: a failed trial, like a degenerate one.
+                failed += 1
+                continue
             try:
                 res = calibrate(cap.T_base_flange, cap.T_cam_target, setup, method, pairs)
             except DegenerateMotionError:

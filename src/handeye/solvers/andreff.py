@@ -9,18 +9,30 @@ One linear system in the 12 unknowns [vec(R_X) (row-major), t_X] (eq. 10):
 R_X is then scaled to unit determinant and projected onto SO(3) (eq. 15); t_X is taken from the
 same linear solve. Same as OpenCV's ``CALIB_HAND_EYE_ANDREFF``. The 12x12 normal matrix is
 accumulated in closed form: (R_A (x) R_B) is orthogonal, so its Gram block is the identity.
+
+A failure mode of the joint solve, repaired here: when every camera motion rotates about one
+common point (the paper's star scheme, whose optical axes all meet at the board centre), the
+scale of vec(R_X) trades off exactly against t_X along (R_A - I) and the joint system is
+rank-deficient; OpenCV then returns a translation hundreds of millimetres off (exact data), or a
+near-zero rotation block. The joint solution is kept only when its rotation block has unit scale
+(within :data:`~handeye.solvers.scaled.SCALE_TOLERANCE`); otherwise R_X comes from the
+homogeneous rotation equations alone (their null vector) and t_X from the least squares of
+``(R_A - I) t = R_X t_B - t_A``, with a :class:`~handeye.HandEyeWarning`.
 """
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from numpy.typing import NDArray
 
+from handeye.errors import HandEyeWarning
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import QUAT_OUTER_TO_MATRIX
-from handeye.solvers.common import lstsq_normal
+from handeye.solvers.common import lstsq_normal, translation_lstsq
 from handeye.solvers.motions import Motions
-from handeye.solvers.scaled import normalize_rotation
+from handeye.solvers.scaled import SCALE_TOLERANCE, block_scale, normalize_rotation
 
 
 def solve_andreff(m: Motions) -> NDArray[np.float64]:
@@ -47,5 +59,18 @@ def solve_andreff(m: Motions) -> NDArray[np.float64]:
     G[9:, 9:] = 2.0 * M * eye3 - SA - SA.T
     rhs = np.concatenate([(ta.T @ tb).reshape(9), ta.sum(axis=0) - np.einsum("iji->j", W_ta)])
     x = lstsq_normal(G, rhs)
-    R = normalize_rotation(x[:9].reshape(3, 3))
-    return make_transform(R, x[9:])
+    block = x[:9].reshape(3, 3)
+    scale = block_scale(block)
+    if abs(scale - 1.0) <= SCALE_TOLERANCE:
+        return make_transform(normalize_rotation(block), x[9:])
+    # Two steps: the null vector of the rotation rows' Gram, sum (I - K_k)^T (I - K_k).
+    _, vecs = np.linalg.eigh(2.0 * M * np.eye(9) - K - K.T)
+    R = normalize_rotation(vecs[:, 0].reshape(3, 3))
+    warnings.warn(
+        f"andreff: the joint linear system does not fix the rotation's scale (rotation block "
+        f"scale {scale:.3g}, expected 1): the motions rotate about a common point; rotation "
+        "taken from the rotation equations alone and translation re-solved",
+        HandEyeWarning,
+        stacklevel=3,
+    )
+    return make_transform(R, translation_lstsq(m, R))

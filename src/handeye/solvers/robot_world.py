@@ -14,11 +14,14 @@ Q = inv(T_base_flange), U = inv(Y) and V = inv(X).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from numpy.typing import NDArray
 
+from handeye.errors import HandEyeWarning
 from handeye.geometry.se3 import make_transform
-from handeye.solvers.scaled import normalize_rotation
+from handeye.solvers.scaled import SCALE_TOLERANCE, block_scale, normalize_rotation
 
 
 def solve_shah(P: NDArray, Q: NDArray) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -28,19 +31,25 @@ def solve_shah(P: NDArray, Q: NDArray) -> tuple[NDArray[np.float64], NDArray[np.
     vectorisation), the translations from one 6-unknown least squares.
     """
     n = len(P)
-    RP, tP = P[:, :3, :3], P[:, :3, 3]
-    RQ, tQ = Q[:, :3, :3], Q[:, :3, 3]
+    RP, RQ = P[:, :3, :3], Q[:, :3, :3]
     K = (RQ.reshape(n, 9).T @ RP.reshape(n, 9)).reshape(3, 3, 3, 3)
     K = K.transpose(0, 2, 1, 3).reshape(9, 9)
     Uk, _, Vt = np.linalg.svd(K)
     RU = normalize_rotation(Vt[0].reshape(3, 3).T)
     RV = normalize_rotation(Uk[:, 0].reshape(3, 3).T)
+    tU, tV = _translations(P, Q, RV)
+    return make_transform(RU, tU), make_transform(RV, tV)
+
+
+def _translations(P: NDArray, Q: NDArray, RV: NDArray) -> tuple[NDArray, NDArray]:
+    """Least-squares (t_U, t_V) of ``R_P t_U + t_P = R_V t_Q + t_V`` for a fixed rotation R_V."""
+    n = len(P)
     C = np.zeros((n, 3, 6))
-    C[:, :, :3] = -RP
+    C[:, :, :3] = -P[:, :3, :3]
     C[:, :, 3:] = np.eye(3)
-    d = tP - tQ @ RV.T
+    d = P[:, :3, 3] - Q[:, :3, 3] @ RV.T
     x, *_ = np.linalg.lstsq(C.reshape(3 * n, 6), d.reshape(3 * n), rcond=None)
-    return make_transform(RU, x[:3]), make_transform(RV, x[3:])
+    return x[:3], x[3:]
 
 
 def solve_li(P: NDArray, Q: NDArray) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -61,7 +70,28 @@ def solve_li(P: NDArray, Q: NDArray) -> tuple[NDArray[np.float64], NDArray[np.fl
     M[:, 9:, 21:24] = eye3
     rhs = np.zeros((n, 12))
     rhs[:, 9:] = tP
-    x, *_ = np.linalg.lstsq(M.reshape(12 * n, 24), rhs.reshape(12 * n), rcond=None)
-    RU = normalize_rotation(x[:9].reshape(3, 3))
-    RV = normalize_rotation(x[9:18].reshape(3, 3))
-    return make_transform(RU, x[18:21]), make_transform(RV, x[21:24])
+    A = M.reshape(12 * n, 24)
+    x, *_ = np.linalg.lstsq(A, rhs.reshape(12 * n), rcond=None)
+    bu, bv = x[:9].reshape(3, 3), x[9:18].reshape(3, 3)
+    su, sv = block_scale(bu), block_scale(bv)
+    if max(abs(su - 1.0), abs(sv - 1.0)) <= SCALE_TOLERANCE:
+        return (
+            make_transform(normalize_rotation(bu), x[18:21]),
+            make_transform(normalize_rotation(bv), x[21:24]),
+        )
+    # As in Andreff's method: with every motion about one common point the joint system leaves
+    # the rotations' scale free. Rotations from the homogeneous rotation rows' null vector, then
+    # the translations by least squares (Shah's translation step).
+    rot_rows = M[:, :9, :18].reshape(9 * n, 18)
+    _, _, Vt = np.linalg.svd(rot_rows, full_matrices=False)
+    RU = normalize_rotation(Vt[-1, :9].reshape(3, 3))
+    RV = normalize_rotation(Vt[-1, 9:].reshape(3, 3))
+    warnings.warn(
+        f"li: the joint linear system does not fix the rotations' scale (blocks {su:.3g}, "
+        f"{sv:.3g}, expected 1): the motions rotate about a common point; rotations taken from "
+        "the rotation equations alone and translations re-solved",
+        HandEyeWarning,
+        stacklevel=3,
+    )
+    tU, tV = _translations(P, Q, RV)
+    return make_transform(RU, tU), make_transform(RV, tV)

@@ -8,6 +8,15 @@ from numpy.typing import NDArray
 from handeye.errors import DegenerateMotionError
 from handeye.geometry.so3 import project_to_so3
 
+#: A linear solve's rotation block must have unit scale within this for its translation to be
+#: trusted (exact data: 1; noise moves it by about the relative noise level).
+SCALE_TOLERANCE = 0.1
+
+
+def block_scale(M: NDArray) -> float:
+    """cbrt(|det M|): the scale of a 3x3 block that should be a rotation."""
+    return float(np.cbrt(abs(np.linalg.det(M))))
+
 
 def normalize_rotation(M: NDArray) -> NDArray[np.float64]:
     """Nearest rotation to M after scaling it to |det| = 1; a negative det flips its sign first.
