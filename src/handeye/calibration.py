@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import HandEyeWarning
-from handeye.geometry.averaging import Spread, mean_transform, pose_spread
+from handeye.geometry.averaging import Spread, pose_spread
 from handeye.geometry.checks import check_pose_pairs, check_transforms
 from handeye.geometry.se3 import invert, pose_distance
 from handeye.solvers.diagnostics import MotionDiagnostics, diagnose_motions, require_solvable
@@ -48,6 +48,9 @@ class CalibrationResult:
         estimates ``H_i @ X @ T_cam_target[i]``; AX = YB methods solve it directly.
     rot_err_deg, trans_err_mm : ndarray, shape (N,)
         Per view: how far that view's estimate of Y lies from Y (degrees, millimetres).
+    spread : Spread
+        The per-view estimates of Y about their own mean (the closing-transform spread, the
+        same figure as :func:`closing_spread`); for AX = XB methods that mean is Y itself.
     motion_rot_err_deg, motion_trans_err_mm : ndarray, shape (M,)
         Per motion: the AX = XB residual, angle and distance between ``A_k X`` and ``X B_k``.
     motions : Motions
@@ -68,6 +71,7 @@ class CalibrationResult:
     motion_trans_err_mm: NDArray[np.float64]
     motions: Motions
     diagnostics: MotionDiagnostics
+    spread: Spread
     warnings: tuple[str, ...] = field(default=())
 
     def __getattr__(self, name: str):
@@ -89,13 +93,13 @@ class CalibrationResult:
 
     @property
     def spread_deg(self) -> float:
-        """RMS rotation deviation of the per-view Y estimates, degrees."""
-        return float(np.sqrt(np.mean(self.rot_err_deg**2)))
+        """RMS rotation deviation of the per-view Y estimates about their mean, degrees."""
+        return self.spread.rot_rms_deg
 
     @property
     def spread_mm(self) -> float:
-        """RMS translation deviation of the per-view Y estimates, millimetres."""
-        return float(np.sqrt(np.mean(self.trans_err_mm**2)))
+        """RMS translation deviation of the per-view Y estimates about their mean, mm."""
+        return self.spread.trans_rms_mm
 
 
 def constant_transform_estimates(
@@ -179,8 +183,9 @@ def calibrate(
         warnings.warn(w, HandEyeWarning, stacklevel=2)
     X, Y = _solve(info.name, F, C, setup, motions)
     Y_views = constant_transform_estimates(F, C, X, setup)
+    spread = pose_spread(Y_views)
     if Y is None:
-        Y = mean_transform(Y_views)
+        Y = spread.mean
     ang, dist = pose_distance(Y, Y_views)
     m_ang, m_dist = pose_distance(motions.A @ X, X @ motions.B)
     return CalibrationResult(
@@ -194,6 +199,7 @@ def calibrate(
         motion_trans_err_mm=1e3 * m_dist,
         motions=motions,
         diagnostics=diag,
+        spread=spread,
         warnings=diag.warnings,
     )
 

@@ -77,6 +77,7 @@ def rng() -> np.random.Generator:
 # ------------------------------------------------------------------ round trips
 
 
+@pytest.mark.filterwarnings("ignore::handeye.HandEyeWarning")  # gimbal lock: tested below
 @settings(max_examples=30, deadline=None)
 @given(
     name=st.sampled_from(sorted(CONVENTIONS)),
@@ -368,3 +369,15 @@ def test_preset_and_from_dict_errors() -> None:
         PoseConvention.preset("staubli")
     with pytest.raises(ValueError, match=r"unknown key\(s\) \['order'\]"):
         PoseConvention.from_dict({"order": "wxyz"})
+
+
+def test_gimbal_lock_warns_naming_the_pose():
+    """Writing a pose at gimbal lock in an Euler convention warns with the pose index."""
+    from handeye import HandEyeWarning
+
+    T = np.tile(np.eye(4), (3, 1, 1))
+    T[1, :3, :3] = Rotation.from_euler("ZYX", [10, 90, 0], degrees=True).as_matrix()
+    conv = PoseConvention(rotation="euler", euler_seq="ZYX", angle_unit="deg")
+    with pytest.warns(HandEyeWarning, match=r"'ZYX': 1 pose\(s\) at gimbal lock \(T\[1\]\)"):
+        rows = array_from_poses(T, conv)
+    np.testing.assert_allclose(poses_from_array(rows, conv), T, atol=1e-7)

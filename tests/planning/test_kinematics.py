@@ -504,9 +504,13 @@ def _bad_stack(kind: str) -> np.ndarray:
             "ortho",
             r"T_base_flange\[2\]: rotation is not orthonormal \(max \|R\^T R - I\| = 2.0e-02",
         ),
-        ("last_row", r"T_base_flange\[1\]: last row of transformation matrix is \[0.5, 0.0"),
+        (
+            "last_row",
+            r"T_base_flange\[1\]: last row of the transformation matrix must be \[0, 0, 0, 1\], "
+            r"got \[0.5",
+        ),
         ("nan", r"T_base_flange\[3\]: contains non-finite values"),
-        ("reflection", r"T_base_flange\[2\]: rotation is a reflection"),
+        ("reflection", r"T_base_flange\[2\]: rotation has det = -1.000 < 0 \(a reflection"),
     ],
 )
 def test_is_reachable_rejects_invalid_poses_naming_the_index(kind, message):
@@ -541,3 +545,19 @@ def test_shape_and_q_validation_messages():
         solve_ik(UR5E, np.eye(4), position_tol=0.0)
     with pytest.raises(HandEyeError, match=r"max_iterations: expected an integer >= 1, got 0"):
         is_reachable(PANDA, np.eye(4)[None], max_iterations=0)
+
+
+@pytest.mark.parametrize("angle", [3.0, 3.05, 3.10, 3.13, np.pi - 1e-9])
+def test_twist_error_near_pi(angle):
+    """The IK residual's rotation part is the exact rotation vector even close to 180 degrees
+    (the solver steps along it from starts that are almost upside down)."""
+    from scipy.spatial.transform import Rotation
+
+    from handeye.planning.kinematics import _twist_error
+
+    axis = np.array([0.3, -0.5, 0.81])
+    axis /= np.linalg.norm(axis)
+    T = np.eye(4)
+    T_target = np.eye(4)
+    T_target[:3, :3] = Rotation.from_rotvec(angle * axis).as_matrix()
+    np.testing.assert_allclose(_twist_error(T_target, T)[:3], angle * axis, atol=1e-9)

@@ -24,8 +24,9 @@ _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 _MM_SUSPECT_M = 10.0
 
 
-def _where(name: str, index: int | None) -> str:
-    return name if index is None else f"{name}[{index}]"
+def _label(name: str, single: bool):
+    """``name[i]`` for a view of a stack, ``name`` for a lone pose."""
+    return (lambda i: name) if single else (lambda i: f"{name}[{i}]")
 
 
 def check_rotations(
@@ -43,19 +44,22 @@ def check_rotations(
     return _check_orthonormal(R, name, normalize=normalize, atol=atol)
 
 
-def _check_finite(a: NDArray, name: str) -> None:
+def _check_finite(a: NDArray, name: str, single: bool = False) -> None:
     if np.isfinite(a).all():
         return
     bad = ~np.isfinite(a.reshape(a.shape[0], -1)).all(axis=1)
     if bad.any():
         i = int(np.argmax(bad))
         raise InvalidPoseError(
-            f"{name}[{i}]: contains non-finite values (NaN or inf); "
+            f"{_label(name, single)(i)}: contains non-finite values (NaN or inf); "
             f"{int(bad.sum())} of {a.shape[0]} poses are affected"
         )
 
 
-def _check_orthonormal(R: NDArray, name: str, *, normalize: bool, atol: float) -> NDArray:
+def _check_orthonormal(
+    R: NDArray, name: str, *, normalize: bool, atol: float, single: bool = False
+) -> NDArray:
+    lab = _label(name, single)
     dev = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
     # det of an orthonormal matrix is +-1; only the sign needs checking when dev is small.
     det = np.linalg.det(R)
@@ -63,20 +67,20 @@ def _check_orthonormal(R: NDArray, name: str, *, normalize: bool, atol: float) -
     if neg.any():
         i = int(np.argmax(neg))
         raise InvalidPoseError(
-            f"{name}[{i}]: rotation has det = {det[i]:.3f} < 0 (a reflection, not a rotation); "
+            f"{lab(i)}: rotation has det = {det[i]:.3f} < 0 (a reflection, not a rotation); "
             "check the handedness of the frames or a sign flip in one axis"
         )
     worst = int(np.argmax(dev))
     if dev[worst] > atol:
         if not normalize:
             raise InvalidPoseError(
-                f"{name}[{worst}]: rotation is not orthonormal (max |R^T R - I| = "
+                f"{lab(worst)}: rotation is not orthonormal (max |R^T R - I| = "
                 f"{dev[worst]:.1e} > {atol:.0e}); check for a transposed or scaled matrix, or "
                 "pass normalize=True to re-orthonormalise rounded rotations"
             )
         if dev[worst] > _NORMALIZE_LIMIT:
             raise InvalidPoseError(
-                f"{name}[{worst}]: rotation is too far from orthonormal to re-orthonormalise "
+                f"{lab(worst)}: rotation is too far from orthonormal to re-orthonormalise "
                 f"(max |R^T R - I| = {dev[worst]:.2e} > {_NORMALIZE_LIMIT}); it is not a "
                 "rounded rotation: check the input"
             )
@@ -92,6 +96,7 @@ def check_transforms(
     atol: float = ORTHONORMAL_ATOL,
     min_count: int = 1,
     warn_units: bool = True,
+    _single: bool = False,
 ) -> NDArray[np.float64]:
     """Check a stack of rigid transforms (N, 4, 4) and return it as float64.
 
@@ -125,15 +130,17 @@ def check_transforms(
         raise InvalidPoseError(f"{name}: need at least {min_count} poses, got {T.shape[0]}")
     if T.shape[0] == 0:
         return T
-    _check_finite(T, name)
+    _check_finite(T, name, _single)
     last = np.abs(T[:, 3, :] - _LAST_ROW).max(axis=1)
     if last.max() > 1e-12:
         i = int(np.argmax(last > 1e-12))
         raise InvalidPoseError(
-            f"{name}[{i}]: last row of the transformation matrix must be [0, 0, 0, 1], got "
+            f"{_label(name, _single)(i)}: last row of the transformation matrix must be [0, 0, 0, 1], got "
             f"{np.array2string(T[i, 3], precision=4)}"
         )
-    T[:, :3, :3] = _check_orthonormal(T[:, :3, :3], name, normalize=normalize, atol=atol)
+    T[:, :3, :3] = _check_orthonormal(
+        T[:, :3, :3], name, normalize=normalize, atol=atol, single=_single
+    )
     if warn_units:
         warn_if_millimetres(T[:, :3, 3], name)
     return T
@@ -144,7 +151,7 @@ def check_transform(T: ArrayLike, name: str, **kwargs) -> NDArray[np.float64]:
     arr = np.asarray(T)
     if arr.shape != (4, 4):
         raise InvalidPoseError(f"{name}: expected shape (4, 4), got {arr.shape}")
-    return check_transforms(arr[None], name, **kwargs)[0]
+    return check_transforms(arr[None], name, _single=True, **kwargs)[0]
 
 
 def warn_if_millimetres(t: NDArray, name: str) -> None:

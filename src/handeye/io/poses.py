@@ -29,6 +29,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -38,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
-from handeye.errors import DatasetError, InvalidPoseError
+from handeye.errors import DatasetError, HandEyeWarning, InvalidPoseError
 from handeye.geometry.checks import check_transforms
 
 __all__ = [
@@ -333,6 +334,29 @@ def check_pose_stack(T: ArrayLike, name: str = "T") -> np.ndarray:
     return check_transforms(T, name, warn_units=False, min_count=0)
 
 
+def _euler_angles(rot: Rotation, convention: PoseConvention) -> np.ndarray:
+    """Euler angles of ``rot``; scipy's gimbal-lock warning becomes a HandEyeWarning that names
+    the poses (their angles reproduce the rotation only to about the 1e-7 rad lock threshold)."""
+    seq = convention.euler_seq
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rad = rot.as_euler(seq, degrees=False)
+    if any("Gimbal lock" in str(w.message) for w in caught):
+        proper = seq[0].lower() == seq[2].lower()
+        mid = rad[:, 1]
+        near = np.abs(np.sin(mid) if proper else np.cos(mid)) < 1e-6
+        idx = np.flatnonzero(near)
+        where = ", ".join(f"T[{i}]" for i in idx[:5]) + (" ..." if len(idx) > 5 else "")
+        warnings.warn(
+            f"Euler sequence {seq!r}: {len(idx)} pose(s) at gimbal lock ({where}); their third "
+            "angle is set to zero and the angles reproduce the rotation to about 1e-7 rad. A "
+            "quaternion or rotation-vector convention has no such singularity",
+            HandEyeWarning,
+            stacklevel=3,
+        )
+    return np.degrees(rad) if convention.angle_unit == "deg" else rad
+
+
 def array_from_poses(T: ArrayLike, convention: PoseConvention) -> np.ndarray:
     """Rows of numbers in a stated convention from poses (inverse of :func:`poses_from_array`).
 
@@ -366,7 +390,7 @@ def array_from_poses(T: ArrayLike, convention: PoseConvention) -> np.ndarray:
     elif convention.rotation == "rotvec":
         r = rot.as_rotvec(degrees=convention.angle_unit == "deg")
     else:
-        r = rot.as_euler(convention.euler_seq, degrees=convention.angle_unit == "deg")
+        r = _euler_angles(rot, convention)
     rows = np.concatenate([stack[:, :3, 3] / _LENGTH_SCALE[convention.length_unit], r], axis=1)
     return rows[0] if single else rows
 

@@ -39,6 +39,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from handeye.errors import HandEyeError, InvalidPoseError
+from handeye.geometry.checks import check_transform, check_transforms
+from handeye.geometry.se3 import invert, pose_distance
+from handeye.geometry.so3 import rotvec_from_matrix
 from handeye.planning.robots import RobotModel, get_robot
 
 __all__ = [
@@ -52,7 +55,6 @@ __all__ = [
     "within_joint_limits",
 ]
 
-_ORTHO_TOL = 1e-6
 # The solvers iterate until the twist error is below this (metres / radians); the verdict uses
 # the looser, user-facing position_tol / rotation_tol.
 _CONVERGED = 1e-13
@@ -86,107 +88,22 @@ def _check_q(robot: RobotModel, q: object, name: str = "q", exact: bool = False)
 
 def _check_poses(T: object, name: str, single: bool) -> np.ndarray:
     """Validate one pose (4, 4) or a stack (N, 4, 4); return a float64 (N, 4, 4) array."""
-    try:
-        arr = np.asarray(T, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InvalidPoseError(f"{name}: not a numeric array ({exc})") from None
     if single:
-        if arr.shape != (4, 4):
-            raise InvalidPoseError(f"{name}: expected shape (4, 4), got {arr.shape}")
-        arr = arr[None]
-    elif arr.ndim != 3 or arr.shape[1:] != (4, 4):
-        raise InvalidPoseError(f"{name}: expected shape (N, 4, 4), got {arr.shape}")
-
-    def label(i: int) -> str:
-        return name if single else f"{name}[{i}]"
-
-    finite = np.all(np.isfinite(arr), axis=(1, 2))
-    if not finite.all():
-        raise InvalidPoseError(f"{label(int(np.argmin(finite)))}: contains non-finite values")
-    last = np.abs(arr[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1)
-    if (last > 1e-12).any():
-        i = int(np.argmax(last > 1e-12))
-        raise InvalidPoseError(
-            f"{label(i)}: last row of transformation matrix is {arr[i, 3].tolist()}, "
-            "expected [0, 0, 0, 1]"
-        )
-    R = arr[:, :3, :3]
-    ortho = np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2))
-    if (ortho > _ORTHO_TOL).any():
-        i = int(np.argmax(ortho > _ORTHO_TOL))
-        raise InvalidPoseError(
-            f"{label(i)}: rotation is not orthonormal (max |R^T R - I| = {ortho[i]:.1e} > "
-            f"{_ORTHO_TOL:.0e})"
-        )
-    det = np.linalg.det(R)
-    if (det < 0).any():
-        i = int(np.argmax(det < 0))
-        raise InvalidPoseError(f"{label(i)}: rotation is a reflection (det R = {det[i]:.3g})")
-    return arr
-
-
-# --------------------------------------------------------------------------------------------
-# Small SO(3)/SE(3) helpers (private; vectorised over leading axes)
-# --------------------------------------------------------------------------------------------
-
-
-def _rigid_inverse(T: np.ndarray) -> np.ndarray:
-    out = np.zeros_like(T)
-    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
-    out[..., :3, :3] = Rt
-    out[..., :3, 3] = -(Rt @ T[..., :3, 3, None])[..., 0]
-    out[..., 3, 3] = 1.0
-    return out
-
-
-def _vee_skew(M: np.ndarray) -> np.ndarray:
-    """``vee((M - M^T) / 2)``: ``sin(angle) * axis`` for a rotation matrix."""
-    return 0.5 * np.stack(
-        [M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]],
-        axis=-1,
-    )
-
-
-def _rotation_angle(M: np.ndarray) -> np.ndarray:
-    """Rotation angle of ``M`` in [0, pi]; atan2 keeps full precision near 0 (acos does not)."""
-    s = np.linalg.norm(_vee_skew(M), axis=-1)
-    c = 0.5 * (np.trace(M, axis1=-2, axis2=-1) - 1.0)
-    return np.arctan2(s, c)
-
-
-def _log_so3(M: np.ndarray) -> np.ndarray:
-    """Rotation vector of ``M``, robust near 0 and near pi."""
-    v = _vee_skew(M)
-    s = np.linalg.norm(v, axis=-1)
-    c = 0.5 * (np.trace(M, axis1=-2, axis2=-1) - 1.0)
-    theta = np.arctan2(s, c)
-    # theta / sin(theta), with its Taylor series where sin(theta) is tiny.
-    small = s < 1e-8
-    scale = np.where(small, 1.0 + theta**2 / 6.0, theta / np.where(small, 1.0, s))
-    out = scale[..., None] * v
-    near_pi = (c < -0.99) & ~small
-    if np.any(near_pi):
-        # Near pi, v loses its precision; M = 2 a a^T - I recovers the axis from the symmetric
-        # part, and the skew part fixes its sign.
-        B = 0.5 * (M[near_pi] + np.eye(3))
-        k = np.argmax(np.diagonal(B, axis1=-2, axis2=-1), axis=-1)
-        col = np.take_along_axis(B, k[:, None, None], axis=-1)[..., 0]
-        axis = col / np.linalg.norm(col, axis=-1, keepdims=True)
-        sign = np.where(np.sum(axis * v[near_pi], axis=-1) < 0, -1.0, 1.0)
-        out[near_pi] = (sign * theta[near_pi])[:, None] * axis
-    return out
+        return check_transform(T, name)[None]
+    return check_transforms(T, name)
 
 
 def _twist_error(T_target: np.ndarray, T: np.ndarray) -> np.ndarray:
     """Twist ``[omega, dp]`` in the base frame taking ``T`` to ``T_target``, shape (..., 6)."""
     R_err = T_target[..., :3, :3] @ np.swapaxes(T[..., :3, :3], -1, -2)
-    return np.concatenate([_log_so3(R_err), T_target[..., :3, 3] - T[..., :3, 3]], axis=-1)
+    return np.concatenate(
+        [rotvec_from_matrix(R_err), T_target[..., :3, 3] - T[..., :3, 3]], axis=-1
+    )
 
 
 def _pose_errors(T_target: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Position error (m) and rotation angle error (rad) between two pose stacks."""
-    pos = np.linalg.norm(T_target[..., :3, 3] - T[..., :3, 3], axis=-1)
-    rot = _rotation_angle(np.swapaxes(T_target[..., :3, :3], -1, -2) @ T[..., :3, :3])
+    rot, pos = pose_distance(T_target, T)
     return pos, rot
 
 
@@ -524,7 +441,7 @@ def _ur_candidates(
     T01[..., 1, 0], T01[..., 1, 1], T01[..., 1, 2] = s1, c1 * ca, -c1 * sa
     T01[..., 2, 1], T01[..., 2, 2], T01[..., 2, 3] = sa, ca, robot.d[0]
     T01[..., 3, 3] = 1.0
-    T16 = _rigid_inverse(T01) @ T06[:, None]  # (N, 2, 4, 4)
+    T16 = invert(T01) @ T06[:, None]  # (N, 2, 4, 4)
 
     # R16 = Rz(theta234) Ry(-theta5) Rz(theta6): its last row is [s5 c6, -s5 s6, c5].
     r20, r21, r22 = T16[..., 2, 0], T16[..., 2, 1], T16[..., 2, 2]
@@ -542,7 +459,7 @@ def _ur_candidates(
         q56[..., 4] = th5 - robot.theta_offset[4]
         q56[..., 5] = th6 - robot.theta_offset[5]
         L = _link_transforms(robot, q56)
-        T14 = T16[:, :, None] @ _rigid_inverse(L[..., 5, :, :]) @ _rigid_inverse(L[..., 4, :, :])
+        T14 = T16[:, :, None] @ invert(L[..., 5, :, :]) @ invert(L[..., 4, :, :])
         px, py = T14[..., 0, 3], T14[..., 1, 3]
         c3 = (px**2 + py**2 - a2**2 - a3**2) / (2.0 * a2 * a3)
         return np.arctan2(T14[..., 1, 0], T14[..., 0, 0]), px, py, c3
@@ -910,7 +827,7 @@ def _solve_one(
     ref = robot.joint_middle if seed is None else seed
     if robot.ik_method == "ur_analytic":
         if ur_cache is None:
-            T06 = T @ _rigid_inverse(robot.T_last_flange)
+            T06 = T @ invert(robot.T_last_flange)
             theta, valid, r_xy, dist = _ur_candidates(
                 robot, T06[None], np.array([ref[5] + robot.theta_offset[5]])
             )
@@ -1020,7 +937,7 @@ def is_reachable(
         # The closed form is vectorised over the whole stack; only theta6 at a wrist
         # singularity depends on the seed, which then is the first pose's reference.
         ref6 = (robot.joint_middle if seed is None else seed)[5] + robot.theta_offset[5]
-        T06 = T @ _rigid_inverse(robot.T_last_flange)
+        T06 = T @ invert(robot.T_last_flange)
         theta, valid, r_xy, dist = _ur_candidates(robot, T06, np.full(N, ref6))
         caches = [(theta[i], valid[i], float(r_xy[i]), dist[i]) for i in range(N)]
     results = []
