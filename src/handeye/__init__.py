@@ -11,6 +11,7 @@ from handeye.errors import (
     DetectionError,
     HandEyeError,
     HandEyeWarning,
+    InvalidArgumentError,
     InvalidPoseError,
 )
 from handeye.opencv_compat import calibrate_hand_eye, calibrate_robot_world_hand_eye
@@ -30,6 +31,7 @@ __all__ = [
     "DetectionError",
     "HandEyeError",
     "HandEyeWarning",
+    "InvalidArgumentError",
     "InvalidPoseError",
     "RefineResult",
     "UnknownMethodError",

@@ -1,9 +1,9 @@
 """Exceptions and warnings of ``handeye``.
 
 Every error the library raises on bad input is a :class:`HandEyeError`; subclasses keep the
-built-in meaning where one exists (``InvalidPoseError`` is also a ``ValueError``), so
-``except ValueError`` in user code keeps working. The CLI prints a ``HandEyeError`` as one
-line and exits with code 1.
+built-in meaning where one exists (``InvalidPoseError`` and ``InvalidArgumentError`` are also
+``ValueError``), so ``except ValueError`` in user code keeps working. The CLI prints a
+``HandEyeError`` as one line and exits with code 1.
 """
 
 from __future__ import annotations
@@ -15,6 +15,10 @@ class HandEyeError(Exception):
 
 class InvalidPoseError(HandEyeError, ValueError):
     """A pose or a stack of poses has the wrong shape, is not finite or is not rigid."""
+
+
+class InvalidArgumentError(HandEyeError, ValueError):
+    """An argument other than a pose is malformed: a name, a number out of range, an option."""
 
 
 class DegenerateMotionError(HandEyeError, ValueError):

@@ -43,6 +43,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from handeye.errors import DegenerateMotionError, InvalidArgumentError, InvalidPoseError
 from handeye.geometry.so3 import matrix_from_quat_wxyz, quat_wxyz_canonical, quat_wxyz_from_matrix
 from handeye.solvers.motions import Motions
 
@@ -93,11 +94,11 @@ def _motion_arrays(motions: Motions | tuple) -> tuple[NDArray, NDArray]:
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
     if A.ndim != 3 or A.shape[1:] != (4, 4) or A.shape != B.shape:
-        raise ValueError(
+        raise InvalidPoseError(
             f"motions: expected A, B of equal shape (M, 4, 4), got {A.shape}, {B.shape}"
         )
     if A.shape[0] < 1:
-        raise ValueError("motions: need at least one motion")
+        raise InvalidArgumentError("motions: need at least one motion, got 0")
     return A, B
 
 
@@ -116,7 +117,9 @@ def decode(x: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         q = q / np.maximum(n, _QNORM_FLOOR)
         q = np.where(q[:, :1] < 0, -q, q)
         return matrix_from_quat_wxyz(q), x[:, 4:]
-    raise ValueError(f"x: expected candidates of shape (P, 7) or (P, 4, 4), got {x.shape}")
+    raise InvalidArgumentError(
+        f"x: expected candidates of shape (P, 7) or (P, 4, 4), got {x.shape}"
+    )
 
 
 def vector_from_transform(T: ArrayLike) -> NDArray[np.float64]:
@@ -178,15 +181,17 @@ class PaperObjective(_MotionCost):
     def __init__(self, motions: Motions | tuple, e2_variant: str = "norm", form: str = "moments"):
         super().__init__(motions)
         if e2_variant not in E2_VARIANTS:
-            raise ValueError(f"e2_variant: expected one of {E2_VARIANTS}, got {e2_variant!r}")
+            raise InvalidArgumentError(
+                f"e2_variant: expected one of {E2_VARIANTS}, got {e2_variant!r}"
+            )
         if form not in ("moments", "direct"):
-            raise ValueError(f"form: expected 'moments' or 'direct', got {form!r}")
+            raise InvalidArgumentError(f"form: expected 'moments' or 'direct', got {form!r}")
         self.e2_variant = e2_variant
         self.form = "direct" if e2_variant == "elementwise" else form
         norm_a = np.linalg.norm(self.pA, axis=1)
         if e2_variant == "norm" and np.any(norm_a == 0):
             k = int(np.argmin(norm_a))
-            raise ValueError(
+            raise DegenerateMotionError(
                 f"motions: A[{k}] has zero translation; the norm ratio e2 is undefined"
             )
         self._pA_norm = norm_a
@@ -315,7 +320,9 @@ class GeodesicObjective(_MotionCost):
         super().__init__(motions)
         if weight is None:
             if X_ref is None:
-                raise ValueError("GeodesicObjective: give either weight or X_ref")
+                raise InvalidArgumentError(
+                    "GeodesicObjective: give either weight or X_ref, got neither"
+                )
             ang, trans = self.rms_parts(np.asarray(X_ref, dtype=float)[None])
             if trans[0] <= 0 or ang[0] <= 0:
                 # An exact fit leaves nothing to estimate from: weigh a radian like a metre.
@@ -323,7 +330,9 @@ class GeodesicObjective(_MotionCost):
             else:
                 weight = float(ang[0] / trans[0])
         if not (np.isfinite(weight) and weight > 0):
-            raise ValueError(f"weight: expected a positive finite number, got {weight!r}")
+            raise InvalidArgumentError(
+                f"weight: expected a positive finite number, got {weight!r}"
+            )
         self.weight = float(weight)
 
     def rms_parts(self, x: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -362,4 +371,4 @@ def make_objective(
         return PaperObjective(motions, "elementwise", **kwargs)
     if name == "geodesic":
         return GeodesicObjective(motions, X_ref=X_ref, **kwargs)
-    raise ValueError(f"objective: expected one of {OBJECTIVES}, got {name!r}")
+    raise InvalidArgumentError(f"objective: expected one of {OBJECTIVES}, got {name!r}")

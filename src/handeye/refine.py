@@ -20,6 +20,7 @@ Its finite-difference Jacobian evaluations count towards the budget.
 
 from __future__ import annotations
 
+import inspect
 import time
 from dataclasses import dataclass
 
@@ -28,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
 from handeye.calibration import calibrate
+from handeye.errors import InvalidArgumentError
 from handeye.geometry.checks import check_pose_pairs, check_transform, check_transforms
 from handeye.geometry.so3 import matrix_from_rotvec
 from handeye.objectives import (
@@ -39,6 +41,7 @@ from handeye.objectives import (
     vector_from_transform,
 )
 from handeye.optimizers import OPTIMIZERS, OptimizeResult
+from handeye.optimizers.de import check_f_cr
 from handeye.solvers.motions import Motions, check_setup, motions_from_poses
 from handeye.solvers.registry import AXXB_METHODS, UnknownMethodError
 
@@ -107,6 +110,33 @@ class RefineResult:
 
 class _BudgetSpent(Exception):
     pass
+
+
+def _check_options(optimizer: str, options: dict | None) -> dict:
+    """Validate the metaheuristic's extra keywords here, so a bad one names ``options``."""
+    opts = dict(options or {})
+    if optimizer == "lm":
+        if opts:
+            raise InvalidArgumentError(
+                f"options: optimizer 'lm' takes no options, got {sorted(opts)}"
+            )
+        return opts
+    sig = inspect.signature(OPTIMIZERS[optimizer])
+    accepted = sorted(
+        name for name, p in sig.parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY
+    )
+    unknown = sorted(set(opts) - set(accepted))
+    if unknown:
+        raise InvalidArgumentError(
+            f"options: optimizer {optimizer!r} accepts {accepted}, got unknown {unknown}"
+        )
+    for key in ("F", "CR"):
+        if key in opts:
+            v = opts[key]
+            if isinstance(v, bool) or not isinstance(v, int | float | np.number):
+                raise InvalidArgumentError(f"options[{key!r}]: expected a number, got {v!r}")
+    check_f_cr(opts.get("F", 0.5), opts.get("CR", 0.9))
+    return opts
 
 
 def _run_lm(obj: PaperObjective | GeodesicObjective, X0: NDArray, budget: int) -> OptimizeResult:
@@ -205,6 +235,8 @@ def refine(
         Malformed poses or X0, mismatched lengths, fewer than 3 views.
     UnknownMethodError
         Unknown optimizer or objective name.
+    InvalidArgumentError
+        A malformed ``box`` or ``options`` (unknown keyword, ``F`` or ``CR`` outside [0, 1]).
     """
     check_setup(setup)
     F = check_transforms(T_base_flange, "T_base_flange")
@@ -219,6 +251,19 @@ def refine(
         raise UnknownMethodError(
             f"objective: unknown {objective!r}; choose one of {', '.join(OBJECTIVES)}"
         )
+    opts = _check_options(optimizer, options)
+    if optimizer != "lm":
+        try:
+            b_q, b_t = (float(v) for v in box)
+        except (TypeError, ValueError):
+            raise InvalidArgumentError(
+                f"box: expected two half-widths (quaternion, metres), got {box!r}"
+            ) from None
+        half = np.array([b_q] * 4 + [b_t] * 3)
+        if not np.all(np.isfinite(half) & (half > 0)):
+            raise InvalidArgumentError(
+                f"box: half-widths must be positive and finite, got {box!r}"
+            )
     motions = motions_from_poses(F, C, setup, pairs)
     obj = make_objective(objective, motions, X_ref=X0)
     paper = obj if objective == "paper" else PaperObjective(motions)
@@ -227,9 +272,6 @@ def refine(
         lb = ub = np.empty(0)
         res = _run_lm(obj, X0, int(budget))
     else:
-        half = np.array([box[0]] * 4 + [box[1]] * 3, dtype=float)
-        if np.any(half <= 0):
-            raise ValueError(f"box: half-widths must be positive, got {box!r}")
         lb, ub = x0 - half, x0 + half
         starts = [x0]
         if seed_closed_forms:
@@ -248,7 +290,7 @@ def refine(
             budget=budget,
             pop=pop,
             seed=seed,
-            **(options or {}),
+            **opts,
         )
     X = transform_from_vector(res.x)
     e1, e2 = (float(v[0]) for v in paper.terms(X[None]))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from handeye import calibrate
-from handeye.errors import InvalidPoseError
+from handeye.errors import InvalidArgumentError, InvalidPoseError
 from handeye.geometry.se3 import exp_se3, invert
 from handeye.planning import camera_poses_from_flange, flange_poses_from_camera, plan_star
 from handeye.simulation import NoiseModel, default_ground_truth, simulate_capture
@@ -56,9 +56,9 @@ def test_calibrating_the_exact_plan_recovers_x(setup, rng):
 
 
 def test_bad_input_is_rejected():
-    """A malformed X or an unknown setup raises InvalidPoseError naming it."""
+    """A malformed X raises InvalidPoseError, an unknown setup InvalidArgumentError, naming it."""
     T = plan_star(5, 0.06, 0.38, 2)
     with pytest.raises(InvalidPoseError, match=r"X: expected shape \(4, 4\), got \(3, 3\)"):
         flange_poses_from_camera(T, np.eye(3), np.eye(4))
-    with pytest.raises(InvalidPoseError, match="setup: expected one of"):
+    with pytest.raises(InvalidArgumentError, match="setup: expected one of"):
         flange_poses_from_camera(T, np.eye(4), np.eye(4), "eye_on_hand")

@@ -7,7 +7,7 @@ import pytest
 from solver_cases import inv, make_case
 
 from conftest import EXACT_TOL
-from handeye import InvalidPoseError
+from handeye import InvalidArgumentError, InvalidPoseError
 from handeye.solvers import motions_from_poses, pair_indices
 
 
@@ -54,6 +54,6 @@ def test_pair_indices():
 def test_setup_is_checked():
     """An unknown setup name is refused with the known ones."""
     c = make_case(1)
-    with pytest.raises(InvalidPoseError, match="setup: expected one of"):
+    with pytest.raises(InvalidArgumentError, match="setup: expected one of"):
         motions_from_poses(c.T_base_flange, c.T_cam_target, "eye_on_hand")
     assert EXACT_TOL < 1e-8

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from handeye.errors import InvalidArgumentError
 from handeye.geometry.so3 import hat, matrix_from_rotvec, rotvec_from_matrix, slerp_matrix
 
 _SMALL_ANGLE = 1e-6
@@ -42,7 +43,7 @@ def invert(T: ArrayLike) -> NDArray[np.float64]:
 def compose(*Ts: ArrayLike) -> NDArray[np.float64]:
     """Product ``Ts[0] @ Ts[1] @ ...`` of transforms, broadcasting over leading axes."""
     if not Ts:
-        raise ValueError("compose needs at least one transform")
+        raise InvalidArgumentError("Ts: compose needs at least one transform, got none")
     out = np.asarray(Ts[0], dtype=float)
     for T in Ts[1:]:
         out = out @ np.asarray(T, dtype=float)

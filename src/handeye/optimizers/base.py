@@ -27,6 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from handeye.errors import InvalidArgumentError
+
 Objective = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 
 REPAIRS = ("clip", "midpoint")
@@ -95,16 +97,20 @@ class Problem:
         lb = np.asarray(lb, dtype=float).reshape(-1)
         ub = np.asarray(ub, dtype=float).reshape(-1)
         if lb.shape != ub.shape:
-            raise ValueError(f"lb, ub: shapes differ, {lb.shape} and {ub.shape}")
+            raise InvalidArgumentError(f"lb, ub: shapes differ, {lb.shape} and {ub.shape}")
         if not (np.all(np.isfinite(lb)) and np.all(np.isfinite(ub))):
-            raise ValueError("lb, ub: bounds must be finite")
+            raise InvalidArgumentError(
+                f"lb, ub: bounds must be finite, got lb = {lb.tolist()}, ub = {ub.tolist()}"
+            )
         if np.any(ub <= lb):
             j = int(np.argmax(ub <= lb))
-            raise ValueError(f"lb, ub: need lb < ub, got lb[{j}] = {lb[j]} >= ub[{j}] = {ub[j]}")
+            raise InvalidArgumentError(
+                f"lb, ub: need lb < ub, got lb[{j}] = {lb[j]} >= ub[{j}] = {ub[j]}"
+            )
         if scale not in SCALINGS:
-            raise ValueError(f"scale: expected one of {SCALINGS}, got {scale!r}")
+            raise InvalidArgumentError(f"scale: expected one of {SCALINGS}, got {scale!r}")
         if int(budget) != budget or budget < 1:
-            raise ValueError(f"budget: expected a positive integer, got {budget!r}")
+            raise InvalidArgumentError(f"budget: expected a positive integer, got {budget!r}")
         self.fun = fun
         self.lb_x, self.ub_x = lb, ub
         self.dim = lb.size
@@ -171,9 +177,9 @@ class Problem:
 def check_common(pop: int, min_pop: int, repair: str) -> None:
     """Validate the population size and the repair rule."""
     if int(pop) != pop or pop < min_pop:
-        raise ValueError(f"pop: expected an integer >= {min_pop}, got {pop!r}")
+        raise InvalidArgumentError(f"pop: expected an integer >= {min_pop}, got {pop!r}")
     if repair not in REPAIRS:
-        raise ValueError(f"repair: expected one of {REPAIRS}, got {repair!r}")
+        raise InvalidArgumentError(f"repair: expected one of {REPAIRS}, got {repair!r}")
 
 
 def initial_population(
@@ -187,7 +193,7 @@ def initial_population(
     if x0 is not None:
         X0 = np.atleast_2d(np.asarray(x0, dtype=float))
         if X0.ndim != 2 or X0.shape[1] != problem.dim:
-            raise ValueError(
+            raise InvalidArgumentError(
                 f"x0: expected shape ({problem.dim},) or (K, {problem.dim}), got "
                 f"{np.asarray(x0).shape}"
             )
@@ -195,7 +201,7 @@ def initial_population(
         out = (X0 < problem.lb_x - tol) | (X0 > problem.ub_x + tol)
         if out.any():
             i, j = np.argwhere(out)[0]
-            raise ValueError(
+            raise InvalidArgumentError(
                 f"x0[{i}]: component {j} = {X0[i, j]} lies outside "
                 f"[{problem.lb_x[j]}, {problem.ub_x[j]}]"
             )

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from handeye.errors import InvalidArgumentError
 from handeye.optimizers.base import (
     Objective,
     OptimizeResult,
@@ -29,9 +30,9 @@ from handeye.optimizers.base import (
 def check_f_cr(F: float, CR: float) -> None:
     """Validate DE's scale factor and crossover rate, both in [0, 1]."""
     if not 0.0 <= F <= 1.0:
-        raise ValueError(f"F: expected a value in [0, 1], got {F!r}")
+        raise InvalidArgumentError(f"F: expected a value in [0, 1], got {F!r}")
     if not 0.0 <= CR <= 1.0:
-        raise ValueError(f"CR: expected a value in [0, 1], got {CR!r}")
+        raise InvalidArgumentError(f"CR: expected a value in [0, 1], got {CR!r}")
 
 
 def minimize_de(
@@ -57,7 +58,9 @@ def minimize_de(
     check_f_cr(F, CR)
     problem = Problem(fun, lb, ub, budget, scale)
     if problem.budget < pop:
-        raise ValueError(f"budget: {budget} cannot pay for the initial population of {pop}")
+        raise InvalidArgumentError(
+            f"budget: {budget} cannot pay for the initial population of {pop}"
+        )
     rng = np.random.default_rng(seed)
     X = initial_population(problem, pop, x0, rng)
     f = problem.evaluate(X)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from handeye.errors import InvalidArgumentError
 from handeye.optimizers.base import (
     Objective,
     OptimizeResult,
@@ -71,7 +72,9 @@ def minimize_gwo(
     check_common(pop, 3, repair)
     problem = Problem(fun, lb, ub, budget, scale)
     if problem.budget < pop:
-        raise ValueError(f"budget: {budget} cannot pay for the initial population of {pop}")
+        raise InvalidArgumentError(
+            f"budget: {budget} cannot pay for the initial population of {pop}"
+        )
     rng = np.random.default_rng(seed)
     X = initial_population(problem, pop, x0, rng)
     f = problem.evaluate(X)

@@ -35,7 +35,7 @@ from math import gcd
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.errors import HandEyeError
+from handeye.errors import InvalidArgumentError
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import matrix_from_rotvec
 
@@ -47,15 +47,17 @@ def _check_positive(value: float, name: str) -> float:
         v = float(value)
     except (TypeError, ValueError):
         msg = f"{name}: expected a positive number in metres, got {value!r}"
-        raise HandEyeError(msg) from None
+        raise InvalidArgumentError(msg) from None
     if not (np.isfinite(v) and v > 0):
-        raise HandEyeError(f"{name}: expected a positive finite number in metres, got {value!r}")
+        raise InvalidArgumentError(
+            f"{name}: expected a positive finite number in metres, got {value!r}"
+        )
     return v
 
 
 def _check_n(n: int) -> int:
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 3:
-        raise HandEyeError(f"n: expected an integer number of views >= 3, got {n!r}")
+        raise InvalidArgumentError(f"n: expected an integer number of views >= 3, got {n!r}")
     return int(n)
 
 
@@ -167,7 +169,7 @@ def plan_star(
 
     Raises
     ------
-    HandEyeError
+    InvalidArgumentError
         n < 3, a non-positive radius or distance, or a step not coprime with n.
 
     See Also
@@ -181,10 +183,10 @@ def plan_star(
     if step is None:
         step = default_step(n, radius, distance)
     if isinstance(step, bool) or not isinstance(step, int | np.integer):
-        raise HandEyeError(f"step: expected an integer star step, got {step!r}")
+        raise InvalidArgumentError(f"step: expected an integer star step, got {step!r}")
     step = int(step)
     if not (1 <= step < n) or gcd(step, n) != 1:
-        raise HandEyeError(
+        raise InvalidArgumentError(
             f"step: expected 1 <= s < {n} with gcd(s, {n}) = 1 so that the star {{{n}/s}} "
             f"visits every vertex once, got {step} (valid: {list(valid_steps(n, False))})"
         )

@@ -21,7 +21,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import InvalidPoseError
+from handeye.errors import InvalidArgumentError, InvalidPoseError
 from handeye.geometry.se3 import invert, make_transform
 from handeye.geometry.so3 import (
     LEFT_PRODUCT_BASIS,
@@ -147,7 +147,7 @@ class Motions:
 def check_setup(setup: str) -> str:
     """Return ``setup`` if it names a known setup, else raise a ValueError-compatible error."""
     if setup not in SETUPS:
-        raise InvalidPoseError(f"setup: expected one of {SETUPS}, got {setup!r}")
+        raise InvalidArgumentError(f"setup: expected one of {SETUPS}, got {setup!r}")
     return setup
 
 

@@ -38,7 +38,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from handeye.errors import DetectionError
+from handeye.errors import DetectionError, InvalidArgumentError
 from handeye.vision.targets import Charuco, Chessboard, CircleGrid, Target
 
 __all__ = ["Detection", "detect", "read_image"]
@@ -144,7 +144,7 @@ def _to_gray(image: np.ndarray) -> np.ndarray:
     elif img.ndim == 3 and img.shape[2] == 4:
         img = cv2.cvtColor(img, cv2.COLOR_BGRA2GRAY)
     elif img.ndim != 2:
-        raise ValueError(f"image: expected shape (H, W) or (H, W, 3), got {img.shape}")
+        raise InvalidArgumentError(f"image: expected shape (H, W) or (H, W, 3), got {img.shape}")
     if img.dtype != np.uint8:
         if img.dtype.kind == "f" and img.max(initial=0) <= 1.0:
             img = img * 255.0
@@ -201,7 +201,9 @@ def detect(
     elif isinstance(target, CircleGrid):
         det = _detect_circles(gray, target, name, size, blob_params)
     else:
-        raise TypeError(f"target: expected a Chessboard, Charuco or CircleGrid, got {target!r}")
+        raise InvalidArgumentError(
+            f"target: expected a Chessboard, Charuco or CircleGrid, got {target!r}"
+        )
     if raise_on_failure:
         det.raise_if_failed()
     return det
@@ -344,7 +346,9 @@ def _blob_detector(size, blob_params):
     params.maxArea = max(5000.0, 0.02 * size[0] * size[1])
     for key, value in (blob_params or {}).items():
         if not hasattr(params, key):
-            raise ValueError(f"blob_params: SimpleBlobDetector_Params has no attribute {key!r}")
+            raise InvalidArgumentError(
+                f"blob_params: SimpleBlobDetector_Params has no attribute {key!r}"
+            )
         setattr(params, key, value)
     return cv2.SimpleBlobDetector_create(params)
 
@@ -410,12 +414,14 @@ def _detect_circles(gray, target: CircleGrid, name, size, blob_params) -> Detect
 def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params) -> Detection:
     min_points = 6 if min_points is None else int(min_points)
     if min_points < 4:
-        raise ValueError(f"min_points: PnP needs at least 4 points, got {min_points}")
+        raise InvalidArgumentError(f"min_points: PnP needs at least 4 points, got {min_points}")
     board = target.cv_board()
     params = cv2.aruco.DetectorParameters()
     for key, value in (aruco_params or {}).items():
         if not hasattr(params, key):
-            raise ValueError(f"aruco_params: DetectorParameters has no attribute {key!r}")
+            raise InvalidArgumentError(
+                f"aruco_params: DetectorParameters has no attribute {key!r}"
+            )
         setattr(params, key, value)
     detector = cv2.aruco.CharucoDetector(board, cv2.aruco.CharucoParameters(), params)
     corners, ids, marker_corners, marker_ids = detector.detectBoard(gray)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from handeye.errors import DetectionError, HandEyeError
+from handeye.errors import DetectionError, HandEyeError, InvalidArgumentError
 from handeye.vision.detect import Detection
 from handeye.vision.pnp import _pose_from_rt, check_intrinsics, estimate_pose
 
@@ -97,25 +97,25 @@ def calibrate_intrinsics(
 
     Raises
     ------
-    ValueError
+    InvalidArgumentError
         On an unknown mode, a missing K, or too few views.
     DetectionError
         If a detection failed (its name is in the message).
     """
     if mode not in INTRINSICS_MODES:
-        raise ValueError(f"mode: expected one of {INTRINSICS_MODES}, got {mode!r}")
+        raise InvalidArgumentError(f"mode: expected one of {INTRINSICS_MODES}, got {mode!r}")
     detections = list(detections)
     for d in detections:
         if not d.success:
             raise DetectionError(f"{d.name}: cannot use a failed detection ({d.reason})")
     width, height = (int(v) for v in image_size)
     if width <= 0 or height <= 0:
-        raise ValueError(f"image_size: expected (width, height) > 0, got {image_size}")
+        raise InvalidArgumentError(f"image_size: expected (width, height) > 0, got {image_size}")
     if mode in ("given", "refine") and K is None:
-        raise ValueError(f"K: mode {mode!r} needs a camera matrix")
+        raise InvalidArgumentError(f"K: mode {mode!r} needs a camera matrix")
     minimum = 3 if mode == "estimate" else 1
     if len(detections) < minimum:
-        raise ValueError(
+        raise InvalidArgumentError(
             f"detections: mode {mode!r} needs at least {minimum} views, got {len(detections)}"
         )
 

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import cv2
 import numpy as np
 
-from handeye.errors import DetectionError
+from handeye.errors import DetectionError, InvalidArgumentError, InvalidPoseError
 from handeye.vision.detect import Detection
 
 __all__ = ["PoseEstimate", "check_intrinsics", "estimate_pose", "project_points"]
@@ -49,16 +49,22 @@ def check_intrinsics(K, dist) -> tuple[np.ndarray, np.ndarray]:
     """
     K = np.asarray(K, dtype=np.float64)
     if K.shape != (3, 3):
-        raise ValueError(f"K: expected shape (3, 3), got {K.shape}")
+        raise InvalidArgumentError(f"K: expected shape (3, 3), got {K.shape}")
     if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
-        raise ValueError(f"K: focal lengths must be finite and positive, got {K[0, 0]}, {K[1, 1]}")
+        raise InvalidArgumentError(
+            f"K: focal lengths must be finite and positive, got {K[0, 0]}, {K[1, 1]}"
+        )
     if not np.allclose(K[2], [0, 0, 1]) or K[1, 0] != 0:
-        raise ValueError(f"K: expected last row [0, 0, 1] and K[1, 0] == 0, got {K.tolist()}")
+        raise InvalidArgumentError(
+            f"K: expected last row [0, 0, 1] and K[1, 0] == 0, got {K.tolist()}"
+        )
     dist = np.zeros(5) if dist is None else np.asarray(dist, dtype=np.float64).ravel()
     if dist.size not in (0, 4, 5, 8, 12, 14):
-        raise ValueError(f"dist: expected 0, 4, 5, 8, 12 or 14 coefficients, got {dist.size}")
+        raise InvalidArgumentError(
+            f"dist: expected 0, 4, 5, 8, 12 or 14 coefficients, got {dist.size}"
+        )
     if not np.all(np.isfinite(dist)):
-        raise ValueError("dist: coefficients must be finite")
+        raise InvalidArgumentError(f"dist: coefficients must be finite, got {dist.tolist()}")
     return K, (np.zeros(5) if dist.size == 0 else dist)
 
 
@@ -88,7 +94,7 @@ def project_points(T_cam_target, object_points, K, dist=None) -> np.ndarray:
     K, dist = check_intrinsics(K, dist)
     T = np.asarray(T_cam_target, dtype=np.float64)
     if T.shape != (4, 4):
-        raise ValueError(f"T_cam_target: expected shape (4, 4), got {T.shape}")
+        raise InvalidPoseError(f"T_cam_target: expected shape (4, 4), got {T.shape}")
     P = np.asarray(object_points, dtype=np.float64).reshape(-1, 3)
     if len(P) == 0:
         return np.zeros((0, 2))

@@ -38,6 +38,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from handeye.errors import InvalidArgumentError
+
 __all__ = [
     "Charuco",
     "Chessboard",
@@ -74,7 +76,7 @@ ARUCO_DICTIONARIES = {
 
 def _check_count(name: str, value: Any, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise ValueError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+        raise InvalidArgumentError(f"{name}: expected an integer >= {minimum}, got {value!r}")
     return int(value)
 
 
@@ -82,11 +84,11 @@ def _check_length(name: str, value: Any) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a length in metres, got {value!r}") from None
+        raise InvalidArgumentError(f"{name}: expected a length in metres, got {value!r}") from None
     if not np.isfinite(v) or v <= 0:
-        raise ValueError(f"{name}: expected a positive length in metres, got {value!r}")
+        raise InvalidArgumentError(f"{name}: expected a positive length in metres, got {value!r}")
     if v > 1.0:
-        raise ValueError(
+        raise InvalidArgumentError(
             f"{name}: {v} m is larger than 1 m; lengths are in metres (millimetres given?)"
         )
     return v
@@ -277,17 +279,19 @@ class Charuco(Target):
         object.__setattr__(self, "square_m", _check_length("square_m", self.square_m))
         object.__setattr__(self, "marker_m", _check_length("marker_m", self.marker_m))
         if self.marker_m >= self.square_m:
-            raise ValueError(
+            raise InvalidArgumentError(
                 f"marker_m: the marker ({self.marker_m} m) must be smaller than the square "
                 f"({self.square_m} m)"
             )
         if isinstance(self.dictionary, int | np.integer) and not isinstance(self.dictionary, bool):
             names = {v: k for k, v in ARUCO_DICTIONARIES.items()}
             if int(self.dictionary) not in names:
-                raise ValueError(f"dictionary: unknown OpenCV dictionary id {self.dictionary}")
+                raise InvalidArgumentError(
+                    f"dictionary: unknown OpenCV dictionary id {self.dictionary}"
+                )
             object.__setattr__(self, "dictionary", names[int(self.dictionary)])
         if self.dictionary not in ARUCO_DICTIONARIES:
-            raise ValueError(
+            raise InvalidArgumentError(
                 f"dictionary: expected one of {sorted(ARUCO_DICTIONARIES)}, "
                 f"got {self.dictionary!r}"
             )
@@ -349,7 +353,9 @@ class CircleGrid(Target):
         object.__setattr__(self, "asymmetric", bool(self.asymmetric))
         object.__setattr__(self, "origin_marker", bool(self.origin_marker))
         if self.asymmetric and self.origin_marker:
-            raise ValueError("origin_marker: only symmetric circle grids carry an origin dot")
+            raise InvalidArgumentError(
+                "origin_marker: only symmetric circle grids carry an origin dot"
+            )
 
     def object_points(self) -> np.ndarray:
         """Dot centres, shape (rows * cols, 3), metres; id = row * cols + col."""
@@ -386,24 +392,24 @@ def target_from_dict(d: dict[str, Any]) -> Chessboard | Charuco | CircleGrid:
 
     Raises
     ------
-    ValueError
+    InvalidArgumentError
         On an unknown type, a missing or unknown key, or an invalid value; the message names it.
     """
     if not isinstance(d, dict) or "type" not in d:
-        raise ValueError(f"target: expected a dict with a 'type' key, got {d!r}")
+        raise InvalidArgumentError(f"target: expected a dict with a 'type' key, got {d!r}")
     kind = d["type"]
     if kind not in _TYPES:
-        raise ValueError(f"target type: expected one of {sorted(_TYPES)}, got {kind!r}")
+        raise InvalidArgumentError(f"target type: expected one of {sorted(_TYPES)}, got {kind!r}")
     cls = _TYPES[kind]
     names = {f.name for f in fields(cls)}
     required = {f.name for f in fields(cls) if f.default is MISSING}
     given = set(d) - {"type"}
     unknown = given - names
     if unknown:
-        raise ValueError(
+        raise InvalidArgumentError(
             f"target ({kind}): unknown keys {sorted(unknown)}; allowed {sorted(names)}"
         )
     missing = required - given
     if missing:
-        raise ValueError(f"target ({kind}): missing keys {sorted(missing)}")
+        raise InvalidArgumentError(f"target ({kind}): missing keys {sorted(missing)}")
     return cls(**{k: d[k] for k in given})

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from handeye.errors import DetectionError
+from handeye.errors import DetectionError, InvalidArgumentError, InvalidPoseError
 from handeye.vision.detect import Detection, detect, read_image
 from handeye.vision.intrinsics import INTRINSICS_MODES, IntrinsicsResult, calibrate_intrinsics
 from handeye.vision.pnp import PoseEstimate, check_intrinsics, estimate_pose
@@ -178,13 +178,15 @@ def detect_views(
         lists every file and its reason.
     """
     if intrinsics not in INTRINSICS_MODES:
-        raise ValueError(f"intrinsics: expected one of {INTRINSICS_MODES}, got {intrinsics!r}")
+        raise InvalidArgumentError(
+            f"intrinsics: expected one of {INTRINSICS_MODES}, got {intrinsics!r}"
+        )
     if intrinsics in ("given", "refine") and K is None:
-        raise ValueError(f"K: intrinsics={intrinsics!r} needs a camera matrix")
+        raise InvalidArgumentError(f"K: intrinsics={intrinsics!r} needs a camera matrix")
     if K is not None:
         K, dist = check_intrinsics(K, dist)
     if outlier_factor <= 0 or outlier_floor_px < 0:
-        raise ValueError(
+        raise InvalidArgumentError(
             f"outlier_factor, outlier_floor_px: expected > 0 and >= 0, got {outlier_factor}, "
             f"{outlier_floor_px}"
         )
@@ -194,7 +196,9 @@ def detect_views(
     if T_cam_target_hint is not None:
         hints = np.asarray(T_cam_target_hint, dtype=np.float64)
         if hints.shape != (n, 4, 4):
-            raise ValueError(f"T_cam_target_hint: expected shape ({n}, 4, 4), got {hints.shape}")
+            raise InvalidPoseError(
+                f"T_cam_target_hint: expected shape ({n}, 4, 4), got {hints.shape}"
+            )
     options = dict(detect_options or {})
     skipped: dict[int, str] = {}
     dets: dict[int, Detection] = {}
