@@ -44,7 +44,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import DegenerateMotionError, InvalidArgumentError, InvalidPoseError
-from handeye.geometry.so3 import matrix_from_quat_wxyz, quat_wxyz_canonical, quat_wxyz_from_matrix
+from handeye.geometry.so3 import (
+    QUAT_OUTER_TO_MATRIX,
+    matrix_from_quat_wxyz,
+    quat_wxyz_canonical,
+    quat_wxyz_from_matrix,
+)
 from handeye.solvers.motions import Motions
 
 E2_VARIANTS = ("norm", "elementwise")
@@ -52,38 +57,6 @@ OBJECTIVES = ("paper", "paper-elementwise", "geodesic")
 
 #: Floor on quaternion norms, so a zero 4-vector gives a finite (bad) cost, not NaN.
 _QNORM_FLOOR = 1e-300
-
-
-def _quat_to_r() -> NDArray[np.float64]:
-    """C (16, 9) with R_flat = (q q^T)_flat @ C for unit q: the homogeneous quadratic form of
-    the rotation matrix (the terms 1 - 2 (y^2 + z^2) written as w^2 + x^2 - y^2 - z^2)."""
-    C = np.zeros((4, 4, 3, 3))
-    w, x, y, z = range(4)
-
-    def put(i, j, a, b, c):
-        # R[i, j] += c * q_a q_b, split symmetrically over (a, b) and (b, a).
-        C[a, b, i, j] += 0.5 * c
-        C[b, a, i, j] += 0.5 * c
-
-    for i, (p, m1, m2) in enumerate([(x, y, z), (y, x, z), (z, x, y)]):
-        put(i, i, w, w, 1.0)
-        put(i, i, p, p, 1.0)
-        put(i, i, m1, m1, -1.0)
-        put(i, i, m2, m2, -1.0)
-    for i, j, a, b, sw, ws in [
-        (0, 1, x, y, z, -1),
-        (1, 0, x, y, z, 1),
-        (0, 2, x, z, y, 1),
-        (2, 0, x, z, y, -1),
-        (1, 2, y, z, x, -1),
-        (2, 1, y, z, x, 1),
-    ]:
-        put(i, j, a, b, 2.0)
-        put(i, j, sw, w, 2.0 * ws)
-    return C.reshape(16, 9)
-
-
-_QUAT_TO_R = _quat_to_r()
 
 
 def _motion_arrays(motions: Motions | tuple) -> tuple[NDArray, NDArray]:
@@ -225,7 +198,7 @@ class PaperObjective(_MotionCost):
         P = x.shape[0]
         q = x[:, :4]
         inv = 1.0 / np.maximum(np.einsum("pi,pi->p", q, q), _QNORM_FLOOR)
-        Rf = (np.einsum("pi,pj->pij", q, q).reshape(P, 16) @ _QUAT_TO_R) * inv[:, None]
+        Rf = (np.einsum("pi,pj->pij", q, q).reshape(P, 16) @ QUAT_OUTER_TO_MATRIX) * inv[:, None]
         return self._moments_from_flat(Rf, x[:, 4:])
 
     def _moments_from_flat(self, Rf: NDArray, t: NDArray) -> tuple[NDArray, NDArray]:
@@ -287,6 +260,8 @@ class PaperObjective(_MotionCost):
 
 def _angles(R: NDArray) -> NDArray[np.float64]:
     """Rotation angles (...) of rotation matrices (..., 3, 3), accurate near 0 and pi."""
+    # Kept over geometry.rotation_angle (same values to 1e-15): the quaternion route costs 12x
+    # here and makes a geodesic evaluation (P = 120, M = 210) 20 % slower.
     s = 0.5 * np.sqrt(
         (R[..., 2, 1] - R[..., 1, 2]) ** 2
         + (R[..., 0, 2] - R[..., 2, 0]) ** 2

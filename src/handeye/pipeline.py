@@ -43,10 +43,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.bundle import refine_xy
-from handeye.calibration import calibrate_all, constant_transform_estimates
+from handeye.calibration import calibrate_all, closing_spread, constant_transform_estimates
 from handeye.errors import DatasetError, HandEyeError
 from handeye.geometry.averaging import mean_transform
-from handeye.geometry.se3 import pose_distance
 from handeye.io.dataset import Dataset
 from handeye.report.metrics import (
     HeldOut,
@@ -482,8 +481,8 @@ def run_pipeline(
             reason += "; held-out error not computed"
     best = results[chosen]
 
-    Y_views = constant_transform_estimates(F, C, best.X, setup)
-    ang, dist = pose_distance(mean_transform(Y_views), Y_views)
+    spread = closing_spread(F, C, best.X, setup)
+    ang, dist = spread.rot_dev_rad, spread.trans_dev_m
     chain_px = None
     if with_px:
         res = reprojection_residuals(
