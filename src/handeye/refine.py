@@ -41,7 +41,7 @@ from handeye.objectives import (
     vector_from_transform,
 )
 from handeye.optimizers import OPTIMIZERS, OptimizeResult
-from handeye.optimizers.de import check_f_cr
+from handeye.optimizers.base import check_f_cr
 from handeye.solvers.motions import Motions, check_setup, motions_from_poses
 from handeye.solvers.registry import AXXB_METHODS, UnknownMethodError
 

@@ -182,6 +182,58 @@ def check_common(pop: int, min_pop: int, repair: str) -> None:
         raise InvalidArgumentError(f"repair: expected one of {REPAIRS}, got {repair!r}")
 
 
+def check_f_cr(F: float, CR: float) -> None:
+    """Validate DE's scale factor and crossover rate, both in [0, 1]."""
+    if not 0.0 <= F <= 1.0:
+        raise InvalidArgumentError(f"F: expected a value in [0, 1], got {F!r}")
+    if not 0.0 <= CR <= 1.0:
+        raise InvalidArgumentError(f"CR: expected a value in [0, 1], got {CR!r}")
+
+
+def start_run(
+    fun: Objective,
+    lb: ArrayLike,
+    ub: ArrayLike,
+    x0: ArrayLike | None,
+    budget: int,
+    pop: int,
+    seed: int | None,
+    repair: str,
+    scale: str,
+    rates: tuple[float, float] | None = None,
+) -> tuple[Problem, np.random.Generator, NDArray[np.float64], NDArray[np.float64]]:
+    """The preamble every minimiser shares: validate, build the run, evaluate the first pack.
+
+    Checks ``pop`` (>= 3) and ``repair``, DE's ``rates = (F, CR)`` when given, the bounds,
+    ``scale`` and ``budget`` (which must pay for the initial population); then seeds the run's
+    generator, draws the initial population (with the start points ``x0``), evaluates it and
+    records the first history point.
+
+    Returns
+    -------
+    problem : Problem
+    rng : numpy.random.Generator
+        ``default_rng(seed)``, already used for the initial population.
+    X : ndarray, shape (pop, D)
+        Initial population, search coordinates.
+    f : ndarray, shape (pop,)
+        Its objective values.
+    """
+    check_common(pop, 3, repair)
+    if rates is not None:
+        check_f_cr(*rates)
+    problem = Problem(fun, lb, ub, budget, scale)
+    if problem.budget < pop:
+        raise InvalidArgumentError(
+            f"budget: {budget} cannot pay for the initial population of {pop}"
+        )
+    rng = np.random.default_rng(seed)
+    X = initial_population(problem, pop, x0, rng)
+    f = problem.evaluate(X)
+    problem.record()
+    return problem, rng, X, f
+
+
 def initial_population(
     problem: Problem, pop: int, x0: ArrayLike | None, rng: np.random.Generator
 ) -> NDArray[np.float64]:

@@ -13,26 +13,15 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from handeye.errors import InvalidArgumentError
 from handeye.optimizers.base import (
     Objective,
     OptimizeResult,
-    Problem,
     binomial_crossover,
-    check_common,
     de_best_1_mutation,
-    initial_population,
     iterations_affordable,
     repair_bounds,
+    start_run,
 )
-
-
-def check_f_cr(F: float, CR: float) -> None:
-    """Validate DE's scale factor and crossover rate, both in [0, 1]."""
-    if not 0.0 <= F <= 1.0:
-        raise InvalidArgumentError(f"F: expected a value in [0, 1], got {F!r}")
-    if not 0.0 <= CR <= 1.0:
-        raise InvalidArgumentError(f"CR: expected a value in [0, 1], got {CR!r}")
 
 
 def minimize_de(
@@ -54,17 +43,7 @@ def minimize_de(
     Parameters are those of :func:`handeye.optimizers.minimize_gwo`, plus the scale factor ``F``
     and crossover rate ``CR``; repair is relative to the parent.
     """
-    check_common(pop, 3, repair)
-    check_f_cr(F, CR)
-    problem = Problem(fun, lb, ub, budget, scale)
-    if problem.budget < pop:
-        raise InvalidArgumentError(
-            f"budget: {budget} cannot pay for the initial population of {pop}"
-        )
-    rng = np.random.default_rng(seed)
-    X = initial_population(problem, pop, x0, rng)
-    f = problem.evaluate(X)
-    problem.record()
+    problem, rng, X, f = start_run(fun, lb, ub, x0, budget, pop, seed, repair, scale, (F, CR))
     n_iter = iterations_affordable(problem, pop)
     for _ in range(n_iter):
         U = de_best_1_mutation(X, X[np.argmin(f)], F, rng)

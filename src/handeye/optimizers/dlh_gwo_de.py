@@ -29,21 +29,17 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import InvalidArgumentError
 from handeye.optimizers.base import (
     Objective,
     OptimizeResult,
-    Problem,
     binomial_crossover,
-    check_common,
     de_best_1_mutation,
     dlh_candidates,
     gwo_candidates,
-    initial_population,
     iterations_affordable,
     repair_midpoint,
+    start_run,
 )
-from handeye.optimizers.de import check_f_cr
 
 
 def candidate_packs(
@@ -129,17 +125,7 @@ def minimize_dlh_gwo_de(
     Parameters are those of :func:`handeye.optimizers.minimize_gwo`, plus ``F``, ``CR`` and
     ``greedy``; each iteration costs ``4 * pop`` evaluations.
     """
-    check_common(pop, 3, repair)
-    check_f_cr(F, CR)
-    problem = Problem(fun, lb, ub, budget, scale)
-    if problem.budget < pop:
-        raise InvalidArgumentError(
-            f"budget: {budget} cannot pay for the initial population of {pop}"
-        )
-    rng = np.random.default_rng(seed)
-    X = initial_population(problem, pop, x0, rng)
-    f = problem.evaluate(X)
-    problem.record()
+    problem, rng, X, f = start_run(fun, lb, ub, x0, budget, pop, seed, repair, scale, (F, CR))
     n_iter = iterations_affordable(problem, 4 * pop)
     for t in range(n_iter):
         a = 2.0 - 2.0 * t / n_iter

@@ -15,16 +15,13 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from handeye.errors import InvalidArgumentError
 from handeye.optimizers.base import (
     Objective,
     OptimizeResult,
-    Problem,
-    check_common,
     gwo_candidates,
-    initial_population,
     iterations_affordable,
     repair_bounds,
+    start_run,
 )
 
 
@@ -69,17 +66,8 @@ def minimize_gwo(
     scale : {"box", "none"}
         See :mod:`handeye.optimizers.base`.
     """
-    check_common(pop, 3, repair)
-    problem = Problem(fun, lb, ub, budget, scale)
-    if problem.budget < pop:
-        raise InvalidArgumentError(
-            f"budget: {budget} cannot pay for the initial population of {pop}"
-        )
-    rng = np.random.default_rng(seed)
-    X = initial_population(problem, pop, x0, rng)
-    f = problem.evaluate(X)
+    problem, rng, X, f = start_run(fun, lb, ub, x0, budget, pop, seed, repair, scale)
     LX, Lf = _top3(X, f, np.empty((0, problem.dim)), np.empty(0))
-    problem.record()
     n_iter = iterations_affordable(problem, pop)
     for t in range(n_iter):
         a = 2.0 - 2.0 * t / n_iter

@@ -13,17 +13,14 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from handeye.errors import InvalidArgumentError
 from handeye.optimizers.base import (
     Objective,
     OptimizeResult,
-    Problem,
-    check_common,
     dlh_candidates,
     gwo_candidates,
-    initial_population,
     iterations_affordable,
     repair_bounds,
+    start_run,
 )
 
 
@@ -44,16 +41,7 @@ def minimize_igwo(
     Parameters are those of :func:`handeye.optimizers.minimize_gwo`; each iteration costs
     ``2 * pop`` evaluations (both candidate packs in one call).
     """
-    check_common(pop, 3, repair)
-    problem = Problem(fun, lb, ub, budget, scale)
-    if problem.budget < pop:
-        raise InvalidArgumentError(
-            f"budget: {budget} cannot pay for the initial population of {pop}"
-        )
-    rng = np.random.default_rng(seed)
-    X = initial_population(problem, pop, x0, rng)
-    f = problem.evaluate(X)
-    problem.record()
+    problem, rng, X, f = start_run(fun, lb, ub, x0, budget, pop, seed, repair, scale)
     n_iter = iterations_affordable(problem, 2 * pop)
     rows = np.arange(pop)
     for t in range(n_iter):
