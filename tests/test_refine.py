@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from handeye.errors import InvalidPoseError
 from handeye.geometry.se3 import exp_se3, pose_distance
 from handeye.objectives import vector_from_transform
 from handeye.refine import REFINE_OPTIMIZERS, RefineResult, refine
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+from handeye.solvers.motions import motions_from_poses
 from handeye.solvers.registry import UnknownMethodError
 
 BUDGET = 3000
@@ -86,11 +88,41 @@ def test_exact_data_recovers_truth(setup, optimizer, budget, factor, terms):
 
 
 def test_geodesic_objective_and_weight(noisy):
-    """The geodesic objective runs with a re-estimated positive weight; paper terms reported."""
+    """The geodesic weight is RMS(theta) / RMS(dp) at X0; e1, e2 are eq. 7 at the refined X."""
     cap, X0 = noisy
     r = refine(cap.T_base_flange, cap.T_cam_target, X0, objective="geodesic", budget=1200)
-    assert r.weight is not None and r.weight > 0
-    assert r.fun < r.fun0 and r.e1 > 0 and r.e2 > 0
+    m = motions_from_poses(cap.T_base_flange, cap.T_cam_target, "eye_in_hand", "consecutive")
+    A, B = m.A, m.B
+    np.testing.assert_array_equal(r.motions.A, A)
+
+    def predicted(X):
+        # Â_k = X B_k X^-1, motion by motion.
+        return [X @ Bk @ np.linalg.inv(X) for Bk in B]
+
+    # The weight: RMS rotation angle over RMS translation residual at the start X0.
+    Ah = predicted(X0)
+    theta = [
+        Rotation.from_matrix(Ak[:3, :3].T @ Hk[:3, :3]).magnitude()
+        for Ak, Hk in zip(A, Ah, strict=True)
+    ]
+    dp = [np.linalg.norm(Ak[:3, 3] - Hk[:3, 3]) for Ak, Hk in zip(A, Ah, strict=True)]
+    w = np.sqrt(np.mean(np.square(theta))) / np.sqrt(np.mean(np.square(dp)))
+    assert r.weight == pytest.approx(w, rel=1e-9)
+    assert r.fun < r.fun0
+    # The reported paper terms (eq. 7, e2 as the norm ratio) at the refined X.
+    Ah = predicted(r.X)
+    e1 = np.sqrt(
+        np.mean([np.sum((Ak[:3, :3] - Hk[:3, :3]) ** 2) for Ak, Hk in zip(A, Ah, strict=True)])
+    )
+    e2 = np.sqrt(
+        np.mean(
+            [
+                (np.linalg.norm(Ak[:3, 3] - Hk[:3, 3]) / np.linalg.norm(Ak[:3, 3])) ** 2
+                for Ak, Hk in zip(A, Ah, strict=True)
+            ]
+        )
+    )
+    assert r.e1 == pytest.approx(e1, rel=1e-6) and r.e2 == pytest.approx(e2, rel=1e-6)
     assert refine(cap.T_base_flange, cap.T_cam_target, X0, budget=300).weight is None
 
 

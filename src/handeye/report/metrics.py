@@ -142,6 +142,9 @@ class HeldOut:
     rmse_px : ndarray, shape (N,) or None
         Per held-out view: reprojection RMSE of the predicted board pose, pixels (None without
         image points).
+    n_points : ndarray of int, shape (N,) or None
+        Per held-out view: number of image points behind ``rmse_px`` (its weight in
+        :attr:`pooled_rmse_px`; None without image points).
     failed : list of (int, str)
         Views whose training subset could not be calibrated, and why (left out of the figures).
     """
