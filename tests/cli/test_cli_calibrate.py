@@ -85,10 +85,19 @@ def test_calibrate_unknown_refiner_is_error(tmp_path, capsys):
 
 
 def test_demo_runs_pipeline_end_to_end(tmp_path, capsys):
-    """handeye demo writes a native data set and a full report, ending with the report path."""
+    """handeye demo renders a capture, writes it as a native data set with images, calibrates it
+    through detection (pixels measured) and ends with the report path."""
+    import json
+
     out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out), "--quiet", "--setup", "eye_to_hand"]) == 0
+    args = ["demo", "--out", str(out), "--quiet", "--setup", "eye_to_hand", "--views", "8"]
+    assert main(args) == 0
     _check_outputs(out)
     assert (out / "dataset" / "dataset.yaml").is_file()
+    assert len(list((out / "dataset" / "images").glob("*.png"))) == 8
+    result = json.loads((out / "result.json").read_text(encoding="utf-8"))
+    assert result["skipped"] == [] and len(result["views"]) == 8
+    assert all(v["pnp_rmse_px"] < 0.5 for v in result["views"])  # rendered corners found
+    assert result["methods"][result["method"]]["heldout_px"] is not None
     lines = capsys.readouterr().out.strip().splitlines()
     assert lines[-1] == f"report written to {(out / 'report.html').resolve()}"

@@ -22,9 +22,10 @@ def test_no_command_prints_help(capsys):
     assert "usage: handeye" in capsys.readouterr().out
 
 
-def test_demo_runs_and_prints_every_method(capsys):
+def test_demo_runs_and_prints_every_method(capsys, tmp_path):
     """`handeye demo` on a small capture prints a row per method with finite errors."""
-    assert main(["demo", "--views", "8", "--setup", "eye_to_hand", "--seed", "3"]) == 0
+    args = ["demo", "--views", "8", "--setup", "eye_to_hand", "--seed", "3", "--quiet"]
+    assert main(args + ["--out", str(tmp_path / "demo")]) == 0
     out = capsys.readouterr().out
     for name in ("tsai", "park", "horaud", "andreff", "daniilidis", "shah", "li"):
         assert f"\n{name} " in out

@@ -18,7 +18,8 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 def test_report_renders_without_console_errors(tmp_path):
     """Headless Chromium screenshots the demo report; no console message is logged."""
     out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out), "--quiet", "--setup", "eye_in_hand"]) == 0
+    args = ["demo", "--out", str(out), "--quiet", "--setup", "eye_in_hand", "--views", "8"]
+    assert main(args) == 0
     shot = tmp_path / "report.png"
     with tempfile.TemporaryDirectory() as profile:
         proc = subprocess.run(

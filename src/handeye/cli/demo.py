@@ -1,7 +1,10 @@
-"""``handeye demo``: simulate a capture with exact ground truth, write it as a native (pose-only)
-data set, run the ``handeye calibrate`` pipeline on it (every closed form, refinement, spread and
-leave-one-view-out error, result files and HTML report), and print each method's error against
-the ground truth. Ends with where the report was written."""
+"""``handeye demo``: simulate a capture with exact ground truth and compare every closed form
+against the truth; then render the capture's images (a chessboard seen through a distorted
+pinhole camera, blurred, with sensor noise), write them with the robot poses as a native data
+set, and run the ``handeye calibrate`` pipeline on it exactly as a user would (detection,
+intrinsics, every closed form, refinement, spread and leave-one-view-out error in pixels, result
+files and HTML report). Ends with the chosen method's error against the truth and where the
+report was written."""
 
 from __future__ import annotations
 
@@ -102,34 +105,74 @@ def run(args: argparse.Namespace) -> int:
         "\nspread = RMS deviation of the per-view estimates of the constant transform "
         "(T_base_target or T_flange_target)."
     )
-    return _end_to_end(args, setups[0], captures[setups[0]])
+    return _end_to_end(args, setups[0], rng)
 
 
-def _end_to_end(args: argparse.Namespace, setup: str, cap) -> int:
-    """Write ``cap`` as a native data set, calibrate it like ``handeye calibrate`` would."""
+def _visible_views(n: int, rng: np.random.Generator, measure) -> np.ndarray:
+    """n random camera poses T_target_cam (metres) from which the whole board is in the image."""
+    from handeye.geometry.se3 import invert
+
+    kept: list[np.ndarray] = []
+    for _ in range(50):
+        T = random_camera_poses(4 * n, rng, distance_m=(0.3, 0.45))
+        _, ok = measure.project(invert(T))
+        kept.extend(T[ok])
+        if len(kept) >= n:
+            return np.stack(kept[:n])
+    raise HandEyeError(f"demo: found only {len(kept)} of {n} views that see the whole board")
+
+
+def _end_to_end(args: argparse.Namespace, setup: str, rng: np.random.Generator) -> int:
+    """Render a capture, write it as a native data set, calibrate it like ``handeye calibrate``."""
+    import tempfile
+
     from handeye.cli.calibrate import calibrate_and_write
+    from handeye.geometry.se3 import invert
     from handeye.io import Dataset, load_native, save_native
+    from handeye.planning.flange import flange_poses_from_camera
+    from handeye.simulation import default_ground_truth
+    from handeye.simulation.measure import FlangeNoise, PnPNoise
+    from handeye.simulation.render import render_view
+    from handeye.vision.imageio import write_image
 
     out = Path(args.out)
-    names = [f"view{i:02d}" for i in range(len(cap.T_base_flange))]
-    ds = Dataset(
-        name=f"demo_{setup}",
-        setup=setup,
-        T_base_flange=cap.T_base_flange,
-        T_cam_target=cap.T_cam_target,
-        image_paths=None,
-        view_names=names,
-        camera=None,
-        target=None,
-        source=out / "dataset",
-        notes=[
-            f"simulated by handeye demo, seed {args.seed}; noise per axis: camera "
-            f"{cap.noise.cam_rot_deg} deg / {cap.noise.cam_trans_mm} mm, robot "
-            f"{cap.noise.robot_rot_deg} deg / {cap.noise.robot_trans_mm} mm"
-        ],
+    measure = PnPNoise(robot=FlangeNoise(args.robot_rot_deg, args.robot_trans_mm))
+    cam, board = measure.camera, measure.board
+    T_target_cam = _visible_views(args.views, rng, measure)
+    X_true, Y_true = default_ground_truth(setup)
+    F_true = flange_poses_from_camera(T_target_cam, X_true, Y_true, setup)
+    F_meas = measure.measure_robot(F_true, rng)
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = []
+        for i, T in enumerate(invert(T_target_cam)):
+            img = render_view(
+                board, cam, T, rng, blur=measure.blur_px, noise_sigma=measure.image_noise
+            )
+            paths.append(write_image(Path(tmp) / f"view{i:02d}.png", img))
+        ds = Dataset(
+            name=f"demo_{setup}",
+            setup=setup,
+            T_base_flange=F_meas,
+            T_cam_target=None,
+            image_paths=paths,
+            view_names=[p.name for p in paths],
+            camera={
+                "K": cam.K.tolist(),
+                "dist": cam.dist_coeffs.tolist(),
+                "image_size": list(cam.image_size),
+            },
+            target=board.chessboard().to_dict(),
+            source=out / "dataset",
+            notes=[
+                f"simulated by handeye demo, seed {args.seed}: rendered images, "
+                f"{measure.describe()}"
+            ],
+        )
+        yaml_path = save_native(ds, out / "dataset", overwrite=True)
+    print(
+        f"\n{setup}: {args.views} rendered views and robot poses written as a native data set: "
+        f"{yaml_path}"
     )
-    yaml_path = save_native(ds, out / "dataset", overwrite=True)
-    print(f"\n{setup}: simulated capture written as a native data set: {yaml_path}")
     print(f"handeye calibrate {yaml_path.parent} --out {out}\n")
     calib_args = argparse.Namespace(
         intrinsics="auto",
@@ -149,7 +192,7 @@ def _end_to_end(args: argparse.Namespace, setup: str, cap) -> int:
 
     chosen = json.loads((out / "result.json").read_text(encoding="utf-8"))
     X = np.array(chosen["X"])
-    ang, dist = pose_distance(X, cap.X_true)
+    ang, dist = pose_distance(X, X_true)
     print(
         f"chosen method's error against the ground truth: {np.degrees(ang):.4f} deg, "
         f"{1e3 * dist:.3f} mm"

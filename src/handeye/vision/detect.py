@@ -281,10 +281,32 @@ def _orientations(
     return pick, len(group), ""
 
 
+#: Chessboards are searched on a copy halved until its longest side is at most this (pixels),
+#: then refined at full resolution: findChessboardCorners' adaptive-threshold search grows
+#: steeply with image size (1.7 s for a 1280 x 1024 image here, 16 ms at half size).
+_SEARCH_MAX_SIDE = 960
+
+
+def _find_chessboard(gray, pattern, flags):
+    """findChessboardCorners on a downscaled copy first (corners in full-resolution pixels),
+    then on the full image if that fails."""
+    scale = 1.0
+    small = gray
+    while max(small.shape) > _SEARCH_MAX_SIDE:
+        small = cv2.resize(small, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
+        scale *= 2.0
+    if scale > 1.0:
+        ok, corners = cv2.findChessboardCorners(small, pattern, flags=flags)
+        if ok:
+            # INTER_AREA halving maps pixel centres x -> (x + 0.5) / 2 - 0.5.
+            return True, ((corners + 0.5) * scale - 0.5).astype(np.float32)
+    return cv2.findChessboardCorners(gray, pattern, flags=flags)
+
+
 def _detect_chessboard(gray, target: Chessboard, name, size) -> Detection:
     pattern = (target.cols, target.rows)
     flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
-    ok, corners = cv2.findChessboardCorners(gray, pattern, flags=flags)
+    ok, corners = _find_chessboard(gray, pattern, flags)
     if ok:
         raw = corners.reshape(-1, 2).astype(np.float64)
         spacing = _grid_spacing(raw, target.rows, target.cols).min()
