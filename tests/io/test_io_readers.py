@@ -250,6 +250,29 @@ def test_interpolation_refuses_to_extrapolate() -> None:
         interpolate_pose_stream(t[:1], screw(t[:1]), [0.0])
 
 
+def test_interpolation_needs_increasing_times() -> None:
+    """Repeated or decreasing sample times raise DatasetError naming the first bad pair."""
+    t = np.array([0.0, 1.0, 1.0, 2.0])
+    with pytest.raises(DatasetError, match=r"strictly increasing, got t\[1\] = 1\.0 s and t\[2\]"):
+        interpolate_pose_stream(t, screw(t), [0.5])
+
+
+def test_interpolation_matches_scipy_slerp() -> None:
+    """On random poses at irregular times the result equals scipy's Slerp and np.interp."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    rng = np.random.default_rng(5)
+    t = np.cumsum(rng.uniform(0.01, 0.2, 30))
+    T = random_poses(rng, 30)
+    tq = np.concatenate([t[[0, 11, -1]], rng.uniform(t[0], t[-1], 50)])
+    out = interpolate_pose_stream(t, T, tq)
+    R = Slerp(t, Rotation.from_matrix(T[:, :3, :3]))(tq).as_matrix()
+    p = np.stack([np.interp(tq, t, T[:, i, 3]) for i in range(3)], axis=1)
+    np.testing.assert_allclose(out[:, :3, :3], R, atol=1e-12)
+    np.testing.assert_allclose(out[:, :3, 3], p, atol=1e-12)
+    np.testing.assert_allclose(out[:3], T[[0, 11, -1]], atol=1e-12)
+
+
 def test_ethz_reader_pairs_streams_and_inverts_camera_rows(tmp_path) -> None:
     """Robot rows are T_base_flange (interpolated); camera rows T_target_cam are inverted."""
     robot, cam = write_eth(tmp_path / "eth")

@@ -16,9 +16,10 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
 from handeye.errors import DatasetError
+from handeye.geometry.se3 import interpolate
 from handeye.io.dataset import Dataset
 from handeye.io.poses import QUAT_NORM_TOL, _invert, _is_number, _read_lines
 
@@ -112,13 +113,21 @@ def interpolate_pose_stream(t: ArrayLike, T: ArrayLike, t_query: ArrayLike) -> n
     Raises
     ------
     DatasetError
-        Fewer than two samples, or a query time outside the sampled span (no extrapolation).
+        Fewer than two samples, sample times not strictly increasing, or a query time outside
+        the sampled span (no extrapolation).
     """
     t = np.asarray(t, dtype=float)
     T = np.asarray(T, dtype=float)
     tq = np.atleast_1d(np.asarray(t_query, dtype=float))
     if len(t) < 2:
         raise DatasetError(f"pose stream: need at least 2 samples to interpolate, got {len(t)}")
+    steps = np.diff(t)
+    if not np.all(steps > 0):
+        k = int(np.argmax(~(steps > 0)))
+        raise DatasetError(
+            f"pose stream: times must be strictly increasing, got t[{k}] = {float(t[k])!r} s "
+            f"and t[{k + 1}] = {float(t[k + 1])!r} s"
+        )
     outside = (tq < t[0]) | (tq > t[-1])
     if np.any(outside):
         k = int(np.argmax(outside))
@@ -126,12 +135,10 @@ def interpolate_pose_stream(t: ArrayLike, T: ArrayLike, t_query: ArrayLike) -> n
             f"t_query[{k}] = {float(tq[k])!r} s is outside the stream's span "
             f"[{float(t[0])!r}, {float(t[-1])!r}] s: refusing to extrapolate"
         )
-    rot = Slerp(t, Rotation.from_matrix(T[:, :3, :3]))(tq)
-    out = np.tile(np.eye(4), (len(tq), 1, 1))
-    out[:, :3, :3] = rot.as_matrix()
-    for axis in range(3):
-        out[:, axis, 3] = np.interp(tq, t, T[:, axis, 3])
-    return out
+    # Interval k = [t[k], t[k+1]] holding each query; the last sample closes the last interval.
+    k = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, len(t) - 2)
+    s = (tq - t[k]) / (t[k + 1] - t[k])
+    return interpolate(T[k], T[k + 1], s)
 
 
 def _find_pair(folder: Path) -> tuple[Path, Path]:
