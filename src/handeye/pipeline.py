@@ -237,6 +237,8 @@ class PipelineResult:
     viewset : ViewSet or None
         The detections (with images).
     timings_s : dict of str to float
+    notes : list of str
+        What was asked for but not done, and why (e.g. a refiner that does not apply).
     """
 
     dataset: Dataset
@@ -255,6 +257,7 @@ class PipelineResult:
     intrinsics: dict[str, Any] | None
     viewset: Any = None
     timings_s: dict[str, float] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
 
     @property
     def chosen(self) -> MethodResult:
@@ -336,7 +339,8 @@ def run_pipeline(
         Closed forms to run (default :data:`CLOSED_FORMS`).
     refiners : sequence of str
         Names in :func:`available_refiners`; each starts from the best closed form. One that
-        does not apply (``"lsq-reproj"`` without images) is left out silently.
+        does not apply (``"lsq-reproj"`` without images) is not run, and the result's ``notes``
+        say so and why.
     intrinsics : {"auto", "given", "estimate", "refine"}
         With images: ``"auto"`` refines the given intrinsics (distortion included) when the data
         set has a camera, else estimates them.
@@ -368,6 +372,7 @@ def run_pipeline(
             )
     F = dataset.T_base_flange
     skipped: list[tuple[str, str]] = []
+    notes: list[str] = []
     intr = None
     vs = None
     ctx = RefineContext(seed=seed)
@@ -437,7 +442,8 @@ def run_pipeline(
         refiner = all_refiners[rname]
         try:
             X, Y, info = refiner(F, C, results[start].X, results[start].Y, setup, ctx)
-        except NotApplicable:
+        except NotApplicable as exc:
+            notes.append(f"refiner {rname} not run: {exc}")
             continue
         s_mm, s_deg = spread_mm_deg(F, C, X, setup)
         label = f"{rname}({start})"
@@ -535,6 +541,7 @@ def run_pipeline(
         intrinsics=intr,
         viewset=vs,
         timings_s=timings,
+        notes=notes,
     )
 
 
@@ -594,6 +601,7 @@ def result_to_dict(result: PipelineResult) -> dict[str, Any]:
         "skipped": [{"file": f, "reason": r} for f, r in result.skipped],
         "intrinsics": intr,
         "timings_s": result.timings_s,
+        "notes": list(result.notes),
     }
 
 

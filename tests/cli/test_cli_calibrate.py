@@ -42,7 +42,8 @@ def _check_outputs(out: Path) -> dict:
 
 @pytest.mark.skipif(not I10.is_file(), reason="shared data sets not present")
 def test_calibrate_pose_only_set(tmp_path, capsys):
-    """A pose-only set: exit 0, every file, held-out px not available, table printed."""
+    """A pose-only set: exit 0, every file, held-out px not available, table printed; the
+    pixel refiner that cannot run is named in the table footer, result.json and the report."""
     out = tmp_path / "i10"
     assert main(["calibrate", str(I10), "--out", str(out), "--quiet"]) == 0
     d = _check_outputs(out)
@@ -50,6 +51,10 @@ def test_calibrate_pose_only_set(tmp_path, capsys):
     assert d["setup"] == "eye_in_hand" and len(d["views"]) == 27
     text = capsys.readouterr().out
     assert "spread_mm" in text and "park" in text and "report:" in text
+    note = "refiner lsq-reproj not run: the reprojection cost needs image points"
+    assert d["notes"] == [note] and not any(n.startswith("lsq-reproj") for n in d["methods"])
+    assert f"note: {note}\n" in text
+    assert f"Note: {note}." in (out / "report.html").read_text()
     y = yaml.safe_load((out / "result.yaml").read_text())
     np.testing.assert_allclose(
         [y["transformation"][k] for k in "xyz"], np.array(d["X"])[:3, 3], atol=1e-12

@@ -65,6 +65,8 @@ def print_table(result) -> None:
             f"{mark}{n:<19} {m.spread_mm:>9.2f} {m.spread_deg:>10.3f} {f(m.heldout_px, 3):>10} "
             f"{f(h and h.trans_rms_mm, 2):>10} {f(h and h.rot_rms_deg, 3):>11}"
         )
+    for note in result.notes:
+        print(f"note: {note}")
 
 
 def make_progress(quiet: bool):

@@ -234,6 +234,7 @@ def render_html(result, figs: dict[str, str | None] | None = None) -> str:
         "<th>held-out px</th><th>held-out mm</th><th>held-out deg</th></tr>"
         + "".join(rows)
         + "</table>",
+        *(f"<p class=note>Note: {esc(n)}.</p>" for n in result.notes),
         f"<p>spread: RMS deviation of the per-view estimates of {esc(y_name)} about their mean. "
         "Held-out: each view predicted from its robot pose by a calibration on the other views "
         "(pixels: reprojection RMSE of the board's points; mm/deg: predicted against measured "
