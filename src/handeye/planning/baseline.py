@@ -23,7 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import HandEyeError
 from handeye.geometry.checks import check_transforms
-from handeye.geometry.se3 import invert
+from handeye.geometry.projection import project_pinhole
+from handeye.geometry.se3 import invert, transform_points
 from handeye.simulation import random_camera_poses
 
 __all__ = ["PinholeCamera", "board_in_view", "random_baseline"]
@@ -46,12 +47,14 @@ class PinholeCamera:
 
     def project(self, p_cam: NDArray) -> NDArray[np.float64]:
         """Image points uv (..., 2) of camera-frame points p_cam (..., 3), metres."""
+        return project_pinhole(p_cam, self.K)
+
+    @property
+    def K(self) -> NDArray[np.float64]:
+        """Camera matrix (3, 3), pixels; the principal point defaults to the image centre."""
         cx = self.width_px / 2.0 if self.cx_px is None else self.cx_px
         cy = self.height_px / 2.0 if self.cy_px is None else self.cy_px
-        z = p_cam[..., 2]
-        return np.stack(
-            [self.fx_px * p_cam[..., 0] / z + cx, self.fy_px * p_cam[..., 1] / z + cy], axis=-1
-        )
+        return np.array([[self.fx_px, 0.0, cx], [0.0, self.fy_px, cy], [0.0, 0.0, 1.0]])
 
 
 def board_in_view(
@@ -82,8 +85,7 @@ def board_in_view(
     T = check_transforms(T_target_cam, "T_target_cam")
     w, h = board_size_m
     corners = np.array([[-w, -h, 0], [w, -h, 0], [w, h, 0], [-w, h, 0]], dtype=float) / 2.0
-    T_cam_target = invert(T)
-    p = corners @ np.swapaxes(T_cam_target[:, :3, :3], 1, 2) + T_cam_target[:, None, :3, 3]
+    p = transform_points(invert(T), corners)
     front = np.all(p[..., 2] > 1e-6, axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         uv = camera.project(p)

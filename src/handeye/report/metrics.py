@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from handeye.calibration import calibrate, closing_spread
 from handeye.errors import HandEyeError
+from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import invert, pose_distance, transform_points
 from handeye.solvers.motions import hand_poses
 
@@ -94,26 +95,12 @@ def project_points_np(p_cam: NDArray, K: NDArray, dist: NDArray | None = None) -
     -------
     ndarray, shape (..., 2)
         Pixels; equal to ``cv2.projectPoints`` to rounding.
+
+    Notes
+    -----
+    A name kept for :func:`handeye.geometry.projection.project_pinhole`, which computes it.
     """
-    d = np.zeros(8) if dist is None else np.asarray(dist, dtype=float).ravel()
-    if d.size > 8:
-        if np.any(d[8:] != 0):
-            raise HandEyeError(
-                f"dist: thin-prism/tilt coefficients are not supported here, got {d.tolist()}"
-            )
-        d = d[:8]
-    d = np.concatenate([d, np.zeros(8 - d.size)])
-    k1, k2, p1, p2, k3, k4, k5, k6 = d
-    z = p_cam[..., 2]
-    x = p_cam[..., 0] / z
-    y = p_cam[..., 1] / z
-    r2 = x * x + y * y
-    radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
-    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    u = K[0, 0] * xd + K[0, 1] * yd + K[0, 2]
-    v = K[1, 1] * yd + K[1, 2]
-    return np.stack([u, v], axis=-1)
+    return project_pinhole(p_cam, K, dist)
 
 
 def reprojection_residuals(

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import HandEyeError
+from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import make_transform
 
 __all__ = ["CameraModel", "SimBoard"]
@@ -90,16 +91,9 @@ class CameraModel:
         Points at or behind the camera (z <= 0) give NaN.
         """
         p = np.asarray(p_cam, dtype=float)
-        z = p[..., 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = np.where(z > 0, p[..., 0] / z, np.nan)
-            y = np.where(z > 0, p[..., 1] / z, np.nan)
-        k1, k2, p1, p2, k3 = self.dist
-        r2 = x * x + y * y
-        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
-        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
-        return np.stack([self.fx_px * xd + self.cx_px, self.fy_px * yd + self.cy_px], axis=-1)
+        # NaN in, NaN out: a point at or behind the camera has no image.
+        p = np.where((p[..., 2] > 0)[..., None], p, np.nan)
+        return project_pinhole(p, self.K, self.dist_coeffs)
 
     def in_image(self, uv: ArrayLike, margin_px: float = 0.0) -> NDArray[np.bool_]:
         """Whether image points uv (..., 2) lie at least ``margin_px`` inside the image."""
