@@ -135,8 +135,8 @@ def check_transforms(
     if last.max() > 1e-12:
         i = int(np.argmax(last > 1e-12))
         raise InvalidPoseError(
-            f"{_label(name, _single)(i)}: last row of the transformation matrix must be [0, 0, 0, 1], got "
-            f"{np.array2string(T[i, 3], precision=4)}"
+            f"{_label(name, _single)(i)}: last row of the transformation matrix must be "
+            f"[0, 0, 0, 1], got {np.array2string(T[i, 3], precision=4)}"
         )
     T[:, :3, :3] = _check_orthonormal(
         T[:, :3, :3], name, normalize=normalize, atol=atol, single=_single
