@@ -244,6 +244,8 @@ def main() -> int:
             lines.append("")
         for f, why in r.skipped:
             lines.append(f"Skipped {f}: {why}.")
+        for f, why in r.suspects:
+            lines.append(f"Flagged (kept) {f}: {why}.")
         lines += [
             "",
             "| method | spread mm | spread deg | held-out px | held-out mm | held-out deg |",

@@ -55,6 +55,7 @@ from handeye.report.metrics import (
     reprojection_residuals,
     spread_mm_deg,
 )
+from handeye.robust import robust_threshold
 from handeye.solvers.registry import AXXB_METHODS
 
 __all__ = [
@@ -237,6 +238,9 @@ class PipelineResult:
     viewset : ViewSet or None
         The detections (with images).
     timings_s : dict of str to float
+    suspects : list of (str, str)
+        ``(file, reason)`` of kept views that disagree with the others (see
+        :func:`flag_inconsistent_views`): named, not removed.
     notes : list of str
         What was asked for but not done, and why (e.g. a refiner that does not apply).
     """
@@ -258,6 +262,7 @@ class PipelineResult:
     viewset: Any = None
     timings_s: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    suspects: list[tuple[str, str]] = field(default_factory=list)
 
     @property
     def chosen(self) -> MethodResult:
@@ -516,6 +521,9 @@ def run_pipeline(
             v["heldout_trans_mm"] = float(h.trans_err_mm[k])
             v["heldout_px"] = None if h.rmse_px is None else float(h.rmse_px[k])
         views.append(v)
+    suspects = flag_inconsistent_views(views, with_px)
+    for v in views:
+        v["suspect"] = suspects.get(v["file"] or v["name"])
     frames = (
         ("T_flange_cam", "T_base_target")
         if setup == "eye_in_hand"
@@ -542,7 +550,46 @@ def run_pipeline(
         viewset=vs,
         timings_s=timings,
         notes=notes,
+        suspects=list(suspects.items()),
     )
+
+
+#: A view is suspect when its residual exceeds max(SUSPECT_RATIO x median, median +
+#: SUSPECT_K * 1.4826 * MAD) over the views.
+SUSPECT_K = 3.5
+SUSPECT_RATIO = 2.0
+
+
+def flag_inconsistent_views(views: list[dict[str, Any]], with_px: bool) -> dict[str, str]:
+    """Views whose residuals under the chosen calibration stand out from the others.
+
+    With images the test is the reprojection RMSE of the board's points predicted through the
+    robot chain (``chain_rmse_px``): a bad robot pose or a wrong detection shows there, while
+    PnP's depth error, which inflates the pose-based spread of oblique or distant views, does
+    not. Without images it is the view's deviation of the constant transform (mm and deg).
+    Returns ``{file: reason}``; the views stay in the calibration, for the user to judge.
+    """
+    if len(views) < 5:
+        return {}
+    if with_px:
+        tests = [("chain_rmse_px", "reprojection RMSE through the robot chain", "px")]
+    else:
+        tests = [
+            ("spread_trans_mm", "deviation of the constant transform", "mm"),
+            ("spread_rot_deg", "rotation deviation of the constant transform", "deg"),
+        ]
+    found: dict[str, list[str]] = {}
+    for key, what, unit in tests:
+        vals = np.array([v[key] for v in views], dtype=float)
+        rule = robust_threshold(vals, k=SUSPECT_K, ratio=SUSPECT_RATIO)
+        for v, x in zip(views, vals, strict=True):
+            if x > rule.threshold:
+                found.setdefault(v["file"] or v["name"], []).append(
+                    f"{what} {x:.3g} {unit} > limit {rule.threshold:.3g} {unit} (median "
+                    f"{rule.median:.3g}, MAD {rule.mad:.3g})"
+                )
+    check = "robot pose and image" if with_px else "robot pose and target pose"
+    return {k: "; ".join(r) + f"; kept: check this view's {check}" for k, r in found.items()}
 
 
 def _num(v: Any) -> Any:
@@ -602,6 +649,7 @@ def result_to_dict(result: PipelineResult) -> dict[str, Any]:
         "intrinsics": intr,
         "timings_s": result.timings_s,
         "notes": list(result.notes),
+        "suspects": [{"file": f, "reason": r} for f, r in result.suspects],
     }
 
 

@@ -27,7 +27,7 @@ def _check_outputs(out: Path) -> dict:
     for f in FILES:
         assert (out / f).is_file(), f
     d = json.loads((out / "result.json").read_text())
-    for key in ("setup", "method", "X", "methods", "views", "skipped"):
+    for key in ("setup", "method", "X", "methods", "views", "skipped", "suspects"):
         assert key in d, key
     assert d["method"] in d["methods"]
     for m in d["methods"].values():

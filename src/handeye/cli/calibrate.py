@@ -67,6 +67,8 @@ def print_table(result) -> None:
         )
     for note in result.notes:
         print(f"note: {note}")
+    for f, r in result.suspects:
+        print(f"suspect {f}: {r}")
 
 
 def make_progress(quiet: bool):

@@ -251,6 +251,18 @@ def render_html(result, figs: dict[str, str | None] | None = None) -> str:
             "<h2>Optimiser convergence</h2>",
             f'<img alt="convergence" src="data:image/png;base64,{figs["convergence"]}">',
         ]
+    sections.append("<h2>Views that disagree with the others</h2>")
+    sections.append(
+        "<p>Kept in the calibration; check their robot pose and image, and remove them from the "
+        "data set if they are bad.</p><table><tr><th class=l>file</th><th class=l>why</th></tr>"
+        + "".join(
+            f"<tr><td class=l>{esc(f)}</td><td class=l>{esc(r)}</td></tr>"
+            for f, r in result.suspects
+        )
+        + "</table>"
+        if result.suspects
+        else "<p>None: every view's residual is within the robust range of the others.</p>"
+    )
     sections += ["<h2>Intrinsics</h2>", intr_html, "<h2>Views left out</h2>"]
     sections.append(
         "<table><tr><th class=l>file</th><th class=l>reason</th></tr>" + skipped + "</table>"

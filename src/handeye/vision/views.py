@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from handeye.errors import DetectionError, InvalidArgumentError, InvalidPoseError
+from handeye.robust import robust_threshold
 from handeye.vision.detect import Detection, detect, read_image
 from handeye.vision.intrinsics import INTRINSICS_MODES, IntrinsicsResult, calibrate_intrinsics
 from handeye.vision.pnp import PoseEstimate, check_intrinsics, estimate_pose
@@ -289,9 +290,8 @@ def detect_views(
 
     # Robust outlier rejection on the PnP RMSE.
     rmse = np.array([est[i].reproj_rmse_px for i in order])
-    med = float(np.median(rmse))
-    mad = float(np.median(np.abs(rmse - med)))
-    threshold = max(outlier_floor_px, med + outlier_factor * 1.4826 * mad)
+    rule = robust_threshold(rmse, k=outlier_factor, floor=outlier_floor_px)
+    med, mad, threshold = rule.median, rule.mad, rule.threshold
     outliers = [i for i, r in zip(order, rmse, strict=True) if r > threshold]
     for i in outliers:
         skipped[i] = (

@@ -1,0 +1,67 @@
+"""Robust thresholds and the flagging of views that disagree with the others."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from handeye.geometry.se3 import exp_se3
+from handeye.io import Dataset
+from handeye.pipeline import flag_inconsistent_views, run_pipeline
+from handeye.robust import robust_threshold
+from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+
+
+def test_robust_threshold_rule():
+    """threshold = max(floor, ratio * median, median + k * 1.4826 * MAD), computed by hand."""
+    v = np.array([1.0, 1.1, 0.9, 1.0, 1.2, 5.0])
+    med = np.median(v)
+    mad = np.median(np.abs(v - med))
+    r = robust_threshold(v, k=3.0)
+    assert r.median == pytest.approx(med) and r.mad == pytest.approx(mad)
+    assert r.threshold == pytest.approx(med + 3.0 * 1.4826 * mad)
+    assert robust_threshold(v, k=3.0, ratio=2.0).threshold == pytest.approx(2.0 * med)
+    assert robust_threshold(v, k=3.0, floor=10.0).threshold == 10.0
+
+
+def test_flags_only_the_view_that_stands_out():
+    """With images the chain reprojection RMSE decides; one view far above the rest is named."""
+    rng = np.random.default_rng(0)
+    views = [
+        {"file": f"{i}.png", "name": f"{i}.png", "chain_rmse_px": x}
+        for i, x in enumerate(rng.uniform(0.8, 1.2, 12))
+    ]
+    views[7]["chain_rmse_px"] = 4.0
+    out = flag_inconsistent_views(views, with_px=True)
+    assert list(out) == ["7.png"]
+    assert out["7.png"].startswith("reprojection RMSE through the robot chain 4 px > limit")
+    assert "kept: check this view's robot pose and image" in out["7.png"]
+    assert flag_inconsistent_views(views[:4], with_px=True) == {}  # too few views to judge
+
+
+def test_pipeline_names_a_corrupted_robot_pose(tmp_path: Path):
+    """A pose-only capture with one robot pose off by 15 mm: that view, and only it, is suspect,
+    and it stays in the calibration."""
+    rng = np.random.default_rng(3)
+    cap = simulate_capture(random_camera_poses(14, rng), rng, "eye_in_hand", NoiseModel())
+    F = cap.T_base_flange.copy()
+    F[5] = F[5] @ exp_se3([0, 0, 0, 0.015, 0, 0])
+    names = [f"view{i:02d}" for i in range(14)]
+    ds = Dataset(
+        name="corrupt",
+        setup="eye_in_hand",
+        T_base_flange=F,
+        T_cam_target=cap.T_cam_target,
+        image_paths=None,
+        view_names=names,
+        camera=None,
+        target=None,
+        source=tmp_path,
+    )
+    result = run_pipeline(ds, heldout=False)
+    assert [f for f, _ in result.suspects] == ["view05"]
+    assert "deviation of the constant transform" in result.suspects[0][1]
+    assert len(result.view_names) == 14 and result.skipped == []
+    assert result.views[5]["suspect"] and not result.views[4]["suspect"]
