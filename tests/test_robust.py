@@ -65,3 +65,27 @@ def test_pipeline_names_a_corrupted_robot_pose(tmp_path: Path):
     assert "deviation of the constant transform" in result.suspects[0][1]
     assert len(result.view_names) == 14 and result.skipped == []
     assert result.views[5]["suspect"] and not result.views[4]["suspect"]
+
+
+def test_pipeline_gathers_solver_warnings_into_notes(tmp_path: Path, recwarn):
+    """Soft solver warnings (Andreff's repair on a star plan) become one note each, with how
+    often they arose over methods and folds, instead of a warning per call."""
+    from handeye.planning import plan_star
+
+    rng = np.random.default_rng(1)
+    cap = simulate_capture(plan_star(10, 0.06, 0.38), rng, "eye_in_hand", NoiseModel())
+    ds = Dataset(
+        name="star",
+        setup="eye_in_hand",
+        T_base_flange=cap.T_base_flange,
+        T_cam_target=cap.T_cam_target,
+        image_paths=None,
+        view_names=[f"v{i}" for i in range(10)],
+        camera=None,
+        target=None,
+        source=tmp_path,
+    )
+    result = run_pipeline(ds)
+    andreff = [n for n in result.notes if n.startswith("andreff: the joint linear system")]
+    assert len(andreff) == 1 and "reported" in andreff[0]
+    assert not [w for w in recwarn if "joint linear system" in str(w.message)]

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import importlib.util
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
@@ -44,7 +45,7 @@ from numpy.typing import NDArray
 
 from handeye.bundle import refine_xy
 from handeye.calibration import calibrate_all, closing_spread, constant_transform_estimates
-from handeye.errors import DatasetError, HandEyeError
+from handeye.errors import DatasetError, HandEyeError, HandEyeWarning
 from handeye.geometry.averaging import mean_transform
 from handeye.io.dataset import Dataset
 from handeye.report.metrics import (
@@ -412,59 +413,64 @@ def run_pipeline(
     if len(F) < 3:
         raise HandEyeError(f"{dataset.name}: {len(F)} usable views, need at least 3")
 
-    t0 = time.perf_counter()
-    closed = calibrate_all(F, C, setup, names)
-    results: dict[str, MethodResult] = {}
-    for n, r in closed.items():
-        results[n] = MethodResult(n, r.X, r.Y, r.spread_mm, r.spread_deg)
-    timings["closed_forms"] = time.perf_counter() - t0
+    with warnings.catch_warnings(record=True) as caught:
+        # Soft problems the solvers report (few views, narrow axes, a linear method's repair)
+        # arrive once per method and held-out fold: gathered into the result's notes instead.
+        warnings.simplefilter("always")
+        t0 = time.perf_counter()
+        closed = calibrate_all(F, C, setup, names)
+        results: dict[str, MethodResult] = {}
+        for n, r in closed.items():
+            results[n] = MethodResult(n, r.X, r.Y, r.spread_mm, r.spread_deg)
+        timings["closed_forms"] = time.perf_counter() - t0
 
-    with_px = ctx.uv is not None
-    kw = {}
-    if with_px:
-        kw = {"object_points": ctx.object_points, "uv": ctx.uv, "K": ctx.K, "dist": ctx.dist}
-    n_steps = len(names) + len(refiners) - (0 if with_px else refiners.count("lsq-reproj"))
-    step = [0]
+        with_px = ctx.uv is not None
+        kw = {}
+        if with_px:
+            kw = {"object_points": ctx.object_points, "uv": ctx.uv, "K": ctx.K, "dist": ctx.dist}
+        n_steps = len(names) + len(refiners) - (0 if with_px else refiners.count("lsq-reproj"))
+        step = [0]
 
-    def ho_progress(i: int, n: int) -> None:
-        if progress is not None:
-            progress("held-out", step[0] * n + i, n_steps * n)
+        def ho_progress(i: int, n: int) -> None:
+            if progress is not None:
+                progress("held-out", step[0] * n + i, n_steps * n)
 
-    do_heldout = heldout and len(F) >= 4
-    t0 = time.perf_counter()
-    if do_heldout:
-        for n in names:
-            results[n].heldout = heldout_errors(
-                F, C, setup, closed_form_fit(n, setup), progress=ho_progress, **kw
-            )
-            step[0] += 1
-
-    # The refiners start from the closed form with the best in-sample spread score: no held-out
-    # figure enters the start (or the choice below).
-    closed_score = _score_spread({k: results[k] for k in names})
-    start = min(names, key=closed_score.get)
-    for rname in refiners:
-        refiner = all_refiners[rname]
-        try:
-            X, Y, info = refiner(F, C, results[start].X, results[start].Y, setup, ctx)
-        except NotApplicable as exc:
-            notes.append(f"refiner {rname} not run: {exc}")
-            continue
-        s_mm, s_deg = spread_mm_deg(F, C, X, setup)
-        label = f"{rname}({start})"
-        m = MethodResult(label, X, Y, s_mm, s_deg, refined_from=start, info=info)
+        do_heldout = heldout and len(F) >= 4
+        t0 = time.perf_counter()
         if do_heldout:
+            for n in names:
+                results[n].heldout = heldout_errors(
+                    F, C, setup, closed_form_fit(n, setup), progress=ho_progress, **kw
+                )
+                step[0] += 1
 
-            def fit(Ft, Ct, train, _r=refiner):
-                # The whole method is re-run on the fold, the choice of its start included.
-                r0 = _best_closed_form(Ft, Ct, setup, names)
-                X_, Y_, _ = _r(Ft, Ct, r0.X, r0.Y, setup, ctx.subset(train))
-                return X_, Y_
+        # The refiners start from the closed form with the best in-sample spread score: no held-out
+        # figure enters the start (or the choice below).
+        closed_score = _score_spread({k: results[k] for k in names})
+        start = min(names, key=closed_score.get)
+        for rname in refiners:
+            refiner = all_refiners[rname]
+            try:
+                X, Y, info = refiner(F, C, results[start].X, results[start].Y, setup, ctx)
+            except NotApplicable as exc:
+                notes.append(f"refiner {rname} not run: {exc}")
+                continue
+            s_mm, s_deg = spread_mm_deg(F, C, X, setup)
+            label = f"{rname}({start})"
+            m = MethodResult(label, X, Y, s_mm, s_deg, refined_from=start, info=info)
+            if do_heldout:
 
-            m.heldout = heldout_errors(F, C, setup, fit, progress=ho_progress, **kw)
-            step[0] += 1
-        results[label] = m
+                def fit(Ft, Ct, train, _r=refiner):
+                    # The whole method is re-run on the fold, the choice of its start included.
+                    r0 = _best_closed_form(Ft, Ct, setup, names)
+                    X_, Y_, _ = _r(Ft, Ct, r0.X, r0.Y, setup, ctx.subset(train))
+                    return X_, Y_
+
+                m.heldout = heldout_errors(F, C, setup, fit, progress=ho_progress, **kw)
+                step[0] += 1
+            results[label] = m
     timings["refine_and_heldout"] = time.perf_counter() - t0
+    notes.extend(_gather_warnings(caught))
     if progress is not None and do_heldout:
         progress("held-out", n_steps * len(F), n_steps * len(F))
 
@@ -558,6 +564,22 @@ def run_pipeline(
 #: SUSPECT_K * 1.4826 * MAD) over the views.
 SUSPECT_K = 3.5
 SUSPECT_RATIO = 2.0
+
+
+def _gather_warnings(caught) -> list[str]:
+    """HandEyeWarnings as notes, one per kind with its count; other warnings are re-raised."""
+    kinds: dict[str, list[str]] = {}
+    for w in caught:
+        if issubclass(w.category, HandEyeWarning):
+            kinds.setdefault(str(w.message).split("(")[0].strip(), []).append(str(w.message))
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return [
+        f"{msgs[0]} [reported {len(msgs)} times over the methods and held-out folds]"
+        if len(msgs) > 1
+        else msgs[0]
+        for msgs in kinds.values()
+    ]
 
 
 def flag_inconsistent_views(views: list[dict[str, Any]], with_px: bool) -> dict[str, str]:

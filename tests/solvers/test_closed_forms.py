@@ -311,6 +311,7 @@ def test_opencv_daniilidis_sign_failure_near_pi():
     assert err_cv > 10 * err
 
 
+@pytest.mark.filterwarnings("ignore::handeye.HandEyeWarning")  # Andreff/Li repair: tested below
 @pytest.mark.parametrize("method", ALL_METHODS)
 def test_exact_recovery_on_the_star_plan_all_pairs(method):
     """The paper's N = 19 star plan with all pairs (the many-pairs fast path) is solved exactly."""

@@ -68,8 +68,9 @@ def solve_andreff(m: Motions) -> NDArray[np.float64]:
     R = normalize_rotation(vecs[:, 0].reshape(3, 3))
     warnings.warn(
         f"andreff: the joint linear system does not fix the rotation's scale (rotation block "
-        f"scale {scale:.3g}, expected 1): the motions rotate about a common point; rotation "
-        "taken from the rotation equations alone and translation re-solved",
+        f"scale {scale:.3g}, expected 1), as when the motions rotate about a common point or the "
+        "data hold outliers; rotation taken from the rotation equations alone and translation "
+        "re-solved",
         HandEyeWarning,
         stacklevel=3,
     )

@@ -88,8 +88,9 @@ def solve_li(P: NDArray, Q: NDArray) -> tuple[NDArray[np.float64], NDArray[np.fl
     RV = normalize_rotation(Vt[-1, 9:].reshape(3, 3))
     warnings.warn(
         f"li: the joint linear system does not fix the rotations' scale (blocks {su:.3g}, "
-        f"{sv:.3g}, expected 1): the motions rotate about a common point; rotations taken from "
-        "the rotation equations alone and translations re-solved",
+        f"{sv:.3g}, expected 1), as when the motions rotate about a common point or the data "
+        "hold outliers; rotations taken from the rotation equations alone and translations "
+        "re-solved",
         HandEyeWarning,
         stacklevel=3,
     )
