@@ -32,6 +32,15 @@ def test_easy_handeye_yaml_round_trip(tmp_path, X, setup):
     assert d["eye_on_hand"] is (setup == "eye_in_hand")
     key = "robot_effector_frame" if setup == "eye_in_hand" else "robot_base_frame"
     assert d[key] == ("flange" if setup == "eye_in_hand" else "base")
+    # Current easy_handeye: HandeyeCalibration.from_dict reads these two keys.
+    p = d["parameters"]
+    assert p["eye_on_hand"] is (setup == "eye_in_hand")
+    assert (p["robot_base_frame"], p["robot_effector_frame"], p["tracking_base_frame"]) == (
+        "base",
+        "flange",
+        "cam",
+    )
+    assert {"namespace", "move_group_namespace", "move_group", "tracking_marker_frame"} <= set(p)
     d2 = yaml.safe_load(paths["yaml2"].read_text())
     q = d2["transform"]["rotation"]
     R2 = Rotation.from_quat([q["x"], q["y"], q["z"], q["w"]]).as_matrix()

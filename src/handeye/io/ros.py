@@ -80,16 +80,35 @@ def rpy_from_transform(X: ArrayLike) -> list[float]:
 
 
 def easy_handeye_dict(X: ArrayLike, setup: str, frames: RosFrames) -> dict:
-    """easy_handeye's (ROS 1) calibration dictionary, as its ``HandeyeCalibration.to_dict``."""
+    """easy_handeye's (ROS 1) calibration dictionary, as its ``HandeyeCalibration.to_dict``.
+
+    Current easy_handeye reads ``parameters`` (a ``HandeyeCalibrationParameters``) and
+    ``transformation``; releases before 0.4 read the flat ``eye_on_hand``, frame and
+    ``transformation`` keys. Both are written, so either version loads the file. The
+    transformation is ``robot_effector_frame -> tracking_base_frame`` (eye-on-hand) or
+    ``robot_base_frame -> tracking_base_frame`` (eye-on-base): the pose of the camera in the
+    parent frame, metres and an xyzw quaternion.
+    """
     X = check_transform(X, "X")
     qx, qy, qz, qw = quat_xyzw_from_transform(X)
     x, y, z = (float(v) for v in X[:3, 3])
+    eye_on_hand = setup == "eye_in_hand"
     out = {
-        "eye_on_hand": setup == "eye_in_hand",
+        "parameters": {
+            "namespace": "/",
+            "move_group_namespace": "/",
+            "move_group": "manipulator",
+            "eye_on_hand": eye_on_hand,
+            "robot_base_frame": frames.base,
+            "robot_effector_frame": frames.flange,
+            "tracking_base_frame": frames.camera,
+            "tracking_marker_frame": frames.target,
+        },
+        "eye_on_hand": eye_on_hand,
         "tracking_base_frame": frames.camera,
         "transformation": {"x": x, "y": y, "z": z, "qx": qx, "qy": qy, "qz": qz, "qw": qw},
     }
-    key = "robot_effector_frame" if setup == "eye_in_hand" else "robot_base_frame"
+    key = "robot_effector_frame" if eye_on_hand else "robot_base_frame"
     out[key] = frames.parent(setup)
     return out
 
@@ -162,7 +181,9 @@ def urdf_joint_text(X: ArrayLike, setup: str, frames: RosFrames, name: str = "ha
     joint = quoteattr(f"{name}_camera_joint")
     return (
         f"<!-- hand-eye calibration ({setup}) written by handeye; add the link if your URDF "
-        "lacks it -->\n"
+        "lacks it. The child is the optical frame PnP works in (x right, y down, z forward): if "
+        "your camera driver already publishes camera_link -> optical frame, attach this pose "
+        "through that chain instead (or set --camera-frame) so the frame keeps one parent -->\n"
         f'<joint name={joint} type="fixed">\n'
         f"  <parent link={quoteattr(frames.parent(setup))}/>\n"
         f"  <child link={quoteattr(frames.camera)}/>\n"
