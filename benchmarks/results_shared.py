@@ -246,6 +246,8 @@ def main() -> int:
             lines.append(f"Skipped {f}: {why}.")
         for f, why in r.suspects:
             lines.append(f"Flagged (kept) {f}: {why}.")
+        for note in r.notes:
+            lines.append(f"Note: {note}.")
         lines += [
             "",
             "| method | spread mm | spread deg | held-out px | held-out mm | held-out deg |",
@@ -319,7 +321,7 @@ def main() -> int:
         "corners best by a wide margin, but it is the worst refiner on the PnP-based figures, "
         "because PnP depth is poorly observed and those figures trust it. `lsq-pose` makes the "
         "measured poses most consistent and still predicts held-out corners better than every "
-        "OpenCV closed form. The default follows the spread rule; `--select` with the "
+        "OpenCV closed form. The default follows the spread rule; `--method` with the "
         "`lsq-reproj(...)` row gives the pixel-optimal X when image-space prediction is what "
         "matters. Refining the intrinsics through the chain as well does not help: each fold's "
         "own chain-fitted intrinsics predict the held-out corners worse than the fixed ones (the "

@@ -45,7 +45,7 @@ from numpy.typing import NDArray
 
 from handeye.bundle import refine_xy
 from handeye.calibration import calibrate_all, closing_spread, constant_transform_estimates
-from handeye.errors import DatasetError, HandEyeError, HandEyeWarning
+from handeye.errors import DatasetError, HandEyeError, HandEyeWarning, InvalidArgumentError
 from handeye.geometry.averaging import mean_transform
 from handeye.io.dataset import Dataset
 from handeye.report.metrics import (
@@ -376,9 +376,11 @@ def run_pipeline(
             raise HandEyeError(
                 f"refiner {r!r} is not available; available: {', '.join(sorted(all_refiners))}"
             )
+    _check_select(select, names, refiners)
     F = dataset.T_base_flange
     skipped: list[tuple[str, str]] = []
-    notes: list[str] = []
+    # What the reader skipped or assumed (dropped samples, zero distortion, ...) reaches the user.
+    notes: list[str] = [f"data set: {n}" for n in dataset.notes]
     intr = None
     vs = None
     ctx = RefineContext(seed=seed)
@@ -410,6 +412,7 @@ def run_pipeline(
             f"{dataset.name}: neither camera poses nor images with a target description"
         )
     timings["detect"] = time.perf_counter() - t0
+    _check_metres(F, C, dataset.name)
     if len(F) < 3:
         raise HandEyeError(f"{dataset.name}: {len(F)} usable views, need at least 3")
 
@@ -564,6 +567,39 @@ def run_pipeline(
 #: SUSPECT_K * 1.4826 * MAD) over the views.
 SUSPECT_K = 3.5
 SUSPECT_RATIO = 2.0
+
+
+#: Median translations above this (metres) are millimetres given as metres.
+_MM_SUSPECT_M = 10.0
+
+
+def _check_metres(F: NDArray, C: NDArray, name: str) -> None:
+    """Refuse poses whose translations look like millimetres: the result would be 1000x off."""
+    f = float(np.median(np.linalg.norm(F[:, :3, 3], axis=1)))
+    c = float(np.median(np.linalg.norm(C[:, :3, 3], axis=1)))
+    if max(f, c) > _MM_SUSPECT_M:
+        raise DatasetError(
+            f"{name}: the median translation is {f:.0f} for the robot poses and {c:.0f} for the "
+            "camera poses; handeye works in metres and these look like millimetres: convert them, "
+            "or state the unit in the native format's pose convention (length_unit: mm)"
+        )
+
+
+def _check_select(select: str, names: Sequence[str], refiners: Sequence[str]) -> None:
+    """Validate the requested method before any work: a closed form or ``refiner(closed)``."""
+    if select == "auto" or select in names:
+        return
+    for r in refiners:
+        if (
+            select.startswith(f"{r}(")
+            and select.endswith(")")
+            and select[len(r) + 1 : -1] in names
+        ):
+            return
+    raise InvalidArgumentError(
+        f"method: unknown {select!r}; choose 'auto', a closed form ({', '.join(names)}) or "
+        f"'<refiner>(<closed form>)' with a refiner of this run ({', '.join(refiners)})"
+    )
 
 
 def _gather_warnings(caught) -> list[str]:

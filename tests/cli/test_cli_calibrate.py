@@ -52,7 +52,10 @@ def test_calibrate_pose_only_set(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "spread_mm" in text and "park" in text and "report:" in text
     note = "refiner lsq-reproj not run: the reprojection cost needs image points"
-    assert d["notes"] == [note] and not any(n.startswith("lsq-reproj") for n in d["methods"])
+    assert note in d["notes"] and not any(n.startswith("lsq-reproj") for n in d["methods"])
+    # What the reader skipped (the file's trailing 4x4 matrix lines) is reported, not lost.
+    skipped_lines = [n for n in d["notes"] if n.startswith("data set: 4 non-data line(s)")]
+    assert len(skipped_lines) == 1 and f"note: {skipped_lines[0]}\n" in text
     assert f"note: {note}\n" in text
     assert f"Note: {note}." in (out / "report.html").read_text()
     y = yaml.safe_load((out / "result.yaml").read_text())
@@ -106,3 +109,39 @@ def test_demo_runs_pipeline_end_to_end(tmp_path, capsys):
     assert result["methods"][result["method"]]["heldout_px"] is not None
     lines = capsys.readouterr().out.strip().splitlines()
     assert lines[-1] == f"report written to {(out / 'report.html').resolve()}"
+
+
+def test_calibrate_refuses_bad_options_before_any_work(tmp_path, capsys):
+    """--every on a non-ETH set, an unknown --method and an --out that is a file each fail at
+    once with one line naming the option."""
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    cases = [
+        (["--every", "3"], "--every applies to ETH pose streams only"),
+        (["--method", "foo"], "method: unknown 'foo'; choose 'auto', a closed form"),
+        (["--out", str(afile)], f"--out: {afile} exists and is not a folder"),
+    ]
+    for extra, message in cases:
+        args = ["calibrate", str(I10), "--out", str(tmp_path / "o"), "--quiet", *extra]
+        assert main(args) == 1
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err
+
+
+def test_calibrate_refuses_millimetres(tmp_path, capsys):
+    """A pose-only set whose translations are millimetres is refused instead of producing a
+    result 1000 times off."""
+    from handeye.cli.main import main as cli
+
+    text = I10.read_text().splitlines()
+    out_lines = []
+    for line in text:
+        parts = line.split(",")
+        if len(parts) > 3 and parts[0].strip() in ("hand", "eye"):
+            parts[1:4] = [str(float(v) * 1000) for v in parts[1:4]]
+        out_lines.append(",".join(parts))
+    mm = tmp_path / I10.name
+    mm.write_text("\n".join(out_lines) + "\n")
+    assert cli(["calibrate", str(mm), "--out", str(tmp_path / "o"), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "look like millimetres" in err and err.count("\n") == 1

@@ -7,7 +7,7 @@ import pytest
 from solver_cases import inv, make_case
 
 from conftest import EXACT_TOL
-from handeye import InvalidArgumentError, InvalidPoseError
+from handeye import InvalidArgumentError
 from handeye.solvers import motions_from_poses, pair_indices
 
 
@@ -41,13 +41,13 @@ def test_pair_indices():
     np.testing.assert_array_equal(pair_indices(4, "consecutive"), [[0, 1], [1, 2], [2, 3]])
     np.testing.assert_array_equal(pair_indices(4, "first"), [[0, 1], [0, 2], [0, 3]])
     np.testing.assert_array_equal(pair_indices(4, np.array([[3, 0]])), [[3, 0]])
-    with pytest.raises(InvalidPoseError, match="pairs: expected one of"):
+    with pytest.raises(InvalidArgumentError, match="pairs: expected one of"):
         pair_indices(4, "random")
-    with pytest.raises(InvalidPoseError, match=r"pairs: indices must lie in \[0, 3\]"):
+    with pytest.raises(InvalidArgumentError, match=r"pairs: indices must lie in \[0, 3\]"):
         pair_indices(4, np.array([[0, 4]]))
-    with pytest.raises(InvalidPoseError, match=r"pairs\[1\]: pairs a view with itself"):
+    with pytest.raises(InvalidArgumentError, match=r"pairs\[1\]: pairs a view with itself"):
         pair_indices(4, np.array([[0, 1], [2, 2]]))
-    with pytest.raises(InvalidPoseError, match=r"integer array of shape \(M, 2\)"):
+    with pytest.raises(InvalidArgumentError, match=r"integer array of shape \(M, 2\)"):
         pair_indices(4, np.array([0.0, 1.0]))
 
 

@@ -34,10 +34,15 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "--refiner",
         action="append",
         default=None,
-        help="refiner to run (repeatable; default lsq-pose and lsq-reproj; dlh-gwo-de etc. "
-        "when handeye.refine is installed)",
+        help="refiner to run (repeatable; default lsq-pose and lsq-reproj; also dlh-gwo-de, "
+        "igwo, gwo, de, lm)",
     )
-    p.add_argument("--method", default="auto", help="force the reported method (default: best)")
+    p.add_argument(
+        "--method",
+        default="auto",
+        help="the method to report: a closed form or '<refiner>(<closed form>)' (default: the "
+        "lowest closing spread)",
+    )
     p.add_argument("--no-heldout", action="store_true", help="skip the leave-one-view-out loop")
     p.add_argument("--no-html", action="store_true", help="do not write report.html")
     p.add_argument("--every", type=int, default=None, help="ETH streams: keep every k-th view")
@@ -87,9 +92,13 @@ def make_progress(quiet: bool):
 
 def calibrate_and_write(dataset, args) -> int:
     """Run the pipeline on a loaded data set, print the summary, write the outputs."""
+    from handeye.errors import InvalidArgumentError
     from handeye.io.ros import RosFrames
     from handeye.pipeline import run_pipeline, write_outputs
 
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InvalidArgumentError(f"--out: {out} exists and is not a folder")
     refiners = tuple(args.refiner) if args.refiner else ("lsq-pose", "lsq-reproj")
     result = run_pipeline(
         dataset,
@@ -119,7 +128,7 @@ def calibrate_and_write(dataset, args) -> int:
     paths = write_outputs(result, args.out, frames, html=not args.no_html)
     print(
         f"{result.frames[0]} written to {paths['json']} (and {paths['yaml'].name}, "
-        f"{paths['launch'].name}, {paths['urdf'].name})"
+        f"{paths['yaml2'].name}, {paths['launch'].name}, {paths['urdf'].name})"
     )
     if "html" in paths:
         print(f"report: {paths['html']}")
@@ -127,10 +136,17 @@ def calibrate_and_write(dataset, args) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    from handeye.errors import InvalidArgumentError
     from handeye.io import load_dataset
+    from handeye.io.loaders import detect_format
 
     options = {}
     if args.every is not None:
+        fmt = detect_format(args.dataset)
+        if fmt != "ethz":
+            raise InvalidArgumentError(
+                f"--every applies to ETH pose streams only; {args.dataset} is a {fmt} data set"
+            )
         options["every"] = args.every
     dataset = load_dataset(args.dataset, **options)
     return calibrate_and_write(dataset, args)

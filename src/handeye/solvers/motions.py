@@ -21,7 +21,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import InvalidArgumentError, InvalidPoseError
+from handeye.errors import InvalidArgumentError
 from handeye.geometry.se3 import invert, make_transform
 from handeye.geometry.so3 import (
     LEFT_PRODUCT_BASIS,
@@ -169,19 +169,21 @@ def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
         if pairs == "first":
             j = np.arange(1, n)
             return np.stack([np.zeros_like(j), j], axis=1).astype(np.int64)
-        raise InvalidPoseError(
+        raise InvalidArgumentError(
             f"pairs: expected one of {PAIRINGS} or an (M, 2) index array, got {pairs!r}"
         )
     p = np.asarray(pairs)
     if p.ndim != 2 or p.shape[1] != 2 or not np.issubdtype(p.dtype, np.integer):
-        raise InvalidPoseError(f"pairs: expected an integer array of shape (M, 2), got {p.shape}")
+        raise InvalidArgumentError(
+            f"pairs: expected an integer array of shape (M, 2), got {p.shape}"
+        )
     if p.size and (p.min() < 0 or p.max() >= n):
-        raise InvalidPoseError(
+        raise InvalidArgumentError(
             f"pairs: indices must lie in [0, {n - 1}], got {p.min()}..{p.max()}"
         )
     if np.any(p[:, 0] == p[:, 1]):
         k = int(np.argmax(p[:, 0] == p[:, 1]))
-        raise InvalidPoseError(f"pairs[{k}]: pairs a view with itself ({p[k, 0]}, {p[k, 1]})")
+        raise InvalidArgumentError(f"pairs[{k}]: pairs a view with itself ({p[k, 0]}, {p[k, 1]})")
     return p.astype(np.int64)
 
 
