@@ -89,3 +89,25 @@ def test_pipeline_gathers_solver_warnings_into_notes(tmp_path: Path, recwarn):
     andreff = [n for n in result.notes if n.startswith("andreff: the joint linear system")]
     assert len(andreff) == 1 and "reported" in andreff[0]
     assert not [w for w in recwarn if "joint linear system" in str(w.message)]
+
+
+def test_pipeline_notes_a_setup_mix_up(tmp_path: Path):
+    """Eye-in-hand poses calibrated as eye-to-hand: a note says the other setup fits far better;
+    the right setup gets no such note."""
+    rng = np.random.default_rng(0)
+    cap = simulate_capture(random_camera_poses(12, rng), rng, "eye_in_hand", NoiseModel())
+    for setup, expect in (("eye_in_hand", False), ("eye_to_hand", True)):
+        ds = Dataset(
+            name="x",
+            setup=setup,
+            T_base_flange=cap.T_base_flange,
+            T_cam_target=cap.T_cam_target,
+            image_paths=None,
+            view_names=[f"v{i}" for i in range(12)],
+            camera=None,
+            target=None,
+            source=tmp_path,
+        )
+        notes = run_pipeline(ds, heldout=False).notes
+        hits = [n for n in notes if n.startswith("setup check: these poses fit eye_in_hand")]
+        assert bool(hits) is expect

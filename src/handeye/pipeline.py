@@ -44,7 +44,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.bundle import refine_xy
-from handeye.calibration import calibrate_all, closing_spread, constant_transform_estimates
+from handeye.calibration import (
+    calibrate,
+    calibrate_all,
+    closing_spread,
+    constant_transform_estimates,
+)
 from handeye.errors import DatasetError, HandEyeError, HandEyeWarning, InvalidArgumentError
 from handeye.geometry.averaging import mean_transform
 from handeye.io.dataset import Dataset
@@ -426,6 +431,9 @@ def run_pipeline(
         for n, r in closed.items():
             results[n] = MethodResult(n, r.X, r.Y, r.spread_mm, r.spread_deg)
         timings["closed_forms"] = time.perf_counter() - t0
+        setup_note = _check_setup_fits(F, C, setup, results)
+        if setup_note:
+            notes.insert(0, setup_note)
 
         with_px = ctx.uv is not None
         kw = {}
@@ -583,6 +591,25 @@ def _check_metres(F: NDArray, C: NDArray, name: str) -> None:
             "camera poses; handeye works in metres and these look like millimetres: convert them, "
             "or state the unit in the native format's pose convention (length_unit: mm)"
         )
+
+
+def _check_setup_fits(F: NDArray, C: NDArray, setup: str, results: dict) -> str | None:
+    """A note when the data fit the other setup far better: the commonest mix-up (eye-in-hand
+    data calibrated as eye-to-hand or the reverse) otherwise gives a plausible-looking X."""
+    other = "eye_to_hand" if setup == "eye_in_hand" else "eye_in_hand"
+    try:
+        alt = calibrate(F, C, other, "park")
+    except HandEyeError:
+        return None
+    best_mm = min(r.spread_mm for r in results.values())
+    best_deg = min(r.spread_deg for r in results.values())
+    if alt.spread_mm < 0.2 * best_mm and alt.spread_deg < 0.5 * best_deg:
+        return (
+            f"setup check: these poses fit {other} far better than {setup} (Park's closing "
+            f"spread {alt.spread_mm:.3g} mm / {alt.spread_deg:.3g} deg against the best "
+            f"{best_mm:.3g} mm / {best_deg:.3g} deg here); is the setup right?"
+        )
+    return None
 
 
 def _check_select(select: str, names: Sequence[str], refiners: Sequence[str]) -> None:
