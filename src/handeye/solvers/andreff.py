@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from handeye.errors import HandEyeWarning
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import QUAT_OUTER_TO_MATRIX
-from handeye.solvers.common import lstsq_normal, translation_lstsq
+from handeye.solvers.common import translation_lstsq
 from handeye.solvers.motions import Motions
 from handeye.solvers.scaled import SCALE_TOLERANCE, block_scale, normalize_rotation
 
@@ -58,7 +58,7 @@ def solve_andreff(m: Motions) -> NDArray[np.float64]:
     G[9:, :9] = G[:9, 9:].T
     G[9:, 9:] = 2.0 * M * eye3 - SA - SA.T
     rhs = np.concatenate([(ta.T @ tb).reshape(9), ta.sum(axis=0) - np.einsum("iji->j", W_ta)])
-    x = lstsq_normal(G, rhs)
+    x = np.linalg.solve(G, rhs)
     block = x[:9].reshape(3, 3)
     scale = block_scale(block)
     if abs(scale - 1.0) <= SCALE_TOLERANCE:

@@ -78,8 +78,3 @@ def translation_lstsq(m: Motions, R: NDArray) -> NDArray[np.float64]:
         + m.ta.sum(axis=0)
     )
     return np.linalg.solve(N, rhs)
-
-
-def lstsq_normal(N: NDArray, rhs: NDArray) -> NDArray[np.float64]:
-    """Solve the normal equations N x = rhs of a full-rank least-squares problem."""
-    return np.linalg.solve(N, rhs)

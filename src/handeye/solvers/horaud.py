@@ -5,9 +5,11 @@ R. Horaud and F. Dornaika, "Hand-eye calibration", Int. J. Robotics Research 14(
 Mapping: A_k = hand motion, B_k = camera motion, X = the hand-eye transform.
 
 Rotation: q_A q_X = q_X q_B is ``(Q(q_A) - W(q_B)) q_X = 0`` with Q and W the left and right
-quaternion product matrices (appendix A); q_X is the eigenvector of the smallest eigenvalue of
-``sum (Q - W)^T (Q - W)`` (eq. 47). Translation: least squares of ``(I - R_A) t_X = t_A - R_X
-t_B``. Same as OpenCV's ``CALIB_HAND_EYE_HORAUD``, with consistent quaternion signs.
+quaternion product matrices (appendix A; their bases are
+:data:`handeye.geometry.so3.LEFT_PRODUCT_BASIS` and ``RIGHT_PRODUCT_BASIS``); q_X is the
+eigenvector of the smallest eigenvalue of ``sum (Q - W)^T (Q - W)`` (eq. 47). Translation: least
+squares of ``(I - R_A) t_X = t_A - R_X t_B``. Same as OpenCV's ``CALIB_HAND_EYE_HORAUD``, with
+consistent quaternion signs.
 """
 
 from __future__ import annotations
@@ -19,35 +21,6 @@ from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import LEFT_PRODUCT_BASIS, RIGHT_PRODUCT_BASIS, matrix_from_quat_wxyz
 from handeye.solvers.common import translation_lstsq
 from handeye.solvers.motions import Motions
-
-
-def quat_left_matrix(q: NDArray) -> NDArray[np.float64]:
-    """Q(q) (..., 4, 4) with ``q * p == Q(q) @ p`` (quaternions w, x, y, z)."""
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            np.stack([w, -x, -y, -z], -1),
-            np.stack([x, w, -z, y], -1),
-            np.stack([y, z, w, -x], -1),
-            np.stack([z, -y, x, w], -1),
-        ],
-        -2,
-    )
-
-
-def quat_right_matrix(q: NDArray) -> NDArray[np.float64]:
-    """W(q) (..., 4, 4) with ``p * q == W(q) @ p`` (quaternions w, x, y, z)."""
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            np.stack([w, -x, -y, -z], -1),
-            np.stack([x, w, z, -y], -1),
-            np.stack([y, -z, w, x], -1),
-            np.stack([z, y, -x, w], -1),
-        ],
-        -2,
-    )
-
 
 # sum_k Q(q_A)^T W(q_B) = sum_ab (sum_k q_A,a q_B,b) LB[a]^T RB[b]: a constant (16, 16) map.
 _HORAUD_BASIS = np.einsum("aji,bjl->abil", LEFT_PRODUCT_BASIS, RIGHT_PRODUCT_BASIS).reshape(16, 16)
