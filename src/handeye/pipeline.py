@@ -52,6 +52,7 @@ from handeye.calibration import (
 )
 from handeye.errors import DatasetError, HandEyeError, HandEyeWarning, InvalidArgumentError
 from handeye.geometry.averaging import mean_transform
+from handeye.geometry.checks import MM_SUSPECT_M
 from handeye.io.dataset import Dataset
 from handeye.report.metrics import (
     HeldOut,
@@ -577,15 +578,11 @@ SUSPECT_K = 3.5
 SUSPECT_RATIO = 2.0
 
 
-#: Median translations above this (metres) are millimetres given as metres.
-_MM_SUSPECT_M = 10.0
-
-
 def _check_metres(F: NDArray, C: NDArray, name: str) -> None:
     """Refuse poses whose translations look like millimetres: the result would be 1000x off."""
     f = float(np.median(np.linalg.norm(F[:, :3, 3], axis=1)))
     c = float(np.median(np.linalg.norm(C[:, :3, 3], axis=1)))
-    if max(f, c) > _MM_SUSPECT_M:
+    if max(f, c) > MM_SUSPECT_M:
         raise DatasetError(
             f"{name}: the median translation is {f:.0f} for the robot poses and {c:.0f} for the "
             "camera poses; handeye works in metres and these look like millimetres: convert them, "

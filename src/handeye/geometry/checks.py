@@ -21,7 +21,7 @@ ORTHONORMAL_ATOL = 1e-6
 _NORMALIZE_LIMIT = 0.1
 _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 #: Translations above this (metres) look like millimetres given as metres.
-_MM_SUSPECT_M = 10.0
+MM_SUSPECT_M = 10.0
 
 
 def _label(name: str, single: bool):
@@ -156,10 +156,10 @@ def check_transform(T: ArrayLike, name: str, **kwargs) -> NDArray[np.float64]:
 
 def warn_if_millimetres(t: NDArray, name: str) -> None:
     """Warn when translations (N, 3) look like millimetres passed where metres are expected."""
-    if not t.size or np.abs(t).max() <= _MM_SUSPECT_M / np.sqrt(3):
+    if not t.size or np.abs(t).max() <= MM_SUSPECT_M / np.sqrt(3):
         return
     norms = np.linalg.norm(t, axis=-1)
-    if norms.max() > _MM_SUSPECT_M:
+    if norms.max() > MM_SUSPECT_M:
         warnings.warn(
             f"{name}: translations up to {norms.max():.1f} (median {np.median(norms):.1f}) "
             "look like millimetres; handeye works in metres: divide them by 1000",
