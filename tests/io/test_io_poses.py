@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from handeye.errors import DatasetError, InvalidPoseError
+from handeye.errors import DatasetError, InvalidArgumentError, InvalidPoseError
 from handeye.io.poses import (
     PRESETS,
     PoseConvention,
@@ -358,16 +358,16 @@ def test_array_from_poses_errors() -> None:
     ],
 )
 def test_convention_validation(kwargs, match) -> None:
-    """Invalid convention fields raise ValueError naming the field."""
-    with pytest.raises(ValueError, match=match):
+    """Invalid convention fields raise InvalidArgumentError (a ValueError) naming the field."""
+    with pytest.raises(InvalidArgumentError, match=match):
         PoseConvention(**kwargs)
 
 
 def test_preset_and_from_dict_errors() -> None:
     """Unknown presets and unknown keys are refused with the known names listed."""
-    with pytest.raises(ValueError, match=r"unknown name 'staubli'; known: abb, fanuc"):
+    with pytest.raises(InvalidArgumentError, match=r"unknown name 'staubli'; known: abb, fanuc"):
         PoseConvention.preset("staubli")
-    with pytest.raises(ValueError, match=r"unknown key\(s\) \['order'\]"):
+    with pytest.raises(InvalidArgumentError, match=r"unknown key\(s\) \['order'\]"):
         PoseConvention.from_dict({"order": "wxyz"})
 
 

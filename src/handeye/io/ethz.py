@@ -19,9 +19,9 @@ from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from handeye.errors import DatasetError
-from handeye.geometry.se3 import interpolate
+from handeye.geometry.se3 import interpolate, invert
 from handeye.io.dataset import Dataset
-from handeye.io.poses import QUAT_NORM_TOL, _invert, _is_number, _read_lines
+from handeye.io.poses import QUAT_NORM_TOL, _is_number, _read_lines
 
 __all__ = ["interpolate_pose_stream", "load_ethz", "read_pose_stream"]
 
@@ -248,7 +248,7 @@ def load_ethz(
     T_base_flange = interpolate_pose_stream(
         t_rob, T_base_flange_stream, t_cam[keep] + time_offset_s
     )
-    T_cam_target = _invert(T_target_cam[keep])  # the camera rows are T_target_cam
+    T_cam_target = invert(T_target_cam[keep])  # the camera rows are T_target_cam
     stem = cam_csv.stem.split("_target_")[0] if "_target_" in cam_csv.stem else cam_csv.stem
     return Dataset(
         name=stem,

@@ -39,8 +39,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
-from handeye.errors import DatasetError, HandEyeWarning, InvalidPoseError
+from handeye.errors import DatasetError, HandEyeWarning, InvalidArgumentError, InvalidPoseError
 from handeye.geometry.checks import check_transforms
+from handeye.geometry.se3 import invert
 
 __all__ = [
     "PRESETS",
@@ -57,9 +58,6 @@ __all__ = [
 #: digits, so a quaternion within this distance of unit length is normalised (a rounding repair);
 #: farther away it is an error, never silently rescaled.
 QUAT_NORM_TOL = 1e-3
-
-#: Tolerance on the rotation part of an in-memory pose (max |R^T R - I|) and on its last row.
-_ORTHO_TOL = 1e-6
 
 _LENGTH_SCALE = {"m": 1.0, "mm": 1e-3}
 _EULER_AXES = set("xyzXYZ")
@@ -103,15 +101,21 @@ class PoseConvention:
 
     def __post_init__(self) -> None:
         if self.rotation not in ("quat", "rotvec", "euler"):
-            raise ValueError(
+            raise InvalidArgumentError(
                 f"rotation: expected 'quat', 'rotvec' or 'euler', got {self.rotation!r}"
             )
         if self.quat_order not in ("wxyz", "xyzw"):
-            raise ValueError(f"quat_order: expected 'wxyz' or 'xyzw', got {self.quat_order!r}")
+            raise InvalidArgumentError(
+                f"quat_order: expected 'wxyz' or 'xyzw', got {self.quat_order!r}"
+            )
         if self.angle_unit not in ("rad", "deg"):
-            raise ValueError(f"angle_unit: expected 'rad' or 'deg', got {self.angle_unit!r}")
+            raise InvalidArgumentError(
+                f"angle_unit: expected 'rad' or 'deg', got {self.angle_unit!r}"
+            )
         if self.length_unit not in _LENGTH_SCALE:
-            raise ValueError(f"length_unit: expected 'm' or 'mm', got {self.length_unit!r}")
+            raise InvalidArgumentError(
+                f"length_unit: expected 'm' or 'mm', got {self.length_unit!r}"
+            )
         seq = self.euler_seq
         if (
             len(seq) != 3
@@ -120,7 +124,7 @@ class PoseConvention:
             or seq[0].lower() == seq[1].lower()
             or seq[1].lower() == seq[2].lower()
         ):
-            raise ValueError(
+            raise InvalidArgumentError(
                 f"euler_seq: expected three axes from x, y, z, all upper case (intrinsic) or all "
                 f"lower case (extrinsic), no axis twice in a row, got {seq!r}"
             )
@@ -128,7 +132,7 @@ class PoseConvention:
             object.__setattr__(self, "angle_names", tuple(self.angle_names))
             n_rot = 4 if self.rotation == "quat" else 3
             if len(self.angle_names) != n_rot:
-                raise ValueError(
+                raise InvalidArgumentError(
                     f"angle_names: expected {n_rot} names for rotation={self.rotation!r}, "
                     f"got {len(self.angle_names)}"
                 )
@@ -168,7 +172,9 @@ class PoseConvention:
         """
         key = name.lower()
         if key not in PRESETS:
-            raise ValueError(f"preset: unknown name {name!r}; known: {', '.join(sorted(PRESETS))}")
+            raise InvalidArgumentError(
+                f"preset: unknown name {name!r}; known: {', '.join(sorted(PRESETS))}"
+            )
         return replace(PRESETS[key], **overrides)
 
     def to_dict(self) -> dict[str, object]:
@@ -194,15 +200,15 @@ class PoseConvention:
 
         Raises
         ------
-        ValueError
-            On an unknown key or value.
+        InvalidArgumentError
+            On an unknown key or value (also a ``ValueError``).
         """
         data = dict(data)
         known = {f for f in cls.__dataclass_fields__}
         preset = data.pop("preset", None)
         unknown = set(data) - known
         if unknown:
-            raise ValueError(
+            raise InvalidArgumentError(
                 f"pose convention: unknown key(s) {sorted(unknown)}; known: preset, "
                 + ", ".join(sorted(known))
             )
@@ -307,16 +313,8 @@ def poses_from_array(rows: ArrayLike, convention: PoseConvention) -> np.ndarray:
     T[:, :3, :3] = _rotation_from_rows(arr[:, 3:], convention).as_matrix()
     T[:, :3, 3] = arr[:, :3] * _LENGTH_SCALE[convention.length_unit]
     if convention.inverse:
-        T = _invert(T)
+        T = invert(T)
     return T[0] if single else T
-
-
-def _invert(T: np.ndarray) -> np.ndarray:
-    out = np.tile(np.eye(4), (T.shape[0], 1, 1))
-    Rt = np.swapaxes(T[:, :3, :3], 1, 2)
-    out[:, :3, :3] = Rt
-    out[:, :3, 3] = -np.einsum("nij,nj->ni", Rt, T[:, :3, 3])
-    return out
 
 
 def check_pose_stack(T: ArrayLike, name: str = "T") -> np.ndarray:
@@ -382,7 +380,7 @@ def array_from_poses(T: ArrayLike, convention: PoseConvention) -> np.ndarray:
     single = arr.shape == (4, 4)
     stack = check_pose_stack(arr[None] if single else arr, "T")
     if convention.inverse:
-        stack = _invert(stack)
+        stack = invert(stack)
     rot = Rotation.from_matrix(stack[:, :3, :3])
     if convention.rotation == "quat":
         q = rot.as_quat(canonical=True, scalar_first=True)  # canonical: w >= 0
