@@ -4,7 +4,7 @@ A pose table has one row per pose: a translation ``x, y, z`` followed by the rot
 convention. :class:`PoseConvention` states that convention (rotation kind, quaternion order, Euler
 sequence, angle and length units, and whether the row is the pose itself or its inverse), and the
 functions here translate rows to and from our in-memory form: ``T_a_b`` stacks of shape (N, 4, 4)
-in metres (see ``docs/formats.md`` and ``CONVENTIONS.md``).
+in metres (see ``docs/formats.md`` and ``docs/conventions.md``).
 
 Rotation kinds
 --------------
