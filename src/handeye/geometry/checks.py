@@ -8,6 +8,8 @@ is not orthonormal raises unless the caller passes ``normalize=True``.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
+from typing import TypedDict, Unpack
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -24,7 +26,7 @@ _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 MM_SUSPECT_M = 10.0
 
 
-def _label(name: str, single: bool):
+def _label(name: str, single: bool) -> Callable[[int], str]:
     """``name[i]`` for a view of a stack, ``name`` for a lone pose."""
     return (lambda i: name) if single else (lambda i: f"{name}[{i}]")
 
@@ -44,7 +46,7 @@ def check_rotations(
     return _check_orthonormal(R, name, normalize=normalize, atol=atol)
 
 
-def _check_finite(a: NDArray, name: str, single: bool = False) -> None:
+def _check_finite(a: NDArray[np.float64], name: str, single: bool = False) -> None:
     if np.isfinite(a).all():
         return
     bad = ~np.isfinite(a.reshape(a.shape[0], -1)).all(axis=1)
@@ -57,8 +59,8 @@ def _check_finite(a: NDArray, name: str, single: bool = False) -> None:
 
 
 def _check_orthonormal(
-    R: NDArray, name: str, *, normalize: bool, atol: float, single: bool = False
-) -> NDArray:
+    R: NDArray[np.float64], name: str, *, normalize: bool, atol: float, single: bool = False
+) -> NDArray[np.float64]:
     lab = _label(name, single)
     dev = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
     # det of an orthonormal matrix is +-1; only the sign needs checking when dev is small.
@@ -146,15 +148,27 @@ def check_transforms(
     return T
 
 
-def check_transform(T: ArrayLike, name: str, **kwargs) -> NDArray[np.float64]:
+class _CheckOptions(TypedDict, total=False):
+    """The keywords :func:`check_transform` passes on to :func:`check_transforms`."""
+
+    normalize: bool
+    atol: float
+    min_count: int
+    warn_units: bool
+
+
+def check_transform(
+    T: ArrayLike, name: str, **kwargs: Unpack[_CheckOptions]
+) -> NDArray[np.float64]:
     """Check one rigid transform (4, 4); the keywords are those of :func:`check_transforms`."""
     arr = np.asarray(T)
     if arr.shape != (4, 4):
         raise InvalidPoseError(f"{name}: expected shape (4, 4), got {arr.shape}")
-    return check_transforms(arr[None], name, _single=True, **kwargs)[0]
+    checked: NDArray[np.float64] = check_transforms(arr[None], name, _single=True, **kwargs)[0]
+    return checked
 
 
-def warn_if_millimetres(t: NDArray, name: str) -> None:
+def warn_if_millimetres(t: NDArray[np.float64], name: str) -> None:
     """Warn when translations (N, 3) look like millimetres passed where metres are expected."""
     if not t.size or np.abs(t).max() <= MM_SUSPECT_M / np.sqrt(3):
         return
@@ -169,7 +183,12 @@ def warn_if_millimetres(t: NDArray, name: str) -> None:
 
 
 def check_pose_pairs(
-    T_a: NDArray, T_b: NDArray, name_a: str, name_b: str, *, min_views: int = 3
+    T_a: NDArray[np.float64],
+    T_b: NDArray[np.float64],
+    name_a: str,
+    name_b: str,
+    *,
+    min_views: int = 3,
 ) -> None:
     """Check that two validated stacks pair one to one and hold at least ``min_views`` views."""
     if T_a.shape[0] != T_b.shape[0]:

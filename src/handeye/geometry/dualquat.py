@@ -20,7 +20,7 @@ from handeye.geometry.so3 import (
 )
 
 
-def _pure(t: NDArray) -> NDArray:
+def _pure(t: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.concatenate([np.zeros(t.shape[:-1] + (1,)), t], axis=-1)
 
 

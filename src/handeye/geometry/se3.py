@@ -54,10 +54,13 @@ def transform_points(T_a_b: ArrayLike, p_b: ArrayLike) -> NDArray[np.float64]:
     """Points (..., M, 3) in frame b mapped to frame a by T_a_b (..., 4, 4)."""
     T = np.asarray(T_a_b, dtype=float)
     p = np.asarray(p_b, dtype=float)
-    return p @ np.swapaxes(T[..., :3, :3], -1, -2) + T[..., None, :3, 3]
+    p_a: NDArray[np.float64] = p @ np.swapaxes(T[..., :3, :3], -1, -2) + T[..., None, :3, 3]
+    return p_a
 
 
-def _left_jacobian_parts(theta: NDArray) -> tuple[NDArray, NDArray]:
+def _left_jacobian_parts(
+    theta: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Coefficients b = (1 - cos t)/t^2 and c = (t - sin t)/t^3 of the SO(3) left Jacobian."""
     small = theta < _SMALL_ANGLE
     safe = np.where(small, 1.0, theta)
@@ -110,7 +113,7 @@ def interpolate(T0: ArrayLike, T1: ArrayLike, t: ArrayLike) -> NDArray[np.float6
     return make_transform(R, p)
 
 
-def pose_distance(T1: ArrayLike, T2: ArrayLike) -> tuple[NDArray, NDArray]:
+def pose_distance(T1: ArrayLike, T2: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Rotation angle (rad) and translation distance (m) between poses, each shape (...)."""
     T1 = np.asarray(T1, dtype=float)
     T2 = np.asarray(T2, dtype=float)

@@ -45,8 +45,8 @@ def matrix_from_rotvec(rotvec: ArrayLike) -> NDArray[np.float64]:
     small = theta < _SMALL_ANGLE
     safe = np.where(small, 1.0, theta)
     # sin(t)/t and (1 - cos t)/t^2 with their Taylor series near zero.
-    a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    a: NDArray[np.float64] = np.where(small, 1.0 - theta**2 / 6.0, np.sin(safe) / safe)
+    b: NDArray[np.float64] = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
     K = hat(w)
     eye = np.broadcast_to(np.eye(3), K.shape)
     return eye + a[..., None, None] * K + b[..., None, None] * (K @ K)
@@ -61,7 +61,7 @@ def rotvec_from_matrix(R: ArrayLike) -> NDArray[np.float64]:
     return rotvec_from_quat_wxyz(quat_wxyz_from_matrix(R))
 
 
-def _shepperd_tensor() -> tuple[NDArray, NDArray]:
+def _shepperd_tensor() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Constant (9, 16) map and (16,) offset with ``cand = R.reshape(9) @ T + c``, where
     ``cand.reshape(4, 4)[p]`` = 4 q_p q for pivot p in (w, x, y, z)."""
     T = np.zeros((3, 3, 4, 4))
@@ -102,7 +102,7 @@ def quat_wxyz_from_matrix(R: ArrayLike) -> NDArray[np.float64]:
     cand = (R.reshape(-1, 9) @ _SHEPPERD_T + _SHEPPERD_C).reshape(-1, 4, 4)
     idx = np.arange(cand.shape[0])
     pivot = np.argmax(cand.reshape(-1, 16)[:, ::5], axis=-1)
-    q = cand[idx, pivot]
+    q: NDArray[np.float64] = cand[idx, pivot]
     # Row p is 4 q_p q: dividing by its norm with the sign of its w entry gives w >= 0.
     w = q[:, 0]
     scale = np.where(w < 0, -1.0, 1.0) / np.sqrt(np.einsum("ij,ij->i", q, q))
@@ -198,13 +198,17 @@ def rotvec_from_quat_wxyz(q: ArrayLike) -> NDArray[np.float64]:
     theta = 2.0 * np.arctan2(s, aw)
     small = s < _SMALL_ANGLE
     # Near zero theta / s -> 2 / w; w ~ 1 there, so no division by a small number.
-    scale = np.where(small, 2.0 / np.maximum(aw, 0.5), theta / np.where(small, 1.0, s))
-    return (scale * sgn)[..., None] * v
+    scale: NDArray[np.float64] = np.where(
+        small, 2.0 / np.maximum(aw, 0.5), theta / np.where(small, 1.0, s)
+    )
+    rotvec: NDArray[np.float64] = (scale * sgn)[..., None] * v
+    return rotvec
 
 
 def rotation_angle(R: ArrayLike) -> NDArray[np.float64]:
     """Rotation angle in radians, in [0, pi], of rotation matrices (..., 3, 3)."""
-    return np.linalg.norm(rotvec_from_matrix(R), axis=-1)
+    angle: NDArray[np.float64] = np.linalg.norm(rotvec_from_matrix(R), axis=-1)
+    return angle
 
 
 def rotation_distance(R1: ArrayLike, R2: ArrayLike) -> NDArray[np.float64]:
@@ -253,7 +257,8 @@ def project_to_so3(M: ArrayLike) -> NDArray[np.float64]:
     d = np.where(d == 0, 1.0, d)
     D = np.ones(M.shape[:-2] + (3,))
     D[..., 2] = d
-    return (U * D[..., None, :]) @ Vt
+    R: NDArray[np.float64] = (U * D[..., None, :]) @ Vt
+    return R
 
 
 def _quat_outer_to_matrix() -> NDArray[np.float64]:
