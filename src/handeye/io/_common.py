@@ -77,7 +77,7 @@ def png_size(path: Path) -> tuple[int, int] | None:
 
 def image_size_of(paths: list[Path], where: str) -> tuple[tuple[int, int] | None, str | None]:
     """Common (width, height) of PNG images, and a note if it could not be read."""
-    sizes = {}
+    sizes: dict[tuple[int, int], Path] = {}
     for p in paths:
         size = png_size(p)
         if size is None:

@@ -123,16 +123,16 @@ def interpolate_pose_stream(t: ArrayLike, T: ArrayLike, t_query: ArrayLike) -> n
         raise DatasetError(f"pose stream: need at least 2 samples to interpolate, got {len(t)}")
     steps = np.diff(t)
     if not np.all(steps > 0):
-        k = int(np.argmax(~(steps > 0)))
+        i = int(np.argmax(~(steps > 0)))
         raise DatasetError(
-            f"pose stream: times must be strictly increasing, got t[{k}] = {float(t[k])!r} s "
-            f"and t[{k + 1}] = {float(t[k + 1])!r} s"
+            f"pose stream: times must be strictly increasing, got t[{i}] = {float(t[i])!r} s "
+            f"and t[{i + 1}] = {float(t[i + 1])!r} s"
         )
     outside = (tq < t[0]) | (tq > t[-1])
     if np.any(outside):
-        k = int(np.argmax(outside))
+        i = int(np.argmax(outside))
         raise DatasetError(
-            f"t_query[{k}] = {float(tq[k])!r} s is outside the stream's span "
+            f"t_query[{i}] = {float(tq[i])!r} s is outside the stream's span "
             f"[{float(t[0])!r}, {float(t[-1])!r}] s: refusing to extrapolate"
         )
     # Interval k = [t[k], t[k+1]] holding each query; the last sample closes the last interval.

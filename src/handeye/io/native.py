@@ -123,6 +123,7 @@ def load_native(path: str | Path) -> Dataset:
         cam_names, T_cam_target = read_named_pose_table(
             cam_file, cam_conv, name_column=name_column
         )
+        assert cam_names is not None
         if cam_names != names:
             diff = next(
                 (i for i, (a, b) in enumerate(zip(names, cam_names, strict=False)) if a != b),

@@ -33,7 +33,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -158,7 +158,7 @@ class PoseConvention:
         return ("x", "y", "z", *rot)
 
     @classmethod
-    def preset(cls, name: str, **overrides: object) -> PoseConvention:
+    def preset(cls, name: str, **overrides: Any) -> PoseConvention:
         """The convention of a named controller or tool, optionally with fields overridden.
 
         Parameters
@@ -338,7 +338,8 @@ def _euler_angles(rot: Rotation, convention: PoseConvention) -> np.ndarray:
     seq = convention.euler_seq
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        rad = rot.as_euler(seq, degrees=False)
+        # euler_seq is one of scipy's 24 sequences (checked in __post_init__), as a plain str.
+        rad = rot.as_euler(seq, degrees=False)  # type: ignore[call-overload]
     if any("Gimbal lock" in str(w.message) for w in caught):
         proper = seq[0].lower() == seq[2].lower()
         mid = rad[:, 1]

@@ -266,13 +266,13 @@ def _orientations(
             return None, 0, f"{what} seen edge-on (|sin| of the axis angle {abs(sine):.3f})"
         if sine > 0:
             proper.append(perm)
-    scores = []
+    score_list = []
     for perm in proper:
         s = score(perm)
         if isinstance(s, str):
             return None, 0, s
-        scores.append(float(s))
-    scores = np.array(scores)
+        score_list.append(float(s))
+    scores = np.array(score_list)
     best = scores.min()
     group = [p for p, s in zip(proper, scores, strict=True) if s <= best + 1e-9 * (1 + abs(best))]
     # Symmetric candidates score alike; among them take the one whose point 0 is nearest the

@@ -146,8 +146,9 @@ def calibrate_intrinsics(
             obj,
             img,
             (width, height),
-            None if K0 is None else K0.copy(),
-            None if dist0 is None else dist0.copy(),
+            # OpenCV takes None for "no initial guess"; its stubs do not say so.
+            None if K0 is None else K0.copy(),  # type: ignore[arg-type]
+            None if dist0 is None else dist0.copy(),  # type: ignore[arg-type]
             flags=flags,
             criteria=criteria,
         )

@@ -33,8 +33,8 @@ Targets are described in plain dicts (for YAML) by :func:`target_from_dict` / ``
 
 from __future__ import annotations
 
-from dataclasses import MISSING, asdict, dataclass, fields
-from typing import Any, ClassVar
+from dataclasses import MISSING, Field, asdict, dataclass, fields
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -116,6 +116,9 @@ class Target:
     """Common behaviour of the target dataclasses (not instantiated itself)."""
 
     kind: ClassVar[str] = ""
+    if TYPE_CHECKING:
+        # Every concrete target is a dataclass: this lets asdict() accept self.
+        __dataclass_fields__: ClassVar[dict[str, Field[Any]]]
 
     def object_points(self) -> np.ndarray:
         """Model points, shape (N, 3), metres, in the target frame (z = 0)."""
@@ -371,7 +374,7 @@ class CircleGrid(Target):
         return not self.origin_marker or perm[0] == 0
 
 
-_TYPES: dict[str, type[Target]] = {
+_TYPES: dict[str, type[Chessboard] | type[Charuco] | type[CircleGrid]] = {
     "chessboard": Chessboard,
     "charuco": Charuco,
     "circle_grid": CircleGrid,
