@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test lint bench clean browser
+.PHONY: demo test lint typecheck bench clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,10 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
 
+# mypy with the configuration in pyproject.toml (which files, which modules are strict).
+typecheck: $(STAMP)
+	$(BIN)/mypy
+
 # mealpy 3.0 (the refinement speed reference) pins numpy <= 1.26, which would break OpenCV 5:
 # install it without its pins, and its own dependencies separately.
 bench: $(STAMP)
@@ -45,4 +49,4 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_refine.py quality --seeds 30 --budget 60000
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache
