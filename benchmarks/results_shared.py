@@ -32,7 +32,7 @@ from handeye.geometry.so3 import rotvec_from_matrix
 from handeye.io import load_dataset
 from handeye.pipeline import run_pipeline
 from handeye.report.metrics import heldout_errors, project_points_np, spread_mm_deg
-from handeye.solvers.motions import hand_poses
+from handeye.setup import Setup
 from handeye.vision.pnp import estimate_pose
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,7 +67,7 @@ def chain_bundle_with_intrinsics(F, setup, X0, Y0, P_views, uv_views, K0, dist0)
     Residual: detected minus projected corners, the board pose predicted through the robot
     chain ``inv(H_i @ X) @ Y`` (no per-view pose). Returns (X, Y, K, dist).
     """
-    H = hand_poses(F, setup)
+    H = Setup(setup).hand_poses(F)
     view = np.concatenate([np.full(len(q), i) for i, q in enumerate(uv_views)])
     P = np.concatenate(P_views)
     Q = np.concatenate(uv_views)
@@ -98,7 +98,7 @@ def joint_pose_fit(F, C, setup, X0, Y0, iterations=10):
     starting from ``lsq-pose``; ``s_r`` and ``s_t`` are re-estimated from the residuals
     (per-component RMS) after each solve, ``iterations`` times.
     """
-    H = hand_poses(F, setup)
+    H = Setup(setup).hand_poses(F)
     r = refine_xy(F, C, X0, Y0, setup, "pose")
     X0, Y0 = r.X, r.Y
 
@@ -136,7 +136,7 @@ def alternatives(r, cv_methods) -> list[str]:
         X, Y, K, d = chain_bundle_with_intrinsics(
             F[tr], setup, s.X, s.Y, [P[k] for k in tr], [uv[k] for k in tr], vs.K, vs.dist
         )
-        Cp = invert(hand_poses(F[i : i + 1], setup) @ X)[0] @ Y
+        Cp = invert(Setup(setup).hand_poses(F[i : i + 1]) @ X)[0] @ Y
         e = uv[i] - project_points_np(P[i] @ Cp[:3, :3].T + Cp[:3, 3], K, d)
         sq, npts = sq + float(np.sum(e**2)), npts + len(e)
     reproj_px = next(m.heldout_px for k, m in r.methods.items() if k.startswith("lsq-reproj"))

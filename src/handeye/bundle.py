@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from handeye.errors import HandEyeError
 from handeye.geometry.se3 import exp_se3, invert, make_transform
 from handeye.geometry.so3 import matrix_from_rotvec, rotvec_from_matrix
-from handeye.solvers.motions import check_setup, hand_poses
+from handeye.setup import Setup
 
 __all__ = ["BundleResult", "refine_xy"]
 
@@ -76,7 +76,7 @@ def refine_xy(
     T_cam_target: NDArray,
     X0: NDArray,
     Y0: NDArray,
-    setup: str = "eye_in_hand",
+    setup: Setup | str = Setup.EYE_IN_HAND,
     cost: str = "reprojection",
     *,
     object_points: Sequence[NDArray] | None = None,
@@ -97,7 +97,7 @@ def refine_xy(
     X0, Y0 : ndarray, shape (4, 4)
         Start: ``T_flange_cam`` and ``T_base_target`` (eye-in-hand) or ``T_base_cam`` and
         ``T_flange_target`` (eye-to-hand), e.g. from a closed form.
-    setup : {"eye_in_hand", "eye_to_hand"}
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
     cost : {"reprojection", "pose"}
         See the module docstring.
     object_points, uv : sequence of ndarray
@@ -116,10 +116,10 @@ def refine_xy(
     """
     from scipy.optimize import least_squares
 
-    check_setup(setup)
+    setup = Setup.parse(setup)
     if cost not in BUNDLE_COSTS:
         raise HandEyeError(f"cost: expected one of {BUNDLE_COSTS}, got {cost!r}")
-    H = hand_poses(np.asarray(T_base_flange, float), setup)
+    H = setup.hand_poses(np.asarray(T_base_flange, float))
     C = np.asarray(T_cam_target, float)
     X0 = np.asarray(X0, float)
     Y0 = np.asarray(Y0, float)

@@ -19,33 +19,33 @@ from handeye.errors import HandEyeWarning
 from handeye.geometry.averaging import Spread, pose_spread
 from handeye.geometry.checks import check_pose_pairs, check_transforms
 from handeye.geometry.se3 import invert, pose_distance
+from handeye.setup import Setup
 from handeye.solvers.diagnostics import MotionDiagnostics, diagnose_motions, require_solvable
-from handeye.solvers.motions import Motions, check_setup, hand_poses, motions_from_poses
-from handeye.solvers.registry import AXXB_METHODS, get_solver
-
-_FRAMES = {
-    "eye_in_hand": ("T_flange_cam", "T_base_target"),
-    "eye_to_hand": ("T_base_cam", "T_flange_target"),
-}
+from handeye.solvers.motions import Motions, motions_from_poses
+from handeye.solvers.registry import CLOSED_FORMS, get_solver
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CalibrationResult:
     """A hand-eye calibration with its residuals and diagnostics.
 
+    Equality is identity: two results are equal only if they are the same object (comparing
+    their arrays element by element would be ambiguous).
+
     Attributes
     ----------
-    setup : str
-        ``"eye_in_hand"`` or ``"eye_to_hand"``.
+    setup : Setup
+        Eye-in-hand or eye-to-hand (a string value is converted).
     method : str
         The solver's registry name.
     X : ndarray, shape (4, 4)
         The hand-eye transform, metres: ``T_flange_cam`` (eye-in-hand) or ``T_base_cam``
-        (eye-to-hand). Also available under those names.
+        (eye-to-hand). Also available under that name.
     Y : ndarray, shape (4, 4)
         The transform that stays constant across views, metres: ``T_base_target`` (eye-in-hand)
-        or ``T_flange_target`` (eye-to-hand). For AX = XB methods it is the mean of the per-view
-        estimates ``H_i @ X @ T_cam_target[i]``; AX = YB methods solve it directly.
+        or ``T_flange_target`` (eye-to-hand), also available under that name. For AX = XB
+        methods it is the mean of the per-view estimates ``H_i @ X @ T_cam_target[i]``; AX = YB
+        methods solve it directly.
     rot_err_deg, trans_err_mm : ndarray, shape (N,)
         Per view: how far that view's estimate of Y lies from Y (degrees, millimetres).
     spread : Spread
@@ -61,7 +61,7 @@ class CalibrationResult:
         Soft problems found in the input.
     """
 
-    setup: str
+    setup: Setup
     method: str
     X: NDArray[np.float64]
     Y: NDArray[np.float64]
@@ -74,22 +74,42 @@ class CalibrationResult:
     spread: Spread
     warnings: tuple[str, ...] = field(default=())
 
-    def __getattr__(self, name: str):
-        # T_flange_cam etc. are aliases of X and Y for the setup that has them.
-        for setup, (x_name, y_name) in _FRAMES.items():
-            if name in (x_name, y_name):
-                if setup != self.setup:
-                    raise AttributeError(
-                        f"{name} is not defined for {self.setup}: use "
-                        f"{' / '.join(_FRAMES[self.setup])} (or .X / .Y)"
-                    )
-                return self.X if name == x_name else self.Y
-        raise AttributeError(name)
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "setup", Setup.parse(self.setup))
+
+    def _named(self, owner: Setup, name: str, value: NDArray) -> NDArray[np.float64]:
+        """``value`` if this result's setup is ``owner``, which names it ``name``."""
+        if self.setup is not owner:
+            raise AttributeError(
+                f"{name} is not defined for {self.setup} (it belongs to {owner}): use "
+                f"{' / '.join(self.frames)} (or .X / .Y)"
+            )
+        return value
+
+    @property
+    def T_flange_cam(self) -> NDArray[np.float64]:
+        """Eye-in-hand X: the camera's pose in the flange, metres (AttributeError otherwise)."""
+        return self._named(Setup.EYE_IN_HAND, "T_flange_cam", self.X)
+
+    @property
+    def T_base_target(self) -> NDArray[np.float64]:
+        """Eye-in-hand Y: the target's pose in the base, metres (AttributeError otherwise)."""
+        return self._named(Setup.EYE_IN_HAND, "T_base_target", self.Y)
+
+    @property
+    def T_base_cam(self) -> NDArray[np.float64]:
+        """Eye-to-hand X: the camera's pose in the base, metres (AttributeError otherwise)."""
+        return self._named(Setup.EYE_TO_HAND, "T_base_cam", self.X)
+
+    @property
+    def T_flange_target(self) -> NDArray[np.float64]:
+        """Eye-to-hand Y: the target's pose in the flange, metres (AttributeError otherwise)."""
+        return self._named(Setup.EYE_TO_HAND, "T_flange_target", self.Y)
 
     @property
     def frames(self) -> tuple[str, str]:
         """The frame names of (X, Y) for this setup."""
-        return _FRAMES[self.setup]
+        return self.setup.frames
 
     @property
     def spread_deg(self) -> float:
@@ -103,27 +123,27 @@ class CalibrationResult:
 
 
 def constant_transform_estimates(
-    T_base_flange: NDArray, T_cam_target: NDArray, X: NDArray, setup: str
+    T_base_flange: NDArray, T_cam_target: NDArray, X: NDArray, setup: Setup | str
 ) -> NDArray[np.float64]:
     """Per-view estimates (N, 4, 4) of the constant transform Y = H_i @ X @ T_cam_target[i]."""
-    return hand_poses(T_base_flange, setup) @ X @ T_cam_target
+    return Setup.parse(setup).hand_poses(T_base_flange) @ X @ T_cam_target
 
 
 def closing_spread(
-    T_base_flange: NDArray, T_cam_target: NDArray, X: NDArray, setup: str
+    T_base_flange: NDArray, T_cam_target: NDArray, X: NDArray, setup: Setup | str
 ) -> Spread:
     """Spread of the constant transform's per-view estimates about their mean (metres, radians)."""
     return pose_spread(constant_transform_estimates(T_base_flange, T_cam_target, X, setup))
 
 
 def _solve(
-    method: str, T_base_flange: NDArray, T_cam_target: NDArray, setup: str, motions: Motions
+    method: str, T_base_flange: NDArray, T_cam_target: NDArray, setup: Setup, motions: Motions
 ) -> tuple[NDArray, NDArray | None]:
     info = get_solver(method)
     if info.kind == "AX=XB":
         return info.func(motions), None
     # H_i X C_i = Y  <=>  C_i inv(Y) = inv(X) inv(H_i): P = C, Q = inv(H), U = inv(Y), V = inv(X).
-    H = hand_poses(T_base_flange, setup)
+    H = setup.hand_poses(T_base_flange)
     U, V = info.func(T_cam_target, invert(H))
     return invert(V), invert(U)
 
@@ -131,7 +151,7 @@ def _solve(
 def calibrate(
     T_base_flange: ArrayLike,
     T_cam_target: ArrayLike,
-    setup: str = "eye_in_hand",
+    setup: Setup | str = Setup.EYE_IN_HAND,
     method: str = "park",
     pairs: str | ArrayLike = "all",
     normalize: bool = False,
@@ -146,7 +166,7 @@ def calibrate(
     T_cam_target : array_like, shape (N, 4, 4)
         Pose of the calibration target in the camera, one per view (metres); OpenCV's
         ``target2cam``, what ``cv2.solvePnP`` returns.
-    setup : {"eye_in_hand", "eye_to_hand"}
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
         Camera on the flange, or camera fixed and target on the flange.
     method : str
         A closed form: ``"tsai"``, ``"park"``, ``"horaud"``, ``"andreff"``, ``"daniilidis"``
@@ -171,7 +191,7 @@ def calibrate(
     DegenerateMotionError
         Rotations too small or about a single axis: X is not determined.
     """
-    check_setup(setup)
+    setup = Setup.parse(setup)
     F = check_transforms(T_base_flange, "T_base_flange", normalize=normalize)
     C = check_transforms(T_cam_target, "T_cam_target", normalize=normalize)
     check_pose_pairs(F, C, "T_base_flange", "T_cam_target")
@@ -207,13 +227,13 @@ def calibrate(
 def calibrate_all(
     T_base_flange: ArrayLike,
     T_cam_target: ArrayLike,
-    setup: str = "eye_in_hand",
+    setup: Setup | str = Setup.EYE_IN_HAND,
     methods: tuple[str, ...] | None = None,
     pairs: str | ArrayLike = "all",
     normalize: bool = False,
 ) -> dict[str, CalibrationResult]:
-    """:func:`calibrate` with several methods (default: every registered one), by name."""
-    names = methods if methods is not None else AXXB_METHODS + ("shah", "li")
+    """:func:`calibrate` with several methods (default :data:`~handeye.solvers.CLOSED_FORMS`)."""
+    names = methods if methods is not None else CLOSED_FORMS
     with warnings.catch_warnings():
         # Warn once for the input, not once per method.
         first = calibrate(T_base_flange, T_cam_target, setup, names[0], pairs, normalize)

@@ -26,6 +26,7 @@ from handeye.errors import InvalidPoseError
 from handeye.geometry.checks import check_pose_pairs, check_rotations, warn_if_millimetres
 from handeye.geometry.se3 import invert, make_transform
 from handeye.geometry.so3 import matrix_from_rotvec
+from handeye.setup import Setup
 from handeye.solvers.diagnostics import diagnose_motions, require_solvable
 from handeye.solvers.motions import motions_from_parts, motions_from_poses
 from handeye.solvers.registry import get_solver
@@ -139,7 +140,7 @@ def calibrate_hand_eye(
     RF, tF = _parts(R_gripper2base, t_gripper2base, "R_gripper2base", "t_gripper2base")
     RC, tC = _parts(R_target2cam, t_target2cam, "R_target2cam", "t_target2cam")
     check_pose_pairs(RF, RC, "R_gripper2base", "R_target2cam")
-    m = motions_from_parts(RF, tF, RC, tC, _opencv_pairs(len(RF)), "eye_in_hand")
+    m = motions_from_parts(RF, tF, RC, tC, _opencv_pairs(len(RF)), Setup.EYE_IN_HAND)
     require_solvable(diagnose_motions(m, len(RF)))
     if info.name == "tsai":
         X = solve_tsai(m, p_window=OPENCV_P_WINDOW)

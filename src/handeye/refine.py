@@ -42,7 +42,8 @@ from handeye.objectives import (
 )
 from handeye.optimizers import OPTIMIZERS, OptimizeResult
 from handeye.optimizers.base import check_f_cr
-from handeye.solvers.motions import Motions, check_setup, motions_from_poses
+from handeye.setup import Setup
+from handeye.solvers.motions import Motions, motions_from_poses
 from handeye.solvers.registry import AXXB_METHODS, UnknownMethodError
 
 REFINE_OPTIMIZERS = (*OPTIMIZERS, "lm")
@@ -96,7 +97,7 @@ class RefineResult:
     e2_0: float
     optimizer: str
     objective: str
-    setup: str
+    setup: Setup
     lb: NDArray[np.float64]
     ub: NDArray[np.float64]
     motions: Motions
@@ -183,7 +184,7 @@ def refine(
     T_base_flange: ArrayLike,
     T_cam_target: ArrayLike,
     X0: ArrayLike,
-    setup: str = "eye_in_hand",
+    setup: Setup | str = Setup.EYE_IN_HAND,
     optimizer: str = "dlh-gwo-de",
     objective: str = "paper",
     budget: int = 60000,
@@ -205,7 +206,7 @@ def refine(
         Pose of the target in the camera, one per view (metres; OpenCV's ``target2cam``).
     X0 : array_like, shape (4, 4)
         Start: ``T_flange_cam`` (eye-in-hand) or ``T_base_cam`` (eye-to-hand), e.g. a closed form.
-    setup : {"eye_in_hand", "eye_to_hand"}
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
     optimizer : {"gwo", "igwo", "de", "dlh-gwo-de", "lm"}
     objective : {"paper", "paper-elementwise", "geodesic"}
         See :mod:`handeye.objectives`; the geodesic weight is re-estimated from X0's residuals.
@@ -238,7 +239,7 @@ def refine(
     InvalidArgumentError
         A malformed ``box`` or ``options`` (unknown keyword, ``F`` or ``CR`` outside [0, 1]).
     """
-    check_setup(setup)
+    setup = Setup.parse(setup)
     F = check_transforms(T_base_flange, "T_base_flange")
     C = check_transforms(T_cam_target, "T_cam_target")
     check_pose_pairs(F, C, "T_base_flange", "T_cam_target")

@@ -17,6 +17,7 @@ import numpy as np
 from handeye.calibration import calibrate
 from handeye.errors import HandEyeError
 from handeye.geometry.se3 import pose_distance
+from handeye.setup import Setup
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
 from handeye.solvers.registry import SOLVERS
 
@@ -30,7 +31,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--views", type=int, default=15, help="number of views (default 15)")
     p.add_argument(
         "--setup",
-        choices=("eye_in_hand", "eye_to_hand", "both"),
+        choices=(*(s.value for s in Setup), "both"),
         default="both",
         help="which setup to simulate (default both; the first is calibrated end to end)",
     )
@@ -76,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     noise = NoiseModel(
         args.cam_rot_deg, args.cam_trans_mm, args.robot_rot_deg, args.robot_trans_mm
     )
-    setups = ("eye_in_hand", "eye_to_hand") if args.setup == "both" else (args.setup,)
+    setups = tuple(Setup) if args.setup == "both" else (Setup(args.setup),)
     print(f"handeye demo: {args.views} simulated views, seed {args.seed}")
     print(
         f"noise (std per axis): camera {noise.cam_rot_deg} deg / {noise.cam_trans_mm} mm, "
@@ -86,8 +87,7 @@ def run(args: argparse.Namespace) -> int:
     for setup in setups:
         cap = simulate_capture(random_camera_poses(args.views, rng), rng, setup, noise)
         captures[setup] = cap
-        x_name = "T_flange_cam" if setup == "eye_in_hand" else "T_base_cam"
-        print(f"\n{setup}: error of {x_name} against the ground truth")
+        print(f"\n{setup}: error of {setup.x_frame} against the ground truth")
         print(
             f"{'method':<11} {'rot_err_deg':>11} {'trans_err_mm':>12} "
             f"{'spread_deg':>10} {'spread_mm':>9} {'time_ms':>8}"
@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
             )
     print(
         "\nspread = RMS deviation of the per-view estimates of the constant transform "
-        "(T_base_target or T_flange_target)."
+        f"({' or '.join(s.y_frame for s in Setup)})."
     )
     return _end_to_end(args, setups[0], rng)
 
@@ -122,7 +122,7 @@ def _visible_views(n: int, rng: np.random.Generator, measure) -> np.ndarray:
     raise HandEyeError(f"demo: found only {len(kept)} of {n} views that see the whole board")
 
 
-def _end_to_end(args: argparse.Namespace, setup: str, rng: np.random.Generator) -> int:
+def _end_to_end(args: argparse.Namespace, setup: Setup, rng: np.random.Generator) -> int:
     """Render a capture, write it as a native data set, calibrate it like ``handeye calibrate``."""
     import tempfile
 

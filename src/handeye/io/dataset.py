@@ -27,16 +27,17 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 from handeye.errors import DatasetError
 from handeye.io.poses import check_pose_stack
+from handeye.setup import Setup
 
 __all__ = ["SETUPS", "TARGET_TYPES", "Dataset"]
 
-SETUPS = ("eye_in_hand", "eye_to_hand")
+SETUPS = tuple(s.value for s in Setup)
 
 TARGET_TYPES = ("chessboard", "charuco", "circle_grid", "aruco", "aprilgrid")
 
@@ -49,10 +50,11 @@ class Dataset:
     ----------
     name : str
         Short name (e.g. the folder or file stem).
-    setup : {"eye_in_hand", "eye_to_hand"}
-        Eye-in-hand: the camera rides on the flange and the target is static (unknowns
-        ``T_flange_cam``, ``T_base_target``). Eye-to-hand: the flange holds the target and the
-        camera is static (unknowns ``T_base_cam``, ``T_flange_target``).
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
+        Stored as a :class:`~handeye.setup.Setup`. Eye-in-hand: the camera rides on the flange
+        and the target is static (unknowns ``T_flange_cam``, ``T_base_target``). Eye-to-hand:
+        the flange holds the target and the camera is static (unknowns ``T_base_cam``,
+        ``T_flange_target``).
     T_base_flange : ndarray, shape (N, 4, 4)
         Pose of the flange in the robot base, one per view, metres.
     T_cam_target : ndarray, shape (N, 4, 4) or None
@@ -81,7 +83,7 @@ class Dataset:
     """
 
     name: str
-    setup: Literal["eye_in_hand", "eye_to_hand"]
+    setup: Setup
     T_base_flange: np.ndarray
     T_cam_target: np.ndarray | None
     image_paths: list[Path] | None
@@ -97,6 +99,7 @@ class Dataset:
             raise DatasetError(
                 f"{self.name}: setup must be 'eye_in_hand' or 'eye_to_hand', got {self.setup!r}"
             )
+        self.setup = Setup(self.setup)
         self.T_base_flange = check_pose_stack(self.T_base_flange, "T_base_flange")
         n = len(self.T_base_flange)
         if n == 0:

@@ -222,7 +222,7 @@ def save_native(
         "format": FORMAT_NAME,
         "version": FORMAT_VERSION,
         "name": dataset.name,
-        "setup": dataset.setup,
+        "setup": str(dataset.setup),  # a plain str: yaml.safe_dump refuses str subclasses
         "robot_poses": {"file": "poses.csv", "convention": conv.to_dict()},
     }
     write_pose_table(out / "poses.csv", dataset.T_base_flange, conv, names, name_column)

@@ -28,6 +28,7 @@ from scipy.spatial.transform import Rotation
 
 from handeye.geometry.checks import check_transform
 from handeye.geometry.so3 import quat_wxyz_from_matrix
+from handeye.setup import Setup
 
 __all__ = [
     "RosFrames",
@@ -62,9 +63,9 @@ class RosFrames:
     camera: str = "camera_optical_frame"
     target: str = "calibration_target"
 
-    def parent(self, setup: str) -> str:
+    def parent(self, setup: Setup | str) -> str:
         """The frame X is expressed in: flange (eye-in-hand) or base (eye-to-hand)."""
-        return self.flange if setup == "eye_in_hand" else self.base
+        return self.flange if Setup.parse(setup) is Setup.EYE_IN_HAND else self.base
 
 
 def quat_xyzw_from_transform(X: ArrayLike) -> list[float]:
@@ -79,7 +80,7 @@ def rpy_from_transform(X: ArrayLike) -> list[float]:
     return [float(v) for v in Rotation.from_matrix(R).as_euler("xyz")]
 
 
-def easy_handeye_dict(X: ArrayLike, setup: str, frames: RosFrames) -> dict:
+def easy_handeye_dict(X: ArrayLike, setup: Setup | str, frames: RosFrames) -> dict:
     """easy_handeye's (ROS 1) calibration dictionary, as its ``HandeyeCalibration.to_dict``.
 
     Current easy_handeye reads ``parameters`` (a ``HandeyeCalibrationParameters``) and
@@ -89,10 +90,11 @@ def easy_handeye_dict(X: ArrayLike, setup: str, frames: RosFrames) -> dict:
     ``robot_base_frame -> tracking_base_frame`` (eye-on-base): the pose of the camera in the
     parent frame, metres and an xyzw quaternion.
     """
+    setup = Setup.parse(setup)
     X = check_transform(X, "X")
     qx, qy, qz, qw = quat_xyzw_from_transform(X)
     x, y, z = (float(v) for v in X[:3, 3])
-    eye_on_hand = setup == "eye_in_hand"
+    eye_on_hand = setup is Setup.EYE_IN_HAND
     out = {
         "parameters": {
             "namespace": "/",
@@ -113,15 +115,16 @@ def easy_handeye_dict(X: ArrayLike, setup: str, frames: RosFrames) -> dict:
     return out
 
 
-def easy_handeye2_dict(X: ArrayLike, setup: str, frames: RosFrames, name: str) -> dict:
+def easy_handeye2_dict(X: ArrayLike, setup: Setup | str, frames: RosFrames, name: str) -> dict:
     """easy_handeye2's (ROS 2) calibration dictionary."""
+    setup = Setup.parse(setup)
     X = check_transform(X, "X")
     qx, qy, qz, qw = quat_xyzw_from_transform(X)
     x, y, z = (float(v) for v in X[:3, 3])
     return {
         "parameters": {
             "name": name,
-            "calibration_type": "eye_in_hand" if setup == "eye_in_hand" else "eye_on_base",
+            "calibration_type": "eye_in_hand" if setup is Setup.EYE_IN_HAND else "eye_on_base",
             "robot_base_frame": frames.base,
             "robot_effector_frame": frames.flange,
             "tracking_base_frame": frames.camera,
@@ -134,8 +137,9 @@ def easy_handeye2_dict(X: ArrayLike, setup: str, frames: RosFrames, name: str) -
     }
 
 
-def launch_file_text(X: ArrayLike, setup: str, frames: RosFrames) -> str:
+def launch_file_text(X: ArrayLike, setup: Setup | str, frames: RosFrames) -> str:
     """A ROS 2 Python launch file publishing X with ``tf2_ros static_transform_publisher``."""
+    setup = Setup.parse(setup)
     X = check_transform(X, "X")
     qx, qy, qz, qw = quat_xyzw_from_transform(X)
     x, y, z = (float(v) for v in X[:3, 3])
@@ -173,8 +177,11 @@ def generate_launch_description():
 '''
 
 
-def urdf_joint_text(X: ArrayLike, setup: str, frames: RosFrames, name: str = "handeye") -> str:
+def urdf_joint_text(
+    X: ArrayLike, setup: Setup | str, frames: RosFrames, name: str = "handeye"
+) -> str:
     """A URDF fixed joint placing the camera frame at X (``origin xyz rpy``)."""
+    setup = Setup.parse(setup)
     X = check_transform(X, "X")
     xyz = " ".join(f"{float(v)!r}" for v in X[:3, 3])
     rpy = " ".join(f"{v!r}" for v in rpy_from_transform(X))
@@ -193,7 +200,11 @@ def urdf_joint_text(X: ArrayLike, setup: str, frames: RosFrames, name: str = "ha
 
 
 def write_ros_files(
-    X: ArrayLike, setup: str, out_dir: str | Path, frames: RosFrames | None = None, name: str = ""
+    X: ArrayLike,
+    setup: Setup | str,
+    out_dir: str | Path,
+    frames: RosFrames | None = None,
+    name: str = "",
 ) -> dict[str, Path]:
     """Write ``result.yaml`` (easy_handeye), ``result_easy_handeye2.yaml``,
     ``handeye_calibration.launch.py`` and ``handeye_joint.urdf`` into ``out_dir``.
@@ -203,6 +214,7 @@ def write_ros_files(
     dict of str to Path
         The written files by kind (``"yaml"``, ``"yaml2"``, ``"launch"``, ``"urdf"``).
     """
+    setup = Setup.parse(setup)
     frames = frames or RosFrames()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

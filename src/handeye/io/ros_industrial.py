@@ -22,6 +22,7 @@ import numpy as np
 from handeye.errors import DatasetError
 from handeye.io._common import image_size_of, load_yaml, number, pose_from_xyz_quat_xyzw
 from handeye.io.dataset import Dataset
+from handeye.setup import Setup
 
 __all__ = ["ARUCO_DICTIONARIES", "load_ros_industrial"]
 
@@ -174,15 +175,14 @@ def load_ros_industrial(path: str | Path) -> Dataset:
     static = cfg.get("static_camera", False)
     if not isinstance(static, bool):
         raise DatasetError(f"{yaml_path}: static_camera must be true or false, got {static!r}")
-    setup = "eye_to_hand" if static else "eye_in_hand"
+    setup = Setup.EYE_TO_HAND if static else Setup.EYE_IN_HAND
     target, target_note = _target(cfg.get("target_finder"), str(yaml_path))
     if target_note:
         notes.append(target_note)
 
     guess = {}
-    names = ("T_base_cam", "T_flange_target") if static else ("T_flange_cam", "T_base_target")
     for key, name in zip(
-        ("camera_mount_to_camera_guess", "target_mount_to_target_guess"), names, strict=True
+        ("camera_mount_to_camera_guess", "target_mount_to_target_guess"), setup.frames, strict=True
     ):
         if key in cfg:
             guess[name] = pose_from_xyz_quat_xyzw(cfg[key], f"{yaml_path}: {key}")

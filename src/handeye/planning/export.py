@@ -34,6 +34,7 @@ from handeye.errors import DatasetError
 from handeye.geometry.checks import check_transforms
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import matrix_from_quat_wxyz, quat_wxyz_from_matrix
+from handeye.setup import Setup
 
 __all__ = ["PlanFile", "read_plan_csv", "read_plan_json", "write_plan_csv", "write_plan_json"]
 
@@ -106,7 +107,7 @@ def write_plan_json(
     *,
     T_target_cam: ArrayLike | None = None,
     q: ArrayLike | None = None,
-    setup: str = "eye_in_hand",
+    setup: Setup | str = Setup.EYE_IN_HAND,
     robot: str | None = None,
     parameters: dict[str, Any] | None = None,
     prediction: dict[str, Any] | None = None,
@@ -122,7 +123,8 @@ def write_plan_json(
         Camera poses in the board frame, metres.
     q : array_like, shape (N, n), optional
         Joint angles in radians; NaN rows mark unreachable views.
-    setup, robot : str
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
+    robot : str, optional
     parameters, prediction : dict, optional
         JSON-serialisable metadata (plan parameters, predicted errors).
     """
@@ -151,7 +153,7 @@ def write_plan_json(
     doc = {
         "format": FORMAT,
         "version": VERSION,
-        "setup": setup,
+        "setup": Setup.parse(setup).value,
         "robot": robot,
         "position_unit": "m",
         "joint_unit": "rad",

@@ -21,13 +21,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from handeye.geometry.checks import check_transform, check_transforms
 from handeye.geometry.se3 import invert
-from handeye.solvers.motions import check_setup
+from handeye.setup import Setup
 
 __all__ = ["camera_poses_from_flange", "flange_poses_from_camera"]
 
 
 def flange_poses_from_camera(
-    T_target_cam: ArrayLike, X: ArrayLike, Y: ArrayLike, setup: str = "eye_in_hand"
+    T_target_cam: ArrayLike, X: ArrayLike, Y: ArrayLike, setup: Setup | str = Setup.EYE_IN_HAND
 ) -> NDArray[np.float64]:
     """Flange poses in the robot base that put the camera at the planned poses over the board.
 
@@ -41,7 +41,7 @@ def flange_poses_from_camera(
     Y : array_like, shape (4, 4)
         ``T_base_target`` (eye-in-hand: the board in the robot base) or ``T_flange_target``
         (eye-to-hand: the board on the flange), metres.
-    setup : {"eye_in_hand", "eye_to_hand"}
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
 
     Returns
     -------
@@ -53,7 +53,7 @@ def flange_poses_from_camera(
     InvalidPoseError
         Malformed transforms or an unknown setup.
     """
-    check_setup(setup)
+    setup = Setup.parse(setup)
     T = check_transforms(T_target_cam, "T_target_cam")
     X = check_transform(X, "X")
     Y = check_transform(Y, "Y")
@@ -63,11 +63,11 @@ def flange_poses_from_camera(
 
 
 def camera_poses_from_flange(
-    T_base_flange: ArrayLike, X: ArrayLike, Y: ArrayLike, setup: str = "eye_in_hand"
+    T_base_flange: ArrayLike, X: ArrayLike, Y: ArrayLike, setup: Setup | str = Setup.EYE_IN_HAND
 ) -> NDArray[np.float64]:
     """Camera poses in the board frame (N, 4, 4) from flange poses: the inverse of
     :func:`flange_poses_from_camera`, with the same X, Y and setup (metres)."""
-    check_setup(setup)
+    setup = Setup.parse(setup)
     F = check_transforms(T_base_flange, "T_base_flange")
     X = check_transform(X, "X")
     Y = check_transform(Y, "Y")

@@ -58,9 +58,10 @@ from handeye.errors import DegenerateMotionError, HandEyeError, HandEyeWarning
 from handeye.geometry.checks import check_transform, check_transforms
 from handeye.geometry.se3 import invert, pose_distance
 from handeye.geometry.so3 import rotvec_from_matrix
+from handeye.setup import Setup
 from handeye.simulation import NoiseModel, default_ground_truth, simulate_capture
 from handeye.solvers.diagnostics import MIN_ROTATION_RAD, MotionDiagnostics, diagnose_motions
-from handeye.solvers.motions import check_setup, pair_indices
+from handeye.solvers.motions import pair_indices
 
 __all__ = [
     "MonteCarloPrediction",
@@ -215,7 +216,8 @@ class MonteCarloPrediction:
         :class:`DegenerateMotionError`, or fewer than 3 views survived the measurement model's
         visibility checks.
     n_failed : int
-    method, setup, pairs : str
+    method, pairs : str
+    setup : Setup
     noise : NoiseModel
     """
 
@@ -224,7 +226,7 @@ class MonteCarloPrediction:
     n_trials: int
     n_failed: int
     method: str
-    setup: str
+    setup: Setup
     pairs: str
     noise: NoiseModel
 
@@ -266,7 +268,7 @@ def predict_monte_carlo(
     rng: np.random.Generator,
     n_trials: int = 200,
     *,
-    setup: str = "eye_in_hand",
+    setup: Setup | str = Setup.EYE_IN_HAND,
     noise: NoiseModel | None = None,
     method: str = "tsai",
     pairs: str = "all",
@@ -287,7 +289,7 @@ def predict_monte_carlo(
         Source of the noise.
     n_trials : int
         Number of simulated captures, >= 1.
-    setup : {"eye_in_hand", "eye_to_hand"}
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
     noise : NoiseModel, optional
         Default ``NoiseModel()``.
     method : str
@@ -302,7 +304,7 @@ def predict_monte_carlo(
     MonteCarloPrediction
         Errors per trial with median and 95th percentile.
     """
-    check_setup(setup)
+    setup = Setup.parse(setup)
     if isinstance(n_trials, bool) or not isinstance(n_trials, int | np.integer) or n_trials < 1:
         raise HandEyeError(f"n_trials: expected a positive integer, got {n_trials!r}")
     noise = noise or NoiseModel()

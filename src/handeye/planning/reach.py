@@ -24,7 +24,7 @@ from handeye.planning.flange import flange_poses_from_camera
 from handeye.planning.kinematics import ReachabilityReport, is_reachable
 from handeye.planning.robots import RobotModel, get_robot
 from handeye.planning.star import default_step, plan_star
-from handeye.solvers.motions import check_setup
+from handeye.setup import Setup
 
 __all__ = ["ReachablePlan", "describe_unreachable", "reachable_star_plan", "shift_plan"]
 
@@ -115,7 +115,7 @@ def reachable_star_plan(
     Y: ArrayLike,
     *,
     step: int | None = None,
-    setup: str = "eye_in_hand",
+    setup: Setup | str = Setup.EYE_IN_HAND,
     adapt: bool = True,
     min_radius: float | None = None,
     shrink: float = 0.8,
@@ -137,7 +137,7 @@ def reachable_star_plan(
         Rough hand-eye transform: ``T_flange_cam`` (eye-in-hand) or ``T_base_cam``, metres.
     Y : array_like, shape (4, 4)
         ``T_base_target`` (eye-in-hand) or ``T_flange_target`` (eye-to-hand), metres.
-    setup : {"eye_in_hand", "eye_to_hand"}
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
     adapt : bool
         If False, check the requested plan only.
     min_radius : float, optional
@@ -162,7 +162,7 @@ def reachable_star_plan(
         views, with ``reachable=False`` and the reason for each unreachable view.
     """
     robot = get_robot(robot)
-    check_setup(setup)
+    setup = Setup.parse(setup)
     X = check_transform(X, "X")
     Y = check_transform(Y, "Y")
     if not (0 < shrink < 1):

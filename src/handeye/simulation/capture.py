@@ -19,8 +19,8 @@ from numpy.typing import NDArray
 
 from handeye.geometry.se3 import exp_se3, invert, make_transform
 from handeye.geometry.so3 import matrix_from_rotvec
+from handeye.setup import Setup
 from handeye.simulation.measure import CameraMeasurement
-from handeye.solvers.motions import check_setup
 
 
 @dataclass(frozen=True)
@@ -75,7 +75,7 @@ class SimulatedCapture:
 
     Attributes
     ----------
-    setup : str
+    setup : Setup
     T_base_flange, T_cam_target : ndarray, shape (N, 4, 4)
         The measurements (noisy), metres.
     T_base_flange_true, T_cam_target_true : ndarray, shape (N, 4, 4)
@@ -94,7 +94,7 @@ class SimulatedCapture:
         Number of requested views.
     """
 
-    setup: str
+    setup: Setup
     T_base_flange: NDArray[np.float64]
     T_cam_target: NDArray[np.float64]
     T_base_flange_true: NDArray[np.float64]
@@ -126,14 +126,14 @@ class SimulatedCapture:
         return self.n_requested - self.n_views
 
 
-def default_ground_truth(setup: str) -> tuple[NDArray, NDArray]:
+def default_ground_truth(setup: Setup | str) -> tuple[NDArray, NDArray]:
     """A plausible (X, Y) pair in metres for each setup.
 
     Eye-in-hand: a camera 60 mm off the flange axis, 80 mm out, tilted 10 deg; the board 0.55 m
     in front of the base. Eye-to-hand: a camera 1.1 m from the base looking back at the robot;
     the board 50 mm out from the flange.
     """
-    check_setup(setup)
+    setup = Setup.parse(setup)
     tilt = matrix_from_rotvec([0.0, np.radians(10.0), np.radians(90.0)])
     if setup == "eye_in_hand":
         X = make_transform(tilt, [0.06, -0.02, 0.08])
@@ -147,7 +147,7 @@ def default_ground_truth(setup: str) -> tuple[NDArray, NDArray]:
 def simulate_capture(
     T_target_cam: NDArray,
     rng: np.random.Generator,
-    setup: str = "eye_in_hand",
+    setup: Setup | str = Setup.EYE_IN_HAND,
     noise: NoiseModel | None = None,
     X: NDArray | None = None,
     Y: NDArray | None = None,
@@ -160,7 +160,7 @@ def simulate_capture(
         Camera poses in the target frame (metres), e.g. from
         :func:`~handeye.simulation.random_camera_poses` or a pose plan.
     rng : numpy.random.Generator
-    setup : {"eye_in_hand", "eye_to_hand"}
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
     noise : NoiseModel or PnPNoise, optional
         Default: ``NoiseModel()`` (Gaussian pose noise). Any object with ``measure_robot`` and
         ``measure_camera`` (:mod:`handeye.simulation.measure`); the robot is measured first.
@@ -176,7 +176,7 @@ def simulate_capture(
     at X = T_base_cam and the board moves, so ``T_base_flange = X @ inv(T_target_cam) @ inv(Y)``
     (the board, at Y = T_flange_target, is seen from the same relative viewpoints).
     """
-    check_setup(setup)
+    setup = Setup.parse(setup)
     noise = noise or NoiseModel()
     X0, Y0 = default_ground_truth(setup)
     X = X0 if X is None else np.asarray(X, dtype=float)

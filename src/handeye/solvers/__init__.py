@@ -8,6 +8,7 @@ from handeye.solvers.motions import Motions, motions_from_poses, pair_indices
 from handeye.solvers.registry import (
     AXXB_METHODS,
     AXYB_METHODS,
+    CLOSED_FORMS,
     SOLVERS,
     SolverInfo,
     UnknownMethodError,
@@ -17,6 +18,7 @@ from handeye.solvers.registry import (
 __all__ = [
     "AXXB_METHODS",
     "AXYB_METHODS",
+    "CLOSED_FORMS",
     "SOLVERS",
     "MotionDiagnostics",
     "Motions",

@@ -16,13 +16,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import InvalidArgumentError
-from handeye.geometry.se3 import invert, make_transform
+from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import (
     LEFT_PRODUCT_BASIS,
     QUAT_OUTER_TO_MATRIX,
@@ -30,9 +29,8 @@ from handeye.geometry.so3 import (
     quat_wxyz_canonical,
     quat_wxyz_from_matrix,
 )
+from handeye.setup import Setup
 
-Setup = Literal["eye_in_hand", "eye_to_hand"]
-SETUPS = ("eye_in_hand", "eye_to_hand")
 PAIRINGS = ("all", "consecutive", "first")
 
 
@@ -49,8 +47,8 @@ class Motions:
         Their translations (metres).
     pairs : ndarray of int, shape (M, 2)
         The view indices (i, j) of each motion.
-    setup : str
-        ``"eye_in_hand"`` or ``"eye_to_hand"``.
+    setup : Setup
+        Eye-in-hand or eye-to-hand.
 
     The matrices ``A``, ``B`` (M, 4, 4), ``RA``, ``RB`` (M, 3, 3) and the sign-consistent
     quaternions ``quats`` are derived on first use and cached, so each solver pays only for
@@ -62,13 +60,18 @@ class Motions:
     qb: NDArray[np.float64]
     tb: NDArray[np.float64]
     pairs: NDArray[np.int64]
-    setup: str
+    setup: Setup
 
     @classmethod
     def from_matrices(
-        cls, A: NDArray, B: NDArray, pairs: NDArray | None = None, setup: str = "eye_in_hand"
+        cls,
+        A: NDArray,
+        B: NDArray,
+        pairs: NDArray | None = None,
+        setup: Setup | str = Setup.EYE_IN_HAND,
     ) -> Motions:
         """Motions from stacks of transforms A, B (M, 4, 4) with A[k] @ X == X @ B[k]."""
+        setup = Setup.parse(setup)
         A = np.asarray(A, dtype=float)
         B = np.asarray(B, dtype=float)
         if pairs is None:
@@ -144,13 +147,6 @@ class Motions:
         return make_transform(self.RB, self.tb)
 
 
-def check_setup(setup: str) -> str:
-    """Return ``setup`` if it names a known setup, else raise a ValueError-compatible error."""
-    if setup not in SETUPS:
-        raise InvalidArgumentError(f"setup: expected one of {SETUPS}, got {setup!r}")
-    return setup
-
-
 def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
     """View index pairs (M, 2) for ``n`` views.
 
@@ -202,9 +198,9 @@ def _canonical_orientation(p: NDArray, F: NDArray, C: NDArray) -> NDArray[np.int
     return np.where(swap[:, None], p[:, ::-1], p)
 
 
-def hand_poses(T_base_flange: NDArray, setup: str) -> NDArray[np.float64]:
-    """The hand poses H_i of the chain ``H_i @ X @ C_i = const`` for the given setup."""
-    return T_base_flange if setup == "eye_in_hand" else invert(T_base_flange)
+def hand_poses(T_base_flange: NDArray, setup: Setup | str) -> NDArray[np.float64]:
+    """The hand poses H_i of ``setup``'s chain, as :meth:`handeye.setup.Setup.hand_poses`."""
+    return Setup.parse(setup).hand_poses(T_base_flange)
 
 
 def _canonical_rows(q: NDArray) -> NDArray[np.float64]:
@@ -238,7 +234,7 @@ def _pair_products(p: NDArray, q: NDArray, basis: NDArray, i: NDArray, j: NDArra
 def motions_from_poses(
     T_base_flange: NDArray,
     T_cam_target: NDArray,
-    setup: str = "eye_in_hand",
+    setup: Setup | str = Setup.EYE_IN_HAND,
     pairs: str | ArrayLike = "all",
 ) -> Motions:
     """Relative motions from validated absolute poses (see the module docstring for the frames).
@@ -249,14 +245,14 @@ def motions_from_poses(
         Flange pose in the robot base, one per view (metres).
     T_cam_target : ndarray, shape (N, 4, 4)
         Target (board) pose in the camera, one per view (metres).
-    setup : {"eye_in_hand", "eye_to_hand"}
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
     pairs : {"all", "consecutive", "first"} or ndarray of int, shape (M, 2)
 
     The motions are composed from per-view quaternions and per-view products, so that all
     n(n-1)/2 pairs of a large capture cost a few matrix products, not M 4x4 products.
     """
-    check_setup(setup)
-    H = hand_poses(T_base_flange, setup)
+    setup = Setup.parse(setup)
+    H = setup.hand_poses(T_base_flange)
     n = H.shape[0]
     p = pair_indices(n, pairs)
     if isinstance(pairs, str) and pairs == "all":
@@ -267,7 +263,7 @@ def motions_from_poses(
 
 
 def motions_from_parts(
-    RH: NDArray, tH: NDArray, RC: NDArray, tC: NDArray, p: NDArray, setup: str
+    RH: NDArray, tH: NDArray, RC: NDArray, tC: NDArray, p: NDArray, setup: Setup
 ) -> Motions:
     """Motions from trusted hand poses (rotations (N, 3, 3), translations (N, 3)), camera poses
     ``T_cam_target`` in the same two parts, and checked view pairs (M, 2); no validation."""

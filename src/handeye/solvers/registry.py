@@ -50,6 +50,8 @@ SOLVERS: dict[str, SolverInfo] = {
 
 AXXB_METHODS = tuple(n for n, s in SOLVERS.items() if s.kind == "AX=XB")
 AXYB_METHODS = tuple(n for n, s in SOLVERS.items() if s.kind == "AX=YB")
+#: Every closed form, AX = XB first: the methods :func:`handeye.calibrate_all` runs by default.
+CLOSED_FORMS = AXXB_METHODS + AXYB_METHODS
 
 
 def get_solver(method: str | int, kind: str | None = None) -> SolverInfo:

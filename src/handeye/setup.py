@@ -1,0 +1,87 @@
+"""The two hand-eye setups, their unknowns' frame names and the hand poses each one uses.
+
+Eye-in-hand: the camera rides on the flange and the target is fixed; X = ``T_flange_cam``,
+Y = ``T_base_target``, and every view satisfies ``T_base_flange[i] @ X @ T_cam_target[i] == Y``.
+Eye-to-hand: the camera is fixed and the target rides on the flange; X = ``T_base_cam``,
+Y = ``T_flange_target``, and ``inv(T_base_flange[i]) @ X @ T_cam_target[i] == Y``. In both,
+``H_i @ X @ T_cam_target[i] == Y`` with the hand poses ``H_i`` of :meth:`Setup.hand_poses`.
+
+:class:`Setup` is a :class:`~enum.StrEnum`: a member equals its string value
+(``Setup.EYE_IN_HAND == "eye_in_hand"``), formats and serialises to JSON as that string, so
+functions that take a setup accept either.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.errors import InvalidArgumentError
+from handeye.geometry.se3 import invert
+
+__all__ = ["Setup"]
+
+
+class Setup(StrEnum):
+    """Where the camera is mounted: on the flange (eye-in-hand) or fixed (eye-to-hand)."""
+
+    EYE_IN_HAND = "eye_in_hand"
+    EYE_TO_HAND = "eye_to_hand"
+
+    @classmethod
+    def parse(cls, value: Setup | str, name: str = "setup") -> Setup:
+        """The setup named by ``value`` (a member or its string value).
+
+        Raises
+        ------
+        InvalidArgumentError
+            ``value`` names no setup; the message names the argument ``name`` and the allowed
+            values.
+        """
+        if isinstance(value, cls):
+            return value
+        try:
+            return cls(value)
+        except ValueError:
+            allowed = tuple(s.value for s in cls)
+            raise InvalidArgumentError(
+                f"{name}: expected one of {allowed}, got {value!r}"
+            ) from None
+
+    @property
+    def x_frame(self) -> str:
+        """Frame name of the hand-eye transform X: ``"T_flange_cam"`` or ``"T_base_cam"``."""
+        return "T_flange_cam" if self is Setup.EYE_IN_HAND else "T_base_cam"
+
+    @property
+    def y_frame(self) -> str:
+        """Frame name of the constant transform Y: ``"T_base_target"`` or ``"T_flange_target"``."""
+        return "T_base_target" if self is Setup.EYE_IN_HAND else "T_flange_target"
+
+    @property
+    def frames(self) -> tuple[str, str]:
+        """The frame names of (X, Y)."""
+        return self.x_frame, self.y_frame
+
+    @property
+    def other(self) -> Setup:
+        """The other setup (the commonest mix-up when data do not fit)."""
+        return Setup.EYE_TO_HAND if self is Setup.EYE_IN_HAND else Setup.EYE_IN_HAND
+
+    def hand_poses(self, T_base_flange: NDArray) -> NDArray[np.float64]:
+        """The hand poses H_i of the chain ``H_i @ X @ T_cam_target[i] == Y``.
+
+        Parameters
+        ----------
+        T_base_flange : ndarray, shape (..., 4, 4)
+            Pose of the flange in the robot base, one per view (metres).
+
+        Returns
+        -------
+        ndarray, shape (..., 4, 4)
+            ``T_base_flange`` itself (eye-in-hand) or its inverses ``T_flange_base``
+            (eye-to-hand).
+        """
+        return T_base_flange if self is Setup.EYE_IN_HAND else invert(T_base_flange)
