@@ -162,13 +162,13 @@ def quality(seeds: int, budget: int) -> None:
                 )
                 runs[o] = r
                 a, d = pose_distance(r.X, cap.X_true)
-                rows[o].append((r.fun, r.e1, r.e2, np.degrees(a), 1e3 * d, r.nfe))
+                rows[o].append((r.fun, r.e1, r.e2, np.degrees(a), 1e3 * d, r.nfev))
             start.append((r.fun0, r.e1_0, r.e2_0, np.degrees(a0), 1e3 * d0))
             best = min(r.fun for r in runs.values())
             for o, r in runs.items():
                 # Best-so-far on a common grid (before the first record: the start value).
-                idx = np.searchsorted(r.history_nfe, grid, side="right") - 1
-                c = np.where(idx >= 0, r.history_fun[np.maximum(idx, 0)], r.fun0)
+                idx = np.searchsorted(r.history[:, 0], grid, side="right") - 1
+                c = np.where(idx >= 0, r.history[np.maximum(idx, 0), 1], r.fun0)
                 curves[o].append((c - best) / r.fun0)
         elapsed = time.perf_counter() - t0
         print(f"\n### {layout} poses: {seeds} seeds, budget {budget}, {elapsed:.0f} s\n")

@@ -24,13 +24,13 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from handeye.bundle import refine_xy
 from handeye.calibration import calibrate, constant_transform_estimates
 from handeye.geometry.averaging import mean_transform
 from handeye.geometry.se3 import exp_se3, invert
 from handeye.geometry.so3 import rotvec_from_matrix
 from handeye.io import load_dataset
 from handeye.pipeline import run_pipeline
+from handeye.refine import refine_xy
 from handeye.report.metrics import heldout_errors, project_points_np, spread_mm_deg
 from handeye.setup import Setup
 from handeye.vision.pnp import estimate_pose

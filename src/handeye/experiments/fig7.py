@@ -140,11 +140,11 @@ def run_fig7(
                         "e2": res.e2,
                         "rot_err_deg": float(np.degrees(ang)),
                         "trans_err_mm": float(1e3 * dist),
-                        "nfe": int(res.nfe),
+                        "nfe": int(res.nfev),
                     }
                 )
                 # Best-so-far on the grid; before the first record, the start (Tsai).
-                h_n, h_f = res.history_nfe, res.history_fun
+                h_n, h_f = res.history[:, 0], res.history[:, 1]
                 idx = np.searchsorted(h_n, grid, side="right") - 1
                 vals = np.where(idx >= 0, h_f[np.clip(idx, 0, None)], f_tsai)
                 vals = np.minimum(vals, f_tsai)  # the start is part of every population

@@ -36,19 +36,20 @@ def noisy():
 
 @pytest.mark.parametrize("optimizer", REFINE_OPTIMIZERS)
 def test_every_optimizer_improves_within_budget(noisy, optimizer):
-    """Each optimiser returns a valid X with a lower objective than the start, nfe <= budget."""
+    """Each optimiser returns a valid X with a lower objective than the start, nfev <= budget."""
     cap, X0 = noisy
     r = refine(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=BUDGET)
     assert isinstance(r, RefineResult)
-    assert r.nfe <= BUDGET
+    assert r.nfev <= BUDGET
     assert r.fun < r.fun0
     np.testing.assert_allclose(r.fun, r.e1 + r.e2, rtol=1e-9)
     np.testing.assert_allclose(r.fun0, r.e1_0 + r.e2_0, rtol=1e-12)
     R = r.X[:3, :3]
     np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
     assert np.linalg.det(R) > 0
-    assert np.all(np.diff(r.history_fun) <= 0) and r.history_fun[-1] == r.fun
     assert r.history.shape[1] == 2 and r.time_s > 0
+    assert np.all(np.diff(r.history[:, 1]) <= 0) and r.history[-1, 1] == r.fun
+    assert np.all(np.diff(r.history[:, 0]) > 0) and r.history[-1, 0] <= r.nfev
     if optimizer != "lm":
         x = vector_from_transform(r.X)
         assert np.all(x >= r.lb - 1e-12) and np.all(x <= r.ub + 1e-12)
@@ -62,7 +63,7 @@ def test_deterministic_per_seed(noisy, optimizer):
     b = refine(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=1200, seed=5)
     c = refine(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=1200, seed=6)
     np.testing.assert_array_equal(a.X, b.X)
-    np.testing.assert_array_equal(a.history_fun, b.history_fun)
+    np.testing.assert_array_equal(a.history, b.history)
     assert not np.array_equal(a.X, c.X)
 
 
@@ -140,7 +141,7 @@ def test_options_reach_the_optimizer(noisy):
     cap, X0 = noisy
     a = refine(cap.T_base_flange, cap.T_cam_target, X0, budget=1200)
     b = refine(cap.T_base_flange, cap.T_cam_target, X0, budget=1200, options={"greedy": False})
-    assert not np.array_equal(a.history_fun, b.history_fun)
+    assert not np.array_equal(a.history, b.history)
 
 
 def test_errors(noisy):

@@ -1,4 +1,4 @@
-"""Refinement of a hand-eye transform by a metaheuristic or by Levenberg-Marquardt (section 4).
+"""Refinement of X alone by a metaheuristic or by Levenberg-Marquardt (the paper's section 4).
 
 Eye-in-hand: X = ``T_flange_cam``; eye-to-hand: X = ``T_base_cam``. The motions are those of
 :func:`handeye.solvers.motions_from_poses` (``A_k @ X == X @ B_k``); the paper pairs consecutive
@@ -22,14 +22,13 @@ from __future__ import annotations
 
 import inspect
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import least_squares
 
-from handeye.calibration import calibrate
+from handeye.calibration import calibrate, constant_transform_estimates
 from handeye.errors import InvalidArgumentError
+from handeye.geometry.averaging import mean_transform
 from handeye.geometry.checks import check_pose_pairs, check_transform, check_transforms
 from handeye.geometry.so3 import matrix_from_rotvec
 from handeye.objectives import (
@@ -42,71 +41,14 @@ from handeye.objectives import (
 )
 from handeye.optimizers import OPTIMIZERS, OptimizeResult
 from handeye.optimizers.base import check_f_cr
+from handeye.refine.result import RefineResult
 from handeye.setup import Setup
-from handeye.solvers.motions import Motions, motions_from_poses
+from handeye.solvers.motions import motions_from_poses
 from handeye.solvers.registry import AXXB_METHODS, UnknownMethodError
 
+__all__ = ["REFINE_OPTIMIZERS", "refine"]
+
 REFINE_OPTIMIZERS = (*OPTIMIZERS, "lm")
-
-
-@dataclass(frozen=True)
-class RefineResult:
-    """A refined hand-eye transform and how it was reached.
-
-    Attributes
-    ----------
-    X : ndarray, shape (4, 4)
-        Refined ``T_flange_cam`` (eye-in-hand) or ``T_base_cam`` (eye-to-hand), metres.
-    fun : float
-        Final value of the optimised objective.
-    e1, e2 : float
-        The paper's terms (eq. 7, e2 as norm ratio) at X, whatever objective was optimised.
-    nfe : int
-        Objective evaluations used (never above the budget).
-    time_s : float
-        Wall time of the optimisation, seconds.
-    history_nfe : ndarray of int, shape (K,)
-        Evaluation counts of the best-so-far curve.
-    history_fun : ndarray, shape (K,)
-        Best-so-far objective value at those counts.
-    X0 : ndarray, shape (4, 4)
-        The start.
-    fun0, e1_0, e2_0 : float
-        Objective and paper terms at the start.
-    optimizer, objective, setup : str
-        What was run.
-    lb, ub : ndarray, shape (7,)
-        The search box (empty for LM).
-    motions : Motions
-        The motions the objective was built on.
-    weight : float or None
-        The geodesic objective's weight (rad/m), else None.
-    """
-
-    X: NDArray[np.float64]
-    fun: float
-    e1: float
-    e2: float
-    nfe: int
-    time_s: float
-    history_nfe: NDArray[np.int64]
-    history_fun: NDArray[np.float64]
-    X0: NDArray[np.float64]
-    fun0: float
-    e1_0: float
-    e2_0: float
-    optimizer: str
-    objective: str
-    setup: Setup
-    lb: NDArray[np.float64]
-    ub: NDArray[np.float64]
-    motions: Motions
-    weight: float | None
-
-    @property
-    def history(self) -> NDArray[np.float64]:
-        """Best-so-far curve (K, 2): [evaluations, objective]."""
-        return np.column_stack([self.history_nfe.astype(float), self.history_fun])
 
 
 class _BudgetSpent(Exception):
@@ -142,6 +84,8 @@ def _check_options(optimizer: str, options: dict | None) -> dict:
 
 def _run_lm(obj: PaperObjective | GeodesicObjective, X0: NDArray, budget: int) -> OptimizeResult:
     """Levenberg-Marquardt on the objective's residuals from X0, counting every evaluation."""
+    from scipy.optimize import least_squares
+
     t0 = time.perf_counter()
     R0, p0 = X0[:3, :3], X0[:3, 3]
     state = {"nfe": 0, "best_f": np.inf, "best_X": X0.copy(), "h_nfe": [], "h_f": []}
@@ -229,6 +173,8 @@ def refine(
     Returns
     -------
     RefineResult
+        X, and Y as the mean of the per-view estimates ``H_i @ X @ T_cam_target[i]``; ``nfev``
+        and ``history`` count objective evaluations.
 
     Raises
     ------
@@ -298,20 +244,20 @@ def refine(
     e1_0, e2_0 = (float(v[0]) for v in paper.terms(X0[None]))
     return RefineResult(
         X=X,
+        Y=mean_transform(constant_transform_estimates(F, C, X, setup)),
         fun=float(res.fun),
-        e1=e1,
-        e2=e2,
-        nfe=res.nfe,
-        time_s=res.time_s,
-        history_nfe=res.history_nfe,
-        history_fun=res.history_fun,
-        X0=X0,
         fun0=float(obj(X0[None])[0]),
-        e1_0=e1_0,
-        e2_0=e2_0,
+        nfev=res.nfe,
+        history=np.column_stack([res.history_nfe.astype(float), res.history_fun]),
+        time_s=res.time_s,
+        X0=X0,
+        setup=setup,
         optimizer=optimizer,
         objective=objective,
-        setup=setup,
+        e1=e1,
+        e2=e2,
+        e1_0=e1_0,
+        e2_0=e2_0,
         lb=lb,
         ub=ub,
         motions=motions,

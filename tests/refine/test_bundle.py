@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from handeye.bundle import refine_xy
 from handeye.calibration import calibrate
 from handeye.errors import HandEyeError
+from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import exp_se3, pose_distance, transform_points
-from handeye.report.metrics import project_points_np, spread_mm_deg
+from handeye.refine import RefineResult, refine_xy
+from handeye.report.metrics import spread_mm_deg
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
 
 K = np.array([[900.0, 0.0, 400.0], [0.0, 900.0, 300.0], [0.0, 0.0, 1.0]])
@@ -20,14 +21,15 @@ GRID = np.array([[0.03 * i, 0.03 * j, 0.0] for i in range(7) for j in range(6)])
 def test_reprojection_recovers_truth_from_perturbed_start(rng, setup):
     """Exact image points: from a start 1 deg / 5 mm off, the truth is recovered (1e-6)."""
     cap = simulate_capture(random_camera_poses(8, rng), rng, setup, NoiseModel(0, 0, 0, 0))
-    uv = [project_points_np(transform_points(C, GRID), K) for C in cap.T_cam_target]
+    uv = [project_pinhole(transform_points(C, GRID), K) for C in cap.T_cam_target]
     X0 = cap.X_true @ exp_se3(np.r_[0.01, -0.01, 0.01, 0.005, -0.003, 0.002])
     Y0 = cap.Y_true @ exp_se3(np.r_[-0.01, 0.01, 0.0, 0.002, 0.004, -0.005])
     r = refine_xy(
         cap.T_base_flange, cap.T_cam_target, X0, Y0, setup, object_points=[GRID] * 8, uv=uv, K=K
     )
+    assert isinstance(r, RefineResult) and r.objective == "reprojection"
     ang, dist = pose_distance(r.X, cap.X_true)
-    assert ang < 1e-6 and dist < 1e-6 and r.rms_final < 1e-6
+    assert ang < 1e-6 and dist < 1e-6 and r.fun < 1e-6 < r.fun0
     assert np.all(np.diff(r.history[:, 1]) < 0) and r.history[-1, 0] <= r.nfev
 
 
@@ -39,7 +41,7 @@ def test_pose_cost_spread_not_above_start(rng):
     mm, deg = spread_mm_deg(cap.T_base_flange, cap.T_cam_target, r.X, "eye_in_hand")
     assert mm <= res.spread_mm + 1e-9
     assert deg <= res.spread_deg + 1e-6
-    assert r.rms_final <= r.rms_start
+    assert r.fun <= r.fun0 and r.history[0, 1] == r.fun0
 
 
 def test_reprojection_needs_points(rng):

@@ -1,0 +1,36 @@
+"""Refinement of a closed-form calibration: one registry of refiners, one result type.
+
+- :mod:`.metaheuristics`: :func:`refine`, X alone on the motions' consistency objective by GWO,
+  IGWO, DE, DLH-GWO-DE or Levenberg-Marquardt;
+- :mod:`.bundle`: :func:`refine_xy`, X and Y jointly by least squares on the pose or the
+  reprojection cost;
+- :mod:`.registry`: every refiner by name behind :func:`run_refiner`;
+- :mod:`.result`: :class:`RefineResult`, what each of them returns.
+"""
+
+from handeye.refine.bundle import BUNDLE_COSTS, refine_xy
+from handeye.refine.metaheuristics import REFINE_OPTIMIZERS, refine
+from handeye.refine.registry import (
+    REFINERS,
+    NotApplicable,
+    RefineContext,
+    Refiner,
+    get_refiner,
+    run_refiner,
+)
+from handeye.refine.result import OBJECTIVE_LABELS, RefineResult
+
+__all__ = [
+    "BUNDLE_COSTS",
+    "OBJECTIVE_LABELS",
+    "REFINERS",
+    "REFINE_OPTIMIZERS",
+    "NotApplicable",
+    "RefineContext",
+    "RefineResult",
+    "Refiner",
+    "get_refiner",
+    "refine",
+    "refine_xy",
+    "run_refiner",
+]

@@ -1,0 +1,170 @@
+"""Joint local least-squares refinement of X and the constant transform Y over all views.
+
+Two costs, both minimised with ``scipy.optimize.least_squares`` from a closed-form start:
+
+``"reprojection"`` (needs image points and intrinsics)
+    For each view the board pose is predicted through the robot chain, ``C_i = inv(H_i @ X) @ Y``
+    (``H_i`` = ``T_base_flange[i]`` eye-in-hand, its inverse eye-to-hand), the target's model
+    points are projected, and the residual is detected minus projected image points (pixels).
+    This is the maximum-likelihood estimate under isotropic Gaussian corner noise and exact robot
+    poses, the quantity the held-out pixel error measures.
+``"pose"`` (works without images)
+    ``E_i = inv(Y) @ H_i @ X @ C_i`` should be the identity. Separably, as in the two-step
+    closed forms: first the rotations minimise ``sum_i |rotvec(R_E_i)|^2`` (6 unknowns, from the
+    start), then the translations solve the linear least squares ``t_H_i + R_H_i t_X + R_H_i R_X
+    t_C_i = t_Y`` exactly, which minimises the closing spread's translation part for those
+    rotations. No weight between metres and radians is needed.
+
+Parametrisation: ``X = X0 @ exp(dx)``, ``Y = Y0 @ exp(dy)`` (twists [omega, v]; rotation vectors
+only for the first stage of ``"pose"``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.errors import InvalidArgumentError
+from handeye.geometry.projection import project_pinhole
+from handeye.geometry.se3 import exp_se3, invert, make_transform
+from handeye.geometry.so3 import matrix_from_rotvec, rotvec_from_matrix
+from handeye.refine.result import RefineResult
+from handeye.setup import Setup
+
+__all__ = ["BUNDLE_COSTS", "refine_xy"]
+
+BUNDLE_COSTS = ("reprojection", "pose")
+
+
+def refine_xy(
+    T_base_flange: NDArray,
+    T_cam_target: NDArray,
+    X0: NDArray,
+    Y0: NDArray,
+    setup: Setup | str = Setup.EYE_IN_HAND,
+    cost: str = "reprojection",
+    *,
+    object_points: Sequence[NDArray] | None = None,
+    uv: Sequence[NDArray] | None = None,
+    K: NDArray | None = None,
+    dist: NDArray | None = None,
+    loss: str = "linear",
+    max_nfev: int = 2000,
+) -> RefineResult:
+    """Refine (X, Y) jointly by local least squares over every view.
+
+    Parameters
+    ----------
+    T_base_flange : ndarray, shape (N, 4, 4)
+        Flange pose in the robot base per view, metres.
+    T_cam_target : ndarray, shape (N, 4, 4)
+        Board pose in the camera per view, metres (used by ``"pose"``).
+    X0, Y0 : ndarray, shape (4, 4)
+        Start: ``T_flange_cam`` and ``T_base_target`` (eye-in-hand) or ``T_base_cam`` and
+        ``T_flange_target`` (eye-to-hand), e.g. from a closed form.
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
+    cost : {"reprojection", "pose"}
+        See the module docstring.
+    object_points, uv : sequence of ndarray
+        Per view: model points (M_i, 3) in the target frame, metres, and detected image points
+        (M_i, 2), pixels (``"reprojection"`` only).
+    K, dist : ndarray
+        Camera matrix (3, 3) and distortion (``"reprojection"`` only).
+    loss : str
+        ``least_squares`` loss (``"linear"``, ``"soft_l1"``, ``"huber"``, ...).
+    max_nfev : int
+        Budget of residual evaluations.
+
+    Returns
+    -------
+    RefineResult
+        X, Y; ``fun0`` and ``fun`` are the RMS residual at the start and at the end (pixels, or
+        radians for ``"pose"``'s rotation stage); ``nfev`` and ``history`` count residual
+        evaluations (Jacobian ones included).
+    """
+    from scipy.optimize import least_squares
+
+    setup = Setup.parse(setup)
+    if cost not in BUNDLE_COSTS:
+        raise InvalidArgumentError(f"cost: expected one of {BUNDLE_COSTS}, got {cost!r}")
+    H = setup.hand_poses(np.asarray(T_base_flange, float))
+    C = np.asarray(T_cam_target, float)
+    X0 = np.asarray(X0, float)
+    Y0 = np.asarray(Y0, float)
+    if cost == "reprojection":
+        if object_points is None or uv is None or K is None:
+            raise InvalidArgumentError("cost 'reprojection' needs object_points, uv and K")
+        view = np.concatenate([np.full(len(q), i) for i, q in enumerate(uv)])
+        P = np.concatenate([np.asarray(p, float) for p in object_points])
+        Q = np.concatenate([np.asarray(q, float) for q in uv])
+        K = np.asarray(K, float)
+        dist = np.zeros(5) if dist is None else np.asarray(dist, float)
+
+        def residuals(z: NDArray) -> NDArray:
+            X = X0 @ exp_se3(z[:6])
+            Y = Y0 @ exp_se3(z[6:])
+            Cp = invert(H @ X) @ Y  # predicted T_cam_target per view
+            Cv = Cp[view]
+            p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
+            return (Q - project_pinhole(p_cam, K, dist)).ravel()
+
+        n_per = 2  # residual components per point, for the RMS
+    else:
+        # Stage 1: rotations only (the translations do not enter the rotation residuals).
+        RH, RC = H[:, :3, :3], C[:, :3, :3]
+        RX0, RY0 = X0[:3, :3], Y0[:3, :3]
+
+        def residuals(z: NDArray) -> NDArray:
+            RX = RX0 @ matrix_from_rotvec(z[:3])
+            RY = RY0 @ matrix_from_rotvec(z[3:6])
+            E = np.swapaxes(RY, -1, -2) @ RH @ RX @ RC
+            return rotvec_from_matrix(E).ravel()
+
+        n_per = 3
+    trace: list[tuple[int, float]] = []
+    counter = [0]
+
+    def tracked(z: NDArray) -> NDArray:
+        r = residuals(z)
+        counter[0] += 1
+        rms = float(np.sqrt(np.mean(r**2) * n_per))
+        if not trace or rms < trace[-1][1]:
+            trace.append((counter[0], rms))
+        return r
+
+    t0 = time.perf_counter()
+    z0 = np.zeros(12 if cost == "reprojection" else 6)
+    rms_start = float(np.sqrt(np.mean(residuals(z0) ** 2) * n_per))
+    sol = least_squares(tracked, z0, method="trf", loss=loss, max_nfev=max_nfev, x_scale="jac")
+    rms_final = float(np.sqrt(np.mean(residuals(sol.x) ** 2) * n_per))
+    if cost == "reprojection":
+        X = X0 @ exp_se3(sol.x[:6])
+        Y = Y0 @ exp_se3(sol.x[6:])
+    else:
+        RX = RX0 @ matrix_from_rotvec(sol.x[:3])
+        RY = RY0 @ matrix_from_rotvec(sol.x[3:])
+        # Stage 2, exact: t_Y = t_H + R_H t_X + R_H R_X t_C is linear in (t_X, t_Y); its least
+        # squares solution minimises the translation spread for these rotations.
+        n = len(H)
+        A = np.concatenate([RH, -np.broadcast_to(np.eye(3), (n, 3, 3))], axis=2).reshape(-1, 6)
+        b = -(H[:, :3, 3] + np.einsum("nij,nj->ni", RH @ RX, C[:, :3, 3])).ravel()
+        u = np.linalg.lstsq(A, b, rcond=None)[0]
+        X = make_transform(RX, u[:3])
+        Y = make_transform(RY, u[3:])
+    return RefineResult(
+        X=X,
+        Y=Y,
+        fun=rms_final,
+        fun0=rms_start,
+        nfev=int(counter[0]),
+        history=np.array(trace, dtype=float).reshape(-1, 2),
+        time_s=time.perf_counter() - t0,
+        X0=X0,
+        setup=setup,
+        optimizer="trf",
+        objective=cost,
+        Y0=Y0,
+    )

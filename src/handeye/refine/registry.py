@@ -1,0 +1,208 @@
+"""Every refiner by name, behind one calling convention.
+
+``run_refiner(name, T_base_flange, T_cam_target, X0, Y0, setup, context)`` starts from a
+closed form's (X0, Y0) and returns a :class:`~handeye.refine.result.RefineResult`. The
+:class:`RefineContext` carries what some refiners use besides the poses: image points and
+intrinsics, and the seed of the stochastic ones. Built in:
+
+``"lsq-pose"``, ``"lsq-reproj"``
+    The joint least squares of X and Y (:func:`~handeye.refine.bundle.refine_xy`) on the pose
+    cost or on the reprojection cost (which needs image points: :class:`NotApplicable`
+    without them).
+``"lsq"``
+    The reprojection cost when the context has image points, else the pose cost.
+``"gwo"``, ``"igwo"``, ``"de"``, ``"dlh-gwo-de"``, ``"lm"``
+    X alone by :func:`~handeye.refine.metaheuristics.refine` on the paper's objective with its
+    defaults (consecutive view pairs, 60,000 evaluations), seeded by the context; Y is the
+    mean of the per-view estimates.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from functools import partial
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.errors import HandEyeError
+from handeye.refine.bundle import refine_xy
+from handeye.refine.metaheuristics import REFINE_OPTIMIZERS, refine
+from handeye.refine.result import RefineResult
+from handeye.setup import Setup
+from handeye.solvers.registry import UnknownMethodError
+
+__all__ = ["REFINERS", "NotApplicable", "RefineContext", "Refiner", "get_refiner", "run_refiner"]
+
+
+class NotApplicable(HandEyeError):
+    """A refiner that does not apply to this data (e.g. a pixel cost without images)."""
+
+
+@dataclass(frozen=True)
+class RefineContext:
+    """What a refiner may use besides the poses.
+
+    Attributes
+    ----------
+    object_points : list of ndarray, shape (M_i, 3), or None
+        Per view: the target's model points in the target frame, metres.
+    uv : list of ndarray, shape (M_i, 2), or None
+        Per view: their detected image points, pixels.
+    K : ndarray, shape (3, 3), or None
+        Camera matrix, pixels.
+    dist : ndarray or None
+        Distortion coefficients (OpenCV order).
+    seed : int
+        Seed of the stochastic refiners.
+    """
+
+    object_points: Sequence[NDArray] | None = None
+    uv: Sequence[NDArray] | None = None
+    K: NDArray | None = None
+    dist: NDArray | None = None
+    seed: int = 0
+
+    @property
+    def has_images(self) -> bool:
+        """Whether image points are given."""
+        return self.uv is not None
+
+    def subset(self, keep: NDArray) -> RefineContext:
+        """The context restricted to the views ``keep`` (bool mask or indices)."""
+        if self.uv is None:
+            return self
+        idx = np.arange(len(self.uv))[keep]
+        return RefineContext(
+            [self.object_points[i] for i in idx],
+            [self.uv[i] for i in idx],
+            self.K,
+            self.dist,
+            self.seed,
+        )
+
+
+#: ``func(T_base_flange, T_cam_target, X0, Y0, setup, context) -> RefineResult``.
+RefinerFunc = Callable[[NDArray, NDArray, NDArray, NDArray, Setup, RefineContext], RefineResult]
+
+
+@dataclass(frozen=True)
+class Refiner:
+    """A registered refiner: its name, what it does, whether it needs images, its function."""
+
+    name: str
+    description: str
+    needs_images: bool
+    func: RefinerFunc
+
+
+def _lsq(F, C, X0, Y0, setup: Setup, ctx: RefineContext, cost: str | None) -> RefineResult:
+    """The bundle on ``cost`` (None: chosen by whether the context has images)."""
+    cost = cost or ("reprojection" if ctx.has_images else "pose")
+    if cost == "reprojection" and not ctx.has_images:
+        raise NotApplicable("the reprojection cost needs image points")
+    return refine_xy(
+        F,
+        C,
+        X0,
+        Y0,
+        setup,
+        cost,
+        object_points=ctx.object_points,
+        uv=ctx.uv,
+        K=ctx.K,
+        dist=ctx.dist,
+    )
+
+
+def _metaheuristic(F, C, X0, Y0, setup: Setup, ctx: RefineContext, optimizer: str):
+    """:func:`refine` of X alone with its defaults and the context's seed; Y0 is not used."""
+    return refine(F, C, X0, setup=setup, optimizer=optimizer, seed=ctx.seed)
+
+
+REFINERS: dict[str, Refiner] = {
+    r.name: r
+    for r in [
+        Refiner(
+            "lsq",
+            "joint least squares of X and Y: reprojection cost with images, else pose cost",
+            False,
+            partial(_lsq, cost=None),
+        ),
+        Refiner(
+            "lsq-pose",
+            "joint least squares of X and Y: pose consistency (rotations, then translations)",
+            False,
+            partial(_lsq, cost="pose"),
+        ),
+        Refiner(
+            "lsq-reproj",
+            "joint least squares of X and Y: reprojection error of the target's points",
+            True,
+            partial(_lsq, cost="reprojection"),
+        ),
+        *(
+            Refiner(
+                name,
+                f"X alone by {name} on the paper's objective e1 + e2; Y the mean over views",
+                False,
+                partial(_metaheuristic, optimizer=name),
+            )
+            for name in REFINE_OPTIMIZERS
+        ),
+    ]
+}
+
+
+def get_refiner(name: str) -> Refiner:
+    """The refiner registered under ``name``; :class:`UnknownMethodError` lists the names."""
+    try:
+        return REFINERS[name]
+    except (KeyError, TypeError):
+        raise UnknownMethodError(
+            f"refiner: unknown {name!r}; choose one of {', '.join(REFINERS)}"
+        ) from None
+
+
+def run_refiner(
+    name: str,
+    T_base_flange: NDArray,
+    T_cam_target: NDArray,
+    X0: NDArray,
+    Y0: NDArray,
+    setup: Setup | str,
+    context: RefineContext | None = None,
+) -> RefineResult:
+    """Refine a closed form's (X0, Y0) with the refiner registered under ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`REFINERS`.
+    T_base_flange : ndarray, shape (N, 4, 4)
+        Pose of the flange in the robot base, one per view (metres).
+    T_cam_target : ndarray, shape (N, 4, 4)
+        Pose of the target in the camera, one per view (metres).
+    X0, Y0 : ndarray, shape (4, 4)
+        Start: ``T_flange_cam`` and ``T_base_target`` (eye-in-hand) or ``T_base_cam`` and
+        ``T_flange_target`` (eye-to-hand); the refiners of X alone ignore Y0.
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
+    context : RefineContext, optional
+        Image points, intrinsics and seed (default: none of them, seed 0).
+
+    Returns
+    -------
+    RefineResult
+
+    Raises
+    ------
+    UnknownMethodError
+        ``name`` is not registered.
+    NotApplicable
+        The refiner needs image points and the context has none.
+    """
+    refiner = get_refiner(name)
+    setup = Setup.parse(setup)
+    ctx = context if context is not None else RefineContext()
+    return refiner.func(T_base_flange, T_cam_target, X0, Y0, setup, ctx)

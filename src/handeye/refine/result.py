@@ -1,0 +1,121 @@
+"""The one result type of every refiner: the refined (X, Y) and how they were reached."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.setup import Setup
+from handeye.solvers.motions import Motions
+
+__all__ = ["OBJECTIVE_LABELS", "RefineResult"]
+
+#: What each objective measures, with its unit, as reports print it.
+OBJECTIVE_LABELS = {
+    "paper": "paper objective e1 + e2",
+    "paper-elementwise": "paper objective e1 + e2 (elementwise e2)",
+    "geodesic": "geodesic objective (rad, translation weighted in rad/m)",
+    "pose": "pose RMS (rad, rotation stage)",
+    "reprojection": "reprojection RMS (px)",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class RefineResult:
+    """A refined hand-eye calibration and how it was reached.
+
+    Equality is identity (the fields are arrays).
+
+    Attributes
+    ----------
+    X : ndarray, shape (4, 4)
+        Refined ``T_flange_cam`` (eye-in-hand) or ``T_base_cam`` (eye-to-hand), metres.
+    Y : ndarray, shape (4, 4)
+        ``T_base_target`` (eye-in-hand) or ``T_flange_target`` (eye-to-hand), metres: refined
+        jointly by the least-squares bundle; for the refiners of X alone, the mean of the
+        per-view estimates ``H_i @ X @ T_cam_target[i]``.
+    fun, fun0 : float
+        The optimised objective at the end and at the start (see ``objective``).
+    nfev : int
+        Objective (or residual) evaluations used, never above the budget.
+    history : ndarray, shape (K, 2)
+        Best-so-far curve: ``[evaluations, best value]`` each time the best value improved
+        (for a population method, first after its initial population).
+    time_s : float
+        Wall time of the optimisation, seconds.
+    X0 : ndarray, shape (4, 4)
+        The start of X.
+    setup : Setup
+    optimizer : str
+        What minimised: ``"gwo"``, ``"igwo"``, ``"de"``, ``"dlh-gwo-de"``, ``"lm"``, or ``"trf"``
+        (``scipy.optimize.least_squares``) for the bundle.
+    objective : str
+        ``"paper"``, ``"paper-elementwise"``, ``"geodesic"`` (the motions' consistency, X alone)
+        or ``"pose"``, ``"reprojection"`` (the bundle's costs, X and Y); :attr:`label` says
+        what it measures.
+    Y0 : ndarray, shape (4, 4) or None
+        The start of Y (the bundle only).
+    e1, e2, e1_0, e2_0 : float or None
+        The paper's terms (eq. 7, e2 as norm ratio) at X and at X0, whatever objective was
+        optimised (refiners of X only).
+    lb, ub : ndarray, shape (7,) or None
+        The metaheuristics' search box (empty for LM, None for the bundle).
+    motions : Motions or None
+        The motions the consistency objective was built on (refiners of X only).
+    weight : float or None
+        The geodesic objective's weight (rad/m), else None.
+    """
+
+    X: NDArray[np.float64]
+    Y: NDArray[np.float64]
+    fun: float
+    fun0: float
+    nfev: int
+    history: NDArray[np.float64]
+    time_s: float
+    X0: NDArray[np.float64]
+    setup: Setup
+    optimizer: str
+    objective: str
+    Y0: NDArray[np.float64] | None = None
+    e1: float | None = None
+    e2: float | None = None
+    e1_0: float | None = None
+    e2_0: float | None = None
+    lb: NDArray[np.float64] | None = None
+    ub: NDArray[np.float64] | None = None
+    motions: Motions | None = None
+    weight: float | None = None
+
+    @property
+    def label(self) -> str:
+        """The objective and its unit, e.g. ``"reprojection RMS (px)"``."""
+        return OBJECTIVE_LABELS[self.objective]
+
+    # Deprecated names of the two former result types, still read by handeye.pipeline.
+    @property
+    def nfe(self) -> int:
+        """Deprecated: :attr:`nfev`."""
+        return self._deprecated("nfe", "nfev", self.nfev)
+
+    @property
+    def rms_start(self) -> float:
+        """Deprecated: :attr:`fun0` (the bundle's RMS residual at the start)."""
+        return self._deprecated("rms_start", "fun0", self.fun0)
+
+    @property
+    def rms_final(self) -> float:
+        """Deprecated: :attr:`fun` (the bundle's RMS residual at the end)."""
+        return self._deprecated("rms_final", "fun", self.fun)
+
+    @staticmethod
+    def _deprecated(old: str, new: str, value):
+        warnings.warn(
+            f"RefineResult.{old} is deprecated; use RefineResult.{new}",
+            DeprecationWarning,
+            stacklevel=3,
+        )
+        return value
