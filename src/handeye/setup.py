@@ -70,7 +70,7 @@ class Setup(StrEnum):
         """The other setup (the commonest mix-up when data do not fit)."""
         return Setup.EYE_TO_HAND if self is Setup.EYE_IN_HAND else Setup.EYE_IN_HAND
 
-    def hand_poses(self, T_base_flange: NDArray) -> NDArray[np.float64]:
+    def hand_poses(self, T_base_flange: NDArray[np.float64]) -> NDArray[np.float64]:
         """The hand poses H_i of the chain ``H_i @ X @ T_cam_target[i] == Y``.
 
         Parameters

@@ -22,6 +22,7 @@ from handeye.errors import DatasetError
 from handeye.geometry.se3 import interpolate, invert
 from handeye.io.dataset import Dataset
 from handeye.io.poses import QUAT_NORM_TOL, _is_number, _read_lines
+from handeye.setup import Setup
 
 __all__ = ["interpolate_pose_stream", "load_ethz", "read_pose_stream"]
 
@@ -252,7 +253,7 @@ def load_ethz(
     stem = cam_csv.stem.split("_target_")[0] if "_target_" in cam_csv.stem else cam_csv.stem
     return Dataset(
         name=stem,
-        setup="eye_in_hand",
+        setup=Setup.EYE_IN_HAND,
         T_base_flange=T_base_flange,
         T_cam_target=T_cam_target,
         image_paths=None,

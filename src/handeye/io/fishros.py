@@ -17,6 +17,7 @@ import numpy as np
 from handeye.errors import DatasetError
 from handeye.io.dataset import Dataset
 from handeye.io.poses import PoseConvention, _split, poses_from_array
+from handeye.setup import Setup
 
 __all__ = ["FISHROS_CONVENTION", "is_fishros_csv", "load_fishros"]
 
@@ -130,7 +131,7 @@ def load_fishros(path: str | Path) -> Dataset:
         )
     return Dataset(
         name=path.stem,
-        setup="eye_in_hand",
+        setup=Setup.EYE_IN_HAND,
         T_base_flange=poses_from_array(np.array(hand), FISHROS_CONVENTION),
         T_cam_target=poses_from_array(np.array(eye), FISHROS_CONVENTION),
         image_paths=None,
