@@ -18,24 +18,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.geometry.se3 import make_transform
-from handeye.geometry.so3 import LEFT_PRODUCT_BASIS, RIGHT_PRODUCT_BASIS, matrix_from_quat_wxyz
+from handeye.geometry.so3 import matrix_from_quat_wxyz
 from handeye.solvers.common import translation_lstsq
 from handeye.solvers.motions import Motions
-
-# sum_k Q(q_A)^T W(q_B) = sum_ab (sum_k q_A,a q_B,b) LB[a]^T RB[b]: a constant (16, 16) map.
-_HORAUD_BASIS = np.einsum("aji,bjl->abil", LEFT_PRODUCT_BASIS, RIGHT_PRODUCT_BASIS).reshape(16, 16)
-
-
-def horaud_quaternion(qa: NDArray, qb: NDArray) -> NDArray[np.float64]:
-    """q_X (4,) from sign-consistent motion quaternions (M, 4) by eq. (47).
-
-    For unit quaternions ``(Q - W)^T (Q - W) = 2 I - Q^T W - W^T Q``, and ``sum Q(q_A)^T W(q_B)``
-    is bilinear in the quaternions: one (4, M) @ (M, 4) product and a constant contraction.
-    """
-    K = ((qa.T @ qb).reshape(16) @ _HORAUD_BASIS).reshape(4, 4)
-    S = 2.0 * len(qa) * np.eye(4) - K - K.T
-    _, vecs = np.linalg.eigh(S)
-    return vecs[:, 0]
+from handeye.solvers.quaternions import horaud_quaternion
 
 
 def horaud_rotation(qa: NDArray, qb: NDArray) -> NDArray[np.float64]:

@@ -30,6 +30,7 @@ from handeye.geometry.so3 import (
     quat_wxyz_canonical,
     quat_wxyz_from_matrix,
 )
+from handeye.solvers.quaternions import consistent_quaternions
 
 Setup = Literal["eye_in_hand", "eye_to_hand"]
 SETUPS = ("eye_in_hand", "eye_to_hand")
@@ -88,10 +89,8 @@ class Motions:
     @cached_property
     def quats(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(qa, qb) with the signs of qb made consistent with qa near pi (see
-        :func:`handeye.solvers.common.consistent_quaternions`); shared by the diagnostics and
+        :func:`handeye.solvers.quaternions.consistent_quaternions`); shared by the diagnostics and
         every quaternion-based solver."""
-        from handeye.solvers.common import consistent_quaternions
-
         return consistent_quaternions(self.qa, self.qb)
 
     def subset(self, keep: NDArray) -> Motions:
