@@ -35,11 +35,16 @@ ALLOWED_EDGES: Mapping[tuple[str, str], str] = {
     # The least-squares bundle reuses the report's projection; it moves with the one refinement
     # API, after which this entry goes.
     ("handeye.bundle", "handeye.report.metrics"): "bundle reuses report.metrics' projection",
+    # The pipeline's held-out evaluation still lives in report.metrics, and the pipeline writes
+    # the HTML report itself; both go when the evaluation has its own module and the report is
+    # written by its caller.
+    ("handeye.pipeline", "handeye.report.metrics"): "held-out evaluation in report.metrics",
+    ("handeye.pipeline", "handeye.report.html"): "the pipeline writes the HTML report",
 }
 
 
 def module_names(src: Path, package: str) -> dict[str, Path]:
-    """Every module of ``package`` under ``src``: dotted name -> file (``__init__`` is the package)."""
+    """Every module of ``package`` under ``src``: dotted name -> its file."""
     names = {}
     for path in sorted((src / package).rglob("*.py")):
         parts = path.relative_to(src).with_suffix("").parts

@@ -9,8 +9,8 @@ import pytest
 import handeye
 from handeye.errors import HandEyeError
 from handeye.geometry.se3 import exp_se3, invert, make_transform, pose_distance
+from handeye.kinematics import forward_kinematics
 from handeye.planning import predict_monte_carlo
-from handeye.planning.kinematics import forward_kinematics
 from handeye.simulation import (
     FlangeNoise,
     JointNoise,

@@ -3,8 +3,8 @@
 import cv2
 import numpy as np
 import pytest
-from conftest import DATASETS
 
+from conftest import DATASETS
 from handeye.vision import Charuco, CircleGrid, detect_views, project_points
 from handeye.vision.detect import _blob_detector, read_image
 from handeye.vision.views import rotation_angle_deg

@@ -110,8 +110,8 @@ def random_plan(n: int, rng: np.random.Generator, distance: float = 0.38) -> NDA
     documented distribution: distance 0.8-1.2 |Pc|, tilt up to 35 deg, any roll), conditioned by
     rejection on the robot's reachability, so that every noise model sees the same views.
     """
+    from handeye.kinematics import solve_ik
     from handeye.planning.baseline import random_baseline
-    from handeye.planning.kinematics import solve_ik
 
     kept: list[NDArray] = []
     while len(kept) < n:

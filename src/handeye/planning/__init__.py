@@ -1,15 +1,29 @@
-"""Capture-pose planning: pose plans, error prediction and robot kinematics for reachability.
+"""Capture-pose planning: pose plans, error prediction and reachability.
 
 * :func:`plan_star`: the paper's star-polygon scheme (camera poses ``T_target_cam`` over the
   board); :func:`random_baseline`: the paper's random "scheme one";
 * :func:`flange_poses_from_camera`: the robot poses of a plan, eye-in-hand or eye-to-hand;
 * :func:`tsai_bound`, :func:`predict_monte_carlo`, :func:`describe_motions`: a plan's predicted
   errors before the robot moves;
-* :func:`reachable_star_plan`: robot reachability through :mod:`.kinematics`, shrinking the
-  radius or moving the centre until a plan is reachable;
+* :func:`reachable_star_plan`: robot reachability through :mod:`handeye.kinematics`, shrinking
+  the radius or moving the centre until a plan is reachable (the robot models and kinematics are
+  re-exported here);
 * :func:`write_plan_json`, :func:`write_plan_csv` and their readers.
 """
 
+from handeye.kinematics import (
+    PANDA,
+    UR5E,
+    IKResult,
+    ReachabilityReport,
+    RobotModel,
+    forward_kinematics,
+    get_robot,
+    inverse_kinematics,
+    is_reachable,
+    known_robots,
+    solve_ik,
+)
 from handeye.planning.baseline import PinholeCamera, board_in_view, random_baseline
 from handeye.planning.export import (
     PlanFile,
@@ -19,14 +33,6 @@ from handeye.planning.export import (
     write_plan_json,
 )
 from handeye.planning.flange import camera_poses_from_flange, flange_poses_from_camera
-from handeye.planning.kinematics import (
-    IKResult,
-    ReachabilityReport,
-    forward_kinematics,
-    inverse_kinematics,
-    is_reachable,
-    solve_ik,
-)
 from handeye.planning.predict import (
     MonteCarloPrediction,
     MotionDescriptors,
@@ -42,7 +48,6 @@ from handeye.planning.reach import (
     reachable_star_plan,
     shift_plan,
 )
-from handeye.planning.robots import PANDA, UR5E, RobotModel, get_robot, known_robots
 from handeye.planning.star import default_step, plan_star, star_rotation_angle, valid_steps
 
 __all__ = [

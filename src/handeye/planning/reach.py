@@ -1,6 +1,6 @@
 """Whether a robot can reach a capture plan, and adapting the star plan until it can.
 
-Reachability is decided by :func:`handeye.planning.kinematics.is_reachable` (the UR closed form or
+Reachability is decided by :func:`handeye.kinematics.is_reachable` (the UR closed form or
 the damped least-squares solver, with joint limits), pose by pose in visiting order with each
 solution seeding the next, so consecutive configurations stay close.
 
@@ -20,9 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import HandEyeError
 from handeye.geometry.checks import check_transform
+from handeye.kinematics import ReachabilityReport, RobotModel, get_robot, is_reachable
 from handeye.planning.flange import flange_poses_from_camera
-from handeye.planning.kinematics import ReachabilityReport, is_reachable
-from handeye.planning.robots import RobotModel, get_robot
 from handeye.planning.star import default_step, plan_star
 from handeye.solvers.motions import check_setup
 

@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from handeye.errors import HandEyeError
 from handeye.geometry.se3 import exp_se3
+from handeye.kinematics import forward_kinematics, solve_ik
 from handeye.simulation.camera import CameraModel, SimBoard
 
 __all__ = ["CameraMeasurement", "FlangeNoise", "JointNoise", "PnPNoise", "perturb_pose"]
@@ -131,8 +132,6 @@ class JointNoise:
         HandEyeError
             A pose the robot cannot reach (the message names the view).
         """
-        from handeye.planning.kinematics import solve_ik
-
         q_prev = None if self.q_seed is None else np.asarray(self.q_seed, dtype=float)
         out = []
         for i, T in enumerate(T_base_flange):
@@ -148,8 +147,6 @@ class JointNoise:
 
     def measure(self, T_base_flange: NDArray, rng: np.random.Generator) -> NDArray[np.float64]:
         """Reported flange poses (N, 4, 4), metres; see the class docstring."""
-        from handeye.planning.kinematics import forward_kinematics
-
         q = self.joint_angles(T_base_flange)
         n, dof = q.shape
         offset = rng.normal(0.0, np.radians(self.offset_deg), dof)

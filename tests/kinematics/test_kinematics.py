@@ -1,4 +1,4 @@
-"""Tests of handeye.planning.kinematics and handeye.planning.robots."""
+"""Tests of handeye.kinematics and handeye.kinematics.robots."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from handeye.errors import HandEyeError, InvalidPoseError
-from handeye.planning.kinematics import (
+from handeye.kinematics import (
     IKResult,
     forward_kinematics,
     geometric_jacobian,
@@ -21,7 +21,7 @@ from handeye.planning.kinematics import (
     solve_ik,
     within_joint_limits,
 )
-from handeye.planning.robots import PANDA, UR5E, RobotModel, get_robot, known_robots
+from handeye.kinematics.robots import PANDA, UR5E, RobotModel, get_robot, known_robots
 
 EXACT_M = 1e-9  # metres, exact data
 EXACT_RAD = 1e-9  # radians, exact data
@@ -553,7 +553,7 @@ def test_twist_error_near_pi(angle):
     (the solver steps along it from starts that are almost upside down)."""
     from scipy.spatial.transform import Rotation
 
-    from handeye.planning.kinematics import _twist_error
+    from handeye.kinematics.forward import _twist_error
 
     axis = np.array([0.3, -0.5, 0.81])
     axis /= np.linalg.norm(axis)
