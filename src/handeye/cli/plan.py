@@ -11,14 +11,15 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 from handeye.errors import HandEyeError
-from handeye.geometry.se3 import make_transform
-from handeye.geometry.so3 import matrix_from_quat_wxyz
 
 
-def _pose(text: str) -> np.ndarray:
+def _pose(text: str):
+    import numpy as np
+
+    from handeye.geometry.se3 import make_transform
+    from handeye.geometry.so3 import matrix_from_quat_wxyz
+
     try:
         v = np.array([float(x) for x in text.replace(",", " ").split()])
     except ValueError:
@@ -178,6 +179,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def _mc_line(label: str, mc) -> str:
+    import numpy as np
+
     return (
         f"{label:<22} rotation median {np.degrees(mc.rot_median_rad):.4f} deg, 95% "
         f"{np.degrees(mc.rot_p95_rad):.4f} deg; translation median "
@@ -186,66 +189,11 @@ def _mc_line(label: str, mc) -> str:
     )
 
 
-def run(args: argparse.Namespace) -> int:
-    from handeye.planning import (
-        default_step,
-        describe_motions,
-        flange_poses_from_camera,
-        plan_star,
-        predict_monte_carlo,
-        random_baseline,
-        reachable_star_plan,
-        tsai_bound,
-        write_plan_csv,
-        write_plan_json,
-    )
-    from handeye.simulation import NoiseModel, default_ground_truth
+def _print_prediction(pred, args: argparse.Namespace) -> dict:
+    """Print the plan's predicted errors; returns them as the plan file's ``prediction``."""
+    import numpy as np
 
-    if args.trials < 0:
-        raise HandEyeError(f"--trials: expected 0 or more, got {args.trials}")
-    noise = NoiseModel(
-        args.cam_rot_deg, args.cam_trans_mm, args.robot_rot_deg, args.robot_trans_mm
-    )
-    X0, Y0 = default_ground_truth(args.setup)
-    if args.setup == "eye_in_hand":
-        Y0 = make_transform(np.eye(3), [0.5, 0.0, 0.0])
-    X = X0 if args.hand_eye is None else args.hand_eye
-    Y = Y0 if args.board_pose is None else args.board_pose
-    step = args.step
-    if args.robot is not None:
-        rp = reachable_star_plan(
-            args.robot,
-            args.views,
-            args.radius,
-            args.distance,
-            X,
-            Y,
-            step=step,
-            setup=args.setup,
-            adapt=args.adapt,
-            min_radius=args.min_radius,
-            shrink=args.shrink,
-            centre_search_m=args.centre_search,
-        )
-        T, F, q, radius, step = rp.T_target_cam, rp.T_base_flange, rp.q, rp.radius, rp.step
-        centre = rp.centre_m
-    else:
-        rp = None
-        step = default_step(args.views, args.radius, args.distance) if step is None else step
-        T = plan_star(args.views, args.radius, args.distance, step)
-        F = flange_poses_from_camera(T, X, Y, args.setup)
-        q, radius, centre = None, args.radius, np.zeros(2)
-    print(
-        f"handeye plan: star {{{args.views}/{step}}}, r = {1e3 * radius:.1f} mm, |Pc| = "
-        f"{1e3 * args.distance:.1f} mm, {args.setup}"
-    )
-    print(
-        f"noise (std per axis): camera {noise.cam_rot_deg} deg / {noise.cam_trans_mm} mm, "
-        f"robot {noise.robot_rot_deg} deg / {noise.robot_trans_mm} mm"
-    )
-    print("\nmotions between consecutive views:")
-    print(describe_motions(T, X).describe())
-    b = tsai_bound(T, noise, X)
+    b = pred.bound
     print(
         f"\nTsai bound (eq. 5-6): rotation {np.degrees(b.rot_sigma_rad):.4f} deg, translation "
         f"{1e3 * b.trans_sigma_m:.3f} mm (cond(A) {np.median(b.cond_A):.3g})"
@@ -254,12 +202,8 @@ def run(args: argparse.Namespace) -> int:
         "tsai_rot_sigma_deg": float(np.degrees(b.rot_sigma_rad)),
         "tsai_trans_sigma_mm": float(1e3 * b.trans_sigma_m),
     }
-    if args.trials:
-        rng = np.random.default_rng(args.seed)
-        mc = predict_monte_carlo(
-            T, rng, args.trials, setup=args.setup, noise=noise, method=args.method,
-            pairs=args.pairs, X=X, Y=Y,
-        )  # fmt: skip
+    if pred.monte_carlo is not None:
+        mc = pred.monte_carlo
         print(f"Monte Carlo ({args.trials} trials, {args.method}, pairs {args.pairs}, seed "
               f"{args.seed}):")  # fmt: skip
         print(_mc_line("  star plan", mc))
@@ -272,27 +216,25 @@ def run(args: argparse.Namespace) -> int:
             mc_trans_median_mm=float(1e3 * mc.trans_median_m),
             mc_trans_p95_mm=float(1e3 * mc.trans_p95_m),
         )
-        if args.compare_random:
-            R = random_baseline(args.views, rng, args.distance)
-            mr = predict_monte_carlo(
-                R, rng, args.trials, setup=args.setup, noise=noise, method=args.method,
-                pairs=args.pairs, X=X, Y=Y,
-            )  # fmt: skip
-            print(_mc_line("  random baseline", mr))
-            br = tsai_bound(R, noise, X)
-            print(
-                f"  random baseline Tsai bound: rotation {np.degrees(br.rot_sigma_rad):.4f} deg, "
-                f"translation {1e3 * br.trans_sigma_m:.3f} mm"
-            )
-    if rp is not None:
-        print("\n" + rp.describe())
-    params = {
+    if pred.random_monte_carlo is not None:
+        br = pred.random_bound
+        print(_mc_line("  random baseline", pred.random_monte_carlo))
+        print(
+            f"  random baseline Tsai bound: rotation {np.degrees(br.rot_sigma_rad):.4f} deg, "
+            f"translation {1e3 * br.trans_sigma_m:.3f} mm"
+        )
+    return prediction
+
+
+def _parameters(plan, noise, args: argparse.Namespace) -> dict:
+    """The plan file's ``parameters``: the star as planned and the noise assumed."""
+    return {
         "views": args.views,
-        "radius_m": float(radius),
+        "radius_m": float(plan.radius),
         "requested_radius_m": args.radius,
         "distance_m": args.distance,
-        "step": int(step),
-        "centre_m": [float(c) for c in centre],
+        "step": int(plan.step),
+        "centre_m": [float(c) for c in plan.centre_m],
         "noise": {
             "cam_rot_deg": noise.cam_rot_deg,
             "cam_trans_mm": noise.cam_trans_mm,
@@ -300,11 +242,59 @@ def run(args: argparse.Namespace) -> int:
             "robot_trans_mm": noise.robot_trans_mm,
         },
     }
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from handeye.planning import (
+        default_plan_ground_truth,
+        describe_motions,
+        predict_plan,
+        star_plan,
+        write_plan_csv,
+        write_plan_json,
+    )
+    from handeye.simulation import NoiseModel
+
+    if args.trials < 0:
+        raise HandEyeError(f"--trials: expected 0 or more, got {args.trials}")
+    noise = NoiseModel(
+        args.cam_rot_deg, args.cam_trans_mm, args.robot_rot_deg, args.robot_trans_mm
+    )
+    X0, Y0 = default_plan_ground_truth(args.setup)
+    X = X0 if args.hand_eye is None else args.hand_eye
+    Y = Y0 if args.board_pose is None else args.board_pose
+    plan = star_plan(
+        args.views, args.radius, args.distance, X, Y, setup=args.setup, step=args.step,
+        robot=args.robot, adapt=args.adapt, min_radius=args.min_radius, shrink=args.shrink,
+        centre_search_m=args.centre_search,
+    )  # fmt: skip
+    T = plan.T_target_cam
+    print(
+        f"handeye plan: star {{{args.views}/{plan.step}}}, r = {1e3 * plan.radius:.1f} mm, "
+        f"|Pc| = {1e3 * args.distance:.1f} mm, {args.setup}"
+    )
+    print(
+        f"noise (std per axis): camera {noise.cam_rot_deg} deg / {noise.cam_trans_mm} mm, "
+        f"robot {noise.robot_rot_deg} deg / {noise.robot_trans_mm} mm"
+    )
+    print("\nmotions between consecutive views:")
+    print(describe_motions(T, X).describe())
+    pred = predict_plan(
+        T, noise, X, Y, setup=args.setup, trials=args.trials,
+        rng=np.random.default_rng(args.seed), method=args.method, pairs=args.pairs,
+        compare_random=args.compare_random, distance=args.distance,
+    )  # fmt: skip
+    prediction = _print_prediction(pred, args)
+    if plan.reach is not None:
+        print("\n" + plan.reach.describe())
     out = write_plan_json(
-        args.output, F, T_target_cam=T, q=q, setup=args.setup,
-        robot=None if rp is None else rp.robot, parameters=params, prediction=prediction,
+        args.output, plan.T_base_flange, T_target_cam=T, q=plan.q, setup=args.setup,
+        robot=None if plan.reach is None else plan.reach.robot,
+        parameters=_parameters(plan, noise, args), prediction=prediction,
     )  # fmt: skip
     print(f"\nwrote {out}")
     if args.csv:
-        print(f"wrote {write_plan_csv(args.csv, F, q)}")
-    return 0 if rp is None or rp.reachable else 1
+        print(f"wrote {write_plan_csv(args.csv, plan.T_base_flange, plan.q)}")
+    return 0 if plan.reachable else 1

@@ -8,6 +8,8 @@
 * :func:`reachable_star_plan`: robot reachability through :mod:`handeye.kinematics`, shrinking
   the radius or moving the centre until a plan is reachable (the robot models and kinematics are
   re-exported here);
+* :func:`star_plan`, :func:`predict_plan`: a whole plan for a ground truth (default
+  :func:`default_plan_ground_truth`) and its predicted errors, as ``handeye plan`` makes it;
 * :func:`write_plan_json`, :func:`write_plan_csv` and their readers.
 """
 
@@ -49,6 +51,13 @@ from handeye.planning.reach import (
     shift_plan,
 )
 from handeye.planning.star import default_step, plan_star, star_rotation_angle, valid_steps
+from handeye.planning.star_plan import (
+    PlanPrediction,
+    StarPlanResult,
+    default_plan_ground_truth,
+    predict_plan,
+    star_plan,
+)
 
 __all__ = [
     "PANDA",
@@ -58,12 +67,15 @@ __all__ = [
     "MotionDescriptors",
     "PinholeCamera",
     "PlanFile",
+    "PlanPrediction",
     "ReachabilityReport",
     "ReachablePlan",
     "RobotModel",
+    "StarPlanResult",
     "TsaiBound",
     "board_in_view",
     "camera_poses_from_flange",
+    "default_plan_ground_truth",
     "default_step",
     "describe_motions",
     "describe_unreachable",
@@ -76,12 +88,14 @@ __all__ = [
     "known_robots",
     "plan_star",
     "predict_monte_carlo",
+    "predict_plan",
     "random_baseline",
     "reachable_star_plan",
     "read_plan_csv",
     "read_plan_json",
     "shift_plan",
     "solve_ik",
+    "star_plan",
     "star_rotation_angle",
     "tsai_bound",
     "valid_steps",
