@@ -2,9 +2,15 @@
 
 Frame-explicit API: :func:`calibrate` takes ``T_base_flange`` and ``T_cam_target`` stacks and a
 ``setup``; OpenCV drop-ins: :func:`calibrate_hand_eye`, :func:`calibrate_robot_world_hand_eye`.
+
+The public names below are imported on first use, so ``import handeye`` (and the command line's
+``--help``) does not load numpy, scipy and the whole library.
 """
 
-from handeye.calibration import CalibrationResult, calibrate, calibrate_all, closing_spread
+import importlib
+import sys
+import types
+
 from handeye.errors import (
     DatasetError,
     DegenerateMotionError,
@@ -14,12 +20,25 @@ from handeye.errors import (
     InvalidArgumentError,
     InvalidPoseError,
 )
-from handeye.opencv_compat import calibrate_hand_eye, calibrate_robot_world_hand_eye
-from handeye.planning.star import plan_star
-from handeye.refine import RefineResult, refine
-from handeye.solvers import AXXB_METHODS, AXYB_METHODS, SOLVERS, UnknownMethodError
 
 __version__ = "0.1.0"
+
+#: Public name -> the module that defines it, imported by :func:`__getattr__` on first use.
+_LAZY = {
+    "AXXB_METHODS": "handeye.solvers",
+    "AXYB_METHODS": "handeye.solvers",
+    "SOLVERS": "handeye.solvers",
+    "UnknownMethodError": "handeye.solvers",
+    "CalibrationResult": "handeye.calibration",
+    "calibrate": "handeye.calibration",
+    "calibrate_all": "handeye.calibration",
+    "closing_spread": "handeye.calibration",
+    "calibrate_hand_eye": "handeye.opencv_compat",
+    "calibrate_robot_world_hand_eye": "handeye.opencv_compat",
+    "plan_star": "handeye.planning.star",
+    "RefineResult": "handeye.refine",
+    "refine": "handeye.refine",
+}
 
 __all__ = [
     "AXXB_METHODS",
@@ -44,3 +63,31 @@ __all__ = [
     "plan_star",
     "refine",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """The public name ``name``, imported from its module on first use and then cached."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'handeye' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+class _Package(types.ModuleType):
+    """The ``handeye`` module itself, so that submodule imports cannot shadow a public name."""
+
+    def __setattr__(self, name: str, value: object) -> None:
+        # Importing the submodule handeye.refine binds the name ``refine`` on the package;
+        # ``handeye.refine`` stays the function, as the public API says.
+        if name in _LAZY and isinstance(value, types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

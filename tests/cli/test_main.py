@@ -16,6 +16,17 @@ def test_help_in_a_subprocess():
     assert "demo" in out.stdout and "usage: handeye" in out.stdout
 
 
+def test_help_imports_no_numerical_library():
+    """Building the parser for --help loads no numpy, scipy, OpenCV or matplotlib."""
+    code = (
+        "import sys\nfrom handeye.cli.main import build_parser\nbuild_parser()\n"
+        "print(' '.join(m for m in sys.modules if m.split('.')[0] in "
+        "('numpy', 'scipy', 'cv2', 'matplotlib')))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == []
+
+
 def test_no_command_prints_help(capsys):
     """Without a subcommand the CLI prints help and exits with 2."""
     assert main([]) == 2

@@ -11,14 +11,12 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from handeye.calibration import calibrate
 from handeye.errors import HandEyeError
-from handeye.geometry.se3 import pose_distance
-from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
-from handeye.solvers.registry import SOLVERS
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -70,6 +68,13 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from handeye.calibration import calibrate
+    from handeye.geometry.se3 import pose_distance
+    from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+    from handeye.solvers.registry import SOLVERS
+
     if args.views < 3:
         raise HandEyeError(f"--views: need at least 3 views, got {args.views}")
     rng = np.random.default_rng(args.seed)
@@ -110,7 +115,10 @@ def run(args: argparse.Namespace) -> int:
 
 def _visible_views(n: int, rng: np.random.Generator, measure) -> np.ndarray:
     """n random camera poses T_target_cam (metres) from which the whole board is in the image."""
+    import numpy as np
+
     from handeye.geometry.se3 import invert
+    from handeye.simulation import random_camera_poses
 
     kept: list[np.ndarray] = []
     for _ in range(50):
@@ -126,8 +134,10 @@ def _end_to_end(args: argparse.Namespace, setup: str, rng: np.random.Generator) 
     """Render a capture, write it as a native data set, calibrate it like ``handeye calibrate``."""
     import tempfile
 
+    import numpy as np
+
     from handeye.cli.calibrate import calibrate_and_write
-    from handeye.geometry.se3 import invert
+    from handeye.geometry.se3 import invert, pose_distance
     from handeye.io import Dataset, load_native, save_native
     from handeye.planning.flange import flange_poses_from_camera
     from handeye.simulation import default_ground_truth
