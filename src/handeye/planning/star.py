@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import matrix_from_rotvec
+from handeye.planning.predict import tsai_bound
 
 __all__ = ["default_step", "plan_star", "star_rotation_angle", "valid_steps"]
 
@@ -102,8 +103,6 @@ def default_step(n: int, radius: float, distance: float) -> int:
     The translation bound contains the rotation term weighted by |Pc|, so it accounts for both
     errors; ties (within 1e-12 relative) go to the smaller rotation bound, then to the smaller s.
     """
-    from handeye.planning.predict import tsai_bound
-
     n = _check_n(n)
     radius = _check_positive(radius, "radius")
     distance = _check_positive(distance, "distance")
