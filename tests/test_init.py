@@ -34,8 +34,9 @@ def test_every_public_name_imports_from_its_module(name):
 
 
 def test_dir_lists_every_public_name():
-    """dir(handeye) shows the whole public API, imported or not."""
+    """dir(handeye) shows the whole public API, imported or not, and every lazy name is public."""
     assert set(handeye.__all__) <= set(dir(handeye))
+    assert set(handeye._LAZY) <= set(handeye.__all__)
 
 
 def test_unknown_name_raises_attribute_error():
