@@ -14,12 +14,13 @@ functions that take a setup accept either.
 from __future__ import annotations
 
 from enum import StrEnum
-
-import numpy as np
-from numpy.typing import NDArray
+from typing import TYPE_CHECKING
 
 from handeye.errors import InvalidArgumentError
-from handeye.geometry.se3 import invert
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
 
 __all__ = ["Setup"]
 
@@ -84,4 +85,7 @@ class Setup(StrEnum):
             ``T_base_flange`` itself (eye-in-hand) or its inverses ``T_flange_base``
             (eye-to-hand).
         """
+        # Imported here so that naming a setup (CLI parsers, --help) does not load numpy.
+        from handeye.geometry.se3 import invert
+
         return T_base_flange if self is Setup.EYE_IN_HAND else invert(T_base_flange)
