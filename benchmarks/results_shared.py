@@ -26,12 +26,13 @@ from scipy.optimize import least_squares
 
 from handeye.bundle import refine_xy
 from handeye.calibration import calibrate, constant_transform_estimates
+from handeye.evaluation import heldout_errors, spread_mm_deg
 from handeye.geometry.averaging import mean_transform
+from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import exp_se3, invert
 from handeye.geometry.so3 import rotvec_from_matrix
 from handeye.io import load_dataset
 from handeye.pipeline import run_pipeline
-from handeye.report.metrics import heldout_errors, project_points_np, spread_mm_deg
 from handeye.solvers.motions import hand_poses
 from handeye.vision.pnp import estimate_pose
 
@@ -85,7 +86,7 @@ def chain_bundle_with_intrinsics(F, setup, X0, Y0, P_views, uv_views, K0, dist0)
         X, Y, K, d = unpack(z)
         Cv = (invert(H @ X) @ Y)[view]
         p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
-        return (Q - project_points_np(p_cam, K, d)).ravel()
+        return (Q - project_pinhole(p_cam, K, d)).ravel()
 
     sol = least_squares(residuals, np.zeros(21), method="trf", x_scale="jac", max_nfev=2000)
     return unpack(sol.x)
@@ -137,7 +138,7 @@ def alternatives(r, cv_methods) -> list[str]:
             F[tr], setup, s.X, s.Y, [P[k] for k in tr], [uv[k] for k in tr], vs.K, vs.dist
         )
         Cp = invert(hand_poses(F[i : i + 1], setup) @ X)[0] @ Y
-        e = uv[i] - project_points_np(P[i] @ Cp[:3, :3].T + Cp[:3, 3], K, d)
+        e = uv[i] - project_pinhole(P[i] @ Cp[:3, :3].T + Cp[:3, 3], K, d)
         sq, npts = sq + float(np.sum(e**2)), npts + len(e)
     reproj_px = next(m.heldout_px for k, m in r.methods.items() if k.startswith("lsq-reproj"))
     X, Y, K, d = chain_bundle_with_intrinsics(F, setup, start.X, start.Y, P, uv, vs.K, vs.dist)
@@ -236,10 +237,10 @@ def main() -> int:
         )
         lines.append("")
         if r.intrinsics is not None:
-            K = r.intrinsics["K"]
+            K = r.intrinsics.K
             lines.append(
-                f"Intrinsics {r.intrinsics['mode']}: fx {K[0, 0]:.1f}, fy {K[1, 1]:.1f}, "
-                f"cx {K[0, 2]:.1f}, cy {K[1, 2]:.1f}; RMSE {r.intrinsics['rmse_px']:.3f} px."
+                f"Intrinsics {r.intrinsics.mode}: fx {K[0, 0]:.1f}, fy {K[1, 1]:.1f}, "
+                f"cx {K[0, 2]:.1f}, cy {K[1, 2]:.1f}; RMSE {r.intrinsics.rmse_px:.3f} px."
             )
             lines.append("")
         for f, why in r.skipped:

@@ -8,8 +8,9 @@ import pytest
 from handeye.bundle import refine_xy
 from handeye.calibration import calibrate
 from handeye.errors import HandEyeError
+from handeye.evaluation import spread_mm_deg
+from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import exp_se3, pose_distance, transform_points
-from handeye.report.metrics import project_points_np, spread_mm_deg
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
 
 K = np.array([[900.0, 0.0, 400.0], [0.0, 900.0, 300.0], [0.0, 0.0, 1.0]])
@@ -20,7 +21,7 @@ GRID = np.array([[0.03 * i, 0.03 * j, 0.0] for i in range(7) for j in range(6)])
 def test_reprojection_recovers_truth_from_perturbed_start(rng, setup):
     """Exact image points: from a start 1 deg / 5 mm off, the truth is recovered (1e-6)."""
     cap = simulate_capture(random_camera_poses(8, rng), rng, setup, NoiseModel(0, 0, 0, 0))
-    uv = [project_points_np(transform_points(C, GRID), K) for C in cap.T_cam_target]
+    uv = [project_pinhole(transform_points(C, GRID), K) for C in cap.T_cam_target]
     X0 = cap.X_true @ exp_se3(np.r_[0.01, -0.01, 0.01, 0.005, -0.003, 0.002])
     Y0 = cap.Y_true @ exp_se3(np.r_[-0.01, 0.01, 0.0, 0.002, 0.004, -0.005])
     r = refine_xy(

@@ -125,8 +125,8 @@ def test_default_heldout_px_beats_opencv_park(run):
     import cv2
 
     from handeye.calibration import constant_transform_estimates
+    from handeye.evaluation import heldout_errors
     from handeye.geometry.averaging import mean_transform
-    from handeye.report.metrics import heldout_errors
 
     name, r = run
     if r.intrinsics is None:
@@ -158,4 +158,4 @@ def test_default_heldout_px_beats_opencv_park(run):
     reproj = next(m for n, m in r.methods.items() if n.startswith("lsq-reproj"))
     assert reproj.heldout_px < r.chosen.heldout_px
     assert "held-out errors not used for the choice" in r.reason
-    assert all(np.isfinite(v["heldout_px"]) for v in r.views)
+    assert all(np.isfinite(v.heldout_px) for v in r.views)

@@ -9,7 +9,7 @@ import pytest
 
 from handeye.geometry.se3 import exp_se3
 from handeye.io import Dataset
-from handeye.pipeline import flag_inconsistent_views, run_pipeline
+from handeye.pipeline import ViewResidual, flag_inconsistent_views, run_pipeline
 from handeye.robust import robust_threshold
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
 
@@ -29,11 +29,11 @@ def test_robust_threshold_rule():
 def test_flags_only_the_view_that_stands_out():
     """With images the chain reprojection RMSE decides; one view far above the rest is named."""
     rng = np.random.default_rng(0)
+    px = rng.uniform(0.8, 1.2, 12)
+    px[7] = 4.0
     views = [
-        {"file": f"{i}.png", "name": f"{i}.png", "chain_rmse_px": x}
-        for i, x in enumerate(rng.uniform(0.8, 1.2, 12))
+        ViewResidual(f"{i}.png", f"{i}.png", 0.0, 0.0, chain_rmse_px=x) for i, x in enumerate(px)
     ]
-    views[7]["chain_rmse_px"] = 4.0
     out = flag_inconsistent_views(views, with_px=True)
     assert list(out) == ["7.png"]
     assert out["7.png"].startswith("reprojection RMSE through the robot chain 4 px > limit")
@@ -64,7 +64,7 @@ def test_pipeline_names_a_corrupted_robot_pose(tmp_path: Path):
     assert [f for f, _ in result.suspects] == ["view05"]
     assert "deviation of the constant transform" in result.suspects[0][1]
     assert len(result.view_names) == 14 and result.skipped == []
-    assert result.views[5]["suspect"] and not result.views[4]["suspect"]
+    assert result.views[5].suspect and not result.views[4].suspect
 
 
 def test_pipeline_gathers_solver_warnings_into_notes(tmp_path: Path, recwarn):

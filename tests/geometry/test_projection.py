@@ -9,7 +9,6 @@ import pytest
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.projection import project_pinhole
 from handeye.planning.baseline import PinholeCamera
-from handeye.report.metrics import project_points_np
 from handeye.simulation.camera import CameraModel
 
 K = np.array([[900.0, 0.0, 320.0], [0.0, 880.0, 240.0], [0.0, 0.0, 1.0]])
@@ -45,10 +44,8 @@ def test_skew_shifts_u_by_s_times_yd(rng):
 
 
 def test_callers_use_it(rng):
-    """project_points_np, CameraModel.project and PinholeCamera.project agree with it."""
+    """CameraModel.project and PinholeCamera.project agree with it."""
     p = rng.normal(0.0, 0.2, (2, 7, 3)) + [0.0, 0.0, 0.8]
-    d = [-0.1, 0.05, 1e-3, -2e-3, 0.01]
-    np.testing.assert_array_equal(project_points_np(p, K, d), project_pinhole(p, K, d))
     cam = CameraModel()
     np.testing.assert_array_equal(cam.project(p), project_pinhole(p, cam.K, cam.dist_coeffs))
     pin = PinholeCamera(cx_px=600.0)

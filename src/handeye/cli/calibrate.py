@@ -95,6 +95,7 @@ def calibrate_and_write(dataset, args) -> int:
     from handeye.errors import InvalidArgumentError
     from handeye.io.ros import RosFrames
     from handeye.pipeline import run_pipeline, write_outputs
+    from handeye.report.html import write_html
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():
@@ -117,15 +118,17 @@ def calibrate_and_write(dataset, args) -> int:
         print(f"  skipped {f}: {r}")
     if result.intrinsics is not None:
         i = result.intrinsics
-        K = i["K"]
+        K = i.K
         print(
-            f"intrinsics {i['mode']}: fx {K[0, 0]:.2f} fy {K[1, 1]:.2f} cx {K[0, 2]:.2f} "
-            f"cy {K[1, 2]:.2f} px, RMSE {i['rmse_px']:.3f} px"
+            f"intrinsics {i.mode}: fx {K[0, 0]:.2f} fy {K[1, 1]:.2f} cx {K[0, 2]:.2f} "
+            f"cy {K[1, 2]:.2f} px, RMSE {i.rmse_px:.3f} px"
         )
     print_table(result)
     print(f"chosen: {result.reason}")
     frames = RosFrames(args.base_frame, args.flange_frame, args.camera_frame)
-    paths = write_outputs(result, args.out, frames, html=not args.no_html)
+    paths = write_outputs(result, out, frames)
+    if not args.no_html:
+        paths["html"] = write_html(result, out / "report.html")
     print(
         f"{result.frames[0]} written to {paths['json']} (and {paths['yaml'].name}, "
         f"{paths['yaml2'].name}, {paths['launch'].name}, {paths['urdf'].name})"

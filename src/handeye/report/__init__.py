@@ -1,1 +1,1 @@
-"""Accuracy metrics, figures and the HTML report of a calibration (matplotlib imported lazily)."""
+"""Figures and the HTML report of a calibration (matplotlib imported lazily)."""

@@ -46,31 +46,33 @@ def fig_residuals(result) -> str:
     """Per-view residual bars of the chosen method (base64 PNG)."""
     plt = _setup_mpl()
     v = result.views
-    names = [x["name"] for x in v]
+    names = [x.name for x in v]
     idx = np.arange(len(v))
-    has_px = "pnp_rmse_px" in v[0]
+    has_px = v[0].pnp_rmse_px is not None
     rows = 2
     fig, axes = plt.subplots(rows, 1, figsize=(9, 5.5), sharex=True)
     if has_px:
         series = [("PnP fit", "pnp_rmse_px"), ("through robot chain", "chain_rmse_px")]
-        if v[0].get("heldout_px") is not None:
+        if v[0].heldout_px is not None:
             series.append(("held out", "heldout_px"))
         w = 0.8 / len(series)
         for k, (label, key) in enumerate(series):
-            axes[0].bar(idx + (k - (len(series) - 1) / 2) * w, [x[key] for x in v], w, label=label)
+            axes[0].bar(
+                idx + (k - (len(series) - 1) / 2) * w, [getattr(x, key) for x in v], w, label=label
+            )
         axes[0].set_ylabel("reprojection RMSE [px]")
         axes[0].legend(fontsize=8)
     else:
-        axes[0].bar(idx, [x["spread_trans_mm"] for x in v], color="tab:blue")
+        axes[0].bar(idx, [x.spread_trans_mm for x in v], color="tab:blue")
         axes[0].set_ylabel("Y deviation [mm]")
     if has_px:
-        axes[1].bar(idx - 0.2, [x["spread_trans_mm"] for x in v], 0.4, label="translation [mm]")
+        axes[1].bar(idx - 0.2, [x.spread_trans_mm for x in v], 0.4, label="translation [mm]")
         ax2 = axes[1].twinx()
-        ax2.bar(idx + 0.2, [x["spread_rot_deg"] for x in v], 0.4, color="tab:orange")
+        ax2.bar(idx + 0.2, [x.spread_rot_deg for x in v], 0.4, color="tab:orange")
         ax2.set_ylabel("rotation [deg]", color="tab:orange")
         axes[1].set_ylabel("Y deviation [mm]")
     else:
-        axes[1].bar(idx, [x["spread_rot_deg"] for x in v], color="tab:orange")
+        axes[1].bar(idx, [x.spread_rot_deg for x in v], color="tab:orange")
         axes[1].set_ylabel("Y deviation [deg]")
     axes[1].set_xticks(idx)
     axes[1].set_xticklabels(names, rotation=90, fontsize=7)
@@ -212,12 +214,12 @@ def render_html(result, figs: dict[str, str | None] | None = None) -> str:
     )
     intr = result.intrinsics
     if intr is not None:
-        K = intr["K"]
+        K = intr.K
         intr_html = (
-            f"<p>mode <b>{esc(intr['mode'])}</b>: fx {K[0, 0]:.2f}, fy {K[1, 1]:.2f}, "
+            f"<p>mode <b>{esc(intr.mode)}</b>: fx {K[0, 0]:.2f}, fy {K[1, 1]:.2f}, "
             f"cx {K[0, 2]:.2f}, cy {K[1, 2]:.2f} px; distortion "
-            f"{esc(np.array2string(np.asarray(intr['dist']), precision=4))}; reprojection RMSE "
-            f"{intr['rmse_px']:.3f} px over the kept views.</p>"
+            f"{esc(np.array2string(np.asarray(intr.dist), precision=4))}; reprojection RMSE "
+            f"{intr.rmse_px:.3f} px over the kept views.</p>"
         )
     else:
         intr_html = "<p>Pose-only data set: no images, no intrinsics.</p>"

@@ -1,4 +1,4 @@
-"""Accuracy metrics: projection vs OpenCV, held-out errors vs a hand-made fold, exact data."""
+"""Held-out evaluation: exact data, a hand-made fold, the four-view minimum, the spread."""
 
 from __future__ import annotations
 
@@ -7,15 +7,15 @@ import pytest
 
 from handeye.calibration import calibrate
 from handeye.errors import HandEyeError
-from handeye.geometry.se3 import invert, pose_distance, transform_points
-from handeye.report.metrics import (
+from handeye.evaluation import (
     closed_form_fit,
     heldout_errors,
     predict_cam_target,
-    project_points_np,
     reprojection_residuals,
     spread_mm_deg,
 )
+from handeye.geometry.projection import project_pinhole
+from handeye.geometry.se3 import invert, pose_distance, transform_points
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
 
 K = np.array([[900.0, 0.0, 400.0], [0.0, 910.0, 300.0], [0.0, 0.0, 1.0]])
@@ -25,27 +25,6 @@ NO_NOISE = NoiseModel(0.0, 0.0, 0.0, 0.0)
 
 def _capture(rng, setup, noise, n=10):
     return simulate_capture(random_camera_poses(n, rng), rng, setup, noise)
-
-
-@pytest.mark.parametrize(
-    "dist",
-    [None, [0.1, -0.2, 0.001, -0.002, 0.05], [0.1, -0.2, 0.001, -0.002, 0.05, 0.01, -0.02, 0.003]],
-)
-def test_projection_matches_opencv(rng, dist):
-    """project_points_np equals cv2.projectPoints (plain, 5- and 8-coefficient distortion)."""
-    import cv2
-
-    T = invert(random_camera_poses(1, rng)[0])
-    p = transform_points(T, GRID)
-    d = np.zeros(5) if dist is None else np.array(dist)
-    ref = cv2.projectPoints(GRID, cv2.Rodrigues(T[:3, :3])[0], T[:3, 3].copy(), K, d)[0]
-    np.testing.assert_allclose(project_points_np(p, K, dist), ref.reshape(-1, 2), atol=1e-9)
-
-
-def test_projection_rejects_thin_prism():
-    """Non-zero thin-prism terms raise, naming dist."""
-    with pytest.raises(HandEyeError, match="dist: thin-prism"):
-        project_points_np(np.ones((1, 3)), K, np.r_[np.zeros(8), 0.1, 0, 0, 0])
 
 
 @pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
@@ -61,7 +40,7 @@ def test_prediction_exact_on_noise_free_data(rng, setup):
 def test_heldout_zero_on_exact_data(rng, setup):
     """Noise-free data: every held-out view is predicted to 1e-6 px and 1e-6 mm."""
     cap = _capture(rng, setup, NO_NOISE)
-    uv = [project_points_np(transform_points(C, GRID), K) for C in cap.T_cam_target]
+    uv = [project_pinhole(transform_points(C, GRID), K) for C in cap.T_cam_target]
     h = heldout_errors(
         cap.T_base_flange,
         cap.T_cam_target,
@@ -80,7 +59,7 @@ def test_heldout_matches_a_hand_made_fold(rng):
     setup = "eye_in_hand"
     cap = _capture(rng, setup, NoiseModel(), n=12)
     uv = [
-        project_points_np(transform_points(C, GRID), K) + rng.normal(0, 0.3, (len(GRID), 2))
+        project_pinhole(transform_points(C, GRID), K) + rng.normal(0, 0.3, (len(GRID), 2))
         for C in cap.T_cam_target
     ]
     h = heldout_errors(

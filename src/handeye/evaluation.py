@@ -1,0 +1,215 @@
+"""Accuracy a user can trust: closing-transform spread and leave-one-view-out prediction error.
+
+The pipeline's per-method and per-view figures; benchmarks and tests run them on any poses.
+
+Spread
+    The transform that should stay constant across views (eye-in-hand ``T_base_target``,
+    eye-to-hand ``T_flange_target``) is estimated once per view as ``Y_i = H_i @ X @ C_i``
+    (``H_i`` = ``T_base_flange[i]`` eye-in-hand, its inverse eye-to-hand; ``C_i`` =
+    ``T_cam_target[i]``). Its spread about the mean is :func:`handeye.calibration.closing_spread`
+    (RMS translation mm, RMS rotation deg); it is reused here, not re-implemented.
+
+Held-out error
+    For each view i: calibrate X and the constant transform Y on the *other* views, predict the
+    held-out view's board pose from its robot pose alone, ``C_i_pred = inv(H_i @ X) @ Y``, and
+    compare it with what the camera saw: the target's model points projected with the intrinsics
+    against the detected image points (RMSE in pixels, when images exist), and the pose itself
+    (rotation deg and translation mm between ``C_i_pred`` and the measured ``C_i``, always). The
+    pixel RMSE pools the squared residuals of every held-out point of every view.
+
+Caveat: intrinsics and the orientation of symmetric boards are settled once on all views before
+the loop; only the hand-eye calibration is held out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.calibration import calibrate, closing_spread
+from handeye.errors import HandEyeError
+from handeye.geometry.projection import project_pinhole
+from handeye.geometry.se3 import invert, pose_distance, transform_points
+from handeye.solvers.motions import hand_poses
+
+__all__ = [
+    "FitFunction",
+    "HeldOut",
+    "closed_form_fit",
+    "heldout_errors",
+    "predict_cam_target",
+    "reprojection_residuals",
+    "spread_mm_deg",
+]
+
+#: ``fit(T_base_flange, T_cam_target, train) -> (X, Y)`` on a subset of views (metres); ``train``
+#: holds the subset's indices into the full view list (for per-view side data).
+FitFunction = Callable[[NDArray, NDArray, NDArray], tuple[NDArray, NDArray]]
+
+
+def spread_mm_deg(
+    T_base_flange: NDArray, T_cam_target: NDArray, X: NDArray, setup: str
+) -> tuple[float, float]:
+    """Closing-transform spread of X: (RMS translation mm, RMS rotation deg)."""
+    s = closing_spread(T_base_flange, T_cam_target, X, setup)
+    return s.trans_rms_mm, s.rot_rms_deg
+
+
+def predict_cam_target(T_base_flange: NDArray, X: NDArray, Y: NDArray, setup: str) -> NDArray:
+    """Board pose in the camera predicted through the robot chain, ``inv(H_i @ X) @ Y``.
+
+    Parameters
+    ----------
+    T_base_flange : ndarray, shape (N, 4, 4)
+        Flange pose in the robot base per view, metres.
+    X : ndarray, shape (4, 4)
+        ``T_flange_cam`` (eye-in-hand) or ``T_base_cam`` (eye-to-hand).
+    Y : ndarray, shape (4, 4)
+        ``T_base_target`` (eye-in-hand) or ``T_flange_target`` (eye-to-hand).
+    setup : {"eye_in_hand", "eye_to_hand"}
+
+    Returns
+    -------
+    ndarray, shape (N, 4, 4)
+        Predicted ``T_cam_target`` per view, metres.
+    """
+    return invert(hand_poses(np.asarray(T_base_flange, float), setup) @ X) @ Y
+
+
+def reprojection_residuals(
+    T_cam_target: NDArray,
+    object_points: Sequence[NDArray],
+    uv: Sequence[NDArray],
+    K: NDArray,
+    dist: NDArray | None,
+) -> list[NDArray]:
+    """Detected minus projected image points per view (each (M_i, 2), pixels)."""
+    return [
+        np.asarray(q, float) - project_pinhole(transform_points(C, np.asarray(P, float)), K, dist)
+        for C, P, q in zip(T_cam_target, object_points, uv, strict=True)
+    ]
+
+
+@dataclass(frozen=True)
+class HeldOut:
+    """Leave-one-view-out prediction errors of one calibration method.
+
+    Attributes
+    ----------
+    rot_err_deg, trans_err_mm : ndarray, shape (N,)
+        Per held-out view: predicted against measured ``T_cam_target`` (degrees, millimetres).
+    rmse_px : ndarray, shape (N,) or None
+        Per held-out view: reprojection RMSE of the predicted board pose, pixels (None without
+        image points).
+    n_points : ndarray of int, shape (N,) or None
+        Per held-out view: number of image points behind ``rmse_px`` (its weight in
+        :attr:`pooled_rmse_px`; None without image points).
+    failed : list of (int, str)
+        Views whose training subset could not be calibrated, and why (left out of the figures).
+    """
+
+    rot_err_deg: NDArray[np.float64]
+    trans_err_mm: NDArray[np.float64]
+    rmse_px: NDArray[np.float64] | None
+    n_points: NDArray[np.int64] | None
+    failed: list[tuple[int, str]]
+
+    @property
+    def pooled_rmse_px(self) -> float | None:
+        """RMSE over every held-out point of every view, pixels (None without images)."""
+        if self.rmse_px is None:
+            return None
+        ok = np.isfinite(self.rmse_px)
+        n = self.n_points[ok]
+        return float(np.sqrt(np.sum(self.rmse_px[ok] ** 2 * n) / np.sum(n)))
+
+    @property
+    def rot_rms_deg(self) -> float:
+        """RMS held-out rotation error, degrees."""
+        r = self.rot_err_deg[np.isfinite(self.rot_err_deg)]
+        return float(np.sqrt(np.mean(r**2)))
+
+    @property
+    def trans_rms_mm(self) -> float:
+        """RMS held-out translation error, millimetres."""
+        t = self.trans_err_mm[np.isfinite(self.trans_err_mm)]
+        return float(np.sqrt(np.mean(t**2)))
+
+
+def closed_form_fit(method: str, setup: str, pairs: str = "all") -> FitFunction:
+    """A :data:`FitFunction` running one closed form of :func:`handeye.calibrate`."""
+
+    def fit(F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
+        res = calibrate(F, C, setup, method, pairs)
+        return res.X, res.Y
+
+    return fit
+
+
+def heldout_errors(
+    T_base_flange: NDArray,
+    T_cam_target: NDArray,
+    setup: str,
+    fit: FitFunction,
+    *,
+    object_points: Sequence[NDArray] | None = None,
+    uv: Sequence[NDArray] | None = None,
+    K: NDArray | None = None,
+    dist: NDArray | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> HeldOut:
+    """Leave-one-view-out prediction of each view's board pose (and image points).
+
+    Parameters
+    ----------
+    T_base_flange, T_cam_target : ndarray, shape (N, 4, 4)
+        Flange pose in the base and board pose in the camera per view, metres.
+    setup : {"eye_in_hand", "eye_to_hand"}
+    fit : FitFunction
+        Calibrates ``(X, Y)`` from a subset of views, e.g. :func:`closed_form_fit`.
+    object_points, uv : sequence of ndarray, optional
+        Per view: the detected points' model coordinates (M_i, 3) in the target frame (metres)
+        and their image points (M_i, 2) in pixels. With ``K`` (and ``dist``) they give the
+        pixel error.
+    K, dist : ndarray, optional
+        Camera matrix (3, 3) and distortion coefficients.
+    progress : callable, optional
+        Called as ``progress(i, n)`` before view i of n is held out.
+
+    Returns
+    -------
+    HeldOut
+    """
+    F = np.asarray(T_base_flange, float)
+    C = np.asarray(T_cam_target, float)
+    n = len(F)
+    if n < 4:
+        raise HandEyeError(f"held-out error: need at least 4 views (3 to calibrate), got {n}")
+    with_px = object_points is not None and uv is not None and K is not None
+    rot = np.full(n, np.nan)
+    trans = np.full(n, np.nan)
+    px = np.full(n, np.nan) if with_px else None
+    npts = np.array([len(q) for q in uv], dtype=np.int64) if with_px else None
+    failed: list[tuple[int, str]] = []
+    idx = np.arange(n)
+    for i in range(n):
+        if progress is not None:
+            progress(i, n)
+        train = idx != i
+        try:
+            X, Y = fit(F[train], C[train], idx[train])
+        except HandEyeError as exc:
+            failed.append((i, str(exc)))
+            continue
+        C_pred = predict_cam_target(F[i : i + 1], X, Y, setup)[0]
+        ang, d = pose_distance(C_pred, C[i])
+        rot[i], trans[i] = np.degrees(ang), 1e3 * d
+        if with_px:
+            r = reprojection_residuals([C_pred], [object_points[i]], [uv[i]], K, dist)[0]
+            px[i] = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
+    if len(failed) == n:
+        raise HandEyeError(f"held-out error: no training subset could be calibrated: {failed[0]}")
+    return HeldOut(rot, trans, px, npts, failed)

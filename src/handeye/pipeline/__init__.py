@@ -1,0 +1,75 @@
+"""From a data set on disk to a chosen, checked calibration: the engine of ``handeye calibrate``.
+
+:func:`run_pipeline` runs these stages, one module each:
+
+1. **Inputs** (:mod:`~handeye.pipeline.inputs`). With images and a target description,
+   **detection** (:mod:`~handeye.pipeline.detection`, :func:`handeye.vision.detect_views`) finds
+   the board, settles the **intrinsics** (:mod:`~handeye.pipeline.intrinsics`) and estimates
+   ``T_cam_target`` per view; views it rejects are listed in ``skipped`` with their reason.
+   Pose-only data sets use their ``T_cam_target``.
+2. **Checks** (:mod:`~handeye.pipeline.checks`): poses in millimetres and fewer than 3 views
+   are refused; data that fit the other setup far better and the solvers' warnings become notes;
+   views whose residuals stand out are named (and kept).
+3. **Closed forms** (:mod:`~handeye.pipeline.closed_forms`): every solver of
+   :func:`handeye.calibrate_all`.
+4. **Refinement** (:mod:`~handeye.pipeline.refinement`, pluggable, :data:`REFINERS`): each
+   refiner starts from the closed form with the best closing-spread score.
+5. **Evaluation** (:mod:`~handeye.pipeline.evaluate`, measured by :mod:`handeye.evaluation`):
+   the closing-transform spread on all views and the leave-one-view-out error per method (each
+   fold re-runs the method, refiners included, on the other views), and the chosen method's
+   residuals per view.
+6. **Selection** (:mod:`~handeye.pipeline.selection`, ``select="auto"``): the lowest
+   closing-spread score; the held-out errors are reported but take no part in the choice. The
+   reason is stated in ``PipelineResult.reason``.
+7. **Outputs** (:mod:`~handeye.pipeline.outputs`): ``result.json`` and the ROS files.
+
+The records (:class:`PipelineResult`, :class:`MethodResult`, :class:`ViewResidual`,
+:class:`Intrinsics`) are in :mod:`~handeye.pipeline.records`.
+
+With images the two refiners answer different questions: ``lsq-reproj`` is the maximum-likelihood
+X if the robot poses were exact and predicts image points best (lowest held-out pixel error),
+``lsq-pose`` makes the PnP poses most consistent through the chain (lowest spread). On the shared
+sets they do not agree (docs/results.md); the spread rule chooses ``lsq-pose``, and
+``select="lsq-reproj(<closed form>)"`` picks the other.
+"""
+
+from handeye.pipeline.checks import SUSPECT_K, SUSPECT_RATIO, flag_inconsistent_views
+from handeye.pipeline.closed_forms import CLOSED_FORMS
+from handeye.pipeline.detection import target_from_dataset
+from handeye.pipeline.outputs import result_to_dict, write_outputs
+from handeye.pipeline.records import (
+    Intrinsics,
+    MethodResult,
+    PipelineResult,
+    Progress,
+    ViewResidual,
+)
+from handeye.pipeline.refinement import (
+    REFINERS,
+    NotApplicable,
+    RefineContext,
+    Refiner,
+    available_refiners,
+)
+from handeye.pipeline.run import run_pipeline
+
+__all__ = [
+    "CLOSED_FORMS",
+    "REFINERS",
+    "SUSPECT_K",
+    "SUSPECT_RATIO",
+    "Intrinsics",
+    "MethodResult",
+    "NotApplicable",
+    "PipelineResult",
+    "Progress",
+    "RefineContext",
+    "Refiner",
+    "ViewResidual",
+    "available_refiners",
+    "flag_inconsistent_views",
+    "result_to_dict",
+    "run_pipeline",
+    "target_from_dataset",
+    "write_outputs",
+]

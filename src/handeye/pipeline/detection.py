@@ -1,0 +1,44 @@
+"""The detection stage: the data set's target found in its images, one board pose per kept view."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from handeye.errors import DatasetError
+from handeye.io.dataset import Dataset
+from handeye.pipeline.intrinsics import intrinsics_request
+from handeye.pipeline.records import Progress
+
+if TYPE_CHECKING:
+    from handeye.vision import Target, ViewSet
+
+__all__ = ["detect", "target_from_dataset"]
+
+
+def target_from_dataset(target: dict[str, Any]) -> Target:
+    """A :mod:`handeye.vision` target from a :class:`~handeye.io.Dataset` target dictionary.
+
+    The data set's target dictionaries follow :func:`handeye.vision.target_from_dict`'s schema;
+    a type that cannot be detected (AprilGrid, single ArUco) or a malformed entry raises
+    :class:`~handeye.errors.DatasetError`.
+    """
+    from handeye.vision import target_from_dict
+
+    try:
+        return target_from_dict(dict(target))
+    except ValueError as exc:
+        raise DatasetError(f"target: {exc}") from None
+
+
+def detect(dataset: Dataset, intrinsics: str, progress: Progress | None) -> ViewSet:
+    """:func:`handeye.vision.detect_views` on the data set's images, intrinsics as requested
+    (see :func:`~handeye.pipeline.intrinsics.intrinsics_request`)."""
+    from handeye.vision import detect_views
+
+    target = target_from_dataset(dataset.target)
+    mode, K, dist = intrinsics_request(dataset, intrinsics)
+    cb = None if progress is None else (lambda i, n, f: progress("detect", i, n))
+    vs = detect_views(dataset.image_paths, target, K=K, dist=dist, intrinsics=mode, progress=cb)
+    if progress is not None:
+        progress("detect", len(dataset.image_paths), len(dataset.image_paths))
+    return vs

@@ -1,0 +1,111 @@
+"""The evaluation stage: each method's leave-one-view-out errors, and the chosen one's per view.
+
+The held-out errors of a method re-run the whole method on each fold: a refiner's fold starts
+from the closed form that is best on that fold's views, as it does on all views.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.calibration import closing_spread
+from handeye.evaluation import (
+    FitFunction,
+    HeldOut,
+    heldout_errors,
+    predict_cam_target,
+    reprojection_residuals,
+)
+from handeye.pipeline.closed_forms import best_closed_form
+from handeye.pipeline.inputs import Inputs
+from handeye.pipeline.records import MethodResult, Progress, ViewResidual
+from handeye.pipeline.refinement import RefineContext, Refiner
+
+__all__ = ["HeldOutRuns", "refined_fit", "view_residuals"]
+
+
+@dataclass
+class HeldOutRuns:
+    """The held-out runs of one pipeline call, ``n_runs`` of them sharing one progress bar."""
+
+    T_base_flange: NDArray
+    T_cam_target: NDArray
+    setup: str
+    context: RefineContext
+    n_runs: int
+    progress: Progress | None = None
+    done: int = 0
+
+    def run(self, fit: FitFunction) -> HeldOut:
+        """:func:`handeye.evaluation.heldout_errors` of ``fit``, with pixel errors if possible."""
+        ctx = self.context
+        kw = {}
+        if ctx.uv is not None:
+            kw = {"object_points": ctx.object_points, "uv": ctx.uv, "K": ctx.K, "dist": ctx.dist}
+        h = heldout_errors(
+            self.T_base_flange, self.T_cam_target, self.setup, fit, progress=self._step, **kw
+        )
+        self.done += 1
+        return h
+
+    def finish(self) -> None:
+        """Report the progress bar complete."""
+        if self.progress is not None:
+            total = self.n_runs * len(self.T_base_flange)
+            self.progress("held-out", total, total)
+
+    def _step(self, i: int, n: int) -> None:
+        if self.progress is not None:
+            self.progress("held-out", self.done * n + i, self.n_runs * n)
+
+
+def refined_fit(
+    refiner: Refiner, setup: str, names: Sequence[str], context: RefineContext
+) -> FitFunction:
+    """A :data:`~handeye.evaluation.FitFunction` running the refiner from the fold's best
+    closed form of ``names``."""
+
+    def fit(F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
+        r0 = best_closed_form(F, C, setup, names)
+        X, Y, _ = refiner(F, C, r0.X, r0.Y, setup, context.subset(train))
+        return X, Y
+
+    return fit
+
+
+def view_residuals(inputs: Inputs, best: MethodResult, setup: str) -> list[ViewResidual]:
+    """Per kept view: the residuals of the method ``best`` (no suspect reasons yet)."""
+    F, C, ctx = inputs.T_base_flange, inputs.T_cam_target, inputs.context
+    spread = closing_spread(F, C, best.X, setup)
+    n = len(F)
+    pnp_px: list[float | None] = [None] * n
+    chain_px: list[float | None] = [None] * n
+    if inputs.viewset is not None:
+        pnp_px = [float(x) for x in inputs.viewset.reproj_rmse_px]
+        res = reprojection_residuals(
+            predict_cam_target(F, best.X, best.Y, setup),
+            ctx.object_points,
+            ctx.uv,
+            ctx.K,
+            ctx.dist,
+        )
+        chain_px = [float(np.sqrt(np.mean(np.sum(r**2, axis=1)))) for r in res]
+    h = best.heldout
+    return [
+        ViewResidual(
+            name=inputs.view_names[k],
+            file=inputs.files[k],
+            spread_rot_deg=float(np.degrees(spread.rot_dev_rad[k])),
+            spread_trans_mm=float(1e3 * spread.trans_dev_m[k]),
+            pnp_rmse_px=pnp_px[k],
+            chain_rmse_px=chain_px[k],
+            heldout_rot_deg=None if h is None else float(h.rot_err_deg[k]),
+            heldout_trans_mm=None if h is None else float(h.trans_err_mm[k]),
+            heldout_px=None if h is None or h.rmse_px is None else float(h.rmse_px[k]),
+        )
+        for k in range(n)
+    ]

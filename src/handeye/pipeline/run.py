@@ -1,0 +1,172 @@
+""":func:`run_pipeline`: the stages of ``handeye calibrate`` in order."""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Sequence
+
+from handeye.errors import HandEyeError
+from handeye.evaluation import closed_form_fit
+from handeye.io.dataset import Dataset
+from handeye.pipeline.checks import check_poses, check_setup_fits, mark_suspects, warnings_as_notes
+from handeye.pipeline.closed_forms import CLOSED_FORMS, closed_form_methods
+from handeye.pipeline.evaluate import HeldOutRuns, refined_fit, view_residuals
+from handeye.pipeline.inputs import Inputs, load_inputs
+from handeye.pipeline.records import MethodResult, PipelineResult, Progress
+from handeye.pipeline.refinement import NotApplicable, Refiner, available_refiners, refine_method
+from handeye.pipeline.selection import check_select, choose, score_spread
+
+__all__ = ["run_pipeline"]
+
+
+def run_pipeline(
+    dataset: Dataset,
+    *,
+    methods: Sequence[str] | None = None,
+    refiners: Sequence[str] = ("lsq-pose", "lsq-reproj"),
+    intrinsics: str = "auto",
+    heldout: bool = True,
+    select: str = "auto",
+    seed: int = 0,
+    progress: Progress | None = None,
+) -> PipelineResult:
+    """Detect, calibrate with every method, refine, measure and choose.
+
+    Parameters
+    ----------
+    dataset : Dataset
+        From :func:`handeye.io.load_dataset`.
+    methods : sequence of str, optional
+        Closed forms to run (default :data:`CLOSED_FORMS`).
+    refiners : sequence of str
+        Names in :func:`available_refiners`; each starts from the best closed form. One that
+        does not apply (``"lsq-reproj"`` without images) is not run, and the result's ``notes``
+        say so and why.
+    intrinsics : {"auto", "given", "estimate", "refine"}
+        With images: ``"auto"`` refines the given intrinsics (distortion included) when the data
+        set has a camera, else estimates them.
+    heldout : bool
+        Compute the leave-one-view-out errors (the costly step).
+    select : str
+        ``"auto"`` (see :mod:`handeye.pipeline.selection`) or a method name to force.
+    seed : int
+        Seed passed to stochastic refiners.
+    progress : callable, optional
+        ``progress(step, i, n)`` for the long steps.
+
+    Returns
+    -------
+    PipelineResult
+        ``views`` holds one :class:`ViewResidual` per kept view under the chosen method.
+    """
+    names = tuple(methods) if methods is not None else CLOSED_FORMS
+    requested = _requested_refiners(refiners, names, select)
+    # What the reader skipped or assumed (dropped samples, zero distortion, ...) reaches the user.
+    notes = [f"data set: {n}" for n in dataset.notes]
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    inputs = load_inputs(dataset, intrinsics, seed, progress)
+    timings["detect"] = time.perf_counter() - t0
+    F, C, setup = inputs.T_base_flange, inputs.T_cam_target, dataset.setup
+    check_poses(F, C, dataset.name)
+    runs = None
+    if heldout and len(F) >= 4:
+        n_runs = len(names) + len(refiners)
+        n_runs -= 0 if inputs.with_px else refiners.count("lsq-reproj")
+        runs = HeldOutRuns(F, C, setup, inputs.context, n_runs, progress)
+    with warnings.catch_warnings(record=True) as caught:
+        # Soft problems the solvers report (few views, narrow axes, a linear method's repair)
+        # arrive once per method and held-out fold: gathered into the result's notes instead.
+        warnings.simplefilter("always")
+        results = _calibrate(inputs, setup, names, requested, runs, notes, timings)
+    notes.extend(warnings_as_notes(caught))
+    if runs is not None:
+        runs.finish()
+    chosen, reason = choose(results, select, inputs.with_px, runs is not None)
+    best = results[chosen]
+    views, suspects = mark_suspects(view_residuals(inputs, best, setup), inputs.with_px)
+    return PipelineResult(
+        dataset=dataset,
+        setup=setup,
+        frames=_frame_names(setup),
+        method=chosen,
+        reason=reason,
+        X=best.X,
+        Y=best.Y,
+        methods=results,
+        view_names=inputs.view_names,
+        T_base_flange=F,
+        T_cam_target=C,
+        views=views,
+        skipped=inputs.skipped,
+        intrinsics=inputs.intrinsics,
+        viewset=inputs.viewset,
+        timings_s=timings,
+        notes=notes,
+        suspects=suspects,
+    )
+
+
+def _requested_refiners(
+    refiners: Sequence[str], names: Sequence[str], select: str
+) -> list[tuple[str, Refiner]]:
+    """The requested refiners with their names, in order; unknown refiners and methods raise
+    before any work."""
+    available = available_refiners()
+    for r in refiners:
+        if r not in available:
+            raise HandEyeError(
+                f"refiner {r!r} is not available; available: {', '.join(sorted(available))}"
+            )
+    check_select(select, names, refiners)
+    return [(r, available[r]) for r in refiners]
+
+
+def _calibrate(
+    inputs: Inputs,
+    setup: str,
+    names: Sequence[str],
+    refiners: Sequence[tuple[str, Refiner]],
+    runs: HeldOutRuns | None,
+    notes: list[str],
+    timings: dict[str, float],
+) -> dict[str, MethodResult]:
+    """Closed forms, then each refiner from the best of them, each with its held-out errors.
+
+    Adds the setup check's note at the front of ``notes`` and a note per refiner that does not
+    apply at the end.
+    """
+    F, C, ctx = inputs.T_base_flange, inputs.T_cam_target, inputs.context
+    t0 = time.perf_counter()
+    results = closed_form_methods(F, C, setup, names)
+    timings["closed_forms"] = time.perf_counter() - t0
+    setup_note = check_setup_fits(F, C, setup, results)
+    if setup_note:
+        notes.insert(0, setup_note)
+    t0 = time.perf_counter()
+    if runs is not None:
+        for n in names:
+            results[n].heldout = runs.run(closed_form_fit(n, setup))
+    # The refiners start from the closed form with the best in-sample spread score: no held-out
+    # figure enters the start (or the choice).
+    closed_score = score_spread({k: results[k] for k in names})
+    start = results[min(names, key=closed_score.get)]
+    for rname, refiner in refiners:
+        try:
+            m = refine_method(rname, refiner, F, C, setup, start, ctx)
+        except NotApplicable as exc:
+            notes.append(f"refiner {rname} not run: {exc}")
+            continue
+        if runs is not None:
+            m.heldout = runs.run(refined_fit(refiner, setup, names, ctx))
+        results[m.name] = m
+    timings["refine_and_heldout"] = time.perf_counter() - t0
+    return results
+
+
+def _frame_names(setup: str) -> tuple[str, str]:
+    """Names of (X, Y) for ``setup``."""
+    if setup == "eye_in_hand":
+        return ("T_flange_cam", "T_base_target")
+    return ("T_base_cam", "T_flange_target")

@@ -1,0 +1,74 @@
+"""The selection stage: which method the run reports, and why.
+
+``select="auto"`` applies the same rule on every data set: the lowest closing-spread score
+``spread_mm / best_mm + spread_deg / best_deg`` over the methods (best = the lowest value of that
+column). The held-out errors are reported but take no part in the choice, so they stay an
+out-of-sample check of the chosen method (choosing by them would bias them optimistically).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from handeye.errors import HandEyeError, InvalidArgumentError
+from handeye.pipeline.records import MethodResult
+
+__all__ = ["check_select", "choose", "score_spread"]
+
+
+def score_spread(methods: Mapping[str, Any]) -> dict[str, float]:
+    """``spread_mm / best_mm + spread_deg / best_deg`` per method (anything with those fields)."""
+    mm = min(m.spread_mm for m in methods.values())
+    deg = min(m.spread_deg for m in methods.values())
+    return {
+        n: m.spread_mm / max(mm, 1e-12) + m.spread_deg / max(deg, 1e-12)
+        for n, m in methods.items()
+    }
+
+
+def check_select(select: str, names: Sequence[str], refiners: Sequence[str]) -> None:
+    """Validate the requested method before any work: a closed form or ``refiner(closed)``."""
+    if select == "auto" or select in names:
+        return
+    for r in refiners:
+        if (
+            select.startswith(f"{r}(")
+            and select.endswith(")")
+            and select[len(r) + 1 : -1] in names
+        ):
+            return
+    raise InvalidArgumentError(
+        f"method: unknown {select!r}; choose 'auto', a closed form ({', '.join(names)}) or "
+        f"'<refiner>(<closed form>)' with a refiner of this run ({', '.join(refiners)})"
+    )
+
+
+def choose(
+    results: Mapping[str, MethodResult], select: str, with_px: bool, heldout: bool
+) -> tuple[str, str]:
+    """The chosen method's name and the reason, for ``select`` (``"auto"`` or a method name).
+
+    ``with_px`` says whether the run had images and ``heldout`` whether it computed held-out
+    errors; the reason mentions the held-out pixel errors when both hold.
+    """
+    if select != "auto":
+        if select not in results:
+            raise HandEyeError(f"select: unknown method {select!r}; have {', '.join(results)}")
+        return select, f"{select}: chosen by the user"
+    score = score_spread(results)
+    chosen = min(score, key=score.get)
+    m = results[chosen]
+    reason = (
+        f"{chosen}: lowest closing spread ({m.spread_mm:.2f} mm / {m.spread_deg:.3f} deg, "
+        f"score spread_mm/best_mm + spread_deg/best_deg = {score[chosen]:.3f})"
+    )
+    if not with_px:
+        return chosen, reason + "; no images, so no pixel error"
+    if not heldout:
+        return chosen, reason + "; held-out error not computed"
+    px_best = min(results, key=lambda k: results[k].heldout_px)
+    return chosen, reason + (
+        f"; held-out errors not used for the choice: {m.heldout_px:.3f} px "
+        f"(lowest: {px_best} {results[px_best].heldout_px:.3f} px)"
+    )
