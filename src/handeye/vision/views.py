@@ -30,7 +30,7 @@ the poses recomputed.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -178,6 +178,38 @@ def detect_views(
         If no view (or, for estimated intrinsics, fewer than 3 views) survives; the message
         lists every file and its reason.
     """
+    K, dist = _checked_options(intrinsics, K, dist, outlier_factor, outlier_floor_px)
+    files = [str(p) for p in image_paths]
+    hints = _checked_hints(T_cam_target_hint, len(files))
+    work = _Work(files, intrinsics, K, dist, calib_flags)
+    _detect_each(work, target, detect_options, progress)
+    order = sorted(work.dets)
+    work.require(order, f"too few views with the target for intrinsics={intrinsics!r}")
+    _, K_used, dist_used = work.settle(order)
+    est = work.poses(order, K_used, dist_used)
+    order = _settle_orientation(
+        work, est, list(est), target, hints, ambiguity_margin_deg, K_used, dist_used
+    )
+    work.require(order, "too few views left after resolving the target's orientation")
+    order, outliers, threshold = _reject_outliers(
+        work, est, order, outlier_factor, outlier_floor_px
+    )
+    work.require(order, "too few views left after removing PnP outliers")
+    result, K_used, dist_used = work.settle(order)
+    if outliers and result is not None:
+        # The intrinsics were re-estimated without the outliers: the poses follow them.
+        est = work.poses(order, K_used, dist_used)
+        order = list(est)
+    kept = [est[i] for i in order]
+    if result is None:
+        result = _given_intrinsics(K_used, dist_used, kept)
+    return _view_set(work, order, kept, result, threshold)
+
+
+def _checked_options(
+    intrinsics: str, K, dist, outlier_factor: float, outlier_floor_px: float
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(K, dist)`` checked (when K is given); invalid options raise InvalidArgumentError."""
     if intrinsics not in INTRINSICS_MODES:
         raise InvalidArgumentError(
             f"intrinsics: expected one of {INTRINSICS_MODES}, got {intrinsics!r}"
@@ -191,143 +223,212 @@ def detect_views(
             f"outlier_factor, outlier_floor_px: expected > 0 and >= 0, got {outlier_factor}, "
             f"{outlier_floor_px}"
         )
-    files = [str(p) for p in image_paths]
-    n = len(files)
-    hints = None
-    if T_cam_target_hint is not None:
-        hints = np.asarray(T_cam_target_hint, dtype=np.float64)
-        if hints.shape != (n, 4, 4):
-            raise InvalidPoseError(
-                f"T_cam_target_hint: expected shape ({n}, 4, 4), got {hints.shape}"
-            )
-    options = dict(detect_options or {})
-    skipped: dict[int, str] = {}
-    dets: dict[int, Detection] = {}
+    return K, dist
+
+
+def _checked_hints(T_cam_target_hint, n: int) -> np.ndarray | None:
+    """The hints as an array of shape (n, 4, 4), or None without hints."""
+    if T_cam_target_hint is None:
+        return None
+    hints = np.asarray(T_cam_target_hint, dtype=np.float64)
+    if hints.shape != (n, 4, 4):
+        raise InvalidPoseError(f"T_cam_target_hint: expected shape ({n}, 4, 4), got {hints.shape}")
+    return hints
+
+
+@dataclass(eq=False)
+class _Work:
+    """The state of one :func:`detect_views` call: detections and skip reasons by image index,
+    and the intrinsics asked for."""
+
+    files: list[str]
+    mode: str
+    K: np.ndarray | None
+    dist: np.ndarray | None
+    calib_flags: int
+    dets: dict[int, Detection] = field(default_factory=dict)
+    skipped: dict[int, str] = field(default_factory=dict)
     image_size: tuple[int, int] | None = None
-    for i, f in enumerate(files):
-        if progress is not None:
-            progress(i, n, f)
-        try:
-            img = read_image(f)
-        except DetectionError as exc:
-            skipped[i] = f"unreadable: {exc}"
-            continue
-        d = detect(img, target, name=f, **options)
-        if not d.success:
-            skipped[i] = f"detection failed: {d.reason}"
-            continue
-        if image_size is None:
-            image_size = d.image_size
-        elif d.image_size != image_size:
-            skipped[i] = f"image size {d.image_size} differs from the first view's {image_size}"
-            continue
-        dets[i] = d
 
-    def fail(what: str) -> DetectionError:
-        lines = "; ".join(f"{files[i]}: {r}" for i, r in sorted(skipped.items()))
-        return DetectionError(f"{what} ({len(dets)} of {n} views usable). {lines}")
+    def require(self, order: list[int], what: str) -> None:
+        """Raise the DetectionError listing every skipped file when too few views remain: 3 to
+        estimate intrinsics, else 1."""
+        if len(order) < (3 if self.mode == "estimate" else 1):
+            lines = "; ".join(f"{self.files[i]}: {r}" for i, r in sorted(self.skipped.items()))
+            raise DetectionError(
+                f"{what} ({len(self.dets)} of {len(self.files)} views usable). {lines}"
+            )
 
-    need = 3 if intrinsics == "estimate" else 1
-    if len(dets) < need:
-        raise fail(f"too few views with the target for intrinsics={intrinsics!r}")
-
-    def settle(indices: list[int]) -> tuple[IntrinsicsResult | None, np.ndarray, np.ndarray]:
-        if intrinsics == "given":
-            return None, K, dist
+    def settle(self, indices: list[int]) -> tuple[IntrinsicsResult | None, np.ndarray, np.ndarray]:
+        """``(result, K, dist)`` from the views ``indices``; no result for given intrinsics."""
+        if self.mode == "given":
+            return None, self.K, self.dist
         res = calibrate_intrinsics(
-            [dets[i] for i in indices],
-            image_size,
-            mode=intrinsics,
-            K=K,
-            dist=dist,
-            flags=calib_flags,
+            [self.dets[i] for i in indices],
+            self.image_size,
+            mode=self.mode,
+            K=self.K,
+            dist=self.dist,
+            flags=self.calib_flags,
         )
         return res, res.K, res.dist
 
-    def poses(indices: list[int], K_, dist_) -> dict[int, PoseEstimate]:
+    def poses(
+        self, indices: list[int], K: np.ndarray, dist: np.ndarray
+    ) -> dict[int, PoseEstimate]:
+        """PnP of the views ``indices``, in their order; a view where it fails is skipped."""
         out = {}
         for i in indices:
             try:
-                out[i] = estimate_pose(dets[i], K_, dist_)
+                out[i] = estimate_pose(self.dets[i], K, dist)
             except DetectionError as exc:
-                skipped[i] = f"pnp failed: {exc}"
+                self.skipped[i] = f"pnp failed: {exc}"
         return out
 
-    order = sorted(dets)
-    _, K_used, dist_used = settle(order)
-    est = poses(order, K_used, dist_used)
-    order = [i for i in order if i in est]
 
-    # Make a symmetric target's orientation consistent across views.
+def _detect_each(
+    work: _Work,
+    target: Target,
+    detect_options: Mapping[str, Any] | None,
+    progress: Callable[[int, int, str], None] | None,
+) -> None:
+    """Read and detect every image into ``work``; the first detection fixes the image size."""
+    options = dict(detect_options or {})
+    for i, f in enumerate(work.files):
+        if progress is not None:
+            progress(i, len(work.files), f)
+        reason = _detect_one(work, i, f, target, options)
+        if reason is not None:
+            work.skipped[i] = reason
+
+
+def _detect_one(
+    work: _Work, i: int, file: str, target: Target, options: dict[str, Any]
+) -> str | None:
+    """Detect the target in image ``i`` into ``work``; the reason it is skipped, or None."""
+    try:
+        img = read_image(file)
+    except DetectionError as exc:
+        return f"unreadable: {exc}"
+    d = detect(img, target, name=file, **options)
+    if not d.success:
+        return f"detection failed: {d.reason}"
+    if work.image_size is None:
+        work.image_size = d.image_size
+    elif d.image_size != work.image_size:
+        return f"image size {d.image_size} differs from the first view's {work.image_size}"
+    work.dets[i] = d
+    return None
+
+
+def _settle_orientation(
+    work: _Work,
+    est: dict[int, PoseEstimate],
+    order: list[int],
+    target: Target,
+    hints: np.ndarray | None,
+    margin_deg: float,
+    K: np.ndarray,
+    dist: np.ndarray,
+) -> list[int]:
+    """Make a symmetric target's orientation consistent across the views ``order``.
+
+    Relabels detections (and re-estimates their poses) in place; returns the views kept, the
+    ambiguous ones skipped (see the module docstring).
+    """
     S = target.symmetries()
-    if len(S) > 1:
-        perms = target.symmetry_permutations()
-        S_inv = np.linalg.inv(S)
-        previous = None
-        for i in list(order):
-            reference = hints[i] if hints is not None else previous
-            if reference is None:
-                previous = est[i].T_cam_target
-                continue
-            cands = est[i].T_cam_target @ S_inv
-            angles = np.array([rotation_angle_deg(reference[:3, :3], c[:3, :3]) for c in cands])
-            rank = np.argsort(angles)
-            best, second = rank[0], rank[1]
-            if angles[second] - angles[best] < ambiguity_margin_deg:
-                skipped[i] = (
-                    f"ambiguous orientation: the target's symmetric orientations are "
-                    f"{angles[best]:.1f} and {angles[second]:.1f} deg from the reference pose "
-                    f"(need a margin of {ambiguity_margin_deg} deg)"
-                )
-                order.remove(i)
+    if len(S) <= 1:
+        return order
+    perms = target.symmetry_permutations()
+    S_inv = np.linalg.inv(S)
+    previous = None
+    kept = []
+    for i in order:
+        reference = hints[i] if hints is not None else previous
+        if reference is not None:
+            best, reason = _nearest_orientation(reference, est[i].T_cam_target @ S_inv, margin_deg)
+            if reason is not None:
+                work.skipped[i] = reason
                 continue
             if best != 0:
-                dets[i] = dets[i].relabel(perms[best], target)
-                est[i] = estimate_pose(dets[i], K_used, dist_used)
-            previous = est[i].T_cam_target
-    if len(order) < need:
-        raise fail("too few views left after resolving the target's orientation")
+                work.dets[i] = work.dets[i].relabel(perms[best], target)
+                est[i] = estimate_pose(work.dets[i], K, dist)
+        previous = est[i].T_cam_target
+        kept.append(i)
+    return kept
 
-    # Robust outlier rejection on the PnP RMSE.
+
+def _nearest_orientation(
+    reference: np.ndarray, candidates: np.ndarray, margin_deg: float
+) -> tuple[int, str | None]:
+    """Index of the candidate pose nearest in rotation to ``reference``, and the reason to
+    reject the view when the second-nearest is within ``margin_deg`` of it (else None)."""
+    angles = np.array([rotation_angle_deg(reference[:3, :3], c[:3, :3]) for c in candidates])
+    rank = np.argsort(angles)
+    best, second = rank[0], rank[1]
+    if angles[second] - angles[best] < margin_deg:
+        return best, (
+            f"ambiguous orientation: the target's symmetric orientations are "
+            f"{angles[best]:.1f} and {angles[second]:.1f} deg from the reference pose "
+            f"(need a margin of {margin_deg} deg)"
+        )
+    return best, None
+
+
+def _reject_outliers(
+    work: _Work,
+    est: dict[int, PoseEstimate],
+    order: list[int],
+    factor: float,
+    floor_px: float,
+) -> tuple[list[int], list[int], float]:
+    """Robust rejection on the PnP RMSE: ``(views kept, outliers, threshold in px)``."""
     rmse = np.array([est[i].reproj_rmse_px for i in order])
-    rule = robust_threshold(rmse, k=outlier_factor, floor=outlier_floor_px)
+    rule = robust_threshold(rmse, k=factor, floor=floor_px)
     med, mad, threshold = rule.median, rule.mad, rule.threshold
     outliers = [i for i, r in zip(order, rmse, strict=True) if r > threshold]
     for i in outliers:
-        skipped[i] = (
+        work.skipped[i] = (
             f"outlier: PnP reprojection RMSE {est[i].reproj_rmse_px:.3f} px > {threshold:.3f} px "
-            f"(median {med:.3f} px + {outlier_factor} * 1.4826 * MAD {mad:.3f} px, "
-            f"floor {outlier_floor_px} px)"
+            f"(median {med:.3f} px + {factor} * 1.4826 * MAD {mad:.3f} px, "
+            f"floor {floor_px} px)"
         )
-    order = [i for i in order if i not in outliers]
-    if len(order) < need:
-        raise fail("too few views left after removing PnP outliers")
+    return [i for i in order if i not in outliers], outliers, threshold
 
-    result, K_used, dist_used = settle(order)
-    if outliers and intrinsics != "given":
-        est = poses(order, K_used, dist_used)
-        order = [i for i in order if i in est]
-    kept = [est[i] for i in order]
-    if intrinsics == "given":
-        sq = sum(float(np.sum(e.residuals_px**2)) for e in kept)
-        npts = sum(len(e.residuals_px) for e in kept)
-        result = IntrinsicsResult(
-            K=K_used,
-            dist=dist_used,
-            mode="given",
-            rmse_px=float(np.sqrt(sq / npts)),
-            per_view_rmse_px=np.array([e.reproj_rmse_px for e in kept]),
-            T_cam_target=np.array([e.T_cam_target for e in kept]),
-        )
+
+def _given_intrinsics(
+    K: np.ndarray, dist: np.ndarray, kept: list[PoseEstimate]
+) -> IntrinsicsResult:
+    """The record of given intrinsics: their RMSE over the kept views' PnP residuals."""
+    sq = sum(float(np.sum(e.residuals_px**2)) for e in kept)
+    npts = sum(len(e.residuals_px) for e in kept)
+    return IntrinsicsResult(
+        K=K,
+        dist=dist,
+        mode="given",
+        rmse_px=float(np.sqrt(sq / npts)),
+        per_view_rmse_px=np.array([e.reproj_rmse_px for e in kept]),
+        T_cam_target=np.array([e.T_cam_target for e in kept]),
+    )
+
+
+def _view_set(
+    work: _Work,
+    order: list[int],
+    kept: list[PoseEstimate],
+    intrinsics: IntrinsicsResult,
+    threshold: float,
+) -> ViewSet:
+    """The :class:`ViewSet` of the views ``order`` with their poses ``kept``."""
     return ViewSet(
-        files=files,
+        files=work.files,
         kept=np.array(order, dtype=np.int64),
-        detections=[dets[i] for i in order],
+        detections=[work.dets[i] for i in order],
         T_cam_target=np.array([e.T_cam_target for e in kept]).reshape(-1, 4, 4),
         reproj_rmse_px=np.array([e.reproj_rmse_px for e in kept]),
         residuals_px=[e.residuals_px for e in kept],
-        skipped=[(files[i], r) for i, r in sorted(skipped.items())],
-        intrinsics=result,
-        image_size=image_size,
+        skipped=[(work.files[i], r) for i, r in sorted(work.skipped.items())],
+        intrinsics=intrinsics,
+        image_size=work.image_size,
         outlier_threshold_px=float(threshold),
     )
