@@ -20,7 +20,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors", "geometry", "setup"),
     ("solvers", "kinematics", "vision", "io", "robust"),
     ("calibration", "opencv_compat", "objectives", "optimizers"),
-    ("refine", "bundle"),
+    ("refine",),
     ("simulation",),
     ("planning", "experiments"),
     ("evaluation",),
@@ -31,16 +31,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 )
 
 #: Known upward edges, each with the reason it is tolerated for now.
-ALLOWED_EDGES: Mapping[tuple[str, str], str] = {
-    # The least-squares bundle reuses the report's projection; it moves with the one refinement
-    # API, after which this entry goes.
-    ("handeye.bundle", "handeye.report.metrics"): "bundle reuses report.metrics' projection",
-    # The pipeline's held-out evaluation still lives in report.metrics, and the pipeline writes
-    # the HTML report itself; both go when the evaluation has its own module and the report is
-    # written by its caller.
-    ("handeye.pipeline", "handeye.report.metrics"): "held-out evaluation in report.metrics",
-    ("handeye.pipeline", "handeye.report.html"): "the pipeline writes the HTML report",
-}
+ALLOWED_EDGES: Mapping[tuple[str, str], str] = {}
 
 
 def module_names(src: Path, package: str) -> dict[str, Path]:

@@ -7,10 +7,10 @@ import pytest
 
 from handeye.calibration import calibrate
 from handeye.errors import HandEyeError
+from handeye.evaluation import spread_mm_deg
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import exp_se3, pose_distance, transform_points
 from handeye.refine import RefineResult, refine_xy
-from handeye.report.metrics import spread_mm_deg
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
 
 K = np.array([[900.0, 0.0, 400.0], [0.0, 900.0, 300.0], [0.0, 0.0, 1.0]])

@@ -128,14 +128,3 @@ def test_context_subset():
     np.testing.assert_array_equal(sub.object_points[1], GRID + 2)
     assert RefineContext().subset([0]) == RefineContext() and not RefineContext().has_images
 
-
-def test_deprecated_names_warn(exact):
-    """The former result types' names still read, with a DeprecationWarning."""
-    cap, _, X0, Y0 = exact
-    r = run_refiner("lsq-pose", cap.T_base_flange, cap.T_cam_target, X0, Y0, cap.setup)
-    with pytest.deprecated_call(match="use RefineResult.nfev"):
-        assert r.nfe == r.nfev
-    with pytest.deprecated_call(match="use RefineResult.fun0"):
-        assert r.rms_start == r.fun0
-    with pytest.deprecated_call(match="use RefineResult.fun"):
-        assert r.rms_final == r.fun

@@ -26,10 +26,13 @@ from handeye.planning.predict import (
 )
 from handeye.planning.reach import ReachablePlan, reachable_star_plan
 from handeye.planning.star import default_step, plan_star
+from handeye.setup import Setup
 from handeye.simulation import NoiseModel, default_ground_truth
 
 
-def default_plan_ground_truth(setup: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def default_plan_ground_truth(
+    setup: Setup | str,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The (X, Y) a plan assumes when the user gives neither, metres.
 
     Eye-in-hand: X is the simulator's camera on the flange
@@ -87,7 +90,7 @@ def star_plan(
     X: NDArray,
     Y: NDArray,
     *,
-    setup: str = "eye_in_hand",
+    setup: Setup | str = Setup.EYE_IN_HAND,
     step: int | None = None,
     robot: RobotModel | str | None = None,
     adapt: bool = True,
@@ -160,7 +163,7 @@ def predict_plan(
     X: NDArray,
     Y: NDArray,
     *,
-    setup: str = "eye_in_hand",
+    setup: Setup | str = Setup.EYE_IN_HAND,
     trials: int = 0,
     rng: np.random.Generator | None = None,
     method: str = "tsai",

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,28 +93,3 @@ class RefineResult:
     def label(self) -> str:
         """The objective and its unit, e.g. ``"reprojection RMS (px)"``."""
         return OBJECTIVE_LABELS[self.objective]
-
-    # Deprecated names of the two former result types, still read by handeye.pipeline.
-    @property
-    def nfe(self) -> int:
-        """Deprecated: :attr:`nfev`."""
-        return self._deprecated("nfe", "nfev", self.nfev)
-
-    @property
-    def rms_start(self) -> float:
-        """Deprecated: :attr:`fun0` (the bundle's RMS residual at the start)."""
-        return self._deprecated("rms_start", "fun0", self.fun0)
-
-    @property
-    def rms_final(self) -> float:
-        """Deprecated: :attr:`fun` (the bundle's RMS residual at the end)."""
-        return self._deprecated("rms_final", "fun", self.fun)
-
-    @staticmethod
-    def _deprecated(old: str, new: str, value):
-        warnings.warn(
-            f"RefineResult.{old} is deprecated; use RefineResult.{new}",
-            DeprecationWarning,
-            stacklevel=3,
-        )
-        return value

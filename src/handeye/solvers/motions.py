@@ -197,11 +197,6 @@ def _canonical_orientation(p: NDArray, F: NDArray, C: NDArray) -> NDArray[np.int
     return np.where(swap[:, None], p[:, ::-1], p)
 
 
-def hand_poses(T_base_flange: NDArray, setup: Setup | str) -> NDArray[np.float64]:
-    """The hand poses H_i of ``setup``'s chain, as :meth:`handeye.setup.Setup.hand_poses`."""
-    return Setup.parse(setup).hand_poses(T_base_flange)
-
-
 def _canonical_rows(q: NDArray) -> NDArray[np.float64]:
     """Quaternion rows (M, 4) flipped into the hemisphere w >= 0."""
     w = q[:, 0]

@@ -1,5 +1,7 @@
 """Accuracy a user can trust: closing-transform spread and leave-one-view-out prediction error.
 
+The pipeline's per-method and per-view figures; benchmarks and tests run them on any poses.
+
 Spread
     The transform that should stay constant across views (eye-in-hand ``T_base_target``,
     eye-to-hand ``T_flange_target``) is estimated once per view as ``Y_i = H_i @ X @ C_i``
@@ -31,7 +33,7 @@ from handeye.calibration import calibrate, closing_spread
 from handeye.errors import HandEyeError
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import invert, pose_distance, transform_points
-from handeye.solvers.motions import hand_poses
+from handeye.setup import Setup
 
 __all__ = [
     "FitFunction",
@@ -39,7 +41,6 @@ __all__ = [
     "closed_form_fit",
     "heldout_errors",
     "predict_cam_target",
-    "project_points_np",
     "reprojection_residuals",
     "spread_mm_deg",
 ]
@@ -50,14 +51,16 @@ FitFunction = Callable[[NDArray, NDArray, NDArray], tuple[NDArray, NDArray]]
 
 
 def spread_mm_deg(
-    T_base_flange: NDArray, T_cam_target: NDArray, X: NDArray, setup: str
+    T_base_flange: NDArray, T_cam_target: NDArray, X: NDArray, setup: Setup | str
 ) -> tuple[float, float]:
     """Closing-transform spread of X: (RMS translation mm, RMS rotation deg)."""
     s = closing_spread(T_base_flange, T_cam_target, X, setup)
     return s.trans_rms_mm, s.rot_rms_deg
 
 
-def predict_cam_target(T_base_flange: NDArray, X: NDArray, Y: NDArray, setup: str) -> NDArray:
+def predict_cam_target(
+    T_base_flange: NDArray, X: NDArray, Y: NDArray, setup: Setup | str
+) -> NDArray:
     """Board pose in the camera predicted through the robot chain, ``inv(H_i @ X) @ Y``.
 
     Parameters
@@ -68,39 +71,14 @@ def predict_cam_target(T_base_flange: NDArray, X: NDArray, Y: NDArray, setup: st
         ``T_flange_cam`` (eye-in-hand) or ``T_base_cam`` (eye-to-hand).
     Y : ndarray, shape (4, 4)
         ``T_base_target`` (eye-in-hand) or ``T_flange_target`` (eye-to-hand).
-    setup : {"eye_in_hand", "eye_to_hand"}
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
 
     Returns
     -------
     ndarray, shape (N, 4, 4)
         Predicted ``T_cam_target`` per view, metres.
     """
-    return invert(hand_poses(np.asarray(T_base_flange, float), setup) @ X) @ Y
-
-
-def project_points_np(p_cam: NDArray, K: NDArray, dist: NDArray | None = None) -> NDArray:
-    """Pinhole projection with OpenCV's radial-tangential (and rational) distortion, vectorised.
-
-    Parameters
-    ----------
-    p_cam : ndarray, shape (..., 3)
-        Points in the camera frame, metres (z > 0).
-    K : ndarray, shape (3, 3)
-        Camera matrix, pixels.
-    dist : ndarray, shape (k,), optional
-        ``k1, k2, p1, p2[, k3[, k4, k5, k6]]`` (OpenCV order). Thin-prism and tilt terms
-        (12 or 14 coefficients) must be zero.
-
-    Returns
-    -------
-    ndarray, shape (..., 2)
-        Pixels; equal to ``cv2.projectPoints`` to rounding.
-
-    Notes
-    -----
-    A name kept for :func:`handeye.geometry.projection.project_pinhole`, which computes it.
-    """
-    return project_pinhole(p_cam, K, dist)
+    return invert(Setup.parse(setup).hand_poses(np.asarray(T_base_flange, float)) @ X) @ Y
 
 
 def reprojection_residuals(
@@ -112,8 +90,7 @@ def reprojection_residuals(
 ) -> list[NDArray]:
     """Detected minus projected image points per view (each (M_i, 2), pixels)."""
     return [
-        np.asarray(q, float)
-        - project_points_np(transform_points(C, np.asarray(P, float)), K, dist)
+        np.asarray(q, float) - project_pinhole(transform_points(C, np.asarray(P, float)), K, dist)
         for C, P, q in zip(T_cam_target, object_points, uv, strict=True)
     ]
 
@@ -164,7 +141,7 @@ class HeldOut:
         return float(np.sqrt(np.mean(t**2)))
 
 
-def closed_form_fit(method: str, setup: str, pairs: str = "all") -> FitFunction:
+def closed_form_fit(method: str, setup: Setup | str, pairs: str = "all") -> FitFunction:
     """A :data:`FitFunction` running one closed form of :func:`handeye.calibrate`."""
 
     def fit(F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
@@ -177,7 +154,7 @@ def closed_form_fit(method: str, setup: str, pairs: str = "all") -> FitFunction:
 def heldout_errors(
     T_base_flange: NDArray,
     T_cam_target: NDArray,
-    setup: str,
+    setup: Setup | str,
     fit: FitFunction,
     *,
     object_points: Sequence[NDArray] | None = None,
@@ -192,7 +169,7 @@ def heldout_errors(
     ----------
     T_base_flange, T_cam_target : ndarray, shape (N, 4, 4)
         Flange pose in the base and board pose in the camera per view, metres.
-    setup : {"eye_in_hand", "eye_to_hand"}
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
     fit : FitFunction
         Calibrates ``(X, Y)`` from a subset of views, e.g. :func:`closed_form_fit`.
     object_points, uv : sequence of ndarray, optional
