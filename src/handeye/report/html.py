@@ -25,32 +25,28 @@ __all__ = ["figures", "render_html", "write_html"]
 
 
 def _png(fig) -> str:
-    import matplotlib.pyplot as plt
-
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
-    plt.close(fig)
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
-def _setup_mpl():
-    import matplotlib
+def _figure(figsize: tuple[float, float]):
+    """A matplotlib Figure outside pyplot: drawing a report neither needs nor switches the
+    caller's backend, and the figure is freed with its last reference (no pyplot registry)."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
+    return Figure(figsize=figsize)
 
 
 def fig_residuals(result) -> str:
     """Per-view residual bars of the chosen method (base64 PNG)."""
-    plt = _setup_mpl()
     v = result.views
     names = [x.name for x in v]
     idx = np.arange(len(v))
     has_px = v[0].pnp_rmse_px is not None
     rows = 2
-    fig, axes = plt.subplots(rows, 1, figsize=(9, 5.5), sharex=True)
+    fig = _figure((9, 5.5))
+    axes = fig.subplots(rows, 1, sharex=True)
     if has_px:
         series = [("PnP fit", "pnp_rmse_px"), ("through robot chain", "chain_rmse_px")]
         if v[0].heldout_px is not None:
@@ -91,9 +87,8 @@ def _frame(ax, T, scale, label=None, alpha=1.0):
 
 def fig_frames_3d(result) -> str:
     """Robot base, camera and board frames in the base frame (base64 PNG)."""
-    plt = _setup_mpl()
     F, X, Y = result.T_base_flange, result.X, result.Y
-    fig = plt.figure(figsize=(7, 6))
+    fig = _figure((7, 6))
     ax = fig.add_subplot(projection="3d")
     if result.setup == "eye_in_hand":
         cams = F @ X
@@ -122,7 +117,6 @@ def fig_frames_3d(result) -> str:
 
 def fig_spread(result) -> str:
     """Per-view estimates of the constant transform about their mean (base64 PNG)."""
-    plt = _setup_mpl()
     Yv = constant_transform_estimates(
         result.T_base_flange, result.T_cam_target, result.X, result.setup
     )
@@ -130,7 +124,8 @@ def fig_spread(result) -> str:
     D = invert(M) @ Yv  # deviations in the mean's frame
     t = 1e3 * D[:, :3, 3]
     r = np.degrees(rotvec_from_matrix(D[:, :3, :3]))
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.6))
+    fig = _figure((11, 3.6))
+    axes = fig.subplots(1, 3)
     for ax, (a, b) in zip(axes[:2], ((0, 1), (0, 2)), strict=True):
         ax.scatter(t[:, a], t[:, b], s=14)
         ax.axhline(0, c="0.7", lw=0.8)
@@ -152,8 +147,8 @@ def fig_convergence(result) -> str | None:
     runs = [(n, i) for n, i in runs if len(i["history"])]
     if not runs:
         return None
-    plt = _setup_mpl()
-    fig, axes = plt.subplots(1, len(runs), figsize=(5 * len(runs), 3.4), squeeze=False)
+    fig = _figure((5 * len(runs), 3.4))
+    axes = fig.subplots(1, len(runs), squeeze=False)
     for ax, (n, info) in zip(axes[0], runs, strict=True):
         h = np.asarray(info["history"])
         ax.step(h[:, 0], h[:, 1], where="post")
