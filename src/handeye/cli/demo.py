@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from handeye.errors import HandEyeError
+from handeye.errors import HandEyeError, InvalidArgumentError
 from handeye.setup import Setup
 
 if TYPE_CHECKING:
@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from handeye.solvers.registry import SOLVERS
 
     if args.views < 3:
-        raise HandEyeError(f"--views: need at least 3 views, got {args.views}")
+        raise InvalidArgumentError(f"--views: need at least 3 views, got {args.views}")
     rng = np.random.default_rng(args.seed)
     noise = NoiseModel(
         args.cam_rot_deg, args.cam_trans_mm, args.robot_rot_deg, args.robot_trans_mm

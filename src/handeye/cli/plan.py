@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from handeye.errors import HandEyeError
+from handeye.errors import InvalidArgumentError
 
 
 def _pose(text: str):
@@ -258,7 +258,7 @@ def run(args: argparse.Namespace) -> int:
     from handeye.simulation import NoiseModel
 
     if args.trials < 0:
-        raise HandEyeError(f"--trials: expected 0 or more, got {args.trials}")
+        raise InvalidArgumentError(f"--trials: expected 0 or more, got {args.trials}")
     noise = NoiseModel(
         args.cam_rot_deg, args.cam_trans_mm, args.robot_rot_deg, args.robot_trans_mm
     )

@@ -53,19 +53,19 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from handeye.errors import HandEyeError
+    from handeye.errors import InvalidArgumentError
     from handeye.experiments.common import NOISE_MODELS
 
     noise = tuple(s.strip() for s in args.noise.split(",") if s.strip())
     bad = [n for n in noise if n not in NOISE_MODELS]
     if bad or not noise:
-        raise HandEyeError(
+        raise InvalidArgumentError(
             f"--noise: unknown model(s) {', '.join(bad) or '(none)'}; choose from "
             f"{', '.join(NOISE_MODELS)}"
         )
     trials = DEFAULT_TRIALS[args.experiment] if args.trials is None else args.trials
     if trials < 1:
-        raise HandEyeError(f"--trials: expected a positive integer, got {trials}")
+        raise InvalidArgumentError(f"--trials: expected a positive integer, got {trials}")
     progress = None
     if not args.quiet:
         from handeye.cli.progress import ProgressBar
@@ -81,7 +81,9 @@ def run(args: argparse.Namespace) -> int:
         from handeye.experiments.fig7 import run_fig7
 
         if args.budget < 100:
-            raise HandEyeError(f"--budget: expected at least 100 evaluations, got {args.budget}")
+            raise InvalidArgumentError(
+                f"--budget: expected at least 100 evaluations, got {args.budget}"
+            )
         run_fig7(trials, args.seed, out, noise, args.budget, progress)
         files = ["fig7.csv", "fig7_curves.csv", "fig7.md", "fig7.png"]
     else:

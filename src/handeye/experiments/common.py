@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.calibration import calibrate
-from handeye.errors import HandEyeError, HandEyeWarning
+from handeye.errors import HandEyeWarning, InvalidArgumentError
 from handeye.geometry.se3 import make_transform, pose_distance
 from handeye.objectives import PaperObjective
 from handeye.simulation import (
@@ -89,7 +89,7 @@ def make_noise(name: str, scale: float = 1.0):
     elif name == "gaussian":
         model = NoiseModel()
     else:
-        raise HandEyeError(
+        raise InvalidArgumentError(
             f"noise: unknown model {name!r}; choose one of {', '.join(NOISE_MODELS)}"
         )
     return model if scale == 1.0 else model.scaled(scale)

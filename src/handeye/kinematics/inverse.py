@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from handeye.errors import HandEyeError
+from handeye.errors import InvalidArgumentError
 from handeye.geometry.se3 import invert
 from handeye.kinematics.forward import _check_poses, _check_q
 from handeye.kinematics.ik_common import IKResult
@@ -56,14 +56,14 @@ def _check_options(
 ) -> None:
     for name, val in (("position_tol", position_tol), ("rotation_tol", rotation_tol)):
         if not (np.isfinite(val) and val > 0):
-            raise HandEyeError(f"{name}: expected a positive finite number, got {val!r}")
+            raise InvalidArgumentError(f"{name}: expected a positive finite number, got {val!r}")
     for name, val, least in (
         ("n_deterministic_starts", n_det, 0),
         ("n_random_starts", n_rand, 0),
         ("max_iterations", max_iter, 1),
     ):
         if int(val) != val or val < least:
-            raise HandEyeError(f"{name}: expected an integer >= {least}, got {val!r}")
+            raise InvalidArgumentError(f"{name}: expected an integer >= {least}, got {val!r}")
 
 
 def solve_ik(

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from handeye.errors import HandEyeError
+from handeye.errors import InvalidArgumentError
 from handeye.kinematics.forward import _fk, _jacobian_and_fk, _pose_errors, _twist_error
 from handeye.kinematics.ik_common import (
     _CONVERGED,
@@ -32,7 +32,7 @@ _PRIMES = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53)
 def _halton(count: int, dim: int) -> np.ndarray:
     """First ``count`` points (from index 1) of the Halton sequence in [0, 1)^dim."""
     if dim > len(_PRIMES):
-        raise HandEyeError(f"deterministic IK starts support up to {len(_PRIMES)} joints")
+        raise InvalidArgumentError(f"deterministic IK starts support up to {len(_PRIMES)} joints")
     out = np.zeros((count, dim))
     for j, base in enumerate(_PRIMES[:dim]):
         for i in range(count):

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from handeye.errors import HandEyeError
+from handeye.errors import InvalidArgumentError
 
 __all__ = ["PANDA", "UR5E", "RobotModel", "get_robot", "known_robots"]
 
@@ -45,9 +45,9 @@ _IK_METHODS = ("numeric", "ur_analytic")
 def _frozen_array(value: object, name: str, shape: tuple[int, ...]) -> np.ndarray:
     arr = np.array(value, dtype=np.float64)
     if arr.shape != shape:
-        raise HandEyeError(f"{name}: expected shape {shape}, got {arr.shape}")
+        raise InvalidArgumentError(f"{name}: expected shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise HandEyeError(f"{name}: contains non-finite values")
+        raise InvalidArgumentError(f"{name}: contains non-finite values")
     arr.setflags(write=False)
     return arr
 
@@ -101,14 +101,18 @@ class RobotModel:
 
     def __post_init__(self) -> None:
         if self.convention not in _CONVENTIONS:
-            raise HandEyeError(
+            raise InvalidArgumentError(
                 f"convention: expected one of {_CONVENTIONS}, got {self.convention!r}"
             )
         if self.ik_method not in _IK_METHODS:
-            raise HandEyeError(f"ik_method: expected one of {_IK_METHODS}, got {self.ik_method!r}")
+            raise InvalidArgumentError(
+                f"ik_method: expected one of {_IK_METHODS}, got {self.ik_method!r}"
+            )
         n = np.asarray(self.a).shape[0] if np.ndim(self.a) == 1 else -1
         if n < 1:
-            raise HandEyeError(f"a: expected a 1-D array of link lengths, got {np.shape(self.a)}")
+            raise InvalidArgumentError(
+                f"a: expected a 1-D array of link lengths, got {np.shape(self.a)}"
+            )
         for name in ("a", "alpha", "d", "joint_lower", "joint_upper"):
             object.__setattr__(self, name, _frozen_array(getattr(self, name), name, (n,)))
         offset = np.zeros(n) if self.theta_offset is None else self.theta_offset
@@ -121,12 +125,12 @@ class RobotModel:
             or not np.allclose(R.T @ R, np.eye(3), atol=1e-9)
             or np.linalg.det(R) < 0
         ):
-            raise HandEyeError("T_last_flange: not a rigid transform")
+            raise InvalidArgumentError("T_last_flange: not a rigid transform")
         object.__setattr__(self, "T_last_flange", flange)
         bad = np.flatnonzero(~(self.joint_lower < self.joint_upper))
         if bad.size:
             i = int(bad[0])
-            raise HandEyeError(
+            raise InvalidArgumentError(
                 f"joint_lower[{i}] = {self.joint_lower[i]:.6g} is not below "
                 f"joint_upper[{i}] = {self.joint_upper[i]:.6g}"
             )
@@ -145,7 +149,7 @@ class RobotModel:
             and abs(self.d[5]) > 0
         )
         if not ok:
-            raise HandEyeError(
+            raise InvalidArgumentError(
                 f"{self.name}: ik_method 'ur_analytic' needs the Universal Robots geometry "
                 "(6 joints, standard DH, alpha = [pi/2, 0, 0, pi/2, -pi/2, 0], a1 = a4 = a5 = "
                 "a6 = 0, d2 = d3 = 0, a2, a3, d6 non-zero); use ik_method='numeric'"
@@ -227,5 +231,7 @@ def get_robot(name: str | RobotModel) -> RobotModel:
         return name
     key = str(name).strip().lower()
     if key not in _REGISTRY:
-        raise HandEyeError(f"unknown robot {name!r}; known robots: {', '.join(known_robots())}")
+        raise InvalidArgumentError(
+            f"unknown robot {name!r}; known robots: {', '.join(known_robots())}"
+        )
     return _REGISTRY[key]

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from handeye.errors import HandEyeError, InvalidArgumentError
+from handeye.errors import InvalidArgumentError
 from handeye.pipeline.records import MethodResult
 
 __all__ = ["check_select", "choose", "score_spread"]
@@ -54,7 +54,9 @@ def choose(
     """
     if select != "auto":
         if select not in results:
-            raise HandEyeError(f"select: unknown method {select!r}; have {', '.join(results)}")
+            raise InvalidArgumentError(
+                f"select: unknown method {select!r}; have {', '.join(results)}"
+            )
         return select, f"{select}: chosen by the user"
     score = score_spread(results)
     chosen = min(score, key=score.get)

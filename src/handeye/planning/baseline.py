@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import HandEyeError
+from handeye.errors import HandEyeError, InvalidArgumentError
 from handeye.geometry.checks import check_transforms
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import invert, transform_points
@@ -139,11 +139,15 @@ def random_baseline(
         board does not fit in the image at that distance).
     """
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-        raise HandEyeError(f"n: expected a positive integer, got {n!r}")
+        raise InvalidArgumentError(f"n: expected a positive integer, got {n!r}")
     if not (np.isfinite(distance) and distance > 0):
-        raise HandEyeError(f"distance: expected a positive number in metres, got {distance!r}")
+        raise InvalidArgumentError(
+            f"distance: expected a positive number in metres, got {distance!r}"
+        )
     if not (0 <= distance_spread < 1):
-        raise HandEyeError(f"distance_spread: expected a value in [0, 1), got {distance_spread!r}")
+        raise InvalidArgumentError(
+            f"distance_spread: expected a value in [0, 1), got {distance_spread!r}"
+        )
     lo, hi = (1 - distance_spread) * distance, (1 + distance_spread) * distance
     kept: list[NDArray] = []
     count = drawn = 0

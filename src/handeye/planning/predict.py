@@ -54,7 +54,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from handeye.calibration import calibrate
-from handeye.errors import DegenerateMotionError, HandEyeError, HandEyeWarning
+from handeye.errors import DegenerateMotionError, HandEyeWarning, InvalidArgumentError
 from handeye.geometry.checks import check_transform, check_transforms
 from handeye.geometry.se3 import invert, pose_distance
 from handeye.geometry.so3 import rotvec_from_matrix
@@ -306,7 +306,7 @@ def predict_monte_carlo(
     """
     setup = Setup.parse(setup)
     if isinstance(n_trials, bool) or not isinstance(n_trials, int | np.integer) or n_trials < 1:
-        raise HandEyeError(f"n_trials: expected a positive integer, got {n_trials!r}")
+        raise InvalidArgumentError(f"n_trials: expected a positive integer, got {n_trials!r}")
     noise = noise or NoiseModel()
     T = check_transforms(T_target_cam, "T_target_cam", min_count=3)
     X = None if X is None else check_transform(X, "X")

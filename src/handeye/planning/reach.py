@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import HandEyeError
+from handeye.errors import InvalidArgumentError
 from handeye.geometry.checks import check_transform
 from handeye.kinematics import ReachabilityReport, RobotModel, get_robot, is_reachable
 from handeye.planning.flange import flange_poses_from_camera
@@ -39,7 +39,9 @@ def shift_plan(T_target_cam: ArrayLike, centre_m: ArrayLike) -> NDArray[np.float
     T = np.array(T_target_cam, dtype=float)
     c = np.asarray(centre_m, dtype=float)
     if c.shape != (2,) or not np.all(np.isfinite(c)):
-        raise HandEyeError(f"centre_m: expected 2 finite numbers (metres), got {centre_m!r}")
+        raise InvalidArgumentError(
+            f"centre_m: expected 2 finite numbers (metres), got {centre_m!r}"
+        )
     T[..., 0, 3] += c[0]
     T[..., 1, 3] += c[1]
     return T
@@ -165,10 +167,10 @@ def reachable_star_plan(
     X = check_transform(X, "X")
     Y = check_transform(Y, "Y")
     if not (0 < shrink < 1):
-        raise HandEyeError(f"shrink: expected a factor in (0, 1), got {shrink!r}")
+        raise InvalidArgumentError(f"shrink: expected a factor in (0, 1), got {shrink!r}")
     r_min = radius / 4.0 if min_radius is None else float(min_radius)
     if not (0 < r_min <= radius):
-        raise HandEyeError(
+        raise InvalidArgumentError(
             f"min_radius: expected 0 < min_radius <= radius = {radius:g} m, got {min_radius!r}"
         )
     radii = [float(radius)]

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import HandEyeError
+from handeye.errors import InvalidArgumentError
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import make_transform
 
@@ -55,17 +55,19 @@ class CameraModel:
 
     def __post_init__(self) -> None:
         if self.width_px < 1 or self.height_px < 1:
-            raise HandEyeError(
+            raise InvalidArgumentError(
                 f"CameraModel: image size must be positive, got {self.width_px} x "
                 f"{self.height_px} px"
             )
         if not (self.fx_px > 0 and self.fy_px > 0):
-            raise HandEyeError(
+            raise InvalidArgumentError(
                 f"CameraModel: focal lengths must be positive, got {self.fx_px}, {self.fy_px} px"
             )
         d = tuple(float(v) for v in self.dist)
         if len(d) != 5 or not np.all(np.isfinite(d)):
-            raise HandEyeError(f"CameraModel.dist: expected 5 finite coefficients, got {d!r}")
+            raise InvalidArgumentError(
+                f"CameraModel.dist: expected 5 finite coefficients, got {d!r}"
+            )
         object.__setattr__(self, "dist", d)
 
     @property
@@ -123,7 +125,7 @@ class SimBoard:
 
     def __post_init__(self) -> None:
         if self.rows < 2 or self.cols < 2 or not (0 < self.square_m <= 1.0):
-            raise HandEyeError(
+            raise InvalidArgumentError(
                 f"SimBoard: expected rows, cols >= 2 and 0 < square_m <= 1 (metres), got "
                 f"{self.rows}, {self.cols}, {self.square_m}"
             )
