@@ -127,4 +127,3 @@ def test_context_subset():
     assert len(sub.uv) == 2 and sub.K is K and sub.seed == 9
     np.testing.assert_array_equal(sub.object_points[1], GRID + 2)
     assert RefineContext().subset([0]) == RefineContext() and not RefineContext().has_images
-
