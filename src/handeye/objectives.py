@@ -16,8 +16,11 @@ The paper's cost (eq. 7-8), with ``Â_k = X B_k X^-1 = [R̂_k, p̂_k; 0, 1]``::
     e2 = sqrt( (1/M) sum_k sum_c ( (p_A_k,c - p̂_k,c) / p_A_k,c )^2 )  (variant "elementwise")
     fobj = e1 + e2
 
-The paper prints the division inside the norm; NOTES.md section 4 explains why the norm ratio is
-the default. e1 is dimensionless and e2 relative: consistency residuals, not accuracy.
+The paper prints the division inside the norm. Read literally, element by element, e2 is unbounded
+whenever a component of p_A_k approaches zero and is dominated by the smallest components even
+on benign data; the norm ratio is scale-free and matches the magnitudes of the paper's Table 1
+(e2 about 2.8e-3), so it is the default. e1 is dimensionless and e2 relative: consistency
+residuals, not accuracy.
 
 Fast form of the default cost. ``||R_A - R̂||_F^2 = 6 - 2 tr(R_A^T R_X R_B R_X^T)`` and, with
 ``u = R_X^T t_X``, ``||p_A - p̂|| = ||R_X^T p_A - p_B + (R_B - I) u||``; summed over the motions

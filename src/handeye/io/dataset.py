@@ -1,6 +1,6 @@
 """The in-memory form every dataset reader returns.
 
-A :class:`Dataset` holds one calibration capture in our frames and units (``CONVENTIONS.md``):
+A :class:`Dataset` holds one calibration capture in our frames and units (``docs/conventions.md``):
 robot poses ``T_base_flange`` in metres, optional camera-to-target poses ``T_cam_target`` (data
 sets that ship poses instead of images), optional image paths, the camera intrinsics and the
 target description when the source gives them. Readers translate every external convention before

@@ -1,6 +1,6 @@
 """DLH-GWO-DE: grey wolves with dimension-learning hunting and differential evolution (Li, Xiao,
 Lai & Hu, "Improved Gray Wolf Optimization Method for Hand Eye Calibration", Machinery Design &
-Manufacture, 2023, section 4; the specification followed is docs NOTES.md section 5).
+Manufacture, 2023, section 4, eq. 10-19).
 
 Per iteration t = 0 .. T-1 (T = the iterations the budget pays for, 4 pop evaluations each):
 
@@ -11,7 +11,7 @@ Per iteration t = 0 .. T-1 (T = the iterations the budget pays for, 4 pop evalua
 3. mutate each of the two packs with DE/best/1 (eq. 16): ``U_i = x_best + F (X_p1 - X_p2)``, where
    x_best is the best position so far (eq. 19) and p1 != p2 != i index the pack being mutated;
 4. cross over (eq. 17) each mutant pack with its own candidate pack, rate CR, plus one forced
-   dimension j_rand (standard DE; decision recorded in NOTES.md);
+   dimension j_rand (standard DE, so a mutant never equals its parent; the paper forces none);
 5. select (eq. 18): each wolf takes the fittest of X_gwo_i, X_dlh_i, V_gwo_i, V_dlh_i; with
    ``greedy=True`` (default; IGWO's greedy update) it keeps its current position when that is
    fitter still; ``greedy=False`` is the paper's literal rule;

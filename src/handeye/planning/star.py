@@ -1,11 +1,12 @@
 """The paper's capture-pose scheme: camera positions on the vertices of a star polygon.
 
 Li, Xiao, Lai, Hu, "Improved Gray Wolf Optimization Method for Hand Eye Calibration", Machinery
-Design & Manufacture 2023, section 3 and figure 2 (see ``../shared/paper/NOTES.md`` section 3).
+Design & Manufacture 2023, section 3 and figure 2 (described there for 5 views; its experiments
+use N = 19, r = 0.06 m and |Pc| = 0.38 m).
 
 Frames and units: the target (board) frame has its origin at the board's geometric centre and
 its z axis along the board normal towards the camera; a camera looks along its own +z. Poses are
-``T_target_cam`` (the issue's ``T_board_camera``), metres and radians.
+``T_target_cam`` (the camera's pose in the board frame), metres and radians.
 
 Construction, for N views, circumradius r, distance |Pc| and star step s (gcd(s, N) = 1):
 

@@ -8,8 +8,9 @@ Eye-to-hand: the camera is fixed, the board rides on the flange. With ``H_i = T_
 inv(T_base_flange[i])``, ``H_i @ X @ C_i = T_flange_target`` and X = ``T_base_cam``.
 
 For a pair (i, j), eliminating the constant right-hand side gives ``A_k @ X == X @ B_k`` with
-``A_k = inv(H_i) @ H_j`` and ``B_k = C_i @ inv(C_j)``. The paper (NOTES.md section 2) prints
-B with the indices swapped; the form here is the one that holds exactly on noise-free data.
+``A_k = inv(H_i) @ H_j`` and ``B_k = C_i @ inv(C_j)``. Li, Xiao, Lai & Hu (2023, section 2)
+print B with the indices swapped (``C_j @ inv(C_i)``), which contradicts their own eq. (1); the
+form here is OpenCV's and the one that holds exactly on noise-free data.
 """
 
 from __future__ import annotations
