@@ -17,7 +17,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 #: Each name is the first component under ``handeye`` (a subpackage or a module); ``handeye``
 #: alone is the package root, whose ``__init__`` re-exports the public API.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors", "geometry", "setup"),
+    ("_version", "errors", "geometry", "setup"),
     ("solvers", "kinematics", "vision", "io", "robust"),
     ("calibration", "opencv_compat", "objectives", "optimizers"),
     ("refine",),

@@ -21,8 +21,6 @@ from handeye.errors import (
     InvalidPoseError,
 )
 
-__version__ = "0.1.0"
-
 #: Public name -> the module that defines it, imported by :func:`__getattr__` on first use.
 _LAZY = {
     "AXXB_METHODS": "handeye.solvers",
@@ -38,6 +36,7 @@ _LAZY = {
     "plan_star": "handeye.planning.star",
     "RefineResult": "handeye.refine",
     "refine": "handeye.refine",
+    "__version__": "handeye._version",
 }
 
 __all__ = [

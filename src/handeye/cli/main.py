@@ -10,12 +10,33 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
-from handeye import __version__
 from handeye.errors import HandEyeError
 
 #: Subcommand modules under handeye.cli, imported lazily so that --help stays fast.
 SUBCOMMANDS = ("demo", "calibrate", "plan", "reproduce")
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: prints the installed version and exits, reading it only when asked."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str) -> None:
+        super().__init__(
+            option_strings, dest, nargs=0, default=argparse.SUPPRESS, help="show the version"
+        )
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: object,
+        option_string: str | None = None,
+    ) -> NoReturn:
+        # importlib.metadata takes longer to import than the whole parser: not for --help.
+        from handeye._version import __version__
+
+        parser.exit(message=f"handeye {__version__}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -24,7 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="handeye",
         description="Robot hand-eye calibration: closed forms, refinement, pose planning.",
     )
-    parser.add_argument("--version", action="version", version=f"handeye {__version__}")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in SUBCOMMANDS:
         module = importlib.import_module(f"handeye.cli.{name}")
