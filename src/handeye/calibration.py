@@ -132,7 +132,50 @@ def constant_transform_estimates(
 def closing_spread(
     T_base_flange: NDArray, T_cam_target: NDArray, X: NDArray, setup: Setup | str
 ) -> Spread:
-    """Spread of the constant transform's per-view estimates about their mean (metres, radians)."""
+    """Spread of the constant transform's per-view estimates about their mean (metres, radians).
+
+    Each view closes the chain ``H_i @ X @ T_cam_target[i] == Y`` (``H_i`` the hand poses of
+    :meth:`~handeye.setup.Setup.hand_poses`); with a right X and exact data every view gives the
+    same Y, so the spread measures how well X fits the data, in the data's own units.
+
+    Parameters
+    ----------
+    T_base_flange : ndarray, shape (N, 4, 4)
+        Pose of the flange in the robot base, one per view (metres).
+    T_cam_target : ndarray, shape (N, 4, 4)
+        Pose of the target in the camera, one per view (metres).
+    X : ndarray, shape (4, 4)
+        ``T_flange_cam`` (eye-in-hand) or ``T_base_cam`` (eye-to-hand), metres.
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
+
+    Returns
+    -------
+    Spread
+        The mean Y (``T_base_target`` or ``T_flange_target``) and each view's deviation from it
+        (``rot_dev_rad``, ``trans_dev_m``; ``rot_rms_deg``, ``trans_rms_mm``).
+
+    Examples
+    --------
+    Eye-in-hand, exact data: the true X closes every view on the same Y; an X one millimetre off
+    along the camera's x axis does not.
+
+    >>> import numpy as np
+    >>> import handeye
+    >>> from handeye.geometry import invert, make_transform, matrix_from_rotvec
+    >>> rotvecs = [[0, 0, 0], [0.4, 0, 0], [0, 0.5, 0.1], [-0.3, 0.2, 0.6], [0.2, -0.4, -0.3]]
+    >>> t = [[0.5, 0.1, 0.4], [0.4, 0.2, 0.5], [0.6, -0.1, 0.4], [0.4, 0, 0.6], [0.5, 0.2, 0.3]]
+    >>> T_base_flange = make_transform(matrix_from_rotvec(rotvecs), t)  # 5 views, metres
+    >>> T_flange_cam = make_transform(matrix_from_rotvec([0.1, -0.2, 0.3]), [0.05, -0.02, 0.1])
+    >>> T_base_target = make_transform(matrix_from_rotvec([0, 0.2, 1.0]), [0.8, 0.1, -0.05])
+    >>> T_cam_target = invert(T_flange_cam) @ invert(T_base_flange) @ T_base_target
+    >>> s = handeye.closing_spread(T_base_flange, T_cam_target, T_flange_cam, "eye_in_hand")
+    >>> print(f"{s.trans_rms_mm:.3f} mm, {s.rot_rms_deg:.3f} deg")
+    0.000 mm, 0.000 deg
+    >>> off = T_flange_cam @ make_transform(np.eye(3), [0.001, 0, 0])
+    >>> s = handeye.closing_spread(T_base_flange, T_cam_target, off, "eye_in_hand")
+    >>> print(f"{s.trans_rms_mm:.3f} mm, {s.rot_rms_deg:.3f} deg")
+    0.428 mm, 0.000 deg
+    """
     return pose_spread(constant_transform_estimates(T_base_flange, T_cam_target, X, setup))
 
 
@@ -190,6 +233,28 @@ def calibrate(
         Malformed poses, mismatched lengths, fewer than 3 views.
     DegenerateMotionError
         Rotations too small or about a single axis: X is not determined.
+
+    Examples
+    --------
+    Eye-in-hand on exact synthetic data: five flange poses, a known camera mount
+    ``T_flange_cam`` and board pose ``T_base_target``, and the board poses the camera would see.
+
+    >>> import numpy as np
+    >>> import handeye
+    >>> from handeye.geometry import invert, make_transform, matrix_from_rotvec
+    >>> rotvecs = [[0, 0, 0], [0.4, 0, 0], [0, 0.5, 0.1], [-0.3, 0.2, 0.6], [0.2, -0.4, -0.3]]
+    >>> t = [[0.5, 0.1, 0.4], [0.4, 0.2, 0.5], [0.6, -0.1, 0.4], [0.4, 0, 0.6], [0.5, 0.2, 0.3]]
+    >>> T_base_flange = make_transform(matrix_from_rotvec(rotvecs), t)  # 5 views, metres
+    >>> T_flange_cam = make_transform(matrix_from_rotvec([0.1, -0.2, 0.3]), [0.05, -0.02, 0.1])
+    >>> T_base_target = make_transform(matrix_from_rotvec([0, 0.2, 1.0]), [0.8, 0.1, -0.05])
+    >>> T_cam_target = invert(T_flange_cam) @ invert(T_base_flange) @ T_base_target
+    >>> res = handeye.calibrate(T_base_flange, T_cam_target, setup="eye_in_hand", method="park")
+    >>> np.allclose(res.T_flange_cam, T_flange_cam), np.allclose(res.T_base_target, T_base_target)
+    (True, True)
+    >>> print(np.round(1e3 * res.T_flange_cam[:3, 3], 3).tolist())  # camera in the flange, mm
+    [50.0, -20.0, 100.0]
+    >>> print(f"spread {res.spread_mm:.3f} mm, {res.spread_deg:.3f} deg")
+    spread 0.000 mm, 0.000 deg
     """
     setup = Setup.parse(setup)
     F = check_transforms(T_base_flange, "T_base_flange", normalize=normalize)
@@ -232,7 +297,39 @@ def calibrate_all(
     pairs: str | ArrayLike = "all",
     normalize: bool = False,
 ) -> dict[str, CalibrationResult]:
-    """:func:`calibrate` with several methods (default :data:`~handeye.solvers.CLOSED_FORMS`)."""
+    """:func:`calibrate` with several methods (default :data:`~handeye.solvers.CLOSED_FORMS`).
+
+    The arguments are those of :func:`calibrate`, with ``methods`` (a tuple of closed-form names)
+    in place of ``method``. The input's soft warnings (few views, narrow rotation axes) are
+    issued once, not once per method.
+
+    Returns
+    -------
+    dict of str to CalibrationResult
+        One result per method, in the order of ``methods``.
+
+    Examples
+    --------
+    Eye-to-hand on exact synthetic data: the camera is fixed in the base (``T_base_cam``) and
+    the board rides on the flange (``T_flange_target``); the inputs are the same two stacks.
+
+    >>> import numpy as np
+    >>> import handeye
+    >>> from handeye.geometry import invert, make_transform, matrix_from_rotvec
+    >>> rotvecs = [[0, 0, 0], [0.4, 0, 0], [0, 0.5, 0.1], [-0.3, 0.2, 0.6], [0.2, -0.4, -0.3]]
+    >>> t = [[0.5, 0.1, 0.4], [0.4, 0.2, 0.5], [0.6, -0.1, 0.4], [0.4, 0, 0.6], [0.5, 0.2, 0.3]]
+    >>> T_base_flange = make_transform(matrix_from_rotvec(rotvecs), t)  # 5 views, metres
+    >>> T_base_cam = make_transform(matrix_from_rotvec([2.0, 0.3, -0.4]), [1.2, 0.3, 0.6])
+    >>> T_flange_target = make_transform(matrix_from_rotvec([0, 0.3, 0]), [0.02, 0.01, 0.12])
+    >>> T_cam_target = invert(T_base_cam) @ T_base_flange @ T_flange_target
+    >>> results = handeye.calibrate_all(T_base_flange, T_cam_target, setup="eye_to_hand")
+    >>> list(results)
+    ['tsai', 'park', 'horaud', 'andreff', 'daniilidis', 'shah', 'li']
+    >>> all(np.allclose(r.T_base_cam, T_base_cam) for r in results.values())
+    True
+    >>> all(np.allclose(r.T_flange_target, T_flange_target) for r in results.values())
+    True
+    """
     names = methods if methods is not None else CLOSED_FORMS
     with warnings.catch_warnings():
         # Warn once for the input, not once per method.

@@ -135,6 +135,32 @@ def calibrate_hand_eye(
         Rotation of the camera pose in the flange (``T_flange_cam``).
     t_cam2gripper : ndarray, shape (3, 1)
         Camera position in the flange, in the unit of the inputs.
+
+    Examples
+    --------
+    Eye-in-hand on exact synthetic data, passed the way ``cv2.calibrateHandEye`` takes it:
+    rotation and translation parts, OpenCV's ``gripper2base`` being our ``T_base_flange``.
+
+    >>> import numpy as np
+    >>> import handeye
+    >>> from handeye.geometry import invert, make_transform, matrix_from_rotvec
+    >>> rotvecs = [[0, 0, 0], [0.4, 0, 0], [0, 0.5, 0.1], [-0.3, 0.2, 0.6], [0.2, -0.4, -0.3]]
+    >>> t = [[0.5, 0.1, 0.4], [0.4, 0.2, 0.5], [0.6, -0.1, 0.4], [0.4, 0, 0.6], [0.5, 0.2, 0.3]]
+    >>> T_base_flange = make_transform(matrix_from_rotvec(rotvecs), t)  # 5 views, metres
+    >>> T_flange_cam = make_transform(matrix_from_rotvec([0.1, -0.2, 0.3]), [0.05, -0.02, 0.1])
+    >>> T_base_target = make_transform(matrix_from_rotvec([0, 0.2, 1.0]), [0.8, 0.1, -0.05])
+    >>> T_cam_target = invert(T_flange_cam) @ invert(T_base_flange) @ T_base_target
+    >>> R_gripper2base, t_gripper2base = T_base_flange[:, :3, :3], T_base_flange[:, :3, 3]
+    >>> R_target2cam, t_target2cam = T_cam_target[:, :3, :3], T_cam_target[:, :3, 3]
+    >>> R_cam2gripper, t_cam2gripper = handeye.calibrate_hand_eye(
+    ...     R_gripper2base, t_gripper2base, R_target2cam, t_target2cam, method="tsai"
+    ... )
+    >>> R_cam2gripper.shape, t_cam2gripper.shape
+    ((3, 3), (3, 1))
+    >>> np.allclose(R_cam2gripper, T_flange_cam[:3, :3])
+    True
+    >>> print(np.round(1e3 * t_cam2gripper[:, 0], 3).tolist())  # camera in the flange, mm
+    [50.0, -20.0, 100.0]
     """
     info = get_solver(method, kind="AX=XB")
     RF, tF = _parts(R_gripper2base, t_gripper2base, "R_gripper2base", "t_gripper2base")
@@ -175,6 +201,34 @@ def calibrate_robot_world_hand_eye(
         ``T_world_base``: the robot base in the world (target) frame.
     R_gripper2cam, t_gripper2cam : ndarray, shapes (3, 3), (3, 1)
         ``T_cam_flange``: the flange in the camera frame.
+
+    Examples
+    --------
+    Eye-in-hand on exact synthetic data with the board as OpenCV's world: ``world2cam`` is
+    ``T_cam_target`` and ``base2gripper`` is ``T_flange_base = inv(T_base_flange)``.
+
+    >>> import numpy as np
+    >>> import handeye
+    >>> from handeye.geometry import invert, make_transform, matrix_from_rotvec
+    >>> rotvecs = [[0, 0, 0], [0.4, 0, 0], [0, 0.5, 0.1], [-0.3, 0.2, 0.6], [0.2, -0.4, -0.3]]
+    >>> t = [[0.5, 0.1, 0.4], [0.4, 0.2, 0.5], [0.6, -0.1, 0.4], [0.4, 0, 0.6], [0.5, 0.2, 0.3]]
+    >>> T_base_flange = make_transform(matrix_from_rotvec(rotvecs), t)  # 5 views, metres
+    >>> T_flange_cam = make_transform(matrix_from_rotvec([0.1, -0.2, 0.3]), [0.05, -0.02, 0.1])
+    >>> T_base_target = make_transform(matrix_from_rotvec([0, 0.2, 1.0]), [0.8, 0.1, -0.05])
+    >>> T_cam_target = invert(T_flange_cam) @ invert(T_base_flange) @ T_base_target
+    >>> T_flange_base = invert(T_base_flange)
+    >>> R_base2world, t_base2world, R_gripper2cam, t_gripper2cam = (
+    ...     handeye.calibrate_robot_world_hand_eye(
+    ...         T_cam_target[:, :3, :3], T_cam_target[:, :3, 3],
+    ...         T_flange_base[:, :3, :3], T_flange_base[:, :3, 3], method="shah",
+    ...     )
+    ... )
+    >>> T_world_base = make_transform(R_base2world, t_base2world[:, 0])
+    >>> T_cam_flange = make_transform(R_gripper2cam, t_gripper2cam[:, 0])
+    >>> np.allclose(T_world_base, invert(T_base_target))  # the base in the board frame
+    True
+    >>> np.allclose(T_cam_flange, invert(T_flange_cam))  # the flange in the camera frame
+    True
     """
     info = get_solver(method, kind="AX=YB")
     P = _poses(R_world2cam, t_world2cam, "R_world2cam", "t_world2cam")

@@ -26,7 +26,31 @@ __all__ = ["Setup"]
 
 
 class Setup(StrEnum):
-    """Where the camera is mounted: on the flange (eye-in-hand) or fixed (eye-to-hand)."""
+    """Where the camera is mounted: on the flange (eye-in-hand) or fixed (eye-to-hand).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from handeye.geometry import make_transform, matrix_from_rotvec
+    >>> from handeye.setup import Setup
+    >>> setup = Setup.parse("eye_to_hand")
+    >>> setup is Setup.EYE_TO_HAND, setup == "eye_to_hand"
+    (True, True)
+    >>> setup.frames  # the frame names of the unknowns X and Y
+    ('T_base_cam', 'T_flange_target')
+    >>> print(setup.other, setup.other.frames)
+    eye_in_hand ('T_flange_cam', 'T_base_target')
+
+    Eye-to-hand chains use the inverse flange poses ``T_flange_base`` (metres):
+
+    >>> T_base_flange = make_transform(matrix_from_rotvec([0, 0, 0.5]), [0.4, 0, 0.3])
+    >>> np.allclose(setup.hand_poses(T_base_flange) @ T_base_flange, np.eye(4))
+    True
+    >>> Setup.parse("eye_on_hand")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+        ...
+    handeye.errors.InvalidArgumentError: setup: expected one of (...), got 'eye_on_hand'
+    """
 
     EYE_IN_HAND = "eye_in_hand"
     EYE_TO_HAND = "eye_to_hand"

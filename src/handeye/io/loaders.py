@@ -125,6 +125,40 @@ def load_dataset(path: str | Path, **options: Any) -> Dataset:
     ------
     DatasetError
         From :func:`detect_format` or from the reader.
+
+    Examples
+    --------
+    An eye-in-hand capture of five views (poses in metres), written in the native format by
+    :func:`~handeye.io.save_native` to a temporary folder, read back and calibrated:
+
+    >>> import numpy as np
+    >>> import handeye
+    >>> from handeye.geometry import invert, make_transform, matrix_from_rotvec
+    >>> rotvecs = [[0, 0, 0], [0.4, 0, 0], [0, 0.5, 0.1], [-0.3, 0.2, 0.6], [0.2, -0.4, -0.3]]
+    >>> t = [[0.5, 0.1, 0.4], [0.4, 0.2, 0.5], [0.6, -0.1, 0.4], [0.4, 0, 0.6], [0.5, 0.2, 0.3]]
+    >>> T_base_flange = make_transform(matrix_from_rotvec(rotvecs), t)  # 5 views, metres
+    >>> T_flange_cam = make_transform(matrix_from_rotvec([0.1, -0.2, 0.3]), [0.05, -0.02, 0.1])
+    >>> T_base_target = make_transform(matrix_from_rotvec([0, 0.2, 1.0]), [0.8, 0.1, -0.05])
+    >>> T_cam_target = invert(T_flange_cam) @ invert(T_base_flange) @ T_base_target
+    >>> import shutil, tempfile
+    >>> from pathlib import Path
+    >>> from handeye.io import Dataset, load_dataset, save_native
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> capture = Dataset(
+    ...     name="capture", setup="eye_in_hand", T_base_flange=T_base_flange,
+    ...     T_cam_target=T_cam_target, image_paths=None, view_names=["a", "b", "c", "d", "e"],
+    ...     camera=None, target=None, source=folder,
+    ... )
+    >>> yaml_path = save_native(capture, folder / "capture")
+    >>> sorted(p.name for p in (folder / "capture").iterdir())
+    ['cam_target.csv', 'dataset.yaml', 'poses.csv']
+    >>> data = load_dataset(folder / "capture")
+    >>> print(data.setup, len(data.view_names), data.view_names[0])
+    eye_in_hand 5 a
+    >>> res = handeye.calibrate(data.T_base_flange, data.T_cam_target, data.setup)
+    >>> np.allclose(res.T_flange_cam, T_flange_cam)
+    True
+    >>> shutil.rmtree(folder)
     """
     kind = detect_format(path)
     path = Path(path)

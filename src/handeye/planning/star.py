@@ -176,6 +176,26 @@ def plan_star(
     --------
     handeye.planning.flange_poses_from_camera : the robot poses of the plan.
     handeye.planning.tsai_bound, handeye.planning.predict_monte_carlo : its predicted errors.
+
+    Examples
+    --------
+    The paper's plan: 19 views on a star of radius 0.06 m, 0.38 m above the board.
+
+    >>> import numpy as np
+    >>> import handeye
+    >>> from handeye.geometry import invert, rotation_angle
+    >>> T_target_cam = handeye.plan_star(19, radius=0.06, distance=0.38)
+    >>> T_target_cam.shape
+    (19, 4, 4)
+    >>> np.allclose(T_target_cam[:, 2, 3], 0.38)  # every camera 0.38 m above the board
+    True
+    >>> z, p = T_target_cam[:, :3, 2], T_target_cam[:, :3, 3]  # optical axes, camera origins
+    >>> np.allclose(np.sum(z * p, axis=1), -np.linalg.norm(p, axis=1))  # all aim at the centre
+    True
+    >>> moves = invert(T_target_cam[:-1]) @ T_target_cam[1:]  # consecutive camera motions
+    >>> angles = np.degrees(rotation_angle(moves[:, :3, :3]))
+    >>> print(f"{angles.min():.3f} to {angles.max():.3f} deg")  # the same angle each time
+    15.060 to 15.060 deg
     """
     n = _check_n(n)
     radius = _check_positive(radius, "radius")

@@ -184,6 +184,34 @@ def refine(
         Unknown optimizer or objective name.
     InvalidArgumentError
         A malformed ``box`` or ``options`` (unknown keyword, ``F`` or ``CR`` outside [0, 1]).
+
+    Examples
+    --------
+    Eye-to-hand on exact synthetic data (camera ``T_base_cam`` fixed, board ``T_flange_target``
+    on the flange), from a start about 2.4 mm and 0.13 deg off the true X:
+
+    >>> import numpy as np
+    >>> import handeye
+    >>> from handeye.geometry import invert, make_transform, matrix_from_rotvec
+    >>> rotvecs = [[0, 0, 0], [0.4, 0, 0], [0, 0.5, 0.1], [-0.3, 0.2, 0.6], [0.2, -0.4, -0.3]]
+    >>> t = [[0.5, 0.1, 0.4], [0.4, 0.2, 0.5], [0.6, -0.1, 0.4], [0.4, 0, 0.6], [0.5, 0.2, 0.3]]
+    >>> T_base_flange = make_transform(matrix_from_rotvec(rotvecs), t)  # 5 views, metres
+    >>> T_base_cam = make_transform(matrix_from_rotvec([2.0, 0.3, -0.4]), [1.2, 0.3, 0.6])
+    >>> T_flange_target = make_transform(matrix_from_rotvec([0, 0.3, 0]), [0.02, 0.01, 0.12])
+    >>> T_cam_target = invert(T_base_cam) @ T_base_flange @ T_flange_target
+    >>> nudge = make_transform(matrix_from_rotvec([0.002, 0, -0.001]), [0.002, -0.001, 0.001])
+    >>> X0 = T_base_cam @ nudge
+    >>> ref = handeye.refine(T_base_flange, T_cam_target, X0, setup="eye_to_hand", budget=3000)
+    >>> ref.optimizer, ref.nfev <= 3000, ref.fun < ref.fun0
+    ('dlh-gwo-de', True, True)
+
+    Levenberg-Marquardt on the same objective reaches the exact X:
+
+    >>> from handeye.geometry import pose_distance
+    >>> lm = handeye.refine(T_base_flange, T_cam_target, X0, setup="eye_to_hand", optimizer="lm")
+    >>> angle, dist = pose_distance(lm.X, T_base_cam)
+    >>> print(f"{1e3 * dist:.3f} mm, {np.degrees(angle):.3f} deg from the true T_base_cam")
+    0.000 mm, 0.000 deg from the true T_base_cam
     """
     setup = Setup.parse(setup)
     F = check_transforms(T_base_flange, "T_base_flange")

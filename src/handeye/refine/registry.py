@@ -201,6 +201,35 @@ def run_refiner(
         ``name`` is not registered.
     NotApplicable
         The refiner needs image points and the context has none.
+
+    Examples
+    --------
+    Eye-in-hand on exact synthetic data: the joint least squares of X and Y on the pose cost,
+    from a start a few millimetres off, recovers both; the pixel cost needs image points.
+
+    >>> import numpy as np
+    >>> import handeye
+    >>> from handeye.geometry import invert, make_transform, matrix_from_rotvec
+    >>> rotvecs = [[0, 0, 0], [0.4, 0, 0], [0, 0.5, 0.1], [-0.3, 0.2, 0.6], [0.2, -0.4, -0.3]]
+    >>> t = [[0.5, 0.1, 0.4], [0.4, 0.2, 0.5], [0.6, -0.1, 0.4], [0.4, 0, 0.6], [0.5, 0.2, 0.3]]
+    >>> T_base_flange = make_transform(matrix_from_rotvec(rotvecs), t)  # 5 views, metres
+    >>> T_flange_cam = make_transform(matrix_from_rotvec([0.1, -0.2, 0.3]), [0.05, -0.02, 0.1])
+    >>> T_base_target = make_transform(matrix_from_rotvec([0, 0.2, 1.0]), [0.8, 0.1, -0.05])
+    >>> T_cam_target = invert(T_flange_cam) @ invert(T_base_flange) @ T_base_target
+    >>> from handeye.refine import REFINERS, run_refiner
+    >>> list(REFINERS)
+    ['lsq', 'lsq-pose', 'lsq-reproj', 'gwo', 'igwo', 'de', 'dlh-gwo-de', 'lm']
+    >>> X0 = T_flange_cam @ make_transform(matrix_from_rotvec([0.002, 0, 0]), [0.003, 0, 0])
+    >>> Y0 = T_base_target @ make_transform(np.eye(3), [0, 0.002, 0])
+    >>> res = run_refiner("lsq-pose", T_base_flange, T_cam_target, X0, Y0, "eye_in_hand")
+    >>> res.optimizer, res.objective
+    ('trf', 'pose')
+    >>> np.allclose(res.X, T_flange_cam), np.allclose(res.Y, T_base_target)
+    (True, True)
+    >>> run_refiner("lsq-reproj", T_base_flange, T_cam_target, X0, Y0, "eye_in_hand")
+    Traceback (most recent call last):
+        ...
+    handeye.refine.registry.NotApplicable: the reprojection cost needs image points
     """
     refiner = get_refiner(name)
     setup = Setup.parse(setup)
