@@ -3,8 +3,9 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
+DOCS_STAMP := $(VENV)/.docs-stamp
 
-.PHONY: demo test lint typecheck bench clean browser
+.PHONY: demo test lint typecheck docs bench clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -38,6 +39,22 @@ lint: $(STAMP)
 # mypy with the configuration in pyproject.toml (which files, which modules are strict).
 typecheck: $(STAMP)
 	$(BIN)/mypy
+
+# The API reference, generated from the numpydoc docstrings into docs/api/ (not committed; open
+# docs/api/index.html). pdoc follows each package's __all__, which names objects, not submodules,
+# so every subpackage and public module is named here; handeye.refine is already reached through
+# handeye's own __all__ (the function and the package share the name).
+API_MODULES = handeye $(filter-out handeye.refine,$(subst /,.,\
+  $(patsubst src/%/__init__.py,%,$(wildcard src/handeye/*/__init__.py)) \
+  $(patsubst src/%.py,%,$(wildcard src/handeye/[a-z]*.py))))
+
+$(DOCS_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[docs]'
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	rm -rf docs/api
+	$(BIN)/pdoc --docformat numpy -o docs/api $(API_MODULES)
 
 # mealpy 3.0 (the refinement speed reference) pins numpy <= 1.26, which would break OpenCV 5:
 # install it without its pins, and its own dependencies separately.

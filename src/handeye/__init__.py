@@ -5,6 +5,23 @@ Frame-explicit API: :func:`calibrate` takes ``T_base_flange`` and ``T_cam_target
 
 The public names below are imported on first use, so ``import handeye`` (and the command line's
 ``--help``) does not load numpy, scipy and the whole library.
+
+The subpackages, bottom layer first (``docs/architecture.md`` has the import layers):
+
+- :mod:`handeye.geometry`: SO(3) and SE(3) for stacks of poses; :mod:`handeye.setup`: the two
+  setups and their frame names; :mod:`handeye.errors`: exceptions and warnings.
+- :mod:`handeye.solvers`: the closed forms of AX = XB and AX = YB; :mod:`handeye.kinematics`:
+  robot kinematics; :mod:`handeye.vision`: targets, detection, PnP, intrinsics;
+  :mod:`handeye.io`: data-set readers and writers, pose-table conventions.
+- :mod:`handeye.calibration`: the frame-explicit interface; :mod:`handeye.opencv_compat`: the
+  OpenCV drop-ins; :mod:`handeye.objectives` and :mod:`handeye.optimizers`: costs and
+  minimisers.
+- :mod:`handeye.refine`: every refiner behind one registry and one result type.
+- :mod:`handeye.simulation`: synthetic captures with ground truth; :mod:`handeye.planning`:
+  capture plans and their predicted errors; :mod:`handeye.experiments`: the paper's experiments.
+- :mod:`handeye.evaluation`: held-out errors, spread and reprojection residuals;
+  :mod:`handeye.pipeline`: a data set on disk to a checked calibration (``handeye calibrate``);
+  :mod:`handeye.report`: the figures and the HTML report; :mod:`handeye.cli`: the command.
 """
 
 import importlib
