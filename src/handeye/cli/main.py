@@ -36,7 +36,8 @@ class _VersionAction(argparse.Action):
         # importlib.metadata takes longer to import than the whole parser: not for --help.
         from handeye._version import __version__
 
-        parser.exit(message=f"handeye {__version__}\n")
+        print(f"handeye {__version__}")
+        parser.exit()
 
 
 def build_parser() -> argparse.ArgumentParser:
