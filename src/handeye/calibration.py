@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,7 +23,7 @@ from handeye.geometry.se3 import invert, pose_distance
 from handeye.setup import Setup
 from handeye.solvers.diagnostics import MotionDiagnostics, diagnose_motions, require_solvable
 from handeye.solvers.motions import Motions, motions_from_poses
-from handeye.solvers.registry import CLOSED_FORMS, get_solver
+from handeye.solvers.registry import CLOSED_FORMS, MotionSolver, PoseSolver, get_solver
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,7 +78,7 @@ class CalibrationResult:
     def __post_init__(self) -> None:
         object.__setattr__(self, "setup", Setup.parse(self.setup))
 
-    def _named(self, owner: Setup, name: str, value: NDArray) -> NDArray[np.float64]:
+    def _named(self, owner: Setup, name: str, value: NDArray[np.float64]) -> NDArray[np.float64]:
         """``value`` if this result's setup is ``owner``, which names it ``name``."""
         if self.setup is not owner:
             raise AttributeError(
@@ -123,14 +124,20 @@ class CalibrationResult:
 
 
 def constant_transform_estimates(
-    T_base_flange: NDArray, T_cam_target: NDArray, X: NDArray, setup: Setup | str
+    T_base_flange: NDArray[np.float64],
+    T_cam_target: NDArray[np.float64],
+    X: NDArray[np.float64],
+    setup: Setup | str,
 ) -> NDArray[np.float64]:
     """Per-view estimates (N, 4, 4) of the constant transform Y = H_i @ X @ T_cam_target[i]."""
     return Setup.parse(setup).hand_poses(T_base_flange) @ X @ T_cam_target
 
 
 def closing_spread(
-    T_base_flange: NDArray, T_cam_target: NDArray, X: NDArray, setup: Setup | str
+    T_base_flange: NDArray[np.float64],
+    T_cam_target: NDArray[np.float64],
+    X: NDArray[np.float64],
+    setup: Setup | str,
 ) -> Spread:
     """Spread of the constant transform's per-view estimates about their mean (metres, radians).
 
@@ -180,14 +187,19 @@ def closing_spread(
 
 
 def _solve(
-    method: str, T_base_flange: NDArray, T_cam_target: NDArray, setup: Setup, motions: Motions
-) -> tuple[NDArray, NDArray | None]:
+    method: str,
+    T_base_flange: NDArray[np.float64],
+    T_cam_target: NDArray[np.float64],
+    setup: Setup,
+    motions: Motions,
+) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
     info = get_solver(method)
+    # The registry gives an AX=XB solver a MotionSolver's signature, an AX=YB one a PoseSolver's.
     if info.kind == "AX=XB":
-        return info.func(motions), None
+        return cast(MotionSolver, info.func)(motions), None
     # H_i X C_i = Y  <=>  C_i inv(Y) = inv(X) inv(H_i): P = C, Q = inv(H), U = inv(Y), V = inv(X).
     H = setup.hand_poses(T_base_flange)
-    U, V = info.func(T_cam_target, invert(H))
+    U, V = cast(PoseSolver, info.func)(T_cam_target, invert(H))
     return invert(V), invert(U)
 
 

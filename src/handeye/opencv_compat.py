@@ -16,8 +16,9 @@ frame-explicit :func:`handeye.calibrate` does that inversion for you.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from functools import lru_cache
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -29,7 +30,7 @@ from handeye.geometry.so3 import matrix_from_rotvec
 from handeye.setup import Setup
 from handeye.solvers.diagnostics import diagnose_motions, require_solvable
 from handeye.solvers.motions import motions_from_parts, motions_from_poses
-from handeye.solvers.registry import get_solver
+from handeye.solvers.registry import MotionSolver, PoseSolver, get_solver
 from handeye.solvers.tsai import OPENCV_P_WINDOW, solve_tsai
 
 
@@ -44,7 +45,8 @@ def _rotations(R: ArrayLike | Sequence[ArrayLike], name: str) -> NDArray[np.floa
     if arr is not None and arr.ndim in (2, 3) and arr[0].size == 3:
         return matrix_from_rotvec(arr.reshape(len(arr), 3))
     try:
-        items = [np.asarray(r, dtype=float) for r in R]
+        # A non-iterable R raises TypeError here, which is reported below.
+        items = [np.asarray(r, dtype=float) for r in cast(Iterable[ArrayLike], R)]
     except (TypeError, ValueError) as exc:
         raise InvalidPoseError(f"{name}: cannot be read as numeric arrays ({exc})") from None
     out = np.empty((len(items), 3, 3))
@@ -69,7 +71,8 @@ def _translations(t: ArrayLike | Sequence[ArrayLike], name: str) -> NDArray[np.f
     if arr is not None and arr.ndim in (2, 3) and arr.shape[1:] in ((3,), (3, 1), (1, 3)):
         return arr.reshape(len(arr), 3)
     try:
-        items = [np.asarray(v, dtype=float) for v in t]
+        # A non-iterable t raises TypeError here, which is reported below.
+        items = [np.asarray(v, dtype=float) for v in cast(Iterable[ArrayLike], t)]
     except (TypeError, ValueError) as exc:
         raise InvalidPoseError(f"{name}: cannot be read as numeric arrays ({exc})") from None
     out = np.empty((len(items), 3))
@@ -80,7 +83,12 @@ def _translations(t: ArrayLike | Sequence[ArrayLike], name: str) -> NDArray[np.f
     return out
 
 
-def _parts(R, t, r_name: str, t_name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _parts(
+    R: ArrayLike | Sequence[ArrayLike],
+    t: ArrayLike | Sequence[ArrayLike],
+    r_name: str,
+    t_name: str,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Validated rotations (N, 3, 3) and translations (N, 3) of OpenCV-style pose lists."""
     Rs = check_rotations(_rotations(R, r_name), r_name)
     ts = _translations(t, t_name)
@@ -95,7 +103,12 @@ def _parts(R, t, r_name: str, t_name: str) -> tuple[NDArray[np.float64], NDArray
     return Rs, ts
 
 
-def _poses(R, t, r_name: str, t_name: str) -> NDArray[np.float64]:
+def _poses(
+    R: ArrayLike | Sequence[ArrayLike],
+    t: ArrayLike | Sequence[ArrayLike],
+    r_name: str,
+    t_name: str,
+) -> NDArray[np.float64]:
     return make_transform(*_parts(R, t, r_name, t_name))
 
 
@@ -171,7 +184,7 @@ def calibrate_hand_eye(
     if info.name == "tsai":
         X = solve_tsai(m, p_window=OPENCV_P_WINDOW)
     else:
-        X = info.func(m)
+        X = cast(MotionSolver, info.func)(m)  # kind="AX=XB" was asked for
     return X[:3, :3].copy(), X[:3, 3:].copy()
 
 
@@ -181,7 +194,7 @@ def calibrate_robot_world_hand_eye(
     R_base2gripper: ArrayLike,
     t_base2gripper: ArrayLike,
     method: str | int = "shah",
-) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """OpenCV-compatible ``calibrateRobotWorldHandEye``.
 
     Solves ``T_cam_world[i] @ T_world_base = T_cam_flange @ T_flange_base[i]`` for every view.
@@ -237,5 +250,5 @@ def calibrate_robot_world_hand_eye(
     # The hand motions of this chain are those of T_base_flange = inv(Q).
     m = motions_from_poses(invert(Q), P, "eye_in_hand", "all")
     require_solvable(diagnose_motions(m, len(P)))
-    U, V = info.func(P, Q)
+    U, V = cast(PoseSolver, info.func)(P, Q)  # kind="AX=YB" was asked for
     return U[:3, :3].copy(), U[:3, 3:].copy(), V[:3, :3].copy(), V[:3, 3:].copy()

@@ -44,8 +44,7 @@ def solve_andreff(m: Motions) -> NDArray[np.float64]:
     # Sum of kron(RA, RB) laid out as [(i, a), (j, b)] = RA[i, j] RB[a, b], from the (16, 16)
     # moment of the quaternion outer products.
     outer_b = (m.qb[:, :, None] * m.qb[:, None, :]).reshape(-1, 16)
-    K = (C.T @ (m.outer_a.T @ outer_b) @ C).reshape(3, 3, 3, 3)
-    K = K.transpose(0, 2, 1, 3).reshape(9, 9)
+    K = (C.T @ (m.outer_a.T @ outer_b) @ C).reshape(3, 3, 3, 3).transpose(0, 2, 1, 3).reshape(9, 9)
     SA = m.sum_RA
     W_ta, W_tb = m.moments_RA_t  # W_v[i, j, l] = sum_k RA_k[i, j] v_k[l]
     G = np.zeros((12, 12))

@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from handeye.solvers.motions import Motions
 
 
-def translation_lstsq(m: Motions, R: NDArray) -> NDArray[np.float64]:
+def translation_lstsq(m: Motions, R: NDArray[np.float64]) -> NDArray[np.float64]:
     """Least-squares t of ``(R_A - I) t = R t_B - t_A`` over all motions, for a fixed rotation R.
 
     Normal matrix ``sum (R_A - I)^T (R_A - I) = 2 M I - S - S^T`` with ``S = sum R_A``; the

@@ -17,6 +17,8 @@ vanishing leading coefficient is solved as the linear equation it becomes.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -25,21 +27,24 @@ from handeye.geometry.so3 import hat, quat_wxyz_multiply
 from handeye.solvers.motions import Motions
 
 
-def _dual(q: NDArray, t: NDArray) -> NDArray:
+def _dual(q: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
     pure = np.concatenate([np.zeros((len(t), 1)), t], axis=1)
     return 0.5 * quat_wxyz_multiply(pure, q)
 
 
-def daniilidis_combination(v7: NDArray, v8: NDArray) -> tuple[NDArray, bool]:
+def daniilidis_combination(
+    v7: NDArray[np.float64], v8: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], bool]:
     """The unit dual quaternion lambda1 v7 + lambda2 v8 of eqs. (34)-(35).
 
     Returns the 8-vector and whether the discriminant had to be clamped.
     """
     u1, w1 = v7[:4], v7[4:]
     u2, w2 = v8[:4], v8[4:]
-    a = u1 @ w1
-    b = u1 @ w2 + u2 @ w1
-    c = u2 @ w2
+    # A 1-D @ 1-D product is an np.float64 scalar (a float); numpy's stub calls it an array.
+    a = cast(float, u1 @ w1)
+    b = cast(float, u1 @ w2 + u2 @ w1)
+    c = cast(float, u2 @ w2)
     disc = b * b - 4.0 * a * c
     clamped = bool(disc < 0)
     disc = max(disc, 0.0)
@@ -51,7 +56,7 @@ def daniilidis_combination(v7: NDArray, v8: NDArray) -> tuple[NDArray, bool]:
         roots = []
     best, best_val = None, -np.inf
     for s in roots:
-        val = s * s * (u1 @ u1) + 2 * s * (u1 @ u2) + u2 @ u2
+        val = cast(float, s * s * (u1 @ u1) + 2 * s * (u1 @ u2) + u2 @ u2)
         if val > best_val:
             best, best_val = s, val
     if best is None or (abs(a) <= 1e-12 * max(abs(b), abs(c), 1e-300) and u1 @ u1 > best_val):
@@ -61,7 +66,7 @@ def daniilidis_combination(v7: NDArray, v8: NDArray) -> tuple[NDArray, bool]:
     return best * lam2 * v7 + lam2 * v8, clamped
 
 
-def _rows(z: NDArray) -> NDArray[np.float64]:
+def _rows(z: NDArray[np.float64]) -> NDArray[np.float64]:
     """The six rows of eq. (31), (..., 6, 8), from z = [a, b, a', b'] (..., 12)."""
     a, b, ap, bp = z[..., 0:3], z[..., 3:6], z[..., 6:9], z[..., 9:12]
     T = np.zeros(z.shape[:-1] + (6, 8))

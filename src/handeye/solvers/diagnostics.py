@@ -66,7 +66,7 @@ class MotionDiagnostics:
         )
 
 
-def diagnose_motions(motions: Motions | NDArray, n_views: int) -> MotionDiagnostics:
+def diagnose_motions(motions: Motions | NDArray[np.float64], n_views: int) -> MotionDiagnostics:
     """Diagnostics of the hand motions; does not raise (see :func:`require_solvable`).
 
     ``motions`` is a :class:`~handeye.solvers.motions.Motions` or a stack A (M, 4, 4) of hand

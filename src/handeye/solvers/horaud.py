@@ -24,7 +24,7 @@ from handeye.solvers.motions import Motions
 from handeye.solvers.quaternions import horaud_quaternion
 
 
-def horaud_rotation(qa: NDArray, qb: NDArray) -> NDArray[np.float64]:
+def horaud_rotation(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[np.float64]:
     """R_X (3, 3) from sign-consistent motion quaternions (M, 4) by eq. (47)."""
     return matrix_from_quat_wxyz(horaud_quaternion(qa, qb))
 

@@ -67,9 +67,9 @@ class Motions:
     @classmethod
     def from_matrices(
         cls,
-        A: NDArray,
-        B: NDArray,
-        pairs: NDArray | None = None,
+        A: NDArray[np.float64],
+        B: NDArray[np.float64],
+        pairs: ArrayLike | None = None,
         setup: Setup | str = Setup.EYE_IN_HAND,
     ) -> Motions:
         """Motions from stacks of transforms A, B (M, 4, 4) with A[k] @ X == X @ B[k]."""
@@ -97,7 +97,7 @@ class Motions:
         every quaternion-based solver."""
         return consistent_quaternions(self.qa, self.qb)
 
-    def subset(self, keep: NDArray) -> Motions:
+    def subset(self, keep: NDArray[np.bool_] | NDArray[np.intp]) -> Motions:
         """The motions selected by a boolean mask or index array."""
         return Motions(
             self.qa[keep],
@@ -183,7 +183,9 @@ def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
     return p.astype(np.int64)
 
 
-def _canonical_orientation(p: NDArray, F: NDArray, C: NDArray) -> NDArray[np.int64]:
+def _canonical_orientation(
+    p: NDArray[np.int64], F: NDArray[np.float64], C: NDArray[np.float64]
+) -> NDArray[np.int64]:
     """Orient each pair from the canonically earlier view to the later one.
 
     The rotation equations of every solver are unchanged when a motion is reversed, but under
@@ -198,7 +200,7 @@ def _canonical_orientation(p: NDArray, F: NDArray, C: NDArray) -> NDArray[np.int
     return np.where(swap[:, None], p[:, ::-1], p)
 
 
-def _canonical_rows(q: NDArray) -> NDArray[np.float64]:
+def _canonical_rows(q: NDArray[np.float64]) -> NDArray[np.float64]:
     """Quaternion rows (M, 4) flipped into the hemisphere w >= 0."""
     w = q[:, 0]
     q = q * np.where(w < 0, -1.0, 1.0)[:, None]
@@ -212,7 +214,13 @@ _LCONJ = np.einsum("aij,ab->bij", LEFT_PRODUCT_BASIS, _D).reshape(4, 16)
 _LD = (LEFT_PRODUCT_BASIS @ _D).reshape(4, 16)
 
 
-def _pair_products(p: NDArray, q: NDArray, basis: NDArray, i: NDArray, j: NDArray) -> NDArray:
+def _pair_products(
+    p: NDArray[np.float64],
+    q: NDArray[np.float64],
+    basis: NDArray[np.float64],
+    i: NDArray[np.int64],
+    j: NDArray[np.int64],
+) -> NDArray[np.float64]:
     """Rows ``L(p_i) @ q_j`` (M, 4) for pairs (i, j), L = p @ basis (4, 16) reshaped (4, 4).
 
     With many pairs, every (i, j) product comes from one (4n, 4) @ (4, n) matrix product.
@@ -222,13 +230,15 @@ def _pair_products(p: NDArray, q: NDArray, basis: NDArray, i: NDArray, j: NDArra
     if len(i) > 4 * n:
         # all[j, i, c] = sum_b q[j, b] L[i, c, b], laid out so that each pair is one row.
         every = (q @ L.reshape(4 * n, 4).T).reshape(n * n, 4)
-        return every[j * n + i]
-    return np.einsum("kab,kb->ka", L[i], q[j])
+        rows: NDArray[np.float64] = every[j * n + i]
+        return rows
+    products: NDArray[np.float64] = np.einsum("kab,kb->ka", L[i], q[j])
+    return products
 
 
 def motions_from_poses(
-    T_base_flange: NDArray,
-    T_cam_target: NDArray,
+    T_base_flange: NDArray[np.float64],
+    T_cam_target: NDArray[np.float64],
     setup: Setup | str = Setup.EYE_IN_HAND,
     pairs: str | ArrayLike = "all",
 ) -> Motions:
@@ -258,7 +268,12 @@ def motions_from_poses(
 
 
 def motions_from_parts(
-    RH: NDArray, tH: NDArray, RC: NDArray, tC: NDArray, p: NDArray, setup: Setup
+    RH: NDArray[np.float64],
+    tH: NDArray[np.float64],
+    RC: NDArray[np.float64],
+    tC: NDArray[np.float64],
+    p: NDArray[np.int64],
+    setup: Setup,
 ) -> Motions:
     """Motions from trusted hand poses (rotations (N, 3, 3), translations (N, 3)), camera poses
     ``T_cam_target`` in the same two parts, and checked view pairs (M, 2); no validation."""

@@ -22,7 +22,7 @@ from handeye.solvers.common import translation_lstsq
 from handeye.solvers.motions import Motions
 
 
-def park_rotation(qa: NDArray, qb: NDArray) -> NDArray[np.float64]:
+def park_rotation(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[np.float64]:
     """R_X (3, 3) by Park and Martin's eq. (13) from the quaternions (M, 4) of the motions'
     rotations (their log maps, angles in [0, pi], are taken through the quaternions)."""
     ab = rotvec_from_quat_wxyz(np.concatenate([qa, qb]))
@@ -31,7 +31,8 @@ def park_rotation(qa: NDArray, qb: NDArray) -> NDArray[np.float64]:
     U, _, Vt = np.linalg.svd(M)
     V = Vt.T
     D = np.diag([1.0, 1.0, np.sign(np.linalg.det(V @ U.T)) or 1.0])
-    return V @ D @ U.T
+    R: NDArray[np.float64] = V @ D @ U.T
+    return R
 
 
 def solve_park(m: Motions) -> NDArray[np.float64]:

@@ -24,7 +24,7 @@ from handeye.geometry.so3 import (
 _HORAUD_BASIS = np.einsum("aji,bjl->abil", LEFT_PRODUCT_BASIS, RIGHT_PRODUCT_BASIS).reshape(16, 16)
 
 
-def horaud_quaternion(qa: NDArray, qb: NDArray) -> NDArray[np.float64]:
+def horaud_quaternion(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[np.float64]:
     """q_X (4,) from sign-consistent motion quaternions (M, 4) by eq. (47).
 
     For unit quaternions ``(Q - W)^T (Q - W) = 2 I - Q^T W - W^T Q``, and ``sum Q(q_A)^T W(q_B)``
@@ -42,7 +42,7 @@ _NEAR_PI_W = 0.1
 
 
 def consistent_quaternions(
-    qa: NDArray, qb: NDArray, R_guess: NDArray | None = None
+    qa: NDArray[np.float64], qb: NDArray[np.float64], R_guess: NDArray[np.float64] | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Quaternions (M, 4) of motion rotations with matching signs, so that q_A q_X = q_X q_B.
 

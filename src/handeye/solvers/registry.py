@@ -11,13 +11,24 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+from numpy.typing import NDArray
+
 from handeye.errors import HandEyeError
 from handeye.solvers.andreff import solve_andreff
 from handeye.solvers.daniilidis import solve_daniilidis
 from handeye.solvers.horaud import solve_horaud
+from handeye.solvers.motions import Motions
 from handeye.solvers.park import solve_park
 from handeye.solvers.robot_world import solve_li, solve_shah
 from handeye.solvers.tsai import solve_tsai
+
+#: An ``"AX=XB"`` solver: X (4, 4) from the motions.
+MotionSolver = Callable[[Motions], NDArray[np.float64]]
+#: An ``"AX=YB"`` solver: (U, V), each (4, 4), from the per-view poses (P, Q).
+PoseSolver = Callable[
+    [NDArray[np.float64], NDArray[np.float64]], tuple[NDArray[np.float64], NDArray[np.float64]]
+]
 
 
 class UnknownMethodError(HandEyeError, ValueError):
@@ -30,7 +41,7 @@ class SolverInfo:
 
     name: str
     kind: str
-    func: Callable
+    func: MotionSolver | PoseSolver
     reference: str
     opencv_constant: int
 

@@ -24,7 +24,9 @@ from handeye.geometry.se3 import make_transform
 from handeye.solvers.scaled import SCALE_TOLERANCE, block_scale, normalize_rotation
 
 
-def solve_shah(P: NDArray, Q: NDArray) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def solve_shah(
+    P: NDArray[np.float64], Q: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(U, V), each (4, 4), of P[i] @ U = V @ Q[i] by Shah's Kronecker method; metres.
 
     The rotations come from the top singular pair of ``sum kron(R_Q, R_P)`` (column-major
@@ -32,8 +34,12 @@ def solve_shah(P: NDArray, Q: NDArray) -> tuple[NDArray[np.float64], NDArray[np.
     """
     n = len(P)
     RP, RQ = P[:, :3, :3], Q[:, :3, :3]
-    K = (RQ.reshape(n, 9).T @ RP.reshape(n, 9)).reshape(3, 3, 3, 3)
-    K = K.transpose(0, 2, 1, 3).reshape(9, 9)
+    K = (
+        (RQ.reshape(n, 9).T @ RP.reshape(n, 9))
+        .reshape(3, 3, 3, 3)
+        .transpose(0, 2, 1, 3)
+        .reshape(9, 9)
+    )
     Uk, _, Vt = np.linalg.svd(K)
     RU = normalize_rotation(Vt[0].reshape(3, 3).T)
     RV = normalize_rotation(Uk[:, 0].reshape(3, 3).T)
@@ -41,18 +47,25 @@ def solve_shah(P: NDArray, Q: NDArray) -> tuple[NDArray[np.float64], NDArray[np.
     return make_transform(RU, tU), make_transform(RV, tV)
 
 
-def _translations(P: NDArray, Q: NDArray, RV: NDArray) -> tuple[NDArray, NDArray]:
+def _translations(
+    P: NDArray[np.float64], Q: NDArray[np.float64], RV: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Least-squares (t_U, t_V) of ``R_P t_U + t_P = R_V t_Q + t_V`` for a fixed rotation R_V."""
     n = len(P)
     C = np.zeros((n, 3, 6))
     C[:, :, :3] = -P[:, :3, :3]
     C[:, :, 3:] = np.eye(3)
     d = P[:, :3, 3] - Q[:, :3, 3] @ RV.T
-    x, *_ = np.linalg.lstsq(C.reshape(3 * n, 6), d.reshape(3 * n), rcond=None)
+    x: NDArray[np.float64]
+    x, *_ = np.linalg.lstsq(  # type: ignore[assignment]  # stub: float64 in, `floating` out
+        C.reshape(3 * n, 6), d.reshape(3 * n), rcond=None
+    )
     return x[:3], x[3:]
 
 
-def solve_li(P: NDArray, Q: NDArray) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def solve_li(
+    P: NDArray[np.float64], Q: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(U, V), each (4, 4), of P[i] @ U = V @ Q[i] by Li, Wang and Wu's linear system; metres.
 
     Unknowns [vec(R_U), vec(R_V), t_U, t_V] (row-major vec), eq. (19), solved jointly in least
@@ -71,7 +84,10 @@ def solve_li(P: NDArray, Q: NDArray) -> tuple[NDArray[np.float64], NDArray[np.fl
     rhs = np.zeros((n, 12))
     rhs[:, 9:] = tP
     A = M.reshape(12 * n, 24)
-    x, *_ = np.linalg.lstsq(A, rhs.reshape(12 * n), rcond=None)
+    x: NDArray[np.float64]
+    x, *_ = np.linalg.lstsq(  # type: ignore[assignment]  # stub: float64 in, `floating` out
+        A, rhs.reshape(12 * n), rcond=None
+    )
     bu, bv = x[:9].reshape(3, 3), x[9:18].reshape(3, 3)
     su, sv = block_scale(bu), block_scale(bv)
     if max(abs(su - 1.0), abs(sv - 1.0)) <= SCALE_TOLERANCE:

@@ -13,12 +13,12 @@ from handeye.geometry.so3 import project_to_so3
 SCALE_TOLERANCE = 0.1
 
 
-def block_scale(M: NDArray) -> float:
+def block_scale(M: NDArray[np.float64]) -> float:
     """cbrt(|det M|): the scale of a 3x3 block that should be a rotation."""
     return float(np.cbrt(abs(np.linalg.det(M))))
 
 
-def normalize_rotation(M: NDArray) -> NDArray[np.float64]:
+def normalize_rotation(M: NDArray[np.float64]) -> NDArray[np.float64]:
     """Nearest rotation to M after scaling it to |det| = 1; a negative det flips its sign first.
 
     A linear solve returns the rotation only up to scale, and up to sign when the null vector's
