@@ -9,6 +9,7 @@ vector of ``R_base_target @ R_base_flange^T`` and ``v`` the flange origin's disp
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from handeye.errors import InvalidPoseError
 from handeye.geometry.checks import check_transform, check_transforms
@@ -17,7 +18,7 @@ from handeye.geometry.so3 import rotvec_from_matrix
 from handeye.kinematics.robots import RobotModel, get_robot
 
 
-def _check_q(robot: RobotModel, q: object, name: str = "q", exact: bool = False) -> np.ndarray:
+def _check_q(robot: RobotModel, q: ArrayLike, name: str = "q", exact: bool = False) -> np.ndarray:
     try:
         arr = np.asarray(q, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -36,7 +37,7 @@ def _check_q(robot: RobotModel, q: object, name: str = "q", exact: bool = False)
     return arr
 
 
-def _check_poses(T: object, name: str, single: bool) -> np.ndarray:
+def _check_poses(T: ArrayLike, name: str, single: bool) -> np.ndarray:
     """Validate one pose (4, 4) or a stack (N, 4, 4); return a float64 (N, 4, 4) array."""
     if single:
         return check_transform(T, name)[None]
@@ -108,7 +109,7 @@ def _jacobian_and_fk(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.n
     return np.swapaxes(J, -1, -2), T_flange
 
 
-def forward_kinematics(robot: RobotModel | str, q: object) -> np.ndarray:
+def forward_kinematics(robot: RobotModel | str, q: ArrayLike) -> np.ndarray:
     """Pose of the flange in the robot base for joint angles ``q``.
 
     Parameters
@@ -128,7 +129,7 @@ def forward_kinematics(robot: RobotModel | str, q: object) -> np.ndarray:
     return _fk(robot, _check_q(robot, q))
 
 
-def geometric_jacobian(robot: RobotModel | str, q: object) -> np.ndarray:
+def geometric_jacobian(robot: RobotModel | str, q: ArrayLike) -> np.ndarray:
     """Geometric Jacobian of the flange in the base frame.
 
     Parameters
@@ -148,7 +149,7 @@ def geometric_jacobian(robot: RobotModel | str, q: object) -> np.ndarray:
     return _jacobian_and_fk(robot, _check_q(robot, q))[0]
 
 
-def within_joint_limits(robot: RobotModel | str, q: object, tol: float = 0.0) -> np.ndarray:
+def within_joint_limits(robot: RobotModel | str, q: ArrayLike, tol: float = 0.0) -> np.ndarray:
     """Whether each configuration lies within the joint limits (inclusive, widened by ``tol``).
 
     Parameters

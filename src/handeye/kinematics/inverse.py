@@ -10,8 +10,10 @@ least squares from many starts, for any chain). Frames and units as in
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypedDict, Unpack
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.se3 import invert
@@ -66,10 +68,20 @@ def _check_options(
             raise InvalidArgumentError(f"{name}: expected an integer >= {least}, got {val!r}")
 
 
+class IKOptions(TypedDict, total=False):
+    """The solver options of :func:`solve_ik`, which the plural functions pass on."""
+
+    position_tol: float
+    rotation_tol: float
+    n_deterministic_starts: int
+    n_random_starts: int
+    max_iterations: int
+
+
 def solve_ik(
     robot: RobotModel | str,
-    T_base_flange: object,
-    q_seed: object | None = None,
+    T_base_flange: ArrayLike,
+    q_seed: ArrayLike | None = None,
     rng: np.random.Generator | None = None,
     *,
     position_tol: float = 1e-6,
@@ -155,10 +167,10 @@ def _solve_one(
     if robot.ik_method == "ur_analytic":
         if ur_cache is None:
             T06 = T @ invert(robot.T_last_flange)
-            theta, valid, r_xy, dist = _ur_candidates(
+            thetas, valids, r_xys, dists = _ur_candidates(
                 robot, T06[None], np.array([ref[5] + robot.theta_offset[5]])
             )
-            ur_cache = (theta[0], valid[0], float(r_xy[0]), dist[0])
+            ur_cache = (thetas[0], valids[0], float(r_xys[0]), dists[0])
         theta, valid, r_xy, dist = ur_cache
         return _solve_ur(robot, T, theta, valid, r_xy, dist, ref, position_tol, rotation_tol)
     return _solve_numeric(
@@ -177,10 +189,10 @@ def _solve_one(
 
 def inverse_kinematics(
     robot: RobotModel | str,
-    T_base_flange: object,
-    q_seed: object | None = None,
+    T_base_flange: ArrayLike,
+    q_seed: ArrayLike | None = None,
     rng: np.random.Generator | None = None,
-    **options: float,
+    **options: Unpack[IKOptions],
 ) -> np.ndarray:
     """All joint solutions within the limits that put the flange at ``T_base_flange``.
 
@@ -210,8 +222,8 @@ def inverse_kinematics(
 
 def is_reachable(
     robot: RobotModel | str,
-    T_base_flange: object,
-    q_seed: object | None = None,
+    T_base_flange: ArrayLike,
+    q_seed: ArrayLike | None = None,
     rng: np.random.Generator | None = None,
     *,
     chain_seeds: bool = True,

@@ -33,6 +33,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from handeye.errors import InvalidArgumentError
 
@@ -52,7 +53,7 @@ def _frozen_array(value: object, name: str, shape: tuple[int, ...]) -> np.ndarra
     return arr
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class RobotModel:
     """Kinematic model of a serial arm with revolute joints.
 
@@ -94,31 +95,58 @@ class RobotModel:
     d: np.ndarray
     joint_lower: np.ndarray
     joint_upper: np.ndarray
-    theta_offset: np.ndarray | None = None
-    T_last_flange: np.ndarray | None = None
+    theta_offset: np.ndarray
+    T_last_flange: np.ndarray
     ik_method: str = "numeric"
     description: str = field(default="", repr=False)
 
-    def __post_init__(self) -> None:
-        if self.convention not in _CONVENTIONS:
+    # Written out (not generated) so that the fields hold the checked read-only arrays while the
+    # arguments stay array_like, with None for the default offset and flange.
+    def __init__(
+        self,
+        name: str,
+        convention: str,
+        a: ArrayLike,
+        alpha: ArrayLike,
+        d: ArrayLike,
+        joint_lower: ArrayLike,
+        joint_upper: ArrayLike,
+        theta_offset: ArrayLike | None = None,
+        T_last_flange: ArrayLike | None = None,
+        ik_method: str = "numeric",
+        description: str = "",
+    ) -> None:
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "convention", convention)
+        object.__setattr__(self, "ik_method", ik_method)
+        object.__setattr__(self, "description", description)
+        if convention not in _CONVENTIONS:
             raise InvalidArgumentError(
-                f"convention: expected one of {_CONVENTIONS}, got {self.convention!r}"
+                f"convention: expected one of {_CONVENTIONS}, got {convention!r}"
             )
-        if self.ik_method not in _IK_METHODS:
+        if ik_method not in _IK_METHODS:
             raise InvalidArgumentError(
-                f"ik_method: expected one of {_IK_METHODS}, got {self.ik_method!r}"
+                f"ik_method: expected one of {_IK_METHODS}, got {ik_method!r}"
             )
-        n = np.asarray(self.a).shape[0] if np.ndim(self.a) == 1 else -1
+        n = np.asarray(a).shape[0] if np.ndim(a) == 1 else -1
         if n < 1:
             raise InvalidArgumentError(
-                f"a: expected a 1-D array of link lengths, got {np.shape(self.a)}"
+                f"a: expected a 1-D array of link lengths, got {np.shape(a)}"
             )
-        for name in ("a", "alpha", "d", "joint_lower", "joint_upper"):
-            object.__setattr__(self, name, _frozen_array(getattr(self, name), name, (n,)))
-        offset = np.zeros(n) if self.theta_offset is None else self.theta_offset
+        links = {
+            "a": a,
+            "alpha": alpha,
+            "d": d,
+            "joint_lower": joint_lower,
+            "joint_upper": joint_upper,
+        }
+        for key, value in links.items():
+            object.__setattr__(self, key, _frozen_array(value, key, (n,)))
+        offset = np.zeros(n) if theta_offset is None else theta_offset
         object.__setattr__(self, "theta_offset", _frozen_array(offset, "theta_offset", (n,)))
-        flange = np.eye(4) if self.T_last_flange is None else self.T_last_flange
-        flange = _frozen_array(flange, "T_last_flange", (4, 4))
+        flange = _frozen_array(
+            np.eye(4) if T_last_flange is None else T_last_flange, "T_last_flange", (4, 4)
+        )
         R = flange[:3, :3]
         if (
             not np.allclose(flange[3], [0.0, 0.0, 0.0, 1.0], atol=1e-12)
