@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from handeye.errors import InvalidArgumentError
 from handeye.planning import (
     default_step,
     flange_poses_from_camera,
@@ -70,6 +71,16 @@ def test_predict_plan_without_trials_is_the_tsai_bound():
     pred = predict_plan(T, NoiseModel(), X, Y)
     assert pred.bound.rot_sigma_rad == tsai_bound(T, NoiseModel(), X).rot_sigma_rad
     assert pred.monte_carlo is None and pred.random_monte_carlo is None
+
+
+def test_predict_plan_with_trials_needs_an_rng():
+    """trials > 0 without a Generator is an argument error, not an AttributeError mid-run."""
+    X, Y = default_plan_ground_truth("eye_in_hand")
+    T = plan_star(9, 0.06, 0.38, 4)
+    with pytest.raises(
+        InvalidArgumentError, match=r"rng: trials = 5 needs a numpy.random.Generator"
+    ):
+        predict_plan(T, NoiseModel(), X, Y, trials=5)
 
 
 def test_predict_plan_draws_the_plan_then_the_random_baseline_from_one_generator():

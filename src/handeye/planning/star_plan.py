@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from handeye.errors import InvalidArgumentError
 from handeye.geometry.se3 import make_transform
 from handeye.kinematics import RobotModel
 from handeye.planning.baseline import random_baseline
@@ -181,6 +182,10 @@ def predict_plan(
     bound = tsai_bound(T_target_cam, noise, X)
     if not trials:
         return PlanPrediction(bound)
+    if rng is None:
+        raise InvalidArgumentError(
+            f"rng: trials = {trials} needs a numpy.random.Generator, got None"
+        )
     options = dict(setup=setup, noise=noise, method=method, pairs=pairs, X=X, Y=Y)
     mc = predict_monte_carlo(T_target_cam, rng, trials, **options)
     if not compare_random:
