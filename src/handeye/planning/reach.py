@@ -192,8 +192,11 @@ def reachable_star_plan(
                 best = (bad, T, F, rep, r, s, c)
             if bad == 0:
                 break
+        # radii and centres are never empty, so the first attempt has set best.
+        assert best is not None
         if best[0] == 0:
             break
+    assert best is not None
     bad, T, F, rep, r, s, c = best
     return ReachablePlan(
         reachable=bad == 0,

@@ -10,6 +10,7 @@ poses in the robot base, metres; X is ``T_flange_cam`` (eye-in-hand) or ``T_base
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from numpy.typing import NDArray
@@ -186,10 +187,20 @@ def predict_plan(
         raise InvalidArgumentError(
             f"rng: trials = {trials} needs a numpy.random.Generator, got None"
         )
-    options = dict(setup=setup, noise=noise, method=method, pairs=pairs, X=X, Y=Y)
-    mc = predict_monte_carlo(T_target_cam, rng, trials, **options)
+    monte_carlo = partial(
+        predict_monte_carlo,
+        rng=rng,
+        n_trials=trials,
+        setup=setup,
+        noise=noise,
+        method=method,
+        pairs=pairs,
+        X=X,
+        Y=Y,
+    )
+    mc = monte_carlo(T_target_cam)
     if not compare_random:
         return PlanPrediction(bound, mc)
     R = random_baseline(len(T_target_cam), rng, distance)
-    mr = predict_monte_carlo(R, rng, trials, **options)
+    mr = monte_carlo(R)
     return PlanPrediction(bound, mc, mr, tsai_bound(R, noise, X))
