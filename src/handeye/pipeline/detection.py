@@ -35,10 +35,13 @@ def detect(dataset: Dataset, intrinsics: str, progress: Progress | None) -> View
     (see :func:`~handeye.pipeline.intrinsics.intrinsics_request`)."""
     from handeye.vision import detect_views
 
-    target = target_from_dataset(dataset.target)
+    paths, target_dict = dataset.image_paths, dataset.target
+    if paths is None or target_dict is None:
+        raise DatasetError(f"{dataset.name}: detection needs images and a target description")
+    target = target_from_dataset(target_dict)
     mode, K, dist = intrinsics_request(dataset, intrinsics)
     cb = None if progress is None else (lambda i, n, f: progress("detect", i, n))
-    vs = detect_views(dataset.image_paths, target, K=K, dist=dist, intrinsics=mode, progress=cb)
+    vs = detect_views(paths, target, K=K, dist=dist, intrinsics=mode, progress=cb)
     if progress is not None:
-        progress("detect", len(dataset.image_paths), len(dataset.image_paths))
+        progress("detect", len(paths), len(paths))
     return vs
