@@ -10,6 +10,7 @@ is ``T_flange_target``. The inversion that OpenCV leaves to the user happens her
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import cast
 
@@ -305,7 +306,7 @@ def calibrate_all(
     T_base_flange: ArrayLike,
     T_cam_target: ArrayLike,
     setup: Setup | str = Setup.EYE_IN_HAND,
-    methods: tuple[str, ...] | None = None,
+    methods: Sequence[str] | None = None,
     pairs: str | ArrayLike = "all",
     normalize: bool = False,
 ) -> dict[str, CalibrationResult]:

@@ -82,7 +82,7 @@ def predict_cam_target(
 
 
 def reprojection_residuals(
-    T_cam_target: NDArray,
+    T_cam_target: NDArray | Sequence[NDArray],
     object_points: Sequence[NDArray],
     uv: Sequence[NDArray],
     K: NDArray,
@@ -122,7 +122,7 @@ class HeldOut:
     @property
     def pooled_rmse_px(self) -> float | None:
         """RMSE over every held-out point of every view, pixels (None without images)."""
-        if self.rmse_px is None:
+        if self.rmse_px is None or self.n_points is None:  # both or neither
             return None
         ok = np.isfinite(self.rmse_px)
         n = self.n_points[ok]
@@ -190,11 +190,11 @@ def heldout_errors(
     n = len(F)
     if n < 4:
         raise HandEyeError(f"held-out error: need at least 4 views (3 to calibrate), got {n}")
-    with_px = object_points is not None and uv is not None and K is not None
+    images = None if object_points is None or uv is None or K is None else (object_points, uv, K)
     rot = np.full(n, np.nan)
     trans = np.full(n, np.nan)
-    px = np.full(n, np.nan) if with_px else None
-    npts = np.array([len(q) for q in uv], dtype=np.int64) if with_px else None
+    px = np.full(n, np.nan)  # returned only with images
+    npts = None if images is None else np.array([len(q) for q in images[1]], dtype=np.int64)
     failed: list[tuple[int, str]] = []
     idx = np.arange(n)
     for i in range(n):
@@ -209,9 +209,10 @@ def heldout_errors(
         C_pred = predict_cam_target(F[i : i + 1], X, Y, setup)[0]
         ang, d = pose_distance(C_pred, C[i])
         rot[i], trans[i] = np.degrees(ang), 1e3 * d
-        if with_px:
-            r = reprojection_residuals([C_pred], [object_points[i]], [uv[i]], K, dist)[0]
+        if images is not None:
+            P, q, K_px = images
+            r = reprojection_residuals([C_pred], [P[i]], [q[i]], K_px, dist)[0]
             px[i] = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
     if len(failed) == n:
         raise HandEyeError(f"held-out error: no training subset could be calibrated: {failed[0]}")
-    return HeldOut(rot, trans, px, npts, failed)
+    return HeldOut(rot, trans, None if images is None else px, npts, failed)

@@ -29,4 +29,4 @@ def best_closed_form(
     """The closed form of ``names`` with the best spread score on these views (its result)."""
     res = calibrate_all(T_base_flange, T_cam_target, setup, names)
     score = score_spread(res)
-    return res[min(score, key=score.get)]
+    return res[min(score, key=score.__getitem__)]

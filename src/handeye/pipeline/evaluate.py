@@ -42,11 +42,17 @@ class HeldOutRuns:
     def run(self, fit: FitFunction) -> HeldOut:
         """:func:`handeye.evaluation.heldout_errors` of ``fit``, with pixel errors if possible."""
         ctx = self.context
-        kw = {}
-        if ctx.uv is not None:
-            kw = {"object_points": ctx.object_points, "uv": ctx.uv, "K": ctx.K, "dist": ctx.dist}
+        # Without image points (uv None) heldout_errors ignores the other three.
         h = heldout_errors(
-            self.T_base_flange, self.T_cam_target, self.setup, fit, progress=self._step, **kw
+            self.T_base_flange,
+            self.T_cam_target,
+            self.setup,
+            fit,
+            object_points=ctx.object_points,
+            uv=ctx.uv,
+            K=ctx.K,
+            dist=ctx.dist,
+            progress=self._step,
         )
         self.done += 1
         return h
@@ -69,7 +75,13 @@ def view_residuals(inputs: Inputs, best: MethodResult, setup: Setup) -> list[Vie
     n = len(F)
     pnp_px: list[float | None] = [None] * n
     chain_px: list[float | None] = [None] * n
-    if inputs.viewset is not None:
+    # With a viewset the context holds its image points and intrinsics.
+    if (
+        inputs.viewset is not None
+        and ctx.object_points is not None
+        and ctx.uv is not None
+        and ctx.K is not None
+    ):
         pnp_px = [float(x) for x in inputs.viewset.reproj_rmse_px]
         res = reprojection_residuals(
             predict_cam_target(F, best.X, best.Y, setup),

@@ -66,7 +66,7 @@ def load_inputs(dataset: Dataset, intrinsics: str, seed: int, progress: Progress
     Raises :class:`DatasetError` when the data set has neither.
     """
     if dataset.image_paths is not None and dataset.target is not None:
-        return _from_images(dataset, intrinsics, seed, progress)
+        return _from_images(dataset, dataset.image_paths, intrinsics, seed, progress)
     if dataset.T_cam_target is None:
         raise DatasetError(
             f"{dataset.name}: neither camera poses nor images with a target description"
@@ -85,7 +85,11 @@ def load_inputs(dataset: Dataset, intrinsics: str, seed: int, progress: Progress
 
 
 def _from_images(
-    dataset: Dataset, intrinsics: str, seed: int, progress: Progress | None
+    dataset: Dataset,
+    image_paths: list[Path],
+    intrinsics: str,
+    seed: int,
+    progress: Progress | None,
 ) -> Inputs:
     vs = detect(dataset, intrinsics, progress)
     kept = [int(i) for i in vs.kept]
@@ -93,7 +97,7 @@ def _from_images(
         T_base_flange=dataset.T_base_flange[kept],
         T_cam_target=vs.T_cam_target,
         view_names=[dataset.view_names[i] for i in kept],
-        files=[str(dataset.image_paths[i]) for i in kept],
+        files=[str(image_paths[i]) for i in kept],
         skipped=[(Path(f).name, r) for f, r in vs.skipped],
         intrinsics=intrinsics_used(vs),
         viewset=vs,

@@ -139,7 +139,7 @@ def _calibrate(
     # The refiners start from the closed form with the best in-sample spread score: no held-out
     # figure enters the start (or the choice).
     closed_score = score_spread({k: results[k] for k in names})
-    start = results[min(names, key=closed_score.get)]
+    start = results[min(names, key=closed_score.__getitem__)]
     for rname in refiners:
         try:
             m = refine_method(rname, F, C, setup, start, ctx)

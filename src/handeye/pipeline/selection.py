@@ -59,7 +59,7 @@ def choose(
             )
         return select, f"{select}: chosen by the user"
     score = score_spread(results)
-    chosen = min(score, key=score.get)
+    chosen = min(score, key=score.__getitem__)
     m = results[chosen]
     reason = (
         f"{chosen}: lowest closing spread ({m.spread_mm:.2f} mm / {m.spread_deg:.3f} deg, "
@@ -69,7 +69,9 @@ def choose(
         return chosen, reason + "; no images, so no pixel error"
     if not heldout:
         return chosen, reason + "; held-out error not computed"
-    px_best = min(results, key=lambda k: results[k].heldout_px)
+    # With images and held-out errors every method has a pixel figure.
+    px = {k: r.heldout_px for k, r in results.items() if r.heldout_px is not None}
+    px_best = min(px, key=px.__getitem__)
     return chosen, reason + (
         f"; held-out errors not used for the choice: {m.heldout_px:.3f} px "
         f"(lowest: {px_best} {results[px_best].heldout_px:.3f} px)"
