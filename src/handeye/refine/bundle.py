@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,6 +39,9 @@ __all__ = ["BUNDLE_COSTS", "refine_xy"]
 
 BUNDLE_COSTS = ("reprojection", "pose")
 
+#: The robust losses of ``scipy.optimize.least_squares``.
+Loss = Literal["linear", "soft_l1", "huber", "cauchy", "arctan"]
+
 
 def refine_xy(
     T_base_flange: NDArray,
@@ -51,7 +55,7 @@ def refine_xy(
     uv: Sequence[NDArray] | None = None,
     K: NDArray | None = None,
     dist: NDArray | None = None,
-    loss: str = "linear",
+    loss: Loss = "linear",
     max_nfev: int = 2000,
 ) -> RefineResult:
     """Refine (X, Y) jointly by local least squares over every view.

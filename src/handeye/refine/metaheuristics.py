@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import inspect
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -82,13 +83,24 @@ def _check_options(optimizer: str, options: dict | None) -> dict:
     return opts
 
 
+@dataclass
+class _LMTrace:
+    """What Levenberg-Marquardt's residual calls record: evaluations, the best so far."""
+
+    best_X: NDArray
+    nfe: int = 0
+    best_f: float = np.inf
+    h_nfe: list[int] = field(default_factory=list)
+    h_f: list[float] = field(default_factory=list)
+
+
 def _run_lm(obj: PaperObjective | GeodesicObjective, X0: NDArray, budget: int) -> OptimizeResult:
     """Levenberg-Marquardt on the objective's residuals from X0, counting every evaluation."""
     from scipy.optimize import least_squares
 
     t0 = time.perf_counter()
     R0, p0 = X0[:3, :3], X0[:3, 3]
-    state = {"nfe": 0, "best_f": np.inf, "best_X": X0.copy(), "h_nfe": [], "h_f": []}
+    state = _LMTrace(X0.copy())
 
     def transform(d: NDArray) -> NDArray:
         T = np.eye(4)
@@ -97,15 +109,15 @@ def _run_lm(obj: PaperObjective | GeodesicObjective, X0: NDArray, budget: int) -
         return T
 
     def residuals(d: NDArray) -> NDArray:
-        if state["nfe"] >= budget:
+        if state.nfe >= budget:
             raise _BudgetSpent
         T = transform(d)
-        state["nfe"] += 1
+        state.nfe += 1
         f = float(obj(T[None])[0])
-        if f < state["best_f"]:
-            state["best_f"], state["best_X"] = f, T
-        state["h_nfe"].append(state["nfe"])
-        state["h_f"].append(state["best_f"])
+        if f < state.best_f:
+            state.best_f, state.best_X = f, T
+        state.h_nfe.append(state.nfe)
+        state.h_f.append(state.best_f)
         return obj.residuals(T)
 
     try:
@@ -113,12 +125,12 @@ def _run_lm(obj: PaperObjective | GeodesicObjective, X0: NDArray, budget: int) -
     except _BudgetSpent:
         pass
     return OptimizeResult(
-        x=vector_from_transform(state["best_X"]),
-        fun=state["best_f"],
-        nfe=state["nfe"],
+        x=vector_from_transform(state.best_X),
+        fun=state.best_f,
+        nfe=state.nfe,
         nit=0,
-        history_nfe=np.asarray(state["h_nfe"], dtype=np.int64),
-        history_fun=np.asarray(state["h_f"], dtype=float),
+        history_nfe=np.asarray(state.h_nfe, dtype=np.int64),
+        history_fun=np.asarray(state.h_f, dtype=float),
         time_s=time.perf_counter() - t0,
         optimizer="lm",
     )
@@ -241,7 +253,11 @@ def refine(
             )
     motions = motions_from_poses(F, C, setup, pairs)
     obj = make_objective(objective, motions, X_ref=X0)
-    paper = obj if objective == "paper" else PaperObjective(motions)
+    paper = (
+        obj
+        if objective == "paper" and isinstance(obj, PaperObjective)
+        else PaperObjective(motions)
+    )
     x0 = vector_from_transform(X0)
     if optimizer == "lm":
         lb = ub = np.empty(0)

@@ -71,7 +71,7 @@ class RefineContext:
 
     def subset(self, keep: NDArray) -> RefineContext:
         """The context restricted to the views ``keep`` (bool mask or indices)."""
-        if self.uv is None:
+        if self.uv is None or self.object_points is None:  # both or neither
             return self
         idx = np.arange(len(self.uv))[keep]
         return RefineContext(
