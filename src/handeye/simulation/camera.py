@@ -15,6 +15,7 @@ tested against ``cv2.projectPoints``. This module is numpy-only.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,6 +23,9 @@ from numpy.typing import ArrayLike, NDArray
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import make_transform
+
+if TYPE_CHECKING:
+    from handeye.vision.targets import Chessboard
 
 __all__ = ["CameraModel", "SimBoard"]
 
@@ -134,7 +138,7 @@ class SimBoard:
         t = -R @ np.array([centre[0], centre[1], 0.0])
         object.__setattr__(self, "T_target_board", make_transform(R, t))
 
-    def chessboard(self):
+    def chessboard(self) -> Chessboard:
         """The equivalent :class:`handeye.vision.targets.Chessboard` (board frame)."""
         from handeye.vision.targets import Chessboard
 

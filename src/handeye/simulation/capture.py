@@ -12,7 +12,7 @@ noise on the flange pose or on the joints (:mod:`handeye.simulation.measure`). A
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -102,18 +102,13 @@ class SimulatedCapture:
     X_true: NDArray[np.float64]
     Y_true: NDArray[np.float64]
     noise: object
-    view_index: NDArray[np.int64] = field(default=None)  # type: ignore[assignment]
-    reproj_rmse_px: NDArray[np.float64] = field(default=None)  # type: ignore[assignment]
+    view_index: NDArray[np.int64]
+    reproj_rmse_px: NDArray[np.float64]
     n_requested: int = -1
 
     def __post_init__(self) -> None:
-        n = self.T_base_flange.shape[0]
-        if self.view_index is None:
-            object.__setattr__(self, "view_index", np.arange(n))
-        if self.reproj_rmse_px is None:
-            object.__setattr__(self, "reproj_rmse_px", np.full(n, np.nan))
         if self.n_requested < 0:
-            object.__setattr__(self, "n_requested", n)
+            object.__setattr__(self, "n_requested", self.T_base_flange.shape[0])
 
     @property
     def n_views(self) -> int:

@@ -275,7 +275,7 @@ class PnPNoise:
         chess = self.board.chessboard() if self.images else None
         ids = np.arange(P.shape[0])
         for i in np.flatnonzero(ok):
-            if self.images:
+            if chess is not None:  # with images
                 from handeye.simulation.render import render_view
 
                 img = render_view(

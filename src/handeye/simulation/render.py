@@ -202,7 +202,7 @@ def render_target(
             raise ValueError("rng: image noise needs a numpy.random.Generator")
         noisy = img.astype(np.float64) + rng.normal(0.0, noise_sigma, img.shape)
         img = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
-    return img
+    return img  # type: ignore[return-value]  # cv2's stubs type a uint8 warp or blur as MatLike
 
 
 def render_view(
