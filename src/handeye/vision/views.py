@@ -262,7 +262,10 @@ class _Work:
     def settle(self, indices: list[int]) -> tuple[IntrinsicsResult | None, np.ndarray, np.ndarray]:
         """``(result, K, dist)`` from the views ``indices``; no result for given intrinsics."""
         if self.mode == "given":
+            # _checked_options made K (required here) and dist arrays.
+            assert self.K is not None and self.dist is not None
             return None, self.K, self.dist
+        assert self.image_size is not None  # set by the first detection; require() saw one
         res = calibrate_intrinsics(
             [self.dets[i] for i in indices],
             self.image_size,
@@ -420,6 +423,7 @@ def _view_set(
     threshold: float,
 ) -> ViewSet:
     """The :class:`ViewSet` of the views ``order`` with their poses ``kept``."""
+    assert work.image_size is not None  # set by the first detection; require() saw one
     return ViewSet(
         files=work.files,
         kept=np.array(order, dtype=np.int64),
