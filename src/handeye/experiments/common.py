@@ -80,8 +80,9 @@ Y_TABLE = make_transform(np.eye(3), [0.45, 0.1, 0.0])
 Progress = Callable[[int, int], None]
 
 
-def make_noise(name: str, scale: float = 1.0):
+def make_noise(name: str, scale: float = 1.0) -> NoiseModel | PnPNoise:
     """The named noise model (module docstring), every standard deviation times ``scale``."""
+    model: NoiseModel | PnPNoise
     if name == "pnp":
         model = PnPNoise(robot=FlangeNoise())
     elif name == "pnp-joint":

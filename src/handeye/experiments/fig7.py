@@ -23,6 +23,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from handeye.experiments.common import (
     METHODS,
@@ -95,7 +96,7 @@ def run_fig7(
     plan = scheme_plan(19, 0.06, 0.38)
     for m, nm in enumerate(noise):
         model = make_noise(nm)
-        per_opt = {o: [] for o in OPTIMIZERS}
+        per_opt: dict[str, list[NDArray]] = {o: [] for o in OPTIMIZERS}
         for k in range(trials):
             rng = np.random.default_rng([seed, m, k])
             cap = simulate(plan, rng, model)
@@ -129,6 +130,8 @@ def run_fig7(
                 from handeye.geometry.se3 import pose_distance
 
                 ang, dist = pose_distance(res.X, cap.X_true)
+                # refine() of X alone always reports the paper's terms.
+                assert res.e1 is not None and res.e2 is not None
                 rows.append(
                     {
                         "noise": nm,
