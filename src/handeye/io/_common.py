@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import difflib
 import math
 import struct
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -11,23 +13,89 @@ import numpy as np
 import yaml
 
 from handeye.errors import DatasetError
-from handeye.io.poses import QUAT_NORM_TOL
+from handeye.io.poses import QUAT_NORM_TOL, text_lines
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
+#: Largest YAML file read (bytes). A data set's YAML describes the capture, not the poses (a
+#: ROS-Industrial ``cal_data.yaml`` lists ~60 bytes per view): 8 MiB is over 100 000 views, and
+#: parsing it stays under a second and a few hundred MB.
+YAML_MAX_BYTES = 8 * 1024 * 1024
+
+
+class _NoAliasLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing anchors and aliases: an alias bomb ("billion laughs")
+    expands a few hundred bytes into gigabytes, and no data set format here needs them."""
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        event = self.peek_event()
+        if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None) is not None:
+            raise yaml.YAMLError(
+                f"line {event.start_mark.line + 1}: YAML anchors and aliases (&name, *name) are "
+                "not accepted; write the values out"
+            )
+        return super().compose_node(parent, index)
+
+
 def load_yaml(path: Path) -> Any:
-    """Parse a YAML file, turning every failure into a DatasetError that names the file."""
+    """Parse a YAML file, turning every failure into a DatasetError that names the file.
+
+    Refused: files over :data:`YAML_MAX_BYTES`, text that is not UTF-8, anchors and aliases.
+    """
     if not path.is_file():
         raise DatasetError(f"{path}: file not found")
+    size = path.stat().st_size
+    if size > YAML_MAX_BYTES:
+        raise DatasetError(
+            f"{path}: {size} bytes, more than the {YAML_MAX_BYTES} a data set's YAML may hold"
+        )
+    text = "\n".join(text_lines(path))
     try:
-        with path.open(encoding="utf-8") as fh:
-            return yaml.safe_load(fh)
+        return yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506 (a SafeLoader subclass)
+    except RecursionError:
+        raise DatasetError(f"{path}: invalid YAML (nested too deeply)") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}: " if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc)
         raise DatasetError(f"{path}: {where}invalid YAML ({problem})") from None
+
+
+def did_you_mean(word: str, choices: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``choices`` to ``word``, or ``""``."""
+    close = difflib.get_close_matches(str(word), list(choices), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def check_keys(block: dict[str, Any], allowed: Iterable[str], where: str) -> None:
+    """Refuse a key of ``block`` outside ``allowed``, suggesting the closest allowed key."""
+    allowed = list(allowed)
+    for key in block:
+        if key not in allowed:
+            raise DatasetError(
+                f"{where}: unknown key {key!r}{did_you_mean(key, allowed)}; allowed: "
+                f"{', '.join(allowed)}"
+            )
+
+
+def contained_path(root: Path, relative: Any, where: str, allow_outside: bool) -> Path:
+    """``root / relative``, refused unless it resolves (symlinks followed) inside ``root``.
+
+    An absolute ``relative`` or one with ``..`` that leaves the data set would otherwise make a
+    data set read any file the user can read; ``allow_outside`` accepts it on purpose.
+    """
+    path = root / str(relative)
+    if allow_outside:
+        return path
+    base = root.resolve()
+    real = path.resolve()
+    if not real.is_relative_to(base):
+        raise DatasetError(
+            f"{where}: {relative!s} resolves to {real}, outside the data set folder {base}; move "
+            "the file into the data set, or pass --allow-outside-paths (allow_outside_paths=True)"
+        )
+    return path
 
 
 def number(value: Any, where: str) -> float:

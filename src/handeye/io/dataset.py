@@ -157,11 +157,24 @@ class Dataset:
         )
 
 
+def _float_array(value: Any, where: str) -> np.ndarray:
+    """``value`` as a float array, or a DatasetError naming ``where`` and the value."""
+    try:
+        out = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DatasetError(f"{where}: expected numbers, got {value!r}") from None
+    if isinstance(value, str) or value is None:
+        raise DatasetError(f"{where}: expected numbers, got {value!r}")
+    return out
+
+
 def _check_camera(camera: dict[str, Any], name: str) -> dict[str, Any]:
+    if not isinstance(camera, dict):
+        raise DatasetError(f"{name}: camera: expected a mapping with K, dist, image_size")
     out = dict(camera)
     if "K" not in out:
         raise DatasetError(f"{name}: camera: missing 'K' (3x3 intrinsic matrix)")
-    K = np.asarray(out["K"], dtype=float)
+    K = _float_array(out["K"], f"{name}: camera: K")
     if K.shape != (3, 3) or not np.all(np.isfinite(K)):
         raise DatasetError(f"{name}: camera: K must be a finite 3x3 matrix, got shape {K.shape}")
     if K[0, 0] <= 0 or K[1, 1] <= 0 or np.any(K[2] != [0.0, 0.0, 1.0]):
@@ -169,7 +182,9 @@ def _check_camera(camera: dict[str, Any], name: str) -> dict[str, Any]:
             f"{name}: camera: K must have fx, fy > 0 and last row [0, 0, 1], got {K.tolist()}"
         )
     out["K"] = K
-    dist = np.asarray(out.get("dist", np.zeros(5)), dtype=float).reshape(-1)
+    dist = out.get("dist")
+    dist = np.zeros(5) if dist is None else _float_array(dist, f"{name}: camera: dist")
+    dist = dist.reshape(-1)
     if dist.size not in (4, 5, 8, 12, 14) or not np.all(np.isfinite(dist)):
         raise DatasetError(
             f"{name}: camera: dist must hold 4, 5, 8, 12 or 14 finite coefficients, got "
@@ -178,9 +193,11 @@ def _check_camera(camera: dict[str, Any], name: str) -> dict[str, Any]:
     out["dist"] = dist
     size = out.get("image_size")
     if size is not None:
-        if len(size) != 2 or any(int(s) != s or s <= 0 for s in size):
+        ok = isinstance(size, list | tuple) and len(size) == 2
+        ok = ok and all(isinstance(s, int | float) and not isinstance(s, bool) for s in size)
+        if not ok or any(not np.isfinite(s) or int(s) != s or s <= 0 for s in size):
             raise DatasetError(
-                f"{name}: camera: image_size must be (width, height) in pixels, got {size}"
+                f"{name}: camera: image_size must be (width, height) in pixels, got {size!r}"
             )
         out["image_size"] = (int(size[0]), int(size[1]))
     else:
@@ -189,6 +206,8 @@ def _check_camera(camera: dict[str, Any], name: str) -> dict[str, Any]:
 
 
 def _check_target(target: dict[str, Any], name: str) -> dict[str, Any]:
+    if not isinstance(target, dict):
+        raise DatasetError(f"{name}: target: expected a mapping with 'type', got {target!r}")
     out = dict(target)
     kind = out.get("type")
     if kind not in TARGET_TYPES:
@@ -197,12 +216,17 @@ def _check_target(target: dict[str, Any], name: str) -> dict[str, Any]:
         )
     for key in ("rows", "cols", "squares_x", "squares_y"):
         if key in out and out[key] is not None:
-            if isinstance(out[key], bool) or int(out[key]) != out[key] or out[key] <= 0:
-                raise DatasetError(f"{name}: target: {key} must be a positive integer")
+            v = out[key]
+            number = isinstance(v, int | float) and not isinstance(v, bool)
+            if not (number and np.isfinite(v) and int(v) == v and v > 0):
+                raise DatasetError(f"{name}: target: {key} must be a positive integer, got {v!r}")
             out[key] = int(out[key])
-    for key in [k for k in out if k.endswith("_m")]:
+    for key in [k for k in out if isinstance(k, str) and k.endswith("_m")]:
         if out[key] is not None:
-            v = float(out[key])
+            arr = _float_array(out[key], f"{name}: target: {key}")
+            if arr.ndim != 0:
+                raise DatasetError(f"{name}: target: {key} must be a length in metres")
+            v = float(arr)
             if not np.isfinite(v) or v <= 0:
                 raise DatasetError(f"{name}: target: {key} must be a positive length in metres")
             if v > 1.0:

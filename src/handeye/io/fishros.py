@@ -16,7 +16,7 @@ import numpy as np
 
 from handeye.errors import DatasetError
 from handeye.io.dataset import Dataset
-from handeye.io.poses import PoseConvention, _split, poses_from_array
+from handeye.io.poses import PoseConvention, _split, poses_from_array, text_lines
 from handeye.setup import Setup
 
 __all__ = ["FISHROS_CONVENTION", "is_fishros_csv", "load_fishros"]
@@ -75,47 +75,46 @@ def load_fishros(path: str | Path) -> Dataset:
     hand, eye = [], []
     skipped: list[int] = []
     pending: int | None = None  # line number of a hand line waiting for its eye line
-    with path.open(encoding="utf-8-sig") as fh:
-        for lineno, raw in enumerate(fh, 1):
-            line = raw.strip()
-            if not line:
-                continue
-            fields = _split(line)
-            kind = fields[0].lower()
-            if kind not in _KINDS:
-                skipped.append(lineno)
-                continue
-            if len(fields) != 7:
+    for lineno, raw in enumerate(text_lines(path), 1):
+        line = raw.strip()
+        if not line:
+            continue
+        fields = _split(line)
+        kind = fields[0].lower()
+        if kind not in _KINDS:
+            skipped.append(lineno)
+            continue
+        if len(fields) != 7:
+            raise DatasetError(
+                f"{path}: line {lineno}: expected 7 fields ({kind},x,y,z,rx,ry,rz), "
+                f"got {len(fields)}"
+            )
+        values = []
+        for name, f in zip(("x", "y", "z", "rx", "ry", "rz"), fields[1:], strict=True):
+            try:
+                v = float(f)
+            except ValueError:
                 raise DatasetError(
-                    f"{path}: line {lineno}: expected 7 fields ({kind},x,y,z,rx,ry,rz), "
-                    f"got {len(fields)}"
+                    f"{path}: line {lineno}: column {name}: {f!r} is not a number"
+                ) from None
+            if not np.isfinite(v):
+                raise DatasetError(f"{path}: line {lineno}: column {name}: non-finite value")
+            values.append(v)
+        if kind == "hand":
+            if pending is not None:
+                raise DatasetError(
+                    f"{path}: line {lineno}: 'hand' line follows the 'hand' line {pending} "
+                    "without an 'eye' line in between"
                 )
-            values = []
-            for name, f in zip(("x", "y", "z", "rx", "ry", "rz"), fields[1:], strict=True):
-                try:
-                    v = float(f)
-                except ValueError:
-                    raise DatasetError(
-                        f"{path}: line {lineno}: column {name}: {f!r} is not a number"
-                    ) from None
-                if not np.isfinite(v):
-                    raise DatasetError(f"{path}: line {lineno}: column {name}: non-finite value")
-                values.append(v)
-            if kind == "hand":
-                if pending is not None:
-                    raise DatasetError(
-                        f"{path}: line {lineno}: 'hand' line follows the 'hand' line {pending} "
-                        "without an 'eye' line in between"
-                    )
-                pending = lineno
-                hand.append(values)
-            else:
-                if pending is None:
-                    raise DatasetError(
-                        f"{path}: line {lineno}: 'eye' line without a preceding 'hand' line"
-                    )
-                pending = None
-                eye.append(values)
+            pending = lineno
+            hand.append(values)
+        else:
+            if pending is None:
+                raise DatasetError(
+                    f"{path}: line {lineno}: 'eye' line without a preceding 'hand' line"
+                )
+            pending = None
+            eye.append(values)
     if pending is not None:
         raise DatasetError(f"{path}: line {pending}: 'hand' line without a following 'eye' line")
     if not hand:

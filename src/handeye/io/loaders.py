@@ -107,13 +107,16 @@ def detect_format(path: str | Path) -> str:
     raise DatasetError(f"{path}: no data set recognised{detail}; found: {found}; {_EXPECTED}")
 
 
-def load_dataset(path: str | Path, **options: Any) -> Dataset:
+def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options: Any) -> Dataset:
     """Load a data set, detecting its format (see :func:`detect_format`).
 
     Parameters
     ----------
     path : str or Path
         A data-set folder or its main file.
+    allow_outside_paths : bool
+        Native and ROS-Industrial data sets: accept files named in the data set that resolve
+        (symlinks followed) outside its folder; refused by default.
     **options
         Passed to the format's reader (e.g. ``every=``, ``time_offset_s=`` for ETH streams).
 
@@ -170,4 +173,6 @@ def load_dataset(path: str | Path, **options: Any) -> Dataset:
         "ethz": load_ethz,
         "fishros": load_fishros,
     }
+    if kind in ("native", "ros_industrial"):
+        options["allow_outside_paths"] = allow_outside_paths
     return readers[kind](path, **options)

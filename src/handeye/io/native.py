@@ -46,7 +46,7 @@ import numpy as np
 import yaml
 
 from handeye.errors import DatasetError
-from handeye.io._common import load_yaml
+from handeye.io._common import check_keys, contained_path, load_yaml
 from handeye.io.dataset import Dataset
 from handeye.io.poses import PRESETS, PoseConvention, read_named_pose_table, write_pose_table
 
@@ -54,6 +54,14 @@ __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "load_native", "save_native"]
 
 FORMAT_NAME = "handeye-dataset"
 FORMAT_VERSION = 1
+
+#: The keys of ``dataset.yaml`` and of its blocks; any other key is refused, with a suggestion.
+TOP_KEYS = (
+    "format", "version", "name", "setup", "robot_poses", "cam_target_poses", "images", "camera",
+    "target", "notes",
+)  # fmt: skip
+POSE_BLOCK_KEYS = ("file", "convention")
+CAMERA_KEYS = ("K", "dist", "image_size")
 
 
 def _convention(block: Any, where: str) -> PoseConvention:
@@ -67,21 +75,61 @@ def _convention(block: Any, where: str) -> PoseConvention:
         raise DatasetError(f"{where}: convention: {exc}") from None
 
 
-def _pose_block(cfg: dict[str, Any], key: str, yaml_path: Path) -> tuple[Path, PoseConvention]:
+def _pose_block(
+    cfg: dict[str, Any], key: str, yaml_path: Path, allow_outside: bool
+) -> tuple[Path, PoseConvention]:
     block = cfg[key]
     where = f"{yaml_path}: {key}"
     if not isinstance(block, dict) or "file" not in block:
         raise DatasetError(f"{where}: expected a mapping with 'file' (and optional 'convention')")
-    return yaml_path.parent / str(block["file"]), _convention(block.get("convention"), where)
+    check_keys(block, POSE_BLOCK_KEYS, where)
+    if not isinstance(block["file"], str):
+        raise DatasetError(f"{where}: file: expected a file name, got {block['file']!r}")
+    path = contained_path(yaml_path.parent, block["file"], f"{where}: file", allow_outside)
+    return path, _convention(block.get("convention"), where)
 
 
-def load_native(path: str | Path) -> Dataset:
+def _check_schema(cfg: dict[str, Any], yaml_path: Path) -> None:
+    """Refuse unknown keys (suggesting the closest known one) and values of the wrong type."""
+    check_keys(cfg, TOP_KEYS, str(yaml_path))
+    fmt, version = cfg.get("format"), cfg.get("version")
+    if fmt != FORMAT_NAME:
+        raise DatasetError(f"{yaml_path}: format: expected {FORMAT_NAME!r}, got {fmt!r}")
+    if isinstance(version, bool) or version != FORMAT_VERSION:
+        raise DatasetError(f"{yaml_path}: version: expected {FORMAT_VERSION}, got {version!r}")
+    for key in ("setup", "robot_poses"):
+        if key not in cfg:
+            raise DatasetError(f"{yaml_path}: missing required key {key!r}")
+    for key in ("name", "setup", "images"):
+        if cfg.get(key) is not None and not isinstance(cfg[key], str):
+            raise DatasetError(f"{yaml_path}: {key}: expected a string, got {cfg[key]!r}")
+    notes = cfg.get("notes")
+    if notes is not None and not (
+        isinstance(notes, list) and all(isinstance(n, str) for n in notes)
+    ):
+        raise DatasetError(
+            f"{yaml_path}: notes: expected a list of strings (- one note per line), got {notes!r}"
+        )
+    for key, allowed in (("camera", CAMERA_KEYS), ("target", None)):
+        block = cfg.get(key)
+        if block is None:
+            continue
+        if not isinstance(block, dict):
+            raise DatasetError(f"{yaml_path}: {key}: expected a mapping, got {block!r}")
+        if allowed is not None:
+            check_keys(block, allowed, f"{yaml_path}: {key}")
+
+
+def load_native(path: str | Path, allow_outside_paths: bool = False) -> Dataset:
     """Load a data set in the native format.
 
     Parameters
     ----------
     path : str or Path
         The folder holding ``dataset.yaml``, or that file.
+    allow_outside_paths : bool
+        Accept pose tables, an images folder and images that resolve (symlinks followed) outside
+        the folder of ``dataset.yaml``; refused by default.
 
     Returns
     -------
@@ -92,7 +140,8 @@ def load_native(path: str | Path) -> Dataset:
     ------
     DatasetError
         Missing ``dataset.yaml``, pose table or image; invalid YAML; a wrong ``format`` or
-        ``version``; a missing ``setup`` or ``robot_poses``; an unknown convention; a malformed
+        ``version``; a missing ``setup`` or ``robot_poses``; an unknown key (the closest known
+        one suggested) or a value of the wrong type; a path outside the data set; an unknown convention; a malformed
         pose table (file and line named); camera-pose names that do not match the robot-pose names.
     """
     path = Path(path)
@@ -101,25 +150,15 @@ def load_native(path: str | Path) -> Dataset:
     cfg = load_yaml(yaml_path)
     if not isinstance(cfg, dict):
         raise DatasetError(f"{yaml_path}: expected a mapping at the top level")
-    if cfg.get("format") != FORMAT_NAME:
-        raise DatasetError(
-            f"{yaml_path}: format: expected {FORMAT_NAME!r}, got {cfg.get('format')!r}"
-        )
-    if cfg.get("version") != FORMAT_VERSION:
-        raise DatasetError(
-            f"{yaml_path}: version: expected {FORMAT_VERSION}, got {cfg.get('version')!r}"
-        )
-    for key in ("setup", "robot_poses"):
-        if key not in cfg:
-            raise DatasetError(f"{yaml_path}: missing required key {key!r}")
+    _check_schema(cfg, yaml_path)
     has_images = cfg.get("images") is not None
     name_column = "image" if has_images else "view"
-    robot_file, robot_conv = _pose_block(cfg, "robot_poses", yaml_path)
+    robot_file, robot_conv = _pose_block(cfg, "robot_poses", yaml_path, allow_outside_paths)
     names, T_base_flange = read_named_pose_table(robot_file, robot_conv, name_column=name_column)
     assert names is not None
     T_cam_target = None
     if cfg.get("cam_target_poses") is not None:
-        cam_file, cam_conv = _pose_block(cfg, "cam_target_poses", yaml_path)
+        cam_file, cam_conv = _pose_block(cfg, "cam_target_poses", yaml_path, allow_outside_paths)
         cam_names, T_cam_target = read_named_pose_table(
             cam_file, cam_conv, name_column=name_column
         )
@@ -135,10 +174,13 @@ def load_native(path: str | Path) -> Dataset:
             )
     image_paths = None
     if has_images:
-        image_dir = root / str(cfg["images"])
+        image_dir = contained_path(root, cfg["images"], f"{yaml_path}: images", allow_outside_paths)
         if not image_dir.is_dir():
             raise DatasetError(f"{yaml_path}: images: folder not found: {image_dir}")
-        image_paths = [image_dir / n for n in names]
+        image_paths = [
+            contained_path(image_dir, n, f"{robot_file}: data row {i + 1}", allow_outside_paths)
+            for i, n in enumerate(names)
+        ]
         for i, p in enumerate(image_paths):
             if not p.is_file():
                 raise DatasetError(f"{robot_file}: data row {i + 1}: image not found: {p}")

@@ -419,13 +419,27 @@ def _read_lines(path: Path) -> list[tuple[int, list[str]]]:
     if not path.is_file():
         raise DatasetError(f"{path}: file not found")
     out = []
-    with path.open(encoding="utf-8-sig") as fh:
-        for lineno, raw in enumerate(fh, 1):
-            line = raw.strip()
-            if not line or line.startswith("#"):
-                continue
-            out.append((lineno, _split(line)))
+    for lineno, raw in enumerate(text_lines(path), 1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        out.append((lineno, _split(line)))
     return out
+
+
+def text_lines(path: Path) -> list[str]:
+    """The lines of a UTF-8 text file (a leading byte-order mark dropped), or a DatasetError
+    naming the file, the line and the byte offset of the first byte that is not UTF-8."""
+    data = path.read_bytes()
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise DatasetError(
+            f"{path}: line {line}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
+            f"{exc.start}); save the file as UTF-8"
+        ) from None
+    return text.splitlines()
 
 
 def _resolve_columns(

@@ -20,7 +20,13 @@ from typing import Any
 import numpy as np
 
 from handeye.errors import DatasetError
-from handeye.io._common import image_size_of, load_yaml, number, pose_from_xyz_quat_xyzw
+from handeye.io._common import (
+    contained_path,
+    image_size_of,
+    load_yaml,
+    number,
+    pose_from_xyz_quat_xyzw,
+)
 from handeye.io.dataset import Dataset
 from handeye.setup import Setup
 
@@ -98,13 +104,16 @@ def _target(finder: Any, where: str) -> tuple[dict[str, Any] | None, str | None]
     return None, f"target_finder type {kind!r} is not translated: target left undescribed"
 
 
-def load_ros_industrial(path: str | Path) -> Dataset:
+def load_ros_industrial(path: str | Path, allow_outside_paths: bool = False) -> Dataset:
     """Load an ``industrial_calibration`` data set (``cal_data.yaml`` + poses/ + images/).
 
     Parameters
     ----------
     path : str or Path
         The folder holding ``cal_data.yaml``, or that file itself (any name).
+    allow_outside_paths : bool
+        Accept ``pose`` and ``image`` entries that resolve (symlinks followed) outside the folder
+        of ``cal_data.yaml``; refused by default.
 
     Returns
     -------
@@ -139,8 +148,8 @@ def load_ros_industrial(path: str | Path) -> Dataset:
             raise DatasetError(
                 f"{where}: expected a mapping with 'pose' and 'image', got {entry!r}"
             )
-        pose_file = root / str(entry["pose"])
-        image_file = root / str(entry["image"])
+        pose_file = contained_path(root, entry["pose"], f"{where}: pose", allow_outside_paths)
+        image_file = contained_path(root, entry["image"], f"{where}: image", allow_outside_paths)
         if not image_file.is_file():
             raise DatasetError(f"{where}: image file not found: {image_file}")
         pose_yaml = load_yaml(pose_file)
