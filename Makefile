@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/handeye demo
+	$(BIN)/handeye demo --overwrite
 
 test: $(STAMP) browser
 	$(BIN)/python -m pytest -q

@@ -23,7 +23,22 @@ def add_parser(sub) -> argparse.ArgumentParser:
         description=__doc__,
     )
     p.add_argument("dataset", type=Path, help="data-set folder or main file (any known format)")
-    p.add_argument("--out", type=Path, required=True, help="output folder (created)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="output folder (created; written all at once at the end, nothing on failure)",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an --out folder that already holds files (as a whole)",
+    )
+    p.add_argument(
+        "--allow-outside-paths",
+        action="store_true",
+        help="accept image and pose files the data set names outside its folder",
+    )
     p.add_argument(
         "--intrinsics",
         choices=("auto", "given", "estimate", "refine"),
@@ -90,16 +105,26 @@ def make_progress(quiet: bool):
     return progress
 
 
-def calibrate_and_write(dataset, args) -> int:
-    """Run the pipeline on a loaded data set, print the summary, write the outputs."""
+def check_common_args(args: argparse.Namespace):
+    """Validate the arguments ``calibrate`` and ``demo`` share before any work; returns the
+    :class:`~handeye.io.ros.RosFrames` of the frame-name arguments."""
     from handeye.errors import InvalidArgumentError
     from handeye.io.ros import RosFrames
+
+    if args.seed < 0:
+        raise InvalidArgumentError(f"--seed: expected 0 or more, got {args.seed}")
+    return RosFrames(args.base_frame, args.flange_frame, args.camera_frame)
+
+
+def calibrate_and_write(dataset, args, folder: Path) -> int:
+    """Run the pipeline on a loaded data set, print the summary, write the outputs into
+    ``folder`` (the staging folder of ``args.out``: the printed paths are those of ``args.out``).
+    """
+    from handeye.errors import HandEyeError
     from handeye.pipeline import run_pipeline, write_outputs
     from handeye.report.html import write_html
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InvalidArgumentError(f"--out: {out} exists and is not a folder")
+    frames = check_common_args(args)
     refiners = tuple(args.refiner) if args.refiner else ("lsq-pose", "lsq-reproj")
     result = run_pipeline(
         dataset,
@@ -125,16 +150,22 @@ def calibrate_and_write(dataset, args) -> int:
         )
     print_table(result)
     print(f"chosen: {result.reason}")
-    frames = RosFrames(args.base_frame, args.flange_frame, args.camera_frame)
-    paths = write_outputs(result, out, frames)
-    if not args.no_html:
-        paths["html"] = write_html(result, out / "report.html")
+    try:
+        paths = write_outputs(result, folder, frames)
+        if not args.no_html:
+            paths["html"] = write_html(result, folder / "report.html")
+    except OSError as exc:
+        raise HandEyeError(
+            f"--out: writing {Path(exc.filename or folder).name} failed ({exc.strerror or exc}); "
+            f"nothing was written to {args.out}"
+        ) from None
+    out = Path(args.out)
     print(
-        f"{result.frames[0]} written to {paths['json']} (and {paths['yaml'].name}, "
+        f"{result.frames[0]} written to {out / paths['json'].name} (and {paths['yaml'].name}, "
         f"{paths['yaml2'].name}, {paths['launch'].name}, {paths['urdf'].name})"
     )
     if "html" in paths:
-        print(f"report: {paths['html']}")
+        print(f"report: {out / paths['html'].name}")
     return 0
 
 
@@ -142,7 +173,9 @@ def run(args: argparse.Namespace) -> int:
     from handeye.errors import InvalidArgumentError
     from handeye.io import load_dataset
     from handeye.io.loaders import detect_format
+    from handeye.io.output_folder import OutputFolder
 
+    check_common_args(args)
     options = {}
     if args.every is not None:
         fmt = detect_format(args.dataset)
@@ -150,6 +183,11 @@ def run(args: argparse.Namespace) -> int:
             raise InvalidArgumentError(
                 f"--every applies to ETH pose streams only; {args.dataset} is a {fmt} data set"
             )
+        if args.every < 1:
+            raise InvalidArgumentError(f"--every: expected 1 or more, got {args.every}")
         options["every"] = args.every
-    dataset = load_dataset(args.dataset, **options)
-    return calibrate_and_write(dataset, args)
+    with OutputFolder(args.out, overwrite=args.overwrite) as folder:
+        dataset = load_dataset(
+            args.dataset, allow_outside_paths=args.allow_outside_paths, **options
+        )
+        return calibrate_and_write(dataset, args, folder)

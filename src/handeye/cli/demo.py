@@ -38,7 +38,13 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "--out",
         type=Path,
         default=Path("out") / "demo",
-        help="output folder of the calibrated data set and its report (default out/demo)",
+        help="output folder of the calibrated data set and its report (default out/demo; "
+        "written all at once at the end)",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an --out folder that already holds files (as a whole)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument(
@@ -76,8 +82,25 @@ def run(args: argparse.Namespace) -> int:
     from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
     from handeye.solvers.registry import SOLVERS
 
+    from handeye.io.output_folder import OutputFolder
+
     if args.views < 3:
         raise InvalidArgumentError(f"--views: need at least 3 views, got {args.views}")
+    if args.seed < 0:
+        raise InvalidArgumentError(f"--seed: expected 0 or more, got {args.seed}")
+    with OutputFolder(args.out, overwrite=args.overwrite) as folder:
+        return _simulate_and_calibrate(args, folder)
+
+
+def _simulate_and_calibrate(args: argparse.Namespace, folder: Path) -> int:
+    """Every closed form against the truth on simulated poses, then the end-to-end run."""
+    import numpy as np
+
+    from handeye.calibration import calibrate
+    from handeye.geometry.se3 import pose_distance
+    from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+    from handeye.solvers.registry import SOLVERS
+
     rng = np.random.default_rng(args.seed)
     noise = NoiseModel(
         args.cam_rot_deg, args.cam_trans_mm, args.robot_rot_deg, args.robot_trans_mm
@@ -110,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
         "\nspread = RMS deviation of the per-view estimates of the constant transform "
         f"({' or '.join(s.y_frame for s in Setup)})."
     )
-    return _end_to_end(args, setups[0], rng)
+    return _end_to_end(args, setups[0], rng, folder)
 
 
 def _visible_views(n: int, rng: np.random.Generator, measure) -> np.ndarray:
@@ -130,8 +153,12 @@ def _visible_views(n: int, rng: np.random.Generator, measure) -> np.ndarray:
     raise HandEyeError(f"demo: found only {len(kept)} of {n} views that see the whole board")
 
 
-def _end_to_end(args: argparse.Namespace, setup: Setup, rng: np.random.Generator) -> int:
-    """Render a capture, write it as a native data set, calibrate it like ``handeye calibrate``."""
+def _end_to_end(
+    args: argparse.Namespace, setup: Setup, rng: np.random.Generator, folder: Path
+) -> int:
+    """Render a capture, write it as a native data set, calibrate it like ``handeye calibrate``
+    (into ``folder``, the staging folder of ``args.out``)."""
+    import dataclasses
     import tempfile
 
     import numpy as np
@@ -178,12 +205,12 @@ def _end_to_end(args: argparse.Namespace, setup: Setup, rng: np.random.Generator
                 f"{measure.describe()}"
             ],
         )
-        yaml_path = save_native(ds, out / "dataset", overwrite=True)
+        yaml_path = save_native(ds, folder / "dataset")
     print(
         f"\n{setup}: {args.views} rendered views and robot poses written as a native data set: "
-        f"{yaml_path}"
+        f"{out / 'dataset' / yaml_path.name}"
     )
-    print(f"handeye calibrate {yaml_path.parent} --out {out}\n")
+    print(f"handeye calibrate {out / 'dataset'} --out {out}\n")
     calib_args = argparse.Namespace(
         intrinsics="auto",
         refiner=None,
@@ -197,10 +224,12 @@ def _end_to_end(args: argparse.Namespace, setup: Setup, rng: np.random.Generator
         quiet=args.quiet,
         out=out,
     )
-    code = calibrate_and_write(load_native(yaml_path), calib_args)
+    # The data set's source is where it will be once the folder is in place.
+    dataset = dataclasses.replace(load_native(yaml_path), source=out / "dataset")
+    code = calibrate_and_write(dataset, calib_args, folder)
     import json
 
-    chosen = json.loads((out / "result.json").read_text(encoding="utf-8"))
+    chosen = json.loads((folder / "result.json").read_text(encoding="utf-8"))
     X = np.array(chosen["X"])
     ang, dist = pose_distance(X, X_true)
     print(

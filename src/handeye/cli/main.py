@@ -1,7 +1,8 @@
 """Entry point of the ``handeye`` command.
 
-A :class:`~handeye.errors.HandEyeError` is printed as one line on stderr with exit code 1; any
-other exception is a bug and keeps its traceback.
+A :class:`~handeye.errors.HandEyeError` is printed as one line on stderr with exit code 1; an
+interrupt (Ctrl-C, SIGINT) as one line with exit code 130; any other exception is a bug and keeps
+its traceback.
 """
 
 from __future__ import annotations
@@ -67,6 +68,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except HandEyeError as exc:
         print(f"handeye {args.command}: error: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        # The output folders are written all at once (OutputFolder): nothing was left half-done.
+        print(f"handeye {args.command}: interrupted; no output written", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

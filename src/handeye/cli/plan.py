@@ -10,8 +10,10 @@ written either way, with null joint angles for those views)."""
 from __future__ import annotations
 
 import argparse
+import os
+from pathlib import Path
 
-from handeye.errors import InvalidArgumentError
+from handeye.errors import HandEyeError, InvalidArgumentError
 
 
 def _pose(text: str):
@@ -257,8 +259,10 @@ def run(args: argparse.Namespace) -> int:
     )
     from handeye.simulation import NoiseModel
 
-    if args.trials < 0:
-        raise InvalidArgumentError(f"--trials: expected 0 or more, got {args.trials}")
+    _check_args(args)
+    outputs = [_check_output(args.output, "-o/--output")]
+    if args.csv:
+        outputs.append(_check_output(args.csv, "--csv"))
     noise = NoiseModel(
         args.cam_rot_deg, args.cam_trans_mm, args.robot_rot_deg, args.robot_trans_mm
     )
@@ -289,12 +293,78 @@ def run(args: argparse.Namespace) -> int:
     prediction = _print_prediction(pred, args)
     if plan.reach is not None:
         print("\n" + plan.reach.describe())
-    out = write_plan_json(
-        args.output, plan.T_base_flange, T_target_cam=T, q=plan.q, setup=args.setup,
-        robot=None if plan.reach is None else plan.reach.robot,
-        parameters=_parameters(plan, noise, args), prediction=prediction,
-    )  # fmt: skip
-    print(f"\nwrote {out}")
+    staged = [_staged(p) for p in outputs]
+    try:
+        write_plan_json(
+            staged[0], plan.T_base_flange, T_target_cam=T, q=plan.q, setup=args.setup,
+            robot=None if plan.reach is None else plan.reach.robot,
+            parameters=_parameters(plan, noise, args), prediction=prediction,
+        )  # fmt: skip
+        if args.csv:
+            write_plan_csv(staged[1], plan.T_base_flange, plan.q)
+        for tmp, final in zip(staged, outputs, strict=True):
+            os.replace(tmp, final)
+    except OSError as exc:
+        raise HandEyeError(f"writing the plan failed ({exc.strerror or exc})") from None
+    finally:
+        for tmp in staged:
+            tmp.unlink(missing_ok=True)
+    print(f"\nwrote {outputs[0]}")
     if args.csv:
-        print(f"wrote {write_plan_csv(args.csv, plan.T_base_flange, plan.q)}")
+        print(f"wrote {outputs[1]}")
     return 0 if plan.reachable else 1
+
+
+#: Float options and whether they must be > 0 (True) or >= 0 (False); all must be finite.
+_FLOAT_OPTIONS = {
+    "radius": True, "distance": True, "min_radius": True, "shrink": True, "centre_search": False,
+    "cam_rot_deg": False, "cam_trans_mm": False, "robot_rot_deg": False, "robot_trans_mm": False,
+}  # fmt: skip
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    """Every numeric option in range, and the prediction's cost within the planning limits."""
+    import math
+
+    from handeye.geometry.checks import MM_SUSPECT_M
+    from handeye.planning.limits import check_plan_cost
+
+    for name, positive in _FLOAT_OPTIONS.items():
+        v = getattr(args, name)
+        flag = "--" + name.replace("_", "-")
+        if v is not None and not (math.isfinite(v) and (v > 0 if positive else v >= 0)):
+            raise InvalidArgumentError(
+                f"{flag}: expected a finite number {'> 0' if positive else '>= 0'}, got {v}"
+            )
+    if args.distance > MM_SUSPECT_M:
+        raise InvalidArgumentError(
+            f"--distance: {args.distance} m is implausibly far for a calibration board (more "
+            f"than {MM_SUSPECT_M:g} m); the unit is metres: millimetres given?"
+        )
+    if not args.shrink < 1:
+        raise InvalidArgumentError(f"--shrink: expected a factor in (0, 1), got {args.shrink}")
+    for name in ("trials", "seed"):
+        if getattr(args, name) < 0:
+            raise InvalidArgumentError(f"--{name}: expected 0 or more, got {getattr(args, name)}")
+    if args.views < 3:
+        raise InvalidArgumentError(f"--views: need at least 3 views, got {args.views}")
+    check_plan_cost(args.views, args.trials, args.pairs, args.compare_random)
+
+
+def _check_output(path: str, option: str) -> Path:
+    """An output file path that can be written, checked before any work."""
+    out = Path(path)
+    if out.is_dir():
+        raise InvalidArgumentError(f"{option}: {out} is a folder; give a file name")
+    if not out.parent.is_dir():
+        raise InvalidArgumentError(f"{option}: folder {out.parent} does not exist")
+    if not os.access(out.parent, os.W_OK):
+        raise InvalidArgumentError(f"{option}: folder {out.parent} is not writable")
+    if len(os.fsencode(out.name)) > 255:
+        raise InvalidArgumentError(f"{option}: the file name is longer than 255 bytes")
+    return out
+
+
+def _staged(final: Path) -> Path:
+    """A temporary file beside ``final``, renamed onto it once every output is written."""
+    return final.with_name(f".{final.name[:100]}.partial-{os.getpid()}")
