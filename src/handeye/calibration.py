@@ -17,7 +17,7 @@ from typing import cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import HandEyeWarning
+from handeye.errors import HandEyeWarning, InvalidArgumentError
 from handeye.geometry.averaging import Spread, pose_spread
 from handeye.geometry.checks import check_pose_pairs, check_transforms
 from handeye.geometry.se3 import invert, pose_distance
@@ -343,7 +343,12 @@ def calibrate_all(
     >>> all(np.allclose(r.T_flange_target, T_flange_target) for r in results.values())
     True
     """
-    names = methods if methods is not None else CLOSED_FORMS
+    names = tuple(methods) if methods is not None else CLOSED_FORMS
+    if isinstance(methods, str) or not names:
+        raise InvalidArgumentError(
+            f"methods: expected a non-empty sequence of closed-form names (e.g. "
+            f"{CLOSED_FORMS[:2]}), got {methods!r}"
+        )
     with warnings.catch_warnings():
         # Warn once for the input, not once per method.
         first = calibrate(T_base_flange, T_cam_target, setup, names[0], pairs, normalize)

@@ -40,6 +40,8 @@ def _rotations(R: ArrayLike | Sequence[ArrayLike], name: str) -> NDArray[np.floa
         arr = np.asarray(R, dtype=float)
     except (TypeError, ValueError):
         arr = None  # ragged: fall through to the per-view loop, which names the bad view
+    if arr is not None and arr.size == 0:
+        raise InvalidPoseError(f"{name}: no views (an empty list); at least 3 are needed")
     if arr is not None and arr.ndim == 3 and arr.shape[1:] == (3, 3):
         return arr
     if arr is not None and arr.ndim in (2, 3) and arr[0].size == 3:

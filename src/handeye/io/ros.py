@@ -17,7 +17,8 @@ External conventions translated here (and nowhere else):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import re
+from dataclasses import dataclass, fields
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -26,11 +27,13 @@ import yaml
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
+from handeye.errors import InvalidArgumentError
 from handeye.geometry.checks import check_transform
 from handeye.geometry.so3 import quat_wxyz_from_matrix
 from handeye.setup import Setup
 
 __all__ = [
+    "FRAME_NAME_PATTERN",
     "RosFrames",
     "easy_handeye2_dict",
     "easy_handeye_dict",
@@ -40,6 +43,13 @@ __all__ = [
     "urdf_joint_text",
     "write_ros_files",
 ]
+
+
+#: A ROS frame name: segments of letters, digits and ``_`` (not starting with a digit) separated
+#: by ``/``, optionally with a leading ``/`` (the ROS graph resource name rules, without the
+#: ``~`` private prefix, which is not a frame). Anything else (quotes, spaces, newlines) could
+#: break or inject code into the generated launch file, and tf2 would refuse it anyway.
+FRAME_NAME_PATTERN = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
 
 
 @dataclass(frozen=True)
@@ -62,6 +72,16 @@ class RosFrames:
     flange: str = "tool0"
     camera: str = "camera_optical_frame"
     target: str = "calibration_target"
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, str) or not FRAME_NAME_PATTERN.fullmatch(value):
+                flag = "" if f.name == "target" else f" (--{f.name}-frame)"
+                raise InvalidArgumentError(
+                    f"{f.name} frame{flag}: {value!r} is not a ROS frame name: use letters, "
+                    "digits and '_' (not starting with a digit), segments separated by '/'"
+                )
 
     def parent(self, setup: Setup | str) -> str:
         """The frame X is expressed in: flange (eye-in-hand) or base (eye-to-hand)."""
@@ -152,10 +172,13 @@ def launch_file_text(X: ArrayLike, setup: Setup | str, frames: RosFrames) -> str
         ("--qz", qz),
         ("--qw", qw),
     ]
-    lines = ",\n".join(f'                "{k}", "{v!r}"' for k, v in args)
     parent = frames.parent(setup)
-    return f'''"""Publish the hand-eye calibration written by handeye ({setup}):
-{parent} -> {frames.camera}. Run: ros2 launch handeye_calibration.launch.py"""
+    # Every value goes in through repr(): a Python literal, whatever the string holds.
+    pairs = [(k, repr(v)) for k, v in args]
+    pairs += [("--frame-id", parent), ("--child-frame-id", frames.camera)]
+    lines = "\n".join(f"                {k!r}, {v!r}," for k, v in pairs)
+    return f'''# Publish the hand-eye calibration written by handeye ({setup.value}):
+# {parent!r} -> {frames.camera!r}. Run: ros2 launch handeye_calibration.launch.py
 
 from launch import LaunchDescription
 from launch_ros.actions import Node
@@ -168,9 +191,7 @@ def generate_launch_description():
             executable="static_transform_publisher",
             name="handeye_calibration_publisher",
             arguments=[
-{lines},
-                "--frame-id", "{frames.parent(setup)}",
-                "--child-frame-id", "{frames.camera}",
+{lines}
             ],
         ),
     ])

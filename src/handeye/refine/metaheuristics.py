@@ -195,7 +195,8 @@ def refine(
     UnknownMethodError
         Unknown optimizer or objective name.
     InvalidArgumentError
-        A malformed ``box`` or ``options`` (unknown keyword, ``F`` or ``CR`` outside [0, 1]).
+        A malformed ``box`` or ``options`` (unknown keyword, ``F`` or ``CR`` outside [0, 1]), a
+        negative ``seed``.
 
     Examples
     --------
@@ -239,6 +240,10 @@ def refine(
             f"objective: unknown {objective!r}; choose one of {', '.join(OBJECTIVES)}"
         )
     opts = _check_options(optimizer, options)
+    if seed is not None and (
+        isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0
+    ):
+        raise InvalidArgumentError(f"seed: expected None or an integer >= 0, got {seed!r}")
     if optimizer != "lm":
         try:
             b_q, b_t = (float(v) for v in box)
