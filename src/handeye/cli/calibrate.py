@@ -67,6 +67,15 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument(
         "--camera-frame", default="camera_optical_frame", help="ROS name of the camera frame"
     )
+    p.add_argument(
+        "--max-mount-distance",
+        type=float,
+        default=None,
+        metavar="M",
+        help="largest plausible distance of the camera (eye-in-hand) or board (eye-to-hand) from "
+        "the flange, metres (default 0.5); a calibration beyond it is refused, naming the "
+        "inversion of the pose tables that fits",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     return p
 
@@ -108,11 +117,16 @@ def make_progress(quiet: bool):
 def check_common_args(args: argparse.Namespace):
     """Validate the arguments ``calibrate`` and ``demo`` share before any work; returns the
     :class:`~handeye.io.ros.RosFrames` of the frame-name arguments."""
+    import math
+
     from handeye.errors import InvalidArgumentError
     from handeye.io.ros import RosFrames
 
     if args.seed < 0:
         raise InvalidArgumentError(f"--seed: expected 0 or more, got {args.seed}")
+    m = args.max_mount_distance
+    if m is not None and not (math.isfinite(m) and m > 0):
+        raise InvalidArgumentError(f"--max-mount-distance: expected metres > 0, got {m}")
     return RosFrames(args.base_frame, args.flange_frame, args.camera_frame)
 
 
@@ -122,6 +136,7 @@ def calibrate_and_write(dataset, args, folder: Path) -> int:
     """
     from handeye.errors import HandEyeError
     from handeye.pipeline import run_pipeline, write_outputs
+    from handeye.pipeline.checks import MAX_MOUNT_M
     from handeye.report.html import write_html
 
     frames = check_common_args(args)
@@ -134,6 +149,7 @@ def calibrate_and_write(dataset, args, folder: Path) -> int:
         select=args.method,
         seed=args.seed,
         progress=make_progress(args.quiet),
+        max_mount_m=args.max_mount_distance or MAX_MOUNT_M,
     )
     print(
         f"{dataset.name}: {result.setup}, {len(result.view_names)} views used, "

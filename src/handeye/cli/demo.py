@@ -223,6 +223,7 @@ def _end_to_end(
         camera_frame="camera_optical_frame",
         quiet=args.quiet,
         out=out,
+        max_mount_distance=None,
     )
     # The data set's source is where it will be once the folder is in place.
     dataset = dataclasses.replace(load_native(yaml_path), source=out / "dataset")

@@ -346,8 +346,6 @@ def _check_args(args: argparse.Namespace) -> None:
     for name in ("trials", "seed"):
         if getattr(args, name) < 0:
             raise InvalidArgumentError(f"--{name}: expected 0 or more, got {getattr(args, name)}")
-    if args.views < 3:
-        raise InvalidArgumentError(f"--views: need at least 3 views, got {args.views}")
     check_plan_cost(args.views, args.trials, args.pairs, args.compare_random)
 
 

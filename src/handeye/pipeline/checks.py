@@ -17,12 +17,18 @@ from numpy.typing import NDArray
 from handeye.calibration import calibrate
 from handeye.errors import DatasetError, HandEyeError, HandEyeWarning
 from handeye.geometry.checks import MM_SUSPECT_M
+from handeye.geometry.se3 import invert
 from handeye.pipeline.records import MethodResult, ViewResidual
 from handeye.robust import robust_threshold
 from handeye.setup import Setup
 
 __all__ = [
+    "DUPLICATE_ROT_RAD",
+    "DUPLICATE_TRANS_M",
+    "MAX_MOUNT_M",
     "SUSPECT_K",
+    "check_duplicates",
+    "check_plausible",
     "SUSPECT_RATIO",
     "check_poses",
     "check_setup_fits",
@@ -35,6 +41,21 @@ __all__ = [
 #: SUSPECT_K * 1.4826 * MAD) over the views.
 SUSPECT_K = 3.5
 SUSPECT_RATIO = 2.0
+
+#: Largest distance (m) of a flange-mounted frame from the flange: the camera (eye-in-hand) or
+#: the board (eye-to-hand) rides on a bracket or tool bolted to the flange, whose length is a
+#: fraction of the arm's reach (tools of arms up to ~1.5 m reach are a few decimetres long);
+#: 0.5 m leaves margin. A wrong convention (an inverted pose table) puts the mounted frame at the
+#: distance of the static frame from the base instead, typically 0.5-1.5 m (the tests check both
+#: on simulated captures with the true mount drawn within 0.3 m).
+MAX_MOUNT_M = 0.5
+
+#: Two views are the same record when both their robot poses and their camera poses agree to
+#: 1 micrometre and 1 microradian: below the resolution robot controllers report (0.001 mm,
+#: 0.001 deg = 17 microradians) and far below any PnP noise, so two separate captures never agree
+#: this closely, while a view copied (or an image listed) twice agrees exactly.
+DUPLICATE_TRANS_M = 1e-6
+DUPLICATE_ROT_RAD = 1e-6
 
 
 def check_poses(T_base_flange: NDArray, T_cam_target: NDArray, name: str) -> None:
@@ -130,3 +151,128 @@ def mark_suspects(
     suspects = flag_inconsistent_views(views, with_px)
     marked = [replace(v, suspect=suspects.get(v.file or v.name)) for v in views]
     return marked, list(suspects.items())
+
+
+def check_duplicates(T_base_flange: NDArray, T_cam_target: NDArray, names: Sequence[str]) -> None:
+    """Refuse views recorded twice (robot and camera poses equal to within
+    :data:`DUPLICATE_TRANS_M` and :data:`DUPLICATE_ROT_RAD`), naming them: a duplicate adds no
+    motion but counts as a view, which overstates what the data determine."""
+    F, C = T_base_flange, T_cam_target
+    groups: list[list[int]] = []
+    seen: set[int] = set()
+    for i in range(len(F)):
+        if i in seen:
+            continue
+        dup = [i]
+        for j in range(i + 1, len(F)):
+            if j not in seen and _same(F[i], F[j]) and _same(C[i], C[j]):
+                dup.append(j)
+                seen.add(j)
+        if len(dup) > 1:
+            groups.append(dup)
+    if groups:
+        shown = "; ".join(" = ".join(repr(names[k]) for k in g) for g in groups[:5])
+        more = f" (and {len(groups) - 5} more groups)" if len(groups) > 5 else ""
+        n_dup = sum(len(g) - 1 for g in groups)
+        raise DatasetError(
+            f"{n_dup} duplicated view(s): {shown}{more} have the same robot and camera poses "
+            f"(to {1e6 * DUPLICATE_TRANS_M:g} um and {1e6 * DUPLICATE_ROT_RAD:g} urad); keep one "
+            "of each"
+        )
+
+
+def _same(T: NDArray, U: NDArray) -> bool:
+    """Whether two poses agree to the duplicate tolerances (the rotation via its chord)."""
+    dt = float(np.linalg.norm(T[:3, 3] - U[:3, 3]))
+    # ||R - Q||_F = 2 sqrt(2) sin(angle / 2) ~ sqrt(2) angle for small angles.
+    dr = float(np.linalg.norm(T[:3, :3] - U[:3, :3])) / np.sqrt(2.0)
+    return dt <= DUPLICATE_TRANS_M and dr <= DUPLICATE_ROT_RAD
+
+
+def _implausible(
+    F: NDArray, C: NDArray, setup: Setup, X: NDArray, Y: NDArray, max_mount_m: float
+) -> str | None:
+    """Why X, Y cannot be this setup's transforms, or None.
+
+    The flange-mounted frame (eye-in-hand X = T_flange_cam, eye-to-hand Y = T_flange_target) is
+    within ``max_mount_m`` of the flange. Eye-to-hand, the camera sees the board on the flange,
+    so by the triangle inequality |t_base_cam| <= max |t_base_flange| + max_mount_m +
+    max |t_cam_target| (the robot's reach as the data show it, plus the mount and the viewing
+    distance).
+    """
+    mounted, what = (X, "camera") if setup is Setup.EYE_IN_HAND else (Y, "board")
+    d = float(np.linalg.norm(mounted[:3, 3]))
+    if d > max_mount_m:
+        return (
+            f"the {what} would be {d:.3g} m from the flange, more than the {max_mount_m:g} m a "
+            "mount allows"
+        )
+    if setup is Setup.EYE_TO_HAND:
+        reach = float(np.max(np.linalg.norm(F[:, :3, 3], axis=1)))
+        view = float(np.max(np.linalg.norm(C[:, :3, 3], axis=1)))
+        dc = float(np.linalg.norm(X[:3, 3]))
+        if dc > reach + max_mount_m + view:
+            return (
+                f"the camera would be {dc:.3g} m from the base, farther than the robot's reach "
+                f"({reach:.3g} m) plus the mount ({max_mount_m:g} m) plus the viewing distance "
+                f"({view:.3g} m) allow"
+            )
+    return None
+
+
+#: The inversions tried when X is implausible: (description, invert robot poses, invert camera).
+_INVERSIONS = (
+    ("both pose tables look inverted", True, True),
+    ("the robot pose table looks inverted", True, False),
+    ("the camera pose table looks inverted", False, True),
+)
+_HINTS = (
+    "flip 'inverse' in both tables' pose conventions",
+    "flip 'inverse' in the robot pose table's convention",
+    "flip 'inverse' in the camera pose table's convention",
+)
+
+
+def check_plausible(
+    F: NDArray,
+    C: NDArray,
+    setup: Setup,
+    best: MethodResult,
+    max_mount_m: float = MAX_MOUNT_M,
+) -> None:
+    """Refuse a calibration whose X cannot be right for the setup (see :func:`_implausible`),
+    saying which inversion of the pose tables, if any, gives a plausible X instead.
+
+    Raises
+    ------
+    DatasetError
+        X or Y is implausible; the message names the inversion that fits (with its distance and
+        Park's closing spread) or says that none does.
+    """
+    why = _implausible(F, C, setup, best.X, best.Y, max_mount_m)
+    if why is None:
+        return
+    fits = []
+    for (text, inv_f, inv_c), hint in zip(_INVERSIONS, _HINTS, strict=True):
+        F2, C2 = (invert(F) if inv_f else F), (invert(C) if inv_c else C)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", HandEyeWarning)
+                alt = calibrate(F2, C2, setup, "park")
+        except HandEyeError:
+            continue
+        if _implausible(F2, C2, setup, alt.X, alt.Y, max_mount_m) is None:
+            fits.append((alt.spread_mm, text, hint, alt))
+    head = f"{setup}: {why} (--max-mount-distance)"
+    if not fits:
+        raise DatasetError(
+            f"{head}; no inversion of the pose tables fits either: check the setup, the units "
+            "and the pose conventions"
+        )
+    spread, text, hint, alt = min(fits, key=lambda f: f[0])
+    mounted = alt.X if setup is Setup.EYE_IN_HAND else alt.Y
+    raise DatasetError(
+        f"{head}; {text}: inverted, the mounted frame is {np.linalg.norm(mounted[:3, 3]):.3g} m "
+        f"from the flange and Park's closing spread is {spread:.3g} mm (against "
+        f"{best.spread_mm:.3g} mm as given); {hint} ('inverse: true' for the native format)"
+    )

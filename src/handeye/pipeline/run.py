@@ -8,7 +8,15 @@ from collections.abc import Sequence
 
 from handeye.evaluation import closed_form_fit
 from handeye.io.dataset import Dataset
-from handeye.pipeline.checks import check_poses, check_setup_fits, mark_suspects, warnings_as_notes
+from handeye.pipeline.checks import (
+    MAX_MOUNT_M,
+    check_duplicates,
+    check_plausible,
+    check_poses,
+    check_setup_fits,
+    mark_suspects,
+    warnings_as_notes,
+)
 from handeye.pipeline.closed_forms import closed_form_methods
 from handeye.pipeline.evaluate import HeldOutRuns, view_residuals
 from handeye.pipeline.inputs import Inputs, load_inputs
@@ -32,6 +40,7 @@ def run_pipeline(
     select: str = "auto",
     seed: int = 0,
     progress: Progress | None = None,
+    max_mount_m: float = MAX_MOUNT_M,
 ) -> PipelineResult:
     """Detect, calibrate with every method, refine, measure and choose.
 
@@ -56,6 +65,9 @@ def run_pipeline(
         Seed passed to stochastic refiners.
     progress : callable, optional
         ``progress(step, i, n)`` for the long steps.
+    max_mount_m : float
+        Largest plausible distance of the flange-mounted frame from the flange, metres (see
+        :func:`handeye.pipeline.checks.check_plausible`).
 
     Returns
     -------
@@ -73,6 +85,7 @@ def run_pipeline(
     timings["detect"] = time.perf_counter() - t0
     F, C, setup = inputs.T_base_flange, inputs.T_cam_target, dataset.setup
     check_poses(F, C, dataset.name)
+    check_duplicates(F, C, inputs.view_names)
     runs = None
     if heldout and len(F) >= 4:
         n_runs = len(names) + len(refiners)
@@ -82,7 +95,7 @@ def run_pipeline(
         # Soft problems the solvers report (few views, narrow axes, a linear method's repair)
         # arrive once per method and held-out fold: gathered into the result's notes instead.
         warnings.simplefilter("always")
-        results = _calibrate(inputs, setup, names, refiners, runs, notes, timings)
+        results = _calibrate(inputs, setup, names, refiners, runs, notes, timings, max_mount_m)
     notes.extend(warnings_as_notes(caught))
     if runs is not None:
         runs.finish()
@@ -119,6 +132,7 @@ def _calibrate(
     runs: HeldOutRuns | None,
     notes: list[str],
     timings: dict[str, float],
+    max_mount_m: float = MAX_MOUNT_M,
 ) -> dict[str, MethodResult]:
     """Closed forms, then each refiner from the best of them, each with its held-out errors.
 
@@ -132,14 +146,15 @@ def _calibrate(
     setup_note = check_setup_fits(F, C, setup, results)
     if setup_note:
         notes.insert(0, setup_note)
+    # The refiners start from the closed form with the best in-sample spread score: no held-out
+    # figure enters the start (or the choice). A start that cannot be this setup's X stops here.
+    closed_score = score_spread({k: results[k] for k in names})
+    start = results[min(names, key=closed_score.__getitem__)]
+    check_plausible(F, C, setup, start, max_mount_m)
     t0 = time.perf_counter()
     if runs is not None:
         for n in names:
             results[n].heldout = runs.run(closed_form_fit(n, setup))
-    # The refiners start from the closed form with the best in-sample spread score: no held-out
-    # figure enters the start (or the choice).
-    closed_score = score_spread({k: results[k] for k in names})
-    start = results[min(names, key=closed_score.__getitem__)]
     for rname in refiners:
         try:
             m = refine_method(rname, F, C, setup, start, ctx)

@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import inspect
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from handeye.calibration import calibrate, constant_transform_estimates
-from handeye.errors import InvalidArgumentError
+from handeye.errors import DegenerateMotionError, HandEyeWarning, InvalidArgumentError
 from handeye.geometry.averaging import mean_transform
 from handeye.geometry.checks import check_pose_pairs, check_transform, check_transforms
 from handeye.geometry.so3 import matrix_from_rotvec
@@ -44,7 +45,7 @@ from handeye.optimizers import OPTIMIZERS, OptimizeResult
 from handeye.optimizers.base import check_f_cr
 from handeye.refine.result import RefineResult
 from handeye.setup import Setup
-from handeye.solvers.motions import motions_from_poses
+from handeye.solvers.motions import Motions, motions_from_poses
 from handeye.solvers.registry import AXXB_METHODS, UnknownMethodError
 
 __all__ = ["REFINE_OPTIMIZERS", "refine"]
@@ -136,6 +137,49 @@ def _run_lm(obj: PaperObjective | GeodesicObjective, X0: NDArray, budget: int) -
     )
 
 
+def _rotation_misfit_rad(motions: Motions, R: NDArray[np.float64]) -> float:
+    """Median over the motions of the angle between ``R_A R`` and ``R R_B`` (radians)."""
+    M = np.swapaxes(motions.RA @ R, -1, -2) @ (R @ motions.RB)
+    cos = (np.trace(M, axis1=-2, axis2=-1) - 1.0) / 2.0
+    return float(np.median(np.arccos(np.clip(cos, -1.0, 1.0))))
+
+
+def _check_start(
+    motions: Motions,
+    X0: NDArray[np.float64],
+    F: NDArray[np.float64],
+    C: NDArray[np.float64],
+    setup: Setup,
+    pairs: str | ArrayLike,
+    box_q: float,
+) -> None:
+    """Refuse a start the refinement cannot recover from.
+
+    Within the box a quaternion component moves by at most ``box_q``, so X's rotation moves by
+    at most about ``4 box_q`` radians (|dq| <= 2 box_q, angle = 2 |dq|), and the misfit
+    angle(R_A R, R R_B) of each motion by at most twice that. A start whose median misfit exceeds
+    Park's closed form's by more than ``8 box_q`` therefore cannot reach the data's solution:
+    it is an X of the other setup, of inverted conventions, or of another rig. Levenberg-Marquardt
+    has no box; it is held to the default box's bound (``box_q`` = 0.01, 4.6 deg).
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HandEyeWarning)
+        try:
+            park = calibrate(F, C, setup, method="park", pairs=pairs).X
+        except DegenerateMotionError:
+            return  # nothing to compare against; the optimizer's own checks apply
+    gap = _rotation_misfit_rad(motions, X0[:3, :3]) - _rotation_misfit_rad(motions, park[:3, :3])
+    if gap > 8 * box_q:
+        raise InvalidArgumentError(
+            f"X0: its rotation misfits the {setup} motions by "
+            f"{np.degrees(_rotation_misfit_rad(motions, X0[:3, :3])):.3g} deg (median), "
+            f"{np.degrees(gap):.3g} deg more than Park's closed form, beyond the "
+            f"{np.degrees(8 * box_q):.3g} deg the search box (+-{box_q:g} per quaternion "
+            "component) can remove: is X0 from the other setup or another convention? Start "
+            "from handeye.calibrate(...).X"
+        )
+
+
 def refine(
     T_base_flange: ArrayLike,
     T_cam_target: ArrayLike,
@@ -196,7 +240,8 @@ def refine(
         Unknown optimizer or objective name.
     InvalidArgumentError
         A malformed ``box`` or ``options`` (unknown keyword, ``F`` or ``CR`` outside [0, 1]), a
-        negative ``seed``.
+        negative ``seed``; an ``X0`` whose rotation misfits the motions by more than the box can
+        remove (see :func:`_check_start`: an X0 of the other setup or another convention).
 
     Examples
     --------
@@ -257,6 +302,7 @@ def refine(
                 f"box: half-widths must be positive and finite, got {box!r}"
             )
     motions = motions_from_poses(F, C, setup, pairs)
+    _check_start(motions, X0, F, C, setup, pairs, float(box[0]) if optimizer != "lm" else 0.01)
     obj = make_objective(objective, motions, X_ref=X0)
     paper = (
         obj
