@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 DOCS_STAMP := $(VENV)/.docs-stamp
 
-.PHONY: demo test lint typecheck docs bench clean browser
+.PHONY: demo test fuzz lint typecheck docs bench clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,11 @@ demo: $(STAMP)
 
 test: $(STAMP) browser
 	$(BIN)/python -m pytest -q
+
+# The CLI fuzz suite with many more examples than make test's (random draws, not derandomized).
+FUZZ_EXAMPLES ?= 5000
+fuzz: $(STAMP)
+	HANDEYE_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest -q -p no:randomly tests/cli/test_fuzz.py
 
 # The HTML report test renders the report in headless Chromium (Debian's package). Installed when
 # missing and apt-get is usable (CI runs as root); otherwise that one test skips, saying why.

@@ -137,7 +137,7 @@ def _edit_yaml(path: Path, fn) -> None:
             r"data\[1\]: expected a mapping with 'pose' and 'image'",
         ),
         (lambda r: (r / "poses" / "1.yaml").unlink(), r"poses/1\.yaml: file not found"),
-        (lambda r: (r / "images" / "0.png").unlink(), r"data\[0\]: image file not found"),
+        (lambda r: (r / "images" / "0.png").unlink(), r"data\[0\]: image not found"),
         (
             lambda r: _edit_yaml(r / "poses" / "1.yaml", lambda p: p.pop("qw")),
             r"1\.yaml: missing key\(s\) qw",

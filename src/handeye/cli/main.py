@@ -66,7 +66,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args._run(args) or 0)
     except HandEyeError as exc:
-        print(f"handeye {args.command}: error: {exc}", file=sys.stderr)
+        # One line whatever the message holds (a parser's excerpt may span lines).
+        message = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+        print(f"handeye {args.command}: error: {message}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         # The output folders are written all at once (OutputFolder): nothing was left half-done.

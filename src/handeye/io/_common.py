@@ -143,6 +143,20 @@ def png_size(path: Path) -> tuple[int, int] | None:
     return int(width), int(height)
 
 
+def check_image_file(path: Path, where: str) -> None:
+    """Refuse a missing image, or a PNG cut short (no ``IEND`` chunk at its end), before a
+    decoder reads it: a truncated PNG otherwise fails deep inside the decoder."""
+    if not path.is_file():
+        raise DatasetError(f"{where}: image not found: {path}")
+    if path.suffix.lower() == ".png":
+        with path.open("rb") as fh:
+            head = fh.read(8)
+            fh.seek(max(path.stat().st_size - 12, 0))
+            tail = fh.read()
+        if head == _PNG_SIGNATURE and b"IEND" not in tail:
+            raise DatasetError(f"{where}: {path.name} is a truncated PNG (no IEND chunk at its end)")
+
+
 def image_size_of(paths: list[Path], where: str) -> tuple[tuple[int, int] | None, str | None]:
     """Common (width, height) of PNG images, and a note if it could not be read."""
     sizes: dict[tuple[int, int], Path] = {}

@@ -46,7 +46,7 @@ import numpy as np
 import yaml
 
 from handeye.errors import DatasetError
-from handeye.io._common import check_keys, contained_path, load_yaml
+from handeye.io._common import check_image_file, check_keys, contained_path, load_yaml
 from handeye.io.dataset import Dataset
 from handeye.io.poses import PRESETS, PoseConvention, read_named_pose_table, write_pose_table
 
@@ -182,8 +182,7 @@ def load_native(path: str | Path, allow_outside_paths: bool = False) -> Dataset:
             for i, n in enumerate(names)
         ]
         for i, p in enumerate(image_paths):
-            if not p.is_file():
-                raise DatasetError(f"{robot_file}: data row {i + 1}: image not found: {p}")
+            check_image_file(p, f"{robot_file}: data row {i + 1}")
     try:
         return Dataset(
             name=str(cfg.get("name", root.name)),

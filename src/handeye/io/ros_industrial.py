@@ -21,6 +21,7 @@ import numpy as np
 
 from handeye.errors import DatasetError
 from handeye.io._common import (
+    check_image_file,
     contained_path,
     image_size_of,
     load_yaml,
@@ -150,8 +151,7 @@ def load_ros_industrial(path: str | Path, allow_outside_paths: bool = False) -> 
             )
         pose_file = contained_path(root, entry["pose"], f"{where}: pose", allow_outside_paths)
         image_file = contained_path(root, entry["image"], f"{where}: image", allow_outside_paths)
-        if not image_file.is_file():
-            raise DatasetError(f"{where}: image file not found: {image_file}")
+        check_image_file(image_file, where)
         pose_yaml = load_yaml(pose_file)
         poses.append(pose_from_xyz_quat_xyzw(pose_yaml, str(pose_file)))
         images.append(image_file)

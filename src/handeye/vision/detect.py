@@ -300,7 +300,11 @@ def _find_chessboard(gray, pattern, flags):
         if ok:
             # INTER_AREA halving maps pixel centres x -> (x + 0.5) / 2 - 0.5.
             return True, ((corners + 0.5) * scale - 0.5).astype(np.float32)
-    return cv2.findChessboardCorners(gray, pattern, flags=flags)
+    try:
+        return cv2.findChessboardCorners(gray, pattern, flags=flags)
+    except cv2.error:
+        # An image of a few pixels fails OpenCV's own threshold assertions: no board in it.
+        return False, None
 
 
 def _detect_chessboard(gray, target: Chessboard, name, size) -> Detection:
