@@ -25,7 +25,7 @@ test: $(STAMP) browser
 # The CLI fuzz suite with many more examples than make test's (random draws, not derandomized).
 FUZZ_EXAMPLES ?= 5000
 fuzz: $(STAMP)
-	HANDEYE_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest -q -p no:randomly tests/cli/test_fuzz.py
+	HANDEYE_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest -q tests/cli/test_fuzz.py
 
 # The HTML report test renders the report in headless Chromium (Debian's package). Installed when
 # missing and apt-get is usable (CI runs as root); otherwise that one test skips, saying why.

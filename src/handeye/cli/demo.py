@@ -75,12 +75,6 @@ def add_parser(sub) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from handeye.calibration import calibrate
-    from handeye.geometry.se3 import pose_distance
-    from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
-    from handeye.solvers.registry import SOLVERS
 
     from handeye.io.output_folder import OutputFolder
 

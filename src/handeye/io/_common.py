@@ -154,7 +154,9 @@ def check_image_file(path: Path, where: str) -> None:
             fh.seek(max(path.stat().st_size - 12, 0))
             tail = fh.read()
         if head == _PNG_SIGNATURE and b"IEND" not in tail:
-            raise DatasetError(f"{where}: {path.name} is a truncated PNG (no IEND chunk at its end)")
+            raise DatasetError(
+                f"{where}: {path.name} is a truncated PNG (no IEND chunk at its end)"
+            )
 
 
 def image_size_of(paths: list[Path], where: str) -> tuple[tuple[int, int] | None, str | None]:

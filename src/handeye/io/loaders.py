@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 from handeye.errors import DatasetError
@@ -167,7 +168,7 @@ def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options:
     path = Path(path)
     if kind == "fishros" and path.is_dir():
         path = next(p for p in sorted(path.glob("*.csv")) if is_fishros_csv(p))
-    readers = {
+    readers: dict[str, Callable[..., Dataset]] = {
         "native": load_native,
         "ros_industrial": load_ros_industrial,
         "ethz": load_ethz,

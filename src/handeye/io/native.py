@@ -46,7 +46,13 @@ import numpy as np
 import yaml
 
 from handeye.errors import DatasetError
-from handeye.io._common import check_image_file, check_keys, contained_path, load_yaml
+from handeye.io._common import (
+    check_image_file,
+    check_keys,
+    contained_path,
+    image_size_of,
+    load_yaml,
+)
 from handeye.io.dataset import Dataset
 from handeye.io.poses import PRESETS, PoseConvention, read_named_pose_table, write_pose_table
 
@@ -141,8 +147,9 @@ def load_native(path: str | Path, allow_outside_paths: bool = False) -> Dataset:
     DatasetError
         Missing ``dataset.yaml``, pose table or image; invalid YAML; a wrong ``format`` or
         ``version``; a missing ``setup`` or ``robot_poses``; an unknown key (the closest known
-        one suggested) or a value of the wrong type; a path outside the data set; an unknown convention; a malformed
-        pose table (file and line named); camera-pose names that do not match the robot-pose names.
+        one suggested) or a value of the wrong type; a path outside the data set; an unknown
+        convention; a malformed pose table (file and line named); camera-pose names that do not
+        match the robot-pose names; images of different sizes or a truncated PNG.
     """
     path = Path(path)
     yaml_path = path / "dataset.yaml" if path.is_dir() else path
@@ -174,7 +181,9 @@ def load_native(path: str | Path, allow_outside_paths: bool = False) -> Dataset:
             )
     image_paths = None
     if has_images:
-        image_dir = contained_path(root, cfg["images"], f"{yaml_path}: images", allow_outside_paths)
+        image_dir = contained_path(
+            root, cfg["images"], f"{yaml_path}: images", allow_outside_paths
+        )
         if not image_dir.is_dir():
             raise DatasetError(f"{yaml_path}: images: folder not found: {image_dir}")
         image_paths = [
@@ -183,6 +192,7 @@ def load_native(path: str | Path, allow_outside_paths: bool = False) -> Dataset:
         ]
         for i, p in enumerate(image_paths):
             check_image_file(p, f"{robot_file}: data row {i + 1}")
+        image_size_of(image_paths, f"{yaml_path}: images")  # one size for all, or an error
     try:
         return Dataset(
             name=str(cfg.get("name", root.name)),

@@ -58,16 +58,26 @@ class OutputFolder:
     def __init__(self, path: str | Path, overwrite: bool = False, option: str = "--out") -> None:
         self.path = Path(path)
         self.option = option
-        if self.path.exists() and not self.path.is_dir():
+        if len(os.fsencode(self.path.name)) > 255:
+            raise InvalidArgumentError(
+                f"{option}: the folder name is {len(os.fsencode(self.path.name))} bytes long; "
+                "file systems allow 255"
+            )
+        try:
+            entries = sorted(p.name for p in self.path.iterdir()) if self.path.is_dir() else []
+            is_file = self.path.exists() and not self.path.is_dir()
+        except OSError as exc:
+            raise InvalidArgumentError(
+                f"{option}: cannot read {self.path} ({exc.strerror or exc})"
+            ) from None
+        if is_file:
             raise InvalidArgumentError(f"{option}: {self.path} exists and is not a folder")
-        if self.path.is_dir() and not overwrite:
-            entries = sorted(p.name for p in self.path.iterdir())
-            if entries:
-                shown = ", ".join(entries[:5]) + (", ..." if len(entries) > 5 else "")
-                raise InvalidArgumentError(
-                    f"{option}: {self.path} already holds files ({shown}); pass --overwrite to "
-                    "replace them as a whole, or choose another folder"
-                )
+        if entries and not overwrite:
+            shown = ", ".join(entries[:5]) + (", ..." if len(entries) > 5 else "")
+            raise InvalidArgumentError(
+                f"{option}: {self.path} already holds files ({shown}); pass --overwrite to "
+                "replace them as a whole, or choose another folder"
+            )
         prefix = f".{self.path.name[:_PREFIX_CHARS]}.partial-"
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -77,12 +87,6 @@ class OutputFolder:
                 f"{option}: cannot write {self.path} ({exc.strerror or exc}); choose a writable "
                 "folder"
             ) from None
-        if len(os.fsencode(self.path.name)) > 255:
-            self.discard()
-            raise InvalidArgumentError(
-                f"{option}: the folder name is {len(os.fsencode(self.path.name))} bytes long; "
-                "file systems allow 255"
-            )
 
     def __enter__(self) -> Path:
         return self.tmp

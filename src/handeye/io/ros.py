@@ -177,7 +177,7 @@ def launch_file_text(X: ArrayLike, setup: Setup | str, frames: RosFrames) -> str
     pairs = [(k, repr(v)) for k, v in args]
     pairs += [("--frame-id", parent), ("--child-frame-id", frames.camera)]
     lines = "\n".join(f"                {k!r}, {v!r}," for k, v in pairs)
-    return f'''# Publish the hand-eye calibration written by handeye ({setup.value}):
+    return f"""# Publish the hand-eye calibration written by handeye ({setup.value}):
 # {parent!r} -> {frames.camera!r}. Run: ros2 launch handeye_calibration.launch.py
 
 from launch import LaunchDescription
@@ -195,7 +195,7 @@ def generate_launch_description():
             ],
         ),
     ])
-'''
+"""
 
 
 def urdf_joint_text(

@@ -1,0 +1,459 @@
+"""Hostile and careless inputs of the CLI and the API: each case's exit code and one-line message,
+outputs written all at once or not at all, generated files that compile and read back."""
+
+from __future__ import annotations
+
+import ast
+import errno
+import json
+import os
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import handeye
+from handeye.cli.main import main
+from handeye.errors import DatasetError, HandEyeError, InvalidArgumentError, InvalidPoseError
+from handeye.geometry.se3 import invert
+from handeye.io import Dataset, load_dataset, save_native
+from handeye.io.ros import RosFrames, launch_file_text, write_ros_files
+from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+
+NOISE = NoiseModel(0.05, 0.5, 0.01, 0.1)
+OUTPUTS = {
+    "result.json",
+    "result.yaml",
+    "result_easy_handeye2.yaml",
+    "handeye_calibration.launch.py",
+    "handeye_joint.urdf",
+}
+FAST = ["--quiet", "--no-heldout", "--no-html", "--refiner", "lsq-pose"]
+
+
+def _capture(seed: int = 5, n: int = 10, setup: str = "eye_in_hand"):
+    rng = np.random.default_rng(seed)
+    return simulate_capture(random_camera_poses(n, rng), rng, setup, NOISE)
+
+
+def _native(root: Path, F=None, C=None, names=None, seed: int = 5) -> Path:
+    """A valid pose-only eye-in-hand native data set at root (returned)."""
+    cap = _capture(seed)
+    F = cap.T_base_flange if F is None else F
+    C = cap.T_cam_target if C is None else C
+    d = Dataset(
+        name="case",
+        setup="eye_in_hand",
+        T_base_flange=F,
+        T_cam_target=C,
+        image_paths=None,
+        view_names=names or [f"v{i}" for i in range(len(F))],
+        camera=None,
+        target=None,
+        source=root,
+    )
+    save_native(d, root)
+    return root
+
+
+def _edit_yaml(root: Path, edit) -> None:
+    cfg = yaml.safe_load((root / "dataset.yaml").read_text())
+    edit(cfg)
+    (root / "dataset.yaml").write_text(yaml.safe_dump(cfg))
+
+
+def _fail(capsys, argv, match: str, code: int = 1) -> str:
+    """Run the CLI, expect ``code`` and one line on stderr matching ``match``."""
+    assert main(argv) == code
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert pytest.importorskip("re").search(match, err), err
+    return err
+
+
+def _no_partial(parent: Path, out: Path) -> None:
+    assert not out.exists()
+    assert not [p for p in parent.iterdir() if p.name.startswith(".")]
+
+
+# ------------------------------------------------------------------ 1. atomic, explicit outputs
+
+
+def test_sigint_ends_with_one_line_and_130(tmp_path, capsys, monkeypatch) -> None:
+    """Ctrl-C during the work: exit 130, one line, no --out and no temporary folder."""
+    import handeye.pipeline
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(handeye.pipeline, "run_pipeline", interrupted)
+    out = tmp_path / "out"
+    _fail(capsys, ["calibrate", str(_native(tmp_path / "d")), "--out", str(out), *FAST],
+          r"interrupted; no output written", code=130)  # fmt: skip
+    _no_partial(tmp_path, out)
+
+
+def test_write_failure_leaves_nothing(tmp_path, capsys, monkeypatch) -> None:
+    """A full disk while writing: exit 1, one line naming the reason, no --out at all."""
+    import handeye.io.ros
+
+    def full(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device", "result.yaml")
+
+    monkeypatch.setattr(handeye.io.ros, "write_ros_files", full)
+    out = tmp_path / "out"
+    _fail(capsys, ["calibrate", str(_native(tmp_path / "d")), "--out", str(out), *FAST],
+          r"writing result\.yaml failed \(No space left on device\); nothing was written")  # fmt: skip
+    _no_partial(tmp_path, out)
+
+
+def test_existing_out_refused_then_replaced_as_a_whole(tmp_path, capsys) -> None:
+    """--out with files is refused without --overwrite; with it, the old files all go (an old
+    report.html does not survive a --no-html run)."""
+    data, out = str(_native(tmp_path / "d")), tmp_path / "out"
+    out.mkdir()
+    (out / "report.html").write_text("old")
+    _fail(capsys, ["calibrate", data, "--out", str(out), *FAST],
+          r"--out: .* already holds files \(report\.html\); pass --overwrite")  # fmt: skip
+    assert main(["calibrate", data, "--out", str(out), "--overwrite", *FAST]) == 0
+    assert {p.name for p in out.iterdir()} == OUTPUTS
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+@pytest.mark.parametrize(
+    "out, match",
+    [
+        ("/proc/x", r"--out: cannot write /proc/x"),
+        ("x" * 300, r"--out: cannot write|folder name is 300 bytes long"),
+    ],
+)
+def test_unwritable_out_fails_before_any_work(tmp_path, capsys, monkeypatch, out, match) -> None:
+    """An --out that cannot be written fails at once, before the data set is even read."""
+    monkeypatch.chdir(tmp_path)
+    t0 = time.perf_counter()
+    _fail(capsys, ["calibrate", str(tmp_path / "missing"), "--out", out, *FAST], match)
+    assert time.perf_counter() - t0 < 5.0
+
+
+def test_out_that_is_a_file(tmp_path, capsys) -> None:
+    """--out naming a file is refused."""
+    (tmp_path / "f").write_text("x")
+    _fail(capsys, ["calibrate", str(tmp_path), "--out", str(tmp_path / "f"), *FAST],
+          r"--out: .*f exists and is not a folder")  # fmt: skip
+
+
+# ------------------------------------------------------------------ 2. one-line errors
+
+
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (lambda c: c.update(camera={"K": "abc"}), r"camera: K: expected numbers, got 'abc'"),
+        (
+            lambda c: c.update(camera={"K": np.eye(3).tolist(), "image_size": 640}),
+            r"camera: image_size must be \(width, height\) in pixels, got 640",
+        ),
+        (
+            lambda c: c.update(camera={"K": np.eye(3).tolist(), "dist": "none"}),
+            r"camera: dist: expected numbers, got 'none'",
+        ),
+        (lambda c: c.update(camera="webcam"), r"camera: expected a mapping, got 'webcam'"),
+        (
+            lambda c: c.update(target={"type": "charuco", "squares_x": "abc"}),
+            r"target: squares_x must be a positive integer, got 'abc'",
+        ),
+        (lambda c: c.update(target="chessboard"), r"target: expected a mapping, got 'chessboard'"),
+        (
+            lambda c: c.update(camera={"K": np.eye(3).tolist(), "distortion": [0, 0, 0, 0]}),
+            r"camera: unknown key 'distortion'; allowed: K, dist, image_size",
+        ),
+        (
+            lambda c: c.update(camera={"K": np.eye(3).tolist(), "dsit": [0, 0, 0, 0]}),
+            r"camera: unknown key 'dsit' \(did you mean 'dist'\?\)",
+        ),
+        (lambda c: c.update(squre_size=0.02), r"unknown key 'squre_size'; allowed: format"),
+        (lambda c: c.update(camra={}), r"unknown key 'camra' \(did you mean 'camera'\?\)"),
+        (lambda c: c.update(setpu="x"), r"unknown key 'setpu' \(did you mean 'setup'\?\)"),
+        (lambda c: c.update(notes="a note"), r"notes: expected a list of strings"),
+        (lambda c: c.update(version=True), r"version: expected 1, got True"),
+        (lambda c: c.update(name=5), r"name: expected a string, got 5"),
+    ],
+)
+def test_dataset_yaml_schema(tmp_path, capsys, edit, match) -> None:
+    """Wrong types and unknown keys in dataset.yaml: exit 1, one line naming the key."""
+    root = _native(tmp_path / "d")
+    _edit_yaml(root, edit)
+    _fail(capsys, ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST], match)
+    _no_partial(tmp_path, tmp_path / "o")
+
+
+@pytest.mark.parametrize("name", ["dataset.yaml", "poses.csv"])
+def test_non_utf8_files(tmp_path, capsys, name) -> None:
+    """A YAML or CSV file in Latin-1: one line naming the file, the line and the byte."""
+    root = _native(tmp_path / "d")
+    p = root / name
+    p.write_bytes(p.read_bytes().replace(b"case" if name.endswith("yaml") else b"v3", b"caf\xe9"))
+    _fail(capsys, ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
+          rf"{name}: line \d+: not UTF-8 text \(byte 0xe9 at offset \d+\); save the file as UTF-8")  # fmt: skip
+
+
+def test_yaml_alias_bomb_is_refused_quickly(tmp_path, capsys) -> None:
+    """A 'billion laughs' YAML is refused at its first anchor, without expanding it."""
+    root = _native(tmp_path / "d")
+    bomb = 'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n'
+    for i, k in enumerate("bcdefghi"):
+        prev = "abcdefghi"[i]
+        bomb += f"{k}: &{k} [*{prev},*{prev},*{prev},*{prev},*{prev},*{prev},*{prev},*{prev}]\n"
+    (root / "dataset.yaml").write_text(bomb)
+    t0 = time.perf_counter()
+    _fail(capsys, ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
+          r"line 1: YAML anchors and aliases \(&name, \*name\) are not accepted")  # fmt: skip
+    assert time.perf_counter() - t0 < 5.0
+
+
+def test_oversized_yaml_is_refused(tmp_path, monkeypatch) -> None:
+    """A YAML file over the size limit is refused before parsing."""
+    import handeye.io._common as common
+
+    root = _native(tmp_path / "d")
+    monkeypatch.setattr(common, "YAML_MAX_BYTES", 100)
+    with pytest.raises(DatasetError, match=r"dataset\.yaml: \d+ bytes, more than the 100"):
+        load_dataset(root)
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["calibrate", "D", "--out", "O", "--seed", "-1"], r"--seed: expected 0 or more, got -1"),
+        (["demo", "--out", "O", "--seed", "-1"], r"--seed: expected 0 or more, got -1"),
+        (["plan", "--seed", "-1"], r"--seed: expected 0 or more, got -1"),
+        (["plan", "--distance", "380"], r"--distance: 380.0 m is implausibly far .*millimetres"),
+        (["plan", "--radius", "nan"], r"--radius: expected a finite number > 0, got nan"),
+        (["plan", "--views", "100000"], r"--views: at most 500 views per plan, got 100000"),
+        (["plan", "--views", "400"], r"the Monte Carlo would solve 15960000 motion pairs, more "
+         r"than the limit 2000000; use --trials 25 or fewer, or --pairs consecutive"),
+        (["plan", "-o", "."], r"-o/--output: \. is a folder; give a file name"),
+        (["plan", "--csv", "nowhere/x.csv"], r"--csv: folder nowhere does not exist"),
+        (["calibrate", "D", "--out", "O", "--max-mount-distance", "0"],
+         r"--max-mount-distance: expected metres > 0, got 0"),
+    ],
+)  # fmt: skip
+def test_argument_validation(tmp_path, capsys, monkeypatch, argv, match) -> None:
+    """Each flag out of range: exit 1 and one line naming it, before any work or output."""
+    monkeypatch.chdir(tmp_path)
+    t0 = time.perf_counter()
+    _fail(capsys, argv, match)
+    assert time.perf_counter() - t0 < 5.0
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_api_argument_errors() -> None:
+    """The API's entry points refuse empty inputs and a negative seed with one-line errors."""
+    cap = _capture()
+    F, C = cap.T_base_flange, cap.T_cam_target
+    with pytest.raises(InvalidPoseError, match=r"R_gripper2base: no views \(an empty list\)"):
+        handeye.calibrate_hand_eye([], [], [], [])
+    with pytest.raises(InvalidPoseError, match=r"R_world2cam: no views \(an empty list\)"):
+        handeye.calibrate_robot_world_hand_eye([], [], [], [])
+    with pytest.raises(InvalidArgumentError, match=r"seed: expected None or an integer >= 0"):
+        handeye.refine(F, C, cap.X_true, seed=-1)
+    with pytest.raises(InvalidArgumentError, match=r"methods: expected a non-empty sequence"):
+        handeye.calibrate_all(F, C, methods=())
+    with pytest.raises(InvalidArgumentError, match=r"methods: expected a non-empty sequence"):
+        handeye.calibrate_all(F, C, methods="tsai")
+
+
+def test_images_of_different_sizes_are_named(tmp_path) -> None:
+    """A first image of another size is named instead of failing every view's calibration."""
+    from tests.cli.test_fuzz import _png
+
+    root = tmp_path / "d"
+    cap = _capture(n=4)
+    (tmp_path / "src").mkdir()
+    paths = [tmp_path / "src" / f"v{i}.png" for i in range(4)]
+    for i, p in enumerate(paths):
+        p.write_bytes(_png(16, 12) if i else _png(8, 6))
+    d = Dataset(name="x", setup="eye_in_hand", T_base_flange=cap.T_base_flange,
+                T_cam_target=None, image_paths=paths, view_names=[p.name for p in paths],
+                camera=None, target=None, source=root)  # fmt: skip
+    save_native(d, root)
+    with pytest.raises(DatasetError, match=r"images differ in size: 8x6 \(v0\.png\), 16x12"):
+        load_dataset(root)
+
+
+# ------------------------------------------------------------------ 3. conventions, duplicates
+
+
+def test_both_tables_inverted_is_named(tmp_path, capsys) -> None:
+    """inverse: true on both tables of a good set: refused, naming both tables as inverted."""
+    root = _native(tmp_path / "d")
+
+    def flip(c):
+        for k in ("robot_poses", "cam_target_poses"):
+            c[k]["convention"]["inverse"] = True
+
+    _edit_yaml(root, flip)
+    _fail(capsys, ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
+          r"eye_in_hand: the camera would be [\d.]+ m from the flange, more than the 0\.5 m a "
+          r"mount allows \(--max-mount-distance\); both pose tables look inverted: inverted, "
+          r"the mounted frame is 0\.1\d* m from the flange")  # fmt: skip
+    _no_partial(tmp_path, tmp_path / "o")
+
+
+@pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
+def test_plausibility_on_simulated_captures(setup) -> None:
+    """Over 20 simulated captures per setup: the right conventions never trip the check, and
+    both tables inverted are always caught and named as such."""
+    from handeye.calibration import calibrate
+    from handeye.pipeline.checks import check_plausible
+    from handeye.pipeline.records import MethodResult
+    from handeye.setup import Setup
+
+    for seed in range(20):
+        cap = _capture(seed, 12, setup)
+        for F, C, bad in ((cap.T_base_flange, cap.T_cam_target, False),
+                          (invert(cap.T_base_flange), invert(cap.T_cam_target), True)):  # fmt: skip
+            r = calibrate(F, C, setup, "park")
+            m = MethodResult("park", r.X, r.Y, r.spread_mm, r.spread_deg)
+            if not bad:
+                check_plausible(F, C, Setup(setup), m)
+            else:
+                with pytest.raises(DatasetError, match="both pose tables look inverted"):
+                    check_plausible(F, C, Setup(setup), m)
+
+
+def test_duplicated_views_are_named(tmp_path, capsys) -> None:
+    """The same 3 poses 5 times: refused, naming the duplicated views."""
+    cap = _capture(n=3)
+    F, C = np.tile(cap.T_base_flange, (5, 1, 1)), np.tile(cap.T_cam_target, (5, 1, 1))
+    root = _native(tmp_path / "d", F, C)
+    _fail(capsys, ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
+          r"12 duplicated view\(s\): 'v0' = 'v3' = 'v6' = 'v9' = 'v12'; 'v1' = 'v4'")  # fmt: skip
+
+
+def test_refine_start_from_the_other_setup_is_refused() -> None:
+    """refine with an X0 of the other setup: refused, with the misfit in degrees."""
+    cap, other = _capture(3, 12), _capture(4, 12, "eye_to_hand")
+    with pytest.raises(InvalidArgumentError, match=r"X0: its rotation misfits the eye_in_hand "
+                       r"motions by [\d.]+ deg .*is X0 from the other setup"):  # fmt: skip
+        handeye.refine(cap.T_base_flange, cap.T_cam_target, other.X_true, budget=300)
+    handeye.refine(cap.T_base_flange, cap.T_cam_target, cap.X_true, budget=300)
+
+
+# ------------------------------------------------------------------ 4. safe generated files
+
+
+@pytest.mark.parametrize(
+    "frame",
+    ['cam", __import__("os").system("touch X"), "', "cam\nera", "cam era", "9cam", "", "a//b"],
+)
+def test_frame_names_refused(tmp_path, capsys, frame) -> None:
+    """A frame name outside the ROS rules is refused before any work: exit 1, one line."""
+    _fail(capsys, ["calibrate", str(tmp_path), "--out", str(tmp_path / "o"),
+                   "--camera-frame", frame, *FAST],
+          r"camera frame \(--camera-frame\): .* is not a ROS frame name")  # fmt: skip
+    assert not (tmp_path / "X").exists()
+
+
+def _published(launch: str) -> list[str]:
+    """The arguments the launch file hands to static_transform_publisher, by running it."""
+    captured: dict = {}
+    ns: dict = {}
+    code = compile(launch, "handeye_calibration.launch.py", "exec")
+    fake = {
+        "launch": type("m", (), {"LaunchDescription": lambda nodes: nodes}),
+        "launch_ros.actions": type("m", (), {"Node": lambda **kw: captured.update(kw)}),
+    }
+
+    def fake_import(name, *a, **k):
+        return fake[name] if name in fake else __import__(name, *a, **k)
+
+    ns["__builtins__"] = {**__builtins__, "__import__": fake_import} if isinstance(
+        __builtins__, dict) else {**vars(__builtins__), "__import__": fake_import}  # fmt: skip
+    exec(code, ns)
+    ns["generate_launch_description"]()
+    return captured["arguments"]
+
+
+@pytest.mark.filterwarnings("ignore:Gimbal lock")  # the eye-to-hand truth has pitch 90 deg
+@pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
+def test_generated_files_compile_and_read_back(tmp_path, setup) -> None:
+    """Each generated file parses (Python, YAML, XML) and gives back the frames and X."""
+    cap = _capture(setup=setup)
+    frames = RosFrames("robot1/base_link", "_tool0", "cam/optical_frame")
+    paths = write_ros_files(cap.X_true, setup, tmp_path, frames, "n")
+    args = _published(paths["launch"].read_text())
+    values = dict(zip(args[::2], args[1::2], strict=True))
+    parent = frames.parent(setup)
+    assert values["--frame-id"] == parent and values["--child-frame-id"] == frames.camera
+    t = [float(values[k]) for k in ("--x", "--y", "--z")]
+    np.testing.assert_allclose(t, cap.X_true[:3, 3], atol=1e-15)
+    ast.parse(paths["launch"].read_text())
+    y1 = yaml.safe_load(paths["yaml"].read_text())
+    assert y1["tracking_base_frame"] == frames.camera
+    y2 = yaml.safe_load(paths["yaml2"].read_text())
+    assert y2["parameters"]["robot_effector_frame"] == frames.flange
+    joint = ET.fromstring(paths["urdf"].read_text().split("-->", 1)[1])
+    assert joint.find("parent").get("link") == parent
+    xyz = [float(v) for v in joint.find("origin").get("xyz").split()]
+    np.testing.assert_allclose(xyz, cap.X_true[:3, 3], atol=1e-15)
+
+
+def test_launch_text_quotes_through_repr() -> None:
+    """Frame names reach the launch file only through repr(): the values read back equal them."""
+    frames = RosFrames(camera="c_2")
+    text = launch_file_text(np.eye(4), "eye_in_hand", frames)
+    assert "'c_2'" in text and _published(text)[-1] == "c_2"
+
+
+# ------------------------------------------------------------------ 5. containment
+
+
+@pytest.mark.parametrize("kind", ["dotdot", "absolute", "symlink"])
+def test_paths_outside_the_data_set(tmp_path, capsys, kind) -> None:
+    """A pose table reached by '..', an absolute path or a symlink out of the folder is refused
+    unless --allow-outside-paths."""
+    root = _native(tmp_path / "d")
+    outside = tmp_path / "elsewhere.csv"
+    os.replace(root / "poses.csv", outside)
+    if kind == "symlink":
+        (root / "poses.csv").symlink_to(outside)
+        name = "poses.csv"
+    else:
+        name = "../elsewhere.csv" if kind == "dotdot" else str(outside)
+    _edit_yaml(root, lambda c: c["robot_poses"].update(file=name))
+    _fail(capsys, ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
+          r"robot_poses: file: .* resolves to .*elsewhere\.csv, outside the data set folder .*"
+          r"--allow-outside-paths")  # fmt: skip
+    argv = ["calibrate", str(root), "--out", str(tmp_path / "o"), "--allow-outside-paths", *FAST]
+    assert main(argv) == 0
+
+
+def test_ros_industrial_pose_outside(tmp_path) -> None:
+    """A ROS-Industrial pose entry pointing out of the folder is refused."""
+    from tests.cli.test_fuzz import _png
+
+    (tmp_path / "d" / "images").mkdir(parents=True)
+    (tmp_path / "d" / "images" / "0.png").write_bytes(_png(4, 4))
+    (tmp_path / "d" / "cal_data.yaml").write_text(
+        "data:\n  - pose: ../../etc/passwd\n    image: images/0.png\n"
+    )
+    with pytest.raises(DatasetError, match=r"data\[0\]: pose: \.\./\.\./etc/passwd resolves to"):
+        load_dataset(tmp_path / "d")
+
+
+def test_result_json_is_valid_after_success(tmp_path) -> None:
+    """A successful run leaves complete, parseable outputs."""
+    out = tmp_path / "o"
+    assert main(["calibrate", str(_native(tmp_path / "d")), "--out", str(out), *FAST]) == 0
+    assert json.loads((out / "result.json").read_text())["setup"] == "eye_in_hand"
+
+
+def test_handeye_error_root() -> None:
+    """Every refusal above is a HandEyeError (the CLI's one-line contract)."""
+    assert issubclass(InvalidArgumentError, HandEyeError) and issubclass(
+        DatasetError, HandEyeError
+    )
