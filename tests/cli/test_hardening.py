@@ -91,8 +91,12 @@ def test_sigint_ends_with_one_line_and_130(tmp_path, capsys, monkeypatch) -> Non
 
     monkeypatch.setattr(handeye.pipeline, "run_pipeline", interrupted)
     out = tmp_path / "out"
-    _fail(capsys, ["calibrate", str(_native(tmp_path / "d")), "--out", str(out), *FAST],
-          r"interrupted; no output written", code=130)  # fmt: skip
+    _fail(
+        capsys,
+        ["calibrate", str(_native(tmp_path / "d")), "--out", str(out), *FAST],
+        r"interrupted; no output written",
+        code=130,
+    )
     _no_partial(tmp_path, out)
 
 
@@ -105,8 +109,11 @@ def test_write_failure_leaves_nothing(tmp_path, capsys, monkeypatch) -> None:
 
     monkeypatch.setattr(handeye.io.ros, "write_ros_files", full)
     out = tmp_path / "out"
-    _fail(capsys, ["calibrate", str(_native(tmp_path / "d")), "--out", str(out), *FAST],
-          r"writing result\.yaml failed \(No space left on device\); nothing was written")  # fmt: skip
+    _fail(
+        capsys,
+        ["calibrate", str(_native(tmp_path / "d")), "--out", str(out), *FAST],
+        r"writing result\.yaml failed \(No space left on device\); nothing was written",
+    )
     _no_partial(tmp_path, out)
 
 
@@ -116,8 +123,11 @@ def test_existing_out_refused_then_replaced_as_a_whole(tmp_path, capsys) -> None
     data, out = str(_native(tmp_path / "d")), tmp_path / "out"
     out.mkdir()
     (out / "report.html").write_text("old")
-    _fail(capsys, ["calibrate", data, "--out", str(out), *FAST],
-          r"--out: .* already holds files \(report\.html\); pass --overwrite")  # fmt: skip
+    _fail(
+        capsys,
+        ["calibrate", data, "--out", str(out), *FAST],
+        r"--out: .* already holds files \(report\.html\); pass --overwrite",
+    )
     assert main(["calibrate", data, "--out", str(out), "--overwrite", *FAST]) == 0
     assert {p.name for p in out.iterdir()} == OUTPUTS
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
@@ -141,8 +151,11 @@ def test_unwritable_out_fails_before_any_work(tmp_path, capsys, monkeypatch, out
 def test_out_that_is_a_file(tmp_path, capsys) -> None:
     """--out naming a file is refused."""
     (tmp_path / "f").write_text("x")
-    _fail(capsys, ["calibrate", str(tmp_path), "--out", str(tmp_path / "f"), *FAST],
-          r"--out: .*f exists and is not a folder")  # fmt: skip
+    _fail(
+        capsys,
+        ["calibrate", str(tmp_path), "--out", str(tmp_path / "f"), *FAST],
+        r"--out: .*f exists and is not a folder",
+    )
 
 
 # ------------------------------------------------------------------ 2. one-line errors
@@ -196,8 +209,11 @@ def test_non_utf8_files(tmp_path, capsys, name) -> None:
     root = _native(tmp_path / "d")
     p = root / name
     p.write_bytes(p.read_bytes().replace(b"case" if name.endswith("yaml") else b"v3", b"caf\xe9"))
-    _fail(capsys, ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
-          rf"{name}: line \d+: not UTF-8 text \(byte 0xe9 at offset \d+\); save the file as UTF-8")  # fmt: skip
+    _fail(
+        capsys,
+        ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
+        rf"{name}: line \d+: not UTF-8 text \(byte 0xe9 at offset \d+\); save the file as UTF-8",
+    )
 
 
 def test_yaml_alias_bomb_is_refused_quickly(tmp_path, capsys) -> None:
@@ -209,8 +225,11 @@ def test_yaml_alias_bomb_is_refused_quickly(tmp_path, capsys) -> None:
         bomb += f"{k}: &{k} [*{prev},*{prev},*{prev},*{prev},*{prev},*{prev},*{prev},*{prev}]\n"
     (root / "dataset.yaml").write_text(bomb)
     t0 = time.perf_counter()
-    _fail(capsys, ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
-          r"line 1: YAML anchors and aliases \(&name, \*name\) are not accepted")  # fmt: skip
+    _fail(
+        capsys,
+        ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
+        r"line 1: YAML anchors and aliases \(&name, \*name\) are not accepted",
+    )
     assert time.perf_counter() - t0 < 5.0
 
 
@@ -233,14 +252,19 @@ def test_oversized_yaml_is_refused(tmp_path, monkeypatch) -> None:
         (["plan", "--distance", "380"], r"--distance: 380.0 m is implausibly far .*millimetres"),
         (["plan", "--radius", "nan"], r"--radius: expected a finite number > 0, got nan"),
         (["plan", "--views", "100000"], r"--views: at most 500 views per plan, got 100000"),
-        (["plan", "--views", "400"], r"the Monte Carlo would solve 15960000 motion pairs, more "
-         r"than the limit 2000000; use --trials 25 or fewer, or --pairs consecutive"),
+        (
+            ["plan", "--views", "400"],
+            r"the Monte Carlo would solve 15960000 motion pairs, more "
+            r"than the limit 2000000; use --trials 25 or fewer, or --pairs consecutive",
+        ),
         (["plan", "-o", "."], r"-o/--output: \. is a folder; give a file name"),
         (["plan", "--csv", "nowhere/x.csv"], r"--csv: folder nowhere does not exist"),
-        (["calibrate", "D", "--out", "O", "--max-mount-distance", "0"],
-         r"--max-mount-distance: expected metres > 0, got 0"),
+        (
+            ["calibrate", "D", "--out", "O", "--max-mount-distance", "0"],
+            r"--max-mount-distance: expected metres > 0, got 0",
+        ),
     ],
-)  # fmt: skip
+)
 def test_argument_validation(tmp_path, capsys, monkeypatch, argv, match) -> None:
     """Each flag out of range: exit 1 and one line naming it, before any work or output."""
     monkeypatch.chdir(tmp_path)
@@ -276,9 +300,17 @@ def test_images_of_different_sizes_are_named(tmp_path) -> None:
     paths = [tmp_path / "src" / f"v{i}.png" for i in range(4)]
     for i, p in enumerate(paths):
         p.write_bytes(_png(16, 12) if i else _png(8, 6))
-    d = Dataset(name="x", setup="eye_in_hand", T_base_flange=cap.T_base_flange,
-                T_cam_target=None, image_paths=paths, view_names=[p.name for p in paths],
-                camera=None, target=None, source=root)  # fmt: skip
+    d = Dataset(
+        name="x",
+        setup="eye_in_hand",
+        T_base_flange=cap.T_base_flange,
+        T_cam_target=None,
+        image_paths=paths,
+        view_names=[p.name for p in paths],
+        camera=None,
+        target=None,
+        source=root,
+    )
     save_native(d, root)
     with pytest.raises(DatasetError, match=r"images differ in size: 8x6 \(v0\.png\), 16x12"):
         load_dataset(root)
@@ -296,10 +328,13 @@ def test_both_tables_inverted_is_named(tmp_path, capsys) -> None:
             c[k]["convention"]["inverse"] = True
 
     _edit_yaml(root, flip)
-    _fail(capsys, ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
-          r"eye_in_hand: the camera would be [\d.]+ m from the flange, more than the 0\.5 m a "
-          r"mount allows \(--max-mount-distance\); both pose tables look inverted: inverted, "
-          r"the mounted frame is 0\.1\d* m from the flange")  # fmt: skip
+    _fail(
+        capsys,
+        ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
+        r"eye_in_hand: the camera would be [\d.]+ m from the flange, more than the 0\.5 m a "
+        r"mount allows \(--max-mount-distance\); both pose tables look inverted: inverted, "
+        r"the mounted frame is 0\.1\d* m from the flange",
+    )
     _no_partial(tmp_path, tmp_path / "o")
 
 
@@ -314,8 +349,10 @@ def test_plausibility_on_simulated_captures(setup) -> None:
 
     for seed in range(20):
         cap = _capture(seed, 12, setup)
-        for F, C, bad in ((cap.T_base_flange, cap.T_cam_target, False),
-                          (invert(cap.T_base_flange), invert(cap.T_cam_target), True)):  # fmt: skip
+        for F, C, bad in (
+            (cap.T_base_flange, cap.T_cam_target, False),
+            (invert(cap.T_base_flange), invert(cap.T_cam_target), True),
+        ):
             r = calibrate(F, C, setup, "park")
             m = MethodResult("park", r.X, r.Y, r.spread_mm, r.spread_deg)
             if not bad:
@@ -330,15 +367,21 @@ def test_duplicated_views_are_named(tmp_path, capsys) -> None:
     cap = _capture(n=3)
     F, C = np.tile(cap.T_base_flange, (5, 1, 1)), np.tile(cap.T_cam_target, (5, 1, 1))
     root = _native(tmp_path / "d", F, C)
-    _fail(capsys, ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
-          r"12 duplicated view\(s\): 'v0' = 'v3' = 'v6' = 'v9' = 'v12'; 'v1' = 'v4'")  # fmt: skip
+    _fail(
+        capsys,
+        ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
+        r"12 duplicated view\(s\): 'v0' = 'v3' = 'v6' = 'v9' = 'v12'; 'v1' = 'v4'",
+    )
 
 
 def test_refine_start_from_the_other_setup_is_refused() -> None:
     """refine with an X0 of the other setup: refused, with the misfit in degrees."""
     cap, other = _capture(3, 12), _capture(4, 12, "eye_to_hand")
-    with pytest.raises(InvalidArgumentError, match=r"X0: its rotation misfits the eye_in_hand "
-                       r"motions by [\d.]+ deg .*is X0 from the other setup"):  # fmt: skip
+    with pytest.raises(
+        InvalidArgumentError,
+        match=r"X0: its rotation misfits the eye_in_hand "
+        r"motions by [\d.]+ deg .*is X0 from the other setup",
+    ):
         handeye.refine(cap.T_base_flange, cap.T_cam_target, other.X_true, budget=300)
     handeye.refine(cap.T_base_flange, cap.T_cam_target, cap.X_true, budget=300)
 
@@ -352,9 +395,11 @@ def test_refine_start_from_the_other_setup_is_refused() -> None:
 )
 def test_frame_names_refused(tmp_path, capsys, frame) -> None:
     """A frame name outside the ROS rules is refused before any work: exit 1, one line."""
-    _fail(capsys, ["calibrate", str(tmp_path), "--out", str(tmp_path / "o"),
-                   "--camera-frame", frame, *FAST],
-          r"camera frame \(--camera-frame\): .* is not a ROS frame name")  # fmt: skip
+    _fail(
+        capsys,
+        ["calibrate", str(tmp_path), "--out", str(tmp_path / "o"), "--camera-frame", frame, *FAST],
+        r"camera frame \(--camera-frame\): .* is not a ROS frame name",
+    )
     assert not (tmp_path / "X").exists()
 
 
@@ -371,8 +416,11 @@ def _published(launch: str) -> list[str]:
     def fake_import(name, *a, **k):
         return fake[name] if name in fake else __import__(name, *a, **k)
 
-    ns["__builtins__"] = {**__builtins__, "__import__": fake_import} if isinstance(
-        __builtins__, dict) else {**vars(__builtins__), "__import__": fake_import}  # fmt: skip
+    ns["__builtins__"] = (
+        {**__builtins__, "__import__": fake_import}
+        if isinstance(__builtins__, dict)
+        else {**vars(__builtins__), "__import__": fake_import}
+    )
     exec(code, ns)
     ns["generate_launch_description"]()
     return captured["arguments"]
@@ -425,9 +473,12 @@ def test_paths_outside_the_data_set(tmp_path, capsys, kind) -> None:
     else:
         name = "../elsewhere.csv" if kind == "dotdot" else str(outside)
     _edit_yaml(root, lambda c: c["robot_poses"].update(file=name))
-    _fail(capsys, ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
-          r"robot_poses: file: .* resolves to .*elsewhere\.csv, outside the data set folder .*"
-          r"--allow-outside-paths")  # fmt: skip
+    _fail(
+        capsys,
+        ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
+        r"robot_poses: file: .* resolves to .*elsewhere\.csv, outside the data set folder .*"
+        r"--allow-outside-paths",
+    )
     argv = ["calibrate", str(root), "--out", str(tmp_path / "o"), "--allow-outside-paths", *FAST]
     assert main(argv) == 0
 
@@ -457,3 +508,30 @@ def test_handeye_error_root() -> None:
     assert issubclass(InvalidArgumentError, HandEyeError) and issubclass(
         DatasetError, HandEyeError
     )
+
+
+def test_single_axis_warning_states_the_translation_amplification() -> None:
+    """Motions about one axis plus a 0.5 deg tilt: the warning states, with numbers, how much
+    worse X's translation along the axis is determined, and it matches the normal matrix."""
+    from handeye.geometry.se3 import make_transform
+    from handeye.geometry.so3 import matrix_from_rotvec
+
+    rng = np.random.default_rng(0)
+    tilt = np.radians(0.5)
+    rv = [rng.uniform(-1.2, 1.2) * np.array([np.sin(tilt) * np.cos(i),
+          np.sin(tilt) * np.sin(i), np.cos(tilt)]) for i in range(12)]  # fmt: skip
+    F = make_transform(matrix_from_rotvec(np.array(rv)), rng.uniform(-0.2, 0.2, (12, 3)))
+    cap = _capture(n=12)
+    C = invert(cap.X_true) @ invert(F) @ np.eye(4)
+    with pytest.warns(handeye.HandEyeWarning) as rec:
+        handeye.calibrate(F, C, "eye_in_hand", "park")
+    msg = next(str(w.message) for w in rec if "nearly parallel" in str(w.message))
+    from handeye.solvers.motions import motions_from_poses
+
+    RA = motions_from_poses(F, C, "eye_in_hand", "all").RA  # calibrate's default pairing
+    M = (RA - np.eye(3)).reshape(-1, 3)
+    lam = np.linalg.eigvalsh(M.T @ M)
+    weak = float(msg.split("determined to ")[1].split(" mm")[0])
+    ratio = float(msg.split("mm per mm of error in the motions' translations, ")[1].split(" ")[0])
+    assert weak == pytest.approx(1 / np.sqrt(lam[0]), rel=5e-3)
+    assert ratio == pytest.approx(np.sqrt(lam[-1] / lam[0]), rel=5e-3) and ratio > 50

@@ -97,7 +97,8 @@ def diagnose_motions(motions: Motions | NDArray[np.float64], n_views: int) -> Mo
     if MIN_AXIS_SPREAD <= ev[1] < WARN_AXIS_SPREAD:
         notes.append(
             f"rotation axes are nearly parallel (axis scatter eigenvalues "
-            f"{ev[0]:.3g}, {ev[1]:.3g}, {ev[2]:.3g}): rotate about differing axes"
+            f"{ev[0]:.3g}, {ev[1]:.3g}, {ev[2]:.3g}): {_weak_translation(ew)}; rotate about "
+            "differing axes"
         )
     return MotionDiagnostics(
         n_views=n_views,
@@ -108,6 +109,25 @@ def diagnose_motions(motions: Motions | NDArray[np.float64], n_views: int) -> Mo
         axis_scatter_eigenvalues=ev,
         condition_number=cond,
         warnings=tuple(notes),
+    )
+
+
+def _weak_translation(ew: NDArray[np.float64]) -> str:
+    """How badly the translation of X is determined along its weakest direction.
+
+    The translation solves the stacked ``(R_A_k - I) t = rhs_k`` in least squares; with white
+    errors of standard deviation s (metres, per component) in the right-hand sides, the error of
+    t along an eigenvector of the normal matrix ``sum (R_A_k - I)^T (R_A_k - I)`` with eigenvalue
+    l has standard deviation ``s / sqrt(l)``. Motions about nearly one axis leave the smallest
+    eigenvalue, along that axis, near zero.
+    """
+    if ew[0] <= 0:
+        return "the translation of X along the common axis is undetermined"
+    weak, strong = 1.0 / np.sqrt(ew[0]), 1.0 / np.sqrt(ew[-1])
+    return (
+        f"X's translation along the common axis is determined to {weak:.3g} mm per mm of error "
+        f"in the motions' translations, {weak / strong:.3g} times worse than across it "
+        f"({strong:.3g} mm per mm)"
     )
 
 
