@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test lint bench clean browser
+.PHONY: demo test test-fast lint bench clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -18,8 +18,13 @@ $(STAMP): pyproject.toml | $(BIN)/python
 demo: $(STAMP)
 	$(BIN)/handeye demo
 
+# The whole suite, as CI runs it.
 test: $(STAMP) browser
 	$(BIN)/python -m pytest -q
+
+# The quick loop while editing: everything but the end-to-end runs marked `slow`.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
 
 # The HTML report test renders the report in headless Chromium (Debian's package). Installed when
 # missing and apt-get is usable (CI runs as root); otherwise that one test skips, saying why.

@@ -1,20 +1,16 @@
-"""Shared fixtures, tolerances and the CI settings."""
+"""Shared fixtures and the CI settings; shared constants are in ``helpers.py``."""
 
 from __future__ import annotations
 
 import os
-from pathlib import Path
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
 from hypothesis import settings
 
-#: Exact (noise-free) data: recovery to this in radians and metres.
-EXACT_TOL = 1e-9
-#: Agreement with OpenCV on identical noisy input.
-OPENCV_TOL = 1e-8
-
-DATASETS = Path(__file__).resolve().parents[1] / ".." / "shared" / "datasets"
+from helpers import DATASETS, SHARED_SETS
 
 # CI draws the same hypothesis examples every run (a failure reproduces; no .hypothesis state
 # is needed); developers keep random draws, which explore more over time.
@@ -37,3 +33,99 @@ def pytest_sessionstart(session: pytest.Session) -> None:
 def rng() -> np.random.Generator:
     """A seeded generator, fresh for each test."""
     return np.random.default_rng(20261212)
+
+
+def _load(name: str):
+    from handeye.io import load_dataset
+
+    if not DATASETS.is_dir():
+        pytest.skip("shared data sets not present")
+    return load_dataset(SHARED_SETS[name])
+
+
+def _default_detection_request(dataset) -> dict:
+    """The arguments :func:`handeye.pipeline.run_pipeline` passes to ``detect_views`` with its
+    default ``intrinsics="auto"``: refine the data set's camera when it has one, else estimate."""
+    from handeye.pipeline import target_from_dataset
+
+    cam = dataset.camera
+    return {
+        "image_paths": list(dataset.image_paths),
+        "target": target_from_dataset(dataset.target),
+        "K": None if cam is None else cam["K"],
+        "dist": None if cam is None else cam["dist"],
+        "intrinsics": "estimate" if cam is None else "refine",
+    }
+
+
+def _same_request(a: dict, b: dict) -> bool:
+    def same(x, y) -> bool:
+        if x is None or y is None:
+            return x is y
+        return np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y
+
+    return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+
+
+@pytest.fixture(scope="session")
+def shared_detections() -> Callable[[str], object]:
+    """``shared_detections(name)``: the ViewSet of a shared image set as the pipeline detects it
+    with its default settings, computed once per session."""
+    from handeye.vision import detect_views
+
+    cache: dict[str, object] = {}
+
+    def detections(name: str):
+        if name not in cache:
+            cache[name] = detect_views(**_default_detection_request(_load(name)))
+        return cache[name]
+
+    return detections
+
+
+@contextmanager
+def _detections_from(dataset, viewset) -> Iterator[None]:
+    """``handeye.vision.detect_views`` answers with ``viewset`` when asked exactly what the
+    pipeline's defaults ask on ``dataset``; any other request is detected as usual."""
+    import handeye.vision
+
+    real = handeye.vision.detect_views
+    expected = _default_detection_request(dataset)
+
+    def detect_views(image_paths, target, K=None, dist=None, intrinsics="given", **options):
+        asked = {"image_paths": list(image_paths), "target": target, "K": K, "dist": dist}
+        asked["intrinsics"] = intrinsics
+        if _same_request(asked, expected) and options in ({}, {"progress": None}):
+            return viewset
+        return real(image_paths, target, K, dist, intrinsics, **options)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(handeye.vision, "detect_views", detect_views)
+        yield
+
+
+@pytest.fixture(scope="session")
+def shared_run(shared_detections) -> Callable[[str], object]:
+    """``shared_run(name)``: the PipelineResult of ``run_pipeline(load_dataset(path))`` on a
+    shared set, default settings, computed once per session; image sets reuse
+    ``shared_detections(name)``. Tests read it and must not modify it."""
+    from handeye.pipeline import run_pipeline
+
+    cache: dict[str, object] = {}
+
+    def run(name: str):
+        if name not in cache:
+            dataset = _load(name)
+            if dataset.image_paths is None:
+                cache[name] = run_pipeline(dataset)
+            else:
+                viewset = shared_detections(name)
+                with _detections_from(dataset, viewset):
+                    cache[name] = run_pipeline(dataset)
+                assert cache[name].viewset is viewset, (
+                    f"{name}: the pipeline no longer detects through handeye.vision.detect_views "
+                    "with its default request; update _detections_from in tests/conftest.py"
+                )
+        return cache[name]
+
+    return run

@@ -1,4 +1,4 @@
-"""The calibrate pipeline on the four shared real data sets (read in place).
+"""The calibrate pipeline on the five shared real data sets (read in place).
 
 Each set loads, detects (views counted), calibrates; the default method's spread is at or below
 OpenCV's Park closed form on the same poses, and on the image sets the default's held-out pixel
@@ -9,24 +9,14 @@ not hard-coded.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from handeye.geometry.averaging import pose_spread
 from handeye.geometry.se3 import invert
-from handeye.io import load_dataset
-from handeye.pipeline import CLOSED_FORMS, run_pipeline
+from handeye.pipeline import CLOSED_FORMS
+from helpers import SHARED_SETS, needs_datasets
 
-DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "datasets"
-SETS = {
-    "ric_10x10": DATA / "ric_10x10",
-    "ric_charuco": DATA / "ric_charuco",
-    "ethz": DATA / "ethz_robot_arm",
-    "fishros_i5": DATA / "fishros_aubo" / "base_aubo_i5_data.csv",
-    "fishros_i10": DATA / "fishros_aubo" / "base_hand_on_eye_test_data_aubo_i10_test_data.csv",
-}
 #: README figures (translation mm, rotation deg) of OpenCV's Park on each set.
 README = {
     "ric_10x10": (7.2, 0.71),
@@ -36,13 +26,14 @@ README = {
     "fishros_i5": (4.4, 1.22),
 }
 
-pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason="shared data sets not present")
+# The pipeline on every shared set: the end-to-end check, left out of the quick loop.
+pytestmark = [needs_datasets, pytest.mark.slow]
 
 
-@pytest.fixture(scope="module", params=list(SETS))
-def run(request):
-    name = request.param
-    return name, run_pipeline(load_dataset(SETS[name]))
+@pytest.fixture(params=list(SHARED_SETS))
+def run(request, shared_run):
+    """(name, PipelineResult) of each shared set, default settings (computed once a session)."""
+    return request.param, shared_run(request.param)
 
 
 def opencv_park(result) -> tuple[float, float, np.ndarray]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import json
 from pathlib import Path
 
@@ -10,9 +11,9 @@ import pytest
 import yaml
 
 from handeye.cli.main import main
+from helpers import SHARED_SETS, needs_datasets
 
-DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "datasets"
-I10 = DATA / "fishros_aubo" / "base_hand_on_eye_test_data_aubo_i10_test_data.csv"
+I10 = SHARED_SETS["fishros_i10"]
 FILES = (
     "result.json",
     "result.yaml",
@@ -23,7 +24,35 @@ FILES = (
 )
 
 
+@pytest.fixture
+def shared_pipeline(monkeypatch, shared_run):
+    """``handeye.pipeline.run_pipeline`` answering from ``shared_run`` when called on a shared
+    set with every default setting (what ``calibrate --quiet`` passes unless told otherwise),
+    so the CLI does not repeat a pipeline run of the session; other calls run as usual."""
+    import handeye.pipeline
+
+    real = handeye.pipeline.run_pipeline
+    defaults = {
+        k: p.default
+        for k, p in inspect.signature(real).parameters.items()
+        if p.kind is inspect.Parameter.KEYWORD_ONLY
+    }
+
+    def run_pipeline(dataset, **settings):
+        if {**defaults, **settings} == defaults:
+            for name, path in SHARED_SETS.items():
+                if Path(dataset.source).resolve() == path.resolve():
+                    cached = shared_run(name)
+                    if np.array_equal(cached.dataset.T_base_flange, dataset.T_base_flange):
+                        return cached
+        return real(dataset, **settings)
+
+    monkeypatch.setattr(handeye.pipeline, "run_pipeline", run_pipeline)
+
+
 def _check_outputs(out: Path) -> dict:
+    """Every output file exists; result.json has its keys and a rigid X; the report embeds its
+    plots and no script."""
     for f in FILES:
         assert (out / f).is_file(), f
     d = json.loads((out / "result.json").read_text())
@@ -40,8 +69,9 @@ def _check_outputs(out: Path) -> dict:
     return d
 
 
-@pytest.mark.skipif(not I10.is_file(), reason="shared data sets not present")
-def test_calibrate_pose_only_set(tmp_path, capsys):
+@needs_datasets
+@pytest.mark.slow
+def test_calibrate_pose_only_set(tmp_path, capsys, shared_pipeline):
     """A pose-only set: exit 0, every file, held-out px not available, table printed; the
     pixel refiner that cannot run is named in the table footer, result.json and the report."""
     out = tmp_path / "i10"
@@ -64,11 +94,13 @@ def test_calibrate_pose_only_set(tmp_path, capsys):
     )
 
 
-@pytest.mark.skipif(not (DATA / "ric_charuco").is_dir(), reason="shared data sets not present")
-def test_calibrate_image_set_reports_skipped_view(tmp_path, capsys):
+@needs_datasets
+@pytest.mark.slow
+def test_calibrate_image_set_reports_skipped_view(tmp_path, capsys, shared_pipeline):
     """ric_charuco: image 2 is listed as skipped with its reason; held-out px per method."""
     out = tmp_path / "charuco"
-    assert main(["calibrate", str(DATA / "ric_charuco"), "--out", str(out), "--quiet"]) == 0
+    charuco = SHARED_SETS["ric_charuco"]
+    assert main(["calibrate", str(charuco), "--out", str(out), "--quiet"]) == 0
     d = _check_outputs(out)
     assert [s["file"] for s in d["skipped"]] == ["2.png"]
     assert all(m["heldout_px"] > 0 for m in d["methods"].values())
@@ -83,23 +115,20 @@ def test_calibrate_missing_dataset_is_one_line_error(tmp_path, capsys):
     assert err.startswith("handeye calibrate: error:") and "\n" not in err
 
 
+@needs_datasets
 def test_calibrate_unknown_refiner_is_error(tmp_path, capsys):
     """An unknown refiner name: exit 1, the message lists the available ones."""
-    if not I10.is_file():
-        pytest.skip("shared data sets not present")
     code = main(["calibrate", str(I10), "--out", str(tmp_path), "--refiner", "magic", "--quiet"])
     assert code == 1
     assert "refiner 'magic' is not available; available:" in capsys.readouterr().err
 
 
-def test_demo_runs_pipeline_end_to_end(tmp_path, capsys):
+@pytest.mark.slow
+def test_demo_runs_pipeline_end_to_end(demo_eye_to_hand):
     """handeye demo renders a capture, writes it as a native data set with images, calibrates it
     through detection (pixels measured) and ends with the report path."""
-    import json
-
-    out = tmp_path / "demo"
-    args = ["demo", "--out", str(out), "--quiet", "--setup", "eye_to_hand", "--views", "8"]
-    assert main(args) == 0
+    code, out, stdout = demo_eye_to_hand
+    assert code == 0
     _check_outputs(out)
     assert (out / "dataset" / "dataset.yaml").is_file()
     assert len(list((out / "dataset" / "images").glob("*.png"))) == 8
@@ -107,10 +136,11 @@ def test_demo_runs_pipeline_end_to_end(tmp_path, capsys):
     assert result["skipped"] == [] and len(result["views"]) == 8
     assert all(v["pnp_rmse_px"] < 0.5 for v in result["views"])  # rendered corners found
     assert result["methods"][result["method"]]["heldout_px"] is not None
-    lines = capsys.readouterr().out.strip().splitlines()
+    lines = stdout.strip().splitlines()
     assert lines[-1] == f"report written to {(out / 'report.html').resolve()}"
 
 
+@needs_datasets
 def test_calibrate_refuses_bad_options_before_any_work(tmp_path, capsys):
     """--every on a non-ETH set, an unknown --method and an --out that is a file each fail at
     once with one line naming the option."""
@@ -128,6 +158,7 @@ def test_calibrate_refuses_bad_options_before_any_work(tmp_path, capsys):
         assert err.count("\n") == 1 and message in err
 
 
+@needs_datasets
 def test_calibrate_refuses_millimetres(tmp_path, capsys):
     """A pose-only set whose translations are millimetres is refused instead of producing a
     result 1000 times off."""

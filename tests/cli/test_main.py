@@ -5,6 +5,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 from handeye.cli.main import main
 
 
@@ -22,11 +24,11 @@ def test_no_command_prints_help(capsys):
     assert "usage: handeye" in capsys.readouterr().out
 
 
-def test_demo_runs_and_prints_every_method(capsys, tmp_path):
+@pytest.mark.slow
+def test_demo_runs_and_prints_every_method(demo_eye_to_hand):
     """`handeye demo` on a small capture prints a row per method with finite errors."""
-    args = ["demo", "--views", "8", "--setup", "eye_to_hand", "--seed", "3", "--quiet"]
-    assert main(args + ["--out", str(tmp_path / "demo")]) == 0
-    out = capsys.readouterr().out
+    code, _, out = demo_eye_to_hand
+    assert code == 0
     for name in ("tsai", "park", "horaud", "andreff", "daniilidis", "shah", "li"):
         assert f"\n{name} " in out
     assert "T_base_cam" in out and "nan" not in out

@@ -69,11 +69,6 @@ def random_poses(rng: np.random.Generator, n: int, regime: str) -> np.ndarray:
     return T
 
 
-@pytest.fixture
-def rng() -> np.random.Generator:
-    return np.random.default_rng(20240611)
-
-
 # ------------------------------------------------------------------ round trips
 
 

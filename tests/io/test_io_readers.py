@@ -50,11 +50,6 @@ def png_bytes(width: int, height: int) -> bytes:
 PNG_1X1 = png_bytes(1, 1)
 
 
-@pytest.fixture
-def rng() -> np.random.Generator:
-    return np.random.default_rng(7)
-
-
 def random_poses(rng: np.random.Generator, n: int) -> np.ndarray:
     T = np.tile(np.eye(4), (n, 1, 1))
     T[:, :3, :3] = Rotation.random(n, rng=rng).as_matrix()

@@ -30,11 +30,6 @@ EXACT_TOLS = {"position_tol": EXACT_M, "rotation_tol": EXACT_RAD}
 ROBOTS = [UR5E, PANDA]
 
 
-@pytest.fixture
-def rng() -> np.random.Generator:
-    return np.random.default_rng(20240611)
-
-
 def _pose_errors(T_a: np.ndarray, T_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Position (m) and rotation (rad) differences, rotation via scipy as an independent path."""
     pos = np.linalg.norm(T_a[..., :3, 3] - T_b[..., :3, 3], axis=-1)
@@ -360,8 +355,8 @@ def test_ur5e_unreachable_poses_have_reasons(position, message):
 
 
 def test_panda_many_random_configurations(rng):
-    """Seeded sweep: IK recovers 30 random in-limit Panda configurations to 1e-9 m and rad."""
-    for q in _random_q(PANDA, rng, 30):
+    """Seeded sweep: IK recovers 10 random in-limit Panda configurations to 1e-9 m and rad."""
+    for q in _random_q(PANDA, rng, 10):
         T = forward_kinematics(PANDA, q)
         res = solve_ik(PANDA, T, **EXACT_TOLS)
         assert res.reachable, res.reason

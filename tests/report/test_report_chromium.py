@@ -14,6 +14,7 @@ from handeye.cli.main import main
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (Debian package 'chromium')")
 def test_report_renders_without_console_errors(tmp_path):
     """Headless Chromium screenshots the demo report; no console message is logged."""

@@ -9,6 +9,7 @@ from scipy.spatial.transform import Rotation
 
 
 def rigid(R, t):
+    """Poses (..., 4, 4) from rotations (..., 3, 3) and translations (..., 3)."""
     T = np.zeros(np.shape(R)[:-2] + (4, 4))
     T[..., :3, :3] = R
     T[..., :3, 3] = t
@@ -17,11 +18,14 @@ def rigid(R, t):
 
 
 def inv(T):
+    """Inverse of each pose, by numpy (independent of handeye.geometry)."""
     return np.linalg.inv(T)
 
 
 @dataclass
 class Case:
+    """A capture (the solver's input) and the X, Y that generated it."""
+
     setup: str
     T_base_flange: np.ndarray
     T_cam_target: np.ndarray

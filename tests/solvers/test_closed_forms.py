@@ -11,11 +11,11 @@ from scipy.spatial.transform import Rotation
 from solver_cases import inv, make_case, pose_error, rigid
 
 import handeye
-from conftest import EXACT_TOL, OPENCV_TOL
 from handeye import DegenerateMotionError, UnknownMethodError
 from handeye.solvers import AXXB_METHODS, AXYB_METHODS, SOLVERS, get_solver
 from handeye.solvers.daniilidis import daniilidis_combination
 from handeye.solvers.scaled import normalize_rotation
+from helpers import EXACT_TOL, OPENCV_TOL
 
 ALL_METHODS = AXXB_METHODS + AXYB_METHODS
 SETUPS = ("eye_in_hand", "eye_to_hand")

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from solver_cases import inv, make_case
 
-from conftest import EXACT_TOL
 from handeye import InvalidArgumentError
 from handeye.solvers import motions_from_poses, pair_indices
+from helpers import EXACT_TOL
 
 
 @pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])

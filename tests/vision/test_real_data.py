@@ -3,39 +3,43 @@
 import cv2
 import numpy as np
 import pytest
-from conftest import DATASETS
 
 from handeye.vision import Charuco, CircleGrid, detect_views, project_points
 from handeye.vision.detect import _blob_detector, read_image
 from handeye.vision.views import rotation_angle_deg
+from helpers import SHARED_SETS, needs_datasets
 
-RIC10 = DATASETS / "ric_10x10"
-CHARUCO = DATASETS / "ric_charuco"
+RIC10 = SHARED_SETS["ric_10x10"]
+CHARUCO = SHARED_SETS["ric_charuco"]
 K_NOMINAL_10X10 = np.array([[550.0, 0, 320.0], [0, 550.0, 240.0], [0, 0, 1.0]])
 K_CHARUCO = np.array([[1352.02747, 0, 789.67065], [0, 1356.14287, 627.2995], [0, 0, 1.0]])
 GRID = CircleGrid(10, 10, 0.0254, origin_marker=True)
 BOARD = Charuco(5, 7, 0.036195, 0.018256, "DICT_6X6_250")
 
-pytestmark = pytest.mark.skipif(not RIC10.is_dir(), reason="shared data sets not present")
+pytestmark = needs_datasets
 
 
 def _files(root, n):
+    """The set's images 0.png .. (n-1).png, in that order."""
     return [root / "images" / f"{i}.png" for i in range(n)]
 
 
 @pytest.fixture(scope="module")
 def ric10_estimated():
+    """ric_10x10 detected with intrinsics estimated from its own images."""
     return detect_views(_files(RIC10, 15), GRID, intrinsics="estimate")
 
 
 @pytest.fixture(scope="module")
 def ric10_nominal():
+    """ric_10x10 detected with the nominal camera matrix, taken as given."""
     return detect_views(_files(RIC10, 15), GRID, K=K_NOMINAL_10X10, intrinsics="given")
 
 
-@pytest.fixture(scope="module")
-def charuco_default():
-    return detect_views(_files(CHARUCO, 16), BOARD, K=K_CHARUCO)
+@pytest.fixture
+def charuco_default(shared_detections):
+    """ric_charuco as the pipeline detects it by default (the set's camera, refined)."""
+    return shared_detections("ric_charuco")
 
 
 def test_ric10_all_views_detected_with_estimated_intrinsics(ric10_estimated):

@@ -1,0 +1,30 @@
+"""Tolerances and the shared data sets, for every test module (pytest puts tests/ on the path).
+
+Fixtures live in ``conftest.py``; plain names that test modules import live here, so that no
+module imports ``conftest`` (pytest loads each ``conftest.py`` itself, under clashing names).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+#: Exact (noise-free) data: recovery to this in radians and metres.
+EXACT_TOL = 1e-9
+#: Agreement with OpenCV on identical noisy input.
+OPENCV_TOL = 1e-8
+
+#: The shared real data sets, read in place beside the clone.
+DATASETS = Path(__file__).resolve().parents[1] / ".." / "shared" / "datasets"
+#: Each shared set by short name: the path :func:`handeye.io.load_dataset` reads.
+SHARED_SETS = {
+    "ric_10x10": DATASETS / "ric_10x10",
+    "ric_charuco": DATASETS / "ric_charuco",
+    "ethz": DATASETS / "ethz_robot_arm",
+    "fishros_i5": DATASETS / "fishros_aubo" / "base_aubo_i5_data.csv",
+    "fishros_i10": DATASETS / "fishros_aubo" / "base_hand_on_eye_test_data_aubo_i10_test_data.csv",
+}
+
+#: Marks a test (or, as ``pytestmark``, a module) that reads the shared data sets.
+needs_datasets = pytest.mark.skipif(not DATASETS.is_dir(), reason="shared data sets not present")
