@@ -73,3 +73,21 @@ def pose_error(T_est, T_true):
     # scipy's magnitude stays accurate near zero, where arccos((trace - 1) / 2) does not.
     ang = Rotation.from_matrix(dR).magnitude()
     return ang, np.linalg.norm(T_est[:3, 3] - T_true[:3, 3])
+
+
+def kronecker_gap(case: Case) -> float:
+    """How far the hand motions are from all turning about one axis: the relative gap
+    ``1 - s2 / s1`` between the two largest singular values of ``sum_i kron(R_i, R_i)`` over
+    the hand rotations R_i (T_base_flange, inverted for eye-to-hand).
+
+    0 when every motion turns about one common axis, small when they nearly do, weighted by
+    their angles (the axis scatter of the solvers' diagnostics is not). X's rotation about such
+    an axis is weakly determined, and rounding on exact data moves X by about eps / gap. For
+    Shah's method the bound is Wedin's: its rotations are the top singular vectors of
+    ``sum_i kron(R_Q_i, R_P_i)``, which on exact data has these singular values.
+    """
+    R = case.T_base_flange[:, :3, :3]
+    if case.setup == "eye_to_hand":
+        R = np.swapaxes(R, -1, -2)
+    s = np.linalg.svd(sum(np.kron(Ri, Ri) for Ri in R), compute_uv=False)
+    return float(1.0 - s[1] / s[0])

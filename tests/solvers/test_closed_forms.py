@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
-from solver_cases import inv, make_case, pose_error, rigid
+from solver_cases import inv, kronecker_gap, make_case, pose_error, rigid
 
 import handeye
 from handeye import DegenerateMotionError, UnknownMethodError
@@ -19,6 +19,10 @@ from helpers import EXACT_TOL, OPENCV_TOL
 
 ALL_METHODS = AXXB_METHODS + AXYB_METHODS
 SETUPS = ("eye_in_hand", "eye_to_hand")
+#: Where the gap (solver_cases.kronecker_gap) is small, rounding on exact data moved X by up to
+#: 3e-13 / gap over some 60 000 random captures (Shah and Tsai, 3 views within 30 deg); ten times
+#: that.
+ROUNDING_OVER_GAP = 3e-12
 
 
 @pytest.mark.filterwarnings("ignore::handeye.HandEyeWarning")  # few views, narrow axes: on purpose
@@ -32,13 +36,18 @@ SETUPS = ("eye_in_hand", "eye_to_hand")
 )
 @settings(max_examples=12, deadline=None)
 def test_exact_recovery(method, setup, seed, n, max_rot, scale):
-    """On exact data every solver recovers X (and Y) to 1e-9 rad and 1e-9 m."""
+    """On exact data every solver recovers X (and Y) to 1e-9 rad and 1e-9 m, or to the
+    rounding bound of a capture whose hand motions nearly share one rotation axis."""
     c = make_case(seed, setup, n=n, max_rot_deg=max_rot, trans_scale=scale)
     res = handeye.calibrate(c.T_base_flange, c.T_cam_target, setup, method)
+    # Few views turning about nearly one axis determine X's rotation about that axis only
+    # weakly, and rounding alone then moves X past 1e-9 (3 views within 30 deg, seed 275046:
+    # gap 3.6e-6, Shah off by 1.4e-9). The tolerance grows as 1 / gap only below a gap of 3e-3.
+    tol = max(EXACT_TOL, ROUNDING_OVER_GAP / kronecker_gap(c))
     ang, dist = pose_error(res.X, c.X)
-    assert ang < EXACT_TOL and dist < EXACT_TOL
+    assert ang < tol and dist < tol
     ang, dist = pose_error(res.Y, c.Y)
-    assert ang < EXACT_TOL and dist < EXACT_TOL
+    assert ang < tol and dist < tol
     assert res.spread_mm < 1e-6 and res.spread_deg < 1e-6
 
 
