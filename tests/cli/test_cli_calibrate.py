@@ -28,7 +28,8 @@ FILES = (
 def shared_pipeline(monkeypatch, shared_run):
     """``handeye.pipeline.run_pipeline`` answering from ``shared_run`` when called on a shared
     set with every default setting (what ``calibrate --quiet`` passes unless told otherwise),
-    so the CLI does not repeat a pipeline run of the session; other calls run as usual."""
+    so the CLI does not repeat a pipeline run of the session; other calls run as usual. The
+    test must have been answered so."""
     import handeye.pipeline
 
     real = handeye.pipeline.run_pipeline
@@ -37,17 +38,23 @@ def shared_pipeline(monkeypatch, shared_run):
         for k, p in inspect.signature(real).parameters.items()
         if p.kind is inspect.Parameter.KEYWORD_ONLY
     }
+    served = []
 
     def run_pipeline(dataset, **settings):
         if {**defaults, **settings} == defaults:
+            source = Path(dataset.source).resolve()
             for name, path in SHARED_SETS.items():
-                if Path(dataset.source).resolve() == path.resolve():
+                path = path.resolve()
+                if source == path or path in source.parents:  # a folder set's main file
                     cached = shared_run(name)
                     if np.array_equal(cached.dataset.T_base_flange, dataset.T_base_flange):
+                        served.append(name)
                         return cached
         return real(dataset, **settings)
 
     monkeypatch.setattr(handeye.pipeline, "run_pipeline", run_pipeline)
+    yield
+    assert served, "run_pipeline was not answered from shared_run; see shared_pipeline"
 
 
 def _check_outputs(out: Path) -> dict:
