@@ -9,8 +9,6 @@ the negative controls show.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -27,13 +25,13 @@ from handeye.io import (
     save_native,
 )
 from handeye.io.poses import PRESETS
+from helpers import DATASETS, SHARED_SETS, needs_datasets
 
-DATA = Path(__file__).resolve().parents[2] / ".." / "shared" / "datasets"
-FISHROS_I5 = DATA / "fishros_aubo" / "base_aubo_i5_data.csv"
-FISHROS_I10 = DATA / "fishros_aubo" / "base_hand_on_eye_test_data_aubo_i10_test_data.csv"
+FISHROS_I5 = SHARED_SETS["fishros_i5"]
+FISHROS_I10 = SHARED_SETS["fishros_i10"]
 REL = 0.20  # reproduce the README figures within 20 %
 
-pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason="shared data sets not present")
+pytestmark = needs_datasets
 
 
 def park_spread(T_base_flange: np.ndarray, T_cam_target: np.ndarray) -> tuple[float, float]:
@@ -72,8 +70,8 @@ def assert_valid_metres(T: np.ndarray, name: str) -> None:
 
 def test_ric_10x10_loads() -> None:
     """ric_10x10: 15 eye-in-hand views with images, nominal intrinsics, the origin-dot grid."""
-    d = load_dataset(DATA / "ric_10x10")
-    assert detect_format(DATA / "ric_10x10") == "ros_industrial"
+    d = load_dataset(DATASETS / "ric_10x10")
+    assert detect_format(DATASETS / "ric_10x10") == "ros_industrial"
     assert (len(d), d.setup, d.T_cam_target) == (15, "eye_in_hand", None)
     assert_valid_metres(d.T_base_flange, "T_base_flange")
     assert all(p.is_file() for p in d.image_paths)
@@ -100,7 +98,7 @@ def test_ric_10x10_loads() -> None:
 
 def test_ric_pose_file_is_read_as_xyzw_quaternion() -> None:
     """poses/0.yaml of ric_10x10 gives T_base_flange[0]: built here from the quaternion formula."""
-    d = load_ros_industrial(DATA / "ric_10x10" / "cal_data.yaml")
+    d = load_ros_industrial(DATASETS / "ric_10x10" / "cal_data.yaml")
     i = d.view_names.index("0.png")
     x, y, z = 0.7169496300523684, 0.00330346692205527, 0.853313460465923
     qx, qy, qz, qw = (
@@ -124,7 +122,7 @@ def test_ric_pose_file_is_read_as_xyzw_quaternion() -> None:
 
 def test_ric_charuco_loads_as_eye_to_hand() -> None:
     """ric_charuco: 16 eye-to-hand views, calibrated intrinsics, 5x7 ChArUco DICT_6X6_250."""
-    d = load_dataset(DATA / "ric_charuco")
+    d = load_dataset(DATASETS / "ric_charuco")
     assert (len(d), d.setup, d.T_cam_target) == (16, "eye_to_hand", None)
     assert_valid_metres(d.T_base_flange, "T_base_flange")
     assert d.camera["image_size"] == (1600, 1200)
@@ -144,13 +142,14 @@ def test_ric_charuco_loads_as_eye_to_hand() -> None:
     assert np.linalg.norm(d.extra["initial_guess"]["T_flange_target"][:3, 3]) < 0.5
 
 
+@pytest.mark.slow  # a whole OpenCV calibration of the 16 large images
 def test_ric_charuco_eye_to_hand_frames_are_consistent() -> None:
     """ChArUco detections + cv2 Park (eye-to-hand: T_flange_base in the gripper2base slot) give a
     small spread of T_flange_target, the README's 11.3 mm / 1.11 deg within 20 %; treating the
     same data as eye-in-hand does not close."""
     import cv2
 
-    d = load_dataset(DATA / "ric_charuco")
+    d = load_dataset(DATASETS / "ric_charuco")
     t = d.target
     board = cv2.aruco.CharucoBoard(
         (t["squares_x"], t["squares_y"]),
@@ -188,7 +187,7 @@ def test_ric_target_feeds_the_vision_module(name) -> None:
     """The reader's target dict is what handeye.vision.targets.target_from_dict reads."""
     from handeye.vision.targets import target_from_dict
 
-    d = load_dataset(DATA / name)
+    d = load_dataset(DATASETS / name)
     board = target_from_dict(d.target)
     assert board.n_points == {"ric_10x10": 100, "ric_charuco": 4 * 6}[name]
 
@@ -200,8 +199,8 @@ def test_ethz_loads_and_closes_like_the_readme() -> None:
     """ethz: every 25th camera pose, robot interpolated, offset 0: 68 views inside the robot span
     (camera row 0 precedes the robot stream and is dropped, with a note); Park spread
     4.5 mm / 0.50 deg within 20 %."""
-    d = load_dataset(DATA / "ethz_robot_arm")
-    assert detect_format(DATA / "ethz_robot_arm") == "ethz"
+    d = load_dataset(DATASETS / "ethz_robot_arm")
+    assert detect_format(DATASETS / "ethz_robot_arm") == "ethz"
     assert (len(d), d.setup, d.image_paths, d.camera) == (68, "eye_in_hand", None, None)
     assert_valid_metres(d.T_base_flange, "T_base_flange")
     assert_valid_metres(d.T_cam_target, "T_cam_target")
@@ -215,17 +214,16 @@ def test_ethz_loads_and_closes_like_the_readme() -> None:
 def test_ethz_uninverted_camera_stream_does_not_close() -> None:
     """Negative control: using the camera rows un-inverted (T_target_cam as target2cam) leaves a
     spread of decimetres, so the reader's inversion is what makes the data consistent."""
-    d = load_ethz(DATA / "ethz_robot_arm")
+    d = load_ethz(DATASETS / "ethz_robot_arm")
     wrong_mm, _ = park_spread(d.T_base_flange, np.linalg.inv(d.T_cam_target))
     assert wrong_mm > 100.0
 
 
 def test_ethz_options() -> None:
     """every= and time_offset_s= change the views; outside='error' refuses to extrapolate."""
-    robot = (
-        DATA / "ethz_robot_arm" / "robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv"
-    )
-    cam = DATA / "ethz_robot_arm" / "robot_arm_complete_bag_color_and_ir_target_ir.csv"
+    ethz = SHARED_SETS["ethz"]
+    robot = ethz / "robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv"
+    cam = ethz / "robot_arm_complete_bag_color_and_ir_target_ir.csv"
     d = load_ethz(robot, cam, every=100)
     assert len(d) == 17  # rows 0, 100, ..., 1700 minus row 0
     lo, hi = d.extra["robot_span_s"]
@@ -311,9 +309,9 @@ def test_fishros_wrong_euler_order_does_not_close() -> None:
 def test_native_round_trip_of_shared_sets(tmp_path, which, convention) -> None:
     """save_native then load_native (and load_dataset) reproduces the data set."""
     src = {
-        "ric_10x10": lambda: load_dataset(DATA / "ric_10x10"),
+        "ric_10x10": lambda: load_dataset(DATASETS / "ric_10x10"),
         "fishros_i10": lambda: load_fishros(FISHROS_I10),
-        "ethz": lambda: load_ethz(DATA / "ethz_robot_arm", every=200),
+        "ethz": lambda: load_ethz(DATASETS / "ethz_robot_arm", every=200),
     }[which]()
     save_native(src, tmp_path / "out", convention=PRESETS[convention])
     assert detect_format(tmp_path / "out") == "native"
