@@ -48,7 +48,7 @@ def test_table1_is_reproducible_per_trial():
     assert [r["e1"] for r in a] == [r["e1"] for r in b if r["trial"] == 0]
 
 
-# One noise model and one sweep in the quick loop; the others run with the slow set.
+# One noise model in the quick loop; the others run with the slow set.
 @pytest.mark.parametrize(
     "name",
     [
@@ -74,14 +74,8 @@ def test_ground_truth_errors_shrink_with_the_noise(name):
         assert np.all(med[0.1] < med[1.0] / 3), (kind, med)
 
 
-@pytest.mark.parametrize(
-    "fig",
-    [
-        "fig4",
-        pytest.param("fig5", marks=pytest.mark.slow),
-        pytest.param("fig6", marks=pytest.mark.slow),
-    ],
-)
+@pytest.mark.slow
+@pytest.mark.parametrize("fig", ["fig4", "fig5", "fig6"])
 def test_sweeps_outputs(tmp_path, fig):
     """A sweep writes a row per value, trial and method, a markdown table per value and a PNG;
     every view of every star sees the board."""

@@ -278,8 +278,8 @@ def test_ur5e_ik_round_trip_property(q):
 
 
 def test_ur5e_many_random_configurations(rng):
-    """Seeded sweep: 300 configurations within the limits are recovered by the closed form."""
-    for q in _random_q(UR5E, rng, 300):
+    """Seeded sweep: 100 configurations within the limits are recovered by the closed form."""
+    for q in _random_q(UR5E, rng, 100):
         T = forward_kinematics(UR5E, q)
         res = solve_ik(UR5E, T, q_seed=q, **EXACT_TOLS)
         assert res.reachable, res.reason

@@ -83,6 +83,7 @@ def test_ric10_orientation_consistent(ric10_estimated):
         assert np.linalg.norm(axis - d.uv[1]) < 1.0
 
 
+@pytest.mark.slow  # the 1600 x 1200 ChArUco images
 def test_charuco_views_and_image_2(charuco_default):
     """15 of 16 views kept; image 2 (4 corners) is skipped with its reason."""
     vs = charuco_default
@@ -94,6 +95,7 @@ def test_charuco_views_and_image_2(charuco_default):
     assert np.all(vs.reproj_rmse_px < 1.5)
 
 
+@pytest.mark.slow  # the 1600 x 1200 ChArUco images
 def test_charuco_ids_agree_with_marker_corners(charuco_default):
     """Poses from the ChArUco corners project each detected marker's corners onto the image."""
     vs = charuco_default
@@ -114,6 +116,7 @@ def test_charuco_ids_agree_with_marker_corners(charuco_default):
         assert errs and np.median(errs) < 0.1 * square_px, f
 
 
+@pytest.mark.slow  # the 1600 x 1200 ChArUco images
 def test_charuco_error_correction_recovers_image_2():
     """Tolerating more marker bit errors finds image 2 as well, with a sub-2-pixel PnP fit."""
     vs = detect_views(
