@@ -16,7 +16,9 @@ K_CHARUCO = np.array([[1352.02747, 0, 789.67065], [0, 1356.14287, 627.2995], [0,
 GRID = CircleGrid(10, 10, 0.0254, origin_marker=True)
 BOARD = Charuco(5, 7, 0.036195, 0.018256, "DICT_6X6_250")
 
-pytestmark = needs_datasets
+# Whole real image sets (the ChArUco images are 1600 x 1200): the slow set; the synthetic
+# detection tests cover the same code in the quick loop.
+pytestmark = [needs_datasets, pytest.mark.slow]
 
 
 def _files(root, n):
@@ -83,7 +85,6 @@ def test_ric10_orientation_consistent(ric10_estimated):
         assert np.linalg.norm(axis - d.uv[1]) < 1.0
 
 
-@pytest.mark.slow  # the 1600 x 1200 ChArUco images
 def test_charuco_views_and_image_2(charuco_default):
     """15 of 16 views kept; image 2 (4 corners) is skipped with its reason."""
     vs = charuco_default
@@ -95,7 +96,6 @@ def test_charuco_views_and_image_2(charuco_default):
     assert np.all(vs.reproj_rmse_px < 1.5)
 
 
-@pytest.mark.slow  # the 1600 x 1200 ChArUco images
 def test_charuco_ids_agree_with_marker_corners(charuco_default):
     """Poses from the ChArUco corners project each detected marker's corners onto the image."""
     vs = charuco_default
@@ -116,7 +116,6 @@ def test_charuco_ids_agree_with_marker_corners(charuco_default):
         assert errs and np.median(errs) < 0.1 * square_px, f
 
 
-@pytest.mark.slow  # the 1600 x 1200 ChArUco images
 def test_charuco_error_correction_recovers_image_2():
     """Tolerating more marker bit errors finds image 2 as well, with a sub-2-pixel PnP fit."""
     vs = detect_views(
