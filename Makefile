@@ -22,7 +22,7 @@ demo: $(STAMP)
 test: $(STAMP) browser
 	$(BIN)/python -m pytest -q
 
-# The quick loop while editing: everything but the end-to-end runs marked `slow`.
+# The quick loop while editing: all but the tests marked `slow` (end-to-end runs, real images).
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow"
 
