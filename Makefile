@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 DOCS_STAMP := $(VENV)/.docs-stamp
 
-.PHONY: demo test fuzz lint typecheck docs bench clean browser
+.PHONY: demo test test-fast fuzz lint typecheck docs bench clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +19,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 demo: $(STAMP)
 	$(BIN)/handeye demo --overwrite
 
+# The whole suite, as CI runs it.
 test: $(STAMP) browser
 	$(BIN)/python -m pytest -q
 
@@ -26,6 +27,10 @@ test: $(STAMP) browser
 FUZZ_EXAMPLES ?= 5000
 fuzz: $(STAMP)
 	HANDEYE_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest -q tests/cli/test_fuzz.py
+
+# The quick loop while editing: all but the tests marked `slow` (end-to-end runs, real images).
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
 
 # The HTML report test renders the report in headless Chromium (Debian's package). Installed when
 # missing and apt-get is usable (CI runs as root); otherwise that one test skips, saying why.
