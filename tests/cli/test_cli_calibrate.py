@@ -142,6 +142,9 @@ def test_demo_runs_pipeline_end_to_end(demo_eye_to_hand):
     result = json.loads((out / "result.json").read_text(encoding="utf-8"))
     assert result["skipped"] == [] and len(result["views"]) == 8
     assert all(v["pnp_rmse_px"] < 0.5 for v in result["views"])  # rendered corners found
+    # Written through a staging folder, the files are named at their final place.
+    assert all(v["file"].startswith(str(out / "dataset" / "images")) for v in result["views"])
+    assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]
     assert result["methods"][result["method"]]["heldout_px"] is not None
     lines = stdout.strip().splitlines()
     assert lines[-1] == f"report written to {(out / 'report.html').resolve()}"

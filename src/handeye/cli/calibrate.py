@@ -130,6 +130,25 @@ def check_common_args(args: argparse.Namespace):
     return RosFrames(args.base_frame, args.flange_frame, args.camera_frame)
 
 
+def _relocated(result, folder: Path, out: Path):
+    """The result with file names inside the staging ``folder`` given at their final place in
+    ``out`` (``handeye demo`` writes its data set there): what is printed and written names
+    files that will exist. The view set (the images read by the report) keeps the real paths."""
+    import dataclasses
+
+    stage = str(folder)
+
+    def moved(f):
+        return f if f is None or not f.startswith(stage) else str(out) + f[len(stage) :]
+
+    return dataclasses.replace(
+        result,
+        views=[dataclasses.replace(v, file=moved(v.file)) for v in result.views],
+        skipped=[(moved(f), r) for f, r in result.skipped],
+        suspects=[(moved(f), r) for f, r in result.suspects],
+    )
+
+
 def calibrate_and_write(dataset, args, folder: Path) -> int:
     """Run the pipeline on a loaded data set, print the summary, write the outputs into
     ``folder`` (the staging folder of ``args.out``: the printed paths are those of ``args.out``).
@@ -151,6 +170,7 @@ def calibrate_and_write(dataset, args, folder: Path) -> int:
         progress=make_progress(args.quiet),
         max_mount_m=args.max_mount_distance or MAX_MOUNT_M,
     )
+    result = _relocated(result, folder, Path(args.out))
     print(
         f"{dataset.name}: {result.setup}, {len(result.view_names)} views used, "
         f"{len(result.skipped)} left out"
