@@ -59,15 +59,15 @@ def _png(width: int, height: int) -> bytes:
 
 
 def _write_valid(root: Path, images: bool) -> None:
-    """A valid 8-view eye-in-hand native data set: poses only, or 1x1 images with a board."""
+    """A valid 6-view eye-in-hand native data set: poses only, or 1x1 images with a board."""
     rng = np.random.default_rng(7)
     cap = simulate_capture(
-        random_camera_poses(8, rng), rng, "eye_in_hand", NoiseModel(0.05, 0.5, 0.01, 0.1)
+        random_camera_poses(6, rng), rng, "eye_in_hand", NoiseModel(0.05, 0.5, 0.01, 0.1)
     )
     paths = None
     if images:
         (root / "src").mkdir(parents=True)
-        paths = [root / "src" / f"v{i}.png" for i in range(8)]
+        paths = [root / "src" / f"v{i}.png" for i in range(6)]
         for p in paths:
             p.write_bytes(_png(8, 6))
     d = Dataset(
@@ -76,7 +76,7 @@ def _write_valid(root: Path, images: bool) -> None:
         T_base_flange=cap.T_base_flange,
         T_cam_target=None if images else cap.T_cam_target,
         image_paths=paths,
-        view_names=[f"v{i}.png" for i in range(8)],
+        view_names=[f"v{i}.png" for i in range(6)],
         camera={"K": [[600, 0, 4], [0, 600, 3], [0, 0, 1]], "dist": [0, 0, 0, 0, 0]},
         target={"type": "chessboard", "rows": 4, "cols": 5, "square_m": 0.02},
         source=root,
@@ -237,7 +237,7 @@ def test_mutated_data_sets_fail_in_one_line(images, data) -> None:
             table = root / "poses.csv"
             table.write_text(data.draw(csv_edit(table.read_text())))
         else:
-            png = root / "images" / f"v{data.draw(st.integers(0, 7))}.png"
+            png = root / "images" / f"v{data.draw(st.integers(0, 5))}.png"
             blob = png.read_bytes()
             png.write_bytes(blob[: data.draw(st.integers(0, len(blob) - 1))])
         out = Path(tmp) / "out"
