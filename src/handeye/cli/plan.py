@@ -41,6 +41,16 @@ def add_parser(sub) -> argparse.ArgumentParser:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    _star_arguments(p)
+    _setup_arguments(p)
+    _reach_arguments(p)
+    _prediction_arguments(p)
+    _output_arguments(p)
+    return p
+
+
+def _star_arguments(p: argparse.ArgumentParser) -> None:
+    """The option group "the star plan"."""
     g = p.add_argument_group("the star plan")
     g.add_argument("--views", type=int, default=19, help="number of views N (default 19)")
     g.add_argument(
@@ -62,6 +72,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="star step s, coprime with N (s = 1: polygon, 5 views s = 2: pentagram); default: "
         "the s minimising Tsai's translation bound at the default noise levels",
     )
+
+
+def _setup_arguments(p: argparse.ArgumentParser) -> None:
+    """The option group "the setup (rough values, e.g. from CAD)"."""
     g = p.add_argument_group("the setup (rough values, e.g. from CAD)")
     g.add_argument(
         "--setup",
@@ -87,6 +101,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="rough hand-eye transform: T_flange_cam (eye-in-hand) or T_base_cam (eye-to-hand), "
         "metres and a unit wxyz quaternion. Default: the simulator's default ground truth",
     )
+
+
+def _reach_arguments(p: argparse.ArgumentParser) -> None:
+    """The option group "reachability"."""
     g = p.add_argument_group("reachability")
     g.add_argument(
         "--robot",
@@ -118,6 +136,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="half-width of the square of star centres on the board tried by --adapt, metres "
         "(default 0: keep the board centre)",
     )
+
+
+def _prediction_arguments(p: argparse.ArgumentParser) -> None:
+    """The option group "error prediction"."""
     g = p.add_argument_group("error prediction")
     g.add_argument(
         "--trials",
@@ -164,6 +186,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
         default=0.1,
         help="robot pose noise, translation std per axis in mm (default 0.1)",
     )
+
+
+def _output_arguments(p: argparse.ArgumentParser) -> None:
+    """The option group "output"."""
     g = p.add_argument_group("output")
     g.add_argument(
         "-o",
@@ -175,7 +201,6 @@ def add_parser(sub) -> argparse.ArgumentParser:
     g.add_argument(
         "--csv", default=None, help="also write the flange poses (and joints) as CSV to this path"
     )
-    return p
 
 
 def _mc_line(label: str, mc) -> str:
