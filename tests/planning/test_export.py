@@ -110,3 +110,18 @@ def test_malformed_files_raise(tmp_path, plan):
     c.write_text("index,x_m,y_m,z_m,qw,qx,qy,qz\n0,1,2,3,1,0,0\n")
     with pytest.raises(DatasetError, match="line 2: expected 8 fields, got 7"):
         read_plan_csv(c)
+
+
+def test_read_plan_json_refuses_an_unknown_setup(tmp_path):
+    """A plan file whose setup names no setup is a DatasetError naming the file and the values."""
+    import json
+
+    from handeye.errors import DatasetError
+    from handeye.planning.export import read_plan_json
+
+    path = tmp_path / "plan.json"
+    view = {"flange_position_m": [0, 0, 0.5], "flange_quat_wxyz": [1, 0, 0, 0]}
+    doc = {"format": "handeye-plan", "version": 1, "setup": "eye_on_hand", "views": [view]}
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    with pytest.raises(DatasetError, match=r"plan.json: setup: expected one of .*eye_on_hand"):
+        read_plan_json(path)

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import DatasetError
+from handeye.errors import DatasetError, InvalidArgumentError
 from handeye.geometry.checks import check_transforms
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import matrix_from_quat_wxyz, quat_wxyz_from_matrix
@@ -54,7 +54,10 @@ class PlanFile:
         Joint angles in radians (NaN rows where unreachable), if stored.
     T_target_cam : ndarray, shape (N, 4, 4) or None
         Camera poses in the board frame, metres, if stored (JSON only).
-    setup, robot : str or None
+    setup : Setup or None
+        The plan's setup, if stored (JSON only).
+    robot : str or None
+        The robot model's name, if stored (JSON only).
     parameters, prediction : dict
         Free-form metadata stored with the plan (JSON only).
     """
@@ -62,7 +65,7 @@ class PlanFile:
     T_base_flange: NDArray[np.float64]
     q: NDArray[np.float64] | None = None
     T_target_cam: NDArray[np.float64] | None = None
-    setup: str | None = None
+    setup: Setup | None = None
     robot: str | None = None
     parameters: dict[str, Any] = field(default_factory=dict)
     prediction: dict[str, Any] = field(default_factory=dict)
@@ -202,6 +205,12 @@ def read_plan_json(path: str | Path) -> PlanFile:
                 Q.append(v["joints_rad"])
     except (KeyError, TypeError) as exc:
         raise DatasetError(f"{path}: malformed view ({exc!r})") from None
+    setup = doc.get("setup")
+    if setup is not None:
+        try:
+            setup = Setup.parse(setup)
+        except InvalidArgumentError as exc:
+            raise DatasetError(f"{path}: {exc}") from None
     q = None
     if has_q:
         n = doc.get("n_joints") or max((len(x) for x in Q if x is not None), default=0)
@@ -210,7 +219,7 @@ def read_plan_json(path: str | Path) -> PlanFile:
         T_base_flange=np.stack(F),
         q=q,
         T_target_cam=np.stack(C) if has_cam else None,
-        setup=doc.get("setup"),
+        setup=setup,
         robot=doc.get("robot"),
         parameters=doc.get("parameters") or {},
         prediction=doc.get("prediction") or {},
