@@ -44,6 +44,7 @@ _LAZY = {
     "AXYB_METHODS": "handeye.solvers",
     "SOLVERS": "handeye.solvers",
     "UnknownMethodError": "handeye.solvers",
+    "solve_batch": "handeye.solvers.batch",
     "CalibrationResult": "handeye.calibration",
     "calibrate": "handeye.calibration",
     "calibrate_all": "handeye.calibration",
@@ -78,6 +79,7 @@ __all__ = [
     "closing_spread",
     "plan_star",
     "refine",
+    "solve_batch",
 ]
 
 

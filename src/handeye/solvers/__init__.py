@@ -3,6 +3,7 @@
 The letters A, B, X, Y live only here; each solver module's docstring maps them to frames.
 """
 
+from handeye.solvers.batch import BatchSolution, solve_batch
 from handeye.solvers.diagnostics import MotionDiagnostics, diagnose_motions, require_solvable
 from handeye.solvers.motions import Motions, motions_from_poses, pair_indices
 from handeye.solvers.registry import (
@@ -18,6 +19,7 @@ from handeye.solvers.registry import (
 __all__ = [
     "AXXB_METHODS",
     "AXYB_METHODS",
+    "BatchSolution",
     "CLOSED_FORMS",
     "SOLVERS",
     "MotionDiagnostics",
@@ -29,4 +31,5 @@ __all__ = [
     "motions_from_poses",
     "pair_indices",
     "require_solvable",
+    "solve_batch",
 ]

@@ -30,47 +30,84 @@ from numpy.typing import NDArray
 from handeye.errors import HandEyeWarning
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import QUAT_OUTER_TO_MATRIX
-from handeye.solvers.common import translation_lstsq
 from handeye.solvers.motions import Motions
 from handeye.solvers.scaled import SCALE_TOLERANCE, block_scale, normalize_rotation
+from handeye.solvers.stacked import StackedMotions, translation_lstsq_stacked
 
 
-def solve_andreff(m: Motions) -> NDArray[np.float64]:
-    """X (4, 4), metres, from the motions m with A[k] @ X ~= X @ B[k]."""
-    M = len(m)
+def _andreff_normal(
+    m: StackedMotions,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The joint 12x12 normal matrices (H, 12, 12), right-hand sides (H, 12) and the rotation
+    rows' 9x9 Gram matrices (H, 9, 9) of eq. (10), from the motion moments."""
+    H, M = m.n_sets, m.n_motions
     ta, tb = m.ta, m.tb
     eye3 = np.eye(3)
     C = QUAT_OUTER_TO_MATRIX
     # Sum of kron(RA, RB) laid out as [(i, a), (j, b)] = RA[i, j] RB[a, b], from the (16, 16)
     # moment of the quaternion outer products.
-    outer_b = (m.qb[:, :, None] * m.qb[:, None, :]).reshape(-1, 16)
-    K = (C.T @ (m.outer_a.T @ outer_b) @ C).reshape(3, 3, 3, 3).transpose(0, 2, 1, 3).reshape(9, 9)
+    outer_b = (m.qb[..., :, None] * m.qb[..., None, :]).reshape(H, M, 16)
+    OO = np.swapaxes(m.outer_a, -1, -2) @ outer_b
+    K = np.einsum("ka,hkl,lb->hab", C, OO, C)
+    K = K.reshape(H, 3, 3, 3, 3).transpose(0, 1, 3, 2, 4).reshape(H, 9, 9)
     SA = m.sum_RA
-    W_ta, W_tb = m.moments_RA_t  # W_v[i, j, l] = sum_k RA_k[i, j] v_k[l]
-    G = np.zeros((12, 12))
+    W_ta, W_tb = m.moments_RA_t  # W_v[h, i, j, l] = sum_k RA_k[i, j] v_k[l]
+    TT = np.swapaxes(tb, -1, -2) @ tb
+    rot_gram = 2.0 * M * np.eye(9) - K - np.swapaxes(K, -1, -2)
+    G = np.zeros((H, 12, 12))
     # (I - K_k)^T (I - K_k) = 2 I - K_k - K_k^T, plus the translation rows' Gram I_3 (x) t t^T.
-    G[:9, :9] = 2.0 * M * np.eye(9) - K - K.T + np.kron(eye3, tb.T @ tb)
+    G[:, :9, :9] = rot_gram + np.einsum("ij,hab->hiajb", eye3, TT).reshape(H, 9, 9)
     # Block [(i, b), c] = sum_k t_B[b] (I - R_A)[i, c].
-    G[:9, 9:] = (np.einsum("ic,b->ibc", eye3, tb.sum(axis=0)) - W_tb.transpose(0, 2, 1)).reshape(
-        9, 3
+    cross = np.einsum("ic,hb->hibc", eye3, tb.sum(axis=1)) - W_tb.transpose(0, 1, 3, 2)
+    G[:, :9, 9:] = cross.reshape(H, 9, 3)
+    G[:, 9:, :9] = np.swapaxes(G[:, :9, 9:], -1, -2)
+    G[:, 9:, 9:] = 2.0 * M * eye3 - SA - np.swapaxes(SA, -1, -2)
+    rhs = np.concatenate(
+        [
+            (np.swapaxes(ta, -1, -2) @ tb).reshape(H, 9),
+            ta.sum(axis=1) - np.einsum("hiji->hj", W_ta),
+        ],
+        axis=1,
     )
-    G[9:, :9] = G[:9, 9:].T
-    G[9:, 9:] = 2.0 * M * eye3 - SA - SA.T
-    rhs = np.concatenate([(ta.T @ tb).reshape(9), ta.sum(axis=0) - np.einsum("iji->j", W_ta)])
-    x = np.linalg.solve(G, rhs)
-    block = x[:9].reshape(3, 3)
-    scale = block_scale(block)
-    if abs(scale - 1.0) <= SCALE_TOLERANCE:
-        return make_transform(normalize_rotation(block), x[9:])
+    return G, rhs, rot_gram
+
+
+def solve_andreff_stacked(m: StackedMotions) -> NDArray[np.float64]:
+    """X (H, 4, 4), metres, one per motion set of m (see the module docstring for the
+    two-step fallback and its warning, issued once for all the sets that need it)."""
+    G, rhs, rot_gram = _andreff_normal(m)
+    x: NDArray[np.float64] = np.linalg.solve(G, rhs[..., None])[..., 0]
+    X = np.zeros((m.n_sets, 4, 4))
+    bad = []
+    for h in range(m.n_sets):
+        block = x[h, :9].reshape(3, 3)
+        scale = block_scale(block)
+        if abs(scale - 1.0) <= SCALE_TOLERANCE:
+            X[h] = make_transform(normalize_rotation(block), x[h, 9:])
+        else:
+            bad.append((h, scale))
+    if not bad:
+        return X
+    idx = np.array([h for h, _ in bad])
     # Two steps: the null vector of the rotation rows' Gram, sum (I - K_k)^T (I - K_k).
-    _, vecs = np.linalg.eigh(2.0 * M * np.eye(9) - K - K.T)
-    R = normalize_rotation(vecs[:, 0].reshape(3, 3))
+    _, vecs = np.linalg.eigh(rot_gram[idx])
+    R = np.stack([normalize_rotation(v[:, 0].reshape(3, 3)) for v in vecs])
+    sub = StackedMotions(m.qa[idx], m.ta[idx], m.qb[idx], m.tb[idx])
+    X[idx] = make_transform(R, translation_lstsq_stacked(sub, R))
+    what = f"rotation block scale {bad[0][1]:.3g}, expected 1"
+    if m.n_sets > 1:
+        what = f"{len(bad)} of {m.n_sets} sets; the first: {what}"
     warnings.warn(
-        f"andreff: the joint linear system does not fix the rotation's scale (rotation block "
-        f"scale {scale:.3g}, expected 1), as when the motions rotate about a common point or the "
-        "data hold outliers; rotation taken from the rotation equations alone and translation "
-        "re-solved",
+        f"andreff: the joint linear system does not fix the rotation's scale ({what}), as when "
+        "the motions rotate about a common point or the data hold outliers; rotation taken from "
+        "the rotation equations alone and translation re-solved",
         HandEyeWarning,
-        stacklevel=3,
+        stacklevel=4,
     )
-    return make_transform(R, translation_lstsq(m, R))
+    return X
+
+
+def solve_andreff(m: Motions) -> NDArray[np.float64]:
+    """X (4, 4), metres, from the motions m with A[k] @ X ~= X @ B[k]."""
+    X: NDArray[np.float64] = solve_andreff_stacked(m.stacked)[0]
+    return X

@@ -14,25 +14,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from handeye.solvers.stacked import translation_lstsq_stacked
+
 if TYPE_CHECKING:
     from handeye.solvers.motions import Motions
 
 
 def translation_lstsq(m: Motions, R: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Least-squares t of ``(R_A - I) t = R t_B - t_A`` over all motions, for a fixed rotation R.
-
-    Normal matrix ``sum (R_A - I)^T (R_A - I) = 2 M I - S - S^T`` with ``S = sum R_A``; the
-    right-hand side ``sum (R_A - I)^T (R t_B - t_A)`` from the motion moments of
-    :class:`~handeye.solvers.motions.Motions`, so no per-motion work happens here.
-    """
-    S = m.sum_RA
-    N = 2.0 * len(m) * np.eye(3) - S - S.T
-    W_ta, W_tb = m.moments_RA_t
-    # sum_k R_A^T R t_B = sum_{i,l} R[i, l] W_tb[i, :, l]; sum_k R_A^T t_A = sum_i W_ta[i, :, i].
-    rhs = (
-        np.einsum("il,ijl->j", R, W_tb)
-        - np.einsum("iji->j", W_ta)
-        - R @ m.tb.sum(axis=0)
-        + m.ta.sum(axis=0)
-    )
-    return np.linalg.solve(N, rhs)
+    """Least-squares t (3,) of ``(R_A - I) t = R t_B - t_A`` over all motions, for a fixed
+    rotation R: one set of :func:`handeye.solvers.stacked.translation_lstsq_stacked`."""
+    t: NDArray[np.float64] = translation_lstsq_stacked(m.stacked, R[None])[0]
+    return t

@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from handeye.geometry.dualquat import transform_from_dualquat
 from handeye.geometry.so3 import hat, quat_wxyz_multiply
 from handeye.solvers.motions import Motions
+from handeye.solvers.stacked import StackedMotions
 
 
 def _dual(q: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -85,13 +86,27 @@ _ROW_BASIS = _rows(np.eye(12))  # (12, 6, 8)
 _GRAM_BASIS = np.einsum("mri,nrj->mnij", _ROW_BASIS, _ROW_BASIS).reshape(144, 64)
 
 
+def solve_daniilidis_stacked(m: StackedMotions) -> NDArray[np.float64]:
+    """X (H, 4, 4), metres, one per motion set of m."""
+    qa, qb = m.quats
+    H, M = qa.shape[:2]
+    z = np.concatenate(
+        [
+            qa[..., 1:],
+            qb[..., 1:],
+            _dual(qa.reshape(-1, 4), m.ta.reshape(-1, 3))[:, 1:].reshape(H, M, 3),
+            _dual(qb.reshape(-1, 4), m.tb.reshape(-1, 3))[:, 1:].reshape(H, M, 3),
+        ],
+        axis=-1,
+    )
+    Z = (np.swapaxes(z, -1, -2) @ z).reshape(H, 144)
+    G = np.einsum("hk,kl->hl", Z, _GRAM_BASIS).reshape(H, 8, 8)
+    _, vecs = np.linalg.eigh(G)  # ascending: vecs[:, 0] is v8, vecs[:, 1] is v7
+    dq = np.stack([daniilidis_combination(v[:, 1], v[:, 0])[0] for v in vecs])
+    return transform_from_dualquat(dq)
+
+
 def solve_daniilidis(m: Motions) -> NDArray[np.float64]:
     """X (4, 4), metres, from the motions m with A[k] @ X ~= X @ B[k]."""
-    qa, qb = m.quats
-    z = np.concatenate(
-        [qa[:, 1:], qb[:, 1:], _dual(qa, m.ta)[:, 1:], _dual(qb, m.tb)[:, 1:]], axis=1
-    )
-    G = ((z.T @ z).reshape(144) @ _GRAM_BASIS).reshape(8, 8)
-    _, vecs = np.linalg.eigh(G)  # ascending: vecs[:, 0] is v8, vecs[:, 1] is v7
-    dq, _ = daniilidis_combination(vecs[:, 1], vecs[:, 0])
-    return transform_from_dualquat(dq)
+    X: NDArray[np.float64] = solve_daniilidis_stacked(m.stacked)[0]
+    return X

@@ -19,18 +19,23 @@ from numpy.typing import NDArray
 
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import matrix_from_quat_wxyz
-from handeye.solvers.common import translation_lstsq
 from handeye.solvers.motions import Motions
-from handeye.solvers.quaternions import horaud_quaternion
+from handeye.solvers.stacked import StackedMotions, horaud_quaternions, translation_lstsq_stacked
 
 
 def horaud_rotation(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[np.float64]:
     """R_X (3, 3) from sign-consistent motion quaternions (M, 4) by eq. (47)."""
-    return matrix_from_quat_wxyz(horaud_quaternion(qa, qb))
+    return matrix_from_quat_wxyz(horaud_quaternions(qa[None], qb[None])[0])
+
+
+def solve_horaud_stacked(m: StackedMotions) -> NDArray[np.float64]:
+    """X (H, 4, 4), metres, one per motion set of m."""
+    qa, qb = m.quats
+    R = matrix_from_quat_wxyz(horaud_quaternions(qa, qb))
+    return make_transform(R, translation_lstsq_stacked(m, R))
 
 
 def solve_horaud(m: Motions) -> NDArray[np.float64]:
     """X (4, 4), metres, from the motions m with A[k] @ X ~= X @ B[k]."""
-    qa, qb = m.quats
-    R = horaud_rotation(qa, qb)
-    return make_transform(R, translation_lstsq(m, R))
+    X: NDArray[np.float64] = solve_horaud_stacked(m.stacked)[0]
+    return X

@@ -25,13 +25,12 @@ from handeye.errors import InvalidArgumentError
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import (
     LEFT_PRODUCT_BASIS,
-    QUAT_OUTER_TO_MATRIX,
     matrix_from_quat_wxyz,
     quat_wxyz_canonical,
     quat_wxyz_from_matrix,
 )
 from handeye.setup import Setup
-from handeye.solvers.quaternions import consistent_quaternions
+from handeye.solvers.stacked import StackedMotions
 
 PAIRINGS = ("all", "consecutive", "first")
 
@@ -91,11 +90,18 @@ class Motions:
         return int(self.qa.shape[0])
 
     @cached_property
+    def stacked(self) -> StackedMotions:
+        """These motions as one set of a :class:`~handeye.solvers.stacked.StackedMotions`: the
+        solvers run on it, so that a single solve and a batch solve share every operation."""
+        return StackedMotions(self.qa[None], self.ta[None], self.qb[None], self.tb[None])
+
+    @cached_property
     def quats(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(qa, qb) with the signs of qb made consistent with qa near pi (see
-        :func:`handeye.solvers.quaternions.consistent_quaternions`); shared by the diagnostics and
+        :func:`handeye.solvers.stacked.consistent_stacked`); shared by the diagnostics and
         every quaternion-based solver."""
-        return consistent_quaternions(self.qa, self.qb)
+        qa, qb = self.stacked.quats
+        return qa[0], qb[0]
 
     def subset(self, keep: NDArray[np.bool_] | NDArray[np.intp]) -> Motions:
         """The motions selected by a boolean mask or index array."""
@@ -108,23 +114,24 @@ class Motions:
             self.setup,
         )
 
-    @cached_property
+    @property
     def outer_a(self) -> NDArray[np.float64]:
         """Outer products kron(q_A, q_A) per motion, (M, 16): sums of rotations are linear in
         them (see :data:`handeye.geometry.so3.QUAT_OUTER_TO_MATRIX`)."""
-        return (self.qa[:, :, None] * self.qa[:, None, :]).reshape(-1, 16)
+        out: NDArray[np.float64] = self.stacked.outer_a[0]
+        return out
 
-    @cached_property
+    @property
     def sum_RA(self) -> NDArray[np.float64]:
         """sum_k R_A_k, (3, 3), from the (4, 4) moment sum_k q_A q_A^T."""
-        return ((self.qa.T @ self.qa).reshape(16) @ QUAT_OUTER_TO_MATRIX).reshape(3, 3)
+        out: NDArray[np.float64] = self.stacked.sum_RA[0]
+        return out
 
-    @cached_property
+    @property
     def moments_RA_t(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(W_ta, W_tb), each (3, 3, 3): ``W_v[i, j, l] = sum_k R_A_k[i, j] v_k[l]``."""
-        E = self.outer_a.T @ np.concatenate([self.ta, self.tb], axis=1)  # (16, 6)
-        W = (QUAT_OUTER_TO_MATRIX.T @ E).reshape(3, 3, 6)
-        return W[:, :, :3], W[:, :, 3:]
+        W_ta, W_tb = self.stacked.moments_RA_t
+        return W_ta[0], W_tb[0]
 
     @cached_property
     def RA(self) -> NDArray[np.float64]:
@@ -183,6 +190,15 @@ def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
     return p.astype(np.int64)
 
 
+def pose_ranks(F: NDArray[np.float64], C: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Rank (N,) of each view in the canonical order: lexicographic on the entries of
+    T_base_flange, then T_cam_target."""
+    keys = np.concatenate([F.reshape(len(F), -1), C.reshape(len(C), -1)], axis=1)
+    rank = np.empty(len(F), dtype=np.int64)
+    rank[np.lexsort(keys.T[::-1])] = np.arange(len(F))
+    return rank
+
+
 def _canonical_orientation(
     p: NDArray[np.int64], F: NDArray[np.float64], C: NDArray[np.float64]
 ) -> NDArray[np.int64]:
@@ -190,12 +206,10 @@ def _canonical_orientation(
 
     The rotation equations of every solver are unchanged when a motion is reversed, but under
     noise their translation equations are not: OpenCV's i < j orientation makes the result
-    depend on the order of the views. Ranking the views by their poses (lexicographically on
-    the entries of T_base_flange, then T_cam_target) makes "all" depend on the set of views only.
+    depend on the order of the views. Ranking the views by their poses (:func:`pose_ranks`)
+    makes "all" depend on the set of views only.
     """
-    keys = np.concatenate([F.reshape(len(F), -1), C.reshape(len(C), -1)], axis=1)
-    rank = np.empty(len(F), dtype=np.int64)
-    rank[np.lexsort(keys.T[::-1])] = np.arange(len(F))
+    rank = pose_ranks(F, C)
     swap = rank[p[:, 0]] > rank[p[:, 1]]
     return np.where(swap[:, None], p[:, ::-1], p)
 
@@ -214,6 +228,15 @@ _LCONJ = np.einsum("aij,ab->bij", LEFT_PRODUCT_BASIS, _D).reshape(4, 16)
 _LD = (LEFT_PRODUCT_BASIS @ _D).reshape(4, 16)
 
 
+def _gather(a: NDArray[np.float64], idx: NDArray[np.int64]) -> NDArray[np.float64]:
+    """``a[h, idx[h, k]]`` (H, M, ...) from a (H, n, ...) and indices (H, M), by one flat
+    fancy index (faster than ``take_along_axis``)."""
+    H, n = a.shape[:2]
+    flat = a.reshape((H * n,) + a.shape[2:])
+    out: NDArray[np.float64] = flat[idx + n * np.arange(H)[:, None]]
+    return out
+
+
 def _pair_products(
     p: NDArray[np.float64],
     q: NDArray[np.float64],
@@ -221,18 +244,20 @@ def _pair_products(
     i: NDArray[np.int64],
     j: NDArray[np.int64],
 ) -> NDArray[np.float64]:
-    """Rows ``L(p_i) @ q_j`` (M, 4) for pairs (i, j), L = p @ basis (4, 16) reshaped (4, 4).
+    """Rows ``L(p_i) @ q_j`` (H, M, 4) for pairs (i, j) of each set (indices (H, M) into the
+    set's n views), L = p @ basis (4, 16) reshaped (4, 4); p, q of shape (H, n, 4).
 
-    With many pairs, every (i, j) product comes from one (4n, 4) @ (4, n) matrix product.
+    With many pairs, every (i, j) product of a set comes from one (4n, 4) @ (4, n) product.
     """
-    n = p.shape[0]
-    L = (p @ basis).reshape(n, 4, 4)
-    if len(i) > 4 * n:
+    H, n = p.shape[:2]
+    L = (p @ basis).reshape(H, n, 4, 4)
+    if i.shape[1] > 4 * n:
         # all[j, i, c] = sum_b q[j, b] L[i, c, b], laid out so that each pair is one row.
-        every = (q @ L.reshape(4 * n, 4).T).reshape(n * n, 4)
-        rows: NDArray[np.float64] = every[j * n + i]
-        return rows
-    products: NDArray[np.float64] = np.einsum("kab,kb->ka", L[i], q[j])
+        every = (q @ np.swapaxes(L.reshape(H, 4 * n, 4), -1, -2)).reshape(H, n * n, 4)
+        return _gather(every, j * n + i)
+    Li = _gather(L, i)
+    qj = _gather(q, j)
+    products: NDArray[np.float64] = np.einsum("hkab,hkb->hka", Li, qj)
     return products
 
 
@@ -277,21 +302,57 @@ def motions_from_parts(
 ) -> Motions:
     """Motions from trusted hand poses (rotations (N, 3, 3), translations (N, 3)), camera poses
     ``T_cam_target`` in the same two parts, and checked view pairs (M, 2); no validation."""
-    n = RH.shape[0]
-    i, j = p[:, 0], p[:, 1]
-    qH = quat_wxyz_from_matrix(RH)
-    qC = quat_wxyz_from_matrix(RC)
-    qa = _canonical_rows(_pair_products(qH, qH, _LCONJ, i, j))  # conj(qH_i) * qH_j
-    qb = _canonical_rows(_pair_products(qC, qC, _LD, i, j))  # qC_i * conj(qC_j)
+    parts = view_parts(RH, tH, RC, tC)
+    stacked = tuple(v[None] for v in parts)
+    m = stacked_pair_motions(stacked, p[None])  # type: ignore[arg-type]  # a 7-tuple
+    return Motions(qa=m.qa[0], ta=m.ta[0], qb=m.qb[0], tb=m.tb[0], pairs=p, setup=setup)
+
+
+ViewParts = tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]
+
+
+def view_parts(
+    RH: NDArray[np.float64],
+    tH: NDArray[np.float64],
+    RC: NDArray[np.float64],
+    tC: NDArray[np.float64],
+) -> ViewParts:
+    """Per-view terms (qH, RH, tH, qC, RC, tC, u) of the motions, u = R_C^T t_C, for views
+    (N, ...): computed once, then gathered for any pairs or view subsets."""
+    u = np.einsum("nba,nb->na", RC, tC)
+    return quat_wxyz_from_matrix(RH), RH, tH, quat_wxyz_from_matrix(RC), RC, tC, u
+
+
+def stacked_pair_motions(parts: ViewParts, p: NDArray[np.int64]) -> StackedMotions:
+    """Motions of H view sets from their per-view terms (:func:`view_parts`, each (H, n, ...))
+    and pairs (H, M, 2) of indices into each set's views."""
+    qH, RH, tH, qC, RC, tC, u = parts
+    H, n = qH.shape[:2]
+    i, j = p[..., 0], p[..., 1]
+    M = i.shape[1]
+    qa = _canonical_rows(_pair_products(qH, qH, _LCONJ, i, j).reshape(H * M, 4))
+    qb = _canonical_rows(_pair_products(qC, qC, _LD, i, j).reshape(H * M, 4))
     # t_A = R_Hi^T (t_Hj - t_Hi); t_B = t_Ci - R_Ci R_Cj^T t_Cj.
-    u = np.einsum("nba,nb->na", RC, tC)  # R_Cj^T t_Cj
-    if len(p) > 4 * n:
+    if M > 4 * n:
         # Row j * n + i of P holds R_Hi^T t_Hj; of Q, R_Ci u_j: one product each, row gathers.
-        P = (tH @ RH.transpose(1, 0, 2).reshape(3, 3 * n)).reshape(n * n, 3)
-        ta = P[j * n + i] - P[i * n + i]
-        Q = (u @ RC.reshape(3 * n, 3).T).reshape(n * n, 3)
-        tb = tC[i] - Q[j * n + i]
+        P = (tH @ RH.transpose(0, 2, 1, 3).reshape(H, 3, 3 * n)).reshape(H, n * n, 3)
+        ta = _gather(P, j * n + i)
+        ta = ta - _gather(P, i * n + i)
+        Q = (u @ np.swapaxes(RC.reshape(H, 3 * n, 3), -1, -2)).reshape(H, n * n, 3)
+        tb = _gather(tC, i) - np.take_along_axis(Q, (j * n + i)[..., None], 1)
     else:
-        ta = np.einsum("kba,kb->ka", RH[i], tH[j] - tH[i])
-        tb = tC[i] - np.einsum("kab,kb->ka", RC[i], u[j])
-    return Motions(qa=qa, ta=ta, qb=qb, tb=tb, pairs=p, setup=setup)
+        RHi = _gather(RH, i)
+        tHi = _gather(tH, i)
+        tHj = _gather(tH, j)
+        ta = np.einsum("hkba,hkb->hka", RHi, tHj - tHi)
+        RCi = _gather(RC, i)
+        tb = _gather(tC, i) - np.einsum("hkab,hkb->hka", RCi, _gather(u, j))
+    return StackedMotions(qa.reshape(H, M, 4), ta, qb.reshape(H, M, 4), tb)

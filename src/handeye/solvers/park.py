@@ -18,24 +18,39 @@ from numpy.typing import NDArray
 
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import rotvec_from_quat_wxyz
-from handeye.solvers.common import translation_lstsq
 from handeye.solvers.motions import Motions
+from handeye.solvers.stacked import StackedMotions, translation_lstsq_stacked
+
+
+def park_rotations(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[np.float64]:
+    """R_X (H, 3, 3) by Park and Martin's eq. (13) from the quaternions (H, M, 4) of the
+    motions' rotations (their log maps, angles in [0, pi], are taken through the quaternions)."""
+    alpha = rotvec_from_quat_wxyz(qa)
+    beta = rotvec_from_quat_wxyz(qb)
+    M = np.swapaxes(beta, -1, -2) @ alpha
+    U, _, Vt = np.linalg.svd(M)
+    V = np.swapaxes(Vt, -1, -2)
+    Ut = np.swapaxes(U, -1, -2)
+    d = np.sign(np.linalg.det(V @ Ut))
+    D = np.ones(M.shape[:-2] + (3,))
+    D[..., 2] = np.where(d == 0, 1.0, d)
+    R: NDArray[np.float64] = (V * D[..., None, :]) @ Ut
+    return R
 
 
 def park_rotation(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[np.float64]:
-    """R_X (3, 3) by Park and Martin's eq. (13) from the quaternions (M, 4) of the motions'
-    rotations (their log maps, angles in [0, pi], are taken through the quaternions)."""
-    ab = rotvec_from_quat_wxyz(np.concatenate([qa, qb]))
-    alpha, beta = ab[: len(qa)], ab[len(qa) :]
-    M = beta.T @ alpha
-    U, _, Vt = np.linalg.svd(M)
-    V = Vt.T
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(V @ U.T)) or 1.0])
-    R: NDArray[np.float64] = V @ D @ U.T
+    """R_X (3, 3) of one motion set, quaternions (M, 4): see :func:`park_rotations`."""
+    R: NDArray[np.float64] = park_rotations(qa[None], qb[None])[0]
     return R
+
+
+def solve_park_stacked(m: StackedMotions) -> NDArray[np.float64]:
+    """X (H, 4, 4), metres, one per motion set of m."""
+    R = park_rotations(m.qa, m.qb)
+    return make_transform(R, translation_lstsq_stacked(m, R))
 
 
 def solve_park(m: Motions) -> NDArray[np.float64]:
     """X (4, 4), metres, from the motions m with A[k] @ X ~= X @ B[k]."""
-    R = park_rotation(m.qa, m.qb)
-    return make_transform(R, translation_lstsq(m, R))
+    X: NDArray[np.float64] = solve_park_stacked(m.stacked)[0]
+    return X

@@ -29,11 +29,37 @@ from numpy.typing import NDArray
 from handeye.errors import DegenerateMotionError
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import matrix_from_quat_wxyz
-from handeye.solvers.common import translation_lstsq
 from handeye.solvers.motions import Motions
+from handeye.solvers.stacked import StackedMotions, translation_lstsq_stacked
 
 #: OpenCV's window on |P| = 2 sin(theta/2) (rotations of 17.3 to 116.4 deg).
 OPENCV_P_WINDOW = (0.3, 1.7)
+
+
+def _tsai_x(
+    m: StackedMotions, qa: NDArray[np.float64], qb: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """X (H, 4, 4) from the motion sets m and their sign-consistent quaternions (H, M, 4)."""
+    pa, pb = 2.0 * qa[..., 1:], 2.0 * qb[..., 1:]
+    s = pa + pb
+    d = pb - pa
+    # sum hat(s)^T hat(s) = sum (|s|^2 I - s s^T) and sum hat(s)^T d = sum d x s, the
+    # latter read off the skew part of G = sum d s^T.
+    SS = np.swapaxes(s, -1, -2) @ s
+    N = np.trace(SS, axis1=-2, axis2=-1)[:, None, None] * np.eye(3) - SS
+    G = np.swapaxes(d, -1, -2) @ s
+    rhs = np.stack([G[:, 1, 2] - G[:, 2, 1], G[:, 2, 0] - G[:, 0, 2], G[:, 0, 1] - G[:, 1, 0]], 1)
+    x = np.linalg.solve(N, rhs[..., None])[..., 0]
+    q = np.concatenate([np.ones((len(x), 1)), x], axis=1)
+    q = q / np.sqrt(1.0 + np.einsum("hi,hi->h", x, x))[:, None]
+    R = matrix_from_quat_wxyz(q)
+    return make_transform(R, translation_lstsq_stacked(m, R))
+
+
+def solve_tsai_stacked(m: StackedMotions) -> NDArray[np.float64]:
+    """X (H, 4, 4), metres, one per motion set of m (every motion kept)."""
+    qa, qb = m.quats
+    return _tsai_x(m, qa, qb)
 
 
 def solve_tsai(m: Motions, p_window: tuple[float, float] | None = None) -> NDArray[np.float64]:
@@ -42,31 +68,21 @@ def solve_tsai(m: Motions, p_window: tuple[float, float] | None = None) -> NDArr
     ``p_window = (lo, hi)`` keeps only motions with lo <= |P_A|, |P_B| <= hi, as OpenCV
     does with :data:`OPENCV_P_WINDOW`; None keeps every motion.
     """
+    if p_window is None:
+        X: NDArray[np.float64] = solve_tsai_stacked(m.stacked)[0]
+        return X
     qa, qb = m.quats
-    pa, pb = 2.0 * qa[:, 1:], 2.0 * qb[:, 1:]
-    if p_window is not None:
-        lo, hi = p_window
-        na = np.sqrt(np.einsum("ij,ij->i", pa, pa))
-        nb = np.sqrt(np.einsum("ij,ij->i", pb, pb))
-        keep = (na >= lo) & (nb >= lo) & (na <= hi) & (nb <= hi)
-        if keep.sum() < 2:
-            raise DegenerateMotionError(
-                f"Tsai with OpenCV's motion window keeps {int(keep.sum())} of {len(m)} motions "
-                f"(it discards rotations below {np.degrees(2 * np.arcsin(lo / 2)):.1f} deg and "
-                f"above {np.degrees(2 * np.arcsin(hi / 2)):.1f} deg) and needs 2; OpenCV "
-                "returns the identity here without an error. Include larger rotations"
-            )
-        m = m.subset(keep)
-        pa, pb = pa[keep], pb[keep]
-    s = pa + pb
-    d = pb - pa
-    # sum hat(s)^T hat(s) = sum (|s|^2 I - s s^T) and sum hat(s)^T d = sum d x s, the
-    # latter read off the skew part of G = sum d s^T.
-    SS = s.T @ s
-    N = np.trace(SS) * np.eye(3) - SS
-    G = d.T @ s
-    rhs = np.array([G[1, 2] - G[2, 1], G[2, 0] - G[0, 2], G[0, 1] - G[1, 0]])
-    x = np.linalg.solve(N, rhs)
-    q = np.concatenate([[1.0], x]) / np.sqrt(1.0 + x @ x)
-    R = matrix_from_quat_wxyz(q)
-    return make_transform(R, translation_lstsq(m, R))
+    lo, hi = p_window
+    na = 2.0 * np.sqrt(np.einsum("ij,ij->i", qa[:, 1:], qa[:, 1:]))
+    nb = 2.0 * np.sqrt(np.einsum("ij,ij->i", qb[:, 1:], qb[:, 1:]))
+    keep = (na >= lo) & (nb >= lo) & (na <= hi) & (nb <= hi)
+    if keep.sum() < 2:
+        raise DegenerateMotionError(
+            f"Tsai with OpenCV's motion window keeps {int(keep.sum())} of {len(m)} motions "
+            f"(it discards rotations below {np.degrees(2 * np.arcsin(lo / 2)):.1f} deg and "
+            f"above {np.degrees(2 * np.arcsin(hi / 2)):.1f} deg) and needs 2; OpenCV "
+            "returns the identity here without an error. Include larger rotations"
+        )
+    kept = m.subset(keep)
+    Xw: NDArray[np.float64] = _tsai_x(kept.stacked, qa[keep][None], qb[keep][None])[0]
+    return Xw

@@ -1,0 +1,184 @@
+"""Many view subsets solved in one vectorised call: hypotheses for robust estimation, bootstraps.
+
+``solve_batch(method, T_base_flange, T_cam_target, subsets)`` returns, for every row of
+``subsets`` (an (H, k) array of view indices), the X that :func:`handeye.calibrate` returns on
+those k views alone, bit for bit: the motions of all subsets are built in one pass with the same
+per-motion arithmetic, and the AX = XB solvers run their stacked form
+(:mod:`handeye.solvers.stacked`), which is also what a single solve runs (with H = 1). The AX = YB
+solvers (Shah, Li) loop over the subsets (their translation step is a least squares per subset).
+
+Frames: X is ``T_flange_cam`` (eye-in-hand) or ``T_base_cam`` (eye-to-hand), metres; see
+:mod:`handeye.solvers.motions` for the motions A_k (hand), B_k (camera) with A_k X = X B_k.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import cast
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from handeye.errors import InvalidArgumentError
+from handeye.geometry.checks import check_pose_pairs, check_transforms
+from handeye.geometry.se3 import invert
+from handeye.setup import Setup
+from handeye.solvers.andreff import solve_andreff_stacked
+from handeye.solvers.daniilidis import solve_daniilidis_stacked
+from handeye.solvers.diagnostics import MIN_AXIS_SPREAD, MIN_ROTATION_RAD
+from handeye.solvers.horaud import solve_horaud_stacked
+from handeye.solvers.motions import (
+    pair_indices,
+    pose_ranks,
+    stacked_pair_motions,
+    view_parts,
+)
+from handeye.solvers.park import solve_park_stacked
+from handeye.solvers.registry import PoseSolver, get_solver
+from handeye.solvers.stacked import StackedMotions
+from handeye.solvers.tsai import solve_tsai_stacked
+
+#: The stacked form of every AX = XB solver: X (H, 4, 4) from H motion sets.
+STACKED_SOLVERS: dict[str, Callable[[StackedMotions], NDArray[np.float64]]] = {
+    "tsai": solve_tsai_stacked,
+    "park": solve_park_stacked,
+    "horaud": solve_horaud_stacked,
+    "andreff": solve_andreff_stacked,
+    "daniilidis": solve_daniilidis_stacked,
+}
+
+
+@dataclass(frozen=True)
+class BatchSolution:
+    """X of each view subset of a batch solve.
+
+    Attributes
+    ----------
+    X : ndarray, shape (H, 4, 4)
+        The hand-eye transform per subset, metres (``T_flange_cam`` eye-in-hand, ``T_base_cam``
+        eye-to-hand); NaN where the subset does not determine X.
+    solvable : ndarray of bool, shape (H,)
+        Whether the subset's hand motions determine X (a rotation above 1e-3 rad and two
+        non-parallel rotation axes, the test :func:`handeye.calibrate` applies before solving).
+    """
+
+    X: NDArray[np.float64]
+    solvable: NDArray[np.bool_]
+
+
+def check_subsets(subsets: ArrayLike, n_views: int) -> NDArray[np.int64]:
+    """``subsets`` as an (H, k) int64 array of distinct view indices per row, k >= 3."""
+    s = np.asarray(subsets)
+    if s.ndim != 2 or not np.issubdtype(s.dtype, np.integer):
+        raise InvalidArgumentError(
+            f"subsets: expected an integer array of shape (H, k), got {s.dtype} {s.shape}"
+        )
+    if s.shape[1] < 3:
+        raise InvalidArgumentError(
+            f"subsets: each subset needs at least 3 views, got {s.shape[1]}"
+        )
+    if s.size and (s.min() < 0 or s.max() >= n_views):
+        raise InvalidArgumentError(
+            f"subsets: indices must lie in [0, {n_views - 1}], got {s.min()}..{s.max()}"
+        )
+    srt = np.sort(s, axis=1)
+    dup = np.any(srt[:, 1:] == srt[:, :-1], axis=1)
+    if dup.any():
+        h = int(np.argmax(dup))
+        raise InvalidArgumentError(f"subsets[{h}]: repeats a view ({s[h].tolist()})")
+    return s.astype(np.int64)
+
+
+def stacked_motions(
+    T_base_flange: NDArray[np.float64],
+    T_cam_target: NDArray[np.float64],
+    subsets: NDArray[np.int64],
+    setup: Setup,
+    pairs: str = "all",
+) -> StackedMotions:
+    """Motions of each subset (H, P per subset), built as :func:`motions_from_poses` builds
+    them for that subset alone (``"all"`` pairs oriented by the canonical view order)."""
+    H, k = subsets.shape
+    hand = setup.hand_poses(T_base_flange)
+    parts = view_parts(
+        hand[:, :3, :3], hand[:, :3, 3], T_cam_target[:, :3, :3], T_cam_target[:, :3, 3]
+    )
+    local = pair_indices(k, pairs)
+    p = np.broadcast_to(local, (H,) + local.shape)
+    if pairs == "all":
+        # The canonical order of a subset's views is the order of their ranks among all views.
+        rank = pose_ranks(T_base_flange, T_cam_target)[subsets]
+        swap = np.take_along_axis(rank, p[..., 0], 1) > np.take_along_axis(rank, p[..., 1], 1)
+        p = np.where(swap[..., None], p[..., ::-1], p)
+    picked = tuple(v[subsets] for v in parts)
+    return stacked_pair_motions(picked, np.ascontiguousarray(p))  # type: ignore[arg-type]
+
+
+def solvable_sets(m: StackedMotions) -> NDArray[np.bool_]:
+    """Per set (H,): a hand rotation of at least MIN_ROTATION_RAD and two non-parallel axes."""
+    v = m.qa[..., 1:]
+    s = np.sqrt(np.einsum("hmi,hmi->hm", v, v))
+    ang = 2.0 * np.arctan2(s, m.qa[..., 0])
+    use = ang >= MIN_ROTATION_RAD
+    axes = np.where(use[..., None], v / np.maximum(s, 1e-300)[..., None], 0.0)
+    n_use = np.maximum(use.sum(axis=1), 1)
+    scatter = np.swapaxes(axes, -1, -2) @ axes / n_use[:, None, None]
+    ev = np.linalg.eigvalsh(scatter)  # ascending: the middle one is index 1
+    ok: NDArray[np.bool_] = (ang.max(axis=1) >= MIN_ROTATION_RAD) & (ev[:, 1] >= MIN_AXIS_SPREAD)
+    return ok
+
+
+def solve_batch(
+    method: str,
+    T_base_flange: ArrayLike,
+    T_cam_target: ArrayLike,
+    subsets: ArrayLike,
+    setup: Setup | str = Setup.EYE_IN_HAND,
+    pairs: str = "all",
+) -> BatchSolution:
+    """X of every view subset in one vectorised call.
+
+    Parameters
+    ----------
+    method : str
+        A closed form of :data:`handeye.solvers.CLOSED_FORMS` (AX = XB or AX = YB).
+    T_base_flange : array_like, shape (N, 4, 4)
+        Flange pose in the robot base per view, metres.
+    T_cam_target : array_like, shape (N, 4, 4)
+        Target pose in the camera per view, metres.
+    subsets : array_like of int, shape (H, k)
+        View indices of each subset, k >= 3 distinct views per row.
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
+    pairs : {"all", "consecutive", "first"}
+        The motions of each subset, as in :func:`handeye.calibrate` on that subset.
+
+    Returns
+    -------
+    BatchSolution
+        X (H, 4, 4) per subset, equal bit for bit to ``calibrate(T_base_flange[s],
+        T_cam_target[s], setup, method, pairs).X`` for each solvable row s, and NaN where the
+        subset does not determine X.
+    """
+    setup = Setup.parse(setup)
+    info = get_solver(method)
+    F = check_transforms(T_base_flange, "T_base_flange")
+    C = check_transforms(T_cam_target, "T_cam_target")
+    check_pose_pairs(F, C, "T_base_flange", "T_cam_target")
+    s = check_subsets(subsets, len(F))
+    m = stacked_motions(F, C, s, setup, pairs)
+    ok = solvable_sets(m)
+    X = np.full((len(s), 4, 4), np.nan)
+    if not ok.any():
+        return BatchSolution(X, ok)
+    if info.kind == "AX=XB":
+        good = m if ok.all() else StackedMotions(m.qa[ok], m.ta[ok], m.qb[ok], m.tb[ok])
+        X[ok] = STACKED_SOLVERS[info.name](good)
+        return BatchSolution(X, ok)
+    # H_i X C_i = Y  <=>  C_i inv(Y) = inv(X) inv(H_i): P = C, Q = inv(H), U = inv(Y), V = inv(X).
+    Q = invert(setup.hand_poses(F))
+    solver = cast(PoseSolver, info.func)
+    for h in np.flatnonzero(ok):
+        _, V = solver(C[s[h]], Q[s[h]])
+        X[h] = invert(V)
+    return BatchSolution(X, ok)

@@ -1,0 +1,162 @@
+"""Motions of many view subsets at once, stacked along a leading axis, and their moments.
+
+Every AX = XB closed form reduces its motions to a few small sums (normal-equation moments) and
+then solves a small problem. :class:`StackedMotions` holds H sets of M motions each as arrays of
+shape (H, M, ...), so that the sums of H subsets are one batched product and the small solves
+one batched ``eigh`` / ``svd`` / ``solve``. The single-set solvers run the same code with H = 1,
+which is what makes a batch solve equal, bit for bit, to solving each subset alone.
+
+Mapping: A_k = hand motion (quaternion ``qa``, translation ``ta``), B_k = camera motion
+(``qb``, ``tb``), ``A_k @ X == X @ B_k``; see :mod:`handeye.solvers.motions` for the frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.geometry.so3 import (
+    LEFT_PRODUCT_BASIS,
+    QUAT_OUTER_TO_MATRIX,
+    RIGHT_PRODUCT_BASIS,
+    quat_wxyz_conjugate,
+)
+
+# sum_k Q(q_A)^T W(q_B) = sum_ab (sum_k q_A,a q_B,b) LB[a]^T RB[b]: a constant (16, 16) map.
+HORAUD_BASIS = np.einsum("aji,bjl->abil", LEFT_PRODUCT_BASIS, RIGHT_PRODUCT_BASIS).reshape(16, 16)
+
+# A quaternion whose |w| is below this belongs to a rotation within ~11 deg of pi, where the
+# canonical sign (w >= 0) of A's and B's quaternions may disagree under noise.
+NEAR_PI_W = 0.1
+
+
+def _t(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Swap the last two axes (a batched transpose)."""
+    return np.swapaxes(a, -1, -2)
+
+
+def horaud_quaternions(
+    qa: NDArray[np.float64], qb: NDArray[np.float64], weight: NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
+    """q_X (H, 4) of Horaud and Dornaika's eq. (47) from sign-consistent quaternions (H, M, 4).
+
+    For unit quaternions ``(Q - W)^T (Q - W) = 2 I - Q^T W - W^T Q``, and ``sum Q(q_A)^T W(q_B)``
+    is bilinear in the quaternions: one batched (4, M) @ (M, 4) product and a constant
+    contraction. ``weight`` (H, M) of 0/1 restricts each set to some of its motions.
+    """
+    count = np.full(qa.shape[0], float(qa.shape[1])) if weight is None else weight.sum(axis=1)
+    qa_w = qa if weight is None else qa * weight[..., None]
+    H = qa.shape[0]
+    K = np.einsum("hk,kl->hl", (_t(qa_w) @ qb).reshape(H, 16), HORAUD_BASIS).reshape(H, 4, 4)
+    S = 2.0 * count[:, None, None] * np.eye(4) - K - _t(K)
+    _, vecs = np.linalg.eigh(S)
+    q: NDArray[np.float64] = vecs[..., 0]
+    return q
+
+
+def consistent_stacked(
+    qa: NDArray[np.float64], qb: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Quaternions (H, M, 4) with matching signs per set, so that q_A q_X = q_X q_B.
+
+    Both come in the hemisphere w >= 0: A and B rotate by the same angle, so their scalar parts
+    agree. Near pi both scalars are close to 0 and noise can flip one; there the sign of q_B is
+    chosen to agree with ``q_X q_B q_X^*`` for a rough q_X of each set from its unambiguous
+    motions (all of them when fewer than two are unambiguous).
+    """
+    near = (np.abs(qa[..., 0]) < NEAR_PI_W) | (np.abs(qb[..., 0]) < NEAR_PI_W)
+    if not near.any():
+        return qa, qb
+    ok = (~near).astype(float)
+    few = ok.sum(axis=1) < 2
+    ok[few] = 1.0
+    qx = horaud_quaternions(qa, qb, ok)
+    # q_x q_B q_x^* = L(q_x) W(q_x^*) q_B: one 4x4 map per set.
+    H = qa.shape[0]
+    Lx = np.einsum("hk,kl->hl", qx, LEFT_PRODUCT_BASIS.reshape(4, 16)).reshape(H, 4, 4)
+    Wx = np.einsum(
+        "hk,kl->hl", quat_wxyz_conjugate(qx), RIGHT_PRODUCT_BASIS.reshape(4, 16)
+    ).reshape(H, 4, 4)
+    rotated = qb @ _t(Lx @ Wx)
+    flip = near & (np.sum(qa * rotated, axis=-1) < 0)
+    return qa, np.where(flip[..., None], -qb, qb)
+
+
+@dataclass(frozen=True, eq=False)
+class StackedMotions:
+    """H sets of M relative motions each, as quaternions and translations.
+
+    Attributes
+    ----------
+    qa, qb : ndarray, shape (H, M, 4)
+        Unit quaternions (w, x, y, z), w >= 0, of the hand and camera motion rotations.
+    ta, tb : ndarray, shape (H, M, 3)
+        Their translations (metres).
+
+    The moments the solvers share are derived on first use and cached.
+    """
+
+    qa: NDArray[np.float64]
+    ta: NDArray[np.float64]
+    qb: NDArray[np.float64]
+    tb: NDArray[np.float64]
+
+    @property
+    def n_sets(self) -> int:
+        """H, the number of motion sets."""
+        return int(self.qa.shape[0])
+
+    @property
+    def n_motions(self) -> int:
+        """M, the number of motions in each set."""
+        return int(self.qa.shape[1])
+
+    @cached_property
+    def quats(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(qa, qb) with sign-consistent q_B per set (:func:`consistent_stacked`)."""
+        return consistent_stacked(self.qa, self.qb)
+
+    @cached_property
+    def outer_a(self) -> NDArray[np.float64]:
+        """kron(q_A, q_A) per motion, (H, M, 16): sums of rotations are linear in them."""
+        H, M = self.qa.shape[:2]
+        return (self.qa[..., :, None] * self.qa[..., None, :]).reshape(H, M, 16)
+
+    @cached_property
+    def sum_RA(self) -> NDArray[np.float64]:
+        """sum_k R_A_k per set, (H, 3, 3), from the (4, 4) moment sum_k q_A q_A^T."""
+        H = self.n_sets
+        QQ = (_t(self.qa) @ self.qa).reshape(H, 16)
+        S: NDArray[np.float64] = np.einsum("hk,kl->hl", QQ, QUAT_OUTER_TO_MATRIX)
+        return S.reshape(H, 3, 3)
+
+    @cached_property
+    def moments_RA_t(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(W_ta, W_tb), each (H, 3, 3, 3): ``W_v[h, i, j, l] = sum_k R_A_k[i, j] v_k[l]``."""
+        E = _t(self.outer_a) @ np.concatenate([self.ta, self.tb], axis=-1)  # (H, 16, 6)
+        W = (QUAT_OUTER_TO_MATRIX.T @ E).reshape(self.n_sets, 3, 3, 6)
+        return W[..., :3], W[..., 3:]
+
+
+def translation_lstsq_stacked(m: StackedMotions, R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Least-squares t (H, 3) of ``(R_A - I) t = R t_B - t_A`` per set, for rotations R (H, 3, 3).
+
+    Normal matrix ``sum (R_A - I)^T (R_A - I) = 2 M I - S - S^T`` with ``S = sum R_A``; the
+    right-hand side ``sum (R_A - I)^T (R t_B - t_A)`` from the motion moments, so no per-motion
+    work happens here.
+    """
+    S = m.sum_RA
+    N = 2.0 * m.n_motions * np.eye(3) - S - _t(S)
+    W_ta, W_tb = m.moments_RA_t
+    # sum_k R_A^T R t_B = sum_{i,l} R[i, l] W_tb[i, :, l]; sum_k R_A^T t_A = sum_i W_ta[i, :, i].
+    rhs = (
+        np.einsum("hil,hijl->hj", R, W_tb)
+        - np.einsum("hiji->hj", W_ta)
+        - np.einsum("hij,hj->hi", R, m.tb.sum(axis=1))
+        + m.ta.sum(axis=1)
+    )
+    t: NDArray[np.float64] = np.linalg.solve(N, rhs[..., None])[..., 0]
+    return t
