@@ -76,7 +76,7 @@ def solve_andreff_stacked(m: StackedMotions) -> NDArray[np.float64]:
     """X (H, 4, 4), metres, one per motion set of m (see the module docstring for the
     two-step fallback and its warning, issued once for all the sets that need it)."""
     G, rhs, rot_gram = _andreff_normal(m)
-    x: NDArray[np.float64] = np.linalg.solve(G, rhs[..., None])[..., 0]
+    x = np.asarray(np.linalg.solve(G, rhs[..., None])[..., 0], dtype=np.float64)
     X = np.zeros((m.n_sets, 4, 4))
     bad = []
     for h in range(m.n_sets):
