@@ -11,20 +11,22 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import HandEyeWarning
+from handeye.errors import HandEyeWarning, InvalidArgumentError
 from handeye.geometry.averaging import Spread, pose_spread
 from handeye.geometry.checks import check_pose_pairs, check_transforms
 from handeye.geometry.se3 import invert, pose_distance
+from handeye.robust_fit import ROBUST_MODES, RobustReport, robust_views
 from handeye.setup import Setup
 from handeye.solvers.diagnostics import MotionDiagnostics, diagnose_motions, require_solvable
 from handeye.solvers.motions import Motions, motions_from_poses
 from handeye.solvers.registry import CLOSED_FORMS, MotionSolver, PoseSolver, get_solver
+from handeye.solvers.unknown_scale import check_scale_mode, scale_inconsistency, solve_with_scale
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,6 +63,14 @@ class CalibrationResult:
         Rotation angles, axis spread and conditioning of the hand motions.
     warnings : tuple of str
         Soft problems found in the input.
+    inliers : ndarray of bool, shape (N,)
+        The views the calibration used (all of them unless ``robust`` left some out). Per-view
+        residuals cover every view; the spread, Y and the motions cover the inliers.
+    robust : RobustReport or None
+        With ``robust="ransac"`` or ``"lmeds"``: each outlier with its residual, the threshold,
+        the noise scales and the flipped board poses.
+    scale : float
+        The factor the camera translations were multiplied by (1 unless ``scale="estimate"``).
     """
 
     setup: Setup
@@ -75,9 +85,14 @@ class CalibrationResult:
     diagnostics: MotionDiagnostics
     spread: Spread
     warnings: tuple[str, ...] = field(default=())
+    inliers: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    robust: RobustReport | None = None
+    scale: float = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "setup", Setup.parse(self.setup))
+        if len(self.inliers) == 0:
+            object.__setattr__(self, "inliers", np.ones(len(self.rot_err_deg), dtype=bool))
 
     def _named(self, owner: Setup, name: str, value: NDArray[np.float64]) -> NDArray[np.float64]:
         """``value`` if this result's setup is ``owner``, which names it ``name``."""
@@ -211,6 +226,11 @@ def calibrate(
     method: str = "park",
     pairs: str | ArrayLike = "all",
     normalize: bool = False,
+    *,
+    robust: str = "none",
+    seed: int | np.random.Generator = 0,
+    T_cam_target_alt: ArrayLike | None = None,
+    scale: str = "known",
 ) -> CalibrationResult:
     """Hand-eye calibration from per-view robot and camera poses.
 
@@ -233,6 +253,21 @@ def calibrate(
         serve only for diagnostics and residuals.
     normalize : bool
         Re-orthonormalise slightly non-orthonormal input rotations instead of raising.
+    robust : {"none", "ransac", "lmeds"}
+        Leave out views that do not fit (a wrong robot pose, a flipped or misdetected board):
+        RANSAC with MSAC scoring, or least median of squares, over view triples, the outlier
+        test a chi-square quantile of the robustly scaled closing residuals (see
+        :mod:`handeye.robust_fit`); ``method`` is then fitted on the inliers only.
+    seed : int or numpy.random.Generator
+        Seeds the robust subset draw (the same seed gives the same result).
+    T_cam_target_alt : array_like, shape (N, 4, 4), optional
+        With ``robust``: each view's second planar (IPPE) board pose, NaN where none; a view
+        whose other pose agrees with the fit is repaired instead of left out.
+    scale : {"known", "estimate"}
+        ``"estimate"``: the camera translations are known only up to one common factor
+        (monocular structure from motion, visual odometry); the factor is solved for with X
+        (rotation by ``method``, then translation and scale in one linear least squares) and
+        returned as ``result.scale``. Supported by tsai, park, horaud and andreff.
 
     Returns
     -------
@@ -274,18 +309,59 @@ def calibrate(
     C = check_transforms(T_cam_target, "T_cam_target", normalize=normalize)
     check_pose_pairs(F, C, "T_base_flange", "T_cam_target")
     info = get_solver(method)
+    if robust not in ROBUST_MODES:
+        raise InvalidArgumentError(f"robust: expected one of {ROBUST_MODES}, got {robust!r}")
+    check_scale_mode(scale, info.name)
+    C_alt = None
+    if T_cam_target_alt is not None:
+        C_alt = np.asarray(T_cam_target_alt, dtype=float)
+        if C_alt.shape != C.shape:
+            raise InvalidArgumentError(
+                f"T_cam_target_alt: expected shape {C.shape}, got {C_alt.shape}"
+            )
     motions = motions_from_poses(F, C, setup, pairs)
     diag = diagnose_motions(motions, F.shape[0])
     require_solvable(diag)
     for w in diag.warnings:
         warnings.warn(w, HandEyeWarning, stacklevel=2)
-    X, Y = _solve(info.name, F, C, setup, motions)
+    inliers = np.ones(len(F), dtype=bool)
+    report = None
+    s = 1.0
+    if robust != "none":
+
+        def fit(idx: NDArray[np.int64], C_sub: NDArray[np.float64]) -> NDArray[np.float64]:
+            m = motions_from_poses(F[idx], C_sub, setup, pairs)
+            return _solve(info.name, F[idx], C_sub, setup, m)[0]
+
+        X, report = robust_views(F, C, setup, fit, robust, seed, C_alt)
+        inliers = report.inliers
+        if report.flipped.any() and C_alt is not None:
+            C = np.where(report.flipped[:, None, None], C_alt, C)
+        idx = np.flatnonzero(inliers)
+        motions = motions_from_poses(F[idx], C[idx], setup, pairs)
+        diag = diagnose_motions(motions, len(idx))
+        X, Y = _solve(info.name, F[idx], C[idx], setup, motions)
+    elif scale == "estimate":
+        X, s = solve_with_scale(info.name, motions)
+        C = C.copy()
+        C[:, :3, 3] *= s
+        motions = motions_from_poses(F, C, setup, pairs)
+        Y = None
+    else:
+        X, Y = _solve(info.name, F, C, setup, motions)
+        note = scale_inconsistency(motions, X)
+        if note:
+            warnings.warn(note, HandEyeWarning, stacklevel=2)
+            diag = replace(diag, warnings=diag.warnings + (note,))
     Y_views = constant_transform_estimates(F, C, X, setup)
-    spread = pose_spread(Y_views)
+    spread = pose_spread(Y_views[inliers])
     if Y is None:
         Y = spread.mean
     ang, dist = pose_distance(Y, Y_views)
     m_ang, m_dist = pose_distance(motions.A @ X, X @ motions.B)
+    notes = diag.warnings + (
+        (report.describe(),) if report is not None and (~inliers).any() else ()
+    )
     return CalibrationResult(
         setup=setup,
         method=info.name,
@@ -298,7 +374,10 @@ def calibrate(
         motions=motions,
         diagnostics=diag,
         spread=spread,
-        warnings=diag.warnings,
+        warnings=notes,
+        inliers=inliers,
+        robust=report,
+        scale=s,
     )
 
 

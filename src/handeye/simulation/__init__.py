@@ -22,10 +22,17 @@ from handeye.simulation.measure import (
     PnPNoise,
     perturb_pose,
 )
+from handeye.simulation.outliers import (
+    OUTLIER_KINDS,
+    corrupt_views,
+    planar_flip,
+    student_t_perturb,
+)
 from handeye.simulation.render import render_target, render_view, target_texture
 from handeye.simulation.views import look_at, random_camera_poses
 
 __all__ = [
+    "OUTLIER_KINDS",
     "CameraMeasurement",
     "CameraModel",
     "FlangeNoise",
@@ -34,12 +41,15 @@ __all__ = [
     "PnPNoise",
     "SimBoard",
     "SimulatedCapture",
+    "corrupt_views",
     "default_ground_truth",
     "look_at",
     "perturb_pose",
+    "planar_flip",
     "random_camera_poses",
     "render_target",
     "render_view",
     "simulate_capture",
+    "student_t_perturb",
     "target_texture",
 ]
