@@ -34,7 +34,7 @@ sets they do not agree (docs/results.md); the spread rule chooses ``lsq-pose``, 
 ``select="lsq-reproj(<closed form>)"`` picks the other.
 """
 
-from handeye.pipeline.checks import SUSPECT_K, SUSPECT_RATIO, flag_inconsistent_views
+from handeye.pipeline.checks import SUSPECT_ALPHA, flag_inconsistent_views
 from handeye.pipeline.closed_forms import CLOSED_FORMS
 from handeye.pipeline.detection import target_from_dataset
 from handeye.pipeline.outputs import result_to_dict, write_outputs
@@ -49,8 +49,7 @@ from handeye.pipeline.run import run_pipeline
 
 __all__ = [
     "CLOSED_FORMS",
-    "SUSPECT_K",
-    "SUSPECT_RATIO",
+    "SUSPECT_ALPHA",
     "Intrinsics",
     "MethodResult",
     "PipelineResult",

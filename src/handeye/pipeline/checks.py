@@ -18,12 +18,12 @@ from handeye.calibration import calibrate
 from handeye.errors import DatasetError, HandEyeError, HandEyeWarning
 from handeye.geometry.checks import MM_SUSPECT_M
 from handeye.pipeline.records import MethodResult, ViewResidual
-from handeye.robust import robust_threshold
+from handeye.robust import norm_threshold
 from handeye.setup import Setup
 
 __all__ = [
-    "SUSPECT_K",
-    "SUSPECT_RATIO",
+    "SUSPECT_ALPHA",
+    "SUSPECT_MIN_VIEWS",
     "check_poses",
     "check_setup_fits",
     "flag_inconsistent_views",
@@ -31,10 +31,11 @@ __all__ = [
     "warnings_as_notes",
 ]
 
-#: A view is suspect when its residual exceeds max(SUSPECT_RATIO x median, median +
-#: SUSPECT_K * 1.4826 * MAD) over the views.
-SUSPECT_K = 3.5
-SUSPECT_RATIO = 2.0
+#: Probability that a good view is flagged (all tests together), under the noise model of
+#: :func:`flag_inconsistent_views`; split evenly over the tests.
+SUSPECT_ALPHA = 0.005
+#: Below this many views the robust scales are too uncertain to flag anything.
+SUSPECT_MIN_VIEWS = 5
 
 
 def check_poses(T_base_flange: NDArray, T_cam_target: NDArray, name: str) -> None:
@@ -93,31 +94,35 @@ def warnings_as_notes(caught: Sequence[warnings.WarningMessage]) -> list[str]:
 def flag_inconsistent_views(views: Sequence[ViewResidual], with_px: bool) -> dict[str, str]:
     """Views whose residuals under the chosen calibration stand out from the others.
 
-    With images the test is the reprojection RMSE of the board's points predicted through the
-    robot chain (``chain_rmse_px``): a bad robot pose or a wrong detection shows there, while
-    PnP's depth error, which inflates the pose-based spread of oblique or distant views, does
-    not. Without images it is the view's deviation of the constant transform (mm and deg).
-    Returns ``{file: reason}`` (the view's name when it has no file); the views stay in the
-    calibration, for the user to judge.
+    The same noise model on every data set: each tested residual is the norm of a 3-D isotropic
+    Gaussian error with its own scale, estimated robustly from the views' median
+    (:func:`handeye.robust.norm_threshold`); a view is flagged when a residual exceeds the
+    quantile that a good view exceeds with probability ``SUSPECT_ALPHA / n_tests``. Tested
+    always: the view's rotation and translation deviation of the constant transform (deg, mm);
+    with images also the reprojection RMSE of the board predicted through the robot chain (px),
+    where a bad robot pose or a wrong detection shows even when PnP's depth error dominates the
+    pose deviations. Returns ``{file: reason}`` (the view's name when it has no file); the views
+    stay in the calibration, for the user to judge.
     """
-    if len(views) < 5:
+    if len(views) < SUSPECT_MIN_VIEWS:
         return {}
+    tests = [
+        ("spread_trans_mm", "deviation of the constant transform", "mm"),
+        ("spread_rot_deg", "rotation deviation of the constant transform", "deg"),
+    ]
     if with_px:
-        tests = [("chain_rmse_px", "reprojection RMSE through the robot chain", "px")]
-    else:
-        tests = [
-            ("spread_trans_mm", "deviation of the constant transform", "mm"),
-            ("spread_rot_deg", "rotation deviation of the constant transform", "deg"),
-        ]
+        tests.insert(0, ("chain_rmse_px", "reprojection RMSE through the robot chain", "px"))
+    alpha = SUSPECT_ALPHA / len(tests)
     found: dict[str, list[str]] = {}
     for key, what, unit in tests:
         vals = np.array([getattr(v, key) for v in views], dtype=float)
-        rule = robust_threshold(vals, k=SUSPECT_K, ratio=SUSPECT_RATIO)
+        rule = norm_threshold(vals, alpha)
+        if not rule.sigma > 0:
+            continue  # no spread to judge against (exact data)
         for v, x in zip(views, vals, strict=True):
             if x > rule.threshold:
                 found.setdefault(v.file or v.name, []).append(
-                    f"{what} {x:.3g} {unit} > limit {rule.threshold:.3g} {unit} (median "
-                    f"{rule.median:.3g}, MAD {rule.mad:.3g})"
+                    f"{what} {x:.3g} {unit} > {rule.describe(unit)}"
                 )
     check = "robot pose and image" if with_px else "robot pose and target pose"
     return {k: "; ".join(r) + f"; kept: check this view's {check}" for k, r in found.items()}
