@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import handeye
 from handeye.geometry.se3 import exp_se3
 from handeye.io import Dataset
 from handeye.pipeline import ViewResidual, flag_inconsistent_views, run_pipeline
@@ -60,7 +61,7 @@ def test_pipeline_names_a_corrupted_robot_pose(tmp_path: Path):
         target=None,
         source=tmp_path,
     )
-    result = run_pipeline(ds, heldout=False)
+    result = run_pipeline(ds, heldout=False, robust="none")
     assert [f for f, _ in result.suspects] == ["view05"]
     assert "deviation of the constant transform" in result.suspects[0][1]
     assert len(result.view_names) == 14 and result.skipped == []
@@ -111,3 +112,48 @@ def test_pipeline_notes_a_setup_mix_up(tmp_path: Path):
         notes = run_pipeline(ds, heldout=False).notes
         hits = [n for n in notes if n.startswith("setup check: these poses fit eye_in_hand")]
         assert bool(hits) is expect
+
+
+def _pose_only(tmp_path: Path, F, C, name="robust"):
+    return Dataset(
+        name=name,
+        setup="eye_in_hand",
+        T_base_flange=F,
+        T_cam_target=C,
+        image_paths=None,
+        view_names=[f"view{i:02d}" for i in range(len(F))],
+        camera=None,
+        target=None,
+        source=tmp_path,
+    )
+
+
+def test_pipeline_robust_default_leaves_out_a_bad_robot_pose(tmp_path: Path):
+    """The default robust stage leaves the corrupted view out, with its residual, and says so."""
+    rng = np.random.default_rng(3)
+    cap = simulate_capture(random_camera_poses(14, rng), rng, "eye_in_hand", NoiseModel())
+    F = cap.T_base_flange.copy()
+    F[5] = F[5] @ exp_se3([0, 0, 0, 0.015, 0, 0])
+    result = run_pipeline(_pose_only(tmp_path, F, cap.T_cam_target), heldout=False)
+    assert [f for f, _ in result.skipped] == ["view05"]
+    assert "robust (ransac): left out" in result.skipped[0][1]
+    assert len(result.view_names) == 13 and "view05" not in result.view_names
+    assert any("kept 13 of 14 views" in n for n in result.notes)
+
+
+def test_pipeline_robust_changes_nothing_on_clean_data(tmp_path: Path):
+    """Without outliers the robust stage keeps every view and X is bitwise the non-robust X."""
+    rng = np.random.default_rng(8)
+    cap = simulate_capture(random_camera_poses(12, rng), rng, "eye_in_hand", NoiseModel())
+    ds = _pose_only(tmp_path, cap.T_base_flange, cap.T_cam_target)
+    a = run_pipeline(ds, heldout=False, refiners=())
+    b = run_pipeline(ds, heldout=False, refiners=(), robust="none")
+    assert a.skipped == [] and np.array_equal(a.X, b.X)
+
+
+def test_pipeline_rejects_unknown_robust_mode(tmp_path: Path):
+    """An unknown robust mode is a one-line InvalidArgumentError."""
+    rng = np.random.default_rng(8)
+    cap = simulate_capture(random_camera_poses(6, rng), rng, "eye_in_hand", NoiseModel())
+    with pytest.raises(handeye.InvalidArgumentError, match="robust: expected one of"):
+        run_pipeline(_pose_only(tmp_path, cap.T_base_flange, cap.T_cam_target), robust="yes")

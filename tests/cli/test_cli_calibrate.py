@@ -45,7 +45,7 @@ def test_calibrate_pose_only_set(tmp_path, capsys):
     """A pose-only set: exit 0, every file, held-out px not available, table printed; the
     pixel refiner that cannot run is named in the table footer, result.json and the report."""
     out = tmp_path / "i10"
-    assert main(["calibrate", str(I10), "--out", str(out), "--quiet"]) == 0
+    assert main(["calibrate", str(I10), "--out", str(out), "--quiet", "--robust", "none"]) == 0
     d = _check_outputs(out)
     assert all(m["heldout_px"] is None for m in d["methods"].values())
     assert d["setup"] == "eye_in_hand" and len(d["views"]) == 27
@@ -70,7 +70,9 @@ def test_calibrate_image_set_reports_skipped_view(tmp_path, capsys):
     out = tmp_path / "charuco"
     assert main(["calibrate", str(DATA / "ric_charuco"), "--out", str(out), "--quiet"]) == 0
     d = _check_outputs(out)
-    assert [s["file"] for s in d["skipped"]] == ["2.png"]
+    # 2.png fails detection; 15.png (5.8 mm off the others) is left out by the robust default.
+    assert [s["file"] for s in d["skipped"]] == ["2.png", "15.png"]
+    assert d["skipped"][1]["reason"].startswith("robust (ransac): left out")
     assert all(m["heldout_px"] > 0 for m in d["methods"].values())
     assert d["intrinsics"]["mode"] == "refine"
     assert "skipped 2.png" in capsys.readouterr().out

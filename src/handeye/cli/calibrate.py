@@ -43,6 +43,13 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="the method to report: a closed form or '<refiner>(<closed form>)' (default: the "
         "lowest closing spread)",
     )
+    p.add_argument(
+        "--robust",
+        choices=("ransac", "lmeds", "none"),
+        default="ransac",
+        help="leave out views that do not fit the others (a wrong robot pose, a flipped or "
+        "misdetected board) before calibrating; default ransac, none to keep every view",
+    )
     p.add_argument("--no-heldout", action="store_true", help="skip the leave-one-view-out loop")
     p.add_argument("--no-html", action="store_true", help="do not write report.html")
     p.add_argument("--every", type=int, default=None, help="ETH streams: keep every k-th view")
@@ -109,6 +116,7 @@ def calibrate_and_write(dataset, args) -> int:
         select=args.method,
         seed=args.seed,
         progress=make_progress(args.quiet),
+        robust=args.robust,
     )
     print(
         f"{dataset.name}: {result.setup}, {len(result.view_names)} views used, "

@@ -191,6 +191,7 @@ def _end_to_end(args: argparse.Namespace, setup: Setup, rng: np.random.Generator
         no_heldout=False,
         no_html=False,
         seed=args.seed,
+        robust="ransac",
         base_frame="base_link",
         flange_frame="tool0",
         camera_frame="camera_optical_frame",

@@ -82,7 +82,9 @@ def view_residuals(inputs: Inputs, best: MethodResult, setup: Setup) -> list[Vie
         and ctx.uv is not None
         and ctx.K is not None
     ):
-        pnp_px = [float(x) for x in inputs.viewset.reproj_rmse_px]
+        rows = inputs.viewset_rows
+        all_px = inputs.viewset.reproj_rmse_px
+        pnp_px = [float(all_px[i]) for i in (range(n) if rows is None else rows)]
         res = reprojection_residuals(
             predict_cam_target(F, best.X, best.Y, setup),
             ctx.object_points,

@@ -43,6 +43,9 @@ class Inputs:
         The detections (with images).
     context : RefineContext
         Image points and intrinsics for the refiners and the pixel errors (None without images).
+    viewset_rows : ndarray of int or None
+        The rows of ``viewset`` these views are (None: all of them, in order); set when a later
+        stage leaves views out.
     """
 
     T_base_flange: NDArray
@@ -53,6 +56,7 @@ class Inputs:
     intrinsics: Intrinsics | None
     viewset: ViewSet | None
     context: RefineContext
+    viewset_rows: NDArray | None = None
 
     @property
     def with_px(self) -> bool:

@@ -14,6 +14,7 @@ from handeye.pipeline.evaluate import HeldOutRuns, view_residuals
 from handeye.pipeline.inputs import Inputs, load_inputs
 from handeye.pipeline.records import MethodResult, PipelineResult, Progress
 from handeye.pipeline.refinement import check_refiners, refine_method, refined_fit
+from handeye.pipeline.robust_stage import check_robust, drop_outlier_views
 from handeye.pipeline.selection import check_select, choose, score_spread
 from handeye.refine import REFINERS, NotApplicable
 from handeye.setup import Setup
@@ -32,6 +33,7 @@ def run_pipeline(
     select: str = "auto",
     seed: int = 0,
     progress: Progress | None = None,
+    robust: str = "ransac",
 ) -> PipelineResult:
     """Detect, calibrate with every method, refine, measure and choose.
 
@@ -56,6 +58,9 @@ def run_pipeline(
         Seed passed to stochastic refiners.
     progress : callable, optional
         ``progress(step, i, n)`` for the long steps.
+    robust : {"ransac", "lmeds", "none"}
+        Leave out the views that do not fit the others before calibrating (see
+        :mod:`handeye.pipeline.robust_stage`); on data without outliers nothing changes.
 
     Returns
     -------
@@ -73,6 +78,11 @@ def run_pipeline(
     timings["detect"] = time.perf_counter() - t0
     F, C, setup = inputs.T_base_flange, inputs.T_cam_target, dataset.setup
     check_poses(F, C, dataset.name)
+    check_robust(robust)
+    inputs, robust_note = drop_outlier_views(inputs, setup, robust, seed)
+    if robust_note:
+        notes.append(robust_note)
+    F, C = inputs.T_base_flange, inputs.T_cam_target
     runs = None
     if heldout and len(F) >= 4:
         n_runs = len(names) + len(refiners)
