@@ -71,7 +71,11 @@ def _opencv(method: str, F, C):
         return X
     Fi = invert(F)
     out = cv2.calibrateRobotWorldHandEye(
-        C[:, :3, :3], C[:, :3, 3], Fi[:, :3, :3], Fi[:, :3, 3], method=code
+        list(C[:, :3, :3]),
+        [t.reshape(3, 1) for t in C[:, :3, 3]],
+        list(Fi[:, :3, :3]),
+        [t.reshape(3, 1) for t in Fi[:, :3, 3]],
+        method=code,
     )
     V = np.eye(4)
     V[:3, :3], V[:3, 3] = out[2], out[3].ravel()
@@ -236,7 +240,6 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", help="write the summary here")
     args = ap.parse_args(argv)
-    jobs = [(s, 0.0, "none") for s in range(args.captures)]
     jobs = [(s, 0.0, "random") for s in range(args.captures)]
     jobs += [(s, f, k) for f in FRACTIONS[1:] for k in KINDS for s in range(args.captures)]
     t0 = time.perf_counter()

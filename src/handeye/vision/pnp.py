@@ -16,7 +16,13 @@ import numpy as np
 from handeye.errors import DetectionError, InvalidArgumentError, InvalidPoseError
 from handeye.vision.detect import Detection
 
-__all__ = ["PoseEstimate", "check_intrinsics", "estimate_pose", "project_points"]
+__all__ = [
+    "PoseEstimate",
+    "check_intrinsics",
+    "estimate_pose",
+    "planar_pose_pair",
+    "project_points",
+]
 
 
 class PoseEstimate(NamedTuple):
@@ -150,3 +156,42 @@ def estimate_pose(detection: Detection, K, dist=None) -> PoseEstimate:
     residuals = uv - project_points(T, P, K, dist)
     rmse = float(np.sqrt(np.mean(np.sum(residuals**2, axis=1))))
     return PoseEstimate(T, rmse, residuals)
+
+
+def planar_pose_pair(object_points, uv, K, dist=None) -> tuple[np.ndarray, np.ndarray | None]:
+    """Both solutions of planar PnP (IPPE): the better one and the mirror one, or None.
+
+    A planar target seen from afar fixes its pose only up to a reflection of its normal about
+    the line of sight; ``cv2.solvePnPGeneric`` with ``SOLVEPNP_IPPE`` returns both, ordered by
+    reprojection error. Robust hand-eye (``calibrate(..., T_cam_target_alt=...)``) tries the
+    second where the first disagrees with the robot.
+
+    Parameters
+    ----------
+    object_points : array_like, shape (M, 3)
+        The points in the target frame, z = 0, metres (M >= 4).
+    uv : array_like, shape (M, 2)
+        Their image points, pixels.
+    K, dist : camera matrix (3, 3) and distortion coefficients (see :func:`check_intrinsics`).
+
+    Returns
+    -------
+    (T_cam_target, T_cam_target_alt)
+        Poses (4, 4) of the target in the camera, metres; the second is None when IPPE returns
+        one solution.
+
+    Raises
+    ------
+    DetectionError
+        With fewer than 4 points, or when IPPE fails.
+    """
+    K, dist = check_intrinsics(K, dist)
+    P = np.ascontiguousarray(object_points, dtype=np.float64).reshape(-1, 3)
+    q = np.ascontiguousarray(uv, dtype=np.float64).reshape(-1, 2)
+    if len(P) < 4:
+        raise DetectionError(f"planar PnP needs at least 4 points, got {len(P)}")
+    n, rvecs, tvecs, _ = cv2.solvePnPGeneric(P, q, K, dist, flags=cv2.SOLVEPNP_IPPE)
+    if n < 1:
+        raise DetectionError("planar PnP (IPPE) found no solution")
+    poses = [_pose_from_rt(r, t) for r, t in zip(rvecs, tvecs, strict=True)]
+    return poses[0], (poses[1] if n > 1 else None)

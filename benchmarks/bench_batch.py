@@ -1,0 +1,72 @@
+"""Batched closed forms: 1000 subsets of 3 to 5 views of a 19-view capture in one call each.
+
+``handeye.solve_batch`` (three calls: 334 triples, 333 quadruples, 333 quintuples) against a
+Python loop of ``cv2.calibrateHandEye`` over the same 1000 subsets, interleaved in one run; the
+median of repeated runs and their ratio. Single-threaded BLAS (see bench_closed_forms). Run:
+
+    .venv/bin/python benchmarks/bench_batch.py [--repeats 15] [--methods park tsai ...]
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+
+import cv2  # noqa: E402
+
+cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+import numpy as np  # noqa: E402
+
+import handeye  # noqa: E402
+from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture  # noqa: E402
+from handeye.solvers import AXXB_METHODS, SOLVERS  # noqa: E402
+
+
+def subsets(rng: np.random.Generator) -> list[np.ndarray]:
+    """334 + 333 + 333 random view subsets of sizes 3, 4, 5 of 19 views."""
+    return [
+        np.array([rng.choice(19, k, replace=False) for _ in range(h)])
+        for k, h in ((3, 334), (4, 333), (5, 333))
+    ]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--methods", nargs="+", default=list(AXXB_METHODS))
+    args = ap.parse_args(argv)
+    rng = np.random.default_rng(0)
+    cap = simulate_capture(random_camera_poses(19, rng), rng, noise=NoiseModel())
+    F, C = cap.T_base_flange, cap.T_cam_target
+    S = subsets(rng)
+    print(
+        f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.machine()}, "
+        f"{os.cpu_count()} cpu, numpy {np.__version__}, opencv {cv2.__version__}"
+    )
+    for m in args.methods:
+        code = SOLVERS[m].opencv_constant
+        tb, tc = [], []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            for s in S:
+                handeye.solve_batch(m, F, C, s)
+            tb.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            for s in S:
+                for r in s:
+                    cv2.calibrateHandEye(
+                        F[r, :3, :3], F[r, :3, 3], C[r, :3, :3], C[r, :3, 3], method=code
+                    )
+            tc.append(time.perf_counter() - t0)
+        b, c = 1e3 * np.median(tb), 1e3 * np.median(tc)
+        print(f"{m:10s} solve_batch {b:7.1f} ms | cv2 loop {c:7.1f} ms | ratio {c / b:5.1f}x")
+
+
+if __name__ == "__main__":
+    main()
