@@ -234,12 +234,62 @@ def print_tables(summary, scale):
         )
 
 
+def markdown(summary, scale) -> str:
+    """The tables of docs/robustness.md: per kind, rows method x variant, columns fractions;
+    cells "median / p90" of X's translation error (mm) and, below, rotation error (deg)."""
+    out = []
+    for unit, key in (("mm", "trans_mm"), ("deg", "rot_deg")):
+        for kind in KINDS:
+            cols = [f"{kind}:{int(round(100 * f))}" for f in FRACTIONS]
+            cols = [c if c in summary else "random:0" for c in cols]
+            out.append(
+                f"\n**{kind}**, X's {'translation' if unit == 'mm' else 'rotation'} "
+                f"error ({unit}), median / p90\n"
+            )
+            out.append(
+                "| method | " + " | ".join(f"{int(round(100 * f))} %" for f in FRACTIONS) + " |"
+            )
+            out.append("|---" * (len(FRACTIONS) + 1) + "|")
+            for m in CLOSED_FORMS:
+                for lab in ("opencv", "none", "ransac", "lmeds", "clean"):
+                    if lab not in summary[cols[0]][m]:
+                        continue
+                    cells = []
+                    for c in cols:
+                        st = summary[c][m][lab][key]
+                        cells.append(f"{st['median']:.3g} / {st['p90']:.3g}" if st else "failed")
+                    out.append(f"| {m} {lab} | " + " | ".join(cells) + " |")
+    out.append("\n**unknown scale** (X's translation error, mm, median / p90)\n")
+    out.append(
+        "| method | known scale | scale='estimate' | scale error % | ratio (median) "
+        "| scaled input, metric solver | OpenCV, scaled input |"
+    )
+    out.append("|---|---|---|---|---|---|---|")
+    for m, row in scale.items():
+
+        def f(st):
+            return f"{st['median']:.3g} / {st['p90']:.3g}" if st else "failed"
+
+        out.append(
+            f"| {m} | {f(row['known'])} | {f(row['estimate'])} | {f(row['scale_err_pct'])} | "
+            f"{row['median_ratio_estimate_over_known']:.3g} | {f(row['unscaled_input'])} | "
+            f"{f(row['opencv_unscaled_input'])} |"
+        )
+    return "\n".join(out)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--captures", type=int, default=200, help="captures per cell")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", help="write the summary here")
+    ap.add_argument("--markdown", help="only render the tables of a --json file")
     args = ap.parse_args(argv)
+    if args.markdown:
+        with open(args.markdown) as fh:
+            d = json.load(fh)
+        print(markdown(d["outliers"], d["scale"]))
+        return
     jobs = [(s, 0.0, "random") for s in range(args.captures)]
     jobs += [(s, f, k) for f in FRACTIONS[1:] for k in KINDS for s in range(args.captures)]
     t0 = time.perf_counter()
