@@ -52,7 +52,8 @@ def opencv_park(result) -> tuple[float, float, np.ndarray]:
 
 
 def test_loads_detects_and_counts_views(run):
-    """Views used: all 15 of ric_10x10; 15 of 16 of ric_charuco (2.png skipped); all pose pairs."""
+    """Views: 15 of ric_10x10; 15 of 16 of ric_charuco (2.png fails detection); every pose pair;
+    the robust default's left-out views are all in ``skipped`` with their reason."""
     name, r = run
     expected = {
         "ric_10x10": 15,
@@ -61,12 +62,14 @@ def test_loads_detects_and_counts_views(run):
         "fishros_i5": 32,
         "fishros_i10": 27,
     }
-    assert len(r.view_names) == expected[name] == len(r.views)
+    robust = [f for f, why in r.skipped if why.startswith("robust (ransac): left out")]
+    assert len(r.view_names) + len(robust) == expected[name] and len(r.views) == len(r.view_names)
+    other = [f for f, why in r.skipped if f not in robust]
     if name == "ric_charuco":
-        assert [f for f, _ in r.skipped] == ["2.png"]
-        assert r.skipped[0][1].startswith("detection failed")
+        assert other == ["2.png"] and r.skipped[0][1].startswith("detection failed")
+        assert robust == ["15.png"]  # 5.8 mm / 0.43 deg off the others
     else:
-        assert r.skipped == []
+        assert other == []
     assert set(CLOSED_FORMS) <= set(r.methods)
     assert (r.intrinsics is not None) == name.startswith("ric")
 
@@ -135,13 +138,14 @@ def test_default_heldout_px_beats_opencv_park(run):
         return X, mean_transform(constant_transform_estimates(F, C, X, r.setup))
 
     vs = r.viewset
+    rows = range(len(vs.uv)) if r.viewset_rows is None else r.viewset_rows
     h = heldout_errors(
         r.T_base_flange,
         r.T_cam_target,
         r.setup,
         fit,
-        object_points=[d.object_points for d in vs.detections],
-        uv=vs.uv,
+        object_points=[vs.detections[i].object_points for i in rows],
+        uv=[vs.uv[i] for i in rows],
         K=vs.K,
         dist=vs.dist,
     )

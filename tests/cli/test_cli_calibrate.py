@@ -82,10 +82,12 @@ def test_calibrate_pose_only_set(tmp_path, capsys, shared_pipeline):
     """A pose-only set: exit 0, every file, held-out px not available, table printed; the
     pixel refiner that cannot run is named in the table footer, result.json and the report."""
     out = tmp_path / "i10"
-    assert main(["calibrate", str(I10), "--out", str(out), "--quiet", "--robust", "none"]) == 0
+    assert main(["calibrate", str(I10), "--out", str(out), "--quiet"]) == 0
     d = _check_outputs(out)
     assert all(m["heldout_px"] is None for m in d["methods"].values())
-    assert d["setup"] == "eye_in_hand" and len(d["views"]) == 27
+    # 27 pose pairs: the robust default's left-out views are listed in skipped, none is lost.
+    robust = [s for s in d["skipped"] if s["reason"].startswith("robust (ransac): left out")]
+    assert d["setup"] == "eye_in_hand" and len(d["views"]) + len(robust) == 27
     text = capsys.readouterr().out
     assert "spread_mm" in text and "park" in text and "report:" in text
     note = "refiner lsq-reproj not run: the reprojection cost needs image points"

@@ -145,6 +145,9 @@ class PipelineResult:
         The intrinsics used, when images were used.
     viewset : ViewSet or None
         The detections (with images).
+    viewset_rows : ndarray of int or None
+        The rows of ``viewset`` the calibrated views are, when the robust stage left views out
+        (None: all of ``viewset``'s views, in order).
     timings_s : dict of str to float
     suspects : list of (str, str)
         ``(file, reason)`` of kept views that disagree with the others (see
@@ -171,6 +174,7 @@ class PipelineResult:
     timings_s: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     suspects: list[tuple[str, str]] = field(default_factory=list)
+    viewset_rows: Any = None
 
     @property
     def chosen(self) -> MethodResult:

@@ -118,6 +118,7 @@ def run_pipeline(
         timings_s=timings,
         notes=notes,
         suspects=suspects,
+        viewset_rows=inputs.viewset_rows,
     )
 
 
