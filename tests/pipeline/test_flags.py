@@ -5,6 +5,7 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+import pytest
 
 import handeye
 from handeye.geometry.se3 import make_transform
@@ -54,6 +55,7 @@ def test_flag_rates_on_forty_view_captures():
     assert det >= 0.90, det
 
 
+@pytest.mark.slow
 def test_flag_rates_on_nineteen_view_captures():
     """19-view captures: the measured rates hold (false alarms <= 2 %, detection >= 70 %)."""
     fa, det = _rates(19, range(100, 130))
