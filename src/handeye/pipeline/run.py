@@ -22,6 +22,7 @@ from handeye.pipeline.evaluate import HeldOutRuns, view_residuals
 from handeye.pipeline.inputs import Inputs, load_inputs
 from handeye.pipeline.records import MethodResult, PipelineResult, Progress
 from handeye.pipeline.refinement import check_refiners, refine_method, refined_fit
+from handeye.pipeline.robust_stage import check_robust, drop_outlier_views
 from handeye.pipeline.selection import check_select, choose, score_spread
 from handeye.refine import REFINERS, NotApplicable
 from handeye.setup import Setup
@@ -41,6 +42,7 @@ def run_pipeline(
     seed: int = 0,
     progress: Progress | None = None,
     max_mount_m: float = MAX_MOUNT_M,
+    robust: str = "ransac",
 ) -> PipelineResult:
     """Detect, calibrate with every method, refine, measure and choose.
 
@@ -68,6 +70,9 @@ def run_pipeline(
     max_mount_m : float
         Largest plausible distance of the flange-mounted frame from the flange, metres (see
         :func:`handeye.pipeline.checks.check_plausible`).
+    robust : {"ransac", "lmeds", "none"}
+        Leave out the views that do not fit the others before calibrating (see
+        :mod:`handeye.pipeline.robust_stage`); on data without outliers nothing changes.
 
     Returns
     -------
@@ -76,6 +81,7 @@ def run_pipeline(
     """
     names = tuple(methods) if methods is not None else CLOSED_FORMS
     check_refiners(refiners)
+    check_robust(robust)
     check_select(select, names, refiners)
     # What the reader skipped or assumed (dropped samples, zero distortion, ...) reaches the user.
     notes = [f"data set: {n}" for n in dataset.notes]
@@ -86,6 +92,10 @@ def run_pipeline(
     F, C, setup = inputs.T_base_flange, inputs.T_cam_target, dataset.setup
     check_poses(F, C, dataset.name)
     check_duplicates(F, C, inputs.view_names)
+    inputs, robust_note = drop_outlier_views(inputs, setup, robust, seed)
+    if robust_note:
+        notes.append(robust_note)
+    F, C = inputs.T_base_flange, inputs.T_cam_target
     runs = None
     if heldout and len(F) >= 4:
         n_runs = len(names) + len(refiners)
@@ -121,6 +131,7 @@ def run_pipeline(
         timings_s=timings,
         notes=notes,
         suspects=suspects,
+        viewset_rows=inputs.viewset_rows,
     )
 
 
