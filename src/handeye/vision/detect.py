@@ -39,6 +39,7 @@ import cv2
 import numpy as np
 
 from handeye.errors import DetectionError, InvalidArgumentError
+from handeye.vision.chessboard import CornerResult, find_corners
 from handeye.vision.targets import Charuco, Chessboard, CircleGrid, Target
 
 __all__ = ["Detection", "detect", "read_image"]
@@ -281,50 +282,16 @@ def _orientations(
     return pick, len(group), ""
 
 
-#: Chessboards are searched on a copy halved until its longest side is at most this (pixels),
-#: then refined at full resolution: findChessboardCorners' adaptive-threshold search grows
-#: steeply with image size (1.7 s for a 1280 x 1024 image here, 16 ms at half size).
-_SEARCH_MAX_SIDE = 960
-
-
-def _find_chessboard(gray, pattern, flags):
-    """findChessboardCorners on a downscaled copy first (corners in full-resolution pixels),
-    then on the full image if that fails."""
-    scale = 1.0
-    small = gray
-    while max(small.shape) > _SEARCH_MAX_SIDE:
-        small = cv2.resize(small, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
-        scale *= 2.0
-    if scale > 1.0:
-        ok, corners = cv2.findChessboardCorners(small, pattern, flags=flags)
-        if ok:
-            # INTER_AREA halving maps pixel centres x -> (x + 0.5) / 2 - 0.5.
-            return True, ((corners + 0.5) * scale - 0.5).astype(np.float32)
-    return cv2.findChessboardCorners(gray, pattern, flags=flags)
-
-
 def _detect_chessboard(gray, target: Chessboard, name, size) -> Detection:
-    pattern = (target.cols, target.rows)
-    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
-    ok, corners = _find_chessboard(gray, pattern, flags)
-    if ok:
-        raw = corners.reshape(-1, 2).astype(np.float64)
-        spacing = _grid_spacing(raw, target.rows, target.cols).min()
-        half = int(np.clip(0.4 * spacing, 2, 11))
-        criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 50, 1e-3)
-        refined = cv2.cornerSubPix(
-            gray, corners.astype(np.float32), (half, half), (-1, -1), criteria
+    found = find_corners(gray, target.rows, target.cols)
+    if found.uv is None:
+        return _fail(
+            name,
+            size,
+            f"no chessboard with {target.rows}x{target.cols} inner corners found "
+            "(findChessboardCornersSB and findChessboardCorners)",
         )
-        raw = refined.reshape(-1, 2).astype(np.float64)
-    else:
-        ok, corners = cv2.findChessboardCornersSB(gray, pattern, flags=cv2.CALIB_CB_EXHAUSTIVE)
-        if not ok:
-            return _fail(
-                name,
-                size,
-                f"no chessboard with {target.rows}x{target.cols} inner corners found",
-            )
-        raw = corners.reshape(-1, 2).astype(np.float64)  # the SB detector is subpixel already
+    raw = found.uv
     blurred = cv2.GaussianBlur(gray, (5, 5), 0).astype(np.float64)
     r, c = np.mgrid[0 : target.rows - 1, 0 : target.cols - 1]
     r, c = r.ravel(), c.ravel()
@@ -353,6 +320,14 @@ def _detect_chessboard(gray, target: Chessboard, name, size) -> Detection:
     if perm is None:
         return _fail(name, size, reason)
     contrast = -score(perm)
+    if contrast < -MIN_CELL_CONTRAST and target.rows != target.cols:
+        return _fail(
+            name,
+            size,
+            f"chessboard colours are inverted (the cell at the origin is light; contrast "
+            f"{contrast:.1f} grey levels): rows and cols are swapped, use rows: {target.cols}, "
+            f"cols: {target.rows}",
+        )
     if contrast < MIN_CELL_CONTRAST:
         return _fail(
             name,
@@ -360,7 +335,20 @@ def _detect_chessboard(gray, target: Chessboard, name, size) -> Detection:
             f"chessboard cell colours not distinguishable (contrast {contrast:.1f} grey levels "
             f"< {MIN_CELL_CONTRAST})",
         )
-    return _success(name, size, target, perm, raw, n)
+    return _chessboard_success(name, size, target, perm, found, n)
+
+
+def _chessboard_success(name, size, target, perm, found: CornerResult, n: int) -> Detection:
+    """The detection of the corners the per-corner check kept (at least 4 and not collinear)."""
+    keep = found.valid
+    if keep.sum() < max(4, target.rows * target.cols // 2):
+        return _fail(
+            name,
+            size,
+            f"corner check: only {int(keep.sum())} of {target.rows * target.cols} corners agree "
+            f"with their neighbours (worst {found.worst_px:.1f} px off)",
+        )
+    return _success(name, size, target, perm[keep], found.uv[keep], n)
 
 
 def _blob_detector(size, blob_params):
