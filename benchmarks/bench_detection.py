@@ -93,8 +93,9 @@ def render_ss(T_cam_target: np.ndarray, dist: np.ndarray, n: int = 4) -> np.ndar
     w, h = SIZE
     off = (np.arange(n) + 0.5) / n - 0.5
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
-    sx = (xx[..., None, None] + off[None, None, None, :]).ravel()
-    sy = (yy[..., None, None] + off[None, None, :, None]).ravel()
+    shape = (h, w, n, n)
+    sx = np.broadcast_to(xx[..., None, None] + off[None, None, None, :], shape).ravel()
+    sy = np.broadcast_to(yy[..., None, None] + off[None, None, :, None], shape).ravel()
     pts = np.stack([sx, sy], axis=1).reshape(-1, 1, 2)
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-9)
     norm = cv2.undistortPoints(pts, K, dist, None, None, None, crit).reshape(-1, 2)

@@ -86,7 +86,10 @@ def test_charuco_views_and_image_2(charuco_default):
     assert len(vs.skipped) == 1
     f, reason = vs.skipped[0]
     assert f.endswith("2.png")
-    assert reason == "detection failed: only 4 ChArUco corners found from 6 markers (need >= 6)"
+    assert reason == (
+        "detection failed: only 4 ChArUco corners found from 6 markers (need >= 6; "
+        "legacy and current layouts both tried)"
+    )
     assert np.all(vs.reproj_rmse_px < 1.5)
 
 

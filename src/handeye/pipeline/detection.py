@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from handeye.errors import DatasetError
+import warnings
+from pathlib import Path
+
+from handeye.errors import DatasetError, HandEyeWarning
 from handeye.io.dataset import Dataset
 from handeye.pipeline.intrinsics import intrinsics_request
 from handeye.pipeline.records import Progress
@@ -12,7 +15,7 @@ from handeye.pipeline.records import Progress
 if TYPE_CHECKING:
     from handeye.vision import Target, ViewSet
 
-__all__ = ["detect", "target_from_dataset"]
+__all__ = ["check_image_size", "detect", "target_from_dataset"]
 
 
 def target_from_dataset(target: dict[str, Any]) -> Target:
@@ -30,6 +33,38 @@ def target_from_dataset(target: dict[str, Any]) -> Target:
         raise DatasetError(f"target: {exc}") from None
 
 
+def check_image_size(dataset: Dataset, mode: str) -> None:
+    """Compare the camera's ``image_size`` with the first image's size.
+
+    A mismatch means the intrinsics belong to another resolution: with ``mode="given"`` it
+    raises :class:`DatasetError`; with ``"refine"`` or ``"estimate"`` it warns
+    (:class:`~handeye.errors.HandEyeWarning`) that the images' size is the one used.
+    """
+    from handeye.vision import read_image
+
+    cam, paths = dataset.camera, dataset.image_paths
+    stated = None if cam is None else cam.get("image_size")
+    if stated is None or not paths:
+        return
+    h, w = read_image(paths[0]).shape[:2]
+    if tuple(stated) == (w, h):
+        return
+    what = (
+        f"{dataset.name}: camera image_size {stated[0]} x {stated[1]} differs from the images' "
+        f"{w} x {h} ({Path(paths[0]).name})"
+    )
+    if mode == "given":
+        raise DatasetError(
+            f"{what}: the intrinsics belong to another resolution; give the camera of these "
+            "images, or use --intrinsics estimate"
+        )
+    warnings.warn(
+        f"{what}; intrinsics {mode!r} uses the images' size {w} x {h}",
+        HandEyeWarning,
+        stacklevel=3,
+    )
+
+
 def detect(dataset: Dataset, intrinsics: str, progress: Progress | None) -> ViewSet:
     """:func:`handeye.vision.detect_views` on the data set's images, intrinsics as requested
     (see :func:`~handeye.pipeline.intrinsics.intrinsics_request`)."""
@@ -40,8 +75,17 @@ def detect(dataset: Dataset, intrinsics: str, progress: Progress | None) -> View
         raise DatasetError(f"{dataset.name}: detection needs images and a target description")
     target = target_from_dataset(target_dict)
     mode, K, dist = intrinsics_request(dataset, intrinsics)
+    check_image_size(dataset, mode)
     cb = None if progress is None else (lambda i, n, f: progress("detect", i, n))
-    vs = detect_views(paths, target, K=K, dist=dist, intrinsics=mode, progress=cb)
+    vs = detect_views(
+        paths,
+        target,
+        K=K,
+        dist=dist,
+        intrinsics=mode,
+        T_base_flange=dataset.T_base_flange,
+        progress=cb,
+    )
     if progress is not None:
         progress("detect", len(paths), len(paths))
     return vs

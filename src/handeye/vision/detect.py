@@ -30,6 +30,7 @@ perspective bias of circle centres).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -74,6 +75,9 @@ class Detection:
         ``(width, height)`` in pixels.
     n_orientations : int
         How many rotations of the target the image cannot tell apart (1 = unambiguous).
+    note : str
+        Something the user should fix although the detection succeeded (e.g. a ChArUco board
+        found in the other layout than the target's ``legacy`` says); empty otherwise.
     """
 
     name: str
@@ -84,6 +88,7 @@ class Detection:
     object_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     image_size: tuple[int, int] = (0, 0)
     n_orientations: int = 1
+    note: str = ""
 
     @property
     def ambiguous(self) -> bool:
@@ -118,6 +123,7 @@ class Detection:
             object_points=target.object_points()[ids[order]],
             image_size=self.image_size,
             n_orientations=self.n_orientations,
+            note=self.note,
         )
 
 
@@ -425,7 +431,6 @@ def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params)
     min_points = 6 if min_points is None else int(min_points)
     if min_points < 4:
         raise InvalidArgumentError(f"min_points: PnP needs at least 4 points, got {min_points}")
-    board = target.cv_board()
     params = cv2.aruco.DetectorParameters()
     for key, value in (aruco_params or {}).items():
         if not hasattr(params, key):
@@ -433,17 +438,39 @@ def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params)
                 f"aruco_params: DetectorParameters has no attribute {key!r}"
             )
         setattr(params, key, value)
-    detector = cv2.aruco.CharucoDetector(board, cv2.aruco.CharucoParameters(), params)
-    corners, ids, marker_corners, marker_ids = detector.detectBoard(gray)
-    n_markers = 0 if marker_ids is None else len(marker_ids)
+    board, corners, ids, n_markers = _charuco_corners(gray, target, params)
     n = 0 if ids is None else len(ids)
+    note = ""
+    if n < min_points and n_markers > 0:
+        # Markers but too few corners: the board may be in the other layout (OpenCV's legacy
+        # pattern for an even number of rows moves the markers to the other squares).
+        other = dataclasses.replace(target, legacy=not target.legacy)
+        board2, corners2, ids2, _ = _charuco_corners(gray, other, params)
+        n2 = 0 if ids2 is None else len(ids2)
+        if n2 >= min_points:
+            board, corners, ids, n = board2, corners2, ids2, n2
+            note = (
+                f"ChArUco board found in {'OpenCV' if target.legacy else 'the legacy'} layout "
+                f"(the target says legacy: {str(target.legacy).lower()}; set legacy: "
+                f"{str(not target.legacy).lower()})"
+            )
     if n < min_points:
         return _fail(
             name,
             size,
-            f"only {n} ChArUco corners found from {n_markers} markers (need >= {min_points})",
+            f"only {n} ChArUco corners found from {n_markers} markers (need >= {min_points}; "
+            "legacy and current layouts both tried)",
         )
     ids = ids.ravel().astype(np.int64)
     if board.checkCharucoCornersCollinear(ids.astype(np.int32).reshape(-1, 1)):
         return _fail(name, size, f"the {n} ChArUco corners found are collinear")
-    return _success(name, size, target, ids, corners.reshape(-1, 2))
+    det = _success(name, size, target, ids, corners.reshape(-1, 2))
+    return dataclasses.replace(det, note=note) if note else det
+
+
+def _charuco_corners(gray, target: Charuco, params):
+    """``(board, corners, ids, n_markers)`` of OpenCV's CharucoDetector for ``target``."""
+    board = target.cv_board()
+    detector = cv2.aruco.CharucoDetector(board, cv2.aruco.CharucoParameters(), params)
+    corners, ids, _marker_corners, marker_ids = detector.detectBoard(gray)
+    return board, corners, ids, 0 if marker_ids is None else len(marker_ids)

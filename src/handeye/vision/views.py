@@ -19,6 +19,19 @@ ambiguous rather than guessed. This assumes consecutive views turn the board by 
 the symmetry angle about its normal (90 deg for a 180-degree-symmetric board); order the images
 accordingly or pass hints.
 
+With robot poses (``T_base_flange``, either setup) and no hints, the orientation comes from the
+robot instead, whatever the image order: the rotation angle of a camera motion between two
+views equals that of the robot motion between them (``A_k X = X B_k`` makes A_k and B_k
+conjugate; for eye-to-hand the same holds for the inverted flange poses, whose relative
+rotations have the same angles). Flipping view j's orientation changes its camera rotation
+angles to the other views, so the candidate whose angles match the robot's is the right one.
+Noise model: PnP rotations err by a few tenths of a degree and robot rotations by less, so the
+right candidate's median mismatch is well under ``robot_angle_tol_deg`` (2 deg); a wrong
+candidate differs by the symmetry angle's effect on the motion, typically tens of degrees. A
+view is chosen only when its best candidate is within the tolerance and the next beyond twice
+it; otherwise it is left out, saying whether no candidate fits (image and pose mismatched) or
+the motions cannot tell them apart (and what to do).
+
 Outliers
 --------
 A view is an outlier when its PnP RMSE exceeds ``max(outlier_floor_px, median + outlier_factor *
@@ -29,6 +42,7 @@ the poses recomputed.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from handeye.errors import DetectionError, InvalidArgumentError, InvalidPoseError
+from handeye.errors import DetectionError, HandEyeWarning, InvalidArgumentError, InvalidPoseError
 from handeye.robust import robust_threshold
 from handeye.vision.detect import Detection, detect, read_image
 from handeye.vision.intrinsics import INTRINSICS_MODES, IntrinsicsResult, calibrate_intrinsics
@@ -44,6 +58,9 @@ from handeye.vision.pnp import PoseEstimate, check_intrinsics, estimate_pose
 from handeye.vision.targets import Target
 
 __all__ = ["ViewSet", "detect_views", "rotation_angle_deg"]
+
+#: Default tolerance of the robot-motion orientation rule, degrees (see the module docstring).
+ROBOT_ANGLE_TOL_DEG = 2.0
 
 
 def rotation_angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
@@ -132,7 +149,9 @@ def detect_views(
     outlier_factor: float = 3.0,
     outlier_floor_px: float = 0.5,
     T_cam_target_hint: np.ndarray | None = None,
+    T_base_flange: np.ndarray | None = None,
     ambiguity_margin_deg: float = 30.0,
+    robot_angle_tol_deg: float = ROBOT_ANGLE_TOL_DEG,
     detect_options: Mapping[str, Any] | None = None,
     calib_flags: int = 0,
     progress: Callable[[int, int, str], None] | None = None,
@@ -158,8 +177,15 @@ def detect_views(
     T_cam_target_hint : array_like, shape (N, 4, 4), optional
         Predicted pose per image (e.g. from the robot and a hand-eye guess), used only to choose
         among a symmetric target's orientations.
+    T_base_flange : array_like, shape (N, 4, 4), optional
+        Robot flange pose per image, metres (either setup). When given (and no hints), a
+        symmetric target's orientation is chosen so that camera and robot motions rotate by
+        the same angles (see the module docstring).
     ambiguity_margin_deg : float
         Least separation of the two nearest orientation candidates, degrees.
+    robot_angle_tol_deg : float
+        Largest median mismatch between camera and robot rotation angles of the chosen
+        orientation, and least gap to the next one, degrees (see the module docstring).
     detect_options : mapping, optional
         Keyword arguments for :func:`handeye.vision.detect.detect` (``blob_params``,
         ``aruco_params``, ``min_points``).
@@ -181,15 +207,21 @@ def detect_views(
     K, dist = _checked_options(intrinsics, K, dist, outlier_factor, outlier_floor_px)
     files = [str(p) for p in image_paths]
     hints = _checked_hints(T_cam_target_hint, len(files))
+    robot = None if T_base_flange is None else _checked_hints(T_base_flange, len(files))
     work = _Work(files, intrinsics, K, dist, calib_flags)
     _detect_each(work, target, detect_options, progress)
     order = sorted(work.dets)
     work.require(order, f"too few views with the target for intrinsics={intrinsics!r}")
     _, K_used, dist_used = work.settle(order)
     est = work.poses(order, K_used, dist_used)
-    order = _settle_orientation(
-        work, est, list(est), target, hints, ambiguity_margin_deg, K_used, dist_used
-    )
+    if robot is not None and hints is None and len(target.symmetries()) > 1:
+        order = _orientation_from_robot(
+            work, est, list(est), target, robot, robot_angle_tol_deg, K_used, dist_used
+        )
+    else:
+        order = _settle_orientation(
+            work, est, list(est), target, hints, ambiguity_margin_deg, K_used, dist_used
+        )
     work.require(order, "too few views left after resolving the target's orientation")
     order, outliers, threshold = _reject_outliers(
         work, est, order, outlier_factor, outlier_floor_px
@@ -303,6 +335,10 @@ def _detect_each(
         reason = _detect_one(work, i, f, target, options)
         if reason is not None:
             work.skipped[i] = reason
+    notes = sorted({d.note for d in work.dets.values() if d.note})
+    for note in notes:
+        n = sum(d.note == note for d in work.dets.values())
+        warnings.warn(f"{n} of {len(work.files)} views: {note}", HandEyeWarning, stacklevel=3)
 
 
 def _detect_one(
@@ -359,6 +395,75 @@ def _settle_orientation(
         previous = est[i].T_cam_target
         kept.append(i)
     return kept
+
+
+def _orientation_from_robot(
+    work: _Work,
+    est: dict[int, PoseEstimate],
+    order: list[int],
+    target: Target,
+    T_base_flange: np.ndarray,
+    tol_deg: float,
+    K: np.ndarray,
+    dist: np.ndarray,
+) -> list[int]:
+    """A symmetric target's orientation per view from the robot motion (module docstring).
+
+    The first view fixes the target frame. Each other view takes the candidate orientation
+    whose camera rotation angles to the views resolved so far match the robot's (median of the
+    absolute differences), when that median is below ``tol_deg`` and the next candidate's is
+    above ``2 * tol_deg``; views left undecided are tried again once all others are resolved.
+    """
+    S_inv = np.linalg.inv(target.symmetries())
+    perms = target.symmetry_permutations()
+    R_f = T_base_flange[:, :3, :3]
+    resolved, pending = order[:1], order[1:]
+    reasons: dict[int, str] = {}
+    for _ in range(2):
+        still = []
+        for j in pending:
+            cands = est[j].T_cam_target @ S_inv
+            scores = []
+            for c in cands:
+                d = [
+                    abs(
+                        rotation_angle_deg(est[i].T_cam_target[:3, :3], c[:3, :3])
+                        - rotation_angle_deg(R_f[i], R_f[j])
+                    )
+                    for i in resolved
+                ]
+                scores.append(float(np.median(d)))
+            rank = np.argsort(scores)
+            best, second = scores[rank[0]], scores[rank[1]]
+            if best <= tol_deg and second > 2 * tol_deg:
+                if rank[0] != 0:
+                    work.dets[j] = work.dets[j].relabel(perms[rank[0]], target)
+                    est[j] = estimate_pose(work.dets[j], K, dist)
+                resolved.append(j)
+                continue
+            still.append(j)
+            reasons[j] = _robot_undecided(best, second, tol_deg, len(resolved))
+        pending = still
+    for j in pending:
+        work.skipped[j] = reasons[j]
+    return [i for i in order if i in resolved]
+
+
+def _robot_undecided(best: float, second: float, tol_deg: float, n_ref: int) -> str:
+    """The reason a view's orientation could not be chosen from the robot motion."""
+    if best > tol_deg:
+        return (
+            f"ambiguous orientation: no orientation of the symmetric target matches the robot "
+            f"motion (median rotation-angle mismatch {best:.2f} deg > {tol_deg} deg over "
+            f"{n_ref} views): check that this image and its robot pose belong together"
+        )
+    return (
+        f"ambiguous orientation: the robot motion cannot tell the symmetric target's "
+        f"orientations apart (rotation-angle mismatches {best:.2f} and {second:.2f} deg, need "
+        f"the second > {2 * tol_deg} deg): add views with larger rotations, or use a target "
+        "whose pattern fixes its orientation (a chessboard with rows + cols odd, a ChArUco "
+        "board)"
+    )
 
 
 def _nearest_orientation(
