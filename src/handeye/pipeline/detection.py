@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
-
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from handeye.errors import DatasetError, HandEyeWarning
 from handeye.io.dataset import Dataset

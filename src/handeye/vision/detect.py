@@ -347,6 +347,7 @@ def _detect_chessboard(gray, target: Chessboard, name, size) -> Detection:
 def _chessboard_success(name, size, target, perm, found: CornerResult, n: int) -> Detection:
     """The detection of the corners the per-corner check kept (at least 4 and not collinear)."""
     keep = found.valid
+    assert found.uv is not None  # _detect_chessboard returned before on no corners
     if keep.sum() < max(4, target.rows * target.cols // 2):
         return _fail(
             name,
