@@ -15,7 +15,7 @@ from typing import NoReturn
 from handeye.errors import HandEyeError
 
 #: Subcommand modules under handeye.cli, imported lazily so that --help stays fast.
-SUBCOMMANDS = ("demo", "calibrate", "plan", "reproduce")
+SUBCOMMANDS = ("demo", "calibrate", "plan", "reproduce", "dataset")
 
 
 class _VersionAction(argparse.Action):

@@ -1,0 +1,113 @@
+"""Readers of intrinsics files (ROS CameraInfo, OpenCV FileStorage, Kalibr) and pose folders."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from handeye.errors import DatasetError
+from handeye.io.camera_files import read_camera_file
+from handeye.io.pose_folder import read_pose_folder
+
+K = np.array([[910.5, 0.0, 641.2], [0.0, 908.9, 362.7], [0.0, 0.0, 1.0]])
+DIST = np.array([-0.11, 0.09, 0.0012, -0.0007, -0.02])
+
+ROS = """image_width: 1280
+image_height: 720
+camera_name: narrow_stereo
+camera_matrix:
+  rows: 3
+  cols: 3
+  data: [910.5, 0, 641.2, 0, 908.9, 362.7, 0, 0, 1]
+distortion_model: plumb_bob
+distortion_coefficients:
+  rows: 1
+  cols: 5
+  data: [-0.11, 0.09, 0.0012, -0.0007, -0.02]
+rectification_matrix:
+  rows: 3
+  cols: 3
+  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]
+projection_matrix:
+  rows: 3
+  cols: 4
+  data: [910.5, 0, 641.2, 0, 0, 908.9, 362.7, 0, 0, 0, 1, 0]
+"""
+
+KALIBR = """cam0:
+  camera_model: pinhole
+  intrinsics: [910.5, 908.9, 641.2, 362.7]
+  distortion_model: radtan
+  distortion_coeffs: [-0.11, 0.09, 0.0012, -0.0007]
+  resolution: [1280, 720]
+  rostopic: /cam0/image_raw
+"""
+
+
+def test_ros_camera_info(tmp_path):
+    """A camera_calibration camera_info.yaml gives K, dist and the image size."""
+    f = tmp_path / "camera_info.yaml"
+    f.write_text(ROS)
+    cam = read_camera_file(f)
+    np.testing.assert_array_equal(cam["K"], K)
+    np.testing.assert_array_equal(cam["dist"], DIST)
+    assert cam["image_size"] == (1280, 720)
+
+
+@pytest.mark.parametrize("suffix", [".yaml", ".xml"])
+def test_opencv_filestorage_written_by_opencv(tmp_path, suffix):
+    """A calibration written by cv2.FileStorage (YAML and XML) reads back exactly."""
+    f = tmp_path / f"calib{suffix}"
+    fs = cv2.FileStorage(str(f), cv2.FILE_STORAGE_WRITE)
+    fs.write("image_width", 1280)
+    fs.write("image_height", 720)
+    fs.write("camera_matrix", K)
+    fs.write("distortion_coefficients", DIST.reshape(5, 1))
+    fs.release()
+    cam = read_camera_file(f)
+    np.testing.assert_allclose(cam["K"], K, rtol=1e-15)
+    np.testing.assert_allclose(cam["dist"], DIST, rtol=1e-15)
+    assert cam["image_size"] == (1280, 720)
+
+
+def test_kalibr_camchain(tmp_path):
+    """A Kalibr camchain's pinhole-radtan camera maps to K and OpenCV's k1, k2, p1, p2."""
+    f = tmp_path / "camchain.yaml"
+    f.write_text(KALIBR)
+    cam = read_camera_file(f)
+    np.testing.assert_array_equal(cam["K"], K)
+    np.testing.assert_array_equal(cam["dist"], DIST[:4])
+    assert cam["image_size"] == (1280, 720)
+    f.write_text(KALIBR.replace("radtan", "equidistant"))
+    with pytest.raises(DatasetError, match="distortion_model 'equidistant' is not supported"):
+        read_camera_file(f)
+
+
+def test_unknown_camera_file_names_what_is_expected(tmp_path):
+    """A YAML file without a camera matrix says which keys are expected."""
+    f = tmp_path / "x.yaml"
+    f.write_text("foo: 1\n")
+    with pytest.raises(DatasetError, match=r"x.yaml: no camera matrix \(expected one of"):
+        read_camera_file(f)
+
+
+def test_pose_folder_txt_csv_npy(tmp_path, rng):
+    """Matrices in .txt, .csv (mm) and .npy files are read in the images' order, in metres."""
+    T = np.tile(np.eye(4), (3, 1, 1))
+    for i in range(3):
+        T[i, :3, :3] = cv2.Rodrigues(rng.normal(size=3))[0]
+        T[i, :3, 3] = rng.normal(size=3)
+    np.savetxt(tmp_path / "a.txt", T[0])
+    np.savetxt(tmp_path / "b.csv", T[1], delimiter=",")
+    np.save(tmp_path / "c.npy", T[2])
+    got, files = read_pose_folder(tmp_path, ["a.png", "b.png", "c.png"])
+    np.testing.assert_allclose(got, T, atol=1e-15)
+    assert [f.name for f in files] == ["a.txt", "b.csv", "c.npy"]
+    mm = T[0].copy()
+    mm[:3, 3] *= 1000
+    np.savetxt(tmp_path / "d.txt", mm)
+    got_mm, _ = read_pose_folder(tmp_path, ["d.png"], unit="mm")
+    np.testing.assert_allclose(got_mm[0], T[0], atol=1e-12)
+    with pytest.raises(DatasetError, match=r"no pose file for image e.png \(tried e.txt"):
+        read_pose_folder(tmp_path, ["e.png"])
