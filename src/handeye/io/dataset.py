@@ -17,9 +17,9 @@ The schema of :func:`handeye.vision.targets.target_from_dict`, lengths in metres
 of :data:`TARGET_TYPES`; ``chessboard``: ``rows``, ``cols`` (inner corners), ``square_m``;
 ``charuco``: ``squares_x``, ``squares_y``, ``square_m``, ``marker_m``, ``dictionary`` (OpenCV name
 such as ``"DICT_6X6_250"``); ``circle_grid``: ``rows``, ``cols`` (dots), ``pitch_m``,
-``asymmetric``, ``origin_marker`` (one larger dot marks the origin). ``aruco`` (a grid of markers:
-``rows``, ``cols``, ``marker_m``, ``gap_m``, ``dictionary``) and ``aprilgrid`` are described for
-the record; the vision module does not detect them.
+``asymmetric``, ``origin_marker`` (one larger dot marks the origin); ``aruco`` (OpenCV's grid
+of markers: ``rows``, ``cols``, ``marker_m``, ``gap_m``, ``dictionary``, ``first_id``);
+``aprilgrid`` (Kalibr's: ``rows``, ``cols``, ``tag_m``, ``spacing`` = gap / tag size).
 """
 
 from __future__ import annotations

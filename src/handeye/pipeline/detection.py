@@ -21,8 +21,7 @@ def target_from_dataset(target: dict[str, Any]) -> Target:
     """A :mod:`handeye.vision` target from a :class:`~handeye.io.Dataset` target dictionary.
 
     The data set's target dictionaries follow :func:`handeye.vision.target_from_dict`'s schema;
-    a type that cannot be detected (AprilGrid, single ArUco) or a malformed entry raises
-    :class:`~handeye.errors.DatasetError`.
+    a malformed entry raises :class:`~handeye.errors.DatasetError`.
     """
     from handeye.vision import target_from_dict
 

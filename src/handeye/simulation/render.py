@@ -59,7 +59,7 @@ def target_texture(target, px_per_m: float = PX_PER_M) -> tuple[NDArray[np.uint8
 
     Parameters
     ----------
-    target : handeye.vision.targets.Chessboard or CircleGrid
+    target : handeye.vision.targets.Chessboard, CircleGrid or ArucoGrid
     px_per_m : float
         Texture pixels per metre.
 
@@ -71,7 +71,7 @@ def target_texture(target, px_per_m: float = PX_PER_M) -> tuple[NDArray[np.uint8
     """
     import cv2
 
-    from handeye.vision.targets import Chessboard, CircleGrid
+    from handeye.vision.targets import ArucoGrid, Chessboard, CircleGrid
 
     if isinstance(target, Chessboard):
         s = target.square_m
@@ -104,7 +104,28 @@ def target_texture(target, px_per_m: float = PX_PER_M) -> tuple[NDArray[np.uint8
             )
             cv2.circle(img, centre, int(round(r * px_per_m * 16)), 20, -1, cv2.LINE_AA, shift=4)
         return img, margin
-    raise TypeError(f"target: expected a Chessboard or CircleGrid, got {target!r}")
+    if isinstance(target, ArucoGrid):
+        return _aruco_grid_texture(target, px_per_m)
+    raise TypeError(f"target: expected a Chessboard, CircleGrid or ArucoGrid, got {target!r}")
+
+
+def _aruco_grid_texture(target, px_per_m: float) -> tuple[NDArray[np.uint8], float]:
+    """OpenCV's own drawing of the grid (``GridBoard.generateImage``), one gap of white margin.
+
+    The board must span a whole number of texture pixels (within 1e-6) so that OpenCV's drawing
+    is not rescaled: marker and gap sizes in multiples of ``1 / px_per_m``.
+    """
+    margin = max(target.gap_m, 0.25 * target.marker_m)
+    w = target.cols * target.marker_m + (target.cols - 1) * target.gap_m
+    h = target.rows * target.marker_m + (target.rows - 1) * target.gap_m
+    dims = np.array([w, h, margin, target.marker_m, target.gap_m]) * px_per_m
+    if np.any(np.abs(dims - np.rint(dims)) > 1e-6):
+        raise ValueError(
+            f"target: marker_m and gap_m must be multiples of {1 / px_per_m} m for rendering"
+        )
+    W, H, M = (int(v) for v in np.rint(dims[:3]))
+    img = target.cv_board().generateImage((W + 2 * M, H + 2 * M), marginSize=M, borderBits=1)
+    return np.asarray(img, dtype=np.uint8), margin
 
 
 def render_target(

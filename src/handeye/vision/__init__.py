@@ -6,10 +6,18 @@
 from handeye.vision.detect import Detection, detect, read_image
 from handeye.vision.intrinsics import IntrinsicsResult, calibrate_intrinsics
 from handeye.vision.pnp import PoseEstimate, check_intrinsics, estimate_pose, project_points
-from handeye.vision.targets import Charuco, Chessboard, CircleGrid, Target, target_from_dict
+from handeye.vision.targets import (
+    ArucoGrid,
+    Charuco,
+    Chessboard,
+    CircleGrid,
+    Target,
+    target_from_dict,
+)
 from handeye.vision.views import ViewSet, detect_views
 
 __all__ = [
+    "ArucoGrid",
     "Charuco",
     "Chessboard",
     "CircleGrid",

@@ -41,7 +41,14 @@ import numpy as np
 
 from handeye.errors import DetectionError, InvalidArgumentError
 from handeye.vision.chessboard import CornerResult, find_corners
-from handeye.vision.targets import Charuco, Chessboard, CircleGrid, Target
+from handeye.vision.targets import (
+    ARUCO_DICTIONARIES,
+    ArucoGrid,
+    Charuco,
+    Chessboard,
+    CircleGrid,
+    Target,
+)
 
 __all__ = ["Detection", "detect", "read_image"]
 
@@ -207,6 +214,8 @@ def detect(
         det = _detect_charuco(gray, target, name, size, min_points, aruco_params)
     elif isinstance(target, CircleGrid):
         det = _detect_circles(gray, target, name, size, blob_params)
+    elif isinstance(target, ArucoGrid):
+        det = _detect_aruco_grid(gray, target, name, size, min_points, aruco_params)
     else:
         raise InvalidArgumentError(
             f"target: expected a Chessboard, Charuco or CircleGrid, got {target!r}"
@@ -428,10 +437,7 @@ def _detect_circles(gray, target: CircleGrid, name, size, blob_params) -> Detect
     return _success(name, size, target, perm, raw, n)
 
 
-def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params) -> Detection:
-    min_points = 6 if min_points is None else int(min_points)
-    if min_points < 4:
-        raise InvalidArgumentError(f"min_points: PnP needs at least 4 points, got {min_points}")
+def _aruco_parameters(aruco_params):
     params = cv2.aruco.DetectorParameters()
     for key, value in (aruco_params or {}).items():
         if not hasattr(params, key):
@@ -439,6 +445,54 @@ def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params)
                 f"aruco_params: DetectorParameters has no attribute {key!r}"
             )
         setattr(params, key, value)
+    return params
+
+
+def _min_points(min_points, default: int) -> int:
+    n = default if min_points is None else int(min_points)
+    if n < 4:
+        raise InvalidArgumentError(f"min_points: PnP needs at least 4 points, got {n}")
+    return n
+
+
+def _detect_aruco_grid(gray, target: ArucoGrid, name, size, min_points, aruco_params):
+    """The grid's markers (sub-pixel corners); partial views are fine, unknown ids ignored."""
+    min_points = _min_points(min_points, 8)
+    params = _aruco_parameters(aruco_params)
+    if not aruco_params or "cornerRefinementMethod" not in aruco_params:
+        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    dictionary = cv2.aruco.getPredefinedDictionary(ARUCO_DICTIONARIES[target.dictionary])
+    corners, ids, _ = cv2.aruco.ArucoDetector(dictionary, params).detectMarkers(gray)
+    n_markers = 0 if ids is None else len(ids)
+    k = np.zeros(0, dtype=np.int64) if ids is None else ids.ravel().astype(np.int64)
+    k = k - target.first_id
+    inside = (k >= 0) & (k < target.rows * target.cols)
+    if n_markers and not inside.any():
+        return _fail(
+            name,
+            size,
+            f"{n_markers} markers found but none of ids {target.first_id}.."
+            f"{target.first_id + target.rows * target.cols - 1} ({target.dictionary}): wrong "
+            "first_id or dictionary?",
+        )
+    k = k[inside]
+    if len(np.unique(k)) != len(k):
+        return _fail(name, size, "a marker id of the grid was found twice")
+    point_ids = (4 * k[:, None] + np.arange(4)[None]).ravel()
+    if len(point_ids) < min_points:
+        return _fail(
+            name,
+            size,
+            f"only {len(k)} of the grid's {target.rows * target.cols} markers found "
+            f"({len(point_ids)} corners, need >= {min_points})",
+        )
+    uv = np.concatenate([corners[i].reshape(4, 2) for i in np.nonzero(inside)[0]])
+    return _success(name, size, target, point_ids, uv)
+
+
+def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params) -> Detection:
+    min_points = _min_points(min_points, 6)
+    params = _aruco_parameters(aruco_params)
     board, corners, ids, n_markers = _charuco_corners(gray, target, params)
     n = 0 if ids is None else len(ids)
     note = ""

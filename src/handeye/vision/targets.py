@@ -41,6 +41,7 @@ import numpy as np
 from handeye.errors import InvalidArgumentError
 
 __all__ = [
+    "ArucoGrid",
     "Charuco",
     "Chessboard",
     "CircleGrid",
@@ -374,14 +375,113 @@ class CircleGrid(Target):
         return not self.origin_marker or perm[0] == 0
 
 
-_TYPES: dict[str, type[Chessboard] | type[Charuco] | type[CircleGrid]] = {
+@dataclass(frozen=True)
+class ArucoGrid(Target):
+    """Grid of square markers (OpenCV's ``aruco.GridBoard``; Kalibr's AprilGrid).
+
+    Parameters
+    ----------
+    rows, cols : int
+        Markers along y and along x.
+    marker_m : float
+        Side of one marker (its black border included), metres.
+    gap_m : float
+        Gap between neighbouring markers, metres.
+    dictionary : str
+        OpenCV predefined dictionary, e.g. ``"DICT_APRILTAG_36h11"`` (Kalibr's tags).
+    first_id : int
+        Id of the marker at the origin; ids increase along a row, then down the rows.
+
+    Notes
+    -----
+    Target frame as for every target: origin at the top-left corner of the first marker, x
+    along a row, y down the rows, z into the board. Point ``4 * k + c`` is corner ``c``
+    (top-left, top-right, bottom-right, bottom-left) of marker ``k``, at ``(col * (marker_m +
+    gap_m), row * (marker_m + gap_m))`` plus the corner's offset. Every marker's id is unique,
+    so the orientation is never ambiguous, and a view may show only part of the grid. A Kalibr
+    AprilGrid (``tagRows``, ``tagCols``, ``tagSize``, ``tagSpacing``) is ``ArucoGrid(tagRows,
+    tagCols, tagSize, tagSize * tagSpacing, "DICT_APRILTAG_36h11")``
+    (:func:`target_from_dict` type ``aprilgrid``).
+    """
+
+    rows: int
+    cols: int
+    marker_m: float
+    gap_m: float
+    dictionary: str = "DICT_APRILTAG_36h11"
+    first_id: int = 0
+    kind: ClassVar[str] = "aruco"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "rows", _check_count("rows", self.rows, 1))
+        object.__setattr__(self, "cols", _check_count("cols", self.cols, 1))
+        if self.rows * self.cols < 2:
+            raise InvalidArgumentError("rows, cols: a grid needs at least 2 markers")
+        object.__setattr__(self, "marker_m", _check_length("marker_m", self.marker_m))
+        object.__setattr__(self, "gap_m", _check_length("gap_m", self.gap_m))
+        object.__setattr__(self, "first_id", _check_count("first_id", self.first_id, 0))
+        if self.dictionary not in ARUCO_DICTIONARIES:
+            raise InvalidArgumentError(
+                f"dictionary: expected one of {sorted(ARUCO_DICTIONARIES)}, "
+                f"got {self.dictionary!r}"
+            )
+
+    def object_points(self) -> np.ndarray:
+        """Marker corners, shape (4 * rows * cols, 3), metres; id = 4 * marker + corner."""
+        r, c = np.mgrid[0 : self.rows, 0 : self.cols]
+        pitch = self.marker_m + self.gap_m
+        tl = np.column_stack([c.ravel() * pitch, r.ravel() * pitch])
+        m = self.marker_m
+        offsets = np.array([[0.0, 0.0], [m, 0.0], [m, m], [0.0, m]])
+        xy = (tl[:, None, :] + offsets[None]).reshape(-1, 2)
+        return np.column_stack([xy, np.zeros(len(xy))])
+
+    def _scale(self) -> float:
+        return self.marker_m
+
+    def _labels_preserved(self, S: np.ndarray, perm: np.ndarray) -> bool:
+        return bool(np.all(perm == np.arange(len(perm))))
+
+    def cv_board(self):
+        """The equivalent ``cv2.aruco.GridBoard`` (imports cv2)."""
+        import cv2
+
+        dictionary = cv2.aruco.getPredefinedDictionary(ARUCO_DICTIONARIES[self.dictionary])
+        ids = np.arange(self.first_id, self.first_id + self.rows * self.cols, dtype=np.int32)
+        return cv2.aruco.GridBoard(
+            (self.cols, self.rows), self.marker_m, self.gap_m, dictionary, ids
+        )
+
+
+def _aprilgrid(d: dict[str, Any]) -> ArucoGrid:
+    """Kalibr's AprilGrid keys (``rows``, ``cols``, ``tag_m``, ``spacing`` = gap / tag size)."""
+    allowed = {"type", "rows", "cols", "tag_m", "spacing", "first_id"}
+    unknown = set(d) - allowed
+    missing = {"rows", "cols", "tag_m", "spacing"} - set(d)
+    if unknown or missing:
+        raise InvalidArgumentError(
+            f"target (aprilgrid): unknown keys {sorted(unknown)}, missing keys {sorted(missing)}; "
+            f"allowed {sorted(allowed - {'type'})}"
+        )
+    tag = _check_length("tag_m", d["tag_m"])
+    try:
+        spacing = float(d["spacing"])
+    except (TypeError, ValueError):
+        raise InvalidArgumentError(f"spacing: expected a ratio, got {d['spacing']!r}") from None
+    return ArucoGrid(
+        d["rows"], d["cols"], tag, tag * spacing, "DICT_APRILTAG_36h11", d.get("first_id", 0)
+    )
+
+
+_TYPES: dict[str, type[Chessboard] | type[Charuco] | type[CircleGrid] | type[ArucoGrid]] = {
     "chessboard": Chessboard,
     "charuco": Charuco,
     "circle_grid": CircleGrid,
+    "aruco": ArucoGrid,
 }
 
 
-def target_from_dict(d: dict[str, Any]) -> Chessboard | Charuco | CircleGrid:
+def target_from_dict(d: dict[str, Any]) -> Chessboard | Charuco | CircleGrid | ArucoGrid:
     """Build a target from a plain dict, e.g. one read from YAML.
 
     Keys: ``type`` (``"chessboard"``, ``"charuco"``, ``"circle_grid"``) and the fields of that
@@ -391,7 +491,12 @@ def target_from_dict(d: dict[str, Any]) -> Chessboard | Charuco | CircleGrid:
     - charuco: ``squares_x``, ``squares_y``, ``square_m``, ``marker_m``, ``dictionary`` (name
       such as ``"DICT_6X6_250"`` or OpenCV's integer id), ``legacy`` (optional, default False);
     - circle_grid: ``rows``, ``cols``, ``pitch_m``, ``asymmetric`` and ``origin_marker`` (optional,
-      default False).
+      default False);
+    - aruco (OpenCV ``GridBoard``): ``rows``, ``cols``, ``marker_m``, ``gap_m``, ``dictionary``
+      (default ``"DICT_APRILTAG_36h11"``), ``first_id`` (default 0);
+    - aprilgrid (Kalibr): ``rows``, ``cols`` (tagRows, tagCols), ``tag_m`` (tagSize),
+      ``spacing`` (tagSpacing, the gap over the tag size), ``first_id`` (default 0); read as an
+      ``aruco`` grid of ``DICT_APRILTAG_36h11`` tags.
 
     Raises
     ------
@@ -401,6 +506,8 @@ def target_from_dict(d: dict[str, Any]) -> Chessboard | Charuco | CircleGrid:
     if not isinstance(d, dict) or "type" not in d:
         raise InvalidArgumentError(f"target: expected a dict with a 'type' key, got {d!r}")
     kind = d["type"]
+    if kind == "aprilgrid":
+        return _aprilgrid(d)
     if kind not in _TYPES:
         raise InvalidArgumentError(f"target type: expected one of {sorted(_TYPES)}, got {kind!r}")
     cls = _TYPES[kind]
