@@ -66,7 +66,8 @@ def test_wrong_dictionary_is_named(K_synth):
 @pytest.mark.slow
 def test_aruco_grid_dataset_calibrates_end_to_end(tmp_path, K_synth):
     """A rendered eye-in-hand AprilTag-grid capture goes through `handeye calibrate` and
-    recovers the hand-eye transform within 3 mm and 0.5 deg (the ArUco corner bias above)."""
+    recovers the hand-eye transform within 3 mm and 0.5 deg (the ArUco corner bias above); a
+    blank image is left out, and the report shows a thumbnail of every view, that one marked."""
     from handeye.cli.main import main
 
     X = np.eye(4)  # T_flange_cam
@@ -83,6 +84,10 @@ def test_aruco_grid_dataset_calibrates_end_to_end(tmp_path, K_synth):
         cv2.imwrite(str(f), render_target(GRID, T, K_synth, (800, 600), 0.7))
         images.append(f)
         T_cam_target.append(T)
+    blank = tmp_path / "blank.png"
+    cv2.imwrite(str(blank), np.full((600, 800), 200, np.uint8))
+    images.append(blank)
+    T_cam_target.append(T_cam_target[0])
     T_base_flange = T_base_target @ invert(np.array(T_cam_target)) @ invert(X)
     ds = Dataset(
         name="aprilgrid-sim",
@@ -97,11 +102,13 @@ def test_aruco_grid_dataset_calibrates_end_to_end(tmp_path, K_synth):
     )
     save_native(ds, tmp_path / "ds")
     out = tmp_path / "out"
-    assert (
-        main(["calibrate", str(tmp_path / "ds"), "--out", str(out), "--quiet", "--no-html"]) == 0
-    )
+    assert main(["calibrate", str(tmp_path / "ds"), "--out", str(out), "--quiet"]) == 0
     res = json.loads((out / "result.json").read_text())
-    assert len(res["views"]) == len(angles) and res["skipped"] == []
+    assert len(res["views"]) == len(angles)
+    assert [s["file"] for s in res["skipped"]] == ["blank.png"]
+    page = (out / "report.html").read_text()
+    assert page.count("<figure class=thumb") == len(angles) + 1
+    assert page.count("<b>left out</b>") == 1 and page.count("chain ") >= len(angles)
     X_est = np.array(res["X"])
     assert np.linalg.norm(X_est[:3, 3] - X[:3, 3]) < 3e-3
     R = X_est[:3, :3].T @ X[:3, :3]

@@ -185,12 +185,21 @@ td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}
 th{background:#f2f2f2} td.l,th.l{text-align:left}
 tr.chosen{background:#e8f4e8;font-weight:bold}
 img{max-width:100%} code{background:#f4f4f4;padding:1px 4px}
+.thumbs{display:flex;flex-wrap:wrap;gap:8px} figure.thumb{margin:0;width:320px;font-size:12px}
 """
 
 
-def render_html(result, figs: dict[str, str | None] | None = None) -> str:
-    """The report as one HTML string (figures embedded)."""
+def render_html(
+    result, figs: dict[str, str | None] | None = None, views_html: str | None = None
+) -> str:
+    """The report as one HTML string (figures embedded); ``views_html`` is the per-view
+    thumbnail section (default :func:`handeye.report.thumbnails.thumbnails_html` of the
+    result's images)."""
+    from handeye.report.thumbnails import thumbnails_html, view_thumbnails
+
     figs = figs if figs is not None else figures(result)
+    if views_html is None:
+        views_html = thumbnails_html(view_thumbnails(result))
     esc = html.escape
     x_name, y_name = result.frames
     ds = result.dataset
@@ -266,6 +275,7 @@ def render_html(result, figs: dict[str, str | None] | None = None) -> str:
         if result.skipped
         else "<p>None.</p>"
     )
+    sections += ["<h2>Every view: detected and reprojected corners</h2>", views_html]
     body = "\n".join(sections)
     return (
         '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'

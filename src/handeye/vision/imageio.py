@@ -23,3 +23,44 @@ def write_image(path: str | Path, image: np.ndarray) -> Path:
     if not cv2.imwrite(str(p), np.asarray(image)):
         raise DatasetError(f"{p}: could not write the image (unknown suffix or unwritable folder)")
     return p
+
+
+def thumbnail_png(
+    gray: np.ndarray,
+    marks: list[tuple[np.ndarray, tuple[int, int, int], str]],
+    width: int = 320,
+) -> bytes:
+    """A small PNG of an image with points marked, for reports.
+
+    Parameters
+    ----------
+    gray : ndarray, shape (H, W), uint8
+        The image.
+    marks : list of (uv, colour, shape)
+        Points (M, 2) in the full image's pixels, a BGR colour, and ``"cross"`` or ``"circle"``.
+    width : int
+        Thumbnail width, pixels (the height keeps the aspect ratio).
+
+    Returns
+    -------
+    bytes
+        The PNG file's content.
+    """
+    h, w = gray.shape[:2]
+    s = width / float(w)
+    small = cv2.resize(gray, (width, max(1, round(h * s))), interpolation=cv2.INTER_AREA)
+    img = cv2.cvtColor(small, cv2.COLOR_GRAY2BGR)
+    for uv, colour, shape in marks:
+        for x, y in np.asarray(uv, dtype=float).reshape(-1, 2):
+            if not (np.isfinite(x) and np.isfinite(y)):
+                continue
+            # pixel centres scale about the centre of the top-left pixel
+            p = (int(round((x + 0.5) * s - 0.5)), int(round((y + 0.5) * s - 0.5)))
+            if shape == "circle":
+                cv2.circle(img, p, 3, colour, 1, cv2.LINE_AA)
+            else:
+                cv2.drawMarker(img, p, colour, cv2.MARKER_CROSS, 5, 1)
+    ok, buf = cv2.imencode(".png", img)
+    if not ok:
+        raise DatasetError("thumbnail: OpenCV could not encode the PNG")
+    return bytes(buf)
