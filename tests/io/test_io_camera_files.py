@@ -111,3 +111,18 @@ def test_pose_folder_txt_csv_npy(tmp_path, rng):
     np.testing.assert_allclose(got_mm[0], T[0], atol=1e-12)
     with pytest.raises(DatasetError, match=r"no pose file for image e.png \(tried e.txt"):
         read_pose_folder(tmp_path, ["e.png"])
+
+
+def test_write_pose_table_default_is_read_by_the_native_loader(tmp_path):
+    """A poses.csv written with write_pose_table's default name column loads as an image set."""
+    from handeye.io import PRESETS, load_native, write_pose_table
+
+    (tmp_path / "images").mkdir()
+    (tmp_path / "images" / "0.png").write_bytes(b"")
+    write_pose_table(tmp_path / "poses.csv", np.eye(4)[None], PRESETS["native"], ["0.png"])
+    (tmp_path / "dataset.yaml").write_text(
+        "format: handeye-dataset\nversion: 1\nsetup: eye_in_hand\n"
+        "robot_poses: {file: poses.csv}\nimages: images\n"
+    )
+    ds = load_native(tmp_path)
+    assert ds.view_names == ["0.png"]

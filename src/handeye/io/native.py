@@ -31,7 +31,8 @@
     notes: []
 
 The pose tables are read by :func:`handeye.io.poses.read_named_pose_table` with the stated
-convention; the name column is ``image`` when the data set has images, ``view`` otherwise. With
+convention; the name column is ``image`` when the data set has images, ``view`` otherwise
+(either is read). With
 images, the view names are the image file names (relative to the images folder). See
 ``docs/formats.md``.
 """
@@ -113,7 +114,8 @@ def load_native(path: str | Path) -> Dataset:
         if key not in cfg:
             raise DatasetError(f"{yaml_path}: missing required key {key!r}")
     has_images = cfg.get("images") is not None
-    name_column = "image" if has_images else "view"
+    # Either name column is read (write_pose_table's default is "view").
+    name_column = ("image", "view") if has_images else ("view", "image")
     robot_file, robot_conv = _pose_block(cfg, "robot_poses", yaml_path)
     names, T_base_flange = read_named_pose_table(robot_file, robot_conv, name_column=name_column)
     assert names is not None

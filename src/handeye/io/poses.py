@@ -480,7 +480,7 @@ def read_named_pose_table(
     path: str | Path,
     convention: PoseConvention,
     columns: Sequence[str | int] | None = None,
-    name_column: str | int | None = None,
+    name_column: str | int | tuple[str, ...] | None = None,
 ) -> tuple[list[str] | None, np.ndarray]:
     """Read a pose table and, optionally, a column of view names.
 
@@ -496,8 +496,9 @@ def read_named_pose_table(
         name or 0-based index. Default: the convention's column names if the header has them all,
         else every column but ``name_column`` (the row must then have exactly
         ``convention.n_values`` such fields).
-    name_column : str or int, optional
-        Column holding a view name (e.g. an image file name), by header name or index.
+    name_column : str, int or tuple of str, optional
+        Column holding a view name (e.g. an image file name), by header name or index; a tuple
+        of header names takes the first the header has (e.g. ``("image", "view")``).
 
     Returns
     -------
@@ -526,6 +527,9 @@ def read_named_pose_table(
     n_fields = len(header) if header is not None else len(lines[0][1])
     name_idx: int | None = None
     cols_wanted = columns
+    if isinstance(name_column, tuple):
+        low_header = [h.lower() for h in header] if header is not None else []
+        name_column = next((n for n in name_column if n.lower() in low_header), name_column[0])
     if name_column is not None:
         if isinstance(name_column, str):
             low = [h.lower() for h in header] if header is not None else []
