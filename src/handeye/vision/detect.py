@@ -187,7 +187,8 @@ def detect(
     name : str, optional
         Name used in messages; default the file name, or ``"image"``.
     min_points : int, optional
-        Fewest points accepted (ChArUco only, default 6; grid targets need every point).
+        Fewest points accepted (ChArUco: default 6; ArUco grids: default 8, two markers;
+        chessboards and circle grids need every point).
     blob_params : mapping, optional
         Overrides of ``cv2.SimpleBlobDetector_Params`` attributes for circle grids.
     aruco_params : mapping, optional
