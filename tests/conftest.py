@@ -45,7 +45,8 @@ def _load(name: str):
 
 def _default_detection_request(dataset) -> dict:
     """The arguments :func:`handeye.pipeline.run_pipeline` passes to ``detect_views`` with its
-    default ``intrinsics="auto"``: refine the data set's camera when it has one, else estimate."""
+    default ``intrinsics="auto"``: refine the data set's camera when it has one, else estimate;
+    the robot poses settle a symmetric target's orientation."""
     from handeye.pipeline import target_from_dataset
 
     cam = dataset.camera
@@ -55,6 +56,7 @@ def _default_detection_request(dataset) -> dict:
         "K": None if cam is None else cam["K"],
         "dist": None if cam is None else cam["dist"],
         "intrinsics": "estimate" if cam is None else "refine",
+        "T_base_flange": dataset.T_base_flange,
     }
 
 
@@ -95,9 +97,18 @@ def _detections_from(dataset, viewset) -> Iterator[None]:
     def detect_views(image_paths, target, K=None, dist=None, intrinsics="given", **options):
         asked = {"image_paths": list(image_paths), "target": target, "K": K, "dist": dist}
         asked["intrinsics"] = intrinsics
+        asked["T_base_flange"] = options.pop("T_base_flange", None)
         if _same_request(asked, expected) and options in ({}, {"progress": None}):
             return viewset
-        return real(image_paths, target, K, dist, intrinsics, **options)
+        return real(
+            image_paths,
+            target,
+            K,
+            dist,
+            intrinsics,
+            T_base_flange=asked["T_base_flange"],
+            **options,
+        )
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(handeye.vision, "detect_views", detect_views)
