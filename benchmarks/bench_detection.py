@@ -9,7 +9,7 @@ Images are rendered with known corners by two independent renderers:
 
 - ``sim``: the simulator's (:func:`handeye.simulation.render.render_target`: a texture warped by
   the exact plane homography with ``INTER_AREA``, lens distortion by a remap);
-- ``ss``: a supersampled analytic drawing written here (every pixel the mean of 4 x 4 samples,
+- ``ss``: a supersampled analytic drawing written here (every pixel the mean of 3 x 3 samples,
   each sample undistorted by ``cv2.undistortPoints``, taken back to the board plane by the
   inverse homography and coloured by the chessboard's own rule), so that no detector is tuned to
   one renderer's sampling.
@@ -88,7 +88,7 @@ def outline() -> np.ndarray:
     return np.array([[-s, -s, 0], [x1, -s, 0], [x1, y1, 0], [-s, y1, 0]], dtype=float)
 
 
-def render_ss(T_cam_target: np.ndarray, dist: np.ndarray, n: int = 4) -> np.ndarray:
+def render_ss(T_cam_target: np.ndarray, dist: np.ndarray, n: int = 3) -> np.ndarray:
     """Supersampled analytic rendering (the module docstring's ``ss``), float grey levels."""
     w, h = SIZE
     off = (np.arange(n) + 0.5) / n - 0.5

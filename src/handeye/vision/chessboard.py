@@ -41,6 +41,10 @@ MIN_TOLERANCE_PX = 2.5
 #: at most this (pixels), then refined at full resolution: its adaptive-threshold search grows
 #: steeply with image size.
 _SEARCH_MAX_SIDE = 960
+#: Extra findChessboardCornersSB flags. CALIB_CB_ACCURACY triples its time (about 0.25 -> 0.8 s
+#: for an 800 x 600 image on a shared core) and makes the kept corners a little more accurate at
+#: the 99th percentile (benchmarks/bench_detection.py, measured both ways).
+SB_EXTRA_FLAGS = cv2.CALIB_CB_ACCURACY
 _SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 50, 1e-3)
 
 
@@ -98,7 +102,7 @@ def find_corners(gray: np.ndarray, rows: int, cols: int) -> CornerResult:
 
 
 def _find_sb(gray: np.ndarray, pattern: tuple[int, int]) -> np.ndarray | None:
-    base = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_ACCURACY
+    base = cv2.CALIB_CB_NORMALIZE_IMAGE | SB_EXTRA_FLAGS
     for flags in (base, base | cv2.CALIB_CB_EXHAUSTIVE):
         ok, corners = cv2.findChessboardCornersSB(gray, pattern, flags=flags)
         if ok:
