@@ -105,6 +105,7 @@ def _robot_capture(rolls, K, tmp_path):
     return files, truth, T_base_flange
 
 
+@pytest.mark.slow
 def test_symmetric_orientation_from_the_robot(tmp_path, K_synth):
     """Views in an order the image-to-image rule loses (jumps of ~90-180 deg of roll) are all
     kept with the robot poses, each in the frame the first view fixes."""
@@ -123,6 +124,7 @@ def test_symmetric_orientation_from_the_robot(tmp_path, K_synth):
         assert np.degrees(np.arccos(np.clip((np.trace(R_err) - 1) / 2, -1, 1))) < 0.5
 
 
+@pytest.mark.slow
 def test_robot_poses_that_do_not_fit_leave_the_view_out(tmp_path, K_synth):
     """A view whose robot pose belongs to another image is left out, saying so."""
     rolls = [(10, 5, 0), (-10, 15, 130), (15, -5, 185), (-5, -15, 60)]
