@@ -9,6 +9,8 @@ not hard-coded.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -52,8 +54,9 @@ def opencv_park(result) -> tuple[float, float, np.ndarray]:
 
 
 def test_loads_detects_and_counts_views(run):
-    """Views: 15 of ric_10x10; 15 of 16 of ric_charuco (2.png fails detection); every pose pair;
-    the robust default's left-out views are all in ``skipped`` with their reason."""
+    """Views: 15 of ric_10x10; 15 of 16 of ric_charuco (2.png fails detection); every pose pair
+    (no view is left out by default: robust estimation is asked for); on ric_charuco the view
+    15.png, 5.8 mm / 0.43 deg off the others, is named as a suspect."""
     name, r = run
     expected = {
         "ric_10x10": 15,
@@ -62,14 +65,13 @@ def test_loads_detects_and_counts_views(run):
         "fishros_i5": 32,
         "fishros_i10": 27,
     }
-    robust = [f for f, why in r.skipped if why.startswith("robust (ransac): left out")]
-    assert len(r.view_names) + len(robust) == expected[name] and len(r.views) == len(r.view_names)
-    other = [f for f, why in r.skipped if f not in robust]
+    assert len(r.view_names) == expected[name] and len(r.views) == len(r.view_names)
+    skipped = [f for f, _ in r.skipped]
     if name == "ric_charuco":
-        assert other == ["2.png"] and r.skipped[0][1].startswith("detection failed")
-        assert robust == ["15.png"]  # 5.8 mm / 0.43 deg off the others
+        assert skipped == ["2.png"] and r.skipped[0][1].startswith("detection failed")
+        assert "15.png" in [Path(f).name for f, _ in r.suspects]
     else:
-        assert other == []
+        assert skipped == []
     assert set(CLOSED_FORMS) <= set(r.methods)
     assert (r.intrinsics is not None) == name.startswith("ric")
 

@@ -120,11 +120,11 @@ def test_pipeline_notes_a_setup_mix_up(tmp_path: Path):
 
 
 def test_pipeline_refuses_an_implausible_x_naming_the_setup(tmp_path: Path):
-    """With the default robust stage the wrong setup's X puts the board beyond a mount's reach:
+    """With the robust stage the wrong setup's X puts the board beyond a mount's reach:
     the refusal names both readings that fit: the other setup, and the camera table inverted
     (the same model with target and camera swapping roles)."""
     with pytest.raises(DatasetError) as info:
-        run_pipeline(_mixed_up(tmp_path, "eye_to_hand"), heldout=False)
+        run_pipeline(_mixed_up(tmp_path, "eye_to_hand"), heldout=False, robust="ransac")
     message = str(info.value)
     assert "the setup looks wrong: these poses fit eye_in_hand: as eye_in_hand" in message
     assert "the camera pose table looks inverted: inverted" in message
@@ -145,13 +145,18 @@ def _pose_only(tmp_path: Path, F, C, name="robust"):
     )
 
 
-def test_pipeline_robust_default_leaves_out_a_bad_robot_pose(tmp_path: Path):
-    """The default robust stage leaves the corrupted view out, with its residual, and says so."""
+def test_pipeline_robust_stage_leaves_out_a_bad_robot_pose(tmp_path: Path):
+    """The robust stage (asked for) leaves the corrupted view out, with its residual, and says
+    so; by default the view is kept and named as a suspect."""
     rng = np.random.default_rng(3)
     cap = simulate_capture(random_camera_poses(14, rng), rng, "eye_in_hand", NoiseModel())
     F = cap.T_base_flange.copy()
     F[5] = F[5] @ exp_se3([0, 0, 0, 0.015, 0, 0])
-    result = run_pipeline(_pose_only(tmp_path, F, cap.T_cam_target), heldout=False)
+    default = run_pipeline(_pose_only(tmp_path, F, cap.T_cam_target), heldout=False)
+    assert default.skipped == [] and "view05" in [f for f, _ in default.suspects]
+    result = run_pipeline(
+        _pose_only(tmp_path, F, cap.T_cam_target), heldout=False, robust="ransac"
+    )
     assert [f for f, _ in result.skipped] == ["view05"]
     assert "robust (ransac): left out" in result.skipped[0][1]
     assert len(result.view_names) == 13 and "view05" not in result.view_names

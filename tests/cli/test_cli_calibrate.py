@@ -111,9 +111,9 @@ def test_calibrate_image_set_reports_skipped_view(tmp_path, capsys, shared_pipel
     charuco = SHARED_SETS["ric_charuco"]
     assert main(["calibrate", str(charuco), "--out", str(out), "--quiet"]) == 0
     d = _check_outputs(out)
-    # 2.png fails detection; 15.png (5.8 mm off the others) is left out by the robust default.
-    assert [s["file"] for s in d["skipped"]] == ["2.png", "15.png"]
-    assert d["skipped"][1]["reason"].startswith("robust (ransac): left out")
+    # 2.png fails detection; 15.png (5.8 mm off the others) is kept and named as a suspect.
+    assert [s["file"] for s in d["skipped"]] == ["2.png"]
+    assert "15.png" in [Path(s["file"]).name for s in d["suspects"]]
     assert all(m["heldout_px"] > 0 for m in d["methods"].values())
     assert d["intrinsics"]["mode"] == "refine"
     assert "skipped 2.png" in capsys.readouterr().out

@@ -61,9 +61,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument(
         "--robust",
         choices=("ransac", "lmeds", "none"),
-        default="ransac",
+        default="none",
         help="leave out views that do not fit the others (a wrong robot pose, a flipped or "
-        "misdetected board) before calibrating; default ransac, none to keep every view",
+        "misdetected board) before calibrating; default none (every view kept, suspects named)",
     )
     p.add_argument("--no-heldout", action="store_true", help="skip the leave-one-view-out loop")
     p.add_argument("--no-html", action="store_true", help="do not write report.html")

@@ -24,7 +24,7 @@ _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 YAML_MAX_BYTES = 8 * 1024 * 1024
 
 
-class _NoAliasLoader(yaml.SafeLoader):
+class NoAliasLoader(yaml.SafeLoader):
     """PyYAML's safe loader, refusing anchors and aliases: an alias bomb ("billion laughs")
     expands a few hundred bytes into gigabytes, and no data set format here needs them."""
 
@@ -52,7 +52,7 @@ def load_yaml(path: Path) -> Any:
         )
     text = "\n".join(text_lines(path))
     try:
-        return yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506 (a SafeLoader subclass)
+        return yaml.load(text, Loader=NoAliasLoader)  # noqa: S506 (a SafeLoader subclass)
     except RecursionError:
         raise DatasetError(f"{path}: invalid YAML (nested too deeply)") from None
     except yaml.YAMLError as exc:

@@ -42,7 +42,7 @@ def run_pipeline(
     seed: int = 0,
     progress: Progress | None = None,
     max_mount_m: float = MAX_MOUNT_M,
-    robust: str = "ransac",
+    robust: str = "none",
 ) -> PipelineResult:
     """Detect, calibrate with every method, refine, measure and choose.
 
@@ -72,7 +72,10 @@ def run_pipeline(
         :func:`handeye.pipeline.checks.check_plausible`).
     robust : {"ransac", "lmeds", "none"}
         Leave out the views that do not fit the others before calibrating (see
-        :mod:`handeye.pipeline.robust_stage`); on data without outliers nothing changes.
+        :mod:`handeye.pipeline.robust_stage`). Default ``"none"``: on clean simulated captures
+        whose errors are systematic (a detector's corner bias, exact robot poses) the RANSAC
+        threshold, scaled by the views' own robust spread, still leaves good views out, so
+        robust estimation is asked for, not assumed; suspect views are named either way.
 
     Returns
     -------

@@ -30,6 +30,7 @@ perspective bias of circle centres).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,7 +40,15 @@ import cv2
 import numpy as np
 
 from handeye.errors import DetectionError, InvalidArgumentError
-from handeye.vision.targets import Charuco, Chessboard, CircleGrid, Target
+from handeye.vision.chessboard import CornerResult, find_corners
+from handeye.vision.targets import (
+    ARUCO_DICTIONARIES,
+    ArucoGrid,
+    Charuco,
+    Chessboard,
+    CircleGrid,
+    Target,
+)
 
 __all__ = ["Detection", "detect", "read_image"]
 
@@ -73,6 +82,9 @@ class Detection:
         ``(width, height)`` in pixels.
     n_orientations : int
         How many rotations of the target the image cannot tell apart (1 = unambiguous).
+    note : str
+        Something the user should fix although the detection succeeded (e.g. a ChArUco board
+        found in the other layout than the target's ``legacy`` says); empty otherwise.
     """
 
     name: str
@@ -83,6 +95,7 @@ class Detection:
     object_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     image_size: tuple[int, int] = (0, 0)
     n_orientations: int = 1
+    note: str = ""
 
     @property
     def ambiguous(self) -> bool:
@@ -117,6 +130,7 @@ class Detection:
             object_points=target.object_points()[ids[order]],
             image_size=self.image_size,
             n_orientations=self.n_orientations,
+            note=self.note,
         )
 
 
@@ -173,7 +187,8 @@ def detect(
     name : str, optional
         Name used in messages; default the file name, or ``"image"``.
     min_points : int, optional
-        Fewest points accepted (ChArUco only, default 6; grid targets need every point).
+        Fewest points accepted (ChArUco: default 6; ArUco grids: default 8, two markers;
+        chessboards and circle grids need every point).
     blob_params : mapping, optional
         Overrides of ``cv2.SimpleBlobDetector_Params`` attributes for circle grids.
     aruco_params : mapping, optional
@@ -200,6 +215,8 @@ def detect(
         det = _detect_charuco(gray, target, name, size, min_points, aruco_params)
     elif isinstance(target, CircleGrid):
         det = _detect_circles(gray, target, name, size, blob_params)
+    elif isinstance(target, ArucoGrid):
+        det = _detect_aruco_grid(gray, target, name, size, min_points, aruco_params)
     else:
         raise InvalidArgumentError(
             f"target: expected a Chessboard, Charuco or CircleGrid, got {target!r}"
@@ -281,54 +298,16 @@ def _orientations(
     return pick, len(group), ""
 
 
-#: Chessboards are searched on a copy halved until its longest side is at most this (pixels),
-#: then refined at full resolution: findChessboardCorners' adaptive-threshold search grows
-#: steeply with image size (1.7 s for a 1280 x 1024 image here, 16 ms at half size).
-_SEARCH_MAX_SIDE = 960
-
-
-def _find_chessboard(gray, pattern, flags):
-    """findChessboardCorners on a downscaled copy first (corners in full-resolution pixels),
-    then on the full image if that fails."""
-    scale = 1.0
-    small = gray
-    while max(small.shape) > _SEARCH_MAX_SIDE:
-        small = cv2.resize(small, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
-        scale *= 2.0
-    if scale > 1.0:
-        ok, corners = cv2.findChessboardCorners(small, pattern, flags=flags)
-        if ok:
-            # INTER_AREA halving maps pixel centres x -> (x + 0.5) / 2 - 0.5.
-            return True, ((corners + 0.5) * scale - 0.5).astype(np.float32)
-    try:
-        return cv2.findChessboardCorners(gray, pattern, flags=flags)
-    except cv2.error:
-        # An image of a few pixels fails OpenCV's own threshold assertions: no board in it.
-        return False, None
-
-
 def _detect_chessboard(gray, target: Chessboard, name, size) -> Detection:
-    pattern = (target.cols, target.rows)
-    flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
-    ok, corners = _find_chessboard(gray, pattern, flags)
-    if ok:
-        raw = corners.reshape(-1, 2).astype(np.float64)
-        spacing = _grid_spacing(raw, target.rows, target.cols).min()
-        half = int(np.clip(0.4 * spacing, 2, 11))
-        criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 50, 1e-3)
-        refined = cv2.cornerSubPix(
-            gray, corners.astype(np.float32), (half, half), (-1, -1), criteria
+    found = find_corners(gray, target.rows, target.cols)
+    if found.uv is None:
+        return _fail(
+            name,
+            size,
+            f"no chessboard with {target.rows}x{target.cols} inner corners found "
+            "(findChessboardCornersSB and findChessboardCorners)",
         )
-        raw = refined.reshape(-1, 2).astype(np.float64)
-    else:
-        ok, corners = cv2.findChessboardCornersSB(gray, pattern, flags=cv2.CALIB_CB_EXHAUSTIVE)
-        if not ok:
-            return _fail(
-                name,
-                size,
-                f"no chessboard with {target.rows}x{target.cols} inner corners found",
-            )
-        raw = corners.reshape(-1, 2).astype(np.float64)  # the SB detector is subpixel already
+    raw = found.uv
     blurred = cv2.GaussianBlur(gray, (5, 5), 0).astype(np.float64)
     r, c = np.mgrid[0 : target.rows - 1, 0 : target.cols - 1]
     r, c = r.ravel(), c.ravel()
@@ -357,6 +336,14 @@ def _detect_chessboard(gray, target: Chessboard, name, size) -> Detection:
     if perm is None:
         return _fail(name, size, reason)
     contrast = -score(perm)
+    if contrast < -MIN_CELL_CONTRAST and target.rows != target.cols:
+        return _fail(
+            name,
+            size,
+            f"chessboard colours are inverted (the cell at the origin is light; contrast "
+            f"{contrast:.1f} grey levels): rows and cols are swapped, use rows: {target.cols}, "
+            f"cols: {target.rows}",
+        )
     if contrast < MIN_CELL_CONTRAST:
         return _fail(
             name,
@@ -364,7 +351,21 @@ def _detect_chessboard(gray, target: Chessboard, name, size) -> Detection:
             f"chessboard cell colours not distinguishable (contrast {contrast:.1f} grey levels "
             f"< {MIN_CELL_CONTRAST})",
         )
-    return _success(name, size, target, perm, raw, n)
+    return _chessboard_success(name, size, target, perm, found, n)
+
+
+def _chessboard_success(name, size, target, perm, found: CornerResult, n: int) -> Detection:
+    """The detection of the corners the per-corner check kept (at least 4 and not collinear)."""
+    keep = found.valid
+    assert found.uv is not None  # _detect_chessboard returned before on no corners
+    if keep.sum() < max(4, target.rows * target.cols // 2):
+        return _fail(
+            name,
+            size,
+            f"corner check: only {int(keep.sum())} of {target.rows * target.cols} corners agree "
+            f"with their neighbours (worst {found.worst_px:.1f} px off)",
+        )
+    return _success(name, size, target, perm[keep], found.uv[keep], n)
 
 
 def _blob_detector(size, blob_params):
@@ -437,11 +438,7 @@ def _detect_circles(gray, target: CircleGrid, name, size, blob_params) -> Detect
     return _success(name, size, target, perm, raw, n)
 
 
-def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params) -> Detection:
-    min_points = 6 if min_points is None else int(min_points)
-    if min_points < 4:
-        raise InvalidArgumentError(f"min_points: PnP needs at least 4 points, got {min_points}")
-    board = target.cv_board()
+def _aruco_parameters(aruco_params):
     params = cv2.aruco.DetectorParameters()
     for key, value in (aruco_params or {}).items():
         if not hasattr(params, key):
@@ -449,17 +446,87 @@ def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params)
                 f"aruco_params: DetectorParameters has no attribute {key!r}"
             )
         setattr(params, key, value)
-    detector = cv2.aruco.CharucoDetector(board, cv2.aruco.CharucoParameters(), params)
-    corners, ids, marker_corners, marker_ids = detector.detectBoard(gray)
-    n_markers = 0 if marker_ids is None else len(marker_ids)
+    return params
+
+
+def _min_points(min_points, default: int) -> int:
+    n = default if min_points is None else int(min_points)
+    if n < 4:
+        raise InvalidArgumentError(f"min_points: PnP needs at least 4 points, got {n}")
+    return n
+
+
+def _detect_aruco_grid(gray, target: ArucoGrid, name, size, min_points, aruco_params):
+    """The grid's markers (sub-pixel corners); partial views are fine, unknown ids ignored."""
+    min_points = _min_points(min_points, 8)
+    params = _aruco_parameters(aruco_params)
+    if not aruco_params or "cornerRefinementMethod" not in aruco_params:
+        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    dictionary = cv2.aruco.getPredefinedDictionary(ARUCO_DICTIONARIES[target.dictionary])
+    corners, ids, _ = cv2.aruco.ArucoDetector(dictionary, params).detectMarkers(gray)
+    n_markers = 0 if ids is None else len(ids)
+    k = np.zeros(0, dtype=np.int64) if ids is None else ids.ravel().astype(np.int64)
+    k = k - target.first_id
+    inside = (k >= 0) & (k < target.rows * target.cols)
+    if n_markers and not inside.any():
+        return _fail(
+            name,
+            size,
+            f"{n_markers} markers found but none of ids {target.first_id}.."
+            f"{target.first_id + target.rows * target.cols - 1} ({target.dictionary}): wrong "
+            "first_id or dictionary?",
+        )
+    k = k[inside]
+    if len(np.unique(k)) != len(k):
+        return _fail(name, size, "a marker id of the grid was found twice")
+    point_ids = (4 * k[:, None] + np.arange(4)[None]).ravel()
+    if len(point_ids) < min_points:
+        return _fail(
+            name,
+            size,
+            f"only {len(k)} of the grid's {target.rows * target.cols} markers found "
+            f"({len(point_ids)} corners, need >= {min_points})",
+        )
+    uv = np.concatenate([corners[i].reshape(4, 2) for i in np.nonzero(inside)[0]])
+    return _success(name, size, target, point_ids, uv)
+
+
+def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params) -> Detection:
+    min_points = _min_points(min_points, 6)
+    params = _aruco_parameters(aruco_params)
+    board, corners, ids, n_markers = _charuco_corners(gray, target, params)
     n = 0 if ids is None else len(ids)
+    note = ""
+    if n < min_points and n_markers > 0:
+        # Markers but too few corners: the board may be in the other layout (OpenCV's legacy
+        # pattern for an even number of rows moves the markers to the other squares).
+        other = dataclasses.replace(target, legacy=not target.legacy)
+        board2, corners2, ids2, _ = _charuco_corners(gray, other, params)
+        n2 = 0 if ids2 is None else len(ids2)
+        if n2 >= min_points:
+            board, corners, ids, n = board2, corners2, ids2, n2
+            note = (
+                f"ChArUco board found in {'OpenCV' if target.legacy else 'the legacy'} layout "
+                f"(the target says legacy: {str(target.legacy).lower()}; set legacy: "
+                f"{str(not target.legacy).lower()})"
+            )
     if n < min_points:
         return _fail(
             name,
             size,
-            f"only {n} ChArUco corners found from {n_markers} markers (need >= {min_points})",
+            f"only {n} ChArUco corners found from {n_markers} markers (need >= {min_points}; "
+            "legacy and current layouts both tried)",
         )
     ids = ids.ravel().astype(np.int64)
     if board.checkCharucoCornersCollinear(ids.astype(np.int32).reshape(-1, 1)):
         return _fail(name, size, f"the {n} ChArUco corners found are collinear")
-    return _success(name, size, target, ids, corners.reshape(-1, 2))
+    det = _success(name, size, target, ids, corners.reshape(-1, 2))
+    return dataclasses.replace(det, note=note) if note else det
+
+
+def _charuco_corners(gray, target: Charuco, params):
+    """``(board, corners, ids, n_markers)`` of OpenCV's CharucoDetector for ``target``."""
+    board = target.cv_board()
+    detector = cv2.aruco.CharucoDetector(board, cv2.aruco.CharucoParameters(), params)
+    corners, ids, _marker_corners, marker_ids = detector.detectBoard(gray)
+    return board, corners, ids, 0 if marker_ids is None else len(marker_ids)
