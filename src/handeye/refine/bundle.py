@@ -22,7 +22,8 @@ only for the first stage of ``"pose"``).
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -41,6 +42,9 @@ BUNDLE_COSTS = ("reprojection", "pose")
 
 #: The robust losses of ``scipy.optimize.least_squares``.
 Loss = Literal["linear", "soft_l1", "huber", "cauchy", "arctan"]
+
+#: A residual function of the local parameters ``z``.
+_Residuals = Callable[[NDArray], NDArray]
 
 
 def refine_xy(
@@ -89,8 +93,6 @@ def refine_xy(
         radians for ``"pose"``'s rotation stage); ``nfev`` and ``history`` count residual
         evaluations (Jacobian ones included).
     """
-    from scipy.optimize import least_squares
-
     setup = Setup.parse(setup)
     if cost not in BUNDLE_COSTS:
         raise InvalidArgumentError(f"cost: expected one of {BUNDLE_COSTS}, got {cost!r}")
@@ -101,74 +103,131 @@ def refine_xy(
     if cost == "reprojection":
         if object_points is None or uv is None or K is None:
             raise InvalidArgumentError("cost 'reprojection' needs object_points, uv and K")
-        view = np.concatenate([np.full(len(q), i) for i, q in enumerate(uv)])
-        P = np.concatenate([np.asarray(p, float) for p in object_points])
-        Q = np.concatenate([np.asarray(q, float) for q in uv])
-        K = np.asarray(K, float)
-        dist = np.zeros(5) if dist is None else np.asarray(dist, float)
-
-        def residuals(z: NDArray) -> NDArray:
-            X = X0 @ exp_se3(z[:6])
-            Y = Y0 @ exp_se3(z[6:])
-            Cp = invert(H @ X) @ Y  # predicted T_cam_target per view
-            Cv = Cp[view]
-            p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
-            return (Q - project_pinhole(p_cam, K, dist)).ravel()
-
-        n_per = 2  # residual components per point, for the RMS
+        residuals = _reprojection_residuals(H, X0, Y0, object_points, uv, K, dist)
+        n_per, n_z = 2, 12  # residual components per point (for the RMS), unknowns
     else:
-        # Stage 1: rotations only (the translations do not enter the rotation residuals).
-        RH, RC = H[:, :3, :3], C[:, :3, :3]
-        RX0, RY0 = X0[:3, :3], Y0[:3, :3]
-
-        def residuals(z: NDArray) -> NDArray:
-            RX = RX0 @ matrix_from_rotvec(z[:3])
-            RY = RY0 @ matrix_from_rotvec(z[3:6])
-            E = np.swapaxes(RY, -1, -2) @ RH @ RX @ RC
-            return rotvec_from_matrix(E).ravel()
-
-        n_per = 3
-    trace: list[tuple[int, float]] = []
-    counter = [0]
-
-    def tracked(z: NDArray) -> NDArray:
-        r = residuals(z)
-        counter[0] += 1
-        rms = float(np.sqrt(np.mean(r**2) * n_per))
-        if not trace or rms < trace[-1][1]:
-            trace.append((counter[0], rms))
-        return r
-
+        residuals = _rotation_residuals(H, C, X0[:3, :3], Y0[:3, :3])
+        n_per, n_z = 3, 6
     t0 = time.perf_counter()
-    z0 = np.zeros(12 if cost == "reprojection" else 6)
-    rms_start = float(np.sqrt(np.mean(residuals(z0) ** 2) * n_per))
-    sol = least_squares(tracked, z0, method="trf", loss=loss, max_nfev=max_nfev, x_scale="jac")
-    rms_final = float(np.sqrt(np.mean(residuals(sol.x) ** 2) * n_per))
+    run = _minimise(residuals, n_z, n_per, loss, max_nfev)
     if cost == "reprojection":
-        X = X0 @ exp_se3(sol.x[:6])
-        Y = Y0 @ exp_se3(sol.x[6:])
+        X = X0 @ exp_se3(run.z[:6])
+        Y = Y0 @ exp_se3(run.z[6:])
     else:
-        RX = RX0 @ matrix_from_rotvec(sol.x[:3])
-        RY = RY0 @ matrix_from_rotvec(sol.x[3:])
-        # Stage 2, exact: t_Y = t_H + R_H t_X + R_H R_X t_C is linear in (t_X, t_Y); its least
-        # squares solution minimises the translation spread for these rotations.
-        n = len(H)
-        A = np.concatenate([RH, -np.broadcast_to(np.eye(3), (n, 3, 3))], axis=2).reshape(-1, 6)
-        b = -(H[:, :3, 3] + np.einsum("nij,nj->ni", RH @ RX, C[:, :3, 3])).ravel()
-        u = np.linalg.lstsq(A, b, rcond=None)[0]
-        X = make_transform(RX, u[:3])
-        Y = make_transform(RY, u[3:])
+        RX = X0[:3, :3] @ matrix_from_rotvec(run.z[:3])
+        RY = Y0[:3, :3] @ matrix_from_rotvec(run.z[3:])
+        X, Y = _pose_translations(H, C, RX, RY)
     return RefineResult(
         X=X,
         Y=Y,
-        fun=rms_final,
-        fun0=rms_start,
-        nfev=int(counter[0]),
-        history=np.array(trace, dtype=float).reshape(-1, 2),
+        fun=run.rms_final,
+        fun0=run.rms_start,
+        nfev=run.nfev,
+        history=run.history,
         time_s=time.perf_counter() - t0,
         X0=X0,
         setup=setup,
         optimizer="trf",
         objective=cost,
         Y0=Y0,
+    )
+
+
+def _reprojection_residuals(
+    H: NDArray,
+    X0: NDArray,
+    Y0: NDArray,
+    object_points: Sequence[NDArray],
+    uv: Sequence[NDArray],
+    K: NDArray,
+    dist: NDArray | None,
+) -> _Residuals:
+    """Detected minus projected image points (pixels) of every view, as a function of the
+    twists ``z = [dx, dy]`` (12,) of ``X = X0 @ exp(dx)``, ``Y = Y0 @ exp(dy)``."""
+    view = np.concatenate([np.full(len(q), i) for i, q in enumerate(uv)])
+    P = np.concatenate([np.asarray(p, float) for p in object_points])
+    Q = np.concatenate([np.asarray(q, float) for q in uv])
+    K = np.asarray(K, float)
+    dist = np.zeros(5) if dist is None else np.asarray(dist, float)
+
+    def residuals(z: NDArray) -> NDArray:
+        X = X0 @ exp_se3(z[:6])
+        Y = Y0 @ exp_se3(z[6:])
+        Cp = invert(H @ X) @ Y  # predicted T_cam_target per view
+        Cv = Cp[view]
+        p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
+        return (Q - project_pinhole(p_cam, K, dist)).ravel()
+
+    return residuals
+
+
+def _rotation_residuals(H: NDArray, C: NDArray, RX0: NDArray, RY0: NDArray) -> _Residuals:
+    """Stage 1 of ``"pose"``: the rotation vectors of ``R_E_i`` (radians) as a function of the
+    rotation vectors ``z = [wx, wy]`` (6,) of ``R_X = R_X0 exp(wx)``, ``R_Y = R_Y0 exp(wy)``.
+    The translations do not enter these residuals."""
+    RH, RC = H[:, :3, :3], C[:, :3, :3]
+
+    def residuals(z: NDArray) -> NDArray:
+        RX = RX0 @ matrix_from_rotvec(z[:3])
+        RY = RY0 @ matrix_from_rotvec(z[3:6])
+        E = np.swapaxes(RY, -1, -2) @ RH @ RX @ RC
+        return rotvec_from_matrix(E).ravel()
+
+    return residuals
+
+
+def _pose_translations(
+    H: NDArray, C: NDArray, RX: NDArray, RY: NDArray
+) -> tuple[NDArray, NDArray]:
+    """Stage 2 of ``"pose"``, exact: X and Y with the translations that minimise the closing
+    spread's translation part for the rotations ``RX``, ``RY``."""
+    # t_Y = t_H + R_H t_X + R_H R_X t_C is linear in (t_X, t_Y); solve it in least squares.
+    RH = H[:, :3, :3]
+    n = len(H)
+    A = np.concatenate([RH, -np.broadcast_to(np.eye(3), (n, 3, 3))], axis=2).reshape(-1, 6)
+    b = -(H[:, :3, 3] + np.einsum("nij,nj->ni", RH @ RX, C[:, :3, 3])).ravel()
+    u = np.linalg.lstsq(A, b, rcond=None)[0]
+    return make_transform(RX, u[:3]), make_transform(RY, u[3:])
+
+
+@dataclass(frozen=True)
+class _Run:
+    """One ``least_squares`` run: the solution, the RMS at start and end, the evaluations."""
+
+    z: NDArray
+    rms_start: float
+    rms_final: float
+    nfev: int
+    history: NDArray
+
+
+def _rms(r: NDArray, n_per: int) -> float:
+    """RMS per point of a residual vector with ``n_per`` components per point."""
+    return float(np.sqrt(np.mean(r**2) * n_per))
+
+
+def _minimise(residuals: _Residuals, n_z: int, n_per: int, loss: Loss, max_nfev: int) -> _Run:
+    """``least_squares`` (trf) from ``z = 0``, recording the best-so-far RMS per evaluation."""
+    from scipy.optimize import least_squares
+
+    trace: list[tuple[int, float]] = []
+    counter = [0]
+
+    def tracked(z: NDArray) -> NDArray:
+        r = residuals(z)
+        counter[0] += 1
+        rms = _rms(r, n_per)
+        if not trace or rms < trace[-1][1]:
+            trace.append((counter[0], rms))
+        return r
+
+    z0 = np.zeros(n_z)
+    rms_start = _rms(residuals(z0), n_per)
+    sol = least_squares(tracked, z0, method="trf", loss=loss, max_nfev=max_nfev, x_scale="jac")
+    return _Run(
+        z=sol.x,
+        rms_start=rms_start,
+        rms_final=_rms(residuals(sol.x), n_per),
+        nfev=int(counter[0]),
+        history=np.array(trace, dtype=float).reshape(-1, 2),
     )

@@ -44,7 +44,7 @@ from handeye.optimizers import OPTIMIZERS, OptimizeResult
 from handeye.optimizers.base import check_f_cr
 from handeye.refine.result import RefineResult
 from handeye.setup import Setup
-from handeye.solvers.motions import motions_from_poses
+from handeye.solvers.motions import Motions, motions_from_poses
 from handeye.solvers.registry import AXXB_METHODS, UnknownMethodError
 
 __all__ = ["REFINE_OPTIMIZERS", "refine"]
@@ -230,6 +230,26 @@ def refine(
     C = check_transforms(T_cam_target, "T_cam_target")
     check_pose_pairs(F, C, "T_base_flange", "T_cam_target")
     X0 = check_transform(X0, "X0")
+    _check_names(optimizer, objective)
+    opts = _check_options(optimizer, options)
+    half = None if optimizer == "lm" else _check_box(box)
+    motions = motions_from_poses(F, C, setup, pairs)
+    obj = make_objective(objective, motions, X_ref=X0)
+    if half is None:
+        lb = ub = np.empty(0)
+        res = _run_lm(obj, X0, int(budget))
+    else:
+        x0 = vector_from_transform(X0)
+        lb, ub = x0 - half, x0 + half
+        starts = _initial_wolves(F, C, setup, pairs, x0, lb, ub, seed_closed_forms)
+        res = OPTIMIZERS[optimizer](
+            obj, lb, ub, x0=starts, budget=budget, pop=pop, seed=seed, **opts
+        )
+    return _assemble_result(F, C, X0, setup, optimizer, objective, motions, obj, res, (lb, ub))
+
+
+def _check_names(optimizer: str, objective: str) -> None:
+    """Reject an unknown optimizer or objective name, listing the known ones."""
     if optimizer not in REFINE_OPTIMIZERS:
         raise UnknownMethodError(
             f"optimizer: unknown {optimizer!r}; choose one of {', '.join(REFINE_OPTIMIZERS)}"
@@ -238,51 +258,63 @@ def refine(
         raise UnknownMethodError(
             f"objective: unknown {objective!r}; choose one of {', '.join(OBJECTIVES)}"
         )
-    opts = _check_options(optimizer, options)
-    if optimizer != "lm":
-        try:
-            b_q, b_t = (float(v) for v in box)
-        except (TypeError, ValueError):
-            raise InvalidArgumentError(
-                f"box: expected two half-widths (quaternion, metres), got {box!r}"
-            ) from None
-        half = np.array([b_q] * 4 + [b_t] * 3)
-        if not np.all(np.isfinite(half) & (half > 0)):
-            raise InvalidArgumentError(
-                f"box: half-widths must be positive and finite, got {box!r}"
-            )
-    motions = motions_from_poses(F, C, setup, pairs)
-    obj = make_objective(objective, motions, X_ref=X0)
+
+
+def _check_box(box: tuple[float, float]) -> NDArray:
+    """The search box's half-widths per component of ``[q0 qx qy qz Px Py Pz]``, shape (7,)."""
+    try:
+        b_q, b_t = (float(v) for v in box)
+    except (TypeError, ValueError):
+        raise InvalidArgumentError(
+            f"box: expected two half-widths (quaternion, metres), got {box!r}"
+        ) from None
+    half = np.array([b_q] * 4 + [b_t] * 3)
+    if not np.all(np.isfinite(half) & (half > 0)):
+        raise InvalidArgumentError(f"box: half-widths must be positive and finite, got {box!r}")
+    return half
+
+
+def _initial_wolves(
+    F: NDArray,
+    C: NDArray,
+    setup: Setup,
+    pairs: str | ArrayLike,
+    x0: NDArray,
+    lb: NDArray,
+    ub: NDArray,
+    seed_closed_forms: bool,
+) -> NDArray:
+    """The vectors that replace wolves of the initial population: x0, then the closed forms."""
+    starts = [x0]
+    if seed_closed_forms:
+        for name in AXXB_METHODS:
+            Xc = calibrate(F, C, setup, method=name, pairs=pairs).X
+            xc = vector_from_transform(Xc)
+            # Pick the quaternion sign nearest the box centre before clipping.
+            if np.dot(xc[:4], x0[:4]) < 0:
+                xc[:4] = -xc[:4]
+            starts.append(np.clip(xc, lb, ub))
+    return np.array(starts)
+
+
+def _assemble_result(
+    F: NDArray,
+    C: NDArray,
+    X0: NDArray,
+    setup: Setup,
+    optimizer: str,
+    objective: str,
+    motions: Motions,
+    obj: PaperObjective | GeodesicObjective,
+    res: OptimizeResult,
+    bounds: tuple[NDArray, NDArray],
+) -> RefineResult:
+    """X from the best vector, Y as the mean per-view estimate, the paper's terms at X and X0."""
     paper = (
         obj
         if objective == "paper" and isinstance(obj, PaperObjective)
         else PaperObjective(motions)
     )
-    x0 = vector_from_transform(X0)
-    if optimizer == "lm":
-        lb = ub = np.empty(0)
-        res = _run_lm(obj, X0, int(budget))
-    else:
-        lb, ub = x0 - half, x0 + half
-        starts = [x0]
-        if seed_closed_forms:
-            for name in AXXB_METHODS:
-                Xc = calibrate(F, C, setup, method=name, pairs=pairs).X
-                xc = vector_from_transform(Xc)
-                # Pick the quaternion sign nearest the box centre before clipping.
-                if np.dot(xc[:4], x0[:4]) < 0:
-                    xc[:4] = -xc[:4]
-                starts.append(np.clip(xc, lb, ub))
-        res = OPTIMIZERS[optimizer](
-            obj,
-            lb,
-            ub,
-            x0=np.array(starts),
-            budget=budget,
-            pop=pop,
-            seed=seed,
-            **opts,
-        )
     X = transform_from_vector(res.x)
     e1, e2 = (float(v[0]) for v in paper.terms(X[None]))
     e1_0, e2_0 = (float(v[0]) for v in paper.terms(X0[None]))
@@ -302,8 +334,8 @@ def refine(
         e2=e2,
         e1_0=e1_0,
         e2_0=e2_0,
-        lb=lb,
-        ub=ub,
+        lb=bounds[0],
+        ub=bounds[1],
         motions=motions,
         weight=obj.weight if isinstance(obj, GeodesicObjective) else None,
     )
