@@ -27,6 +27,9 @@ from handeye.kinematics.ik_common import (
 )
 from handeye.kinematics.robots import RobotModel
 
+#: A slightly out-of-range elbow cosine is clipped; the Gauss-Newton polish finishes the job.
+_ELBOW_TOL = 1e-7
+
 
 def _ur_candidates(
     robot: RobotModel, T06: np.ndarray, theta6_ref: np.ndarray
@@ -36,86 +39,23 @@ def _ur_candidates(
     Returns the DH angles (N, 8, 6), a validity mask (N, 8), the wrist point's distance from the
     base axis (N,) and the shoulder-wrist distance in the arm plane per branch (N, 8).
     """
-    a2, a3 = robot.a[1], robot.a[2]
-    d4, d6 = robot.d[3], robot.d[5]
-    N = T06.shape[0]
-    p05 = T06[:, :3, 3] - d6 * T06[:, :3, 2]
-    r_xy = np.hypot(p05[:, 0], p05[:, 1])
-    phi = np.arctan2(p05[:, 1], p05[:, 0])
-    ratio = d4 / np.maximum(r_xy, 1e-300)
-    shoulder_ok = np.abs(ratio) <= 1.0 + 1e-12
-    # Joint 1 puts the wrist point at height d4 in frame 1: r sin(theta1 - phi) = d4.
-    s = np.arcsin(np.clip(ratio, -1.0, 1.0))
-    th1 = np.stack([phi + s, phi + np.pi - s], axis=1)  # (N, 2)
-
-    # Link 1 (standard DH, a1 = 0) at the two candidate angles.
-    c1, s1 = np.cos(th1), np.sin(th1)
-    ca, sa = np.cos(robot.alpha[0]), np.sin(robot.alpha[0])
-    T01 = np.zeros((N, 2, 4, 4))
-    T01[..., 0, 0], T01[..., 0, 1], T01[..., 0, 2] = c1, -s1 * ca, s1 * sa
-    T01[..., 1, 0], T01[..., 1, 1], T01[..., 1, 2] = s1, c1 * ca, -c1 * sa
-    T01[..., 2, 1], T01[..., 2, 2], T01[..., 2, 3] = sa, ca, robot.d[0]
-    T01[..., 3, 3] = 1.0
-    T16 = invert(T01) @ T06[:, None]  # (N, 2, 4, 4)
-
-    # R16 = Rz(theta234) Ry(-theta5) Rz(theta6): its last row is [s5 c6, -s5 s6, c5].
-    r20, r21, r22 = T16[..., 2, 0], T16[..., 2, 1], T16[..., 2, 2]
-    s5abs = np.hypot(r20, r21)
-    th5_pos = np.arctan2(s5abs, r22)
-    th5 = np.stack([th5_pos, -th5_pos], axis=-1)  # (N, 2, 2)
-    sign = np.array([1.0, -1.0])
-    th6 = np.arctan2(-r21[..., None] * sign, r20[..., None] * sign)
-    singular = (s5abs < 1e-12)[..., None]
-    th6 = np.where(singular, theta6_ref[:, None, None], th6)
-
-    def strip_wrist(th6: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        # Remove links 6 and 5: T14 = T16 T56^-1 T45^-1; joints 2-4 then form a planar arm.
-        q56 = np.zeros((N, 2, 2, 6))
-        q56[..., 4] = th5 - robot.theta_offset[4]
-        q56[..., 5] = th6 - robot.theta_offset[5]
-        L = _link_transforms(robot, q56)
-        T14 = T16[:, :, None] @ invert(L[..., 5, :, :]) @ invert(L[..., 4, :, :])
-        px, py = T14[..., 0, 3], T14[..., 1, 3]
-        c3 = (px**2 + py**2 - a2**2 - a3**2) / (2.0 * a2 * a3)
-        return np.arctan2(T14[..., 1, 0], T14[..., 0, 0]), px, py, c3
-
-    th234, px, py, c3 = strip_wrist(th6)
+    th1, shoulder_ok, r_xy = _shoulder_angles(robot, T06)
+    T16 = invert(_link1(robot, th1)) @ T06[:, None]  # (N, 2, 4, 4)
+    th5, th6, s5abs = _wrist_angles(T16, theta6_ref)
+    th234, px, py, c3 = _strip_wrist(robot, T16, th5, th6)
     # Near the wrist singularity theta6 trades against theta2 + theta3 + theta4, but not for
     # free: it moves frame 4 on a circle of radius d5 around the wrist point. If the elbow
     # cannot reach with the seed's theta6, turn frame 4 towards (or away from) the shoulder.
-    elbow_tol = 1e-7  # a slightly out-of-range c3 is clipped; the Gauss-Newton polish finishes
-    retry = (s5abs < 1e-6)[..., None] & (np.abs(c3) > 1.0 + elbow_tol)
+    retry = (s5abs < 1e-6)[..., None] & (np.abs(c3) > 1.0 + _ELBOW_TOL)
     if retry.any():
-        p15 = T16[..., :3, 3] - d6 * T16[..., :3, 2]  # (N, 2, 3), wrist point in frame 1
-        too_far = np.hypot(px, py) > abs(a2) + abs(a3)
-        toward = np.where(too_far, 1.0, -1.0)
-        # z4 in frame 1 is (sin theta234, -cos theta234, 0); frame 4 = p15 - d5 z4.
-        th234_alt = np.arctan2(toward * p15[..., None, 0], -toward * p15[..., None, 1])
-        # theta6 from R16 = Rz(theta234) Ry(-theta5) Rz(theta6).
-        c5_, s5_ = np.cos(th5), np.sin(th5)
-        c, s_ = np.cos(th234_alt), np.sin(th234_alt)
-        R16 = T16[:, :, None, :3, :3]
-        Rz_inv = np.zeros(th234_alt.shape + (3, 3))
-        Rz_inv[..., 0, 0], Rz_inv[..., 0, 1], Rz_inv[..., 1, 0] = c, s_, -s_
-        Rz_inv[..., 1, 1], Rz_inv[..., 2, 2] = c, 1.0
-        Ry = np.zeros(th5.shape + (3, 3))
-        Ry[..., 0, 0], Ry[..., 0, 2], Ry[..., 2, 0] = c5_, s5_, -s5_
-        Ry[..., 2, 2], Ry[..., 1, 1] = c5_, 1.0
-        R = Ry @ Rz_inv @ R16  # Ry(theta5) Rz(-theta234) R16 = Rz(theta6)
-        th6 = np.where(retry, np.arctan2(R[..., 1, 0], R[..., 0, 0]), th6)
-        th234_r, px_r, py_r, c3_r = strip_wrist(th6)
+        th6 = np.where(retry, _theta6_turning_frame4(robot, T16, th5, px, py), th6)
+        th234_r, px_r, py_r, c3_r = _strip_wrist(robot, T16, th5, th6)
         th234, px, py, c3 = (
             np.where(retry, x, y)
             for x, y in ((th234_r, th234), (px_r, px), (py_r, py), (c3_r, c3))
         )
-    dist = np.hypot(px, py)
-    elbow_ok = np.abs(c3) <= 1.0 + elbow_tol
-    th3_pos = np.arccos(np.clip(c3, -1.0, 1.0))
-    th3 = np.stack([th3_pos, -th3_pos], axis=-1)  # (N, 2, 2, 2)
-    th2 = np.arctan2(py, px)[..., None] - np.arctan2(a3 * np.sin(th3), a2 + a3 * np.cos(th3))
-    th4 = th234[..., None] - th2 - th3
-
-    shape = (N, 2, 2, 2)
+    th2, th3, th4, elbow_ok = _elbow_angles(robot, th234, px, py, c3)
+    shape = th2.shape  # (N, 2, 2, 2): shoulder, wrist, elbow branches
     theta = np.stack(
         [
             np.broadcast_to(th1[:, :, None, None], shape),
@@ -126,11 +66,112 @@ def _ur_candidates(
             np.broadcast_to(th6[..., None], shape),
         ],
         axis=-1,
-    ).reshape(N, 8, 6)
+    ).reshape(-1, 8, 6)
     valid = np.broadcast_to(shoulder_ok[:, None, None, None] & elbow_ok[..., None], shape)
-    valid = valid.reshape(N, 8)
-    dist8 = np.broadcast_to(dist[..., None], shape).reshape(N, 8)
-    return theta, valid, r_xy, dist8
+    dist8 = np.broadcast_to(np.hypot(px, py)[..., None], shape).reshape(-1, 8)
+    return theta, valid.reshape(-1, 8), r_xy, dist8
+
+
+def _shoulder_angles(
+    robot: RobotModel, T06: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The two theta1 (N, 2), whether they exist (N,), the wrist point's distance from the
+    base axis (N,)."""
+    d4, d6 = robot.d[3], robot.d[5]
+    p05 = T06[:, :3, 3] - d6 * T06[:, :3, 2]
+    r_xy = np.hypot(p05[:, 0], p05[:, 1])
+    phi = np.arctan2(p05[:, 1], p05[:, 0])
+    ratio = d4 / np.maximum(r_xy, 1e-300)
+    shoulder_ok = np.abs(ratio) <= 1.0 + 1e-12
+    # Joint 1 puts the wrist point at height d4 in frame 1: r sin(theta1 - phi) = d4.
+    s = np.arcsin(np.clip(ratio, -1.0, 1.0))
+    th1 = np.stack([phi + s, phi + np.pi - s], axis=1)
+    return th1, shoulder_ok, r_xy
+
+
+def _link1(robot: RobotModel, th1: np.ndarray) -> np.ndarray:
+    """Link 1's transform (standard DH, a1 = 0) at the angles ``th1`` (N, 2): (N, 2, 4, 4)."""
+    c1, s1 = np.cos(th1), np.sin(th1)
+    ca, sa = np.cos(robot.alpha[0]), np.sin(robot.alpha[0])
+    T01 = np.zeros(th1.shape + (4, 4))
+    T01[..., 0, 0], T01[..., 0, 1], T01[..., 0, 2] = c1, -s1 * ca, s1 * sa
+    T01[..., 1, 0], T01[..., 1, 1], T01[..., 1, 2] = s1, c1 * ca, -c1 * sa
+    T01[..., 2, 1], T01[..., 2, 2], T01[..., 2, 3] = sa, ca, robot.d[0]
+    T01[..., 3, 3] = 1.0
+    return T01
+
+
+def _wrist_angles(
+    T16: np.ndarray, theta6_ref: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The two theta5 and their theta6 (N, 2, 2) from ``R16``, and ``|sin theta5|`` (N, 2);
+    at the wrist singularity theta6 is the seed's ``theta6_ref`` (N,)."""
+    # R16 = Rz(theta234) Ry(-theta5) Rz(theta6): its last row is [s5 c6, -s5 s6, c5].
+    r20, r21, r22 = T16[..., 2, 0], T16[..., 2, 1], T16[..., 2, 2]
+    s5abs = np.hypot(r20, r21)
+    th5_pos = np.arctan2(s5abs, r22)
+    th5 = np.stack([th5_pos, -th5_pos], axis=-1)
+    sign = np.array([1.0, -1.0])
+    th6 = np.arctan2(-r21[..., None] * sign, r20[..., None] * sign)
+    singular = (s5abs < 1e-12)[..., None]
+    th6 = np.where(singular, theta6_ref[:, None, None], th6)
+    return th5, th6, s5abs
+
+
+def _strip_wrist(
+    robot: RobotModel, T16: np.ndarray, th5: np.ndarray, th6: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The planar arm of joints 2-4 left by removing links 6 and 5: ``theta2 + theta3 +
+    theta4``, frame 4's position (px, py) in frame 1 and the elbow cosine, each (N, 2, 2)."""
+    a2, a3 = robot.a[1], robot.a[2]
+    # T14 = T16 T56^-1 T45^-1.
+    q56 = np.zeros(th5.shape + (6,))
+    q56[..., 4] = th5 - robot.theta_offset[4]
+    q56[..., 5] = th6 - robot.theta_offset[5]
+    L = _link_transforms(robot, q56)
+    T14 = T16[:, :, None] @ invert(L[..., 5, :, :]) @ invert(L[..., 4, :, :])
+    px, py = T14[..., 0, 3], T14[..., 1, 3]
+    c3 = (px**2 + py**2 - a2**2 - a3**2) / (2.0 * a2 * a3)
+    return np.arctan2(T14[..., 1, 0], T14[..., 0, 0]), px, py, c3
+
+
+def _theta6_turning_frame4(
+    robot: RobotModel, T16: np.ndarray, th5: np.ndarray, px: np.ndarray, py: np.ndarray
+) -> np.ndarray:
+    """Near the wrist singularity: the theta6 (N, 2, 2) that turns frame 4 towards the shoulder
+    (when the elbow is too far) or away from it (too near)."""
+    a2, a3 = robot.a[1], robot.a[2]
+    p15 = T16[..., :3, 3] - robot.d[5] * T16[..., :3, 2]  # (N, 2, 3), wrist point in frame 1
+    too_far = np.hypot(px, py) > abs(a2) + abs(a3)
+    toward = np.where(too_far, 1.0, -1.0)
+    # z4 in frame 1 is (sin theta234, -cos theta234, 0); frame 4 = p15 - d5 z4.
+    th234_alt = np.arctan2(toward * p15[..., None, 0], -toward * p15[..., None, 1])
+    # theta6 from R16 = Rz(theta234) Ry(-theta5) Rz(theta6).
+    c5_, s5_ = np.cos(th5), np.sin(th5)
+    c, s_ = np.cos(th234_alt), np.sin(th234_alt)
+    R16 = T16[:, :, None, :3, :3]
+    Rz_inv = np.zeros(th234_alt.shape + (3, 3))
+    Rz_inv[..., 0, 0], Rz_inv[..., 0, 1], Rz_inv[..., 1, 0] = c, s_, -s_
+    Rz_inv[..., 1, 1], Rz_inv[..., 2, 2] = c, 1.0
+    Ry = np.zeros(th5.shape + (3, 3))
+    Ry[..., 0, 0], Ry[..., 0, 2], Ry[..., 2, 0] = c5_, s5_, -s5_
+    Ry[..., 2, 2], Ry[..., 1, 1] = c5_, 1.0
+    R = Ry @ Rz_inv @ R16  # Ry(theta5) Rz(-theta234) R16 = Rz(theta6)
+    return np.arctan2(R[..., 1, 0], R[..., 0, 0])
+
+
+def _elbow_angles(
+    robot: RobotModel, th234: np.ndarray, px: np.ndarray, py: np.ndarray, c3: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """theta2, theta3, theta4 of the planar arm for both elbow signs (N, 2, 2, 2), and whether
+    the elbow reaches (N, 2, 2)."""
+    a2, a3 = robot.a[1], robot.a[2]
+    elbow_ok = np.abs(c3) <= 1.0 + _ELBOW_TOL
+    th3_pos = np.arccos(np.clip(c3, -1.0, 1.0))
+    th3 = np.stack([th3_pos, -th3_pos], axis=-1)
+    th2 = np.arctan2(py, px)[..., None] - np.arctan2(a3 * np.sin(th3), a2 + a3 * np.cos(th3))
+    th4 = th234[..., None] - th2 - th3
+    return th2, th3, th4, elbow_ok
 
 
 def _choose_turns(
