@@ -21,6 +21,7 @@ convergence curves on a common grid of evaluations), ``fig7.md`` and ``fig7.png`
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,6 +36,11 @@ from handeye.experiments.common import (
     simulate,
     write_csv,
 )
+from handeye.geometry.se3 import pose_distance
+from handeye.simulation import SimulatedCapture
+
+if TYPE_CHECKING:
+    from handeye.refine.result import RefineResult
 
 __all__ = ["OPTIMIZERS", "run_fig7"]
 
@@ -87,8 +93,6 @@ def run_fig7(
         ``{(noise, optimizer): (grid (G,), values (trials, G))}``: best-so-far objective
         relative to Tsai's, ``f / f_tsai``, on a common evaluation grid.
     """
-    from handeye.refine import refine
-
     grid = np.unique(np.geomspace(1, budget, 200).astype(int))
     rows: list[dict] = []
     curves: dict = {}
@@ -98,92 +102,117 @@ def run_fig7(
         model = make_noise(nm)
         per_opt: dict[str, list[NDArray]] = {o: [] for o in OPTIMIZERS}
         for k in range(trials):
-            rng = np.random.default_rng([seed, m, k])
-            cap = simulate(plan, rng, model)
-            metrics, Xs, obj = evaluate(cap, METHODS)
-            for meth in METHODS:
-                r = metrics[meth]
-                rows.append(
-                    {
-                        "noise": nm,
-                        "seed": k,
-                        "method": meth,
-                        "kind": "closed form",
-                        "fobj": r["e1"] + r["e2"],
-                        **r,
-                        "nfe": 0,
-                    }
-                )
-            f_tsai = metrics["tsai"]["e1"] + metrics["tsai"]["e2"]
+            cap = simulate(plan, np.random.default_rng([seed, m, k]), model)
+            seed_rows, seed_curves = _run_seed(cap, nm, k, seed * 1000 + k, budget, grid)
+            rows += seed_rows
             for opt in OPTIMIZERS:
-                res = refine(
-                    cap.T_base_flange,
-                    cap.T_cam_target,
-                    Xs["tsai"],
-                    "eye_in_hand",
-                    optimizer=opt,
-                    objective="paper",
-                    budget=budget,
-                    seed=seed * 1000 + k,
-                    pairs="consecutive",
-                )
-                from handeye.geometry.se3 import pose_distance
-
-                ang, dist = pose_distance(res.X, cap.X_true)
-                # refine() of X alone always reports the paper's terms.
-                assert res.e1 is not None and res.e2 is not None
-                rows.append(
-                    {
-                        "noise": nm,
-                        "seed": k,
-                        "method": opt,
-                        "kind": "refined from tsai",
-                        "fobj": res.e1 + res.e2,
-                        "e1": res.e1,
-                        "e2": res.e2,
-                        "rot_err_deg": float(np.degrees(ang)),
-                        "trans_err_mm": float(1e3 * dist),
-                        "nfe": int(res.nfev),
-                    }
-                )
-                # Best-so-far on the grid; before the first record, the start (Tsai).
-                h_n, h_f = res.history[:, 0], res.history[:, 1]
-                idx = np.searchsorted(h_n, grid, side="right") - 1
-                vals = np.where(idx >= 0, h_f[np.clip(idx, 0, None)], f_tsai)
-                vals = np.minimum(vals, f_tsai)  # the start is part of every population
-                per_opt[opt].append(vals / f_tsai)
+                per_opt[opt].append(seed_curves[opt])
             done += 1
             if progress:
                 progress(done, total)
         for opt in OPTIMIZERS:
             curves[(nm, opt)] = (grid, np.array(per_opt[opt]))
     if out is not None:
-        out = Path(out)
-        write_csv(out / "fig7.csv", rows, _COLUMNS)
-        crow = []
-        for (nm, opt), (g, v) in curves.items():
-            q = np.quantile(v, [0.25, 0.5, 0.75], axis=0)
-            for i, n_ev in enumerate(g):
-                crow.append(
-                    {
-                        "noise": nm,
-                        "optimizer": opt,
-                        "nfe": int(n_ev),
-                        "q25": float(q[0, i]),
-                        "median": float(q[1, i]),
-                        "q75": float(q[2, i]),
-                    }
-                )
-        write_csv(
-            out / "fig7_curves.csv", crow, ("noise", "optimizer", "nfe", "q25", "median", "q75")
-        )
-        header = (
-            f"Command: `handeye reproduce fig7 --trials {trials} --seed {seed}` "
-            f"(budget {budget} evaluations per optimiser)\n\n"
-        )
-        (out / "fig7.md").write_text(header + fig7_markdown(rows, curves))
-        plot_fig7(curves, out / "fig7.png")
+        _write_outputs(Path(out), rows, curves, trials, seed, budget)
     return rows, curves
+
+
+def _run_seed(
+    cap: SimulatedCapture, nm: str, k: int, opt_seed: int, budget: int, grid: NDArray
+) -> tuple[list[dict], dict[str, NDArray]]:
+    """One capture: a row per closed form and per optimiser refining Tsai's X, and each
+    optimiser's best-so-far curve on ``grid`` relative to Tsai's objective."""
+    from handeye.refine import refine
+
+    metrics, Xs, _ = evaluate(cap, METHODS)
+    rows = []
+    for meth in METHODS:
+        r = metrics[meth]
+        rows.append(
+            {
+                "noise": nm,
+                "seed": k,
+                "method": meth,
+                "kind": "closed form",
+                "fobj": r["e1"] + r["e2"],
+                **r,
+                "nfe": 0,
+            }
+        )
+    f_tsai = metrics["tsai"]["e1"] + metrics["tsai"]["e2"]
+    curves = {}
+    for opt in OPTIMIZERS:
+        res = refine(
+            cap.T_base_flange,
+            cap.T_cam_target,
+            Xs["tsai"],
+            "eye_in_hand",
+            optimizer=opt,
+            objective="paper",
+            budget=budget,
+            seed=opt_seed,
+            pairs="consecutive",
+        )
+        rows.append(_refined_row(res, cap.X_true, nm, k, opt))
+        curves[opt] = _relative_curve(res.history, grid, f_tsai)
+    return rows, curves
+
+
+def _refined_row(res: RefineResult, X_true: NDArray, nm: str, k: int, opt: str) -> dict:
+    """The row of one refinement: the paper's terms at the refined X and its errors."""
+    ang, dist = pose_distance(res.X, X_true)
+    # refine() of X alone always reports the paper's terms.
+    assert res.e1 is not None and res.e2 is not None
+    return {
+        "noise": nm,
+        "seed": k,
+        "method": opt,
+        "kind": "refined from tsai",
+        "fobj": res.e1 + res.e2,
+        "e1": res.e1,
+        "e2": res.e2,
+        "rot_err_deg": float(np.degrees(ang)),
+        "trans_err_mm": float(1e3 * dist),
+        "nfe": int(res.nfev),
+    }
+
+
+def _relative_curve(history: NDArray, grid: NDArray, f_tsai: float) -> NDArray:
+    """Best-so-far objective over ``grid`` divided by Tsai's; before the first record, the
+    start (Tsai)."""
+    h_n, h_f = history[:, 0], history[:, 1]
+    idx = np.searchsorted(h_n, grid, side="right") - 1
+    vals = np.where(idx >= 0, h_f[np.clip(idx, 0, None)], f_tsai)
+    vals = np.minimum(vals, f_tsai)  # the start is part of every population
+    return vals / f_tsai
+
+
+def _write_outputs(
+    out: Path, rows: list[dict], curves: dict, trials: int, seed: int, budget: int
+) -> None:
+    """``fig7.csv``, ``fig7_curves.csv`` (quartiles per evaluation), ``fig7.md``, ``fig7.png``."""
+    write_csv(out / "fig7.csv", rows, _COLUMNS)
+    crow = []
+    for (nm, opt), (g, v) in curves.items():
+        q = np.quantile(v, [0.25, 0.5, 0.75], axis=0)
+        for i, n_ev in enumerate(g):
+            crow.append(
+                {
+                    "noise": nm,
+                    "optimizer": opt,
+                    "nfe": int(n_ev),
+                    "q25": float(q[0, i]),
+                    "median": float(q[1, i]),
+                    "q75": float(q[2, i]),
+                }
+            )
+    write_csv(out / "fig7_curves.csv", crow, ("noise", "optimizer", "nfe", "q25", "median", "q75"))
+    header = (
+        f"Command: `handeye reproduce fig7 --trials {trials} --seed {seed}` "
+        f"(budget {budget} evaluations per optimiser)\n\n"
+    )
+    (out / "fig7.md").write_text(header + fig7_markdown(rows, curves))
+    plot_fig7(curves, out / "fig7.png")
 
 
 def _vals(rows, nm, method, key):
