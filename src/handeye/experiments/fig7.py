@@ -232,70 +232,82 @@ def fig7_markdown(rows: list[dict], curves: dict) -> str:
             f"Median [interquartile range] over {n_seeds} seeds. Objective e1 + e2 and its parts "
             "x 1e-3; change of the objective relative to Tsai's in parts per million (ppm).",
             "",
-            "| method | fobj | e1 | e2 | fobj vs Tsai (ppm) | rotation error (deg) | "
-            "translation error (mm) |",
-            "|---|---|---|---|---|---|---|",
         ]
-        f_tsai = _vals(rows, nm, "tsai", "fobj")
-        for meth in (*METHODS, *OPTIMIZERS):
-            f = _vals(rows, nm, meth, "fobj")
-            cells = [
-                "{1:.4f} [{0:.4f}, {2:.4f}]".format(*(1e3 * np.array(quartiles(f)))),
-                "{1:.4f}".format(*(1e3 * np.array(quartiles(_vals(rows, nm, meth, "e1"))))),
-                "{1:.4f}".format(*(1e3 * np.array(quartiles(_vals(rows, nm, meth, "e2"))))),
-                "{1:+.0f} [{0:+.0f}, {2:+.0f}]".format(
-                    *(1e6 * np.array(quartiles(f / f_tsai - 1)))
-                ),
-                "{1:.4f} [{0:.4f}, {2:.4f}]".format(
-                    *quartiles(_vals(rows, nm, meth, "rot_err_deg"))
-                ),
-                "{1:.3f} [{0:.3f}, {2:.3f}]".format(
-                    *quartiles(_vals(rows, nm, meth, "trans_err_mm"))
-                ),
-            ]
-            lines.append(f"| {meth} | " + " | ".join(cells) + " |")
-        # Evaluations each optimiser needs to get within 10% of its own final improvement.
-        lines += ["", "Convergence (median curve of f / f_Tsai):", ""]
-        lines += [
-            "| optimiser | final reduction (ppm) | evaluations to 90% of it |",
-            "|---|---|---|",
-        ]
-        for opt in OPTIMIZERS:
-            g, v = curves[(nm, opt)]
-            med = np.median(v, axis=0)
-            red = 1 - med
-            final = red[-1]
-            reach = g[np.argmax(red >= 0.9 * final)] if final > 0 else 0
-            lines.append(f"| {opt} | {1e6 * final:.0f} | {reach} |")
-        # The paper's 19 %: objective vs the best closed form, and ground truth vs Tsai.
-        best_cf = np.min([_vals(rows, nm, m, "fobj") for m in METHODS], axis=0)
-        dlh = _vals(rows, nm, "dlh-gwo-de", "fobj")
-        rot_t, tr_t = (
-            _vals(rows, nm, "tsai", "rot_err_deg"),
-            _vals(rows, nm, "tsai", "trans_err_mm"),
-        )
-        rot_d = _vals(rows, nm, "dlh-gwo-de", "rot_err_deg")
-        tr_d = _vals(rows, nm, "dlh-gwo-de", "trans_err_mm")
-        lines += [
-            "",
-            'The paper\'s "further 19% lower error than the closed forms" (DLH-GWO-DE from Tsai):',
-            "",
-            "| measure | median reduction | interquartile range | seeds improved |",
-            "|---|---|---|---|",
-        ]
-        for label, a, b in (
-            ("objective e1 + e2 vs the best closed form", best_cf, dlh),
-            ("rotation error of X vs Tsai's", rot_t, rot_d),
-            ("translation error of X vs Tsai's", tr_t, tr_d),
-        ):
-            red = 1 - b / a
-            q1, med, q3 = quartiles(red)
-            lines.append(
-                f"| {label} | {100 * med:+.3f}% | [{100 * q1:+.3f}%, {100 * q3:+.3f}%] | "
-                f"{int(np.sum(b < a))}/{len(a)} |"
-            )
+        lines += _method_table(rows, nm)
+        lines += _convergence_table(curves, nm)
+        lines += _claim_table(rows, nm)
         lines.append("")
     return "\n".join(lines)
+
+
+def _method_table(rows: list[dict], nm: str) -> list[str]:
+    """Quartiles of the objective, its terms and the errors of X, per method."""
+    lines = [
+        "| method | fobj | e1 | e2 | fobj vs Tsai (ppm) | rotation error (deg) | "
+        "translation error (mm) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    f_tsai = _vals(rows, nm, "tsai", "fobj")
+    for meth in (*METHODS, *OPTIMIZERS):
+        f = _vals(rows, nm, meth, "fobj")
+        cells = [
+            "{1:.4f} [{0:.4f}, {2:.4f}]".format(*(1e3 * np.array(quartiles(f)))),
+            "{1:.4f}".format(*(1e3 * np.array(quartiles(_vals(rows, nm, meth, "e1"))))),
+            "{1:.4f}".format(*(1e3 * np.array(quartiles(_vals(rows, nm, meth, "e2"))))),
+            "{1:+.0f} [{0:+.0f}, {2:+.0f}]".format(*(1e6 * np.array(quartiles(f / f_tsai - 1)))),
+            "{1:.4f} [{0:.4f}, {2:.4f}]".format(*quartiles(_vals(rows, nm, meth, "rot_err_deg"))),
+            "{1:.3f} [{0:.3f}, {2:.3f}]".format(*quartiles(_vals(rows, nm, meth, "trans_err_mm"))),
+        ]
+        lines.append(f"| {meth} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _convergence_table(curves: dict, nm: str) -> list[str]:
+    """Per optimiser: the median curve's final reduction and the evaluations to 90% of it."""
+    lines = ["", "Convergence (median curve of f / f_Tsai):", ""]
+    lines += [
+        "| optimiser | final reduction (ppm) | evaluations to 90% of it |",
+        "|---|---|---|",
+    ]
+    for opt in OPTIMIZERS:
+        g, v = curves[(nm, opt)]
+        med = np.median(v, axis=0)
+        red = 1 - med
+        final = red[-1]
+        reach = g[np.argmax(red >= 0.9 * final)] if final > 0 else 0
+        lines.append(f"| {opt} | {1e6 * final:.0f} | {reach} |")
+    return lines
+
+
+def _claim_table(rows: list[dict], nm: str) -> list[str]:
+    """The paper's 19 %: objective vs the best closed form, and ground truth vs Tsai."""
+    best_cf = np.min([_vals(rows, nm, m, "fobj") for m in METHODS], axis=0)
+    dlh = _vals(rows, nm, "dlh-gwo-de", "fobj")
+    rot_t, tr_t = (
+        _vals(rows, nm, "tsai", "rot_err_deg"),
+        _vals(rows, nm, "tsai", "trans_err_mm"),
+    )
+    rot_d = _vals(rows, nm, "dlh-gwo-de", "rot_err_deg")
+    tr_d = _vals(rows, nm, "dlh-gwo-de", "trans_err_mm")
+    lines = [
+        "",
+        'The paper\'s "further 19% lower error than the closed forms" (DLH-GWO-DE from Tsai):',
+        "",
+        "| measure | median reduction | interquartile range | seeds improved |",
+        "|---|---|---|---|",
+    ]
+    for label, a, b in (
+        ("objective e1 + e2 vs the best closed form", best_cf, dlh),
+        ("rotation error of X vs Tsai's", rot_t, rot_d),
+        ("translation error of X vs Tsai's", tr_t, tr_d),
+    ):
+        red = 1 - b / a
+        q1, med, q3 = quartiles(red)
+        lines.append(
+            f"| {label} | {100 * med:+.3f}% | [{100 * q1:+.3f}%, {100 * q3:+.3f}%] | "
+            f"{int(np.sum(b < a))}/{len(a)} |"
+        )
+    return lines
 
 
 def plot_fig7(curves: dict, path: Path) -> Path:
