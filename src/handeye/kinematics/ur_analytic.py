@@ -203,22 +203,9 @@ def _solve_ur(
     """Finish the closed form for one pose: polish, deduplicate, fit the limits, verdict."""
     n = robot.n_joints
     empty = np.zeros((0, n))
-    d4 = robot.d[3]
-    a2, a3 = abs(robot.a[1]), abs(robot.a[2])
     if not valid.any():
-        if abs(d4) > r_xy:
-            reason = (
-                f"out of workspace: the wrist point is {r_xy:.4f} m from the base axis, closer "
-                f"than the shoulder offset |d4| = {abs(d4):.4f} m"
-            )
-        else:
-            reason = (
-                f"out of workspace: the arm would need {float(dist.min()):.4f} m between "
-                f"shoulder and wrist in the arm plane, but its links span "
-                f"[{abs(a2 - a3):.4f}, {a2 + a3:.4f}] m"
-            )
-        bound = _out_of_reach_reason(robot, T_target)
-        return IKResult(False, None, empty, np.nan, np.nan, bound or reason, "ur_analytic")
+        reason = _out_of_reach_reason(robot, T_target) or _workspace_reason(robot, r_xy, dist)
+        return IKResult(False, None, empty, np.nan, np.nan, reason, "ur_analytic")
 
     q = theta[valid] - robot.theta_offset
     inf = np.full(n, np.inf)
@@ -241,17 +228,39 @@ def _solve_ur(
         )
     shifted, fits = _choose_turns(q, robot.joint_lower, robot.joint_upper, ref)
     if not fits.any():
-        bad = np.flatnonzero(
-            (np.ceil((robot.joint_lower - _LIMIT_SLACK - q[0]) / _TWO_PI))
-            > np.floor((robot.joint_upper + _LIMIT_SLACK - q[0]) / _TWO_PI)
-        )
-        j = int(bad[0])
-        reason = (
-            f"joint limits: {q.shape[0]} solution(s) reach the pose but none is within the "
-            f"joint limits (e.g. joint {j} = {q[0, j]:.4f} rad (mod 2 pi) outside "
-            f"[{robot.joint_lower[j]:.4f}, {robot.joint_upper[j]:.4f}])"
-        )
+        reason = _joint_limits_reason(robot, q)
         return IKResult(False, None, empty, float(pos[0]), float(rot[0]), reason, "ur_analytic")
     sols = _sort_by_reference(shifted[fits], ref)
     pos, rot = _pose_errors(T_target, _fk(robot, sols[0]))
     return IKResult(True, sols[0], sols, float(pos), float(rot), None, "ur_analytic")
+
+
+def _workspace_reason(robot: RobotModel, r_xy: float, dist: np.ndarray) -> str:
+    """Why no closed-form branch exists: the shoulder offset or the arm's reach."""
+    d4 = robot.d[3]
+    a2, a3 = abs(robot.a[1]), abs(robot.a[2])
+    if abs(d4) > r_xy:
+        return (
+            f"out of workspace: the wrist point is {r_xy:.4f} m from the base axis, closer "
+            f"than the shoulder offset |d4| = {abs(d4):.4f} m"
+        )
+    return (
+        f"out of workspace: the arm would need {float(dist.min()):.4f} m between "
+        f"shoulder and wrist in the arm plane, but its links span "
+        f"[{abs(a2 - a3):.4f}, {a2 + a3:.4f}] m"
+    )
+
+
+def _joint_limits_reason(robot: RobotModel, q: np.ndarray) -> str:
+    """Why none of the solutions ``q`` (K, n) fits the limits, naming the first joint of the
+    first solution that no turn of 2 pi brings inside."""
+    bad = np.flatnonzero(
+        (np.ceil((robot.joint_lower - _LIMIT_SLACK - q[0]) / _TWO_PI))
+        > np.floor((robot.joint_upper + _LIMIT_SLACK - q[0]) / _TWO_PI)
+    )
+    j = int(bad[0])
+    return (
+        f"joint limits: {q.shape[0]} solution(s) reach the pose but none is within the "
+        f"joint limits (e.g. joint {j} = {q[0, j]:.4f} rad (mod 2 pi) outside "
+        f"[{robot.joint_lower[j]:.4f}, {robot.joint_upper[j]:.4f}])"
+    )
