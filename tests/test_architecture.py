@@ -19,7 +19,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("_version", "errors", "geometry", "setup"),
     ("solvers", "kinematics", "vision", "io", "robust"),
-    ("calibration", "opencv_compat", "objectives", "optimizers"),
+    ("uncertainty", "calibration", "opencv_compat", "objectives", "optimizers"),
     ("refine",),
     ("simulation",),
     ("planning", "experiments"),

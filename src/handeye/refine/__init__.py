@@ -4,12 +4,15 @@
   IGWO, DE, DLH-GWO-DE or Levenberg-Marquardt;
 - :mod:`.bundle`: :func:`refine_xy`, X and Y jointly by least squares on the pose or the
   reprojection cost;
+- :mod:`.ml`: :func:`refine_ml`, maximum likelihood with robot and camera noise, its noise
+  scales estimated, and the covariance of X and Y;
 - :mod:`.registry`: every refiner by name behind :func:`run_refiner`;
 - :mod:`.result`: :class:`RefineResult`, what each of them returns.
 """
 
 from handeye.refine.bundle import BUNDLE_COSTS, refine_xy
 from handeye.refine.metaheuristics import REFINE_OPTIMIZERS, refine
+from handeye.refine.ml import NoiseScales, refine_ml
 from handeye.refine.registry import (
     REFINERS,
     NotApplicable,
@@ -25,12 +28,14 @@ __all__ = [
     "OBJECTIVE_LABELS",
     "REFINERS",
     "REFINE_OPTIMIZERS",
+    "NoiseScales",
     "NotApplicable",
     "RefineContext",
     "RefineResult",
     "Refiner",
     "get_refiner",
     "refine",
+    "refine_ml",
     "refine_xy",
     "run_refiner",
 ]

@@ -9,6 +9,10 @@ intrinsics, and the seed of the stochastic ones. Built in:
     The joint least squares of X and Y (:func:`~handeye.refine.bundle.refine_xy`) on the pose
     cost or on the reprojection cost (which needs image points: :class:`NotApplicable`
     without them).
+``"ml"``
+    Maximum likelihood with robot and camera noise (:func:`~handeye.refine.ml.refine_ml`): X,
+    Y and the true flange poses, image points through the chain with images, the measured
+    board poses without; the noise scales estimated (or fixed by the context's ``noise``).
 ``"lsq"``
     The reprojection cost when the context has image points, else the pose cost.
 ``"gwo"``, ``"igwo"``, ``"de"``, ``"dlh-gwo-de"``, ``"lm"``
@@ -19,7 +23,7 @@ intrinsics, and the seed of the stochastic ones. Built in:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 
@@ -29,6 +33,7 @@ from numpy.typing import NDArray
 from handeye.errors import HandEyeError
 from handeye.refine.bundle import refine_xy
 from handeye.refine.metaheuristics import REFINE_OPTIMIZERS, refine
+from handeye.refine.ml import refine_ml
 from handeye.refine.result import RefineResult
 from handeye.setup import Setup
 from handeye.solvers.registry import UnknownMethodError
@@ -56,6 +61,8 @@ class RefineContext:
         Distortion coefficients (OpenCV order).
     seed : int
         Seed of the stochastic refiners.
+    noise : dict of str to float or None
+        Noise scales the ``"ml"`` refiner holds fixed (see :func:`~handeye.refine.ml.refine_ml`).
     """
 
     object_points: Sequence[NDArray] | None = None
@@ -63,6 +70,7 @@ class RefineContext:
     K: NDArray | None = None
     dist: NDArray | None = None
     seed: int = 0
+    noise: Mapping[str, float] | None = None
 
     @property
     def has_images(self) -> bool:
@@ -80,6 +88,7 @@ class RefineContext:
             self.K,
             self.dist,
             self.seed,
+            self.noise,
         )
 
 
@@ -116,6 +125,22 @@ def _lsq(F, C, X0, Y0, setup: Setup, ctx: RefineContext, cost: str | None) -> Re
     )
 
 
+def _ml(F, C, X0, Y0, setup: Setup, ctx: RefineContext) -> RefineResult:
+    """:func:`refine_ml`: image points when the context has them, else the measured poses."""
+    return refine_ml(
+        F,
+        C,
+        X0,
+        Y0,
+        setup,
+        object_points=ctx.object_points,
+        uv=ctx.uv,
+        K=ctx.K,
+        dist=ctx.dist,
+        fixed=ctx.noise,
+    )
+
+
 def _metaheuristic(F, C, X0, Y0, setup: Setup, ctx: RefineContext, optimizer: str):
     """:func:`refine` of X alone with its defaults and the context's seed; Y0 is not used."""
     return refine(F, C, X0, setup=setup, optimizer=optimizer, seed=ctx.seed)
@@ -135,6 +160,13 @@ REFINERS: dict[str, Refiner] = {
             "joint least squares of X and Y: pose consistency (rotations, then translations)",
             False,
             partial(_lsq, cost="pose"),
+        ),
+        Refiner(
+            "ml",
+            "maximum likelihood of X, Y and the true flange poses: robot and camera noise, "
+            "scales estimated",
+            False,
+            _ml,
         ),
         Refiner(
             "lsq-reproj",
@@ -218,7 +250,7 @@ def run_refiner(
     >>> T_cam_target = invert(T_flange_cam) @ invert(T_base_flange) @ T_base_target
     >>> from handeye.refine import REFINERS, run_refiner
     >>> list(REFINERS)
-    ['lsq', 'lsq-pose', 'lsq-reproj', 'gwo', 'igwo', 'de', 'dlh-gwo-de', 'lm']
+    ['lsq', 'lsq-pose', 'ml', 'lsq-reproj', 'gwo', 'igwo', 'de', 'dlh-gwo-de', 'lm']
     >>> X0 = T_flange_cam @ make_transform(matrix_from_rotvec([0.002, 0, 0]), [0.003, 0, 0])
     >>> Y0 = T_base_target @ make_transform(np.eye(3), [0, 0.002, 0])
     >>> res = run_refiner("lsq-pose", T_base_flange, T_cam_target, X0, Y0, "eye_in_hand")

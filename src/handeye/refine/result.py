@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,6 +20,7 @@ OBJECTIVE_LABELS = {
     "geodesic": "geodesic objective (rad, translation weighted in rad/m)",
     "pose": "pose RMS (rad, rotation stage)",
     "reprojection": "reprojection RMS (px)",
+    "ml": "whitened residual RMS (1 when the noise model fits)",
 }
 
 
@@ -66,6 +68,11 @@ class RefineResult:
         The motions the consistency objective was built on (refiners of X only).
     weight : float or None
         The geodesic objective's weight (rad/m), else None.
+    cov_xy : ndarray, shape (12, 12) or None
+        The maximum-likelihood refiner's covariance of ``[omega_X, dt_X, omega_Y, dt_Y]``
+        (rad, m; see :mod:`handeye.uncertainty`), else None.
+    noise : NoiseScales or None
+        The noise scales the maximum-likelihood refiner estimated or was given, else None.
     """
 
     X: NDArray[np.float64]
@@ -88,6 +95,8 @@ class RefineResult:
     ub: NDArray[np.float64] | None = None
     motions: Motions | None = None
     weight: float | None = None
+    cov_xy: NDArray[np.float64] | None = None
+    noise: Any = None
 
     @property
     def label(self) -> str:

@@ -1,0 +1,310 @@
+"""Maximum-likelihood hand-eye calibration with both noise sources: robot and camera.
+
+The stochastic model is that of Ulrich & Hillemann (2021, "Hand-eye calibration of uncertain
+robots", the model HALCON uses): the robot's reported flange poses are observations, not exact,
+and so are the camera's measurements. The unknowns are X, Y and, per view, the true flange pose
+``F_i``; the observations are
+
+* the reported flange pose ``F~_i = F_i @ exp(xi_i)``, ``xi_i = [omega, v]`` Gaussian with
+  standard deviations ``robot_rot`` (rad) and ``robot_trans`` (m) per axis, in the flange frame;
+* with images, the detected image points of the target, predicted through the chain
+  ``C_i = inv(H_i @ X) @ Y`` (``H_i = F_i`` eye-in-hand, ``inv(F_i)`` eye-to-hand) and projected
+  with the given intrinsics: standard deviation ``pixel`` (px) per image axis (the reprojection
+  hand-eye bundle of graph-based, g2o-style, calibration);
+* without images, the measured target pose ``C~_i = C_i @ exp(eta_i)``, ``eta_i`` Gaussian with
+  ``cam_rot`` (rad) and ``cam_trans`` (m) per axis in the target frame (the PnP covariance
+  without its correlations, which need the image points).
+
+Residuals are whitened by their standard deviations, so the cost is the negative log-likelihood
+up to a constant, and rotations and translations are weighed by their noise, not by a chosen
+metric (Strobl & Hirzinger 2006 derive such a metric-consistent weighting for pose errors; here
+the weights are the estimated noise scales). The noise scales are estimated by variance-component
+estimation (Förstner's iterated estimator: each group's scale is its weighted residual sum over
+its redundancy number, re-solved until stable); any of them can be fixed.
+
+The sparse least squares is ``scipy.optimize.least_squares`` (trust-region reflective) with the
+Jacobian's sparsity pattern: each view's rows depend on X, Y and that view's flange pose only, so
+finite differences need about 18 residual evaluations per Jacobian whatever the number of views.
+
+Parametrisation: ``X = make_transform(R_X0 @ expm([omega_X]), t_X0 + dt_X)`` (the covariance's
+parametrisation of :mod:`handeye.uncertainty`), Y likewise, ``F_i = F~_i @ exp(delta_i)``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.errors import InvalidArgumentError
+from handeye.geometry.projection import project_pinhole
+from handeye.geometry.se3 import exp_se3, invert, log_se3, make_transform
+from handeye.geometry.so3 import matrix_from_rotvec
+from handeye.refine.result import RefineResult
+from handeye.setup import Setup
+
+__all__ = ["NOISE_FLOORS", "NoiseScales", "refine_ml"]
+
+#: Lower bounds of the estimated scales (exact data would drive them to zero): rad, m, px.
+NOISE_FLOORS = {
+    "robot_rot": 1e-9,
+    "robot_trans": 1e-9,
+    "pixel": 1e-6,
+    "cam_rot": 1e-9,
+    "cam_trans": 1e-9,
+}
+#: Starting scales of the estimation: rad, m, px.
+_START = {
+    "robot_rot": np.radians(0.02),
+    "robot_trans": 2e-4,
+    "pixel": 0.5,
+    "cam_rot": np.radians(0.05),
+    "cam_trans": 5e-4,
+}
+
+
+@dataclass(frozen=True)
+class NoiseScales:
+    """The noise scales of the model (standard deviations per axis) and how they were found.
+
+    Attributes
+    ----------
+    values : dict of str to float
+        ``robot_rot`` (rad), ``robot_trans`` (m), and ``pixel`` (px) with images or
+        ``cam_rot`` (rad), ``cam_trans`` (m) without.
+    fixed : tuple of str
+        The scales the user fixed (not estimated).
+    redundancy : dict of str to float
+        Each group's redundancy number at the end (how many of its observations are checked).
+    iterations : int
+        Variance-component iterations run.
+    converged : bool
+        Whether the estimated scales settled (relative change below 1 %).
+    """
+
+    values: dict[str, float]
+    fixed: tuple[str, ...]
+    redundancy: dict[str, float]
+    iterations: int
+    converged: bool
+
+    def describe(self) -> str:
+        """One line in report units, e.g. ``"pixel 0.21 px, robot 0.012 deg / 0.11 mm"``."""
+        v = self.values
+        robot = f"robot {np.degrees(v['robot_rot']):.3g} deg / {1e3 * v['robot_trans']:.3g} mm"
+        if "pixel" in v:
+            return f"pixel {v['pixel']:.3g} px, {robot}"
+        cam = f"camera {np.degrees(v['cam_rot']):.3g} deg / {1e3 * v['cam_trans']:.3g} mm"
+        return f"{cam}, {robot}"
+
+
+#: Relative change of every estimated scale at which the estimation stops (1 %: the
+#: covariance scales with it, and its own sampling error is larger at these redundancies).
+_VCE_TOL = 1e-2
+
+
+def _inverse(N: NDArray) -> NDArray:
+    """Inverse of a normal matrix (symmetric positive definite; pseudo-inverse if singular)."""
+    try:
+        return np.linalg.inv(N)
+    except np.linalg.LinAlgError:
+        return np.linalg.pinv(N)
+
+
+def _sparsity(n: int, rows_per_view: Sequence[int]):
+    """Jacobian pattern: per view, its camera rows on (X, Y, delta_i); its 6 flange rows on
+    delta_i."""
+    from scipy.sparse import lil_matrix
+
+    n_cam = int(sum(rows_per_view))
+    S = lil_matrix((n_cam + 6 * n, 12 + 6 * n), dtype=int)
+    r = 0
+    for i, m in enumerate(rows_per_view):
+        S[r : r + m, :12] = 1
+        S[r : r + m, 12 + 6 * i : 18 + 6 * i] = 1
+        r += m
+    for i in range(n):
+        for k in range(6):
+            S[n_cam + 6 * i + k, 12 + 6 * i + k] = 1
+    return S.tocsr()
+
+
+def refine_ml(
+    T_base_flange: NDArray,
+    T_cam_target: NDArray,
+    X0: NDArray,
+    Y0: NDArray,
+    setup: Setup | str = Setup.EYE_IN_HAND,
+    *,
+    object_points: Sequence[NDArray] | None = None,
+    uv: Sequence[NDArray] | None = None,
+    K: NDArray | None = None,
+    dist: NDArray | None = None,
+    fixed: Mapping[str, float] | None = None,
+    max_vce: int = 12,
+) -> RefineResult:
+    """Maximum-likelihood (X, Y) with robot and camera noise (see the module docstring).
+
+    Parameters
+    ----------
+    T_base_flange : ndarray, shape (N, 4, 4)
+        Reported flange poses in the robot base, metres.
+    T_cam_target : ndarray, shape (N, 4, 4)
+        Measured target poses in the camera, metres (observations without images).
+    X0, Y0 : ndarray, shape (4, 4)
+        Start: ``T_flange_cam`` and ``T_base_target`` (eye-in-hand) or ``T_base_cam`` and
+        ``T_flange_target`` (eye-to-hand).
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
+    object_points, uv : sequence of ndarray, optional
+        Per view: model points (M_i, 3) in the target frame, metres, and detected image points
+        (M_i, 2), pixels. Given (with ``K``), the image points are the camera's observations.
+    K, dist : ndarray, optional
+        Camera matrix (3, 3), pixels, and distortion (OpenCV order; default none).
+    fixed : mapping of str to float, optional
+        Noise scales to hold fixed instead of estimating: ``robot_rot`` (rad), ``robot_trans``
+        (m), ``pixel`` (px), ``cam_rot`` (rad), ``cam_trans`` (m).
+    max_vce : int
+        Most variance-component iterations.
+
+    Returns
+    -------
+    RefineResult
+        X, Y; ``objective="ml"``; ``fun`` and ``fun0`` are the RMS whitened residual at the end
+        and at the start (1 when the model fits); ``cov_xy`` (12, 12) is the covariance of
+        ``[omega_X, dt_X, omega_Y, dt_Y]`` and ``noise`` the :class:`NoiseScales`.
+
+    Raises
+    ------
+    InvalidArgumentError
+        A fixed scale with an unknown name or not positive; image points without ``K``.
+
+    References
+    ----------
+    K. H. Strobl and G. Hirzinger, "Optimal hand-eye calibration", IROS 2006.
+    M. Ulrich and M. Hillemann, "Generic hand-eye calibration of uncertain robots", ICRA 2021.
+    W. Förstner, "Ein Verfahren zur Schätzung von Varianz- und Kovarianzkomponenten",
+    Allgemeine Vermessungs-Nachrichten 86, 1979.
+    """
+    from scipy.optimize import least_squares
+
+    setup = Setup.parse(setup)
+    Fm = np.asarray(T_base_flange, float)
+    Cm = np.asarray(T_cam_target, float)
+    X0 = np.asarray(X0, float)
+    Y0 = np.asarray(Y0, float)
+    n = len(Fm)
+    images = uv is not None
+    if images and (object_points is None or K is None):
+        raise InvalidArgumentError("ml: image points need object_points and K")
+    groups = ("pixel",) if images else ("cam_rot", "cam_trans")
+    groups += ("robot_rot", "robot_trans")
+    fixed = dict(fixed or {})
+    for k, v in fixed.items():
+        if k not in groups or not v > 0:
+            raise InvalidArgumentError(
+                f"ml: fixed noise scale {k}={v!r}: expected a positive value for one of "
+                f"{', '.join(groups)}"
+            )
+    sig = {g: float(fixed.get(g, _START[g])) for g in groups}
+    if images:
+        assert object_points is not None and uv is not None and K is not None
+        rows = [2 * len(q) for q in uv]
+        view = np.concatenate([np.full(len(q), i) for i, q in enumerate(uv)])
+        P = np.concatenate([np.asarray(p, float) for p in object_points])
+        Q = np.concatenate([np.asarray(q, float) for q in uv])
+        Kf = np.asarray(K, float)
+        dist_f = np.zeros(5) if dist is None else np.asarray(dist, float)
+    else:
+        rows = [6] * n
+    n_cam = int(sum(rows))
+    # Group of each residual row, for the variance components.
+    gid = np.empty(n_cam + 6 * n, dtype=int)
+    if images:
+        gid[:n_cam] = 0
+    else:
+        gid[:n_cam] = np.tile([0, 0, 0, 1, 1, 1], n)
+    gid[n_cam:] = np.tile([len(groups) - 2] * 3 + [len(groups) - 1] * 3, n)
+
+    def unpack(z: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        X = make_transform(X0[:3, :3] @ matrix_from_rotvec(z[:3]), X0[:3, 3] + z[3:6])
+        Y = make_transform(Y0[:3, :3] @ matrix_from_rotvec(z[6:9]), Y0[:3, 3] + z[9:12])
+        F = Fm @ exp_se3(z[12:].reshape(n, 6))
+        return X, Y, F
+
+    def raw(z: NDArray) -> NDArray:
+        """Unwhitened residuals: camera rows (px or twist), then the flange twists."""
+        X, Y, F = unpack(z)
+        Cp = invert(setup.hand_poses(F) @ X) @ Y
+        if images:
+            Cv = Cp[view]
+            p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
+            cam = (project_pinhole(p_cam, Kf, dist_f) - Q).ravel()
+        else:
+            cam = log_se3(invert(Cp) @ Cm).ravel()
+        return np.concatenate([cam, -z[12:]])
+
+    S = _sparsity(n, rows)
+    z = np.zeros(12 + 6 * n)
+    t0 = time.perf_counter()
+    nfev = 0
+    trace: list[tuple[int, float]] = []
+    w = np.empty(len(gid))
+    fun0 = float("nan")
+    converged = False
+    redund: dict[str, float] = {}
+    it = 0
+    for it in range(1, max_vce + 1):
+        w[:] = 1.0 / np.array([sig[g] for g in groups])[gid]
+        if it == 1:
+            fun0 = float(np.sqrt(np.mean((w * raw(z)) ** 2)))
+        sol = least_squares(
+            lambda zz: w * raw(zz), z, jac_sparsity=S, method="trf", x_scale="jac", max_nfev=500
+        )
+        z = sol.x
+        nfev += int(sol.nfev)
+        e = sol.fun
+        trace.append((nfev, float(np.sqrt(np.mean(e**2)))))
+        J = sol.jac.toarray()
+        Ninv = _inverse(J.T @ J)
+        h = np.sum((J @ Ninv) * J, axis=1)  # leverage of each row; 1 - h its redundancy
+        change = 0.0
+        for k, g in enumerate(groups):
+            m = gid == k
+            r_g = float(np.sum(1.0 - h[m]))
+            redund[g] = r_g
+            if g in fixed or r_g <= 0.5:
+                continue
+            new = sig[g] * float(np.sqrt(np.sum(e[m] ** 2) / r_g))
+            new = max(new, NOISE_FLOORS[g])
+            change = max(change, abs(new - sig[g]) / sig[g])
+            sig[g] = new
+        if change < _VCE_TOL:
+            converged = True
+            break
+    # The covariance with the final scales: the last solve's weights differ from them by less
+    # than the convergence tolerance; rescale the normal matrix's inverse to the final scales.
+    w_final = 1.0 / np.array([sig[g] for g in groups])[gid]
+    Jf = J * (w_final / w)[:, None]
+    cov = _inverse(Jf.T @ Jf)
+    X, Y, _ = unpack(z)
+    noise = NoiseScales(dict(sig), tuple(sorted(fixed)), redund, it, converged)
+    res_final = float(np.sqrt(np.mean((w_final * raw(z)) ** 2)))
+    return RefineResult(
+        X=X,
+        Y=Y,
+        fun=res_final,
+        fun0=fun0,
+        nfev=nfev,
+        history=np.array(trace, dtype=float).reshape(-1, 2),
+        time_s=time.perf_counter() - t0,
+        X0=X0,
+        setup=setup,
+        optimizer="trf",
+        objective="ml",
+        Y0=Y0,
+        cov_xy=cov[:12, :12],
+        noise=noise,
+    )

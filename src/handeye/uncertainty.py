@@ -1,0 +1,172 @@
+"""How uncertain the hand-eye transform X is: a 6 x 6 covariance, per-axis sigmas, 95 % bounds.
+
+Parametrisation (the same for every source of the covariance): the true X is
+``make_transform(R_hat @ expm([omega]x), t_hat + dt)``, and the covariance is that of
+``[omega (rad), dt (m)]``: ``omega`` a rotation vector in X's child frame (the camera), ``dt``
+the translation error in X's parent frame (the flange eye-in-hand, the base eye-to-hand), so
+``sqrt(diag)`` reads as the standard deviation of X's printed x, y, z (mm) and of its rotation
+about the camera's axes (deg).
+
+Two sources: the maximum-likelihood refiner's covariance (the inverse of its normal matrix,
+with the noise scales it estimated), and a bootstrap over views for any method
+(:func:`bootstrap_uncertainty`: resample the views with replacement, re-solve, take the
+covariance of the solutions about the estimate).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.errors import InvalidArgumentError
+from handeye.geometry.so3 import rotvec_from_matrix
+
+__all__ = ["PARAMETRISATION", "Uncertainty", "bootstrap_uncertainty", "x_error_twist"]
+
+#: What ``cov_X`` is the covariance of, as ``result.json`` states it.
+PARAMETRISATION = (
+    "cov_X is the covariance of [omega_x, omega_y, omega_z (rad), dt_x, dt_y, dt_z (m)] with "
+    "R_true = R_X expm([omega]x) (rotation vector in X's child frame) and t_true = t_X + dt "
+    "(X's parent frame)"
+)
+
+
+@lru_cache(maxsize=1)
+def _unit_normals() -> NDArray[np.float64]:
+    """A fixed set of standard normal 3-vectors (a deterministic quadrature for norm quantiles)."""
+    return np.random.default_rng(20061014).standard_normal((40000, 3))
+
+
+def norm_quantile(cov3: NDArray, q: float = 0.95) -> float:
+    """The ``q`` quantile of ``|e|`` for ``e ~ N(0, cov3)`` (3 x 3), in cov3's unit."""
+    w = np.clip(np.linalg.eigvalsh(0.5 * (cov3 + cov3.T)), 0.0, None)
+    r = np.sqrt((_unit_normals() ** 2) @ w)
+    return float(np.quantile(r, q))
+
+
+def x_error_twist(X_hat: NDArray, X: NDArray) -> NDArray[np.float64]:
+    """``[omega (rad), dt (m)]`` (..., 6) of X (..., 4, 4) about X_hat, see PARAMETRISATION."""
+    R_hat = X_hat[:3, :3]
+    omega = rotvec_from_matrix(np.swapaxes(R_hat, -1, -2) @ X[..., :3, :3])
+    return np.concatenate([omega, X[..., :3, 3] - X_hat[:3, 3]], axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class Uncertainty:
+    """The uncertainty of X.
+
+    Attributes
+    ----------
+    cov_X : ndarray, shape (6, 6)
+        Covariance of ``[omega (rad), dt (m)]`` (see :data:`PARAMETRISATION`).
+    source : str
+        ``"ml"`` (the maximum-likelihood refiner's covariance) or ``"bootstrap"``.
+    n_samples : int
+        Bootstrap resamples (0 for ``"ml"``).
+    """
+
+    cov_X: NDArray[np.float64]
+    source: str
+    n_samples: int = 0
+
+    @property
+    def sigma_rot_deg(self) -> NDArray[np.float64]:
+        """Standard deviation of the rotation about the child frame's x, y, z, degrees."""
+        return np.degrees(np.sqrt(np.clip(np.diag(self.cov_X)[:3], 0.0, None)))
+
+    @property
+    def sigma_trans_mm(self) -> NDArray[np.float64]:
+        """Standard deviation of X's translation x, y, z (parent frame), millimetres."""
+        return 1e3 * np.sqrt(np.clip(np.diag(self.cov_X)[3:], 0.0, None))
+
+    @property
+    def rot_deg_95(self) -> float:
+        """95 % bound of X's rotation error (the angle), degrees."""
+        return float(np.degrees(norm_quantile(self.cov_X[:3, :3])))
+
+    @property
+    def trans_mm_95(self) -> float:
+        """95 % bound of X's translation error (the distance), millimetres."""
+        return 1e3 * norm_quantile(self.cov_X[3:, 3:])
+
+    def contains(self, X_hat: NDArray, X_true: NDArray) -> tuple[bool, bool]:
+        """Whether X_true's rotation and translation errors about X_hat lie within the bounds."""
+        e = x_error_twist(X_hat, X_true)
+        return (
+            bool(np.degrees(np.linalg.norm(e[:3])) <= self.rot_deg_95),
+            bool(1e3 * np.linalg.norm(e[3:]) <= self.trans_mm_95),
+        )
+
+    def to_dict(self) -> dict[str, object]:
+        """The ``result.json`` block: covariance, its parametrisation, sigmas, bounds."""
+        return {
+            "source": self.source,
+            "n_samples": self.n_samples,
+            "parametrisation": PARAMETRISATION,
+            "cov_X": self.cov_X.tolist(),
+            "sigma_rot_deg": self.sigma_rot_deg.tolist(),
+            "sigma_trans_mm": self.sigma_trans_mm.tolist(),
+            "rot_deg_95": self.rot_deg_95,
+            "trans_mm_95": self.trans_mm_95,
+        }
+
+
+#: ``solve(idx) -> X``: X (4, 4) from the views ``idx`` (int array, repeats allowed).
+SubsetSolver = Callable[[NDArray[np.int64]], NDArray[np.float64]]
+
+
+def bootstrap_uncertainty(
+    solve: SubsetSolver,
+    X_hat: NDArray,
+    n_views: int,
+    rng: np.random.Generator,
+    n_samples: int = 100,
+) -> Uncertainty:
+    """Covariance of X by a bootstrap over views (resampling with replacement).
+
+    Parameters
+    ----------
+    solve : callable
+        ``solve(idx)`` returns X (4, 4), metres, from the views ``idx`` (int array of length
+        ``n_views``, with repeats); it may raise a :class:`~handeye.errors.HandEyeError` on a
+        degenerate resample, which is then drawn again (at most ``4 * n_samples`` draws).
+    X_hat : ndarray, shape (4, 4)
+        The estimate from all views (the centre of the covariance).
+    n_views : int
+        Number of views (at least 3).
+    rng : numpy.random.Generator
+    n_samples : int
+        Resamples (at least 10).
+
+    Returns
+    -------
+    Uncertainty
+        ``source="bootstrap"``, the covariance of the resampled X about ``X_hat``.
+    """
+    from handeye.errors import HandEyeError
+
+    if n_views < 3 or n_samples < 10:
+        raise InvalidArgumentError(
+            f"bootstrap: needs at least 3 views and 10 samples, got {n_views} and {n_samples}"
+        )
+    twists = []
+    for _ in range(4 * n_samples):
+        idx = rng.integers(0, n_views, n_views)
+        if len(np.unique(idx)) < 3:
+            continue
+        try:
+            twists.append(x_error_twist(X_hat, solve(idx)))
+        except HandEyeError:
+            continue
+        if len(twists) == n_samples:
+            break
+    if len(twists) < 10:
+        raise InvalidArgumentError(
+            f"bootstrap: only {len(twists)} of {4 * n_samples} resamples could be solved"
+        )
+    e = np.array(twists)
+    return Uncertainty(e.T @ e / len(e), "bootstrap", len(e))
