@@ -25,6 +25,7 @@ from handeye.setup import Setup
 from handeye.solvers.diagnostics import MotionDiagnostics, diagnose_motions, require_solvable
 from handeye.solvers.motions import Motions, motions_from_poses
 from handeye.solvers.registry import CLOSED_FORMS, MotionSolver, PoseSolver, get_solver
+from handeye.uncertainty import Uncertainty, bootstrap_uncertainty
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,6 +62,9 @@ class CalibrationResult:
         Rotation angles, axis spread and conditioning of the hand motions.
     warnings : tuple of str
         Soft problems found in the input.
+    uncertainty : Uncertainty or None
+        X's covariance, sigmas and 95 % bounds by a bootstrap over views (``calibrate(...,
+        bootstrap=B, rng=...)``), else None.
     """
 
     setup: Setup
@@ -75,6 +79,7 @@ class CalibrationResult:
     diagnostics: MotionDiagnostics
     spread: Spread
     warnings: tuple[str, ...] = field(default=())
+    uncertainty: Uncertainty | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "setup", Setup.parse(self.setup))
@@ -211,6 +216,8 @@ def calibrate(
     method: str = "park",
     pairs: str | ArrayLike = "all",
     normalize: bool = False,
+    bootstrap: int = 0,
+    rng: np.random.Generator | None = None,
 ) -> CalibrationResult:
     """Hand-eye calibration from per-view robot and camera poses.
 
@@ -233,12 +240,17 @@ def calibrate(
         serve only for diagnostics and residuals.
     normalize : bool
         Re-orthonormalise slightly non-orthonormal input rotations instead of raising.
+    bootstrap : int
+        If > 0, that many resamples of the views (with replacement) re-solved by ``method`` give
+        X's uncertainty (:func:`handeye.uncertainty.bootstrap_uncertainty`); needs ``rng``.
+    rng : numpy.random.Generator, optional
+        The bootstrap's random source.
 
     Returns
     -------
     CalibrationResult
         X (``T_flange_cam`` or ``T_base_cam``), Y, per-view and per-motion residuals in degrees
-        and millimetres, and diagnostics.
+        and millimetres, diagnostics, and with ``bootstrap`` the uncertainty of X.
 
     Raises
     ------
@@ -286,6 +298,7 @@ def calibrate(
         Y = spread.mean
     ang, dist = pose_distance(Y, Y_views)
     m_ang, m_dist = pose_distance(motions.A @ X, X @ motions.B)
+    unc = _bootstrap(F, C, setup, info.name, pairs, X, bootstrap, rng) if bootstrap else None
     return CalibrationResult(
         setup=setup,
         method=info.name,
@@ -299,7 +312,34 @@ def calibrate(
         diagnostics=diag,
         spread=spread,
         warnings=diag.warnings,
+        uncertainty=unc,
     )
+
+
+def _bootstrap(
+    F: NDArray[np.float64],
+    C: NDArray[np.float64],
+    setup: Setup,
+    method: str,
+    pairs: str | ArrayLike,
+    X: NDArray[np.float64],
+    n_samples: int,
+    rng: np.random.Generator | None,
+) -> Uncertainty:
+    """X's uncertainty by re-solving ``method`` on ``n_samples`` resamples of the views."""
+    from handeye.errors import InvalidArgumentError
+
+    if rng is None:
+        raise InvalidArgumentError("bootstrap: needs rng (a numpy.random.Generator)")
+    if not isinstance(pairs, str):
+        raise InvalidArgumentError("bootstrap: needs pairs given by name ('all', ...)")
+
+    def solve(idx: NDArray[np.int64]) -> NDArray[np.float64]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", HandEyeWarning)  # the input's, already issued
+            return calibrate(F[idx], C[idx], setup, method, pairs).X
+
+    return bootstrap_uncertainty(solve, X, len(F), rng, n_samples)
 
 
 def calibrate_all(

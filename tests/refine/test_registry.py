@@ -26,7 +26,7 @@ from handeye.solvers.registry import UnknownMethodError
 K = np.array([[900.0, 0.0, 400.0], [0.0, 900.0, 300.0], [0.0, 0.0, 1.0]])
 GRID = np.array([[0.03 * i, 0.03 * j, 0.0] for i in range(7) for j in range(6)])
 LSQ = ("lsq", "lsq-pose", "lsq-reproj")
-METAHEURISTICS = tuple(n for n in REFINERS if n not in LSQ)
+METAHEURISTICS = tuple(n for n in REFINERS if n not in LSQ and n != "ml")
 
 
 def _exact(setup: Setup):
@@ -46,11 +46,12 @@ def exact(request):
 
 
 def test_registry_names():
-    """The registry holds the least-squares refiners and every metaheuristic, LM included."""
+    """The registry holds the least-squares refiners, ML and every metaheuristic, LM included."""
     assert set(REFINERS) == {
         "lsq",
         "lsq-pose",
         "lsq-reproj",
+        "ml",
         "dlh-gwo-de",
         "igwo",
         "gwo",

@@ -12,8 +12,11 @@ from handeye.cli.progress import ProgressBar
 #: Shared by ``handeye demo``.
 TABLE_HEADER = (
     f"{'method':<20} {'spread_mm':>9} {'spread_deg':>10} {'heldout_px':>10} "
-    f"{'heldout_mm':>10} {'heldout_deg':>11}"
+    f"{'heldout_mm':>10} {'heldout_deg':>11} {'X_mm_95':>8} {'X_deg_95':>8}"
 )
+
+#: Exit code of ``--fail-on-poor`` when the verdict is not good.
+EXIT_POOR = 3
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -34,7 +37,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "--refiner",
         action="append",
         default=None,
-        help="refiner to run (repeatable; default lsq-pose and lsq-reproj; also dlh-gwo-de, "
+        help="refiner to run (repeatable; default lsq-pose, lsq-reproj and ml; also dlh-gwo-de, "
         "igwo, gwo, de, lm)",
     )
     p.add_argument(
@@ -53,6 +56,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "--camera-frame", default="camera_optical_frame", help="ROS name of the camera frame"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument(
+        "--fail-on-poor",
+        action="store_true",
+        help=f"exit with code {EXIT_POOR} when the verdict is not 'good' (outputs still written)",
+    )
     return p
 
 
@@ -66,9 +74,11 @@ def print_table(result) -> None:
     for n, m in result.methods.items():
         h = m.heldout
         mark = "*" if n == result.method else " "
+        u = result.uncertainty if n == result.method else m.uncertainty
         print(
             f"{mark}{n:<19} {m.spread_mm:>9.2f} {m.spread_deg:>10.3f} {f(m.heldout_px, 3):>10} "
-            f"{f(h and h.trans_rms_mm, 2):>10} {f(h and h.rot_rms_deg, 3):>11}"
+            f"{f(h and h.trans_rms_mm, 2):>10} {f(h and h.rot_rms_deg, 3):>11} "
+            f"{f(u and u.trans_mm_95, 2):>8} {f(u and u.rot_deg_95, 3):>8}"
         )
     for note in result.notes:
         print(f"note: {note}")
@@ -95,12 +105,13 @@ def calibrate_and_write(dataset, args) -> int:
     from handeye.errors import InvalidArgumentError
     from handeye.io.ros import RosFrames
     from handeye.pipeline import run_pipeline, write_outputs
+    from handeye.pipeline.run import DEFAULT_REFINERS
     from handeye.report.html import write_html
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InvalidArgumentError(f"--out: {out} exists and is not a folder")
-    refiners = tuple(args.refiner) if args.refiner else ("lsq-pose", "lsq-reproj")
+    refiners = tuple(args.refiner) if args.refiner else DEFAULT_REFINERS
     result = run_pipeline(
         dataset,
         refiners=refiners,
@@ -135,7 +146,9 @@ def calibrate_and_write(dataset, args) -> int:
     )
     if "html" in paths:
         print(f"report: {paths['html']}")
-    return 0
+    v = result.verdict
+    print(f"verdict: {v.level}: {v.reason}")
+    return EXIT_POOR if args.fail_on_poor and not v.good else 0
 
 
 def run(args: argparse.Namespace) -> int:

@@ -196,6 +196,7 @@ def _end_to_end(args: argparse.Namespace, setup: Setup, rng: np.random.Generator
         camera_frame="camera_optical_frame",
         quiet=args.quiet,
         out=out,
+        fail_on_poor=False,
     )
     code = calibrate_and_write(load_native(yaml_path), calib_args)
     import json

@@ -27,11 +27,12 @@
 The records (:class:`PipelineResult`, :class:`MethodResult`, :class:`ViewResidual`,
 :class:`Intrinsics`) are in :mod:`~handeye.pipeline.records`.
 
-With images the two refiners answer different questions: ``lsq-reproj`` is the maximum-likelihood
-X if the robot poses were exact and predicts image points best (lowest held-out pixel error),
-``lsq-pose`` makes the PnP poses most consistent through the chain (lowest spread). On the shared
-sets they do not agree (docs/results.md); the spread rule chooses ``lsq-pose``, and
-``select="lsq-reproj(<closed form>)"`` picks the other.
+The refiners answer different questions: ``lsq-reproj`` is the maximum-likelihood X if the
+robot poses were exact (lowest held-out pixel error), ``lsq-pose`` makes the PnP poses most
+consistent through the chain (lowest spread), and ``ml`` is the maximum-likelihood X with both
+the robot and the camera noisy, its noise scales estimated; ``select="auto"`` chooses ``ml``
+(:mod:`~handeye.pipeline.selection`), and the run ends with X's uncertainty
+(:mod:`~handeye.pipeline.uncertainty`) and a verdict (:mod:`~handeye.pipeline.verdict`).
 """
 
 from handeye.pipeline.checks import SUSPECT_K, SUSPECT_RATIO, flag_inconsistent_views

@@ -32,6 +32,8 @@ def _method_dict(m: MethodResult) -> dict[str, Any]:
         "heldout_deg": None if h is None else _num(h.rot_rms_deg),
         "refined_from": m.refined_from,
     }
+    if m.uncertainty is not None:
+        out["uncertainty"] = m.uncertainty.to_dict()
     if m.info:
         out["refinement"] = {
             "objective": m.info.get("objective"),
@@ -39,6 +41,8 @@ def _method_dict(m: MethodResult) -> dict[str, Any]:
             "final": _num(m.info.get("final")),
             "nfev": m.info.get("nfev"),
         }
+        if "noise" in m.info:
+            out["refinement"]["noise"] = m.info["noise"]
     return out
 
 
@@ -89,6 +93,10 @@ def result_to_dict(result: PipelineResult) -> dict[str, Any]:
         "timings_s": result.timings_s,
         "notes": list(result.notes),
         "suspects": [{"file": f, "reason": r} for f, r in result.suspects],
+        "uncertainty": None if result.uncertainty is None else result.uncertainty.to_dict(),
+        "verdict": None
+        if result.verdict is None
+        else {"level": result.verdict.level, "reason": result.verdict.reason},
     }
 
 

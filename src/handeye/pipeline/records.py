@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from handeye.evaluation import HeldOut
 from handeye.io.dataset import Dataset
 from handeye.setup import Setup
+from handeye.uncertainty import Uncertainty
 
 __all__ = ["Intrinsics", "MethodResult", "PipelineResult", "Progress", "ViewResidual"]
 
@@ -37,6 +38,8 @@ class MethodResult:
         The closed form a refiner started from.
     info : dict
         Refiner details (objective, history, start and final values), empty for closed forms.
+    uncertainty : Uncertainty or None
+        X's uncertainty: the ML refiner's covariance, or the chosen method's bootstrap.
     """
 
     name: str
@@ -47,6 +50,7 @@ class MethodResult:
     heldout: HeldOut | None = None
     refined_from: str | None = None
     info: dict[str, Any] = field(default_factory=dict)
+    uncertainty: Uncertainty | None = None
 
     @property
     def heldout_px(self) -> float | None:
@@ -151,6 +155,10 @@ class PipelineResult:
         :func:`flag_inconsistent_views`): named, not removed.
     notes : list of str
         What was asked for but not done, and why (e.g. a refiner that does not apply).
+    uncertainty : Uncertainty or None
+        The chosen method's uncertainty of X (None with fewer than 4 views).
+    verdict : Verdict or None
+        good / usable / do not use, and why.
     """
 
     dataset: Dataset
@@ -171,6 +179,8 @@ class PipelineResult:
     timings_s: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     suspects: list[tuple[str, str]] = field(default_factory=list)
+    uncertainty: Uncertainty | None = None
+    verdict: Any = None
 
     @property
     def chosen(self) -> MethodResult:

@@ -19,6 +19,7 @@ from handeye.pipeline.closed_forms import best_closed_form
 from handeye.pipeline.records import MethodResult
 from handeye.refine import REFINERS, RefineContext, RefineResult, run_refiner
 from handeye.setup import Setup
+from handeye.uncertainty import Uncertainty
 
 __all__ = ["check_refiners", "refine_method", "refined_fit"]
 
@@ -42,6 +43,15 @@ def _info(r: RefineResult) -> dict[str, Any]:
         "start": float(r.history[0, 1]) if len(r.history) else float("nan"),
         "final": r.fun,
         "nfev": r.nfev,
+        **(
+            {
+                "noise": r.noise.describe(),
+                "noise_values": dict(r.noise.values),
+                "noise_converged": r.noise.converged,
+            }
+            if r.noise
+            else {}
+        ),
     }
 
 
@@ -63,7 +73,10 @@ def refine_method(
     r = run_refiner(name, F, C, start.X, start.Y, setup, context)
     s_mm, s_deg = spread_mm_deg(F, C, r.X, setup)
     label = f"{name}({start.name})"
-    return MethodResult(label, r.X, r.Y, s_mm, s_deg, refined_from=start.name, info=_info(r))
+    u = None if r.cov_xy is None else Uncertainty(r.cov_xy[:6, :6], "ml")
+    return MethodResult(
+        label, r.X, r.Y, s_mm, s_deg, refined_from=start.name, info=_info(r), uncertainty=u
+    )
 
 
 def refined_fit(

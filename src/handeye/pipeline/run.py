@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Sequence
+from dataclasses import replace
 
 from handeye.evaluation import closed_form_fit
 from handeye.io.dataset import Dataset
@@ -15,18 +16,23 @@ from handeye.pipeline.inputs import Inputs, load_inputs
 from handeye.pipeline.records import MethodResult, PipelineResult, Progress
 from handeye.pipeline.refinement import check_refiners, refine_method, refined_fit
 from handeye.pipeline.selection import check_select, choose, score_spread
+from handeye.pipeline.uncertainty import method_uncertainty
+from handeye.pipeline.verdict import judge
 from handeye.refine import REFINERS, NotApplicable
 from handeye.setup import Setup
 from handeye.solvers.registry import CLOSED_FORMS
 
-__all__ = ["run_pipeline"]
+__all__ = ["DEFAULT_REFINERS", "run_pipeline"]
+
+#: The refiners a run starts from the best closed form by default.
+DEFAULT_REFINERS = ("lsq-pose", "lsq-reproj", "ml")
 
 
 def run_pipeline(
     dataset: Dataset,
     *,
     methods: Sequence[str] | None = None,
-    refiners: Sequence[str] = ("lsq-pose", "lsq-reproj"),
+    refiners: Sequence[str] = DEFAULT_REFINERS,
     intrinsics: str = "auto",
     heldout: bool = True,
     select: str = "auto",
@@ -89,6 +95,11 @@ def run_pipeline(
     chosen, reason = choose(results, select, inputs.with_px, runs is not None)
     best = results[chosen]
     views, suspects = mark_suspects(view_residuals(inputs, best, setup), inputs.with_px)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the resamples' soft warnings are the input's own
+        u = method_uncertainty(best, F, C, setup, names, inputs.context, seed)
+    timings["uncertainty"] = time.perf_counter() - t0
     return PipelineResult(
         dataset=dataset,
         setup=setup,
@@ -108,6 +119,8 @@ def run_pipeline(
         timings_s=timings,
         notes=notes,
         suspects=suspects,
+        uncertainty=u,
+        verdict=judge(u, len(suspects)),
     )
 
 
@@ -147,7 +160,11 @@ def _calibrate(
             notes.append(f"refiner {rname} not run: {exc}")
             continue
         if runs is not None:
-            m.heldout = runs.run(refined_fit(rname, setup, names, ctx))
+            # ml's folds hold the noise scales estimated on all views fixed: nuisance
+            # parameters, and re-estimating them would multiply each fold's cost by the
+            # variance-component iterations.
+            fold_ctx = replace(ctx, noise=m.info["noise_values"]) if rname == "ml" else ctx
+            m.heldout = runs.run(refined_fit(rname, setup, names, fold_ctx))
         results[m.name] = m
     timings["refine_and_heldout"] = time.perf_counter() - t0
     return results

@@ -1,9 +1,15 @@
 """The selection stage: which method the run reports, and why.
 
-``select="auto"`` applies the same rule on every data set: the lowest closing-spread score
-``spread_mm / best_mm + spread_deg / best_deg`` over the methods (best = the lowest value of that
-column). The held-out errors are reported but take no part in the choice, so they stay an
-out-of-sample check of the chosen method (choosing by them would bias them optimistically).
+``select="auto"`` applies the same rule on every data set: the maximum-likelihood refiner
+``ml(...)`` when it ran. It models both noise sources (robot and camera) with scales estimated
+from the data, and in simulation against the truth (the accuracy benchmark: PnP-simulated
+captures, robot noise 0 to 0.05 deg / 0.5 mm or joint errors through forward kinematics, 0.1 to
+1 px, 8 to 30 views, both setups) it has the lowest or near-lowest median error of X in every
+regime, while the closing spread favours ``lsq-pose`` by construction and the held-out pixel
+error favours ``lsq-reproj``, which is several times worse as soon as the robot is noisy.
+Without ``ml`` the rule is the lowest closing-spread score ``spread_mm / best_mm + spread_deg /
+best_deg`` (best = the lowest value of that column). The held-out errors are reported but take
+no part in the choice, so they stay an out-of-sample check of the chosen method.
 """
 
 from __future__ import annotations
@@ -58,6 +64,15 @@ def choose(
                 f"select: unknown method {select!r}; have {', '.join(results)}"
             )
         return select, f"{select}: chosen by the user"
+    ml = [k for k in results if k.startswith("ml(")]
+    if ml:
+        m = results[ml[0]]
+        noise = m.info.get("noise", "")
+        settled = "" if m.info.get("noise_converged", True) else " (not fully settled)"
+        return ml[0], (
+            f"{ml[0]}: maximum likelihood with robot and camera noise, noise estimated from "
+            f"the data as {noise}{settled}; in simulation it is the most accurate method"
+        )
     score = score_spread(results)
     chosen = min(score, key=score.__getitem__)
     m = results[chosen]

@@ -22,9 +22,11 @@ the weights are the estimated noise scales). The noise scales are estimated by v
 estimation (Förstner's iterated estimator: each group's scale is its weighted residual sum over
 its redundancy number, re-solved until stable); any of them can be fixed.
 
-The sparse least squares is ``scipy.optimize.least_squares`` (trust-region reflective) with the
-Jacobian's sparsity pattern: each view's rows depend on X, Y and that view's flange pose only, so
-finite differences need about 18 residual evaluations per Jacobian whatever the number of views.
+The least squares is ``scipy.optimize.least_squares`` (trust-region reflective) with a
+Jacobian built from its sparsity pattern: each view's rows depend on X, Y and that view's flange
+pose only, so forward differences need 18 residual evaluations per Jacobian whatever the number
+of views. The Jacobian is then held dense: at calibration sizes (12 + 6 N unknowns, N <= a few
+dozen) a dense trust-region step is faster than ``jac_sparsity`` with its iterative solver.
 
 Parametrisation: ``X = make_transform(R_X0 @ expm([omega_X]), t_X0 + dt_X)`` (the covariance's
 parametrisation of :mod:`handeye.uncertainty`), Y likewise, ``F_i = F~_i @ exp(delta_i)``.
@@ -114,22 +116,31 @@ def _inverse(N: NDArray) -> NDArray:
         return np.linalg.pinv(N)
 
 
-def _sparsity(n: int, rows_per_view: Sequence[int]):
-    """Jacobian pattern: per view, its camera rows on (X, Y, delta_i); its 6 flange rows on
-    delta_i."""
-    from scipy.sparse import lil_matrix
+#: Forward-difference step of the Jacobian (rad and m; the unknowns are corrections near 0).
+_STEP = 1e-7
 
-    n_cam = int(sum(rows_per_view))
-    S = lil_matrix((n_cam + 6 * n, 12 + 6 * n), dtype=int)
-    r = 0
-    for i, m in enumerate(rows_per_view):
-        S[r : r + m, :12] = 1
-        S[r : r + m, 12 + 6 * i : 18 + 6 * i] = 1
-        r += m
-    for i in range(n):
-        for k in range(6):
-            S[n_cam + 6 * i + k, 12 + 6 * i + k] = 1
-    return S.tocsr()
+
+def _row_view(n: int, rows_per_view: Sequence[int]) -> NDArray[np.int64]:
+    """The view each residual row belongs to: camera rows per view, then 6 flange rows each."""
+    cam = np.repeat(np.arange(n), rows_per_view)
+    return np.concatenate([cam, np.repeat(np.arange(n), 6)])
+
+
+def _jacobian(fun, z: NDArray, f0: NDArray, row_view: NDArray[np.int64], n: int) -> NDArray:
+    """Dense forward-difference Jacobian using its sparsity: each view's rows depend on (X, Y)
+    and on that view's flange correction only, so 12 + 6 evaluations suffice for any N (the
+    six per-view directions are stepped in every view at once)."""
+    J = np.zeros((len(f0), len(z)))
+    for k in range(12):
+        dz = np.zeros_like(z)
+        dz[k] = _STEP
+        J[:, k] = (fun(z + dz) - f0) / _STEP
+    rows = np.arange(len(f0))
+    for k in range(6):
+        dz = np.zeros_like(z)
+        dz[12 + k :: 6] = _STEP
+        J[rows, 12 + 6 * row_view + k] = (fun(z + dz) - f0) / _STEP
+    return J
 
 
 def refine_ml(
@@ -199,7 +210,7 @@ def refine_ml(
     images = uv is not None
     if images and (object_points is None or K is None):
         raise InvalidArgumentError("ml: image points need object_points and K")
-    groups = ("pixel",) if images else ("cam_rot", "cam_trans")
+    groups: tuple[str, ...] = ("pixel",) if images else ("cam_rot", "cam_trans")
     groups += ("robot_rot", "robot_trans")
     fixed = dict(fixed or {})
     for k, v in fixed.items():
@@ -246,12 +257,19 @@ def refine_ml(
             cam = log_se3(invert(Cp) @ Cm).ravel()
         return np.concatenate([cam, -z[12:]])
 
-    S = _sparsity(n, rows)
+    row_view = _row_view(n, rows)
+    w = np.empty(len(gid))  # the current weights, 1 / sigma of each row's group
+
+    def whitened(zz: NDArray) -> NDArray:
+        return w * raw(zz)
+
+    def jacobian(zz: NDArray) -> NDArray:
+        return _jacobian(whitened, zz, whitened(zz), row_view, n)
+
     z = np.zeros(12 + 6 * n)
     t0 = time.perf_counter()
     nfev = 0
     trace: list[tuple[int, float]] = []
-    w = np.empty(len(gid))
     fun0 = float("nan")
     converged = False
     redund: dict[str, float] = {}
@@ -261,18 +279,24 @@ def refine_ml(
         if it == 1:
             fun0 = float(np.sqrt(np.mean((w * raw(z)) ** 2)))
         sol = least_squares(
-            lambda zz: w * raw(zz), z, jac_sparsity=S, method="trf", x_scale="jac", max_nfev=500
+            whitened,
+            z,
+            jac=jacobian,
+            method="trf",
+            tr_solver="exact",
+            x_scale="jac",
+            max_nfev=200,
         )
         z = sol.x
-        nfev += int(sol.nfev)
+        nfev += int(sol.nfev) + 19 * int(sol.njev or 0)
         e = sol.fun
         trace.append((nfev, float(np.sqrt(np.mean(e**2)))))
-        J = sol.jac.toarray()
+        J = np.asarray(sol.jac)
         Ninv = _inverse(J.T @ J)
         h = np.sum((J @ Ninv) * J, axis=1)  # leverage of each row; 1 - h its redundancy
         change = 0.0
-        for k, g in enumerate(groups):
-            m = gid == k
+        for gi, g in enumerate(groups):
+            m = gid == gi
             r_g = float(np.sum(1.0 - h[m]))
             redund[g] = r_g
             if g in fixed or r_g <= 0.5:

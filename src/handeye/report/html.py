@@ -188,6 +188,47 @@ img{max-width:100%} code{background:#f4f4f4;padding:1px 4px}
 """
 
 
+_LEVEL_COLOUR = {"good": "#1a7f37", "usable": "#9a6700", "do not use": "#cf222e"}
+
+
+def headline_html(result) -> str:
+    """The report's headline: X as xyz (mm), roll-pitch-yaw (deg) and quaternion (w, x, y, z),
+    each translation axis and rotation with its standard deviation and 95 % bound, and the
+    verdict with its reason."""
+    from handeye.geometry.so3 import quat_wxyz_from_matrix
+    from handeye.io.ros import rpy_from_transform
+
+    esc = html.escape
+    X = result.X
+    xyz = 1e3 * X[:3, 3]
+    rpy = np.degrees(rpy_from_transform(X))
+    q = quat_wxyz_from_matrix(X[:3, :3])
+    u = result.uncertainty
+    if u is not None:
+        s_t, s_r = u.sigma_trans_mm, u.sigma_rot_deg
+        xyz_txt = ", ".join(f"{v:.2f} &plusmn; {s:.2f}" for v, s in zip(xyz, s_t, strict=True))
+        unc = (
+            f"<p>1-sigma per axis: translation {xyz_txt} mm; rotation about the camera's x, y, "
+            f"z &plusmn; {', '.join(f'{s:.3f}' for s in s_r)} deg. 95 % bounds: translation "
+            f"within {u.trans_mm_95:.2f} mm, rotation within {u.rot_deg_95:.3f} deg "
+            f"({esc(u.source)}{f', {u.n_samples} resamples' if u.n_samples else ''}).</p>"
+        )
+    else:
+        unc = "<p>Uncertainty: not known (fewer than 4 views).</p>"
+    v = result.verdict
+    verdict = (
+        ""
+        if v is None
+        else f'<p style="font-size:1.2em">Verdict: <b style="color:'
+        f'{_LEVEL_COLOUR.get(v.level, "#222")}">{esc(v.level)}</b>: {esc(v.reason)}.</p>'
+    )
+    return (
+        f"<p>xyz {', '.join(f'{c:.2f}' for c in xyz)} mm; rpy (fixed axes x, y, z) "
+        f"{', '.join(f'{c:.3f}' for c in rpy)} deg; quaternion (w, x, y, z) "
+        f"{', '.join(f'{c:.6f}' for c in q)}</p>" + unc + verdict
+    )
+
+
 def render_html(result, figs: dict[str, str | None] | None = None) -> str:
     """The report as one HTML string (figures embedded)."""
     figs = figs if figs is not None else figures(result)
@@ -224,7 +265,8 @@ def render_html(result, figs: dict[str, str | None] | None = None) -> str:
         f"<p>Source <code>{esc(str(ds.source))}</code>; setup <b>{esc(result.setup)}</b>; "
         f"{len(result.view_names)} views used, {len(result.skipped)} left out.</p>",
         f"<h2>Result: {esc(x_name)} ({esc(result.method)})</h2>",
-        f"<p>{esc(result.reason)}</p>",
+        headline_html(result),
+        f"<p>Why this method: {esc(result.reason)}.</p>",
         "<pre>" + esc(np.array2string(X, precision=6, suppress_small=True)) + "</pre>",
         "<h2>Methods</h2>",
         "<table><tr><th class=l>method</th><th>spread mm</th><th>spread deg</th>"
