@@ -90,27 +90,24 @@ def test_opencv_park_reproduces_readme(run):
     np.testing.assert_allclose(r.methods["park"].X[:3, :3], X[:3, :3], atol=2e-3)
 
 
-def test_default_spread_at_or_below_opencv(run):
-    """The default (chosen by spread) and the pose refinement are at or below OpenCV Park's
-    spread, both mm and deg, and the default's held-out pose error is below our Park's."""
+def test_pose_refinement_spread_at_or_below_opencv(run):
+    """The pose refinement (the lowest-spread method) is at or below OpenCV Park's spread,
+    both mm and deg."""
     name, r = run
     mm, deg, _ = opencv_park(r)
     best = next(m for n, m in r.methods.items() if n.startswith("lsq-pose"))
     assert best.spread_mm <= mm + 1e-9
     assert best.spread_deg <= deg + 1e-6
-    assert r.chosen.spread_mm <= mm + 1e-9 and r.chosen.spread_deg <= deg + 1e-6
-    assert r.chosen.heldout.trans_rms_mm <= r.methods["park"].heldout.trans_rms_mm
     assert best.spread_mm <= README[name][0] * 1.1
 
 
-def test_choice_ignores_heldout_and_refiners_start_from_best_spread(run):
-    """Choice and refiners' start follow the spread score; held-out figures are only reported."""
+def test_choice_is_ml_and_refiners_start_from_best_spread(run):
+    """The default is the ML refiner, with its uncertainty and a verdict; the refiners start
+    from the closed form with the best spread score."""
     name, r = run
-    mm = min(m.spread_mm for m in r.methods.values())
-    deg = min(m.spread_deg for m in r.methods.values())
-    score = {n: m.spread_mm / mm + m.spread_deg / deg for n, m in r.methods.items()}
-    assert r.method == min(score, key=score.get)
-    assert "lowest closing spread" in r.reason
+    assert r.method.startswith("ml(") and r.reason.startswith(f"{r.method}: maximum likelihood")
+    assert r.uncertainty is r.chosen.uncertainty and r.uncertainty.source == "ml"
+    assert r.verdict.level in ("good", "usable", "do not use")
     closed = {n: r.methods[n] for n in CLOSED_FORMS}
     cmm = min(m.spread_mm for m in closed.values())
     cdeg = min(m.spread_deg for m in closed.values())
@@ -131,7 +128,6 @@ def test_default_heldout_px_beats_opencv_park(run):
     name, r = run
     if r.intrinsics is None:
         assert all(m.heldout_px is None for m in r.methods.values())
-        assert "no images" in r.reason
         return
 
     def fit(F, C, train):
@@ -157,5 +153,4 @@ def test_default_heldout_px_beats_opencv_park(run):
     assert r.chosen.heldout_px < h.pooled_rmse_px
     reproj = next(m for n, m in r.methods.items() if n.startswith("lsq-reproj"))
     assert reproj.heldout_px < r.chosen.heldout_px
-    assert "held-out errors not used for the choice" in r.reason
     assert all(np.isfinite(v.heldout_px) for v in r.views)

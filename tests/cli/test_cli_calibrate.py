@@ -27,8 +27,13 @@ def _check_outputs(out: Path) -> dict:
     for f in FILES:
         assert (out / f).is_file(), f
     d = json.loads((out / "result.json").read_text())
-    for key in ("setup", "method", "X", "methods", "views", "skipped", "suspects"):
+    for key in ("setup", "method", "X", "methods", "views", "skipped", "suspects", "verdict"):
         assert key in d, key
+    u = d["uncertainty"]
+    assert np.shape(u["cov_X"]) == (6, 6) and "parametrisation" in u
+    assert len(u["sigma_trans_mm"]) == 3 and len(u["sigma_rot_deg"]) == 3
+    assert u["trans_mm_95"] > 0 and u["rot_deg_95"] > 0
+    assert d["verdict"]["level"] in ("good", "usable", "do not use")
     assert d["method"] in d["methods"]
     for m in d["methods"].values():
         assert {"X", "spread_mm", "spread_deg", "heldout_px"} <= set(m)
@@ -74,6 +79,19 @@ def test_calibrate_image_set_reports_skipped_view(tmp_path, capsys):
     assert all(m["heldout_px"] > 0 for m in d["methods"].values())
     assert d["intrinsics"]["mode"] == "refine"
     assert "skipped 2.png" in capsys.readouterr().out
+
+
+@pytest.mark.skipif(not I10.is_file(), reason="shared data sets not present")
+def test_fail_on_poor_exits_3_unless_good(tmp_path, capsys):
+    """--fail-on-poor: exit 3 when the verdict is not good, 0 when it is; the outputs are
+    written either way and the terminal ends with the verdict."""
+    out = tmp_path / "o"
+    args = ["calibrate", str(I10), "--out", str(out), "--quiet", "--no-heldout", "--no-html"]
+    code = main([*args, "--fail-on-poor"])
+    d = json.loads((out / "result.json").read_text())
+    assert code == (0 if d["verdict"]["level"] == "good" else 3)
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last == f"verdict: {d['verdict']['level']}: {d['verdict']['reason']}"
 
 
 def test_calibrate_missing_dataset_is_one_line_error(tmp_path, capsys):

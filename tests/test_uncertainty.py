@@ -1,0 +1,60 @@
+"""X's uncertainty: sigmas and 95 % bounds from a covariance, the bootstrap over views."""
+
+import numpy as np
+import pytest
+
+import handeye
+from handeye.errors import InvalidArgumentError
+from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+from handeye.uncertainty import PARAMETRISATION, Uncertainty, x_error_twist
+
+
+def test_sigmas_and_bounds_of_an_isotropic_covariance():
+    """sigma per axis is sqrt(diag) in deg and mm; the 95 % bound of an isotropic 3-D Gaussian's
+    norm is sigma * sqrt(chi2_3(0.95)) = 2.7955 sigma."""
+    s_rot, s_t = np.radians(0.1), 2e-3
+    u = Uncertainty(np.diag([s_rot**2] * 3 + [s_t**2] * 3), "ml")
+    np.testing.assert_allclose(u.sigma_rot_deg, 0.1)
+    np.testing.assert_allclose(u.sigma_trans_mm, 2.0)
+    assert u.rot_deg_95 == pytest.approx(0.1 * 2.7955, rel=0.01)
+    assert u.trans_mm_95 == pytest.approx(2.0 * 2.7955, rel=0.01)
+    d = u.to_dict()
+    assert d["parametrisation"] == PARAMETRISATION and np.shape(d["cov_X"]) == (6, 6)
+    assert set(d) >= {"sigma_trans_mm", "sigma_rot_deg", "trans_mm_95", "rot_deg_95"}
+
+
+def test_error_twist_inverts_the_parametrisation():
+    """x_error_twist recovers [omega, dt] of X = (R_hat expm(omega), t_hat + dt)."""
+    from handeye.geometry import make_transform, matrix_from_rotvec
+
+    X_hat = make_transform(matrix_from_rotvec([0.3, -0.2, 1.0]), [0.1, 0.2, 0.3])
+    e = np.array([1e-3, -2e-3, 5e-4, 1e-3, 0.0, -3e-3])
+    X = make_transform(X_hat[:3, :3] @ matrix_from_rotvec(e[:3]), X_hat[:3, 3] + e[3:])
+    np.testing.assert_allclose(x_error_twist(X_hat, X), e, atol=1e-12)
+
+
+def test_bootstrap_on_exact_data_is_zero_and_on_noise_matches_scatter():
+    """Exact data: bootstrap covariance zero; noisy data: the bootstrap sigma of Park's
+    translation is within a factor 2 of its scatter over noise draws (a resampling estimate,
+    coarser than the ML covariance)."""
+    rng = np.random.default_rng(3)
+    T = random_camera_poses(15, rng)
+    exact = simulate_capture(T, rng, noise=NoiseModel(0, 0, 0, 0))
+    r = handeye.calibrate(exact.T_base_flange, exact.T_cam_target, bootstrap=20, rng=rng)
+    assert r.uncertainty.trans_mm_95 < 1e-6 and r.uncertainty.n_samples == 20
+    errs, sig = [], []
+    for _ in range(30):
+        cap = simulate_capture(T, rng)
+        res = handeye.calibrate(cap.T_base_flange, cap.T_cam_target, bootstrap=40, rng=rng)
+        errs.append(x_error_twist(res.X, cap.X_true)[3:])
+        sig.append(res.uncertainty.sigma_trans_mm / 1e3)
+    ratio = np.sqrt(np.mean(np.array(errs) ** 2, axis=0)) / np.mean(sig, axis=0)
+    assert np.all((ratio > 0.5) & (ratio < 2.0)), ratio
+
+
+def test_bootstrap_needs_rng():
+    """calibrate(bootstrap=B) without rng is refused by name."""
+    rng = np.random.default_rng(0)
+    cap = simulate_capture(random_camera_poses(6, rng), rng)
+    with pytest.raises(InvalidArgumentError, match="bootstrap: needs rng"):
+        handeye.calibrate(cap.T_base_flange, cap.T_cam_target, bootstrap=20)
