@@ -42,3 +42,17 @@ def test_report_keeps_the_callers_backend(tmp_path):
         matplotlib.use(before)
     text = path.read_text(encoding="utf-8")
     assert text.count("data:image/png;base64,") >= 2 and 'src="http' not in text
+
+
+def test_headline_states_x_its_uncertainty_and_the_verdict():
+    """The headline gives X in mm, rpy deg and quaternion, each axis with its sigma, the 95 %
+    bounds and the verdict with its reason, all from the run's own figures."""
+    from handeye.report.html import headline_html
+
+    r = _pose_only_result()
+    text = headline_html(r)
+    x_mm = 1e3 * r.X[:3, 3]
+    assert f"{x_mm[0]:.2f} &plusmn; {r.uncertainty.sigma_trans_mm[0]:.2f}" in text
+    assert f"within {r.uncertainty.trans_mm_95:.2f} mm" in text
+    assert "quaternion (w, x, y, z)" in text and "rpy" in text
+    assert "Verdict: <b" in text and r.verdict.level in text
