@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 DOCS_STAMP := $(VENV)/.docs-stamp
 
-.PHONY: demo test lint typecheck docs bench clean browser
+.PHONY: demo test test-fast lint typecheck docs bench clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -19,8 +19,13 @@ $(STAMP): pyproject.toml | $(BIN)/python
 demo: $(STAMP)
 	$(BIN)/handeye demo
 
+# The whole suite, as CI runs it.
 test: $(STAMP) browser
 	$(BIN)/python -m pytest -q
+
+# The quick loop while editing: all but the tests marked `slow` (end-to-end runs, real images).
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
 
 # The HTML report test renders the report in headless Chromium (Debian's package). Installed when
 # missing and apt-get is usable (CI runs as root); otherwise that one test skips, saying why.
