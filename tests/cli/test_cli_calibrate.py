@@ -120,13 +120,13 @@ def test_calibrate_image_set_reports_skipped_view(tmp_path, capsys, shared_pipel
     assert "skipped 2.png" in capsys.readouterr().out
 
 
-@pytest.mark.skipif(not I10.is_file(), reason="shared data sets not present")
-def test_fail_on_poor_exits_3_unless_good(tmp_path, capsys):
+@needs_datasets
+@pytest.mark.slow
+def test_fail_on_poor_exits_3_unless_good(tmp_path, capsys, shared_pipeline):
     """--fail-on-poor: exit 3 when the verdict is not good, 0 when it is; the outputs are
     written either way and the terminal ends with the verdict."""
     out = tmp_path / "o"
-    args = ["calibrate", str(I10), "--out", str(out), "--quiet", "--no-heldout", "--no-html"]
-    code = main([*args, "--fail-on-poor"])
+    code = main(["calibrate", str(I10), "--out", str(out), "--quiet", "--fail-on-poor"])
     d = json.loads((out / "result.json").read_text())
     assert code == (0 if d["verdict"]["level"] == "good" else 3)
     last = capsys.readouterr().out.strip().splitlines()[-1]

@@ -70,6 +70,7 @@ def test_noise_scales_recovered_within_20_percent():
     assert 1e3 * v["robot_trans"] == pytest.approx(0.3, rel=0.2)
 
 
+@pytest.mark.slow
 def test_covariance_matches_monte_carlo_scatter():
     """On one fixed geometry, the predicted sigmas of X match the scatter over noise draws
     within 20 % (fixed noise scales: the covariance's own claim, without the estimation)."""

@@ -22,11 +22,13 @@ the weights are the estimated noise scales). The noise scales are estimated by v
 estimation (Förstner's iterated estimator: each group's scale is its weighted residual sum over
 its redundancy number, re-solved until stable); any of them can be fixed.
 
-The least squares is ``scipy.optimize.least_squares`` (trust-region reflective) with a
-Jacobian built from its sparsity pattern: each view's rows depend on X, Y and that view's flange
-pose only, so forward differences need 18 residual evaluations per Jacobian whatever the number
-of views. The Jacobian is then held dense: at calibration sizes (12 + 6 N unknowns, N <= a few
-dozen) a dense trust-region step is faster than ``jac_sparsity`` with its iterative solver.
+The least squares is ``scipy.optimize.least_squares`` with a Jacobian built from its sparsity
+pattern: each view's rows depend on X, Y and that view's flange pose only, so forward
+differences need 18 residual evaluations per Jacobian whatever the number of views. The
+Jacobian is then held dense and minimised by MINPACK's Levenberg-Marquardt: at calibration
+sizes (12 + 6 N unknowns, N up to about 70) this was several times faster on the project's
+machine than ``jac_sparsity`` with the trust-region solver's iterative (LSMR) steps, and than a
+dense trust-region step, whose SVD suffers from multi-threaded BLAS on a shared machine.
 
 Parametrisation: ``X = make_transform(R_X0 @ expm([omega_X]), t_X0 + dt_X)`` (the covariance's
 parametrisation of :mod:`handeye.uncertainty`), Y likewise, ``F_i = F~_i @ exp(delta_i)``.
@@ -282,8 +284,7 @@ def refine_ml(
             whitened,
             z,
             jac=jacobian,
-            method="trf",
-            tr_solver="exact",
+            method="lm",  # MINPACK: dense, single-threaded, fastest at these sizes
             x_scale="jac",
             max_nfev=200,
         )
@@ -326,7 +327,7 @@ def refine_ml(
         time_s=time.perf_counter() - t0,
         X0=X0,
         setup=setup,
-        optimizer="trf",
+        optimizer="lm",
         objective="ml",
         Y0=Y0,
         cov_xy=cov[:12, :12],

@@ -51,7 +51,8 @@ class RefineResult:
         The start of X.
     setup : Setup
     optimizer : str
-        What minimised: ``"gwo"``, ``"igwo"``, ``"de"``, ``"dlh-gwo-de"``, ``"lm"``, or ``"trf"``
+        What minimised: ``"gwo"``, ``"igwo"``, ``"de"``, ``"dlh-gwo-de"``, ``"lm"`` (also the ML
+        refiner's MINPACK Levenberg-Marquardt), or ``"trf"``
         (``scipy.optimize.least_squares``) for the bundle.
     objective : str
         ``"paper"``, ``"paper-elementwise"``, ``"geodesic"`` (the motions' consistency, X alone)
