@@ -4,9 +4,10 @@
 ``ml(...)`` when it ran. It models both noise sources (robot and camera) with scales estimated
 from the data, and in simulation against the truth (the accuracy benchmark: PnP-simulated
 captures, robot noise 0 to 0.05 deg / 0.5 mm or joint errors through forward kinematics, 0.1 to
-1 px, 8 to 30 views, both setups) it has the lowest or near-lowest median error of X in every
-regime, while the closing spread favours ``lsq-pose`` by construction and the held-out pixel
-error favours ``lsq-reproj``, which is several times worse as soon as the robot is noisy.
+1 px, 8 to 30 views, both setups) its median error of X is the lowest, or within 10 % of the
+lowest, in every regime, while the closing spread favours ``lsq-pose`` by construction and the
+held-out pixel error favours ``lsq-reproj``, which is several times worse once the robot is
+noisy.
 Without ``ml`` the rule is the lowest closing-spread score ``spread_mm / best_mm + spread_deg /
 best_deg`` (best = the lowest value of that column). The held-out errors are reported but take
 no part in the choice, so they stay an out-of-sample check of the chosen method.
@@ -71,7 +72,8 @@ def choose(
         settled = "" if m.info.get("noise_converged", True) else " (not fully settled)"
         return ml[0], (
             f"{ml[0]}: maximum likelihood with robot and camera noise, noise estimated from "
-            f"the data as {noise}{settled}; in simulation it is the most accurate method"
+            f"the data as {noise}{settled}; in simulation its median error of X is the lowest "
+            "or within 10 % of the lowest of all methods in every tested regime"
         )
     score = score_spread(results)
     chosen = min(score, key=score.__getitem__)
