@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 DOCS_STAMP := $(VENV)/.docs-stamp
 
-.PHONY: demo test test-fast lint typecheck docs bench clean browser
+.PHONY: demo test test-fast fuzz lint typecheck docs bench clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -17,11 +17,16 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/handeye demo
+	$(BIN)/handeye demo --overwrite
 
 # The whole suite, as CI runs it.
 test: $(STAMP) browser
 	$(BIN)/python -m pytest -q
+
+# The CLI fuzz suite with many more examples than make test's (random draws, not derandomized).
+FUZZ_EXAMPLES ?= 5000
+fuzz: $(STAMP)
+	HANDEYE_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest -q tests/cli/test_fuzz.py
 
 # The quick loop while editing: all but the tests marked `slow` (end-to-end runs, real images).
 test-fast: $(STAMP)
