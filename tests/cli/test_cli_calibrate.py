@@ -90,7 +90,9 @@ def test_calibrate_pose_only_set(tmp_path, capsys, shared_pipeline):
     assert main(["calibrate", str(I10), "--out", str(out), "--quiet"]) == 0
     d = _check_outputs(out)
     assert all(m["heldout_px"] is None for m in d["methods"].values())
-    assert d["setup"] == "eye_in_hand" and len(d["views"]) == 27
+    # 27 pose pairs: the robust default's left-out views are listed in skipped, none is lost.
+    robust = [s for s in d["skipped"] if s["reason"].startswith("robust (ransac): left out")]
+    assert d["setup"] == "eye_in_hand" and len(d["views"]) + len(robust) == 27
     text = capsys.readouterr().out
     assert "spread_mm" in text and "park" in text and "report:" in text
     note = "refiner lsq-reproj not run: the reprojection cost needs image points"
@@ -114,7 +116,9 @@ def test_calibrate_image_set_reports_skipped_view(tmp_path, capsys, shared_pipel
     charuco = SHARED_SETS["ric_charuco"]
     assert main(["calibrate", str(charuco), "--out", str(out), "--quiet"]) == 0
     d = _check_outputs(out)
-    assert [s["file"] for s in d["skipped"]] == ["2.png"]
+    # 2.png fails detection; 15.png (5.8 mm off the others) is left out by the robust default.
+    assert [s["file"] for s in d["skipped"]] == ["2.png", "15.png"]
+    assert d["skipped"][1]["reason"].startswith("robust (ransac): left out")
     assert all(m["heldout_px"] > 0 for m in d["methods"].values())
     assert d["intrinsics"]["mode"] == "refine"
     assert "skipped 2.png" in capsys.readouterr().out

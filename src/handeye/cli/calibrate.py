@@ -61,6 +61,13 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="the method to report: a closed form or '<refiner>(<closed form>)' (default: the "
         "lowest closing spread)",
     )
+    p.add_argument(
+        "--robust",
+        choices=("ransac", "lmeds", "none"),
+        default="ransac",
+        help="leave out views that do not fit the others (a wrong robot pose, a flipped or "
+        "misdetected board) before calibrating; default ransac, none to keep every view",
+    )
     p.add_argument("--no-heldout", action="store_true", help="skip the leave-one-view-out loop")
     p.add_argument("--no-html", action="store_true", help="do not write report.html")
     p.add_argument("--every", type=int, default=None, help="ETH streams: keep every k-th view")
@@ -180,6 +187,7 @@ def calibrate_and_write(dataset, args, folder: Path) -> int:
         seed=args.seed,
         progress=make_progress(args.quiet),
         max_mount_m=args.max_mount_distance or MAX_MOUNT_M,
+        robust=args.robust,
     )
     result = _relocated(result, folder, Path(args.out))
     print(

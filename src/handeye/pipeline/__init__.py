@@ -35,7 +35,7 @@ the robot and the camera noisy, its noise scales estimated; ``select="auto"`` ch
 (:mod:`~handeye.pipeline.uncertainty`) and a verdict (:mod:`~handeye.pipeline.verdict`).
 """
 
-from handeye.pipeline.checks import SUSPECT_K, SUSPECT_RATIO, flag_inconsistent_views
+from handeye.pipeline.checks import SUSPECT_ALPHA, flag_inconsistent_views
 from handeye.pipeline.closed_forms import CLOSED_FORMS
 from handeye.pipeline.detection import target_from_dataset
 from handeye.pipeline.outputs import result_to_dict, write_outputs
@@ -50,8 +50,7 @@ from handeye.pipeline.run import run_pipeline
 
 __all__ = [
     "CLOSED_FORMS",
-    "SUSPECT_K",
-    "SUSPECT_RATIO",
+    "SUSPECT_ALPHA",
     "Intrinsics",
     "MethodResult",
     "PipelineResult",

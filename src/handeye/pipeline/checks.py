@@ -19,17 +19,17 @@ from handeye.errors import DatasetError, HandEyeError, HandEyeWarning
 from handeye.geometry.checks import MM_SUSPECT_M
 from handeye.geometry.se3 import invert
 from handeye.pipeline.records import MethodResult, ViewResidual
-from handeye.robust import robust_threshold
+from handeye.robust import norm_threshold
 from handeye.setup import Setup
 
 __all__ = [
     "DUPLICATE_ROT_RAD",
     "DUPLICATE_TRANS_M",
     "MAX_MOUNT_M",
-    "SUSPECT_K",
+    "SUSPECT_ALPHA",
+    "SUSPECT_MIN_VIEWS",
     "check_duplicates",
     "check_plausible",
-    "SUSPECT_RATIO",
     "check_poses",
     "check_setup_fits",
     "flag_inconsistent_views",
@@ -37,10 +37,11 @@ __all__ = [
     "warnings_as_notes",
 ]
 
-#: A view is suspect when its residual exceeds max(SUSPECT_RATIO x median, median +
-#: SUSPECT_K * 1.4826 * MAD) over the views.
-SUSPECT_K = 3.5
-SUSPECT_RATIO = 2.0
+#: Probability that a good view is flagged (all tests together), under the noise model of
+#: :func:`flag_inconsistent_views`; split evenly over the tests.
+SUSPECT_ALPHA = 0.005
+#: Below this many views the robust scales are too uncertain to flag anything.
+SUSPECT_MIN_VIEWS = 5
 
 #: Largest distance (m) of a flange-mounted frame from the flange: the camera (eye-in-hand) or
 #: the board (eye-to-hand) rides on a bracket or tool bolted to the flange, whose length is a
@@ -114,31 +115,35 @@ def warnings_as_notes(caught: Sequence[warnings.WarningMessage]) -> list[str]:
 def flag_inconsistent_views(views: Sequence[ViewResidual], with_px: bool) -> dict[str, str]:
     """Views whose residuals under the chosen calibration stand out from the others.
 
-    With images the test is the reprojection RMSE of the board's points predicted through the
-    robot chain (``chain_rmse_px``): a bad robot pose or a wrong detection shows there, while
-    PnP's depth error, which inflates the pose-based spread of oblique or distant views, does
-    not. Without images it is the view's deviation of the constant transform (mm and deg).
-    Returns ``{file: reason}`` (the view's name when it has no file); the views stay in the
-    calibration, for the user to judge.
+    The same noise model on every data set: each tested residual is the norm of a 3-D isotropic
+    Gaussian error with its own scale, estimated robustly from the views' median
+    (:func:`handeye.robust.norm_threshold`); a view is flagged when a residual exceeds the
+    quantile that a good view exceeds with probability ``SUSPECT_ALPHA / n_tests``. Tested
+    always: the view's rotation and translation deviation of the constant transform (deg, mm);
+    with images also the reprojection RMSE of the board predicted through the robot chain (px),
+    where a bad robot pose or a wrong detection shows even when PnP's depth error dominates the
+    pose deviations. Returns ``{file: reason}`` (the view's name when it has no file); the views
+    stay in the calibration, for the user to judge.
     """
-    if len(views) < 5:
+    if len(views) < SUSPECT_MIN_VIEWS:
         return {}
+    tests = [
+        ("spread_trans_mm", "deviation of the constant transform", "mm"),
+        ("spread_rot_deg", "rotation deviation of the constant transform", "deg"),
+    ]
     if with_px:
-        tests = [("chain_rmse_px", "reprojection RMSE through the robot chain", "px")]
-    else:
-        tests = [
-            ("spread_trans_mm", "deviation of the constant transform", "mm"),
-            ("spread_rot_deg", "rotation deviation of the constant transform", "deg"),
-        ]
+        tests.insert(0, ("chain_rmse_px", "reprojection RMSE through the robot chain", "px"))
+    alpha = SUSPECT_ALPHA / len(tests)
     found: dict[str, list[str]] = {}
     for key, what, unit in tests:
         vals = np.array([getattr(v, key) for v in views], dtype=float)
-        rule = robust_threshold(vals, k=SUSPECT_K, ratio=SUSPECT_RATIO)
+        rule = norm_threshold(vals, alpha)
+        if not rule.sigma > 0:
+            continue  # no spread to judge against (exact data)
         for v, x in zip(views, vals, strict=True):
             if x > rule.threshold:
                 found.setdefault(v.file or v.name, []).append(
-                    f"{what} {x:.3g} {unit} > limit {rule.threshold:.3g} {unit} (median "
-                    f"{rule.median:.3g}, MAD {rule.mad:.3g})"
+                    f"{what} {x:.3g} {unit} > {rule.describe(unit)}"
                 )
     check = "robot pose and image" if with_px else "robot pose and target pose"
     return {k: "; ".join(r) + f"; kept: check this view's {check}" for k, r in found.items()}
@@ -220,16 +225,31 @@ def _implausible(
     return None
 
 
-#: The inversions tried when X is implausible: (description, invert robot poses, invert camera).
-_INVERSIONS = (
-    ("both pose tables look inverted", True, True),
-    ("the robot pose table looks inverted", True, False),
-    ("the camera pose table looks inverted", False, True),
-)
-_HINTS = (
-    "flip 'inverse' in both tables' pose conventions",
-    "flip 'inverse' in the robot pose table's convention",
-    "flip 'inverse' in the camera pose table's convention",
+#: The alternatives tried when X is implausible: (description, hint, invert robot poses, invert
+#: camera poses, use the other setup).
+_ALTERNATIVES = (
+    (
+        "both pose tables look inverted",
+        "flip 'inverse' in both tables' pose conventions",
+        True,
+        True,
+        False,
+    ),
+    (
+        "the robot pose table looks inverted",
+        "flip 'inverse' in the robot pose table's convention",
+        True,
+        False,
+        False,
+    ),
+    (
+        "the camera pose table looks inverted",
+        "flip 'inverse' in the camera pose table's convention",
+        False,
+        True,
+        False,
+    ),
+    ("the setup looks wrong", "state the other setup", False, False, True),
 )
 
 
@@ -253,26 +273,36 @@ def check_plausible(
     if why is None:
         return
     fits = []
-    for (text, inv_f, inv_c), hint in zip(_INVERSIONS, _HINTS, strict=True):
+    for text, hint, inv_f, inv_c, swap in _ALTERNATIVES:
         F2, C2 = (invert(F) if inv_f else F), (invert(C) if inv_c else C)
+        setup2 = setup.other if swap else setup
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", HandEyeWarning)
-                alt = calibrate(F2, C2, setup, "park")
+                alt = calibrate(F2, C2, setup2, "park")
         except HandEyeError:
             continue
-        if _implausible(F2, C2, setup, alt.X, alt.Y, max_mount_m) is None:
-            fits.append((alt.spread_mm, text, hint, alt))
+        if _implausible(F2, C2, setup2, alt.X, alt.Y, max_mount_m) is None:
+            if swap:
+                text, hint = f"{text}: these poses fit {setup2}", f"state setup: {setup2}"
+            fits.append((alt.spread_mm, text, hint, alt, setup2))
     head = f"{setup}: {why} (--max-mount-distance)"
     if not fits:
         raise DatasetError(
             f"{head}; no inversion of the pose tables fits either: check the setup, the units "
             "and the pose conventions"
         )
-    spread, text, hint, alt = min(fits, key=lambda f: f[0])
-    mounted = alt.X if setup is Setup.EYE_IN_HAND else alt.Y
-    raise DatasetError(
-        f"{head}; {text}: inverted, the mounted frame is {np.linalg.norm(mounted[:3, 3]):.3g} m "
-        f"from the flange and Park's closing spread is {spread:.3g} mm (against "
-        f"{best.spread_mm:.3g} mm as given); {hint} ('inverse: true' for the native format)"
-    )
+    # Every alternative that fits is named, best first: some are the same model read another
+    # way (eye-in-hand poses equal eye-to-hand ones with the camera table inverted, target and
+    # camera swapping roles), which the data cannot tell apart.
+    clauses = []
+    for spread, text, hint, alt, setup2 in sorted(fits, key=lambda f: f[0]):
+        mounted = alt.X if setup2 is Setup.EYE_IN_HAND else alt.Y
+        how = f"as {setup2}" if setup2 is not setup else "inverted"
+        native = "" if setup2 is not setup else " ('inverse: true' for the native format)"
+        clauses.append(
+            f"{text}: {how}, the mounted frame is {np.linalg.norm(mounted[:3, 3]):.3g} m from "
+            f"the flange and Park's closing spread is {spread:.3g} mm (against "
+            f"{best.spread_mm:.3g} mm as given); {hint}{native}"
+        )
+    raise DatasetError(f"{head}; " + "; or ".join(clauses))
