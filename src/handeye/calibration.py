@@ -27,6 +27,7 @@ from handeye.solvers.diagnostics import MotionDiagnostics, diagnose_motions, req
 from handeye.solvers.motions import Motions, motions_from_poses
 from handeye.solvers.registry import CLOSED_FORMS, MotionSolver, PoseSolver, get_solver
 from handeye.solvers.unknown_scale import check_scale_mode, scale_inconsistency, solve_with_scale
+from handeye.uncertainty import Uncertainty, bootstrap_uncertainty
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,6 +72,9 @@ class CalibrationResult:
         the noise scales and the flipped board poses.
     scale : float
         The factor the camera translations were multiplied by (1 unless ``scale="estimate"``).
+    uncertainty : Uncertainty or None
+        X's covariance, sigmas and 95 % bounds by a bootstrap over views (``calibrate(...,
+        bootstrap=B, rng=...)``), else None.
     """
 
     setup: Setup
@@ -88,6 +92,7 @@ class CalibrationResult:
     inliers: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
     robust: RobustReport | None = None
     scale: float = 1.0
+    uncertainty: Uncertainty | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "setup", Setup.parse(self.setup))
@@ -231,6 +236,8 @@ def calibrate(
     seed: int | np.random.Generator = 0,
     T_cam_target_alt: ArrayLike | None = None,
     scale: str = "known",
+    bootstrap: int = 0,
+    rng: np.random.Generator | None = None,
 ) -> CalibrationResult:
     """Hand-eye calibration from per-view robot and camera poses.
 
@@ -268,12 +275,17 @@ def calibrate(
         (monocular structure from motion, visual odometry); the factor is solved for with X
         (rotation by ``method``, then translation and scale in one linear least squares) and
         returned as ``result.scale``. Supported by tsai, park, horaud and andreff.
+    bootstrap : int
+        If > 0, that many resamples of the views (with replacement) re-solved by ``method`` give
+        X's uncertainty (:func:`handeye.uncertainty.bootstrap_uncertainty`); needs ``rng``.
+    rng : numpy.random.Generator, optional
+        The bootstrap's random source.
 
     Returns
     -------
     CalibrationResult
         X (``T_flange_cam`` or ``T_base_cam``), Y, per-view and per-motion residuals in degrees
-        and millimetres, and diagnostics.
+        and millimetres, diagnostics, and with ``bootstrap`` the uncertainty of X.
 
     Raises
     ------
@@ -362,6 +374,9 @@ def calibrate(
     notes = diag.warnings + (
         (report.describe(),) if report is not None and (~inliers).any() else ()
     )
+    unc = None
+    if bootstrap:  # over the views the calibration used
+        unc = _bootstrap(F[inliers], C[inliers], setup, info.name, pairs, X, bootstrap, rng)
     return CalibrationResult(
         setup=setup,
         method=info.name,
@@ -378,7 +393,34 @@ def calibrate(
         inliers=inliers,
         robust=report,
         scale=s,
+        uncertainty=unc,
     )
+
+
+def _bootstrap(
+    F: NDArray[np.float64],
+    C: NDArray[np.float64],
+    setup: Setup,
+    method: str,
+    pairs: str | ArrayLike,
+    X: NDArray[np.float64],
+    n_samples: int,
+    rng: np.random.Generator | None,
+) -> Uncertainty:
+    """X's uncertainty by re-solving ``method`` on ``n_samples`` resamples of the views."""
+    from handeye.errors import InvalidArgumentError
+
+    if rng is None:
+        raise InvalidArgumentError("bootstrap: needs rng (a numpy.random.Generator)")
+    if not isinstance(pairs, str):
+        raise InvalidArgumentError("bootstrap: needs pairs given by name ('all', ...)")
+
+    def solve(idx: NDArray[np.int64]) -> NDArray[np.float64]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", HandEyeWarning)  # the input's, already issued
+            return calibrate(F[idx], C[idx], setup, method, pairs).X
+
+    return bootstrap_uncertainty(solve, X, len(F), rng, n_samples)
 
 
 def calibrate_all(

@@ -218,6 +218,7 @@ def _end_to_end(
         camera_frame="camera_optical_frame",
         quiet=args.quiet,
         out=out,
+        fail_on_poor=False,
         max_mount_distance=None,
     )
     # The data set's source is where it will be once the folder is in place.
