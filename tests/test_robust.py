@@ -179,3 +179,11 @@ def test_pipeline_rejects_unknown_robust_mode(tmp_path: Path):
     cap = simulate_capture(random_camera_poses(6, rng), rng, "eye_in_hand", NoiseModel())
     with pytest.raises(handeye.InvalidArgumentError, match="robust: expected one of"):
         run_pipeline(_pose_only(tmp_path, cap.T_base_flange, cap.T_cam_target), robust="yes")
+
+
+def test_setup_check_keeps_the_other_setups_warnings_out_of_the_notes(tmp_path: Path):
+    """The setup check calibrates the other setup only to compare spreads: its soft warnings
+    (here the unknown-scale hint that eye-to-hand translations of eye-in-hand data raise) do
+    not reach the notes of a clean eye-in-hand run."""
+    notes = run_pipeline(_mixed_up(tmp_path, "eye_in_hand"), heldout=False).notes
+    assert not [n for n in notes if "better after scaling" in n], notes

@@ -82,7 +82,11 @@ def check_setup_fits(
     data calibrated as eye-to-hand or the reverse) otherwise gives a plausible-looking X."""
     other = setup.other
     try:
-        alt = calibrate(T_base_flange, T_cam_target, other, "park")
+        with warnings.catch_warnings():
+            # The other setup's soft warnings describe a calibration nobody asked for (e.g. its
+            # translations "fit better after scaling"): they must not become the run's notes.
+            warnings.simplefilter("ignore", HandEyeWarning)
+            alt = calibrate(T_base_flange, T_cam_target, other, "park")
     except HandEyeError:
         return None
     best_mm = min(r.spread_mm for r in results.values())
