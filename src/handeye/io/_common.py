@@ -38,18 +38,22 @@ class NoAliasLoader(yaml.SafeLoader):
         return super().compose_node(parent, index)
 
 
+def check_yaml_size(path: Path, what: str) -> None:
+    """Refuse a missing file or one over :data:`YAML_MAX_BYTES` before parsing it; ``what``
+    names the kind of file in the message (e.g. "a camera file")."""
+    if not path.is_file():
+        raise DatasetError(f"{path}: file not found")
+    size = path.stat().st_size
+    if size > YAML_MAX_BYTES:
+        raise DatasetError(f"{path}: {size} bytes, more than the {YAML_MAX_BYTES} {what} may hold")
+
+
 def load_yaml(path: Path) -> Any:
     """Parse a YAML file, turning every failure into a DatasetError that names the file.
 
     Refused: files over :data:`YAML_MAX_BYTES`, text that is not UTF-8, anchors and aliases.
     """
-    if not path.is_file():
-        raise DatasetError(f"{path}: file not found")
-    size = path.stat().st_size
-    if size > YAML_MAX_BYTES:
-        raise DatasetError(
-            f"{path}: {size} bytes, more than the {YAML_MAX_BYTES} a data set's YAML may hold"
-        )
+    check_yaml_size(path, "a data set's YAML")
     text = "\n".join(text_lines(path))
     try:
         return yaml.load(text, Loader=NoAliasLoader)  # noqa: S506 (a SafeLoader subclass)

@@ -31,7 +31,7 @@ import numpy as np
 import yaml
 
 from handeye.errors import DatasetError
-from handeye.io._common import YAML_MAX_BYTES, NoAliasLoader, number
+from handeye.io._common import NoAliasLoader, check_yaml_size, number
 
 __all__ = ["read_camera_file"]
 
@@ -61,13 +61,7 @@ def read_camera_file(path: str | Path, camera: str | None = None) -> dict[str, A
         message names the file and the key.
     """
     p = Path(path)
-    if not p.is_file():
-        raise DatasetError(f"{p}: file not found")
-    size = p.stat().st_size
-    if size > YAML_MAX_BYTES:
-        raise DatasetError(
-            f"{p}: {size} bytes, more than the {YAML_MAX_BYTES} a camera file may hold"
-        )
+    check_yaml_size(p, "a camera file")
     text = p.read_text(encoding="utf-8", errors="replace")
     if text.lstrip().startswith("<"):
         return _from_mapping(_parse_opencv_xml(text, p), p)
