@@ -1,6 +1,8 @@
 """``handeye plan``: plan capture poses with the paper's star-polygon scheme, predict the
 calibration error before the robot moves (Tsai's bound and a Monte-Carlo simulation), check the
-robot can reach every view, and write the plan as JSON (and CSV).
+robot can reach every view, and write the plan as JSON (and CSV). With --strategy optimal: the
+views that minimise the predicted uncertainty of X for the robot (default ur5e); with --next
+--dataset DIR: the next views to capture after those of a data set.
 
 Frames: the board frame has its origin at the board centre and z along the board normal towards
 the camera; poses are given as 'x y z qw qx qy qz' (metres, unit quaternion scalar first).
@@ -13,6 +15,7 @@ import argparse
 import os
 from pathlib import Path
 
+from handeye.cli import plan_optimal
 from handeye.errors import HandEyeError, InvalidArgumentError
 
 
@@ -48,6 +51,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     _reach_arguments(p)
     _prediction_arguments(p)
     _output_arguments(p)
+    plan_optimal.add_arguments(p)
     return p
 
 
@@ -279,15 +283,22 @@ def run(args: argparse.Namespace) -> int:
         describe_motions,
         predict_plan,
         star_plan,
-        write_plan_csv,
-        write_plan_json,
     )
     from handeye.simulation import NoiseModel
 
     _check_args(args)
+    plan_optimal.check_arguments(args)
     outputs = [_check_output(args.output, "-o/--output")]
     if args.csv:
         outputs.append(_check_output(args.csv, "--csv"))
+
+    def write(F, T, q, robot, parameters, prediction, setup=None):
+        _write_outputs(outputs, args, F, T, q, robot, parameters, prediction, setup)
+
+    if args.next:
+        return plan_optimal.run_next(args, write)
+    if args.strategy == "optimal":
+        return plan_optimal.run_optimal(args, write)
     noise = NoiseModel(
         args.cam_rot_deg, args.cam_trans_mm, args.robot_rot_deg, args.robot_trans_mm
     )
@@ -318,15 +329,29 @@ def run(args: argparse.Namespace) -> int:
     prediction = _print_prediction(pred, args)
     if plan.reach is not None:
         print("\n" + plan.reach.describe())
+    _write_outputs(
+        outputs, args, plan.T_base_flange, T, plan.q,
+        None if plan.reach is None else plan.reach.robot, _parameters(plan, noise, args),
+        prediction,
+    )  # fmt: skip
+    return 0 if plan.reachable else 1
+
+
+def _write_outputs(
+    outputs, args, T_base_flange, T_target_cam, q, robot, parameters, prediction, setup=None
+) -> None:
+    """Write the plan JSON (and CSV) all at once: staged files renamed into place."""
+    from handeye.planning import write_plan_csv, write_plan_json
+
     staged = [_staged(p) for p in outputs]
     try:
         write_plan_json(
-            staged[0], plan.T_base_flange, T_target_cam=T, q=plan.q, setup=args.setup,
-            robot=None if plan.reach is None else plan.reach.robot,
-            parameters=_parameters(plan, noise, args), prediction=prediction,
+            staged[0], T_base_flange, T_target_cam=T_target_cam, q=q,
+            setup=setup or args.setup, robot=robot, parameters=parameters,
+            prediction=prediction,
         )  # fmt: skip
         if args.csv:
-            write_plan_csv(staged[1], plan.T_base_flange, plan.q)
+            write_plan_csv(staged[1], T_base_flange, q)
         for tmp, final in zip(staged, outputs, strict=True):
             os.replace(tmp, final)
     except OSError as exc:
@@ -337,7 +362,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"\nwrote {outputs[0]}")
     if args.csv:
         print(f"wrote {outputs[1]}")
-    return 0 if plan.reachable else 1
 
 
 #: Float options and whether they must be > 0 (True) or >= 0 (False); all must be finite.

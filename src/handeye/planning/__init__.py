@@ -10,6 +10,10 @@
   re-exported here);
 * :func:`star_plan`, :func:`predict_plan`: a whole plan for a ground truth (default
   :func:`default_plan_ground_truth`) and its predicted errors, as ``handeye plan`` makes it;
+* :func:`plan_optimal`: the views that minimise the predicted covariance of X (optimal
+  experimental design on the ML refiner's noise model), from :func:`candidate_pool`'s visible,
+  clear, reachable poses, in a short capture order; :func:`next_best_views`: the views that
+  most reduce it after those captured so far;
 * :func:`write_plan_json`, :func:`write_plan_csv` and their readers.
 """
 
@@ -27,6 +31,15 @@ from handeye.kinematics import (
     solve_ik,
 )
 from handeye.planning.baseline import PinholeCamera, board_in_view, random_baseline
+from handeye.planning.candidates import (
+    BoardModel,
+    CandidatePool,
+    Clearance,
+    PoseRange,
+    candidate_pool,
+    sees_board,
+)
+from handeye.planning.design import CRITERIA, Selection, criterion, greedy_exchange, x_covariance
 from handeye.planning.export import (
     PlanFile,
     read_plan_csv,
@@ -35,6 +48,8 @@ from handeye.planning.export import (
     write_plan_json,
 )
 from handeye.planning.flange import camera_poses_from_flange, flange_poses_from_camera
+from handeye.planning.next_view import NextViews, camera_model_from_dict, next_best_views
+from handeye.planning.optimal import DesignNoise, OptimalPlan, plan_optimal, x_sigmas
 from handeye.planning.predict import (
     MonteCarloPrediction,
     MotionDescriptors,
@@ -50,6 +65,7 @@ from handeye.planning.reach import (
     reachable_star_plan,
     shift_plan,
 )
+from handeye.planning.route import Route, joint_travel, short_route
 from handeye.planning.star import default_step, plan_star, star_rotation_angle, valid_steps
 from handeye.planning.star_plan import (
     PlanPrediction,
@@ -60,21 +76,34 @@ from handeye.planning.star_plan import (
 )
 
 __all__ = [
+    "CRITERIA",
     "PANDA",
     "UR5E",
+    "BoardModel",
+    "CandidatePool",
+    "Clearance",
+    "DesignNoise",
     "IKResult",
     "MonteCarloPrediction",
     "MotionDescriptors",
+    "NextViews",
+    "OptimalPlan",
     "PinholeCamera",
     "PlanFile",
     "PlanPrediction",
+    "PoseRange",
     "ReachabilityReport",
     "ReachablePlan",
     "RobotModel",
+    "Route",
+    "Selection",
     "StarPlanResult",
     "TsaiBound",
     "board_in_view",
+    "camera_model_from_dict",
     "camera_poses_from_flange",
+    "candidate_pool",
+    "criterion",
     "default_plan_ground_truth",
     "default_step",
     "describe_motions",
@@ -82,10 +111,14 @@ __all__ = [
     "flange_poses_from_camera",
     "forward_kinematics",
     "get_robot",
+    "greedy_exchange",
     "hand_motions",
     "inverse_kinematics",
     "is_reachable",
+    "joint_travel",
     "known_robots",
+    "next_best_views",
+    "plan_optimal",
     "plan_star",
     "predict_monte_carlo",
     "predict_plan",
@@ -93,7 +126,9 @@ __all__ = [
     "reachable_star_plan",
     "read_plan_csv",
     "read_plan_json",
+    "sees_board",
     "shift_plan",
+    "short_route",
     "solve_ik",
     "star_plan",
     "star_rotation_angle",
@@ -101,4 +136,6 @@ __all__ = [
     "valid_steps",
     "write_plan_csv",
     "write_plan_json",
+    "x_covariance",
+    "x_sigmas",
 ]

@@ -6,6 +6,8 @@
   reprojection cost;
 - :mod:`.ml`: :func:`refine_ml`, maximum likelihood with robot and camera noise, its noise
   scales estimated, and the covariance of X and Y;
+- :mod:`.ml_information`: :func:`view_information`, each view's Fisher information of (X, Y)
+  under that model (for choosing capture poses);
 - :mod:`.registry`: every refiner by name behind :func:`run_refiner`;
 - :mod:`.result`: :class:`RefineResult`, what each of them returns.
 """
@@ -13,6 +15,7 @@
 from handeye.refine.bundle import BUNDLE_COSTS, refine_xy
 from handeye.refine.metaheuristics import REFINE_OPTIMIZERS, refine
 from handeye.refine.ml import NoiseScales, refine_ml
+from handeye.refine.ml_information import view_information
 from handeye.refine.registry import (
     REFINERS,
     NotApplicable,
@@ -38,4 +41,5 @@ __all__ = [
     "refine_ml",
     "refine_xy",
     "run_refiner",
+    "view_information",
 ]

@@ -128,21 +128,75 @@ def _row_view(n: int, rows_per_view: Sequence[int]) -> NDArray[np.int64]:
     return np.concatenate([cam, np.repeat(np.arange(n), 6)])
 
 
-def _jacobian(fun, z: NDArray, f0: NDArray, row_view: NDArray[np.int64], n: int) -> NDArray:
-    """Dense forward-difference Jacobian using its sparsity: each view's rows depend on (X, Y)
-    and on that view's flange correction only, so 12 + 6 evaluations suffice for any N (the
-    six per-view directions are stepped in every view at once)."""
-    J = np.zeros((len(f0), len(z)))
+def _jacobian_blocks(fun, z: NDArray, f0: NDArray) -> tuple[NDArray, NDArray]:
+    """The nonzero blocks of the forward-difference Jacobian: ``J_xy`` (rows, 12), every row's
+    derivative by (X, Y), and ``J_f`` (rows, 6), every row's derivative by its own view's
+    flange correction (each view's rows depend on (X, Y) and that correction only, so 12 + 6
+    evaluations suffice for any N: the six per-view directions are stepped in every view at
+    once)."""
+    J_xy = np.zeros((len(f0), 12))
     for k in range(12):
         dz = np.zeros_like(z)
         dz[k] = _STEP
-        J[:, k] = (fun(z + dz) - f0) / _STEP
-    rows = np.arange(len(f0))
+        J_xy[:, k] = (fun(z + dz) - f0) / _STEP
+    J_f = np.zeros((len(f0), 6))
     for k in range(6):
         dz = np.zeros_like(z)
         dz[12 + k :: 6] = _STEP
-        J[rows, 12 + 6 * row_view + k] = (fun(z + dz) - f0) / _STEP
+        J_f[:, k] = (fun(z + dz) - f0) / _STEP
+    return J_xy, J_f
+
+
+def _jacobian(fun, z: NDArray, f0: NDArray, row_view: NDArray[np.int64], n: int) -> NDArray:
+    """Dense forward-difference Jacobian (rows, 12 + 6 n) from :func:`_jacobian_blocks`."""
+    J_xy, J_f = _jacobian_blocks(fun, z, f0)
+    J = np.zeros((len(f0), len(z)))
+    J[:, :12] = J_xy
+    rows = np.arange(len(f0))
+    for k in range(6):
+        J[rows, 12 + 6 * row_view + k] = J_f[:, k]
     return J
+
+
+@dataclass(frozen=True, eq=False)
+class _Points:
+    """The image observations of the model: per point its view, model point and pixel."""
+
+    view: NDArray[np.int64]
+    P: NDArray[np.float64]
+    Q: NDArray[np.float64]
+    K: NDArray[np.float64]
+    dist: NDArray[np.float64]
+
+
+def _residual_model(
+    setup: Setup, Fm: NDArray, Cm: NDArray | None, X0: NDArray, Y0: NDArray, pts: _Points | None
+):
+    """The model's unknowns -> (X, Y, F) and its unwhitened residuals (see the module
+    docstring): camera rows (pixels with ``pts``, else the target-pose twist against ``Cm``),
+    then the six flange rows of each view."""
+    n = len(Fm)
+
+    def unpack(z: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        X = make_transform(X0[:3, :3] @ matrix_from_rotvec(z[:3]), X0[:3, 3] + z[3:6])
+        Y = make_transform(Y0[:3, :3] @ matrix_from_rotvec(z[6:9]), Y0[:3, 3] + z[9:12])
+        F = Fm @ exp_se3(z[12:].reshape(n, 6))
+        return X, Y, F
+
+    def raw(z: NDArray) -> NDArray:
+        """Unwhitened residuals: camera rows (px or twist), then the flange twists."""
+        X, Y, F = unpack(z)
+        Cp = invert(setup.hand_poses(F) @ X) @ Y
+        if pts is not None:
+            Cv = Cp[pts.view]
+            p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], pts.P) + Cv[:, :3, 3]
+            cam = (project_pinhole(p_cam, pts.K, pts.dist) - pts.Q).ravel()
+        else:
+            assert Cm is not None  # without image points the target poses are observed
+            cam = log_se3(invert(Cp) @ Cm).ravel()
+        return np.concatenate([cam, -z[12:]])
+
+    return unpack, raw
 
 
 def refine_ml(
@@ -222,14 +276,17 @@ def refine_ml(
                 f"{', '.join(groups)}"
             )
     sig = {g: float(fixed.get(g, _START[g])) for g in groups}
+    pts = None
     if images:
         assert object_points is not None and uv is not None and K is not None
         rows = [2 * len(q) for q in uv]
-        view = np.concatenate([np.full(len(q), i) for i, q in enumerate(uv)])
-        P = np.concatenate([np.asarray(p, float) for p in object_points])
-        Q = np.concatenate([np.asarray(q, float) for q in uv])
-        Kf = np.asarray(K, float)
-        dist_f = np.zeros(5) if dist is None else np.asarray(dist, float)
+        pts = _Points(
+            view=np.concatenate([np.full(len(q), i) for i, q in enumerate(uv)]),
+            P=np.concatenate([np.asarray(p, float) for p in object_points]),
+            Q=np.concatenate([np.asarray(q, float) for q in uv]),
+            K=np.asarray(K, float),
+            dist=np.zeros(5) if dist is None else np.asarray(dist, float),
+        )
     else:
         rows = [6] * n
     n_cam = int(sum(rows))
@@ -240,24 +297,7 @@ def refine_ml(
     else:
         gid[:n_cam] = np.tile([0, 0, 0, 1, 1, 1], n)
     gid[n_cam:] = np.tile([len(groups) - 2] * 3 + [len(groups) - 1] * 3, n)
-
-    def unpack(z: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-        X = make_transform(X0[:3, :3] @ matrix_from_rotvec(z[:3]), X0[:3, 3] + z[3:6])
-        Y = make_transform(Y0[:3, :3] @ matrix_from_rotvec(z[6:9]), Y0[:3, 3] + z[9:12])
-        F = Fm @ exp_se3(z[12:].reshape(n, 6))
-        return X, Y, F
-
-    def raw(z: NDArray) -> NDArray:
-        """Unwhitened residuals: camera rows (px or twist), then the flange twists."""
-        X, Y, F = unpack(z)
-        Cp = invert(setup.hand_poses(F) @ X) @ Y
-        if images:
-            Cv = Cp[view]
-            p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
-            cam = (project_pinhole(p_cam, Kf, dist_f) - Q).ravel()
-        else:
-            cam = log_se3(invert(Cp) @ Cm).ravel()
-        return np.concatenate([cam, -z[12:]])
+    unpack, raw = _residual_model(setup, Fm, Cm, X0, Y0, pts)
 
     row_view = _row_view(n, rows)
     w = np.empty(len(gid))  # the current weights, 1 / sigma of each row's group
