@@ -92,6 +92,7 @@ def check_arguments(args: argparse.Namespace) -> None:
 
 def _design(args: argparse.Namespace) -> dict[str, Any]:
     """The design options shared by both runs, as keyword arguments."""
+    from handeye.cli.calibrate import make_progress
     from handeye.planning.candidates import PoseRange
     from handeye.planning.optimal import DesignNoise
 
@@ -103,6 +104,7 @@ def _design(args: argparse.Namespace) -> dict[str, Any]:
         "poses": PoseRange(tuple(args.distance_range), args.max_tilt),
         "noise": DesignNoise(args.pixel_px, args.robot_rot_deg, args.robot_trans_mm),
         "rng": args.seed,
+        "progress": make_progress(False),
     }
 
 

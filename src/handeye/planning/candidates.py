@@ -16,6 +16,7 @@ in batches from the caller's generator until ``size`` of them pass every check.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,6 +29,9 @@ from handeye.planning.flange import flange_poses_from_camera
 from handeye.setup import Setup
 from handeye.simulation import random_camera_poses
 from handeye.simulation.camera import CameraModel, SimBoard
+
+#: Poses per inverse-kinematics call between progress reports.
+_IK_CHUNK = 25
 
 __all__ = [
     "BoardModel",
@@ -250,6 +254,7 @@ def candidate_pool(
     clearance: Clearance | None = None,
     q_home: ArrayLike | None = None,
     max_draws: int | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> CandidatePool:
     """``size`` candidate capture poses that pass the visibility, clearance and reach checks.
 
@@ -279,6 +284,9 @@ def candidate_pool(
         :func:`home_configuration`.
     max_draws : int, optional
         Give up after drawing this many poses (default ``200 * size``).
+    progress : callable, optional
+        ``progress("candidate poses", kept, size)`` as the inverse kinematics proceeds (a
+        redundant arm's numerical IK takes tens of milliseconds per pose).
 
     Returns
     -------
@@ -323,14 +331,19 @@ def candidate_pool(
         ok = _clear(setup, T, F, X, Y, clearance)
         rejected["clearance"] += int((~ok).sum())
         T, F = T[ok], F[ok]
-        if len(F) == 0:
-            continue
-        rep = is_reachable(robot, F, q_home, chain_seeds=False)
-        rejected["unreachable"] += int((~rep.reachable).sum())
-        kept_T.append(T[rep.reachable])
-        kept_F.append(F[rep.reachable])
-        kept_q.append(rep.q[rep.reachable])
-        n_kept += int(rep.reachable.sum())
+        for lo in range(0, len(F), _IK_CHUNK):  # in chunks, so that progress can be shown
+            Fc, Tc = F[lo : lo + _IK_CHUNK], T[lo : lo + _IK_CHUNK]
+            rep = is_reachable(robot, Fc, q_home, chain_seeds=False)
+            ok = rep.reachable
+            rejected["unreachable"] += int((~ok).sum())
+            kept_T.append(Tc[ok])
+            kept_F.append(Fc[ok])
+            kept_q.append(rep.q[ok])
+            n_kept += int(ok.sum())
+            if progress is not None:
+                progress("candidate poses", min(n_kept, size), size)
+            if n_kept >= size:
+                break
     if n_kept < size:
         why = ", ".join(f"{v} {k}" for k, v in rejected.items())
         raise HandEyeError(

@@ -17,6 +17,7 @@ metres; joint angles in radians.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -144,6 +145,7 @@ def next_best_views(
     noise: DesignNoise | None = None,
     q_home: ArrayLike | None = None,
     rng: np.random.Generator | int = 0,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> NextViews:
     """The ``k`` next capture poses that most reduce the predicted uncertainty of X.
 
@@ -155,7 +157,7 @@ def next_best_views(
         Their board poses in the camera, in the target description's frame, metres.
     k : int
         Proposals wanted.
-    setup, robot, camera, criterion, pool_size, poses, clearance, noise, q_home, rng
+    setup, robot, camera, criterion, pool_size, poses, clearance, noise, q_home, rng, progress
         As in :func:`handeye.planning.plan_optimal`.
     target : BoardModel, SimBoard or target description, optional
         The board the views saw (default the simulator's chessboard).
@@ -195,7 +197,7 @@ def next_best_views(
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
     pool = candidate_pool(
         pool_size, gen, X, Y, setup=setup, robot=robot, camera=camera, board=board,
-        poses=poses, clearance=clearance, q_home=q_home,
+        poses=poses, clearance=clearance, q_home=q_home, progress=progress,
     )  # fmt: skip
     base = pool_information(F, X, Y, board, camera, setup, noise).sum(axis=0)
     info = pool_information(pool.T_base_flange, X, Y, board, camera, setup, noise)

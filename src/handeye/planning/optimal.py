@@ -17,6 +17,7 @@ frame's axes), the parametrisation of :mod:`handeye.uncertainty`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -240,6 +241,7 @@ def plan_optimal(
     q_home: ArrayLike | None = None,
     rng: np.random.Generator | int = 0,
     max_passes: int = 20,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> OptimalPlan:
     """The ``n`` capture poses that minimise the predicted covariance of X (module docstring).
 
@@ -274,6 +276,9 @@ def plan_optimal(
         Source (or seed) of the candidate poses.
     max_passes : int
         Most exchange passes.
+    progress : callable, optional
+        ``progress(step, i, n)`` while the candidates are drawn (see
+        :func:`handeye.planning.candidate_pool`).
 
     Returns
     -------
@@ -311,7 +316,7 @@ def plan_optimal(
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
     pool = candidate_pool(
         pool_size, gen, X, Y, setup=setup, robot=robot, camera=camera, board=board,
-        poses=poses, clearance=clearance, q_home=q_home,
+        poses=poses, clearance=clearance, q_home=q_home, progress=progress,
     )  # fmt: skip
     info = pool_information(pool.T_base_flange, X, Y, board, camera, setup, noise)
     lever = 0.5 * (poses.distance_m[0] + poses.distance_m[1])
