@@ -33,9 +33,10 @@ reachable poses each, seeds 0, 1, ...), ``--per-pool`` captures per pool:
 * tsai: greedy from the pool by Tsai's translation bound (eq. 5-6, ``NoiseModel()``), starting
   from the pool's pair with the largest relative rotation.
 
-The predicted-vs-scatter ratio is ``sqrt(mean((e_k / sigma_k)^2))`` over the optimal plans'
-captures and the three axes (e the error twist of X, sigma the plan's predicted standard
-deviation), for rotation and translation: 1 when the prediction is exact.
+The Monte-Carlo scatter over the prediction is ``sqrt(mean((e_k / sigma_k)^2))`` over the
+optimal plans' captures and the three axes (e the error twist of X, sigma the plan's predicted
+standard deviation), for rotation and translation (``pred_ratio_*`` in the JSON); the table
+prints its inverse, predicted / scatter: 1 when the prediction is exact.
 
 Next-best view: per trial a pool, 6 random views from it captured (simulated), X and Y by Park on
 them, :func:`handeye.planning.next_best_views` proposes 5; the 11-view capture with the
@@ -310,14 +311,14 @@ def print_tables(results):
                 f"{s['trans_p90_mm']:.3f} | {s['rot_median_deg']:.4f} | {s['rot_p90_deg']:.4f} | "
                 f"{s['trans_median_mm'] / ref:.2f} |"
             )
-    print("\n| noise | N | MC scatter / predicted, rotation | translation |")
+    print("\n| noise | N | predicted / MC scatter, rotation | translation |")
     print("|---|---|---|---|")
     for key, cell in results.items():
         name, n = key.split(" | ")
         if n != "nbv":
-            print(
-                f"| {name} | {n} | {cell['pred_ratio_rot']:.2f} | {cell['pred_ratio_trans']:.2f} |"
-            )
+            # The JSON keeps scatter / predicted (pred_ratio_*); the table its inverse.
+            rot, trans = 1.0 / cell["pred_ratio_rot"], 1.0 / cell["pred_ratio_trans"]
+            print(f"| {name} | {n} | {rot:.2f} | {trans:.2f} |")
     print("\n| noise | trials | next-best view beats random, translation | rotation |")
     print("|---|---|---|---|")
     for key, cell in results.items():

@@ -108,6 +108,14 @@ def _design(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def _noise_line(args: argparse.Namespace) -> str:
+    return (
+        f"assumed noise (std per axis): image points {args.pixel_px:g} px, robot "
+        f"{args.robot_rot_deg:g} deg / {args.robot_trans_mm:g} mm (--pixel-px, --robot-rot-deg, "
+        "--robot-trans-mm)"
+    )
+
+
 def _parameters(args: argparse.Namespace, kind: str) -> dict[str, Any]:
     return {
         "strategy": kind,
@@ -134,6 +142,7 @@ def run_optimal(args: argparse.Namespace, write) -> int:
     Y = Y0 if args.board_pose is None else args.board_pose
     plan = plan_optimal(args.views, X_guess=X, Y_guess=Y, **_design(args))
     print(f"handeye plan: optimal design of {args.views} views for {plan.robot}, {args.setup}")
+    print(_noise_line(args))
     print(plan.describe())
     params = {"views": args.views, **_parameters(args, "optimal")}
     write(plan.T_base_flange, plan.T_target_cam, plan.q, plan.robot, params, plan.prediction())
@@ -184,6 +193,7 @@ def run_next(args: argparse.Namespace, write) -> int:
         f"handeye plan --next: {len(inputs.T_base_flange)} views of {ds.name} so far, "
         f"{len(nv.T_base_flange)} proposals for {nv.pool.robot}, {ds.setup}"
     )
+    print(_noise_line(args))
     for n in notes:
         print(f"note: {n}")
     print(nv.pool.describe())
