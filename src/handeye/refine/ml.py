@@ -22,13 +22,13 @@ the weights are the estimated noise scales). The noise scales are estimated by v
 estimation (Förstner's iterated estimator: each group's scale is its weighted residual sum over
 its redundancy number, re-solved until stable); any of them can be fixed.
 
-The least squares is ``scipy.optimize.least_squares`` with a Jacobian built from its sparsity
-pattern: each view's rows depend on X, Y and that view's flange pose only, so forward
-differences need 18 residual evaluations per Jacobian whatever the number of views. The
-Jacobian is then held dense and minimised by MINPACK's Levenberg-Marquardt: at calibration
-sizes (12 + 6 N unknowns, N up to about 70) this was several times faster on the project's
-machine than ``jac_sparsity`` with the trust-region solver's iterative (LSMR) steps, and than a
-dense trust-region step, whose SVD suffers from multi-threaded BLAS on a shared machine.
+The least squares is Levenberg-Marquardt on the arrowhead normal equations
+(:mod:`handeye.refine.arrowhead`): each view's rows depend on X, Y and that view's flange pose
+only, so the per-view unknowns are eliminated by the Schur complement and an iteration costs
+O(N) small products; forward differences need 18 residual evaluations per Jacobian whatever the
+number of views. It replaced MINPACK's dense Levenberg-Marquardt on the same residuals (equal
+solutions to about 1e-9): on a 68-view pose set one pipeline run took 10.7 s against 54 s, the
+dense QR and the normal matrix's inverse having grown with (12 + 6 N)^2 and worse.
 
 Parametrisation: ``X = make_transform(R_X0 @ expm([omega_X]), t_X0 + dt_X)`` (the covariance's
 parametrisation of :mod:`handeye.uncertainty`), Y likewise, ``F_i = F~_i @ exp(delta_i)``.
@@ -47,6 +47,12 @@ from handeye.errors import InvalidArgumentError
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import exp_se3, invert, log_se3, make_transform
 from handeye.geometry.so3 import matrix_from_rotvec
+from handeye.refine.arrowhead import (
+    ArrowheadBlocks,
+    jacobian_blocks,
+    levenberg_marquardt,
+    leverages,
+)
 from handeye.refine.result import RefineResult
 from handeye.setup import Setup
 
@@ -110,41 +116,6 @@ class NoiseScales:
 _VCE_TOL = 1e-2
 
 
-def _inverse(N: NDArray) -> NDArray:
-    """Inverse of a normal matrix (symmetric positive definite; pseudo-inverse if singular)."""
-    try:
-        return np.linalg.inv(N)
-    except np.linalg.LinAlgError:
-        return np.linalg.pinv(N)
-
-
-#: Forward-difference step of the Jacobian (rad and m; the unknowns are corrections near 0).
-_STEP = 1e-7
-
-
-def _row_view(n: int, rows_per_view: Sequence[int]) -> NDArray[np.int64]:
-    """The view each residual row belongs to: camera rows per view, then 6 flange rows each."""
-    cam = np.repeat(np.arange(n), rows_per_view)
-    return np.concatenate([cam, np.repeat(np.arange(n), 6)])
-
-
-def _jacobian(fun, z: NDArray, f0: NDArray, row_view: NDArray[np.int64], n: int) -> NDArray:
-    """Dense forward-difference Jacobian using its sparsity: each view's rows depend on (X, Y)
-    and on that view's flange correction only, so 12 + 6 evaluations suffice for any N (the
-    six per-view directions are stepped in every view at once)."""
-    J = np.zeros((len(f0), len(z)))
-    for k in range(12):
-        dz = np.zeros_like(z)
-        dz[k] = _STEP
-        J[:, k] = (fun(z + dz) - f0) / _STEP
-    rows = np.arange(len(f0))
-    for k in range(6):
-        dz = np.zeros_like(z)
-        dz[12 + k :: 6] = _STEP
-        J[rows, 12 + 6 * row_view + k] = (fun(z + dz) - f0) / _STEP
-    return J
-
-
 def refine_ml(
     T_base_flange: NDArray,
     T_cam_target: NDArray,
@@ -201,8 +172,6 @@ def refine_ml(
     W. Förstner, "Ein Verfahren zur Schätzung von Varianz- und Kovarianzkomponenten",
     Allgemeine Vermessungs-Nachrichten 86, 1979.
     """
-    from scipy.optimize import least_squares
-
     setup = Setup.parse(setup)
     Fm = np.asarray(T_base_flange, float)
     Cm = np.asarray(T_cam_target, float)
@@ -247,26 +216,24 @@ def refine_ml(
         F = Fm @ exp_se3(z[12:].reshape(n, 6))
         return X, Y, F
 
-    def raw(z: NDArray) -> NDArray:
-        """Unwhitened residuals: camera rows (px or twist), then the flange twists."""
+    def cam_raw(z: NDArray) -> NDArray:
+        """Unwhitened camera rows: image point errors (px) or target pose twists."""
         X, Y, F = unpack(z)
         Cp = invert(setup.hand_poses(F) @ X) @ Y
         if images:
             Cv = Cp[view]
             p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
-            cam = (project_pinhole(p_cam, Kf, dist_f) - Q).ravel()
-        else:
-            cam = log_se3(invert(Cp) @ Cm).ravel()
-        return np.concatenate([cam, -z[12:]])
+            return (project_pinhole(p_cam, Kf, dist_f) - Q).ravel()
+        return log_se3(invert(Cp) @ Cm).ravel()
 
-    row_view = _row_view(n, rows)
+    starts = np.concatenate([[0], np.cumsum(rows)[:-1]]).astype(np.int64)
     w = np.empty(len(gid))  # the current weights, 1 / sigma of each row's group
 
-    def whitened(zz: NDArray) -> NDArray:
-        return w * raw(zz)
+    def cam_fun(zz: NDArray) -> NDArray:
+        return w[:n_cam] * cam_raw(zz)
 
-    def jacobian(zz: NDArray) -> NDArray:
-        return _jacobian(whitened, zz, whitened(zz), row_view, n)
+    def jac_fun(zz: NDArray, f0: NDArray) -> ArrowheadBlocks:
+        return jacobian_blocks(cam_fun, zz, f0, 12, n, w[n_cam:].reshape(n, 6), starts)
 
     z = np.zeros(12 + 6 * n)
     t0 = time.perf_counter()
@@ -279,22 +246,14 @@ def refine_ml(
     for it in range(1, max_vce + 1):
         w[:] = 1.0 / np.array([sig[g] for g in groups])[gid]
         if it == 1:
-            fun0 = float(np.sqrt(np.mean((w * raw(z)) ** 2)))
-        sol = least_squares(
-            whitened,
-            z,
-            jac=jacobian,
-            method="lm",  # MINPACK: dense, single-threaded, fastest at these sizes
-            x_scale="jac",
-            max_nfev=200,
-        )
-        z = sol.x
-        nfev += int(sol.nfev) + 19 * int(sol.njev or 0)
-        e = sol.fun
+            fun0 = float(np.sqrt(np.mean(np.concatenate([cam_fun(z), w[n_cam:] * z[12:]]) ** 2)))
+        fit = levenberg_marquardt(cam_fun, jac_fun, z, 12, w[n_cam:].reshape(n, 6))
+        z = fit.z
+        nfev += fit.nfev + 18 * fit.njev
+        e = np.concatenate([fit.cam, fit.prior.ravel()])
         trace.append((nfev, float(np.sqrt(np.mean(e**2)))))
-        J = np.asarray(sol.jac)
-        Ninv = _inverse(J.T @ J)
-        h = np.sum((J @ Ninv) * J, axis=1)  # leverage of each row; 1 - h its redundancy
+        h_cam, h_prior, _ = leverages(fit.jac)
+        h = np.concatenate([h_cam, h_prior.ravel()])  # 1 - h: each row's redundancy
         change = 0.0
         for gi, g in enumerate(groups):
             m = gid == gi
@@ -310,13 +269,17 @@ def refine_ml(
             converged = True
             break
     # The covariance with the final scales: the last solve's weights differ from them by less
-    # than the convergence tolerance; rescale the normal matrix's inverse to the final scales.
+    # than the convergence tolerance; rescale the Jacobian's rows to the final scales.
     w_final = 1.0 / np.array([sig[g] for g in groups])[gid]
-    Jf = J * (w_final / w)[:, None]
-    cov = _inverse(Jf.T @ Jf)
+    ratio = w_final / w
+    cov = leverages(fit.jac.scaled(ratio[:n_cam], ratio[n_cam:].reshape(n, 6)))[2]
+    res_final = float(
+        np.sqrt(
+            np.mean(np.concatenate([w_final[:n_cam] * cam_raw(z), w_final[n_cam:] * z[12:]]) ** 2)
+        )
+    )
     X, Y, _ = unpack(z)
     noise = NoiseScales(dict(sig), tuple(sorted(fixed)), redund, it, converged)
-    res_final = float(np.sqrt(np.mean((w_final * raw(z)) ** 2)))
     return RefineResult(
         X=X,
         Y=Y,
@@ -330,6 +293,6 @@ def refine_ml(
         optimizer="lm",
         objective="ml",
         Y0=Y0,
-        cov_xy=cov[:12, :12],
+        cov_xy=cov,
         noise=noise,
     )
