@@ -6,11 +6,15 @@ import os
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
-import numpy as np
-import pytest
-from hypothesis import settings
+# One BLAS thread, as the command sets it (see handeye.cli.main): before numpy loads.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from helpers import DATASETS, SHARED_SETS
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
+
+from helpers import DATASETS, SHARED_SETS  # noqa: E402
 
 # CI draws the same hypothesis examples every run (a failure reproduces; no .hypothesis state
 # is needed); developers keep random draws, which explore more over time.

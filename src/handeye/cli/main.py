@@ -9,11 +9,19 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from handeye.errors import HandEyeError
+# The command's matrices are small (a few hundred unknowns at most), where multi-threaded BLAS
+# gains nothing and loses much on a busy machine: the ML refiner on a 68-view set took 113 s
+# with OpenBLAS's default threads against 24 s with one, on 2 shared cores. Set before numpy
+# loads; a value the user exported wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+from handeye.errors import HandEyeError  # noqa: E402
 
 #: Subcommand modules under handeye.cli, imported lazily so that --help stays fast.
 SUBCOMMANDS = ("demo", "calibrate", "plan", "reproduce", "dataset")
