@@ -21,7 +21,7 @@ from handeye.refine import REFINERS, RefineContext, RefineResult, run_refiner
 from handeye.setup import Setup
 from handeye.uncertainty import Uncertainty
 
-__all__ = ["check_refiners", "refine_method", "refined_fit"]
+__all__ = ["check_refiners", "refine_method", "refined_fit", "warm_refined_fit"]
 
 
 def check_refiners(refiners: Sequence[str]) -> None:
@@ -88,6 +88,24 @@ def refined_fit(
     def fit(F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
         r0 = best_closed_form(F, C, setup, names)
         r = run_refiner(name, F, C, r0.X, r0.Y, setup, context.subset(train))
+        return r.X, r.Y
+
+    return fit
+
+
+def warm_refined_fit(
+    name: str, setup: Setup, context: RefineContext, X0: NDArray, Y0: NDArray
+) -> FitFunction:
+    """A :data:`~handeye.evaluation.FitFunction` running the refiner ``name`` from a fixed
+    start ``X0``, ``Y0`` (4, 4), metres: the estimate from all views.
+
+    For resamples of the same views (a bootstrap), whose optimum lies near the full estimate:
+    it skips the closed forms that :func:`refined_fit` re-runs on every fold, and the start
+    leaks nothing, since each resample's own optimum is what the refiner converges to.
+    """
+
+    def fit(F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
+        r = run_refiner(name, F, C, X0, Y0, setup, context.subset(train))
         return r.X, r.Y
 
     return fit

@@ -124,7 +124,7 @@ def run_pipeline(
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the resamples' soft warnings are the input's own
-        u = method_uncertainty(best, F, C, setup, names, inputs.context, seed)
+        u = method_uncertainty(best, F, C, setup, inputs.context, seed)
     timings["uncertainty"] = time.perf_counter() - t0
     return PipelineResult(
         dataset=dataset,

@@ -1,19 +1,18 @@
 """The uncertainty stage: the chosen method's uncertainty of X.
 
 The maximum-likelihood refiner brings its own covariance (recorded by the refinement stage);
-any other method gets a bootstrap over views (:func:`handeye.uncertainty.bootstrap_uncertainty`)
-that re-runs the whole method, its closed-form start included, on each resample.
+any other method gets a bootstrap over views (:func:`handeye.uncertainty.bootstrap_uncertainty`):
+a closed form re-solved on each resample, a refiner re-run on each resample from the estimate on
+all views (its closed-form start is not re-chosen: the resample's optimum is near it).
 """
 
 from __future__ import annotations
-
-from collections.abc import Sequence
 
 import numpy as np
 
 from handeye.evaluation import closed_form_fit
 from handeye.pipeline.records import MethodResult
-from handeye.pipeline.refinement import refined_fit
+from handeye.pipeline.refinement import warm_refined_fit
 from handeye.refine import RefineContext
 from handeye.setup import Setup
 from handeye.uncertainty import Uncertainty, bootstrap_uncertainty
@@ -29,15 +28,14 @@ def method_uncertainty(
     T_base_flange: np.ndarray,
     T_cam_target: np.ndarray,
     setup: Setup,
-    names: Sequence[str],
     context: RefineContext,
     seed: int,
     n_samples: int = BOOTSTRAP_SAMPLES,
 ) -> Uncertainty | None:
     """``m``'s uncertainty of X: its own (the ML covariance), else a bootstrap over views.
 
-    ``T_base_flange`` and ``T_cam_target`` are the kept views' (N, 4, 4) poses, metres;
-    ``names`` the closed forms a refiner's start is chosen from. None with fewer than 4 views.
+    ``T_base_flange`` and ``T_cam_target`` are the kept views' (N, 4, 4) poses, metres. None
+    with fewer than 4 views.
     """
     if m.uncertainty is not None:
         return m.uncertainty
@@ -47,7 +45,7 @@ def method_uncertainty(
     if m.refined_from is None:
         fit = closed_form_fit(m.name, setup)
     else:
-        fit = refined_fit(m.name.split("(")[0], setup, names, context)
+        fit = warm_refined_fit(m.name.split("(")[0], setup, context, m.X, m.Y)
 
     def solve(idx: np.ndarray) -> np.ndarray:
         return fit(T_base_flange[idx], T_cam_target[idx], idx)[0]
