@@ -1,5 +1,7 @@
 """X's uncertainty: sigmas and 95 % bounds from a covariance, the bootstrap over views."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -58,3 +60,29 @@ def test_bootstrap_needs_rng():
     cap = simulate_capture(random_camera_poses(6, rng), rng)
     with pytest.raises(InvalidArgumentError, match="bootstrap: needs rng"):
         handeye.calibrate(cap.T_base_flange, cap.T_cam_target, bootstrap=20)
+
+
+@pytest.mark.parametrize("method", ["park", "li"])
+def test_batched_bootstrap_equals_the_loop_over_single_solves(method):
+    """bootstrap_batch with solve_batch (repeats allowed) gives the covariance of the loop
+    over calibrate() on each resample, to the last bit."""
+    from handeye.solvers import solve_batch
+    from handeye.uncertainty import bootstrap_batch, bootstrap_uncertainty
+
+    rng = np.random.default_rng(4)
+    c = simulate_capture(random_camera_poses(9, rng), rng, "eye_in_hand", NoiseModel(*[0.1] * 4))
+    F, C = c.T_base_flange, c.T_cam_target
+    X = handeye.calibrate(F, C, "eye_in_hand", method).X
+
+    def one(idx):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", handeye.HandEyeWarning)  # Li's repair note
+            return handeye.calibrate(F[idx], C[idx], "eye_in_hand", method).X
+
+    def many(idx):
+        return solve_batch(method, F, C, idx, "eye_in_hand", distinct=False).X
+
+    loop = bootstrap_uncertainty(one, X, 9, np.random.default_rng(1), 30)
+    batch = bootstrap_batch(many, X, 9, np.random.default_rng(1), 30)
+    assert batch.n_samples == loop.n_samples == 30
+    np.testing.assert_array_equal(batch.cov_X, loop.cov_X)

@@ -23,11 +23,12 @@ from handeye.geometry.checks import check_pose_pairs, check_transforms
 from handeye.geometry.se3 import invert, pose_distance
 from handeye.robust_fit import ROBUST_MODES, RobustReport, robust_views
 from handeye.setup import Setup
+from handeye.solvers.batch import solve_batch
 from handeye.solvers.diagnostics import MotionDiagnostics, diagnose_motions, require_solvable
 from handeye.solvers.motions import Motions, motions_from_poses
 from handeye.solvers.registry import CLOSED_FORMS, MotionSolver, PoseSolver, get_solver
 from handeye.solvers.unknown_scale import check_scale_mode, scale_inconsistency, solve_with_scale
-from handeye.uncertainty import Uncertainty, bootstrap_uncertainty
+from handeye.uncertainty import Uncertainty, bootstrap_batch
 
 
 @dataclass(frozen=True, eq=False)
@@ -415,12 +416,13 @@ def _bootstrap(
     if not isinstance(pairs, str):
         raise InvalidArgumentError("bootstrap: needs pairs given by name ('all', ...)")
 
-    def solve(idx: NDArray[np.int64]) -> NDArray[np.float64]:
+    def solve_many(idx: NDArray[np.int64]) -> NDArray[np.float64]:
+        # The batch equals calibrate() on each resample bit for bit (repeats included).
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", HandEyeWarning)  # the input's, already issued
-            return calibrate(F[idx], C[idx], setup, method, pairs).X
+            return solve_batch(method, F, C, idx, setup, pairs, distinct=False).X
 
-    return bootstrap_uncertainty(solve, X, len(F), rng, n_samples)
+    return bootstrap_batch(solve_many, X, len(F), rng, n_samples)
 
 
 def calibrate_all(

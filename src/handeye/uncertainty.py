@@ -25,7 +25,13 @@ from numpy.typing import NDArray
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.so3 import rotvec_from_matrix
 
-__all__ = ["PARAMETRISATION", "Uncertainty", "bootstrap_uncertainty", "x_error_twist"]
+__all__ = [
+    "PARAMETRISATION",
+    "Uncertainty",
+    "bootstrap_batch",
+    "bootstrap_uncertainty",
+    "x_error_twist",
+]
 
 #: What ``cov_X`` is the covariance of, as ``result.json`` states it.
 PARAMETRISATION = (
@@ -149,10 +155,7 @@ def bootstrap_uncertainty(
     """
     from handeye.errors import HandEyeError
 
-    if n_views < 3 or n_samples < 10:
-        raise InvalidArgumentError(
-            f"bootstrap: needs at least 3 views and 10 samples, got {n_views} and {n_samples}"
-        )
+    _check_sizes(n_views, n_samples)
     twists = []
     for _ in range(4 * n_samples):
         idx = rng.integers(0, n_views, n_views)
@@ -164,6 +167,47 @@ def bootstrap_uncertainty(
             continue
         if len(twists) == n_samples:
             break
+    return _from_twists(twists, n_samples)
+
+
+#: ``solve_many(idx) -> X``: X (H, 4, 4) from the resamples ``idx`` (H, N), NaN where a
+#: resample does not determine X.
+BatchSolver = Callable[[NDArray[np.int64]], NDArray[np.float64]]
+
+
+def bootstrap_batch(
+    solve_many: BatchSolver,
+    X_hat: NDArray,
+    n_views: int,
+    rng: np.random.Generator,
+    n_samples: int = 100,
+) -> Uncertainty:
+    """:func:`bootstrap_uncertainty` with every resample solved in one call.
+
+    The same resamples in the same order as :func:`bootstrap_uncertainty` draws them (all
+    ``4 * n_samples`` are drawn at once, so ``rng`` advances further), the first ``n_samples``
+    that have 3 distinct views and a finite X kept: with a batch solver equal to the single
+    solves (:func:`handeye.solvers.solve_batch`) the covariance is the same.
+    """
+    _check_sizes(n_views, n_samples)
+    idx = rng.integers(0, n_views, (4 * n_samples, n_views))
+    srt = np.sort(idx, axis=1)
+    usable = idx[1 + np.count_nonzero(srt[:, 1:] != srt[:, :-1], axis=1) >= 3]
+    X = solve_many(usable)
+    ok = np.all(np.isfinite(X.reshape(len(X), -1)), axis=1)
+    twists = list(x_error_twist(X_hat, X[ok][:n_samples]))
+    return _from_twists(twists, n_samples)
+
+
+def _check_sizes(n_views: int, n_samples: int) -> None:
+    if n_views < 3 or n_samples < 10:
+        raise InvalidArgumentError(
+            f"bootstrap: needs at least 3 views and 10 samples, got {n_views} and {n_samples}"
+        )
+
+
+def _from_twists(twists: list[NDArray], n_samples: int) -> Uncertainty:
+    """The bootstrap covariance of the resampled X's twists about the estimate."""
     if len(twists) < 10:
         raise InvalidArgumentError(
             f"bootstrap: only {len(twists)} of {4 * n_samples} resamples could be solved"

@@ -67,8 +67,9 @@ class BatchSolution:
     solvable: NDArray[np.bool_]
 
 
-def check_subsets(subsets: ArrayLike, n_views: int) -> NDArray[np.int64]:
-    """``subsets`` as an (H, k) int64 array of distinct view indices per row, k >= 3."""
+def check_subsets(subsets: ArrayLike, n_views: int, distinct: bool = True) -> NDArray[np.int64]:
+    """``subsets`` as an (H, k) int64 array of view indices per row, k >= 3, distinct within a
+    row unless ``distinct`` is False (bootstrap resamples)."""
     s = np.asarray(subsets)
     if s.ndim != 2 or not np.issubdtype(s.dtype, np.integer):
         raise InvalidArgumentError(
@@ -84,7 +85,7 @@ def check_subsets(subsets: ArrayLike, n_views: int) -> NDArray[np.int64]:
         )
     srt = np.sort(s, axis=1)
     dup = np.any(srt[:, 1:] == srt[:, :-1], axis=1)
-    if dup.any():
+    if distinct and dup.any():
         h = int(np.argmax(dup))
         raise InvalidArgumentError(f"subsets[{h}]: repeats a view ({s[h].tolist()})")
     return s.astype(np.int64)
@@ -136,6 +137,8 @@ def solve_batch(
     subsets: ArrayLike,
     setup: Setup | str = Setup.EYE_IN_HAND,
     pairs: str = "all",
+    *,
+    distinct: bool = True,
 ) -> BatchSolution:
     """X of every view subset in one vectorised call.
 
@@ -152,6 +155,10 @@ def solve_batch(
     setup : Setup or {"eye_in_hand", "eye_to_hand"}
     pairs : {"all", "consecutive", "first"}
         The motions of each subset, as in :func:`handeye.calibrate` on that subset.
+    distinct : bool
+        Refuse a row that repeats a view (the default). False admits repeats, as bootstrap
+        resamples have: a view paired with itself gives an identity motion, exactly as
+        :func:`handeye.calibrate` on the repeated views does.
 
     Returns
     -------
@@ -165,7 +172,7 @@ def solve_batch(
     F = check_transforms(T_base_flange, "T_base_flange")
     C = check_transforms(T_cam_target, "T_cam_target")
     check_pose_pairs(F, C, "T_base_flange", "T_cam_target")
-    s = check_subsets(subsets, len(F))
+    s = check_subsets(subsets, len(F), distinct)
     m = stacked_motions(F, C, s, setup, pairs)
     ok = solvable_sets(m)
     X = np.full((len(s), 4, 4), np.nan)
