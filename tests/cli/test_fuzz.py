@@ -30,6 +30,9 @@ from handeye.cli.main import main
 from handeye.io import Dataset, save_native
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
 
+# End-to-end CLI runs: in make test, not in the quick loop (make test-fast).
+pytestmark = pytest.mark.slow
+
 CI_EXAMPLES = 200
 EXAMPLES = int(os.environ.get("HANDEYE_FUZZ_EXAMPLES", CI_EXAMPLES))
 OUTPUTS = {

@@ -93,6 +93,7 @@ def test_sweeps_outputs(tmp_path, fig):
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
 
 
+@pytest.mark.slow
 def test_fig7_outputs(tmp_path):
     """Every optimiser's best-so-far curve starts at Tsai's objective, never rises and respects
     the budget; the refined objective is never above Tsai's; the claims table is written."""

@@ -146,6 +146,7 @@ def test_monte_carlo_predictor_inherits_the_pnp_model(rng):
     assert lo.rot_median_rad < 0.3 * hi.rot_median_rad
 
 
+@pytest.mark.slow
 def test_rendered_capture_end_to_end(rng):
     """Rendered images through OpenCV's detector and PnP give a calibration close to the truth."""
     T = handeye.plan_star(5, 0.06, 0.38)
