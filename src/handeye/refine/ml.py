@@ -22,13 +22,13 @@ the weights are the estimated noise scales). The noise scales are estimated by v
 estimation (Förstner's iterated estimator: each group's scale is its weighted residual sum over
 its redundancy number, re-solved until stable); any of them can be fixed.
 
-The least squares is ``scipy.optimize.least_squares`` with a Jacobian built from its sparsity
-pattern: each view's rows depend on X, Y and that view's flange pose only, so forward
-differences need 18 residual evaluations per Jacobian whatever the number of views. The
-Jacobian is then held dense and minimised by MINPACK's Levenberg-Marquardt: at calibration
-sizes (12 + 6 N unknowns, N up to about 70) this was several times faster on the project's
-machine than ``jac_sparsity`` with the trust-region solver's iterative (LSMR) steps, and than a
-dense trust-region step, whose SVD suffers from multi-threaded BLAS on a shared machine.
+The least squares is Levenberg-Marquardt on the arrowhead normal equations
+(:mod:`handeye.refine.arrowhead`): each view's rows depend on X, Y and that view's flange pose
+only, so the per-view unknowns are eliminated by the Schur complement and an iteration costs
+O(N) small products; forward differences need 18 residual evaluations per Jacobian whatever the
+number of views. It replaced MINPACK's dense Levenberg-Marquardt on the same residuals (equal
+solutions to about 1e-9): on a 68-view pose set one pipeline run took 10.7 s against 54 s, the
+dense QR and the normal matrix's inverse having grown with (12 + 6 N)^2 and worse.
 
 Parametrisation: ``X = make_transform(R_X0 @ expm([omega_X]), t_X0 + dt_X)`` (the covariance's
 parametrisation of :mod:`handeye.uncertainty`), Y likewise, ``F_i = F~_i @ exp(delta_i)``.
@@ -37,7 +37,7 @@ parametrisation of :mod:`handeye.uncertainty`), Y likewise, ``F_i = F~_i @ exp(d
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +47,12 @@ from handeye.errors import InvalidArgumentError
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import exp_se3, invert, log_se3, make_transform
 from handeye.geometry.so3 import matrix_from_rotvec
+from handeye.refine.arrowhead import (
+    ArrowheadBlocks,
+    jacobian_blocks,
+    levenberg_marquardt,
+    leverages,
+)
 from handeye.refine.result import RefineResult
 from handeye.setup import Setup
 
@@ -110,54 +116,6 @@ class NoiseScales:
 _VCE_TOL = 1e-2
 
 
-def _inverse(N: NDArray) -> NDArray:
-    """Inverse of a normal matrix (symmetric positive definite; pseudo-inverse if singular)."""
-    try:
-        return np.linalg.inv(N)
-    except np.linalg.LinAlgError:
-        return np.linalg.pinv(N)
-
-
-#: Forward-difference step of the Jacobian (rad and m; the unknowns are corrections near 0).
-_STEP = 1e-7
-
-
-def _row_view(n: int, rows_per_view: Sequence[int]) -> NDArray[np.int64]:
-    """The view each residual row belongs to: camera rows per view, then 6 flange rows each."""
-    cam = np.repeat(np.arange(n), rows_per_view)
-    return np.concatenate([cam, np.repeat(np.arange(n), 6)])
-
-
-def _jacobian_blocks(fun, z: NDArray, f0: NDArray) -> tuple[NDArray, NDArray]:
-    """The nonzero blocks of the forward-difference Jacobian: ``J_xy`` (rows, 12), every row's
-    derivative by (X, Y), and ``J_f`` (rows, 6), every row's derivative by its own view's
-    flange correction (each view's rows depend on (X, Y) and that correction only, so 12 + 6
-    evaluations suffice for any N: the six per-view directions are stepped in every view at
-    once)."""
-    J_xy = np.zeros((len(f0), 12))
-    for k in range(12):
-        dz = np.zeros_like(z)
-        dz[k] = _STEP
-        J_xy[:, k] = (fun(z + dz) - f0) / _STEP
-    J_f = np.zeros((len(f0), 6))
-    for k in range(6):
-        dz = np.zeros_like(z)
-        dz[12 + k :: 6] = _STEP
-        J_f[:, k] = (fun(z + dz) - f0) / _STEP
-    return J_xy, J_f
-
-
-def _jacobian(fun, z: NDArray, f0: NDArray, row_view: NDArray[np.int64], n: int) -> NDArray:
-    """Dense forward-difference Jacobian (rows, 12 + 6 n) from :func:`_jacobian_blocks`."""
-    J_xy, J_f = _jacobian_blocks(fun, z, f0)
-    J = np.zeros((len(f0), len(z)))
-    J[:, :12] = J_xy
-    rows = np.arange(len(f0))
-    for k in range(6):
-        J[rows, 12 + 6 * row_view + k] = J_f[:, k]
-    return J
-
-
 @dataclass(frozen=True, eq=False)
 class _Points:
     """The image observations of the model: per point its view, model point and pixel."""
@@ -169,12 +127,11 @@ class _Points:
     dist: NDArray[np.float64]
 
 
-def _residual_model(
+def _camera_model(
     setup: Setup, Fm: NDArray, Cm: NDArray | None, X0: NDArray, Y0: NDArray, pts: _Points | None
-):
-    """The model's unknowns -> (X, Y, F) and its unwhitened residuals (see the module
-    docstring): camera rows (pixels with ``pts``, else the target-pose twist against ``Cm``),
-    then the six flange rows of each view."""
+) -> tuple[Callable[[NDArray], tuple[NDArray, NDArray, NDArray]], Callable[[NDArray], NDArray]]:
+    """The model's unknowns -> (X, Y, F), and its unwhitened camera rows: image point errors
+    (px) with ``pts``, else target pose twists against the measured ``Cm``."""
     n = len(Fm)
 
     def unpack(z: NDArray) -> tuple[NDArray, NDArray, NDArray]:
@@ -183,20 +140,18 @@ def _residual_model(
         F = Fm @ exp_se3(z[12:].reshape(n, 6))
         return X, Y, F
 
-    def raw(z: NDArray) -> NDArray:
-        """Unwhitened residuals: camera rows (px or twist), then the flange twists."""
+    def cam_raw(z: NDArray) -> NDArray:
+        """Unwhitened camera rows: image point errors (px) or target pose twists."""
         X, Y, F = unpack(z)
         Cp = invert(setup.hand_poses(F) @ X) @ Y
         if pts is not None:
             Cv = Cp[pts.view]
             p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], pts.P) + Cv[:, :3, 3]
-            cam = (project_pinhole(p_cam, pts.K, pts.dist) - pts.Q).ravel()
-        else:
-            assert Cm is not None  # without image points the target poses are observed
-            cam = log_se3(invert(Cp) @ Cm).ravel()
-        return np.concatenate([cam, -z[12:]])
+            return (project_pinhole(p_cam, pts.K, pts.dist) - pts.Q).ravel()
+        assert Cm is not None  # without image points the target poses are observed
+        return log_se3(invert(Cp) @ Cm).ravel()
 
-    return unpack, raw
+    return unpack, cam_raw
 
 
 def refine_ml(
@@ -255,8 +210,6 @@ def refine_ml(
     W. Förstner, "Ein Verfahren zur Schätzung von Varianz- und Kovarianzkomponenten",
     Allgemeine Vermessungs-Nachrichten 86, 1979.
     """
-    from scipy.optimize import least_squares
-
     setup = Setup.parse(setup)
     Fm = np.asarray(T_base_flange, float)
     Cm = np.asarray(T_cam_target, float)
@@ -297,16 +250,17 @@ def refine_ml(
     else:
         gid[:n_cam] = np.tile([0, 0, 0, 1, 1, 1], n)
     gid[n_cam:] = np.tile([len(groups) - 2] * 3 + [len(groups) - 1] * 3, n)
-    unpack, raw = _residual_model(setup, Fm, Cm, X0, Y0, pts)
 
-    row_view = _row_view(n, rows)
+    unpack, cam_raw = _camera_model(setup, Fm, Cm, X0, Y0, pts)
+
+    starts = np.concatenate([[0], np.cumsum(rows)[:-1]]).astype(np.int64)
     w = np.empty(len(gid))  # the current weights, 1 / sigma of each row's group
 
-    def whitened(zz: NDArray) -> NDArray:
-        return w * raw(zz)
+    def cam_fun(zz: NDArray) -> NDArray:
+        return w[:n_cam] * cam_raw(zz)
 
-    def jacobian(zz: NDArray) -> NDArray:
-        return _jacobian(whitened, zz, whitened(zz), row_view, n)
+    def jac_fun(zz: NDArray, f0: NDArray) -> ArrowheadBlocks:
+        return jacobian_blocks(cam_fun, zz, f0, 12, n, w[n_cam:].reshape(n, 6), starts)
 
     z = np.zeros(12 + 6 * n)
     t0 = time.perf_counter()
@@ -319,22 +273,14 @@ def refine_ml(
     for it in range(1, max_vce + 1):
         w[:] = 1.0 / np.array([sig[g] for g in groups])[gid]
         if it == 1:
-            fun0 = float(np.sqrt(np.mean((w * raw(z)) ** 2)))
-        sol = least_squares(
-            whitened,
-            z,
-            jac=jacobian,
-            method="lm",  # MINPACK: dense, single-threaded, fastest at these sizes
-            x_scale="jac",
-            max_nfev=200,
-        )
-        z = sol.x
-        nfev += int(sol.nfev) + 19 * int(sol.njev or 0)
-        e = sol.fun
+            fun0 = float(np.sqrt(np.mean(np.concatenate([cam_fun(z), w[n_cam:] * z[12:]]) ** 2)))
+        fit = levenberg_marquardt(cam_fun, jac_fun, z, 12, w[n_cam:].reshape(n, 6))
+        z = fit.z
+        nfev += fit.nfev + 18 * fit.njev
+        e = np.concatenate([fit.cam, fit.prior.ravel()])
         trace.append((nfev, float(np.sqrt(np.mean(e**2)))))
-        J = np.asarray(sol.jac)
-        Ninv = _inverse(J.T @ J)
-        h = np.sum((J @ Ninv) * J, axis=1)  # leverage of each row; 1 - h its redundancy
+        h_cam, h_prior, _ = leverages(fit.jac)
+        h = np.concatenate([h_cam, h_prior.ravel()])  # 1 - h: each row's redundancy
         change = 0.0
         for gi, g in enumerate(groups):
             m = gid == gi
@@ -350,13 +296,17 @@ def refine_ml(
             converged = True
             break
     # The covariance with the final scales: the last solve's weights differ from them by less
-    # than the convergence tolerance; rescale the normal matrix's inverse to the final scales.
+    # than the convergence tolerance; rescale the Jacobian's rows to the final scales.
     w_final = 1.0 / np.array([sig[g] for g in groups])[gid]
-    Jf = J * (w_final / w)[:, None]
-    cov = _inverse(Jf.T @ Jf)
+    ratio = w_final / w
+    cov = leverages(fit.jac.scaled(ratio[:n_cam], ratio[n_cam:].reshape(n, 6)))[2]
+    res_final = float(
+        np.sqrt(
+            np.mean(np.concatenate([w_final[:n_cam] * cam_raw(z), w_final[n_cam:] * z[12:]]) ** 2)
+        )
+    )
     X, Y, _ = unpack(z)
     noise = NoiseScales(dict(sig), tuple(sorted(fixed)), redund, it, converged)
-    res_final = float(np.sqrt(np.mean((w_final * raw(z)) ** 2)))
     return RefineResult(
         X=X,
         Y=Y,
@@ -370,6 +320,6 @@ def refine_ml(
         optimizer="lm",
         objective="ml",
         Y0=Y0,
-        cov_xy=cov[:12, :12],
+        cov_xy=cov,
         noise=noise,
     )

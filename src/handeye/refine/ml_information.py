@@ -1,8 +1,9 @@
 """The Fisher information of (X, Y) that each view contributes under the maximum-likelihood model.
 
-The model is :func:`handeye.refine.refine_ml`'s with image points (its residuals and Jacobian
-code are reused here, not re-derived): per view, the target's model points seen through the
-chain ``C_i = inv(H_i @ X) @ Y`` and projected with the camera's intrinsics, pixel noise
+The model is :func:`handeye.refine.refine_ml`'s with image points (its camera rows and its
+arrowhead Jacobian blocks, :mod:`handeye.refine.arrowhead`, are reused here, not re-derived):
+per view, the target's model points seen through the chain ``C_i = inv(H_i @ X) @ Y`` and
+projected with the camera's intrinsics, pixel noise
 ``pixel`` (px) per image axis, and the reported flange pose ``F~_i = F_i @ exp(xi_i)`` with
 Gaussian ``xi_i = [omega, v]``, ``robot_rot`` (rad) and ``robot_trans`` (m) per axis.
 
@@ -24,7 +25,8 @@ from numpy.typing import ArrayLike, NDArray
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import invert
-from handeye.refine.ml import _jacobian_blocks, _Points, _residual_model
+from handeye.refine.arrowhead import jacobian_blocks, normal_blocks
+from handeye.refine.ml import _camera_model, _Points
 from handeye.setup import Setup
 
 __all__ = ["view_information"]
@@ -92,25 +94,16 @@ def view_information(
     p_cam = np.einsum("nij,mj->nmi", C[:, :3, :3], P) + C[:, None, :3, 3]
     uv = project_pinhole(p_cam, Kf, dist_f).reshape(-1, 2)
     pts = _Points(view=np.repeat(np.arange(n), m), P=np.tile(P, (n, 1)), Q=uv, K=Kf, dist=dist_f)
-    _, raw = _residual_model(setup, F, None, X, Y, pts)
-    w = np.concatenate(
-        [
-            np.full(2 * n * m, 1.0 / pixel),
-            np.tile([1.0 / robot_rot] * 3 + [1.0 / robot_trans] * 3, n),
-        ]
-    )
+    _, cam_raw = _camera_model(setup, F, None, X, Y, pts)
+    w_prior = np.tile([1.0 / robot_rot] * 3 + [1.0 / robot_trans] * 3, (n, 1))
 
-    def whitened(z: NDArray) -> NDArray:
-        return w * raw(z)
+    def cam_fun(z: NDArray) -> NDArray:
+        return cam_raw(z) / pixel
 
     z = np.zeros(12 + 6 * n)
-    J_xy, J_f = _jacobian_blocks(whitened, z, whitened(z))
-    A = J_xy[: 2 * n * m].reshape(n, 2 * m, 12)
-    B = J_f[: 2 * n * m].reshape(n, 2 * m, 6)
-    # The flange rows are -w * delta: they add the prior information diag(w^2) to delta's block.
-    prior = np.diag(w[2 * n * m : 2 * n * m + 6] ** 2)
-    AtA = np.einsum("nri,nrj->nij", A, A)
-    AtB = np.einsum("nri,nrj->nij", A, B)
-    BtB = np.einsum("nri,nrj->nij", B, B) + prior
-    info = AtA - AtB @ np.linalg.solve(BtB, np.swapaxes(AtB, 1, 2))
+    starts = np.arange(n, dtype=np.int64) * 2 * m
+    J = jacobian_blocks(cam_fun, z, cam_fun(z), 12, n, w_prior, starts)
+    _, B, D = normal_blocks(J)  # B (N, 12, 6) coupling, D (N, 6, 6) with the prior
+    A = np.add.reduceat(J.Jg[:, :, None] * J.Jg[:, None, :], starts, axis=0)  # per view
+    info = A - B @ np.linalg.solve(D, np.swapaxes(B, 1, 2))
     return 0.5 * (info + np.swapaxes(info, 1, 2))
