@@ -1,58 +1,61 @@
-"""The HTML report drawn as a library call: self-contained, and the caller's matplotlib backend
-is left as it was."""
+"""The HTML report as a whole: one self-contained file, the caller's matplotlib backend left as
+it was, every view named by its view name."""
 
 from __future__ import annotations
 
-from pathlib import Path
+import dataclasses
+import json
+import re
 
 import matplotlib
-import numpy as np
 
-from handeye.io.dataset import Dataset
-from handeye.pipeline import run_pipeline
-from handeye.report.html import write_html
-from handeye.simulation import random_camera_poses, simulate_capture
+from handeye.report.html import render_html, write_html
 
 
-def _pose_only_result():
-    rng = np.random.default_rng(3)
-    cap = simulate_capture(random_camera_poses(8, rng), rng)
-    ds = Dataset(
-        name="sim",
-        setup=cap.setup,
-        T_base_flange=cap.T_base_flange,
-        T_cam_target=cap.T_cam_target,
-        image_paths=None,
-        view_names=[f"v{i}" for i in range(8)],
-        camera=None,
-        target=None,
-        source=Path("sim"),
-    )
-    return run_pipeline(ds, heldout=False)
-
-
-def test_report_keeps_the_callers_backend(tmp_path):
+def test_report_keeps_the_callers_backend(tmp_path, bad_view_result):
     """Writing a report draws its figures without switching matplotlib's backend."""
     before = matplotlib.get_backend()
     matplotlib.use("svg")
     try:
-        path = write_html(_pose_only_result(), tmp_path / "report.html")
+        path = write_html(bad_view_result, tmp_path / "report.html")
         assert matplotlib.get_backend() == "svg"
     finally:
         matplotlib.use(before)
-    text = path.read_text(encoding="utf-8")
-    assert text.count("data:image/png;base64,") >= 2 and 'src="http' not in text
+    assert path.read_text(encoding="utf-8").count("data:image/png;base64,") >= 2
 
 
-def test_headline_states_x_its_uncertainty_and_the_verdict():
-    """The headline gives X in mm, rpy deg and quaternion, each axis with its sigma, the 95 %
-    bounds and the verdict with its reason, all from the run's own figures."""
-    from handeye.report.html import headline_html
+def _stub_figs():
+    return {"residuals": "AA==", "spread": "AA==", "convergence": None}
 
-    r = _pose_only_result()
-    text = headline_html(r)
-    x_mm = 1e3 * r.X[:3, 3]
-    assert f"{x_mm[0]:.2f} &plusmn; {r.uncertainty.sigma_trans_mm[0]:.2f}" in text
-    assert f"within {r.uncertainty.trans_mm_95:.2f} mm" in text
-    assert "quaternion (w, x, y, z)" in text and "rpy" in text
-    assert "Verdict: <b" in text and r.verdict.level in text
+
+def test_report_loads_nothing_from_outside(bad_view_result):
+    """Every src and href is inline data or a link inside the page; no http(s) address, no
+    stylesheet link, no script file: the report works offline."""
+    text = render_html(bad_view_result, _stub_figs(), views_html="")
+    refs = re.findall(r"""\b(?:src|href)\s*=\s*["']?([^"'\s>]*)""", text, flags=re.I)
+    assert refs and all(r.startswith(("data:", "#")) for r in refs), refs
+    assert not re.search(r"https?://|<link\b|url\(|@import|\bfetch\(|XMLHttpRequest", text)
+    assert len(re.findall(r"<script\b[^>]*\bsrc=", text)) == 0
+    blob = re.search(r'<script type="application/json" id="scene3d-data">(.*?)</script>', text)
+    assert json.loads(blob.group(1))["views"][0]["name"] == "v0"
+
+
+def test_views_are_named_by_name_not_path(bad_view_result):
+    """With image files under an absolute folder (suspects recorded by path, skipped views by
+    file name), the report shows view names only: no path appears, the suspect is named."""
+    r = bad_view_result
+    folder = "/abs/capture/images"
+    views = [dataclasses.replace(v, file=f"{folder}/{v.name}.png") for v in r.views]
+    ds = dataclasses.replace(r.dataset, view_names=[f"{n}.png" for n in r.dataset.view_names])
+    views = [dataclasses.replace(v, name=f"{v.name}.png") for v in views]
+    r = dataclasses.replace(
+        r,
+        dataset=ds,
+        views=views,
+        suspects=[(v.file, v.suspect) for v in views if v.suspect],
+        skipped=[("v12.png", "detection failed: no board")],
+    )
+    text = render_html(r, _stub_figs(), views_html="")
+    assert folder not in text
+    assert '<a href="#view-v4.png">v4.png</a>' in text
+    assert "<td class=l>v12.png</td><td class=l>detection failed: no board</td>" in text

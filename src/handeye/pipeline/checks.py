@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,7 +19,7 @@ from handeye.errors import DatasetError, HandEyeError, HandEyeWarning
 from handeye.geometry.checks import MM_SUSPECT_M
 from handeye.geometry.se3 import invert
 from handeye.pipeline.records import MethodResult, ViewResidual
-from handeye.robust import norm_threshold
+from handeye.robust import NormThreshold, norm_threshold
 from handeye.setup import Setup
 
 __all__ = [
@@ -28,12 +28,14 @@ __all__ = [
     "MAX_MOUNT_M",
     "SUSPECT_ALPHA",
     "SUSPECT_MIN_VIEWS",
+    "SuspectTest",
     "check_duplicates",
     "check_plausible",
     "check_poses",
     "check_setup_fits",
     "flag_inconsistent_views",
     "mark_suspects",
+    "suspect_tests",
     "warnings_as_notes",
 ]
 
@@ -116,6 +118,56 @@ def warnings_as_notes(caught: Sequence[warnings.WarningMessage]) -> list[str]:
     ]
 
 
+@dataclass(frozen=True)
+class SuspectTest:
+    """One residual :func:`flag_inconsistent_views` tests, with its limit.
+
+    Attributes
+    ----------
+    key : str
+        The :class:`ViewResidual` attribute tested.
+    what, unit : str
+        What it measures and its unit, as the reasons name them.
+    rule : NormThreshold or None
+        The limit over these views; None when nothing can be flagged (fewer than
+        :data:`SUSPECT_MIN_VIEWS` views, or no spread to judge against: exact data).
+    values : ndarray, shape (N,)
+        The views' values, in their order.
+    """
+
+    key: str
+    what: str
+    unit: str
+    rule: NormThreshold | None
+    values: NDArray[np.float64]
+
+    def beyond(self) -> NDArray[np.bool_]:
+        """Which views exceed the limit (none without a rule)."""
+        if self.rule is None:
+            return np.zeros(len(self.values), dtype=bool)
+        return self.values > self.rule.threshold
+
+
+def suspect_tests(views: Sequence[ViewResidual], with_px: bool) -> list[SuspectTest]:
+    """The tests of :func:`flag_inconsistent_views` on ``views``, each with its limit: the one
+    place the limits are computed, for the flags and for the report's plots alike."""
+    tests = [
+        ("spread_trans_mm", "deviation of the constant transform", "mm"),
+        ("spread_rot_deg", "rotation deviation of the constant transform", "deg"),
+    ]
+    if with_px:
+        tests.insert(0, ("chain_rmse_px", "reprojection RMSE through the robot chain", "px"))
+    alpha = SUSPECT_ALPHA / len(tests)
+    out = []
+    for key, what, unit in tests:
+        vals = np.array([getattr(v, key) for v in views], dtype=float)
+        rule = norm_threshold(vals, alpha) if len(views) >= SUSPECT_MIN_VIEWS else None
+        if rule is not None and not rule.sigma > 0:
+            rule = None  # no spread to judge against (exact data)
+        out.append(SuspectTest(key, what, unit, rule, vals))
+    return out
+
+
 def flag_inconsistent_views(views: Sequence[ViewResidual], with_px: bool) -> dict[str, str]:
     """Views whose residuals under the chosen calibration stand out from the others.
 
@@ -126,28 +178,15 @@ def flag_inconsistent_views(views: Sequence[ViewResidual], with_px: bool) -> dic
     always: the view's rotation and translation deviation of the constant transform (deg, mm);
     with images also the reprojection RMSE of the board predicted through the robot chain (px),
     where a bad robot pose or a wrong detection shows even when PnP's depth error dominates the
-    pose deviations. Returns ``{file: reason}`` (the view's name when it has no file); the views
-    stay in the calibration, for the user to judge.
+    pose deviations (:func:`suspect_tests`). Returns ``{file: reason}`` (the view's name when it
+    has no file); the views stay in the calibration, for the user to judge.
     """
-    if len(views) < SUSPECT_MIN_VIEWS:
-        return {}
-    tests = [
-        ("spread_trans_mm", "deviation of the constant transform", "mm"),
-        ("spread_rot_deg", "rotation deviation of the constant transform", "deg"),
-    ]
-    if with_px:
-        tests.insert(0, ("chain_rmse_px", "reprojection RMSE through the robot chain", "px"))
-    alpha = SUSPECT_ALPHA / len(tests)
     found: dict[str, list[str]] = {}
-    for key, what, unit in tests:
-        vals = np.array([getattr(v, key) for v in views], dtype=float)
-        rule = norm_threshold(vals, alpha)
-        if not rule.sigma > 0:
-            continue  # no spread to judge against (exact data)
-        for v, x in zip(views, vals, strict=True):
-            if x > rule.threshold:
+    for test in suspect_tests(views, with_px):
+        for v, x, out in zip(views, test.values, test.beyond(), strict=True):
+            if out and test.rule is not None:
                 found.setdefault(v.file or v.name, []).append(
-                    f"{what} {x:.3g} {unit} > {rule.describe(unit)}"
+                    f"{test.what} {x:.3g} {test.unit} > {test.rule.describe(test.unit)}"
                 )
     check = "robot pose and image" if with_px else "robot pose and target pose"
     return {k: "; ".join(r) + f"; kept: check this view's {check}" for k, r in found.items()}

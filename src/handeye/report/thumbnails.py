@@ -13,9 +13,8 @@ import base64
 import html
 from dataclasses import dataclass
 
-import numpy as np
-
 from handeye.evaluation import predict_cam_target
+from handeye.report.names import skipped_views, view_anchor
 
 __all__ = ["ViewThumbnail", "thumbnails_html", "view_thumbnails"]
 
@@ -30,17 +29,19 @@ class ViewThumbnail:
     Attributes
     ----------
     name : str
-        The image file's name.
+        The view's name in the data set (usually its image file's name).
     png : bytes
         The thumbnail.
-    kept : bool
+    status : {"used", "suspect", "left out"}
+        Calibrated on, calibrated on but disagreeing with the others, or not calibrated on.
     caption : str
-        PnP RMSE and the chain reprojection RMSE (pixels) of a kept view, or why it was left out.
+        PnP RMSE and the chain reprojection RMSE (pixels) of a calibrated view, or why it was
+        left out.
     """
 
     name: str
     png: bytes
-    kept: bool
+    status: str
     caption: str
 
 
@@ -62,45 +63,52 @@ def view_thumbnails(result, width: int = 320) -> list[ViewThumbnail]:
     if vs is None or ds.image_paths is None or intr is None:
         return []
     target = target_from_dataset(ds.target)
-    kept = {int(i): k for k, i in enumerate(vs.kept)}
-    skipped = dict(vs.skipped)
+    detected = {int(i): k for k, i in enumerate(vs.kept)}
+    used = {v.name: v for v in result.views}
+    skipped = dict(skipped_views(result))
     T_pred = predict_cam_target(ds.T_base_flange, result.X, result.Y, result.setup)
     P = target.object_points()
     out = []
-    for i, path in enumerate(ds.image_paths):
+    for i, (path, name) in enumerate(zip(ds.image_paths, ds.view_names, strict=True)):
         gray = read_image(path)
-        det = vs.detections[kept[i]] if i in kept else detect(gray, target, name=path.name)
+        det = vs.detections[detected[i]] if i in detected else detect(gray, target, name=name)
         uv_pred = project_points(T_pred[i], P, intr.K, intr.dist)
         marks = [(uv_pred, _REPROJECTED, "circle")]
         if det.success:
             marks.append((det.uv, _DETECTED, "cross"))
-        if i in kept:
-            r = det.uv - uv_pred[det.ids]
-            chain = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
-            caption = f"PnP {vs.reproj_rmse_px[kept[i]]:.2f} px, chain {chain:.2f} px"
+        v = used.get(name)
+        if v is not None and v.chain_rmse_px is not None:
+            status = "used" if v.suspect is None else "suspect"
+            caption = f"PnP {v.pnp_rmse_px:.2f} px, chain {v.chain_rmse_px:.2f} px"
         else:
-            caption = skipped.get(str(path), "left out")
-        out.append(ViewThumbnail(path.name, thumbnail_png(gray, marks, width), i in kept, caption))
+            status, caption = "left out", skipped.get(name, "left out")
+        out.append(ViewThumbnail(name, thumbnail_png(gray, marks, width), status, caption))
     return out
 
 
+_STYLE = {"used": "", "suspect": ' style="outline:3px solid #e8590c"'}
+_LABEL = {"used": "", "suspect": "<b>disagrees</b>: "}
+
+
 def thumbnails_html(thumbs: list[ViewThumbnail]) -> str:
-    """The report section's HTML: a grid of figures, left-out views marked."""
+    """The report section's HTML: a grid of figures, suspects and left-out views marked, each
+    with the id :func:`handeye.report.names.view_anchor` gives its name."""
     if not thumbs:
         return "<p>No images.</p>"
     esc = html.escape
     cells = []
     for t in thumbs:
         b64 = base64.b64encode(t.png).decode("ascii")
-        style = "" if t.kept else ' style="outline:3px solid #d33"'
-        status = "" if t.kept else "<b>left out</b>: "
+        style = _STYLE.get(t.status, ' style="outline:3px solid #d33"')
+        status = _LABEL.get(t.status, "<b>left out</b>: ")
         cells.append(
-            f'<figure class=thumb{style}><img alt="{esc(t.name)}" '
+            f'<figure class=thumb id="{view_anchor(t.name)}"{style}><img alt="{esc(t.name)}" '
             f'src="data:image/png;base64,{b64}"><figcaption>{esc(t.name)}: {status}'
             f"{esc(t.caption)}</figcaption></figure>"
         )
     return (
         "<p>Green crosses: detected corners; red circles: the board's points predicted from the "
-        "robot pose through the chosen calibration and projected with the intrinsics used.</p>"
+        "robot pose through the chosen calibration and projected with the intrinsics used. "
+        "Orange outline: a view that disagrees with the others; red outline: left out.</p>"
         "<div class=thumbs>" + "".join(cells) + "</div>"
     )
