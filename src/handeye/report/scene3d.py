@@ -3,10 +3,10 @@ the target, in the base frame, drawn in the browser by a small canvas viewer of 
 (``scene3d.js``, inlined: the report stays one file that works offline).
 
 Why our own viewer: the libraries that draw a rotatable 3-D scene in a browser are either large
-(three.js about 0.6 MB, plotly.js about 3.5 MB: more than the rest of a report, in every
-report) or draw no text (Zdog), and the scene is a few hundred line segments: an orthographic
-projection, depth-sorted, with drag to turn, wheel to zoom, and a view highlighted on hover fit
-in about 200 lines of plain JavaScript with no licence to carry.
+(three.js about 0.6 MB minified, plotly.js 4.6 MB: inlined into every report, more than the rest
+of it) or draw no text without a plugin (Zdog), and the scene is a few hundred line segments: an
+orthographic projection, depth-sorted, with drag to turn, wheel to zoom, and a view highlighted
+on hover fit in about 220 lines of plain JavaScript with no third-party licence to carry.
 """
 
 from __future__ import annotations
