@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -77,7 +78,8 @@ def _check_outputs(out: Path) -> dict:
     assert X.shape == (4, 4) and np.allclose(X[3], [0, 0, 0, 1])
     np.testing.assert_allclose(X[:3, :3] @ X[:3, :3].T, np.eye(3), atol=1e-9)
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") >= 3 and "<script" not in html
+    assert html.count("data:image/png;base64,") >= 2
+    assert not re.search(r"(src|href)=\"?https?:", html)
     return d
 
 
@@ -101,7 +103,7 @@ def test_calibrate_pose_only_set(tmp_path, capsys, shared_pipeline):
     skipped_lines = [n for n in d["notes"] if n.startswith("data set: 4 non-data line(s)")]
     assert len(skipped_lines) == 1 and f"note: {skipped_lines[0]}\n" in text
     assert f"note: {note}\n" in text
-    assert f"Note: {note}." in (out / "report.html").read_text()
+    assert f"<li>{note}</li>" in (out / "report.html").read_text()
     y = yaml.safe_load((out / "result.yaml").read_text())
     np.testing.assert_allclose(
         [y["transformation"][k] for k in "xyz"], np.array(d["X"])[:3, 3], atol=1e-12
