@@ -51,23 +51,25 @@ def _with_histories(result, histories):
 
 
 def test_convergence_draws_only_refiners_that_moved(bad_view_result):
-    """A refiner whose best objective changed by 1e-15 relative is said in words (its value and
-    evaluation count), not drawn; one that moved is drawn; none moving draws no figure."""
+    """A refiner whose best objective changed by 1e-15 or 1e-6 relative is said in words (its
+    values and evaluation count), not drawn; one that moved is drawn; none moving draws no
+    figure."""
     flat = np.array([[1, 3.678590683e-3 + 1e-18], [8, 3.678590683e-3]])
     moved = np.array([[1, 2.0], [5, 1.0], [9, 0.5]])
-    r = _with_histories(bad_view_result, {"a": flat, "b": moved})
+    tiny = np.array([[1, 0.015030012], [15, 0.015029998]])
+    r = _with_histories(bad_view_result, {"a": flat, "b": moved, "c": tiny})
     runs, still = convergence_runs(r)
     assert [n for n, _ in runs] == ["b"]
-    assert len(still) == 1 and still[0].startswith("a: not drawn") and "0.00367859" in still[0]
-    assert "over 9 evaluations" in still[0]
+    assert [s.split(":")[0] for s in still] == ["a", "c"]
+    assert "(from 0.00367859 to 0.00367859) over 9 evaluations" in still[0]
     assert len(convergence_figure(r).axes) == 1
     assert convergence_figure(_with_histories(bad_view_result, {"a": flat})) is None
 
 
 def test_tick_labels_have_no_offset(bad_view_result):
-    """An objective moving from 1000.004 to 1000.001 is labelled in plain numbers: matplotlib's
+    """An objective moving from 1000.4 to 1000.1 is labelled in plain numbers: matplotlib's
     default would write an offset (+1e3) beside the axis."""
-    h = np.array([[1, 1000.004], [4, 1000.002], [9, 1000.001]])
+    h = np.array([[1, 1000.4], [4, 1000.2], [9, 1000.1]])
     fig = convergence_figure(_with_histories(bad_view_result, {"b": h}))
     fig.draw_without_rendering()
     for ax in fig.axes:

@@ -51,3 +51,14 @@ def test_per_view_table_marks_exactly_the_values_beyond_a_limit(bad_view_result)
     n_beyond = sum(int(t.beyond().sum()) for t in residual_tests(r))
     assert n_beyond >= 1 and text.count("<td class=bad>") == n_beyond
     assert text.count("disagrees") == sum(v.suspect is not None for v in r.views)
+
+
+def test_notes_that_differ_only_in_numbers_are_folded(bad_view_result):
+    """Forty notes of one kind with different factors show once, the other 39 folded under it
+    with their count; a note of another kind stays its own item."""
+    notes = [f"fits {2 + k / 100:.2f}x better after scaling them by 0.9{k:02d}" for k in range(40)]
+    r = dataclasses.replace(bad_view_result, notes=[*notes, "refiner x not run: no images"])
+    text = notes_html(r)
+    assert text.count("<details>") == 1 and "39 more like it" in text
+    assert all(n in text for n in notes)
+    assert text.count("<li>") == 41 and "<li>refiner x not run: no images</li>" in text

@@ -32,8 +32,9 @@ __all__ = [
 ]
 
 #: A refiner "moved" when its best objective changed by more than this fraction of its start:
-#: far above float64 rounding of an RMS (1e-16 relative), far below any change worth a plot.
-MOVED_REL = 1e-9
+#: a smaller change does not show at the 3 to 4 significant digits the report prints its
+#: figures with, and its plot would be a flat line labelled with 9-digit ticks.
+MOVED_REL = 1e-4
 
 _OK, _BAD, _LIMIT = "tab:blue", "tab:red", "tab:red"
 
@@ -146,9 +147,10 @@ def convergence_runs(result) -> tuple[list[tuple[str, dict[str, Any]]], list[str
             moved.append((name, m.info))
         else:
             still.append(
-                f"{name}: not drawn, its {m.info.get('objective', 'objective')} stayed at "
-                f"{f0:.6g} over {m.info.get('nfev', int(h[-1, 0]))} evaluations (no step "
-                "lowered it: its start, the best closed form, is at this objective's minimum)"
+                f"{name}: not drawn, its {m.info.get('objective', 'objective')} changed by less "
+                f"than {100 * MOVED_REL:g} % (from {f0:.6g} to {f1:.6g}) over "
+                f"{m.info.get('nfev', int(h[-1, 0]))} evaluations: the closed form it started "
+                "from was already at this objective's minimum, to the report's precision"
             )
     return moved, still
 

@@ -4,6 +4,7 @@ the intrinsics used, the run's notes. Views by their view name (:mod:`handeye.re
 from __future__ import annotations
 
 import html
+import re
 from typing import Any
 
 import numpy as np
@@ -156,6 +157,29 @@ def notes_html(result) -> str:
                 '<a href="#intrinsics">intrinsics</a> used were refined from them.</p>'
             )
     if run:
-        out += "<p>The run noted:</p><ul class=notes>"
-        out += "".join(f"<li>{esc(n)}</li>" for n in run) + "</ul>"
+        out += "<p>The run noted:</p><ul class=notes>" + _note_items(run) + "</ul>"
     return f"<h2>Notes</h2>{out}" if out else ""
+
+
+_NUMBER = re.compile(r"\d+(?:\.\d+)?(?:e[-+]?\d+)?x?")
+#: The count :func:`handeye.pipeline.checks.warnings_as_notes` appends to a repeated warning.
+_REPORTED = re.compile(r" \[reported \d+ times[^\]]*\]$")
+
+
+def _note_items(notes: list[str]) -> str:
+    """One list item per kind of note: notes that differ only in their numbers (one soft warning
+    per method and held-out fold) shown once, the others folded under it with their count."""
+    kinds: dict[str, list[str]] = {}
+    for n in notes:
+        kinds.setdefault(_NUMBER.sub("#", _REPORTED.sub("", n)), []).append(n)
+    items = []
+    for same in kinds.values():
+        first, rest = html.escape(same[0]), same[1:]
+        if rest:
+            more = "".join(f"<li>{html.escape(n)}</li>" for n in rest)
+            first += (
+                f"<details><summary>{len(rest)} more like it, with other numbers</summary>"
+                f"<ul>{more}</ul></details>"
+            )
+        items.append(f"<li>{first}</li>")
+    return "".join(items)
