@@ -28,3 +28,6 @@ SHARED_SETS = {
 
 #: Marks a test (or, as ``pytestmark``, a module) that reads the shared data sets.
 needs_datasets = pytest.mark.skipif(not DATASETS.is_dir(), reason="shared data sets not present")
+
+#: The view whose robot pose the report tests' shared result moves (tests/report/conftest.py).
+BAD_VIEW = "v4"

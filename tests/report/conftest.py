@@ -12,9 +12,6 @@ from handeye.io.dataset import Dataset
 from handeye.pipeline import run_pipeline
 from handeye.simulation import random_camera_poses, simulate_capture
 
-#: The view whose robot pose is moved.
-BAD_VIEW = "v4"
-
 
 @pytest.fixture(scope="session")
 def bad_view_result():

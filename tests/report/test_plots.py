@@ -8,10 +8,10 @@ import re
 
 import numpy as np
 
-from conftest import BAD_VIEW
 from handeye.pipeline.records import MethodResult
 from handeye.report.plots import convergence_figure, convergence_runs, residuals_figure
 from handeye.report.suspects import residual_tests, suspects_html
+from helpers import BAD_VIEW
 
 
 def _named_in_section(result) -> set[str]:
