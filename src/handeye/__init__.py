@@ -36,6 +36,7 @@ from handeye.errors import (
     HandEyeWarning,
     InvalidArgumentError,
     InvalidPoseError,
+    MissingDependencyError,
 )
 
 #: Public name -> the module that defines it, imported by :func:`__getattr__` on first use.
@@ -52,6 +53,7 @@ _LAZY = {
     "calibrate_hand_eye": "handeye.opencv_compat",
     "calibrate_robot_world_hand_eye": "handeye.opencv_compat",
     "plan_star": "handeye.planning.star",
+    "load_urdf": "handeye.kinematics.urdf",
     "RefineResult": "handeye.refine",
     "refine": "handeye.refine",
     "__version__": "handeye._version",
@@ -69,6 +71,7 @@ __all__ = [
     "HandEyeWarning",
     "InvalidArgumentError",
     "InvalidPoseError",
+    "MissingDependencyError",
     "RefineResult",
     "UnknownMethodError",
     "__version__",
@@ -77,6 +80,7 @@ __all__ = [
     "calibrate_hand_eye",
     "calibrate_robot_world_hand_eye",
     "closing_spread",
+    "load_urdf",
     "plan_star",
     "refine",
     "solve_batch",

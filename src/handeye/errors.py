@@ -33,5 +33,9 @@ class DatasetError(HandEyeError):
     """A data set on disk is missing files or has malformed contents."""
 
 
+class MissingDependencyError(HandEyeError, ImportError):
+    """An optional feature's package is not installed; the message names the extra to install."""
+
+
 class HandEyeWarning(UserWarning):
     """A soft problem in the input: few views, small rotations, units that look like mm."""

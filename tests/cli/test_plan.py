@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from handeye.cli.main import main
 from handeye.planning import forward_kinematics, plan_star, read_plan_csv, read_plan_json
@@ -71,3 +72,41 @@ def test_plan_help_in_a_subprocess():
     )  # fmt: skip
     for phrase in ("circumradius r of the star, metres", "|Pc|", "in degrees", "in mm", "wxyz"):
         assert phrase in out.stdout
+
+
+@pytest.mark.slow
+def test_plan_with_a_urdf_arm_end_to_end(tmp_path, capsys):
+    """`handeye plan --urdf` with the UR5e's URDF (written from its DH table): every view is
+    reachable, the stored joints reproduce the stored flange poses through the URDF chain, and
+    they equal the plan of the built-in model (the closed form runs on both)."""
+    pytest.importorskip("pinocchio", reason="the urdf extra (pip install 'handeye[urdf]')")
+    from handeye.kinematics import UR5E, load_urdf
+    from urdf_samples import model_urdf
+
+    urdf = tmp_path / "ur5e.urdf"
+    urdf.write_text(model_urdf(UR5E, "ur5e"))
+    out = tmp_path / "p.json"
+    argv = ["plan", "--views", "10", "--urdf", str(urdf), "--base-link", "base_link_inertia",
+            "--tip-link", "tool0", "--trials", "0", "-o", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "closed form of ur5e" in text and "10 of 10 views reachable" in text
+    plan = read_plan_json(out)
+    assert plan.robot == "ur5e:base_link_inertia->tool0"
+    robot = load_urdf(urdf, "base_link_inertia", "tool0")
+    np.testing.assert_allclose(forward_kinematics(robot, plan.q), plan.T_base_flange, atol=1e-9)
+    assert main(["plan", "--views", "10", "--robot", "ur5e", "--trials", "0",
+                 "-o", str(tmp_path / "b.json")]) == 0  # fmt: skip
+    np.testing.assert_allclose(read_plan_json(tmp_path / "b.json").q, plan.q, atol=1e-9)
+
+
+def test_urdf_options_are_checked_before_any_work(tmp_path, capsys):
+    """--urdf needs both links and excludes --robot; links without --urdf are refused."""
+    cases = [
+        (["--urdf", "a.urdf"], "--base-link and --tip-link"),
+        (["--urdf", "a.urdf", "--robot", "ur5e"], "either --robot or --urdf"),
+        (["--tip-link", "tool0"], "go with --urdf FILE"),
+    ]
+    for extra, message in cases:
+        assert main(["plan", "--trials", "0", "-o", str(tmp_path / "p.json"), *extra]) == 1
+        assert message in capsys.readouterr().err

@@ -114,6 +114,24 @@ def _reach_arguments(p: argparse.ArgumentParser) -> None:
         help="robot model for inverse kinematics: ur5e or panda (default: none, no check)",
     )
     g.add_argument(
+        "--urdf",
+        default=None,
+        metavar="FILE",
+        help="the robot from its URDF instead of --robot (needs pip install 'handeye[urdf]'); "
+        "with --base-link and --tip-link. A chain equal to the built-in UR5e uses its closed-form "
+        "IK, any other the numerical IK",
+    )
+    g.add_argument(
+        "--base-link",
+        default=None,
+        help="--urdf: the link the flange poses are given in (e.g. base_link)",
+    )
+    g.add_argument(
+        "--tip-link",
+        default=None,
+        help="--urdf: the flange link (e.g. tool0 for a Universal Robots arm)",
+    )
+    g.add_argument(
         "--adapt",
         action="store_true",
         help="if a view is unreachable, try other star centres (see --centre-search) and then "
@@ -285,6 +303,7 @@ def run(args: argparse.Namespace) -> int:
     from handeye.simulation import NoiseModel
 
     _check_args(args)
+    args.robot = _robot(args)
     outputs = [_check_output(args.output, "-o/--output")]
     if args.csv:
         outputs.append(_check_output(args.csv, "--csv"))
@@ -372,6 +391,25 @@ def _check_args(args: argparse.Namespace) -> None:
         if getattr(args, name) < 0:
             raise InvalidArgumentError(f"--{name}: expected 0 or more, got {getattr(args, name)}")
     check_plan_cost(args.views, args.trials, args.pairs, args.compare_random)
+
+
+def _robot(args: argparse.Namespace):
+    """The robot of --robot, or the chain of --urdf between --base-link and --tip-link."""
+    if args.urdf is None:
+        if args.base_link is not None or args.tip_link is not None:
+            raise InvalidArgumentError("--base-link and --tip-link go with --urdf FILE")
+        return args.robot
+    if args.robot is not None:
+        raise InvalidArgumentError("give either --robot or --urdf, not both")
+    if args.base_link is None or args.tip_link is None:
+        raise InvalidArgumentError(
+            "--urdf: name the chain with --base-link and --tip-link (e.g. base_link, tool0)"
+        )
+    from handeye.kinematics import load_urdf
+
+    robot = load_urdf(args.urdf, args.base_link, args.tip_link)
+    print(f"robot from URDF: {robot.description}")
+    return robot
 
 
 def _check_output(path: str, option: str) -> Path:

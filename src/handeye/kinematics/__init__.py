@@ -1,15 +1,16 @@
 """Forward and inverse kinematics of serial arms, for checking that a capture plan is reachable.
 
-Everything here is pure numpy. The arms the planner targets are described completely by their
+The kinematics are pure numpy. The built-in arms are described completely by their
 manufacturers' published Denavit-Hartenberg tables (:mod:`.robots`), and the two solvers needed
 are short: the Universal Robots closed form (:mod:`.ur_analytic`) and a damped least-squares
-solver (:mod:`.numeric_ik`). Libraries such as ``roboticstoolbox-python`` or ``ikpy`` would add
-heavy dependencies (spatialmath, swift, matplotlib, compiled extensions, URDF parsing) for no
-gain in accuracy, and would bring their own frame and unit conventions that we would have to
-translate.
+solver (:mod:`.numeric_ik`). Any other arm comes from its URDF (:mod:`.urdf`, the optional
+extra ``handeye[urdf]``): Pinocchio parses the file, and the chain it describes runs through
+the same numpy kinematics and solvers (the UR closed form where the chain equals a built-in UR
+model).
 
-* :mod:`.robots`: :class:`RobotModel` (DH table, joint limits, flange), :data:`UR5E`,
-  :data:`PANDA`;
+* :mod:`.robots`: :class:`Robot` (what every model offers), :class:`RobotModel` (DH table,
+  joint limits, flange), :data:`UR5E`, :data:`PANDA`;
+* :mod:`.urdf`: :func:`load_urdf`, a :class:`UrdfRobot` from a URDF's base and tip links;
 * :mod:`.forward`: :func:`forward_kinematics`, :func:`geometric_jacobian`,
   :func:`within_joint_limits`;
 * :mod:`.inverse`: :func:`solve_ik` (one pose, an :class:`IKResult`), :func:`inverse_kinematics`,
@@ -27,20 +28,24 @@ from handeye.kinematics.inverse import (
     is_reachable,
     solve_ik,
 )
-from handeye.kinematics.robots import PANDA, UR5E, RobotModel, get_robot, known_robots
+from handeye.kinematics.robots import PANDA, UR5E, Robot, RobotModel, get_robot, known_robots
+from handeye.kinematics.urdf import UrdfRobot, load_urdf
 
 __all__ = [
     "PANDA",
     "UR5E",
     "IKResult",
     "ReachabilityReport",
+    "Robot",
     "RobotModel",
+    "UrdfRobot",
     "forward_kinematics",
     "geometric_jacobian",
     "get_robot",
     "inverse_kinematics",
     "is_reachable",
     "known_robots",
+    "load_urdf",
     "solve_ik",
     "within_joint_limits",
 ]

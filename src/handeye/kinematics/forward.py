@@ -1,4 +1,5 @@
-"""Forward kinematics and the geometric Jacobian of a serial arm, from its DH table.
+"""Forward kinematics and the geometric Jacobian of a serial arm, from its DH table (or the
+chain of a URDF arm, :meth:`handeye.kinematics.Robot.joint_frames`).
 
 Frames and units: ``T_base_flange`` is the pose of the flange in the robot base (frame 0 of the
 DH table), in metres; joint angles ``q`` are in radians, one column per joint. Jacobians and pose
@@ -15,10 +16,10 @@ from handeye.errors import InvalidPoseError
 from handeye.geometry.checks import check_transform, check_transforms
 from handeye.geometry.se3 import pose_distance
 from handeye.geometry.so3 import rotvec_from_matrix
-from handeye.kinematics.robots import RobotModel, get_robot
+from handeye.kinematics.robots import Robot, RobotModel, get_robot
 
 
-def _check_q(robot: RobotModel, q: ArrayLike, name: str = "q", exact: bool = False) -> np.ndarray:
+def _check_q(robot: Robot, q: ArrayLike, name: str = "q", exact: bool = False) -> np.ndarray:
     try:
         arr = np.asarray(q, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -77,8 +78,10 @@ def _link_transforms(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     return T
 
 
-def _chain(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _chain(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Joint-axis frames (..., n, 4, 4) (z = axis, origin on it) and ``T_base_flange``."""
+    if not isinstance(robot, RobotModel):
+        return robot.joint_frames(q)
     L = _link_transforms(robot, q)
     n = robot.n_joints
     frames = np.empty_like(L)
@@ -96,11 +99,11 @@ def _chain(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return axes, T_flange
 
 
-def _fk(robot: RobotModel, q: np.ndarray) -> np.ndarray:
+def _fk(robot: Robot, q: np.ndarray) -> np.ndarray:
     return _chain(robot, q)[1]
 
 
-def _jacobian_and_fk(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _jacobian_and_fk(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     axes, T_flange = _chain(robot, q)
     z = axes[..., :3, 2]
     o = axes[..., :3, 3]
@@ -109,13 +112,14 @@ def _jacobian_and_fk(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.n
     return np.swapaxes(J, -1, -2), T_flange
 
 
-def forward_kinematics(robot: RobotModel | str, q: ArrayLike) -> np.ndarray:
+def forward_kinematics(robot: Robot | str, q: ArrayLike) -> np.ndarray:
     """Pose of the flange in the robot base for joint angles ``q``.
 
     Parameters
     ----------
-    robot : RobotModel or str
-        Robot model or registry name (``"ur5e"``, ``"panda"``).
+    robot : Robot or str
+        Robot model (a DH :class:`RobotModel` or a URDF arm) or registry name (``"ur5e"``,
+        ``"panda"``).
     q : array_like, shape (..., n)
         Joint angles in radians, ``n = robot.n_joints``; leading axes broadcast. Joint limits
         are not enforced here (see :func:`within_joint_limits`).
@@ -129,12 +133,12 @@ def forward_kinematics(robot: RobotModel | str, q: ArrayLike) -> np.ndarray:
     return _fk(robot, _check_q(robot, q))
 
 
-def geometric_jacobian(robot: RobotModel | str, q: ArrayLike) -> np.ndarray:
+def geometric_jacobian(robot: Robot | str, q: ArrayLike) -> np.ndarray:
     """Geometric Jacobian of the flange in the base frame.
 
     Parameters
     ----------
-    robot : RobotModel or str
+    robot : Robot or str
         Robot model or registry name.
     q : array_like, shape (..., n)
         Joint angles in radians.
@@ -149,12 +153,12 @@ def geometric_jacobian(robot: RobotModel | str, q: ArrayLike) -> np.ndarray:
     return _jacobian_and_fk(robot, _check_q(robot, q))[0]
 
 
-def within_joint_limits(robot: RobotModel | str, q: ArrayLike, tol: float = 0.0) -> np.ndarray:
+def within_joint_limits(robot: Robot | str, q: ArrayLike, tol: float = 0.0) -> np.ndarray:
     """Whether each configuration lies within the joint limits (inclusive, widened by ``tol``).
 
     Parameters
     ----------
-    robot : RobotModel or str
+    robot : Robot or str
         Robot model or registry name.
     q : array_like, shape (..., n)
         Joint angles in radians.

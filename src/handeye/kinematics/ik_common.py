@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from handeye.kinematics.forward import _fk, _jacobian_and_fk, _twist_error
-from handeye.kinematics.robots import RobotModel
+from handeye.kinematics.robots import Robot, RobotModel
 
 # The solvers iterate until the twist error is below this (metres / radians); the verdict uses
 # the looser, user-facing position_tol / rotation_tol.
@@ -56,12 +56,14 @@ class IKResult:
     method: str
 
 
-def _reach_bound(robot: RobotModel) -> tuple[np.ndarray, float]:
+def _reach_bound(robot: Robot) -> tuple[np.ndarray, float]:
     """A point fixed by link 1 (the shoulder) and an upper bound on the flange's distance to it.
 
     Every DH link translates by a vector of length sqrt(a^2 + d^2) whatever the joint angles, so
     the sum of those lengths bounds the reach (triangle inequality).
     """
+    if not isinstance(robot, RobotModel):
+        return robot.reach_bound()
     a, d, al = robot.a, robot.d, robot.alpha
     if robot.convention == "standard":
         shoulder = np.array([0.0, 0.0, d[0]])
@@ -106,7 +108,7 @@ def _limited_step(
 
 
 def _gauss_newton_polish(
-    robot: RobotModel,
+    robot: Robot,
     T_target: np.ndarray,
     q: np.ndarray,
     lower: np.ndarray,
@@ -154,7 +156,7 @@ def _sort_by_reference(q: np.ndarray, ref: np.ndarray) -> np.ndarray:
     return q[order]
 
 
-def _out_of_reach_reason(robot: RobotModel, T_target: np.ndarray) -> str | None:
+def _out_of_reach_reason(robot: Robot, T_target: np.ndarray) -> str | None:
     shoulder, reach = _reach_bound(robot)
     dist = float(np.linalg.norm(T_target[:3, 3] - shoulder))
     if dist > reach:

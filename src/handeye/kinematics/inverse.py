@@ -3,8 +3,9 @@
 
 Each robot model names its solver: ``"ur_analytic"`` (:mod:`handeye.kinematics.ur_analytic`, the
 closed form for the UR e-Series) or ``"numeric"`` (:mod:`handeye.kinematics.numeric_ik`, damped
-least squares from many starts, for any chain). Frames and units as in
-:mod:`handeye.kinematics.forward`.
+least squares from many starts, for any chain). A URDF arm that equals a built-in UR model
+(:mod:`handeye.kinematics.urdf`) is solved by that model's closed form, each solution polished
+and judged on the URDF chain. Frames and units as in :mod:`handeye.kinematics.forward`.
 """
 
 from __future__ import annotations
@@ -17,11 +18,17 @@ from numpy.typing import ArrayLike
 
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.se3 import invert
-from handeye.kinematics.forward import _check_poses, _check_q
-from handeye.kinematics.ik_common import IKResult
+from handeye.kinematics.forward import _check_poses, _check_q, _fk, _pose_errors
+from handeye.kinematics.ik_common import (
+    IKResult,
+    _gauss_newton_polish,
+    _sort_by_reference,
+    _unique_rows,
+)
 from handeye.kinematics.numeric_ik import _solve_numeric
-from handeye.kinematics.robots import RobotModel, get_robot
+from handeye.kinematics.robots import Robot, RobotModel, get_robot
 from handeye.kinematics.ur_analytic import _solve_ur, _ur_candidates
+from handeye.kinematics.urdf import UrdfRobot
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,7 +86,7 @@ class IKOptions(TypedDict, total=False):
 
 
 def solve_ik(
-    robot: RobotModel | str,
+    robot: Robot | str,
     T_base_flange: ArrayLike,
     q_seed: ArrayLike | None = None,
     rng: np.random.Generator | None = None,
@@ -94,9 +101,9 @@ def solve_ik(
 
     Parameters
     ----------
-    robot : RobotModel or str
-        Robot model or registry name. ``robot.ik_method`` selects the closed form
-        (``"ur_analytic"``) or the numerical solver (``"numeric"``).
+    robot : Robot or str
+        Robot model (DH or URDF) or registry name. ``robot.ik_method`` says which solver runs:
+        the closed form (``"ur_analytic"``) or the numerical solver (``"numeric"``).
     T_base_flange : array_like, shape (4, 4)
         Target pose of the flange in the robot base, metres.
     q_seed : array_like, shape (n,), optional
@@ -152,7 +159,7 @@ def solve_ik(
 
 
 def _solve_one(
-    robot: RobotModel,
+    robot: Robot,
     T: np.ndarray,
     seed: np.ndarray | None,
     rng: np.random.Generator | None,
@@ -164,7 +171,9 @@ def _solve_one(
     ur_cache: tuple[np.ndarray, np.ndarray, float, np.ndarray] | None,
 ) -> IKResult:
     ref = robot.joint_middle if seed is None else seed
-    if robot.ik_method == "ur_analytic":
+    if isinstance(robot, UrdfRobot) and robot.match is not None:
+        return _solve_matched(robot, T, seed, position_tol, rotation_tol)
+    if isinstance(robot, RobotModel) and robot.ik_method == "ur_analytic":
         if ur_cache is None:
             T06 = T @ invert(robot.T_last_flange)
             thetas, valids, r_xys, dists = _ur_candidates(
@@ -187,8 +196,40 @@ def _solve_one(
     )
 
 
+def _solve_matched(
+    robot: UrdfRobot,
+    T: np.ndarray,
+    seed: np.ndarray | None,
+    position_tol: float,
+    rotation_tol: float,
+) -> IKResult:
+    """A URDF arm equal to a built-in UR model: that model's closed form on the pose moved into
+    its frames, then each solution polished and judged on the URDF chain itself."""
+    m = robot.match
+    assert m is not None
+    T_dh = invert(m.T_base_dhbase) @ T @ invert(m.T_dhflange_tip)
+    res = _solve_one(m.model, T_dh, seed, None, position_tol, rotation_tol, 0, 0, 1, None)
+    if not res.reachable:
+        return IKResult(
+            False, None, res.solutions, res.position_error_m, res.rotation_error_rad,
+            res.reason, "ur_analytic",
+        )  # fmt: skip
+    lo, hi = robot.joint_lower, robot.joint_upper
+    q = _gauss_newton_polish(robot, T, res.solutions, lo, hi)
+    pos, rot = _pose_errors(T, _fk(robot, q))
+    q = q[(pos <= position_tol) & (rot <= rotation_tol)]
+    if q.shape[0] == 0:  # pragma: no cover - the match holds to 1e-9 by construction
+        return IKResult(False, None, q, float(pos.min()), float(rot.min()),
+                        "no solution found: the closed form misses on the URDF chain",
+                        "ur_analytic")  # fmt: skip
+    ref = robot.joint_middle if seed is None else seed
+    sols = _unique_rows(_sort_by_reference(q, ref), 1e-9, periodic=False)
+    p0, r0 = _pose_errors(T, _fk(robot, sols[0]))
+    return IKResult(True, sols[0], sols, float(p0), float(r0), None, "ur_analytic")
+
+
 def inverse_kinematics(
-    robot: RobotModel | str,
+    robot: Robot | str,
     T_base_flange: ArrayLike,
     q_seed: ArrayLike | None = None,
     rng: np.random.Generator | None = None,
@@ -198,8 +239,8 @@ def inverse_kinematics(
 
     Parameters
     ----------
-    robot : RobotModel or str
-        Robot model or registry name.
+    robot : Robot or str
+        Robot model (DH or URDF) or registry name.
     T_base_flange : array_like, shape (4, 4)
         Target pose of the flange in the robot base, metres.
     q_seed : array_like, shape (n,), optional
@@ -221,7 +262,7 @@ def inverse_kinematics(
 
 
 def is_reachable(
-    robot: RobotModel | str,
+    robot: Robot | str,
     T_base_flange: ArrayLike,
     q_seed: ArrayLike | None = None,
     rng: np.random.Generator | None = None,
@@ -237,8 +278,8 @@ def is_reachable(
 
     Parameters
     ----------
-    robot : RobotModel or str
-        Robot model or registry name.
+    robot : Robot or str
+        Robot model (DH or URDF) or registry name.
     T_base_flange : array_like, shape (N, 4, 4)
         Target poses of the flange in the robot base, metres, e.g. a capture plan in visiting
         order.
@@ -272,7 +313,7 @@ def is_reachable(
     seed = None if q_seed is None else _check_q(robot, q_seed, "q_seed", exact=True)
     N, n = T.shape[0], robot.n_joints
     caches: list[tuple[np.ndarray, np.ndarray, float, np.ndarray] | None] = [None] * N
-    if robot.ik_method == "ur_analytic" and N > 0:
+    if isinstance(robot, RobotModel) and robot.ik_method == "ur_analytic" and N > 0:
         # The closed form is vectorised over the whole stack; only theta6 at a wrist
         # singularity depends on the seed, which then is the first pose's reference.
         ref6 = (robot.joint_middle if seed is None else seed)[5] + robot.theta_offset[5]

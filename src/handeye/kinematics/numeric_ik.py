@@ -24,7 +24,7 @@ from handeye.kinematics.ik_common import (
     _sort_by_reference,
     _unique_rows,
 )
-from handeye.kinematics.robots import RobotModel
+from handeye.kinematics.robots import Robot
 
 _PRIMES = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53)
 
@@ -46,7 +46,7 @@ def _halton(count: int, dim: int) -> np.ndarray:
 
 
 def _lm_batch(
-    robot: RobotModel,
+    robot: Robot,
     T_target: np.ndarray,
     q0: np.ndarray,
     lower: np.ndarray,
@@ -76,7 +76,7 @@ def _lm_batch(
 
 
 def _numeric_starts(
-    robot: RobotModel,
+    robot: Robot,
     q_seed: np.ndarray | None,
     rng: np.random.Generator | None,
     n_deterministic: int,
@@ -94,7 +94,7 @@ def _numeric_starts(
 
 
 def _solve_numeric(
-    robot: RobotModel,
+    robot: Robot,
     T_target: np.ndarray,
     q_seed: np.ndarray | None,
     ref: np.ndarray,

@@ -37,9 +37,21 @@ from numpy.typing import ArrayLike
 
 from handeye.errors import InvalidArgumentError
 
-__all__ = ["PANDA", "UR5E", "RobotModel", "get_robot", "known_robots"]
+__all__ = ["PANDA", "UR5E", "Robot", "RobotModel", "builtin_models", "get_robot", "known_robots"]
 
 _CONVENTIONS = ("standard", "modified")
+#: Joint names of the built-in models in their manufacturers' ROS descriptions.
+_ROS_JOINT_NAMES = {
+    "ur5e": (
+        "shoulder_pan_joint",
+        "shoulder_lift_joint",
+        "elbow_joint",
+        "wrist_1_joint",
+        "wrist_2_joint",
+        "wrist_3_joint",
+    ),
+    "panda": tuple(f"panda_joint{i}" for i in range(1, 8)),
+}
 _IK_METHODS = ("numeric", "ur_analytic")
 
 
@@ -53,8 +65,46 @@ def _frozen_array(value: object, name: str, shape: tuple[int, ...]) -> np.ndarra
     return arr
 
 
+class Robot:
+    """What every robot model offers the kinematics and the planners: a name, joint limits and
+    the chain's frames. :class:`RobotModel` (a DH table) and
+    :class:`handeye.kinematics.UrdfRobot` (a URDF chain) are the two kinds; every function of
+    :mod:`handeye.kinematics` takes either.
+
+    Attributes (of every kind): ``name`` (str), ``joint_lower`` and ``joint_upper`` (ndarray,
+    shape (n,), radians), ``joint_names`` (tuple of str, the names a robot controller or ROS
+    uses, in joint order), ``ik_method`` (``"ur_analytic"`` or ``"numeric"``: the solver that
+    :func:`handeye.kinematics.solve_ik` uses) and ``description`` (str).
+    """
+
+    name: str
+    joint_lower: np.ndarray
+    joint_upper: np.ndarray
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints ``n``."""
+        return int(self.joint_lower.shape[0])
+
+    @property
+    def joint_middle(self) -> np.ndarray:
+        """Middle of the joint ranges, radians, shape (n,)."""
+        return 0.5 * (self.joint_lower + self.joint_upper)
+
+    def joint_frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint-axis frames (..., n, 4, 4) (z along joint i's axis, origin on it) and
+        ``T_base_flange`` (..., 4, 4) at joint angles q (..., n), radians and metres, in the
+        base frame. A DH model's are computed by :mod:`handeye.kinematics.forward`."""
+        raise NotImplementedError(type(self).__name__)
+
+    def reach_bound(self) -> tuple[np.ndarray, float]:
+        """A point fixed in the base (metres) and an upper bound on the flange's distance to
+        it over all joint angles, metres."""
+        raise NotImplementedError(type(self).__name__)
+
+
 @dataclass(frozen=True, eq=False, init=False)
-class RobotModel:
+class RobotModel(Robot):
     """Kinematic model of a serial arm with revolute joints.
 
     Parameters
@@ -165,6 +215,14 @@ class RobotModel:
         if self.ik_method == "ur_analytic":
             self._check_ur_geometry()
 
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The joints' names in the manufacturer's ROS description (``joint_1`` .. otherwise)."""
+        names = _ROS_JOINT_NAMES.get(self.name)
+        if names is not None and len(names) == self.n_joints:
+            return names
+        return tuple(f"joint_{i + 1}" for i in range(self.n_joints))
+
     def _check_ur_geometry(self) -> None:
         ok = (
             self.n_joints == 6
@@ -182,16 +240,6 @@ class RobotModel:
                 "(6 joints, standard DH, alpha = [pi/2, 0, 0, pi/2, -pi/2, 0], a1 = a4 = a5 = "
                 "a6 = 0, d2 = d3 = 0, a2, a3, d6 non-zero); use ik_method='numeric'"
             )
-
-    @property
-    def n_joints(self) -> int:
-        """Number of joints ``n``."""
-        return int(self.a.shape[0])
-
-    @property
-    def joint_middle(self) -> np.ndarray:
-        """Middle of the joint ranges, radians, shape (n,)."""
-        return 0.5 * (self.joint_lower + self.joint_upper)
 
 
 UR5E = RobotModel(
@@ -233,29 +281,35 @@ PANDA = RobotModel(
 _REGISTRY: dict[str, RobotModel] = {UR5E.name: UR5E, PANDA.name: PANDA}
 
 
+def builtin_models() -> tuple[RobotModel, ...]:
+    """The built-in models, sorted by name."""
+    return tuple(_REGISTRY[k] for k in known_robots())
+
+
 def known_robots() -> tuple[str, ...]:
     """Names accepted by :func:`get_robot`, sorted."""
     return tuple(sorted(_REGISTRY))
 
 
-def get_robot(name: str | RobotModel) -> RobotModel:
+def get_robot(name: str | Robot) -> Robot:
     """Return a built-in robot model by name (case-insensitive), or a model unchanged.
 
     Parameters
     ----------
-    name : str or RobotModel
-        ``"ur5e"`` or ``"panda"``; a :class:`RobotModel` is returned as it is.
+    name : str or Robot
+        ``"ur5e"`` or ``"panda"``; a :class:`Robot` (a :class:`RobotModel`, or a URDF arm from
+        :func:`handeye.kinematics.load_urdf`) is returned as it is.
 
     Returns
     -------
-    RobotModel
+    Robot
 
     Raises
     ------
     HandEyeError
         If the name is unknown; the message lists the known names.
     """
-    if isinstance(name, RobotModel):
+    if isinstance(name, Robot):
         return name
     key = str(name).strip().lower()
     if key not in _REGISTRY:

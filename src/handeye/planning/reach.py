@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.checks import check_transform
-from handeye.kinematics import ReachabilityReport, RobotModel, get_robot, is_reachable
+from handeye.kinematics import ReachabilityReport, Robot, get_robot, is_reachable
 from handeye.planning.flange import flange_poses_from_camera
 from handeye.planning.star import default_step, plan_star
 from handeye.setup import Setup
@@ -108,7 +108,7 @@ def _centres(search_m: float, steps: int) -> list[tuple[float, float]]:
 
 
 def reachable_star_plan(
-    robot: RobotModel | str,
+    robot: Robot | str,
     n: int,
     radius: float,
     distance: float,
@@ -129,8 +129,8 @@ def reachable_star_plan(
 
     Parameters
     ----------
-    robot : RobotModel or str
-        ``"ur5e"``, ``"panda"`` or a :class:`RobotModel`.
+    robot : Robot or str
+        ``"ur5e"``, ``"panda"`` or a robot model (a DH :class:`RobotModel` or a URDF arm).
     n, radius, distance, step
         As in :func:`plan_star` (metres); ``step=None`` picks the default step for each radius
         tried.

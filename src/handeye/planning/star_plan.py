@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.se3 import make_transform
-from handeye.kinematics import RobotModel
+from handeye.kinematics import Robot
 from handeye.planning.baseline import random_baseline
 from handeye.planning.flange import flange_poses_from_camera
 from handeye.planning.predict import (
@@ -94,7 +94,7 @@ def star_plan(
     *,
     setup: Setup | str = Setup.EYE_IN_HAND,
     step: int | None = None,
-    robot: RobotModel | str | None = None,
+    robot: Robot | str | None = None,
     adapt: bool = True,
     min_radius: float | None = None,
     shrink: float = 0.8,
@@ -114,7 +114,7 @@ def star_plan(
     setup : {"eye_in_hand", "eye_to_hand"}
     step : int, optional
         Star step; default :func:`handeye.planning.default_step` (or the reachability search's).
-    robot : RobotModel or str, optional
+    robot : Robot or str, optional
         With a robot, :func:`handeye.planning.reachable_star_plan` decides reachability and,
         if ``adapt``, moves the centre (within ``centre_search_m`` metres) and shrinks the radius
         (by ``shrink``, down to ``min_radius``) until every view is reachable.

@@ -1,0 +1,379 @@
+"""Any serial arm from its URDF: :func:`load_urdf` returns a :class:`UrdfRobot`, which every
+function of :mod:`handeye.kinematics` (and so the planners) accepts wherever a built-in model
+goes.
+
+The URDF is parsed by Pinocchio (``pip install 'handeye[urdf]'``, imported only here, inside
+:func:`load_urdf`): urdfdom, its parser, is the reference parser of ROS, so a file that loads in
+ROS loads here. The joints on the path from ``base_link`` to ``tip_link`` are compiled into a
+chain of fixed transforms and joint axes,
+
+    ``T_base_tip(q) = O_1 R(w_1, q_1) O_2 R(w_2, q_2) ... O_n R(w_n, q_n) O_tip``,
+
+(``O_i`` the placement of joint i in the frame of the joint before it, ``R(w, q)`` the rotation
+by ``q`` radians about the unit axis ``w``), checked against Pinocchio's own forward kinematics
+at random configurations when loaded, and then evaluated in numpy, vectorised over any batch of
+configurations like the built-in models; the damped least-squares IK of
+:mod:`handeye.kinematics.numeric_ik` runs on it unchanged.
+
+Where the closed form is better it is kept: if the chain equals a built-in model with the UR
+closed form (:data:`handeye.kinematics.UR5E`) up to fixed base and tip transforms
+(``T_base_tip(q) = T_base_dhbase @ T_dhbase_dhflange(q) @ T_dhflange_tip`` to 1e-9 m and rad at
+random configurations, the same joint angles), :func:`~handeye.kinematics.solve_ik` solves the
+pose with the closed form (all 8 branches, no missed solutions, about 30 times faster), polishes
+each solution by Gauss-Newton steps on the URDF chain and judges it there, with the URDF's
+joint limits; :attr:`UrdfRobot.ik_method` says which solver runs. Any other arm (a UR3e or
+UR10e, whose lengths differ from the built-in UR5e, a Panda, a 7-joint arm) uses the numerical
+solver.
+
+Supported joints on the path: revolute and continuous (a continuous joint gets the range
++-2 pi, the Universal Robots controllers' own); fixed joints are folded into the transforms. A
+prismatic, floating or planar joint on the path is refused with its name.
+
+Frames and units: ``T_base_flange`` is the pose of ``tip_link`` in ``base_link``, metres; joint
+angles in radians, in the order of the path from the base.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from handeye.errors import DatasetError, InvalidArgumentError, MissingDependencyError
+from handeye.geometry.se3 import invert, pose_distance
+from handeye.kinematics.robots import Robot, RobotModel, builtin_models
+
+__all__ = ["UrdfMatch", "UrdfRobot", "load_urdf"]
+
+#: A continuous joint's range, radians.
+CONTINUOUS_RANGE = 2.0 * np.pi
+#: Largest difference (m, rad) between the compiled chain and Pinocchio, or a built-in model.
+MATCH_TOL = 1e-9
+_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+
+
+@dataclass(frozen=True, eq=False)
+class UrdfMatch:
+    """A built-in model with the UR closed form that the URDF chain equals.
+
+    ``T_base_tip(q) = T_base_dhbase @ forward_kinematics(model, q) @ T_dhflange_tip`` (metres);
+    ``model`` carries the URDF's joint limits.
+    """
+
+    model: RobotModel
+    T_base_dhbase: NDArray[np.float64]
+    T_dhflange_tip: NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class UrdfRobot(Robot):
+    """A serial arm read from a URDF (see the module docstring); build it with
+    :func:`load_urdf`.
+
+    Attributes
+    ----------
+    name : str
+        ``"<robot name>:<base_link>-><tip_link>"``.
+    base_link, tip_link : str
+        The URDF links whose relative pose is ``T_base_flange``.
+    joint_names : tuple of str, length n
+        The joints of the path, from the base.
+    joint_lower, joint_upper : ndarray, shape (n,)
+        Joint limits in radians.
+    origins : ndarray, shape (n + 1, 4, 4)
+        ``O_1 .. O_n`` and ``O_tip`` of the chain (metres).
+    axes : ndarray, shape (n, 3)
+        Unit joint axes in their joint frames.
+    match : UrdfMatch or None
+        The built-in model whose closed form solves the IK, if the chain equals one.
+    source : str
+        The file the model was read from.
+    """
+
+    name: str
+    base_link: str
+    tip_link: str
+    joint_names: tuple[str, ...]
+    joint_lower: NDArray[np.float64]
+    joint_upper: NDArray[np.float64]
+    origins: NDArray[np.float64]
+    axes: NDArray[np.float64]
+    match: UrdfMatch | None = None
+    source: str = field(default="", repr=False)
+    _axis_frames: NDArray[np.float64] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_axis_frames", _frozen(_z_to_axis(self.axes)))
+
+    @property
+    def ik_method(self) -> str:
+        """``"ur_analytic"`` when :attr:`match` is set, else ``"numeric"``."""
+        return "numeric" if self.match is None else "ur_analytic"
+
+    @property
+    def description(self) -> str:
+        """Where the model comes from, and which IK solves it."""
+        via = "numerical IK" if self.match is None else f"closed form of {self.match.model.name}"
+        return f"{self.source}: {self.base_link} -> {self.tip_link}, {self.n_joints} joints, {via}"
+
+    def joint_frames(self, q: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+        """Joint-axis frames (..., n, 4, 4) and ``T_base_flange`` (:meth:`Robot.joint_frames`)."""
+        return _chain_frames(self.origins, self.axes, self._axis_frames, q)
+
+    def reach_bound(self) -> tuple[NDArray[np.float64], float]:
+        """The first joint's origin (fixed in the base) and a bound on the tip's distance to it:
+        the transforms after it only rotate and translate, so the sum of their translation
+        lengths bounds the distance (triangle inequality)."""
+        shoulder = self.origins[0, :3, 3].copy()
+        return shoulder, float(np.linalg.norm(self.origins[1:, :3, 3], axis=-1).sum())
+
+
+def _rotations(axes: NDArray, q: NDArray) -> NDArray[np.float64]:
+    """Rotation matrices (..., n, 3, 3) by q (..., n) about the unit axes (n, 3) (Rodrigues)."""
+    c, s = np.cos(q)[..., None, None], np.sin(q)[..., None, None]
+    K = np.zeros(axes.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -axes[..., 2], axes[..., 1], -axes[..., 0]
+    K = K - np.swapaxes(K, -1, -2)
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
+def _chain_frames(
+    origins: NDArray, axes: NDArray, axis_frames: NDArray, q: NDArray
+) -> tuple[NDArray, NDArray]:
+    """Joint frames ``F_{i-1} O_i`` turned by ``axis_frames`` (:func:`_z_to_axis`) so that z is
+    the joint axis, (..., n, 4, 4), and the tip pose (..., 4, 4) of the chain at q (..., n)."""
+    n = axes.shape[0]
+    R = _rotations(axes, q)
+    frames = np.empty(q.shape + (4, 4))
+    T = np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4))
+    for i in range(n):
+        frames[..., i, :, :] = T @ origins[i]
+        T = frames[..., i, :, :].copy()
+        T[..., :3, :3] = T[..., :3, :3] @ R[..., i, :, :]
+    tip = T @ origins[n]
+    # Turn each joint frame so that its z axis is the joint axis: the Jacobian reads z.
+    return frames @ axis_frames, tip
+
+
+def _z_to_axis(axes: NDArray) -> NDArray[np.float64]:
+    """Rigid rotations (n, 4, 4) taking z to each unit axis (any one that does)."""
+    out = np.tile(np.eye(4), (axes.shape[0], 1, 1))
+    for i, w in enumerate(axes):
+        x = np.cross(w, [1.0, 0.0, 0.0] if abs(w[0]) < 0.9 else [0.0, 1.0, 0.0])
+        x /= np.linalg.norm(x)
+        out[i, :3, :3] = np.stack([x, np.cross(w, x), w], axis=1)
+    return out
+
+
+def _import_pinocchio() -> Any:
+    try:
+        import pinocchio
+    except ImportError:
+        raise MissingDependencyError(
+            "reading a URDF needs Pinocchio: pip install 'handeye[urdf]' (the package 'pin')"
+        ) from None
+    return pinocchio
+
+
+def load_urdf(
+    path: str | Path,
+    base_link: str,
+    tip_link: str,
+    *,
+    match_builtin: bool = True,
+) -> UrdfRobot:
+    """Read the chain from ``base_link`` to ``tip_link`` of a URDF file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A URDF file (XML; run xacro first on a ``.xacro``).
+    base_link, tip_link : str
+        Link names: the robot base (the frame ``T_base_flange`` is expressed in) and the flange
+        (``tool0`` in the ROS descriptions of Universal Robots arms). ``base_link`` must be an
+        ancestor of ``tip_link``.
+    match_builtin : bool
+        Whether to look for a built-in model with the UR closed form that the chain equals (the
+        module docstring); False always uses the numerical IK.
+
+    Returns
+    -------
+    UrdfRobot
+
+    Raises
+    ------
+    MissingDependencyError
+        Pinocchio is not installed (``pip install 'handeye[urdf]'``).
+    DatasetError
+        The file is missing or not a URDF.
+    InvalidArgumentError
+        A link is unknown (the message lists the links), ``base_link`` is not an ancestor of
+        ``tip_link``, or a joint on the path is not revolute or continuous.
+    """
+    pin = _import_pinocchio()
+    path = Path(path)
+    if not path.is_file():
+        raise DatasetError(f"--urdf: file {path} not found")
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except (ValueError, RuntimeError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise DatasetError(f"{path}: not a valid URDF ({first})") from None
+    base, tip = (_frame_id(pin, model, link, path) for link in (base_link, tip_link))
+    path_joints = _joint_path(model, base, tip, base_link, tip_link)
+    origins, axes, lower, upper = _compile(pin, model, base, tip, path_joints)
+    name = f"{model.name}:{base_link}->{tip_link}"
+    robot = UrdfRobot(
+        name=name,
+        base_link=base_link,
+        tip_link=tip_link,
+        joint_names=tuple(str(model.names[j]) for j in path_joints),
+        joint_lower=_frozen(lower),
+        joint_upper=_frozen(upper),
+        origins=_frozen(origins),
+        axes=_frozen(axes),
+        source=str(path),
+    )
+    _check_against_pinocchio(pin, model, robot, base, tip, path_joints)
+    if match_builtin:
+        match = _match_builtin(robot)
+        if match is not None:
+            robot = replace(robot, match=match)
+    return robot
+
+
+def _frozen(a: ArrayLike) -> NDArray[np.float64]:
+    arr = np.array(a, dtype=np.float64)
+    arr.setflags(write=False)
+    return arr
+
+
+def _frame_id(pin: Any, model: Any, link: str, path: Path) -> int:
+    if not model.existFrame(link, pin.FrameType.BODY):
+        links = sorted(str(f.name) for f in model.frames if f.type == pin.FrameType.BODY)
+        raise InvalidArgumentError(f"{path}: no link named {link!r}; links: {', '.join(links)}")
+    return int(model.getFrameId(link, pin.FrameType.BODY))
+
+
+def _joint_path(model: Any, base: int, tip: int, base_link: str, tip_link: str) -> list[int]:
+    """Joint ids from the base link's joint (exclusive) down to the tip link's (inclusive)."""
+    jb, j = int(model.frames[base].parentJoint), int(model.frames[tip].parentJoint)
+    path: list[int] = []
+    while j != jb:
+        if j == 0:
+            raise InvalidArgumentError(
+                f"base link {base_link!r} is not an ancestor of tip link {tip_link!r} in the "
+                "URDF tree; give the robot's base and its flange link"
+            )
+        path.append(j)
+        j = int(model.parents[j])
+    if not path:
+        raise InvalidArgumentError(
+            f"no joint moves between {base_link!r} and {tip_link!r}; give the robot's base and "
+            "its flange link"
+        )
+    return path[::-1]
+
+
+def _compile(
+    pin: Any, model: Any, base: int, tip: int, joints: list[int]
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Origins (n + 1, 4, 4), axes (n, 3) and joint limits (n,) of the path's joints."""
+    origins = [np.asarray(model.jointPlacements[j].homogeneous, dtype=float) for j in joints]
+    origins[0] = invert(np.asarray(model.frames[base].placement.homogeneous)) @ origins[0]
+    origins.append(np.asarray(model.frames[tip].placement.homogeneous, dtype=float))
+    axes, lower, upper = [], [], []
+    for j in joints:
+        short = str(model.joints[j].shortname())
+        kind = short.removeprefix("JointModel")
+        if kind in ("RX", "RY", "RZ"):
+            axes.append(_AXES[kind[1]])
+        elif kind == "RevoluteUnaligned":
+            axes.append(tuple(np.asarray(model.joints[j].extract().axis, dtype=float)))
+        elif kind in ("RUBX", "RUBY", "RUBZ"):  # continuous
+            axes.append(_AXES[kind[3]])
+        elif kind == "RevoluteUnboundedUnaligned":
+            axes.append(tuple(np.asarray(model.joints[j].extract().axis, dtype=float)))
+        else:
+            raise InvalidArgumentError(
+                f"joint {model.names[j]!r} on the chain is {kind} (not revolute or continuous); "
+                "only revolute and continuous joints are supported"
+            )
+        iq = int(model.joints[j].idx_q)
+        if model.joints[j].nq == 1:
+            lower.append(float(model.lowerPositionLimit[iq]))
+            upper.append(float(model.upperPositionLimit[iq]))
+        else:
+            lower.append(-CONTINUOUS_RANGE)
+            upper.append(CONTINUOUS_RANGE)
+    w = np.array(axes, dtype=float)
+    w /= np.linalg.norm(w, axis=1, keepdims=True)
+    lo, hi = np.array(lower), np.array(upper)
+    bad = np.flatnonzero(~(lo < hi) | ~np.isfinite(lo) | ~np.isfinite(hi))
+    if bad.size:
+        i = int(bad[0])
+        raise InvalidArgumentError(
+            f"joint {model.names[joints[i]]!r}: limits [{lo[i]:.6g}, {hi[i]:.6g}] rad are not a "
+            "finite range (lower < upper); fix the <limit> element"
+        )
+    return np.array(origins), w, lo, hi
+
+
+def _pin_config(pin: Any, model: Any, joints: list[int], q: NDArray) -> NDArray:
+    """Pinocchio's configuration vector with the path's joints at q (continuous: cos, sin)."""
+    x = np.array(pin.neutral(model), dtype=float)
+    for j, qi in zip(joints, q, strict=True):
+        iq = int(model.joints[j].idx_q)
+        if model.joints[j].nq == 1:
+            x[iq] = qi
+        else:
+            x[iq : iq + 2] = np.cos(qi), np.sin(qi)
+    return x
+
+
+def _check_against_pinocchio(
+    pin: Any, model: Any, robot: UrdfRobot, base: int, tip: int, joints: list[int]
+) -> None:
+    """The compiled chain reproduces Pinocchio's forward kinematics (a guard on the compiler)."""
+    data = model.createData()
+    Q = np.random.default_rng(0).uniform(robot.joint_lower, robot.joint_upper, (8, len(joints)))
+    ours = robot.joint_frames(Q)[1]
+    for q, T in zip(Q, ours, strict=True):
+        pin.framesForwardKinematics(model, data, _pin_config(pin, model, joints, q))
+        ref = np.asarray((data.oMf[base].inverse() * data.oMf[tip]).homogeneous)
+        rot, pos = pose_distance(T, ref)
+        if max(rot, pos) > MATCH_TOL:  # pragma: no cover - a compiler bug, not bad input
+            raise RuntimeError(
+                f"URDF chain compiled wrongly: {pos:.3g} m / {rot:.3g} rad off Pinocchio"
+            )
+
+
+def _match_builtin(robot: UrdfRobot) -> UrdfMatch | None:
+    """The first built-in UR closed-form model the chain equals up to base and tip transforms.
+
+    With ``U(q) = P D(q) S`` (URDF and built-in poses), the motions ``inv(U_i) U_j`` and
+    ``inv(D_i) D_j`` satisfy ``A S^-1 = S^-1 B``: a hand-eye problem on exact data, solved by
+    Park's closed form from random configurations; P follows from one pose, and the match is
+    accepted only if it holds to :data:`MATCH_TOL` at fresh random configurations.
+    """
+    from handeye.kinematics.forward import _fk
+    from handeye.solvers.motions import motions_from_poses
+    from handeye.solvers.park import solve_park
+
+    rng = np.random.default_rng(1)
+    for model in builtin_models():
+        if model.ik_method != "ur_analytic" or model.n_joints != robot.n_joints:
+            continue
+        Q = rng.uniform(-np.pi, np.pi, (12, robot.n_joints))
+        U, D = robot.joint_frames(Q)[1], _fk(model, Q)
+        S = invert(solve_park(motions_from_poses(U, invert(D), "eye_in_hand", "all")))
+        P = U[0] @ invert(S) @ invert(D[0])
+        Q2 = rng.uniform(-np.pi, np.pi, (12, robot.n_joints))
+        rot, pos = pose_distance(P @ _fk(model, Q2) @ S, robot.joint_frames(Q2)[1])
+        if max(float(np.max(rot)), float(np.max(pos))) <= MATCH_TOL:
+            limited = replace(model, joint_lower=robot.joint_lower, joint_upper=robot.joint_upper)
+            return UrdfMatch(limited, _frozen(P), _frozen(S))
+    return None
