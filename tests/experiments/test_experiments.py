@@ -7,6 +7,7 @@ import csv
 import numpy as np
 import pytest
 
+from handeye.errors import InvalidArgumentError
 from handeye.experiments.common import (
     METHODS,
     evaluate,
@@ -137,3 +138,35 @@ def test_reproduce_cli(tmp_path, capsys):
     assert len(read_csv(tmp_path / "table1.csv")) == 2 * 2 * len(METHODS)
     assert main(["reproduce", "fig4", "--noise", "nope", "--out", str(tmp_path)]) == 1
     assert "--noise: unknown model(s) nope" in capsys.readouterr().err
+
+
+def test_table1_options_add_schemes_without_changing_the_default_rows(tmp_path):
+    """Narrow baselines, all pairs and a second star step add rows; the default schemes' rows
+    with consecutive pairs are the default run's, bit for bit; the comparison table is written."""
+    base = run_table1(1, 3, None, ("gaussian",))
+    rows = run_table1(1, 3, tmp_path, ("gaussian",), baselines=("wide", "narrow"),
+                      pairs=("consecutive", "all"), star_steps=(6, 9))  # fmt: skip
+    assert {r["scheme"] for r in rows} == {"random", "scheme", "random-narrow", "scheme-s9"}
+    assert len(rows) == 4 * 2 * len(METHODS)
+    same = [r for r in rows if r["scheme"] in ("random", "scheme") and r["pairs"] == "consecutive"]
+    assert [r["trans_err_mm"] for r in same] == [r["trans_err_mm"] for r in base]
+    md = (tmp_path / "table1.md").read_text()
+    assert "--baselines wide,narrow --pairs consecutive,all --star-steps 6,9" in md
+    assert "### Every scheme against the default star: noise `gaussian`" in md
+    assert "random, narrow (tilt <= 15 deg, no roll) | all |" in md
+    with pytest.raises(InvalidArgumentError, match="unknown random baseline"):
+        run_table1(1, 3, None, ("gaussian",), baselines=("overhead",))
+
+
+def test_reproduce_table1_options_are_checked(capsys):
+    """Bad --star-steps, --baselines and --pairs of reproduce table1 are one-line errors."""
+    from handeye.cli.main import main
+
+    for extra, message in (
+        (["--star-steps", "x"], "--star-steps: expected comma-separated integers"),
+        (["--star-steps", "10"], "10 is not a step of the 19-view star"),
+        (["--baselines", "overhead"], "unknown random baseline(s) overhead"),
+        (["--pairs", "some"], "pairs: expected 'consecutive' and/or 'all'"),
+    ):
+        assert main(["reproduce", "table1", "--trials", "1", "--quiet", *extra]) == 1
+        assert message in capsys.readouterr().err

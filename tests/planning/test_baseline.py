@@ -72,3 +72,25 @@ def test_random_baseline_errors():
         random_baseline(0, np.random.default_rng(0))
     with pytest.raises(HandEyeError, match=r"distance_spread: expected a value in \[0, 1\)"):
         random_baseline(3, np.random.default_rng(0), distance_spread=1.5)
+
+
+@pytest.mark.parametrize("name", ["wide", "narrow", "narrow-roll"])
+def test_named_baselines_keep_their_tilt_and_roll_limits(name):
+    """Each named baseline's views stay within its tilt limit, and their roll (the camera x
+    axis against look_at's, about the optical axis) within its roll limit; narrow has none."""
+    from handeye.planning import RANDOM_BASELINES
+
+    lim = RANDOM_BASELINES[name]
+    T = random_baseline(60, np.random.default_rng(5), 0.38, **lim)
+    z, x = T[:, :3, 2], T[:, :3, 0]
+    tilt = np.degrees(np.arccos(np.clip(-z[:, 2], -1, 1)))
+    x_ref = np.cross([0.0, 1.0, 0.0], z)
+    x_ref /= np.linalg.norm(x_ref, axis=1, keepdims=True)
+    roll = np.degrees(np.arctan2(np.einsum("ij,ij->i", np.cross(x_ref, x), z),
+                                 np.einsum("ij,ij->i", x_ref, x)))  # fmt: skip
+    assert tilt.max() <= lim["max_tilt_deg"] + 1e-9
+    assert np.abs(roll).max() <= lim["max_roll_deg"] + 1e-9
+    if name == "wide":
+        assert np.abs(roll).max() > 90  # any roll: the limit is not met by accident
+    else:
+        assert tilt.max() > 10

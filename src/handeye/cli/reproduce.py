@@ -43,6 +43,23 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="comma-separated noise models: pnp, pnp-joint, gaussian (default pnp,pnp-joint)",
     )
     p.add_argument(
+        "--baselines",
+        default="wide",
+        help="table1: comma-separated random baselines: wide (tilt <= 35 deg, any roll), narrow "
+        "(tilt <= 15 deg, no roll), narrow-roll (tilt <= 15 deg, roll +-15 deg) (default wide)",
+    )
+    p.add_argument(
+        "--pairs",
+        default="consecutive",
+        help="table1: comma-separated view pairings of the solvers: consecutive (the paper's), "
+        "all (default consecutive)",
+    )
+    p.add_argument(
+        "--star-steps",
+        default="",
+        help="table1: comma-separated star steps besides the default {19/6}, e.g. 9",
+    )
+    p.add_argument(
         "--budget",
         type=int,
         default=12000,
@@ -75,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     if args.experiment == "table1":
         from handeye.experiments.table1 import run_table1
 
-        run_table1(trials, args.seed, out, noise, progress)
+        run_table1(trials, args.seed, out, noise, progress, **_table1_options(args))
         files = ["table1.csv", "table1.md"]
     elif args.experiment == "fig7":
         from handeye.experiments.fig7 import run_fig7
@@ -94,3 +111,26 @@ def run(args: argparse.Namespace) -> int:
     for f in files:
         print(out / f)
     return 0
+
+
+def _table1_options(args: argparse.Namespace) -> dict:
+    """--baselines, --pairs and --star-steps as run_table1's keywords, checked."""
+    from handeye.errors import InvalidArgumentError
+
+    def items(text: str) -> tuple[str, ...]:
+        return tuple(s.strip() for s in text.split(",") if s.strip())
+
+    try:
+        steps = tuple(int(s) for s in items(args.star_steps))
+    except ValueError:
+        raise InvalidArgumentError(
+            f"--star-steps: expected comma-separated integers, got {args.star_steps!r}"
+        ) from None
+    from handeye.planning.star import valid_steps
+
+    bad = [s for s in steps if s not in valid_steps(19)]
+    if bad:
+        raise InvalidArgumentError(
+            f"--star-steps: {bad[0]} is not a step of the 19-view star (1..9)"
+        )
+    return {"baselines": items(args.baselines), "pairs": items(args.pairs), "star_steps": steps}

@@ -103,20 +103,32 @@ def scheme_plan(n: int = 19, radius: float = 0.06, distance: float = 0.38) -> ND
     return plan_star(n, radius, distance)
 
 
-def random_plan(n: int, rng: np.random.Generator, distance: float = 0.38) -> NDArray:
+def random_plan(
+    n: int, rng: np.random.Generator, distance: float = 0.38, baseline: str = "wide"
+) -> NDArray:
     """The paper's scheme one: n random views that see the whole board and that the UR5e can
     reach with the experiments' X and Y.
 
     Views come from :func:`handeye.planning.random_baseline` at |Pc| = ``distance`` (its
-    documented distribution: distance 0.8-1.2 |Pc|, tilt up to 35 deg, any roll), conditioned by
-    rejection on the robot's reachability, so that every noise model sees the same views.
+    documented distribution: distance 0.8-1.2 |Pc|, aim point within 2 cm of the centre) with
+    the tilt and roll limits of the named ``baseline``
+    (:data:`handeye.planning.RANDOM_BASELINES`: ``"wide"`` tilt <= 35 deg and any roll,
+    ``"narrow"`` tilt <= 15 deg and no roll, ``"narrow-roll"`` tilt <= 15 deg and roll
+    +-15 deg), conditioned by rejection on the robot's reachability, so that every noise model
+    sees the same views.
     """
     from handeye.kinematics import solve_ik
-    from handeye.planning.baseline import random_baseline
+    from handeye.planning.baseline import RANDOM_BASELINES, random_baseline
 
+    if baseline not in RANDOM_BASELINES:
+        raise InvalidArgumentError(
+            f"baseline: unknown random baseline {baseline!r}; choose one of "
+            f"{', '.join(RANDOM_BASELINES)}"
+        )
+    tilt, roll = (RANDOM_BASELINES[baseline][k] for k in ("max_tilt_deg", "max_roll_deg"))
     kept: list[NDArray] = []
     while len(kept) < n:
-        for T in random_baseline(n, rng, distance):
+        for T in random_baseline(n, rng, distance, max_tilt_deg=tilt, max_roll_deg=roll):
             F = Y_TABLE @ T @ np.linalg.inv(X_TRUE)
             if solve_ik("ur5e", F).reachable:
                 kept.append(T)
@@ -140,9 +152,12 @@ def _metrics(obj: PaperObjective, X: NDArray, X_true: NDArray) -> dict[str, floa
 
 
 def evaluate(
-    cap: SimulatedCapture, methods: Sequence[str] = METHODS
+    cap: SimulatedCapture, methods: Sequence[str] = METHODS, pairs: str = PAIRS
 ) -> tuple[dict[str, dict[str, float]], dict[str, NDArray], PaperObjective]:
     """Solve a capture with each closed form; the paper's e1, e2 and the errors against truth.
+
+    ``pairs`` is the solvers' view pairing, ``"consecutive"`` (the paper's, default) or
+    ``"all"``; e1 and e2 are always taken over the consecutive motions, as the paper does.
 
     Returns
     -------
@@ -160,7 +175,7 @@ def evaluate(
         # Small rotations between the scheme's views are the experiment, not news.
         warnings.simplefilter("ignore", HandEyeWarning)
         for m in methods:
-            X = calibrate(cap.T_base_flange, cap.T_cam_target, "eye_in_hand", m, PAIRS).X
+            X = calibrate(cap.T_base_flange, cap.T_cam_target, "eye_in_hand", m, pairs).X
             Xs[m] = X
             out[m] = _metrics(obj, X, cap.X_true)
     return out, Xs, obj

@@ -26,7 +26,12 @@ from handeye.kinematics import (
     known_robots,
     solve_ik,
 )
-from handeye.planning.baseline import PinholeCamera, board_in_view, random_baseline
+from handeye.planning.baseline import (
+    RANDOM_BASELINES,
+    PinholeCamera,
+    board_in_view,
+    random_baseline,
+)
 from handeye.planning.export import (
     PlanFile,
     read_plan_csv,
@@ -61,6 +66,7 @@ from handeye.planning.star_plan import (
 
 __all__ = [
     "PANDA",
+    "RANDOM_BASELINES",
     "UR5E",
     "IKResult",
     "MonteCarloPrediction",

@@ -12,6 +12,13 @@ camera): the viewing direction uniform in solid angle over the cap of half-angle
 half-width ``aim_jitter_m`` about the board centre, the roll about the optical axis uniform in
 ``+-max_roll_deg``; then conditioned on board visibility by rejection (draws in batches from the
 same generator, so a seed fixes the result).
+
+The paper does not describe its random poses, so :data:`RANDOM_BASELINES` names three
+distributions by their tilt and roll limits, passed to :func:`random_baseline` as
+``**RANDOM_BASELINES[name]``: ``"wide"`` (tilt <= 35 deg, any roll: the function's defaults),
+``"narrow"`` (tilt <= 15 deg, no roll: every optical axis near the board normal and the same
+image orientation, as near-overhead views taken by hand) and ``"narrow-roll"`` (tilt <= 15 deg,
+roll +-15 deg).
 """
 
 from __future__ import annotations
@@ -27,7 +34,14 @@ from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import invert, transform_points
 from handeye.simulation import random_camera_poses
 
-__all__ = ["PinholeCamera", "board_in_view", "random_baseline"]
+__all__ = ["RANDOM_BASELINES", "PinholeCamera", "board_in_view", "random_baseline"]
+
+#: Named random-pose distributions (module docstring): keyword arguments of random_baseline.
+RANDOM_BASELINES: dict[str, dict[str, float]] = {
+    "wide": {"max_tilt_deg": 35.0, "max_roll_deg": 180.0},
+    "narrow": {"max_tilt_deg": 15.0, "max_roll_deg": 0.0},
+    "narrow-roll": {"max_tilt_deg": 15.0, "max_roll_deg": 15.0},
+}
 
 
 @dataclass(frozen=True)
