@@ -13,6 +13,7 @@ import argparse
 import os
 from pathlib import Path
 
+from handeye.cli.plan_export import add_output_arguments, output_format, write_output
 from handeye.errors import HandEyeError, InvalidArgumentError
 
 
@@ -47,7 +48,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     _setup_arguments(p)
     _reach_arguments(p)
     _prediction_arguments(p)
-    _output_arguments(p)
+    add_output_arguments(p)
     return p
 
 
@@ -208,21 +209,6 @@ def _prediction_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _output_arguments(p: argparse.ArgumentParser) -> None:
-    """The option group "output"."""
-    g = p.add_argument_group("output")
-    g.add_argument(
-        "-o",
-        "--output",
-        default="plan.json",
-        help="plan file, JSON (default plan.json): flange poses in the robot base (metres, "
-        "wxyz quaternion), camera poses in the board frame, joint angles in radians",
-    )
-    g.add_argument(
-        "--csv", default=None, help="also write the flange poses (and joints) as CSV to this path"
-    )
-
-
 def _mc_line(label: str, mc) -> str:
     import numpy as np
 
@@ -298,11 +284,11 @@ def run(args: argparse.Namespace) -> int:
         predict_plan,
         star_plan,
         write_plan_csv,
-        write_plan_json,
     )
     from handeye.simulation import NoiseModel
 
     _check_args(args)
+    fmt = output_format(args)
     args.robot = _robot(args)
     outputs = [_check_output(args.output, "-o/--output")]
     if args.csv:
@@ -339,11 +325,12 @@ def run(args: argparse.Namespace) -> int:
         print("\n" + plan.reach.describe())
     staged = [_staged(p) for p in outputs]
     try:
-        write_plan_json(
-            staged[0], plan.T_base_flange, T_target_cam=T, q=plan.q, setup=args.setup,
+        json_fields = dict(
+            T_target_cam=T, q=plan.q, setup=args.setup,
             robot=None if plan.reach is None else plan.reach.robot,
             parameters=_parameters(plan, noise, args), prediction=prediction,
         )  # fmt: skip
+        write_output(staged[0], fmt, args, plan, json_fields)
         if args.csv:
             write_plan_csv(staged[1], plan.T_base_flange, plan.q)
         for tmp, final in zip(staged, outputs, strict=True):
@@ -353,7 +340,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         for tmp in staged:
             tmp.unlink(missing_ok=True)
-    print(f"\nwrote {outputs[0]}")
+    print(f"\nwrote {outputs[0]} ({fmt})")
     if args.csv:
         print(f"wrote {outputs[1]}")
     return 0 if plan.reachable else 1

@@ -91,6 +91,12 @@ class Robot:
         """Middle of the joint ranges, radians, shape (n,)."""
         return 0.5 * (self.joint_lower + self.joint_upper)
 
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The joints' names, in joint order (``joint_1`` .. ``joint_n`` unless the kind knows
+        better)."""
+        return tuple(f"joint_{i + 1}" for i in range(self.n_joints))
+
     def joint_frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Joint-axis frames (..., n, 4, 4) (z along joint i's axis, origin on it) and
         ``T_base_flange`` (..., 4, 4) at joint angles q (..., n), radians and metres, in the

@@ -79,8 +79,8 @@ class UrdfRobot(Robot):
         ``"<robot name>:<base_link>-><tip_link>"``.
     base_link, tip_link : str
         The URDF links whose relative pose is ``T_base_flange``.
-    joint_names : tuple of str, length n
-        The joints of the path, from the base.
+    path_joints : tuple of str, length n
+        The joints of the path, from the base (also :attr:`joint_names`).
     joint_lower, joint_upper : ndarray, shape (n,)
         Joint limits in radians.
     origins : ndarray, shape (n + 1, 4, 4)
@@ -96,7 +96,7 @@ class UrdfRobot(Robot):
     name: str
     base_link: str
     tip_link: str
-    joint_names: tuple[str, ...]
+    path_joints: tuple[str, ...]
     joint_lower: NDArray[np.float64]
     joint_upper: NDArray[np.float64]
     origins: NDArray[np.float64]
@@ -107,6 +107,11 @@ class UrdfRobot(Robot):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_axis_frames", _frozen(_z_to_axis(self.axes)))
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The URDF's names of the path's joints, from the base."""
+        return self.path_joints
 
     @property
     def ik_method(self) -> str:
@@ -230,7 +235,7 @@ def load_urdf(
         name=name,
         base_link=base_link,
         tip_link=tip_link,
-        joint_names=tuple(str(model.names[j]) for j in path_joints),
+        path_joints=tuple(str(model.names[j]) for j in path_joints),
         joint_lower=_frozen(lower),
         joint_upper=_frozen(upper),
         origins=_frozen(origins),

@@ -17,6 +17,10 @@ JSON layout (``"format": "handeye-plan"``, ``"version": 1``)::
 
 CSV columns: ``index, x_m, y_m, z_m, qw, qx, qy, qz`` then ``q1_rad .. qn_rad`` when joint angles
 are given (empty cells for unreachable views).
+
+Besides these two, a plan is written as a program a robot runs
+(:mod:`handeye.planning.robot_programs`: URScript, MoveIt waypoints, ROS 2 JointTrajectory);
+:data:`PLAN_FORMATS` names all five and :func:`plan_format` picks one from a file name.
 """
 
 from __future__ import annotations
@@ -36,10 +40,54 @@ from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import matrix_from_quat_wxyz, quat_wxyz_from_matrix
 from handeye.setup import Setup
 
-__all__ = ["PlanFile", "read_plan_csv", "read_plan_json", "write_plan_csv", "write_plan_json"]
+__all__ = [
+    "PLAN_FORMATS",
+    "PlanFile",
+    "plan_format",
+    "read_plan_csv",
+    "read_plan_json",
+    "write_plan_csv",
+    "write_plan_json",
+]
 
 FORMAT = "handeye-plan"
 VERSION = 1
+#: Plan file formats and the file name endings that select them.
+PLAN_FORMATS = {
+    "json": (".json",),
+    "csv": (".csv",),
+    "urscript": (".script", ".urscript"),
+    "moveit": (".moveit.yaml", ".moveit.yml"),
+    "trajectory": (".trajectory.yaml", ".trajectory.yml"),
+}
+
+
+def plan_format(path: str | Path, requested: str | None = None) -> str:
+    """The format of a plan file: ``requested`` if given, else from the name's ending
+    (:data:`PLAN_FORMATS`); JSON for any other ending.
+
+    Raises
+    ------
+    InvalidArgumentError
+        An unknown ``requested`` format, or a plain ``.yaml`` / ``.yml`` name (MoveIt waypoints
+        or a JointTrajectory? the message asks for the format).
+    """
+    if requested is not None:
+        if requested not in PLAN_FORMATS:
+            raise InvalidArgumentError(
+                f"format: expected one of {', '.join(PLAN_FORMATS)}, got {requested!r}"
+            )
+        return requested
+    name = Path(path).name.lower()
+    for fmt, endings in PLAN_FORMATS.items():
+        if name.endswith(endings):
+            return fmt
+    if name.endswith((".yaml", ".yml")):
+        raise InvalidArgumentError(
+            f"{path}: a .yaml plan is MoveIt waypoints or a JointTrajectory; give --format "
+            "moveit or --format trajectory (or name it .moveit.yaml / .trajectory.yaml)"
+        )
+    return "json"
 
 
 @dataclass(frozen=True, eq=False)
