@@ -315,8 +315,16 @@ def dlh_candidates(X: NDArray, X_gwo: NDArray, rng: np.random.Generator) -> NDAr
 
     Radius ``R_i = ||X_i - X_gwo_i||``; neighbourhood ``N_i = {X_j : ||X_i - X_j|| <= R_i}``
     (contains X_i); per dimension d, ``X_dlh_i_d = X_i_d + rand (X_n_d - X_r_d)`` with a
-    neighbour n drawn uniformly from N_i and a wolf r drawn uniformly from the pack, both
-    independently per dimension, as in the authors' reference code.
+    neighbour n drawn uniformly from N_i and a wolf r drawn uniformly from the pack (with
+    replacement), both independently per dimension, and ``rand`` per dimension.
+
+    How this differs from the IGWO authors' reference implementation: there only the
+    neighbour (and ``rand``) is drawn per dimension; the random wolf r is drawn once per wolf,
+    as the i-th entry of one random permutation of the pack (so r is the same in every
+    dimension of X_dlh_i, and no two wolves share it). Eq. (12) of IGWO and eq. (15) of the
+    hand-eye paper leave the draw of r unstated. The per-dimension draw is kept as it is: the
+    refinement results and figure 7 (IGWO and DLH-GWO-DE both use this function) were
+    measured with it.
     """
     P, D = X.shape
     dg = X - X_gwo
@@ -333,6 +341,7 @@ def dlh_candidates(X: NDArray, X_gwo: NDArray, rng: np.random.Generator) -> NDAr
     k = (r[0] * cs[:, -1:]).astype(np.int64)  # the k-th neighbour (0-based) of row i
     # Index of the (k+1)-th True in row i: first column whose cumulative count exceeds k.
     n = np.argmax(cs[:, None, :] > k[:, :, None], axis=2)
+    # The random wolf, drawn per dimension (the reference code: once per wolf; see above).
     rr = (r[1] * P).astype(np.int64)  # r < 1 so rr <= P - 1
     cols = np.arange(D)
     flat = X.ravel()
@@ -361,7 +370,9 @@ def de_best_1_mutation(
     """DE/best/1 mutants ``U_i = x_best + F (X_p1 - X_p2)`` with p1 != p2 != i (paper eq. 16).
 
     X may be one population (P, D) or a stack (K, P, D) mutated independently, each pack
-    drawing its differences from itself.
+    drawing its differences from itself. DLH-GWO-DE passes its candidate packs (X_gwo, X_dlh),
+    so there the differences come from the pack being mutated, not from the wolves X(t) that
+    eq. (16) names (:func:`handeye.optimizers.dlh_gwo_de.candidate_packs`).
     """
     P, D = X.shape[-2:]
     p1, p2 = distinct_pair(P, rng, X.shape[:-1])

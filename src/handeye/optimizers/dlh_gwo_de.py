@@ -9,9 +9,13 @@ Per iteration t = 0 .. T-1 (T = the iterations the budget pays for, 4 pop evalua
 2. move: a GWO pack ``X_gwo`` (eq. 11-12, leaders = the three fittest wolves of the current pack,
    ``a = 2 - 2 t / T``) and a DLH pack ``X_dlh`` (eq. 13-15);
 3. mutate each of the two packs with DE/best/1 (eq. 16): ``U_i = x_best + F (X_p1 - X_p2)``, where
-   x_best is the best position so far (eq. 19) and p1 != p2 != i index the pack being mutated;
+   x_best is the best position so far (eq. 19) and p1 != p2 != i index the pack being mutated
+   (a reading: eq. (16) writes X_p1(t), X_p2(t), the wolves of iteration t; here the
+   difference vectors come from the candidate pack X_gwo or X_dlh itself);
 4. cross over (eq. 17) each mutant pack with its own candidate pack, rate CR, plus one forced
-   dimension j_rand (standard DE, so a mutant never equals its parent; the paper forces none);
+   dimension j_rand (standard DE, so a mutant never equals its parent; the paper forces none)
+   (a reading as well: eq. (17) takes the other coordinates from X_ij(t), the wolf; here
+   from the candidate X_gwo_i or X_dlh_i that was mutated);
 5. select (eq. 18): each wolf takes the fittest of X_gwo_i, X_dlh_i, V_gwo_i, V_dlh_i; with
    ``greedy=True`` (default; IGWO's greedy update) it keeps its current position when that is
    fitter still; ``greedy=False`` is the paper's literal rule;
@@ -84,6 +88,9 @@ def candidate_packs(
     Xg = fix(gwo_candidates(X, leaders, a, rng))
     Xd = fix(dlh_candidates(X, Xg, rng))
     # Stages 3-4 for both packs at once: a (2, P, D) stack mutated pack by pack.
+    # Readings of eqs. (16)-(17), not their letter: the difference vectors X_p1 - X_p2 are
+    # drawn from the mutated pack (X_gwo or X_dlh), not from the wolves X(t), and the
+    # crossover partner is that same candidate pack, not X(t).
     XX = np.stack([Xg, Xd])
     V = fix(binomial_crossover(XX, de_best_1_mutation(XX, x_best, F, rng), CR, rng))
     return np.concatenate([XX, V])
