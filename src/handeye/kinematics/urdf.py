@@ -221,7 +221,7 @@ def load_urdf(
     pin = _import_pinocchio()
     path = Path(path)
     if not path.is_file():
-        raise DatasetError(f"--urdf: file {path} not found")
+        raise DatasetError(f"{path}: URDF file not found")
     try:
         model = pin.buildModelFromUrdf(str(path))
     except (ValueError, RuntimeError) as exc:
