@@ -30,7 +30,12 @@ from handeye.kinematics import (
     known_robots,
     solve_ik,
 )
-from handeye.planning.baseline import PinholeCamera, board_in_view, random_baseline
+from handeye.planning.baseline import (
+    RANDOM_BASELINES,
+    PinholeCamera,
+    board_in_view,
+    random_baseline,
+)
 from handeye.planning.candidates import (
     BoardModel,
     CandidatePool,
@@ -78,6 +83,7 @@ from handeye.planning.star_plan import (
 __all__ = [
     "CRITERIA",
     "PANDA",
+    "RANDOM_BASELINES",
     "UR5E",
     "BoardModel",
     "CandidatePool",

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import HandEyeError, InvalidArgumentError
 from handeye.geometry.se3 import make_transform
-from handeye.kinematics import RobotModel, get_robot, is_reachable
+from handeye.kinematics import Robot, get_robot, is_reachable
 from handeye.planning.flange import flange_poses_from_camera
 from handeye.setup import Setup
 from handeye.simulation import random_camera_poses
@@ -228,7 +228,7 @@ def _clear(setup: Setup, T_target_cam: NDArray, F: NDArray, X: NDArray, Y: NDArr
 
 
 def home_configuration(
-    robot: RobotModel, X: NDArray, Y: NDArray, setup: Setup, poses: PoseRange
+    robot: Robot, X: NDArray, Y: NDArray, setup: Setup, poses: PoseRange
 ) -> NDArray[np.float64] | None:
     """Joint angles (radians) of the overhead view (camera on the board normal, at the middle
     of the distance range), the solution nearest the middle of the joint ranges; None if the
@@ -247,7 +247,7 @@ def candidate_pool(
     Y: ArrayLike,
     *,
     setup: Setup | str = Setup.EYE_IN_HAND,
-    robot: RobotModel | str = "ur5e",
+    robot: Robot | str = "ur5e",
     camera: CameraModel | None = None,
     board: BoardModel | None = None,
     poses: PoseRange | None = None,
@@ -268,7 +268,7 @@ def candidate_pool(
         Rough hand-eye transform and board pose: ``T_flange_cam`` and ``T_base_target``
         (eye-in-hand) or ``T_base_cam`` and ``T_flange_target`` (eye-to-hand), metres.
     setup : Setup or {"eye_in_hand", "eye_to_hand"}
-    robot : RobotModel or str
+    robot : Robot or str
         Robot model for the inverse kinematics and its joint limits.
     camera : CameraModel, optional
         Intrinsics and image size (default the simulator's).

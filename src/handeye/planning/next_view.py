@@ -27,7 +27,7 @@ from handeye.calibration import calibrate
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.checks import check_pose_pairs, check_transform, check_transforms
 from handeye.geometry.se3 import invert
-from handeye.kinematics import RobotModel, get_robot
+from handeye.kinematics import Robot, get_robot
 from handeye.planning.candidates import (
     BoardModel,
     CandidatePool,
@@ -133,7 +133,7 @@ def next_best_views(
     k: int = 5,
     *,
     setup: Setup | str = Setup.EYE_IN_HAND,
-    robot: RobotModel | str = "ur5e",
+    robot: Robot | str = "ur5e",
     target: BoardModel | SimBoard | object | None = None,
     camera: CameraModel | None = None,
     X_guess: ArrayLike | None = None,

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.checks import check_transform
-from handeye.kinematics import RobotModel, geometric_jacobian, get_robot
+from handeye.kinematics import Robot, geometric_jacobian, get_robot
 from handeye.planning.candidates import (
     BoardModel,
     CandidatePool,
@@ -72,7 +72,7 @@ class DesignNoise:
 
     @classmethod
     def from_joint_noise(
-        cls, robot: RobotModel | str, q: ArrayLike, joint_deg: float, pixel_px: float = 0.2
+        cls, robot: Robot | str, q: ArrayLike, joint_deg: float, pixel_px: float = 0.2
     ) -> DesignNoise:
         """The flange noise that independent joint errors of ``joint_deg`` (degrees per joint)
         cause, averaged over the configurations ``q`` (N, n) (radians): per axis the RMS over
@@ -226,7 +226,7 @@ def pool_information(
 
 def plan_optimal(
     n: int,
-    robot: RobotModel | str = "ur5e",
+    robot: Robot | str = "ur5e",
     setup: Setup | str = Setup.EYE_IN_HAND,
     target: BoardModel | SimBoard | Any | None = None,
     camera: CameraModel | None = None,
@@ -249,8 +249,8 @@ def plan_optimal(
     ----------
     n : int
         Views to plan, at least 3.
-    robot : RobotModel or str
-        Robot model (``"ur5e"``, ``"panda"`` or a :class:`RobotModel`).
+    robot : Robot or str
+        Robot model (``"ur5e"``, ``"panda"`` or a :class:`Robot`).
     setup : Setup or {"eye_in_hand", "eye_to_hand"}
     target : BoardModel, SimBoard or target description, optional
         The calibration board (default the simulator's 5 x 8 chessboard of 20 mm squares).
