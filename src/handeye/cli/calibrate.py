@@ -8,6 +8,7 @@ import argparse
 from pathlib import Path
 
 from handeye.cli.progress import ProgressBar
+from handeye.cli.recordings import add_arguments as add_recording_arguments
 
 #: Shared by ``handeye demo``.
 TABLE_HEADER = (
@@ -87,6 +88,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "inversion of the pose tables that fits",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_recording_arguments(p)
     p.add_argument(
         "--fail-on-poor",
         action="store_true",
@@ -227,6 +229,7 @@ def calibrate_and_write(dataset, args, folder: Path) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    from handeye.cli.recordings import reader_options
     from handeye.errors import InvalidArgumentError
     from handeye.io import load_dataset
     from handeye.io.loaders import detect_format
@@ -234,8 +237,8 @@ def run(args: argparse.Namespace) -> int:
 
     check_common_args(args)
     options = {}
+    fmt = detect_format(args.dataset)
     if args.every is not None:
-        fmt = detect_format(args.dataset)
         if fmt != "ethz":
             raise InvalidArgumentError(
                 f"--every applies to ETH pose streams only; {args.dataset} is a {fmt} data set"
@@ -244,6 +247,7 @@ def run(args: argparse.Namespace) -> int:
             raise InvalidArgumentError(f"--every: expected 1 or more, got {args.every}")
         options["every"] = args.every
     with OutputFolder(args.out, overwrite=args.overwrite) as folder:
+        options.update(reader_options(args, fmt, folder))
         dataset = load_dataset(
             args.dataset, allow_outside_paths=args.allow_outside_paths, **options
         )

@@ -3,8 +3,10 @@ against the truth; then render the capture's images (a chessboard seen through a
 pinhole camera, blurred, with sensor noise), write them with the robot poses as a native data
 set, and run the ``handeye calibrate`` pipeline on it exactly as a user would (detection,
 intrinsics, every closed form, refinement, spread and leave-one-view-out error in pixels, result
-files and HTML report). Ends with the chosen method's error against the truth and where the
-report was written."""
+files and HTML report). Then the same capture is recorded as a small ROS 2 bag (stop-and-go
+motion on /tf, images and camera_info; see :mod:`handeye.cli.demo_bag`) and calibrated from the
+bag. Ends with both runs' error of the chosen method against the truth and where the report was
+written."""
 
 from __future__ import annotations
 
@@ -153,11 +155,13 @@ def _end_to_end(
     """Render a capture, write it as a native data set, calibrate it like ``handeye calibrate``
     (into ``folder``, the staging folder of ``args.out``)."""
     import dataclasses
+    import json
     import tempfile
 
     import numpy as np
 
     from handeye.cli.calibrate import calibrate_and_write
+    from handeye.cli.demo_bag import calibrate_bag, write_demo_bag
     from handeye.geometry.se3 import invert, pose_distance
     from handeye.io import Dataset, load_native, save_native
     from handeye.planning.flange import flange_poses_from_camera
@@ -174,11 +178,12 @@ def _end_to_end(
     F_true = flange_poses_from_camera(T_target_cam, X_true, Y_true, setup)
     F_meas = measure.measure_robot(F_true, rng)
     with tempfile.TemporaryDirectory() as tmp:
-        paths = []
+        paths, images = [], []
         for i, T in enumerate(invert(T_target_cam)):
             img = render_view(
                 board, cam, T, rng, blur=measure.blur_px, noise_sigma=measure.image_noise
             )
+            images.append(img)
             paths.append(write_image(Path(tmp) / f"view{i:02d}.png", img))
         ds = Dataset(
             name=f"demo_{setup}",
@@ -224,14 +229,14 @@ def _end_to_end(
     # The data set's source is where it will be once the folder is in place.
     dataset = dataclasses.replace(load_native(yaml_path), source=out / "dataset")
     code = calibrate_and_write(dataset, calib_args, folder)
-    import json
-
-    chosen = json.loads((folder / "result.json").read_text(encoding="utf-8"))
-    X = np.array(chosen["X"])
-    ang, dist = pose_distance(X, X_true)
-    print(
-        f"chosen method's error against the ground truth: {np.degrees(ang):.4f} deg, "
-        f"{1e3 * dist:.3f} mm"
+    bag = write_demo_bag(
+        folder / "demo_bag", setup, F_true, F_meas, X_true, Y_true, images, measure, rng
     )
+    bag_code, bag_json = calibrate_bag(bag, ds.target or {}, setup, calib_args, folder)
+    print(f"\n{setup}: the chosen method's error against the ground truth")
+    for what, path in (("native data set", folder / "result.json"), ("ROS 2 bag", bag_json)):
+        X = np.array(json.loads(path.read_text(encoding="utf-8"))["X"])
+        ang, dist = pose_distance(X, X_true)
+        print(f"  {what:<16} {np.degrees(ang):.4f} deg, {1e3 * dist:.3f} mm")
     print(f"\nreport written to {(out / 'report.html').resolve()}")
-    return code
+    return code or bag_code

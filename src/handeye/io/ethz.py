@@ -15,12 +15,12 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from handeye.errors import DatasetError
-from handeye.geometry.se3 import interpolate, invert
+from handeye.geometry.se3 import invert
 from handeye.io.dataset import Dataset
+from handeye.io.pose_stream import interpolate_pose_stream
 from handeye.io.poses import QUAT_NORM_TOL, _is_number, _read_lines
 from handeye.setup import Setup
 
@@ -94,54 +94,6 @@ def read_pose_stream(path: str | Path) -> tuple[np.ndarray, np.ndarray, list[int
     return values[:, 0], T, [lineno for lineno, _ in rows]
 
 
-def interpolate_pose_stream(t: ArrayLike, T: ArrayLike, t_query: ArrayLike) -> np.ndarray:
-    """Poses of a stream at query times: slerp for the rotation, linear for the translation.
-
-    Parameters
-    ----------
-    t : array_like, shape (N,)
-        Sample times, seconds, strictly increasing, N >= 2.
-    T : array_like, shape (N, 4, 4)
-        Sampled poses ``T_a_b`` (any frames), metres.
-    t_query : array_like, shape (M,)
-        Query times, seconds, each within ``[t[0], t[-1]]``.
-
-    Returns
-    -------
-    ndarray, shape (M, 4, 4)
-        The interpolated poses ``T_a_b``.
-
-    Raises
-    ------
-    DatasetError
-        Fewer than two samples, sample times not strictly increasing, or a query time outside
-        the sampled span (no extrapolation).
-    """
-    t = np.asarray(t, dtype=float)
-    T = np.asarray(T, dtype=float)
-    tq = np.atleast_1d(np.asarray(t_query, dtype=float))
-    if len(t) < 2:
-        raise DatasetError(f"pose stream: need at least 2 samples to interpolate, got {len(t)}")
-    steps = np.diff(t)
-    if not np.all(steps > 0):
-        i = int(np.argmax(~(steps > 0)))
-        raise DatasetError(
-            f"pose stream: times must be strictly increasing, got t[{i}] = {float(t[i])!r} s "
-            f"and t[{i + 1}] = {float(t[i + 1])!r} s"
-        )
-    outside = (tq < t[0]) | (tq > t[-1])
-    if np.any(outside):
-        i = int(np.argmax(outside))
-        raise DatasetError(
-            f"t_query[{i}] = {float(tq[i])!r} s is outside the stream's span "
-            f"[{float(t[0])!r}, {float(t[-1])!r}] s: refusing to extrapolate"
-        )
-    # Interval k = [t[k], t[k+1]] holding each query; the last sample closes the last interval.
-    k = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, len(t) - 2)
-    s = (tq - t[k]) / (t[k + 1] - t[k])
-    return interpolate(T[k], T[k + 1], s)
-
-
 def _find_pair(folder: Path) -> tuple[Path, Path]:
     csvs = sorted(folder.glob("*.csv"))
     cams = [p for p in csvs if "_target_" in p.name]
@@ -161,7 +113,7 @@ def load_ethz(
     camera_csv: str | Path | None = None,
     *,
     every: int = 25,
-    time_offset_s: float = 0.0,
+    time_offset_s: float | Literal["auto"] = 0.0,
     outside: Literal["drop", "error"] = "drop",
 ) -> Dataset:
     """Load an ETH robot/camera pose-stream pair, interpolating the robot at camera times.
@@ -176,9 +128,11 @@ def load_ethz(
     every : int
         Keep camera rows 0, every, 2 * every, ... (the camera runs at about 30 Hz; neighbouring
         views add no motion).
-    time_offset_s : float
+    time_offset_s : float or "auto"
         Clock offset: the camera sample stamped ``t`` is paired with the robot pose at
-        ``t + time_offset_s``.
+        ``t + time_offset_s``. ``"auto"`` estimates it from the full streams
+        (:func:`handeye.io.time_offset.estimate_time_offset`; the estimate is in ``notes`` and
+        in ``extra["time_offset"]``).
     outside : {"drop", "error"}
         What to do with a kept camera sample whose robot time falls outside the robot stream's
         span (interpolation would be extrapolation): ``"drop"`` leaves it out and says so in
@@ -214,18 +168,30 @@ def load_ethz(
         raise DatasetError(f"every: expected a positive integer, got {every!r}")
     if outside not in ("drop", "error"):
         raise DatasetError(f"outside: expected 'drop' or 'error', got {outside!r}")
-    if not np.isfinite(time_offset_s):
-        raise DatasetError(f"time_offset_s: expected a finite number, got {time_offset_s!r}")
+    auto = isinstance(time_offset_s, str) and time_offset_s == "auto"
+    if not auto and not (isinstance(time_offset_s, int | float) and np.isfinite(time_offset_s)):
+        raise DatasetError(
+            f"time_offset_s: expected a finite number or 'auto', got {time_offset_s!r}"
+        )
     t_rob, T_base_flange_stream, _ = read_pose_stream(robot_csv)
     t_cam, T_target_cam, cam_lines = read_pose_stream(cam_csv)
+    estimate = None
+    if auto:
+        from handeye.io.time_offset import estimate_time_offset
+
+        estimate = estimate_time_offset(t_rob, T_base_flange_stream, t_cam, invert(T_target_cam))
+        time_offset_s = estimate.offset_s
+    assert not isinstance(time_offset_s, str)
     if len(t_rob) < 2:
         raise DatasetError(f"{robot_csv}: need at least 2 robot rows to interpolate")
     keep = np.arange(0, len(t_cam), int(every))
     t_query = t_cam[keep] + time_offset_s
     inside = (t_query >= t_rob[0]) & (t_query <= t_rob[-1])
     notes: list[str] = [
-        f"robot pose interpolated at every {every}th camera time stamp (+ {time_offset_s} s)"
+        f"robot pose interpolated at every {every}th camera time stamp (+ {time_offset_s:.6g} s)"
     ]
+    if estimate is not None:
+        notes.append(f"estimated {estimate.describe()}")
     dropped = t_cam[keep[~inside]]
     if dropped.size:
         k = keep[~inside][0]
@@ -265,6 +231,7 @@ def load_ethz(
         extra={
             "t_cam_s": t_cam[keep],
             "time_offset_s": float(time_offset_s),
+            "time_offset": estimate,
             "every": int(every),
             "robot_span_s": (float(t_rob[0]), float(t_rob[-1])),
             "dropped_t_cam_s": dropped,

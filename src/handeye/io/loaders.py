@@ -8,6 +8,7 @@ from typing import Any
 
 from handeye.errors import DatasetError
 from handeye.io._common import load_yaml
+from handeye.io.bag import is_bag, load_bag
 from handeye.io.dataset import Dataset
 from handeye.io.ethz import load_ethz
 from handeye.io.fishros import is_fishros_csv, load_fishros
@@ -20,7 +21,8 @@ __all__ = ["detect_format", "load_dataset"]
 _EXPECTED = (
     "expected one of: a native data set (dataset.yaml), a ROS-Industrial data set "
     "(cal_data.yaml with poses/ and images/), an ETH pose-stream pair (two CSVs of "
-    "t,x,y,z,qx,qy,qz,qw, the camera one named *_target_*.csv) or one fishros CSV (hand/eye lines)"
+    "t,x,y,z,qx,qy,qz,qw, the camera one named *_target_*.csv), one fishros CSV (hand/eye "
+    "lines) or a ROS bag (.bag, .db3, .mcap or a ROS 2 bag folder)"
 )
 
 
@@ -60,7 +62,7 @@ def detect_format(path: str | Path) -> str:
     Returns
     -------
     str
-        ``"native"``, ``"ros_industrial"``, ``"ethz"`` or ``"fishros"``.
+        ``"native"``, ``"ros_industrial"``, ``"ethz"``, ``"fishros"`` or ``"rosbag"``.
 
     Raises
     ------
@@ -71,6 +73,8 @@ def detect_format(path: str | Path) -> str:
     path = Path(path)
     if not path.exists():
         raise DatasetError(f"{path}: no such file or folder")
+    if is_bag(path):
+        return "rosbag"
     if path.is_file():
         if path.name == "dataset.yaml":
             return "native"
@@ -119,7 +123,8 @@ def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options:
         Native and ROS-Industrial data sets: accept files named in the data set that resolve
         (symlinks followed) outside its folder; refused by default.
     **options
-        Passed to the format's reader (e.g. ``every=``, ``time_offset_s=`` for ETH streams).
+        Passed to the format's reader (e.g. ``every=``, ``time_offset_s=`` for ETH streams;
+        the topics, frames and ``image_dir=`` of :func:`~handeye.io.bag.load_bag` for bags).
 
     Returns
     -------
@@ -173,6 +178,7 @@ def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options:
         "ros_industrial": load_ros_industrial,
         "ethz": load_ethz,
         "fishros": load_fishros,
+        "rosbag": load_bag,
     }
     if kind in ("native", "ros_industrial"):
         options["allow_outside_paths"] = allow_outside_paths

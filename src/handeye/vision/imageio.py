@@ -64,3 +64,17 @@ def thumbnail_png(
     if not ok:
         raise DatasetError("thumbnail: OpenCV could not encode the PNG")
     return bytes(buf)
+
+
+def encode_png(image: np.ndarray) -> bytes:
+    """The PNG file bytes of an 8-bit image (H, W) or (H, W, 3) (e.g. a ROS CompressedImage).
+
+    Raises
+    ------
+    DatasetError
+        When OpenCV cannot encode the array.
+    """
+    ok, buf = cv2.imencode(".png", np.asarray(image))
+    if not ok:
+        raise DatasetError(f"cannot encode an image of shape {np.shape(image)} as PNG")
+    return bytes(buf.tobytes())

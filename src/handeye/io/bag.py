@@ -1,0 +1,559 @@
+"""Reader of ROS bags (ROS 1 ``.bag``; ROS 2 folders or ``.db3`` / ``.mcap`` files) as data sets.
+
+Read with the pure-Python ``rosbags`` library (the ``handeye[bags]`` extra; no ROS install). A
+bag of a calibration holds ``/tf`` and ``/tf_static`` (the robot's links), the camera's images
+(``sensor_msgs/Image`` or ``sensor_msgs/CompressedImage``) and its model
+(``sensor_msgs/CameraInfo``), or instead the board poses of a tracker or marker node
+(``geometry_msgs/PoseStamped`` or ``TransformStamped``: the board's pose in the camera,
+``T_cam_target``). Per frame (image or board pose), stamped ``t`` by its header:
+
+- ``T_base_flange`` is the tf chain from ``base_frame`` to ``flange_frame`` looked up at
+  ``t + time_offset_s`` (:class:`~handeye.io.tf_tree.TfTree`: each sampled link interpolated,
+  slerp and linear, never extrapolated: frames outside the chain's span are left out, counted);
+- the frame is kept only where the robot was still (:mod:`handeye.io.still_views`: the model,
+  the limits); consecutive still frames are one stop of the robot, and each stop gives one view,
+  its middle frame (the farthest from the motion on either side);
+- kept images are written to ``image_dir`` (compressed ones as they are, raw ones as PNG) and
+  detected later by the pipeline, with the camera from camera_info (``plumb_bob`` and
+  ``rational_polynomial`` are OpenCV's order; ``K`` pixels).
+
+Quaternions in the messages are ``(x, y, z, w)``; translations metres; stamps seconds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from handeye.errors import DatasetError
+from handeye.geometry.se3 import make_transform
+from handeye.geometry.so3 import matrix_from_quat_wxyz, quat_wxyz_from_xyzw
+from handeye.io.dataset import Dataset
+from handeye.io.still_views import (
+    MAX_ANGULAR_DEG_S,
+    MAX_LINEAR_MM_S,
+    TIMING_ERROR_S,
+    select_still,
+)
+from handeye.io.tf_tree import TfTree
+from handeye.setup import Setup
+
+if TYPE_CHECKING:
+    from handeye.io.time_offset import TimeOffset
+
+__all__ = ["BAG_SUFFIXES", "BagStreams", "is_bag", "load_bag", "read_bag_streams"]
+
+#: Suffixes of a bag given as one file (a ROS 2 bag may also be its folder).
+BAG_SUFFIXES = (".bag", ".db3", ".mcap")
+
+IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
+POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/TransformStamped")
+CAMERA_INFO_TYPE = "sensor_msgs/msg/CameraInfo"
+TF_TYPE = "tf2_msgs/msg/TFMessage"
+
+#: camera_info distortion models whose coefficients are in OpenCV's order.
+OPENCV_MODELS = ("plumb_bob", "rational_polynomial", "")
+
+
+def is_bag(path: str | Path) -> bool:
+    """Whether ``path`` is a bag: a file with a suffix of :data:`BAG_SUFFIXES`, or a ROS 2 bag
+    folder (``metadata.yaml`` beside ``.db3`` or ``.mcap`` files)."""
+    p = Path(path)
+    if p.is_file():
+        return p.suffix in BAG_SUFFIXES
+    return (p / "metadata.yaml").is_file() and any(
+        f.suffix in (".db3", ".mcap") for f in p.iterdir()
+    )
+
+
+def _open_reader(path: Path) -> Any:
+    """An opened-later ``rosbags`` AnyReader of the bag, or a one-line error naming the extra."""
+    try:
+        from rosbags.highlevel import AnyReader
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError:
+        raise DatasetError(
+            f"{path}: reading ROS bags needs the rosbags library: pip install 'handeye[bags]'"
+        ) from None
+    # Bags without embedded message definitions (older ROS 2 ones) are read with Humble's.
+    store = Stores.ROS1_NOETIC if path.suffix == ".bag" else Stores.ROS2_HUMBLE
+    return AnyReader([path], default_typestore=get_typestore(store))
+
+
+def _stamp(msg: Any) -> float:
+    """A message header's stamp, seconds."""
+    s = msg.header.stamp
+    return float(s.sec) + 1e-9 * float(s.nanosec)
+
+
+def _pose(translation: Any, rotation: Any) -> NDArray[np.float64]:
+    """A 4 x 4 pose from ROS translation / position and (x, y, z, w) quaternion fields."""
+    q = quat_wxyz_from_xyzw([rotation.x, rotation.y, rotation.z, rotation.w])
+    n = float(np.linalg.norm(q))
+    if not abs(n - 1.0) < 1e-3:
+        raise DatasetError(f"quaternion norm {n:.6g} is not 1")
+    return make_transform(
+        matrix_from_quat_wxyz(q / n), [translation.x, translation.y, translation.z]
+    )
+
+
+@dataclass
+class BagStreams:
+    """What a bag holds for a calibration, before any frame is chosen.
+
+    Attributes
+    ----------
+    path : Path
+    tf : TfTree
+        Every link of ``/tf`` and ``/tf_static``.
+    t_frames : ndarray, shape (N,)
+        Header stamps of the frames (images, or board poses), seconds, increasing.
+    T_cam_target : ndarray, shape (N, 4, 4) or None
+        Board pose per frame (pose topic), metres; None for images.
+    image_topic : str or None
+    camera : dict or None
+        From camera_info (see :class:`~handeye.io.dataset.Dataset`).
+    topics : dict of str to str
+        Every topic of the bag and its message type.
+    """
+
+    path: Path
+    tf: TfTree
+    t_frames: NDArray[np.float64]
+    T_cam_target: NDArray[np.float64] | None
+    image_topic: str | None
+    camera: dict[str, Any] | None
+    topics: dict[str, str]
+
+
+def _check_topic(topics: dict[str, str], topic: str, types: tuple[str, ...], what: str) -> None:
+    if topic not in topics:
+        listed = ", ".join(f"{k} ({v})" for k, v in sorted(topics.items())) or "none"
+        raise DatasetError(f"--{what}: no topic {topic!r} in the bag; topics: {listed}")
+    if topics[topic] not in types:
+        raise DatasetError(
+            f"--{what}: {topic} holds {topics[topic]}, expected {' or '.join(types)}"
+        )
+
+
+def _messages(reader: Any, topics: tuple[str, ...]) -> Iterator[tuple[str, Any]]:
+    conns = [c for c in reader.connections if c.topic in topics]
+    for conn, _, raw in reader.messages(connections=conns):
+        yield conn.topic, reader.deserialize(raw, conn.msgtype)
+
+
+def read_bag_streams(
+    path: str | Path,
+    *,
+    image_topic: str | None = None,
+    camera_info_topic: str | None = None,
+    target_pose_topic: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> BagStreams:
+    """Read the tf tree, the frame stamps (and board poses) and the camera model of a bag.
+
+    Exactly one of ``image_topic`` and ``target_pose_topic`` is given. Images themselves are
+    not kept in memory (:func:`load_bag` reads the chosen ones again).
+
+    Raises
+    ------
+    DatasetError
+        The rosbags library missing, an unreadable bag, a missing topic or one of another
+        type, no tf, a malformed message, no frame on the topic.
+    """
+    path = Path(path)
+    if (image_topic is None) == (target_pose_topic is None):
+        raise DatasetError(
+            f"{path}: give --image-topic (with --camera-info-topic) or --target-pose-topic"
+        )
+    reader = _open_reader(path)
+    try:
+        with reader:
+            topics = {k: v.msgtype or "" for k, v in reader.topics.items()}
+            tf_topics = tuple(
+                t
+                for t, ty in topics.items()
+                if ty == TF_TYPE and t.strip("/") in ("tf", "tf_static")
+            )
+            if not tf_topics:
+                raise DatasetError(
+                    f"{path}: no /tf or /tf_static topic; the robot's poses are read from tf"
+                )
+            frame_topic = image_topic if image_topic is not None else target_pose_topic
+            assert frame_topic is not None
+            if image_topic is not None:
+                _check_topic(topics, image_topic, IMAGE_TYPES, "image-topic")
+            else:
+                _check_topic(topics, frame_topic, POSE_TYPES, "target-pose-topic")
+            if camera_info_topic is not None:
+                _check_topic(topics, camera_info_topic, (CAMERA_INFO_TYPE,), "camera-info-topic")
+            wanted = (
+                tf_topics + (frame_topic,) + ((camera_info_topic,) if camera_info_topic else ())
+            )
+            total = sum(reader.topics[t].msgcount for t in wanted)
+            return _read(
+                reader,
+                path,
+                topics,
+                tf_topics,
+                frame_topic,
+                image_topic is not None,
+                camera_info_topic,
+                total,
+                progress,
+            )
+    except DatasetError:
+        raise
+    except Exception as exc:  # rosbags' own errors: a damaged or unsupported bag
+        if type(exc).__module__.startswith("rosbags"):
+            raise DatasetError(f"{path}: cannot read the bag ({exc})") from None
+        raise
+
+
+def _read(
+    reader: Any,
+    path: Path,
+    topics: dict[str, str],
+    tf_topics: tuple[str, ...],
+    frame_topic: str,
+    images: bool,
+    camera_info_topic: str | None,
+    total: int,
+    progress: Callable[[int, int], None] | None,
+) -> BagStreams:
+    tf: list[tuple[float, str, str, NDArray[np.float64], bool]] = []
+    stamps: list[float] = []
+    poses: list[NDArray[np.float64]] = []
+    camera = None
+    wanted = tf_topics + (frame_topic,) + ((camera_info_topic,) if camera_info_topic else ())
+    for k, (topic, msg) in enumerate(_messages(reader, wanted)):
+        if progress is not None and k % 200 == 0:
+            progress(k, total)
+        try:
+            if topic in tf_topics:
+                static = topic.strip("/") == "tf_static"
+                for tr in msg.transforms:
+                    T = _pose(tr.transform.translation, tr.transform.rotation)
+                    tf.append((_stamp(tr), tr.header.frame_id, tr.child_frame_id, T, static))
+            elif topic == frame_topic:
+                stamps.append(_stamp(msg))
+                if not images:
+                    pose = msg.pose if hasattr(msg, "pose") else msg.transform
+                    loc = pose.position if hasattr(pose, "position") else pose.translation
+                    rot = pose.orientation if hasattr(pose, "orientation") else pose.rotation
+                    poses.append(_pose(loc, rot))
+            elif camera is None:
+                camera = camera_from_info(msg, f"{path}: {topic}")
+        except DatasetError as exc:
+            raise DatasetError(f"{path}: {topic}: message {k}: {exc}") from None
+    if progress is not None:
+        progress(total, total)
+    if not stamps:
+        raise DatasetError(f"{path}: {frame_topic} holds no message")
+    if camera_info_topic is not None and camera is None:
+        raise DatasetError(f"{path}: {camera_info_topic} holds no message")
+    t = np.array(stamps)
+    order = np.argsort(t, kind="stable")
+    return BagStreams(
+        path=path,
+        tf=TfTree(tf),
+        t_frames=t[order],
+        T_cam_target=None if images else np.stack(poses)[order],
+        image_topic=frame_topic if images else None,
+        camera=camera,
+        topics=topics,
+    )
+
+
+def camera_from_info(msg: Any, where: str) -> dict[str, Any]:
+    """The camera dictionary (``K`` pixels, ``dist`` OpenCV order, ``image_size``) of a
+    ``sensor_msgs/CameraInfo`` message (ROS 1's ``K``, ``D`` or ROS 2's ``k``, ``d``).
+
+    Raises
+    ------
+    DatasetError
+        A distortion model that is not OpenCV's (e.g. ``equidistant``), or no focal length
+        (an uncalibrated camera publishes zeros).
+    """
+    K = np.asarray(getattr(msg, "k", getattr(msg, "K", None)), dtype=float).reshape(3, 3)
+    D = np.asarray(getattr(msg, "d", getattr(msg, "D", None)), dtype=float).reshape(-1)
+    model = str(msg.distortion_model)
+    if model not in OPENCV_MODELS:
+        raise DatasetError(
+            f"{where}: distortion model {model!r} is not supported (plumb_bob or "
+            "rational_polynomial)"
+        )
+    if not (K[0, 0] > 0 and K[1, 1] > 0):
+        raise DatasetError(
+            f"{where}: camera_info K has no focal length ({K[0, 0]}, {K[1, 1]}): the camera is "
+            "not calibrated; omit --camera-info-topic to estimate the intrinsics"
+        )
+    size = (int(msg.width), int(msg.height)) if msg.width and msg.height else None
+    return {"K": K, "dist": D if D.size else np.zeros(5), "image_size": size}
+
+
+def _frame_names(t: NDArray[np.float64]) -> list[str]:
+    """One name per frame from its stamp (nanoseconds, unique for distinct stamps)."""
+    names = [f"t{round(x * 1e9):d}" for x in t]
+    if len(set(names)) != len(names):
+        raise DatasetError("frames with equal stamps: the frame topic repeats a header stamp")
+    return names
+
+
+def load_bag(
+    path: str | Path,
+    *,
+    base_frame: str = "base_link",
+    flange_frame: str = "tool0",
+    image_topic: str | None = None,
+    camera_info_topic: str | None = None,
+    target_pose_topic: str | None = None,
+    target: dict[str, Any] | None = None,
+    setup: Setup | str = Setup.EYE_IN_HAND,
+    time_offset_s: float | str = 0.0,
+    max_angular_deg_s: float = MAX_ANGULAR_DEG_S,
+    max_linear_mm_s: float = MAX_LINEAR_MM_S,
+    image_dir: str | Path | None = None,
+    streams: BagStreams | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Dataset:
+    """Load a ROS bag's still views as a data set (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+        A ROS 1 ``.bag``, a ROS 2 bag folder, or one ``.db3`` / ``.mcap`` file.
+    base_frame, flange_frame : str
+        tf frames of the robot base and the flange: ``T_base_flange`` is their chain.
+    image_topic, camera_info_topic : str, optional
+        The images and (optional: else the intrinsics are estimated) the camera model.
+    target_pose_topic : str, optional
+        Instead of images: the board's pose in the camera, ``T_cam_target``, per message.
+    target : dict, optional
+        The board (see :class:`~handeye.io.dataset.Dataset`); needed with images.
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
+    time_offset_s : float or "auto"
+        The frame stamped ``t`` is paired with the robot at ``t + time_offset_s``. ``"auto"``
+        estimates it (:func:`handeye.io.time_offset.estimate_time_offset`) from the board pose
+        stream (``target_pose_topic``) and the tf chain sampled at its links' stamps; the
+        estimate is in ``notes`` and ``extra["time_offset"]``.
+    max_angular_deg_s, max_linear_mm_s : float
+        Still-view limits (:mod:`handeye.io.still_views`).
+    image_dir : str or Path, optional
+        Where the kept images are written (required with ``image_topic``).
+    streams : BagStreams, optional
+        The bag already read by :func:`read_bag_streams` (not read again).
+    progress : callable, optional
+        ``progress(i, n)`` while the bag's messages are read.
+
+    Returns
+    -------
+    Dataset
+        ``extra``: ``t_frame_s`` (the kept frames' stamps), ``time_offset_s``, ``still``
+        (:class:`~handeye.io.still_views.StillSelection` of every frame inside the tf span),
+        ``n_frames``, ``n_outside_tf``, ``n_stops``.
+
+    Raises
+    ------
+    DatasetError
+        See :func:`read_bag_streams`; also no frame inside the tf span, every frame in motion,
+        images without ``target`` or ``image_dir``, an image encoding that is not supported.
+    """
+    path = Path(path)
+    setup = Setup.parse(setup)
+    auto = isinstance(time_offset_s, str) and time_offset_s == "auto"
+    if not auto and not (isinstance(time_offset_s, int | float) and np.isfinite(time_offset_s)):
+        raise DatasetError(
+            f"time_offset_s: expected a finite number or 'auto', got {time_offset_s!r}"
+        )
+    if auto and target_pose_topic is None:
+        raise DatasetError(
+            f"{path}: --time-offset auto needs the board's pose stream (--target-pose-topic); "
+            "with images give the offset in seconds"
+        )
+    if image_topic is not None and target is None:
+        raise DatasetError(f"{path}: images need a target description: pass --target")
+    if image_topic is not None and image_dir is None:
+        raise DatasetError(f"{path}: image_dir: where to write the bag's images is not given")
+    s = streams or read_bag_streams(
+        path,
+        image_topic=image_topic,
+        camera_info_topic=camera_info_topic,
+        target_pose_topic=target_pose_topic,
+        progress=progress,
+    )
+    estimate = None
+    if auto:
+        estimate = _estimate_offset(s, base_frame, flange_frame, setup)
+        time_offset_s = estimate.offset_s
+    assert not isinstance(time_offset_s, str)
+    lo, hi = s.tf.span(base_frame, flange_frame)
+    t_rob = s.t_frames + time_offset_s
+    inside = (t_rob >= lo) & (t_rob <= hi)
+    if not inside.any():
+        raise DatasetError(
+            f"{path}: no frame falls inside the tf span [{lo:.3f}, {hi:.3f}] s of "
+            f"{base_frame} -> {flange_frame} (frames {s.t_frames[0]:.3f} .. "
+            f"{s.t_frames[-1]:.3f} s, time offset {time_offset_s} s)"
+        )
+    idx = np.flatnonzero(inside)
+    w, v = s.tf.speeds(base_frame, flange_frame, t_rob[idx], TIMING_ERROR_S)
+    still = select_still(w, v, max_angular_deg_s, max_linear_mm_s, what=str(path))
+    chosen = idx[_stop_middles(still.keep)]
+    T_base_flange = s.tf.lookup(base_frame, flange_frame, t_rob[chosen])
+    names = _frame_names(s.t_frames[chosen])
+    image_paths = None
+    if s.image_topic is not None:
+        assert image_dir is not None
+        image_paths = _write_images(s, chosen, names, Path(image_dir))
+        names = [p.name for p in image_paths]
+    n_out = int(np.count_nonzero(~inside))
+    notes = [
+        f"{s.image_topic or target_pose_topic}: {still.describe()}; "
+        f"{len(chosen)} stops, one view each (its middle frame)",
+        f"robot pose: tf {base_frame} -> {flange_frame} interpolated at each frame's stamp "
+        f"+ {time_offset_s:.6g} s",
+    ]
+    if estimate is not None:
+        notes.append(f"estimated {estimate.describe()}")
+    if n_out:
+        notes.append(f"{n_out} frames outside the tf span left out (no extrapolation)")
+    return Dataset(
+        name=path.stem if path.is_file() else path.name,
+        setup=setup,
+        T_base_flange=T_base_flange,
+        T_cam_target=None if s.T_cam_target is None else s.T_cam_target[chosen],
+        image_paths=image_paths,
+        view_names=names,
+        camera=s.camera,
+        target=target,
+        source=path,
+        notes=notes,
+        extra={
+            "t_frame_s": s.t_frames[chosen],
+            "time_offset_s": float(time_offset_s),
+            "time_offset": estimate,
+            "still": still,
+            "n_frames": len(s.t_frames),
+            "n_outside_tf": n_out,
+            "n_stops": len(chosen),
+        },
+    )
+
+
+def _estimate_offset(s: BagStreams, base: str, flange: str, setup: Setup) -> TimeOffset:
+    """The clock offset from the board pose stream and the tf chain at its links' stamps."""
+    from handeye.io.time_offset import estimate_time_offset
+
+    assert s.T_cam_target is not None
+    lo, hi = s.tf.span(base, flange)
+    links = [k for side in s.tf.chain(base, flange) for k in side if k.t is not None]
+    if not links:
+        raise DatasetError(f"{s.path}: tf {base} -> {flange} is static: the robot never moves")
+    t = np.unique(np.concatenate([k.t for k in links if k.t is not None]))
+    t = t[(t >= lo) & (t <= hi)]
+    T = s.tf.lookup(base, flange, t)
+    return estimate_time_offset(t, T, s.t_frames, s.T_cam_target, setup)
+
+
+def _stop_middles(keep: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """The middle index of each run of consecutive True values."""
+    k = np.concatenate([[False], keep, [False]]).astype(np.int8)
+    starts = np.flatnonzero(np.diff(k) == 1)
+    ends = np.flatnonzero(np.diff(k) == -1)  # exclusive
+    return (starts + (ends - 1 - starts) // 2).astype(np.int64)
+
+
+def _write_images(
+    s: BagStreams, chosen: NDArray[np.int64], names: list[str], out: Path
+) -> list[Path]:
+    """Read the bag's image topic again and write the chosen frames, one file each."""
+    assert s.image_topic is not None
+    want = {float(s.t_frames[i]): n for i, n in zip(chosen, names, strict=True)}
+    written: dict[str, Path] = {}
+    reader = _open_reader(s.path)
+    with reader:
+        for _, msg in _messages(reader, (s.image_topic,)):
+            name = want.get(_stamp(msg))
+            if name is not None and name not in written:
+                written[name] = _write_image(msg, out / name, s.image_topic or "")
+    return [written[n] for n in names]
+
+
+def _write_image(msg: Any, stem: Path, topic: str) -> Path:
+    """One image message written as a file named ``stem`` plus its suffix."""
+    from handeye.vision.imageio import write_image
+
+    if hasattr(msg, "format"):  # CompressedImage: the bytes are a PNG or JPEG file already
+        data = bytes(msg.data)
+        suffix = (
+            ".png"
+            if data[:8] == b"\x89PNG\r\n\x1a\n"
+            else ".jpg"
+            if data[:2] == b"\xff\xd8"
+            else None
+        )
+        if suffix is None:
+            raise DatasetError(
+                f"{topic}: compressed image format {msg.format!r} is neither PNG nor JPEG"
+            )
+        p = stem.with_suffix(suffix)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_bytes(data)
+        return p
+    return write_image(stem.with_suffix(".png"), image_array(msg, topic))
+
+
+#: Raw encodings read, and their channel count.
+_ENCODINGS = {
+    "mono8": 1,
+    "8UC1": 1,
+    "bgr8": 3,
+    "8UC3": 3,
+    "rgb8": 3,
+    "bgra8": 4,
+    "rgba8": 4,
+    "8UC4": 4,
+    "mono16": 1,
+    "16UC1": 1,
+}
+
+
+def image_array(msg: Any, topic: str = "image") -> NDArray[np.uint8]:
+    """A ``sensor_msgs/Image`` as an 8-bit grey (H, W) or BGR (H, W, 3) array.
+
+    ``mono16`` / ``16UC1`` are scaled by their largest value to 8 bits; alpha is dropped.
+
+    Raises
+    ------
+    DatasetError
+        Another encoding (Bayer, floating point, YUV), or data shorter than ``height * step``.
+    """
+    enc, h, w, step = str(msg.encoding), int(msg.height), int(msg.width), int(msg.step)
+    if enc not in _ENCODINGS:
+        raise DatasetError(
+            f"{topic}: image encoding {enc!r} is not supported ({', '.join(_ENCODINGS)})"
+        )
+    c = _ENCODINGS[enc]
+    wide = enc in ("mono16", "16UC1")
+    data = np.frombuffer(bytes(msg.data), dtype=np.uint8)
+    if data.size < h * step or step < w * c * (2 if wide else 1):
+        raise DatasetError(
+            f"{topic}: image data of {data.size} bytes is short for {w} x {h} {enc}"
+        )
+    rows = data[: h * step].reshape(h, step)
+    if wide:
+        px = rows[:, : 2 * w].copy().view(">u2" if msg.is_bigendian else "<u2").reshape(h, w)
+        top = max(int(px.max()), 1)
+        return (px.astype(np.float64) * (255.0 / top)).round().astype(np.uint8)
+    img = rows[:, : w * c].reshape(h, w, c) if c > 1 else rows[:, :w]
+    if enc.startswith("rgb"):
+        img = img[..., 2::-1]
+    elif c == 4:
+        img = img[..., :3]
+    return np.ascontiguousarray(img)
