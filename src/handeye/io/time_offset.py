@@ -117,15 +117,18 @@ def correlate_offset(
     tc, wc = _speed(t_cam, T_cam, baseline)
     tr, wr = _speed(t_robot, T_robot, baseline)
     lags = np.arange(-max_offset_s, max_offset_s + 0.5 * GRID_S, GRID_S)
-    score = np.full(len(lags), -np.inf)
-    for j, d in enumerate(lags):
-        ok = (tc + d >= tr[0]) & (tc + d <= tr[-1])
-        if ok.sum() < 10:
-            continue
-        a, b = wc[ok], np.interp(tc[ok] + d, tr, wr)
-        sa, sb = a.std(), b.std()
-        if sa > 0 and sb > 0:
-            score[j] = float(np.mean((a - a.mean()) * (b - b.mean())) / (sa * sb))
+    tq = tc[None, :] + lags[:, None]  # (lags, samples): robot times of the camera samples
+    ok = (tq >= tr[0]) & (tq <= tr[-1])
+    n = ok.sum(axis=1)
+    a = np.where(ok, wc[None, :], 0.0)
+    b = np.where(ok, np.interp(tq, tr, wr), 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ma, mb = a.sum(axis=1) / n, b.sum(axis=1) / n
+        cov = (a * b).sum(axis=1) / n - ma * mb
+        va = (a * a).sum(axis=1) / n - ma**2
+        vb = (b * b).sum(axis=1) / n - mb**2
+        score = cov / np.sqrt(va * vb)
+    score = np.where((n >= 10) & (va > 0) & (vb > 0) & np.isfinite(score), score, -np.inf)
     j = int(np.argmax(score))
     if not np.isfinite(score[j]):
         raise DatasetError(
