@@ -11,7 +11,8 @@ import pytest
 from handeye.errors import DatasetError
 from handeye.geometry.se3 import invert, make_transform, pose_distance
 from handeye.geometry.so3 import matrix_from_rotvec
-from handeye.io.bag import image_array, load_bag
+from handeye.io.bag import load_bag
+from handeye.io.ros_images import image_array
 from handeye.io.tf_tree import TfTree
 from handeye.simulation import CameraModel, SimBoard, default_ground_truth, random_camera_poses
 from handeye.simulation.render import render_view
@@ -229,3 +230,42 @@ def test_is_bag_and_detect_format(tmp_path, rng):
     folder = write_bag(tmp_path / "r2", _poses_content(motion, X, Y))
     assert detect_format(folder) == "rosbag"
     assert detect_format(Path(write_bag(tmp_path / "r1.bag", BagContent(), ros1=True))) == "rosbag"
+
+
+@pytest.mark.slow
+def test_image_bag_time_offset_auto(tmp_path, rng):
+    """--time-offset auto on a 30 Hz bag of rendered images (the board detected in every
+    frame, camera_info's intrinsics) recovers a -50 ms offset within 2 ms."""
+    X, Y = default_ground_truth("eye_in_hand")
+    F = Y @ random_camera_poses(3, rng, distance_m=(0.35, 0.45)) @ invert(X)
+    motion = stop_and_go(F, dwell_s=0.2, move_s=0.4)
+    board = SimBoard()
+    t = np.arange(0.06, motion.duration_s, 1 / 30)
+    shown = t - 0.05  # the robot time each image shows
+    C = invert(motion.pose_at(shown) @ X) @ Y
+    # One render per stop serves its still frames (same pose); each moving frame is rendered.
+    stops = [render_view(board, CAMERA, T, rng, blur=0.6) for T in invert(F @ X) @ Y]
+    still = motion.is_still(shown)
+    stop_of = np.minimum((shown // 0.6).astype(int), 2)
+    imgs = [
+        stops[k] if s else render_view(board, CAMERA, T, rng, blur=0.6)
+        for T, s, k in zip(C, still, stop_of, strict=True)
+    ]
+    content = BagContent(
+        tf=_tf(motion, 100.0),
+        tf_static=[("link6", "tool0", OFFSET)],
+        images=list(zip(t, imgs, strict=True)),
+        camera={"K": CAMERA.K, "dist": CAMERA.dist_coeffs, "image_size": CAMERA.image_size},
+        compressed=True,
+    )
+    bag = write_bag(tmp_path / "img", content)
+    ds = load_bag(
+        bag,
+        image_topic="/camera/image_raw/compressed",
+        camera_info_topic="/camera/camera_info",
+        target=board.chessboard().to_dict(),
+        image_dir=tmp_path / "out",
+        time_offset_s="auto",
+    )
+    assert abs(ds.extra["time_offset"].offset_s + 0.05) < 2e-3
+    assert ds.n_views == 3

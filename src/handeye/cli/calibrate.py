@@ -237,8 +237,8 @@ def run(args: argparse.Namespace) -> int:
 
     check_common_args(args)
     options = {}
-    fmt = detect_format(args.dataset)
     if args.every is not None:
+        fmt = detect_format(args.dataset)
         if fmt != "ethz":
             raise InvalidArgumentError(
                 f"--every applies to ETH pose streams only; {args.dataset} is a {fmt} data set"
@@ -247,7 +247,8 @@ def run(args: argparse.Namespace) -> int:
             raise InvalidArgumentError(f"--every: expected 1 or more, got {args.every}")
         options["every"] = args.every
     with OutputFolder(args.out, overwrite=args.overwrite) as folder:
-        options.update(reader_options(args, fmt, folder))
+        # After --out's checks (OutputFolder), as the data set's own errors come after them.
+        options.update(reader_options(args, detect_format(args.dataset), folder))
         dataset = load_dataset(
             args.dataset, allow_outside_paths=args.allow_outside_paths, **options
         )

@@ -34,6 +34,7 @@ from handeye.errors import DatasetError
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import matrix_from_quat_wxyz, quat_wxyz_from_xyzw
 from handeye.io.dataset import Dataset
+from handeye.io.ros_images import write_image_message
 from handeye.io.still_views import (
     MAX_ANGULAR_DEG_S,
     MAX_LINEAR_MM_S,
@@ -47,6 +48,7 @@ if TYPE_CHECKING:
     from handeye.io.time_offset import TimeOffset
 
 __all__ = ["BAG_SUFFIXES", "BagStreams", "is_bag", "load_bag", "read_bag_streams"]
+
 
 #: Suffixes of a bag given as one file (a ROS 2 bag may also be its folder).
 BAG_SUFFIXES = (".bag", ".db3", ".mcap")
@@ -339,9 +341,10 @@ def load_bag(
     setup : Setup or {"eye_in_hand", "eye_to_hand"}
     time_offset_s : float or "auto"
         The frame stamped ``t`` is paired with the robot at ``t + time_offset_s``. ``"auto"``
-        estimates it (:func:`handeye.io.time_offset.estimate_time_offset`) from the board pose
-        stream (``target_pose_topic``) and the tf chain sampled at its links' stamps; the
-        estimate is in ``notes`` and ``extra["time_offset"]``.
+        estimates it (:func:`handeye.io.time_offset.estimate_time_offset`) from the board's
+        pose stream (the pose topic's, or the board detected in every image with camera_info's
+        intrinsics: :mod:`handeye.io.bag_offset`) and the tf chain sampled at its links'
+        stamps; the estimate is in ``notes`` and ``extra["time_offset"]``.
     max_angular_deg_s, max_linear_mm_s : float
         Still-view limits (:mod:`handeye.io.still_views`).
     image_dir : str or Path, optional
@@ -371,11 +374,6 @@ def load_bag(
         raise DatasetError(
             f"time_offset_s: expected a finite number or 'auto', got {time_offset_s!r}"
         )
-    if auto and target_pose_topic is None:
-        raise DatasetError(
-            f"{path}: --time-offset auto needs the board's pose stream (--target-pose-topic); "
-            "with images give the offset in seconds"
-        )
     if image_topic is not None and target is None:
         raise DatasetError(f"{path}: images need a target description: pass --target")
     if image_topic is not None and image_dir is None:
@@ -389,7 +387,7 @@ def load_bag(
     )
     estimate = None
     if auto:
-        estimate = _estimate_offset(s, base_frame, flange_frame, setup)
+        estimate = _estimate_offset(s, base_frame, flange_frame, setup, target, progress)
         time_offset_s = estimate.offset_s
     assert not isinstance(time_offset_s, str)
     lo, hi = s.tf.span(base_frame, flange_frame)
@@ -446,19 +444,37 @@ def load_bag(
     )
 
 
-def _estimate_offset(s: BagStreams, base: str, flange: str, setup: Setup) -> TimeOffset:
-    """The clock offset from the board pose stream and the tf chain at its links' stamps."""
+def _estimate_offset(
+    s: BagStreams,
+    base: str,
+    flange: str,
+    setup: Setup,
+    target: dict[str, Any] | None,
+    progress: Callable[[int, int], None] | None,
+) -> TimeOffset:
+    """The clock offset from the board's poses (the pose topic's, or detected in every image)
+    and the tf chain at its links' stamps."""
+    from handeye.io.bag_offset import image_pose_stream
     from handeye.io.time_offset import estimate_time_offset
 
-    assert s.T_cam_target is not None
-    lo, hi = s.tf.span(base, flange)
-    links = [k for side in s.tf.chain(base, flange) for k in side if k.t is not None]
-    if not links:
-        raise DatasetError(f"{s.path}: tf {base} -> {flange} is static: the robot never moves")
-    t = np.unique(np.concatenate([k.t for k in links if k.t is not None]))
-    t = t[(t >= lo) & (t <= hi)]
-    T = s.tf.lookup(base, flange, t)
-    return estimate_time_offset(t, T, s.t_frames, s.T_cam_target, setup)
+    if s.T_cam_target is not None:
+        t_cam, C = s.t_frames, s.T_cam_target
+    else:
+        assert target is not None and s.image_topic is not None
+        t_cam, C = image_pose_stream(
+            _frames(s), len(s.t_frames), s.camera, target, f"{s.path}: {s.image_topic}", progress
+        )
+    t, T = s.tf.sampled(base, flange)
+    return estimate_time_offset(t, T, t_cam, C, setup)
+
+
+def _frames(s: BagStreams) -> Iterator[tuple[float, Any]]:
+    """``(stamp, message)`` of every message on the bag's image topic, read again."""
+    assert s.image_topic is not None
+    reader = _open_reader(s.path)
+    with reader:
+        for _, msg in _messages(reader, (s.image_topic,)):
+            yield _stamp(msg), msg
 
 
 def _stop_middles(keep: NDArray[np.bool_]) -> NDArray[np.int64]:
@@ -473,87 +489,10 @@ def _write_images(
     s: BagStreams, chosen: NDArray[np.int64], names: list[str], out: Path
 ) -> list[Path]:
     """Read the bag's image topic again and write the chosen frames, one file each."""
-    assert s.image_topic is not None
     want = {float(s.t_frames[i]): n for i, n in zip(chosen, names, strict=True)}
     written: dict[str, Path] = {}
-    reader = _open_reader(s.path)
-    with reader:
-        for _, msg in _messages(reader, (s.image_topic,)):
-            name = want.get(_stamp(msg))
-            if name is not None and name not in written:
-                written[name] = _write_image(msg, out / name, s.image_topic or "")
+    for t, msg in _frames(s):
+        name = want.get(t)
+        if name is not None and name not in written:
+            written[name] = write_image_message(msg, out / name, s.image_topic or "")
     return [written[n] for n in names]
-
-
-def _write_image(msg: Any, stem: Path, topic: str) -> Path:
-    """One image message written as a file named ``stem`` plus its suffix."""
-    from handeye.vision.imageio import write_image
-
-    if hasattr(msg, "format"):  # CompressedImage: the bytes are a PNG or JPEG file already
-        data = bytes(msg.data)
-        suffix = (
-            ".png"
-            if data[:8] == b"\x89PNG\r\n\x1a\n"
-            else ".jpg"
-            if data[:2] == b"\xff\xd8"
-            else None
-        )
-        if suffix is None:
-            raise DatasetError(
-                f"{topic}: compressed image format {msg.format!r} is neither PNG nor JPEG"
-            )
-        p = stem.with_suffix(suffix)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_bytes(data)
-        return p
-    return write_image(stem.with_suffix(".png"), image_array(msg, topic))
-
-
-#: Raw encodings read, and their channel count.
-_ENCODINGS = {
-    "mono8": 1,
-    "8UC1": 1,
-    "bgr8": 3,
-    "8UC3": 3,
-    "rgb8": 3,
-    "bgra8": 4,
-    "rgba8": 4,
-    "8UC4": 4,
-    "mono16": 1,
-    "16UC1": 1,
-}
-
-
-def image_array(msg: Any, topic: str = "image") -> NDArray[np.uint8]:
-    """A ``sensor_msgs/Image`` as an 8-bit grey (H, W) or BGR (H, W, 3) array.
-
-    ``mono16`` / ``16UC1`` are scaled by their largest value to 8 bits; alpha is dropped.
-
-    Raises
-    ------
-    DatasetError
-        Another encoding (Bayer, floating point, YUV), or data shorter than ``height * step``.
-    """
-    enc, h, w, step = str(msg.encoding), int(msg.height), int(msg.width), int(msg.step)
-    if enc not in _ENCODINGS:
-        raise DatasetError(
-            f"{topic}: image encoding {enc!r} is not supported ({', '.join(_ENCODINGS)})"
-        )
-    c = _ENCODINGS[enc]
-    wide = enc in ("mono16", "16UC1")
-    data = np.frombuffer(bytes(msg.data), dtype=np.uint8)
-    if data.size < h * step or step < w * c * (2 if wide else 1):
-        raise DatasetError(
-            f"{topic}: image data of {data.size} bytes is short for {w} x {h} {enc}"
-        )
-    rows = data[: h * step].reshape(h, step)
-    if wide:
-        px = rows[:, : 2 * w].copy().view(">u2" if msg.is_bigendian else "<u2").reshape(h, w)
-        top = max(int(px.max()), 1)
-        return (px.astype(np.float64) * (255.0 / top)).round().astype(np.uint8)
-    img = rows[:, : w * c].reshape(h, w, c) if c > 1 else rows[:, :w]
-    if enc.startswith("rgb"):
-        img = img[..., 2::-1]
-    elif c == 4:
-        img = img[..., :3]
-    return np.ascontiguousarray(img)

@@ -12,8 +12,9 @@ camera measurement of the board, :data:`POSE_NOISE_DEG` = 0.05 deg and :data:`PO
 blur below about half a pixel for a 10 ms exposure with a 1100 px focal length at 0.4 m
 (0.015 deg and 0.15 mm during the exposure).
 
-The speeds are the robot's mean speeds over ``[t - tau, t + tau]``, every time the image may
-really have been taken (:meth:`handeye.io.tf_tree.TfTree.speeds`), of the flange in the base;
+The speeds are the larger of the robot's mean speeds over ``[t - tau, t]`` and ``[t, t + tau]``
+(:meth:`handeye.io.tf_tree.TfTree.speeds`), so that wherever in ``[t - tau, t + tau]`` the image
+was really taken the pose moved by at most speed times ``tau``; of the flange in the base;
 the camera of an eye-in-hand setup moves faster by ``w`` times its lever arm (1.5 mm/s at 6 cm
 for the limit's 1.5 deg/s), which the translation limit's margin absorbs.
 """
@@ -79,7 +80,7 @@ class StillSelection:
         return (
             f"{len(self.keep)} frames considered, {int(self.keep.sum())} kept as still, "
             f"{self.n_moving} left out for motion (limits {self.max_angular_deg_s:.3g} deg/s, "
-            f"{self.max_linear_mm_s:.3g} mm/s over +-{1e3 * TIMING_ERROR_S:.0f} ms)"
+            f"{self.max_linear_mm_s:.3g} mm/s within +-{1e3 * TIMING_ERROR_S:.0f} ms)"
         )
 
 
@@ -122,8 +123,8 @@ def select_still(
         i = int(np.argmin(np.maximum(w_deg / max_angular_deg_s, v_mm / max_linear_mm_s)))
         raise DatasetError(
             f"{what}: all {len(keep)} images were taken while the robot moved (the slowest at "
-            f"{w_deg[i]:.3g} deg/s, {v_mm[i]:.3g} mm/s; still limits {max_angular_deg_s:.3g} deg/s, "
-            f"{max_linear_mm_s:.3g} mm/s): record the robot stopping at each view, or raise "
-            "--max-angular-speed / --max-linear-speed"
+            f"{w_deg[i]:.3g} deg/s, {v_mm[i]:.3g} mm/s; still limits "
+            f"{max_angular_deg_s:.3g} deg/s, {max_linear_mm_s:.3g} mm/s): record the robot "
+            "stopping at each view, or raise --max-angular-speed / --max-linear-speed"
         )
     return sel

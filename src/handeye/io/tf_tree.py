@@ -179,23 +179,48 @@ class TfTree:
         to_a, to_b = self.chain(a, b)
         return invert(_compose(to_a, tq)) @ _compose(to_b, tq)
 
+    def sampled(self, a: str, b: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``T_a_b`` (M, 4, 4) at every stamp of the chain's sampled links inside :meth:`span`,
+        and those stamps (M,), seconds: the chain as a pose stream.
+
+        Raises
+        ------
+        DatasetError
+            A chain without a sampled link (the frames never move relative to each other).
+        """
+        links = [k for side in self.chain(a, b) for k in side if k.t is not None]
+        if not links:
+            raise DatasetError(f"tf: {a} -> {b} is static (no sampled link): it never moves")
+        lo, hi = self.span(a, b)
+        t = np.unique(np.concatenate([k.t for k in links if k.t is not None]))
+        t = t[(t >= lo) & (t <= hi)]
+        return t, self.lookup(a, b, t)
+
     def speeds(
         self, a: str, b: str, t: ArrayLike, half_window_s: float
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Mean angular (rad/s) and linear (m/s) speed of frame ``b`` in frame ``a`` over
-        ``[t - half_window_s, t + half_window_s]`` (clipped to :meth:`span`), per query time.
+        """Angular (rad/s) and linear (m/s) speed of frame ``b`` in frame ``a`` about each
+        query time: the larger of the mean speeds over ``[t - half_window_s, t]`` and over
+        ``[t, t + half_window_s]`` (each clipped to :meth:`span`).
 
-        The rotation angle and the distance of b's origin between the window's ends, divided by
-        the window's length: the motion a pose stamped ``t`` may carry when its true time is
-        anywhere in the window.
+        Mean speed over a half window = rotation angle (distance of b's origin) between its
+        ends over its length; so for a pose stamped ``t`` whose true time is anywhere in the
+        window, the pose moved by at most speed times ``half_window_s`` (for motion that does not
+        turn back within the half window).
         """
         tq = np.atleast_1d(np.asarray(t, dtype=float))
         lo, hi = self.span(a, b)
-        t0 = np.clip(tq - half_window_s, lo, hi)
-        t1 = np.clip(tq + half_window_s, lo, hi)
-        ang, dist = pose_distance(self.lookup(a, b, t0), self.lookup(a, b, t1))
-        dt = np.maximum(t1 - t0, 1e-12)
-        return ang / dt, dist / dt
+        T_mid = self.lookup(a, b, tq)
+        w = np.zeros(len(tq))
+        v = np.zeros(len(tq))
+        for sign in (-1.0, 1.0):
+            te = np.clip(tq + sign * half_window_s, lo, hi)
+            ang, dist = pose_distance(T_mid, self.lookup(a, b, te))
+            dt = np.abs(te - tq)
+            ok = dt > 0
+            w[ok] = np.maximum(w[ok], ang[ok] / dt[ok])
+            v[ok] = np.maximum(v[ok], dist[ok] / dt[ok])
+        return w, v
 
 
 def _compose(links: Sequence[TfLink], tq: NDArray[np.float64]) -> NDArray[np.float64]:

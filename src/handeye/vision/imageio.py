@@ -78,3 +78,17 @@ def encode_png(image: np.ndarray) -> bytes:
     if not ok:
         raise DatasetError(f"cannot encode an image of shape {np.shape(image)} as PNG")
     return bytes(buf.tobytes())
+
+
+def decode_image(data: bytes, name: str = "image") -> np.ndarray:
+    """An encoded image file's bytes (PNG, JPEG, ...) as 8-bit grayscale, shape (H, W).
+
+    Raises
+    ------
+    DatasetError
+        When OpenCV cannot decode the bytes.
+    """
+    img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_GRAYSCALE)
+    if img is None:
+        raise DatasetError(f"{name}: cannot decode the image bytes")
+    return np.asarray(img)
