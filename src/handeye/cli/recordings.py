@@ -28,7 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="auto|SECONDS",
         help="camera clock offset: a frame stamped t shows the robot at t + offset; 'auto' "
-        "estimates it from the motion (ETH streams; bags with --target-pose-topic); default 0",
+        "estimates it from the motion (ETH streams; bags: from --target-pose-topic, or from "
+        "the board detected in every image, which needs --camera-info-topic); default 0",
     )
     g.add_argument("--image-topic", default=None, help="bag: sensor_msgs/(Compressed)Image")
     g.add_argument(
