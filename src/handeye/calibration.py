@@ -17,16 +17,35 @@ from typing import cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import HandEyeWarning, InvalidArgumentError
+from handeye.errors import HandEyeError, HandEyeWarning, InvalidArgumentError
 from handeye.geometry.averaging import Spread, pose_spread
 from handeye.geometry.checks import check_pose_pairs, check_transforms
 from handeye.geometry.se3 import invert, pose_distance
 from handeye.robust_fit import ROBUST_MODES, RobustReport, robust_views
 from handeye.setup import Setup
-from handeye.solvers.diagnostics import MotionDiagnostics, diagnose_motions, require_solvable
+from handeye.solvers.diagnostics import (
+    DIAGNOSTIC_MOMENTS,
+    MotionDiagnostics,
+    diagnose_motions,
+    diagnostics_from_sums,
+    require_solvable,
+)
+from handeye.solvers.folds import Folds, leave_one_out
 from handeye.solvers.motions import Motions, motions_from_poses
-from handeye.solvers.registry import CLOSED_FORMS, MotionSolver, PoseSolver, get_solver
-from handeye.solvers.unknown_scale import check_scale_mode, scale_inconsistency, solve_with_scale
+from handeye.solvers.registry import (
+    CLOSED_FORMS,
+    MOMENT_FORMS,
+    MotionSolver,
+    PoseSolver,
+    get_solver,
+)
+from handeye.solvers.stacked import sum_RA_of
+from handeye.solvers.unknown_scale import (
+    SCALE_MOMENTS,
+    check_scale_mode,
+    scale_inconsistency,
+    solve_with_scale,
+)
 from handeye.uncertainty import Uncertainty, bootstrap_uncertainty
 
 
@@ -395,6 +414,108 @@ def calibrate(
         scale=s,
         uncertainty=unc,
     )
+
+
+#: A fold's outcome in :func:`calibrate_leave_one_out`: (X, Y), or the error calibrate raised.
+FoldResult = tuple[NDArray[np.float64], NDArray[np.float64]] | HandEyeError
+
+
+def calibrate_leave_one_out(
+    T_base_flange: ArrayLike,
+    T_cam_target: ArrayLike,
+    setup: Setup | str = Setup.EYE_IN_HAND,
+    method: str = "park",
+) -> list[FoldResult]:
+    """:func:`calibrate` with ``pairs="all"`` on every leave-one-view-out fold, at O(N) per fold.
+
+    Fold i calibrates on every view but i. Its all-pairs motions are those of the full set that
+    do not touch view i, so the AX = XB solvers run from the all-pairs moments minus those of
+    view i's N - 1 pairs (:mod:`handeye.solvers.folds`), and the AX = YB solvers on the fold's
+    views with the fold's diagnostics formed the same way: O(N) work per fold, O(N^2) for all,
+    where re-solving each fold costs O(N^2) each. A fold whose near-pi quaternion signs would
+    change is solved alone. Each fold issues the warnings :func:`calibrate` would.
+
+    Parameters
+    ----------
+    T_base_flange : array_like, shape (N, 4, 4)
+        Pose of the flange in the robot base, one per view (metres), N >= 4.
+    T_cam_target : array_like, shape (N, 4, 4)
+        Pose of the target in the camera, one per view (metres).
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
+    method : str
+        A closed form of :data:`~handeye.solvers.CLOSED_FORMS`.
+
+    Returns
+    -------
+    list of (X, Y) or HandEyeError
+        Per fold i: X (``T_flange_cam`` or ``T_base_cam``) and Y (``T_base_target`` or
+        ``T_flange_target``), metres, equal up to rounding to ``calibrate(T_base_flange[keep],
+        T_cam_target[keep], setup, method)`` with ``keep`` every view but i; or the
+        :class:`~handeye.errors.HandEyeError` that call raises.
+    """
+    setup = Setup.parse(setup)
+    F = check_transforms(T_base_flange, "T_base_flange")
+    C = check_transforms(T_cam_target, "T_cam_target")
+    check_pose_pairs(F, C, "T_base_flange", "T_cam_target")
+    info = get_solver(method)
+    n = len(F)
+    if n < 4:
+        raise InvalidArgumentError(f"leave-one-out: need at least 4 views, got {n}")
+    form = MOMENT_FORMS.get(info.name)
+    funcs = {**SCALE_MOMENTS, **DIAGNOSTIC_MOMENTS, **(form.moments if form else {})}
+    motions = motions_from_poses(F, C, setup, "all")
+    folds = leave_one_out(motions.stacked, n, funcs, form is not None and form.signs)
+    out: list[FoldResult] = []
+    for i in range(n):
+        keep = np.arange(n) != i
+        try:
+            if folds.exact[i]:
+                out.append(_fold(F[keep], C[keep], setup, info.name, folds, i))
+            else:
+                r = calibrate(F[keep], C[keep], setup, info.name, "all")
+                out.append((r.X, r.Y))
+        except HandEyeError as exc:
+            out.append(exc)
+    return out
+
+
+def _fold(
+    F: NDArray[np.float64],
+    C: NDArray[np.float64],
+    setup: Setup,
+    method: str,
+    folds: Folds,
+    i: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(X, Y) of fold i from its moments, with calibrate's checks and warnings in its order."""
+    mo = folds.moments.take(np.array([i]))
+    lo, hi = folds.extremes[i]
+    diag = diagnostics_from_sums(
+        len(F),
+        int(round(mo["count"][0])),
+        np.empty(0),
+        mo["axis_scatter"][0],
+        int(round(mo["axis_count"][0])),
+        sum_RA_of(mo)[0],
+        (float(lo), float(hi)),
+    )
+    require_solvable(diag)
+    for w in diag.warnings:
+        warnings.warn(w, HandEyeWarning, stacklevel=3)
+    form = MOMENT_FORMS.get(method)
+    if form is not None:
+        X: NDArray[np.float64] = form.solve(mo)[0]
+        Y = None
+    else:  # AX = YB: a solve over the fold's views, O(N); the motions serve no purpose there
+        H = setup.hand_poses(F)
+        U, V = cast(PoseSolver, get_solver(method).func)(C, invert(H))
+        X, Y = invert(V), invert(U)
+    note = scale_inconsistency(mo, X)
+    if note:
+        warnings.warn(note, HandEyeWarning, stacklevel=3)
+    if Y is None:
+        Y = pose_spread(constant_transform_estimates(F, C, X, setup)).mean
+    return X, Y
 
 
 def _bootstrap(

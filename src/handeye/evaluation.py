@@ -29,13 +29,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.calibration import calibrate, closing_spread
+from handeye.calibration import FoldResult, calibrate, calibrate_leave_one_out, closing_spread
 from handeye.errors import HandEyeError
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import invert, pose_distance, transform_points
 from handeye.setup import Setup
 
 __all__ = [
+    "ClosedFormFit",
     "FitFunction",
     "HeldOut",
     "closed_form_fit",
@@ -141,14 +142,33 @@ class HeldOut:
         return float(np.sqrt(np.mean(t**2)))
 
 
-def closed_form_fit(method: str, setup: Setup | str, pairs: str = "all") -> FitFunction:
-    """A :data:`FitFunction` running one closed form of :func:`handeye.calibrate`."""
+class ClosedFormFit:
+    """A :data:`FitFunction` running one closed form of :func:`handeye.calibrate`.
 
-    def fit(F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
-        res = calibrate(F, C, setup, method, pairs)
+    With ``pairs="all"`` it also gives every leave-one-view-out fold at once
+    (:meth:`all_folds`, :func:`handeye.calibration.calibrate_leave_one_out`: the all-pairs
+    moments minus the held-out view's pairs, O(N) per fold), which :func:`heldout_errors` uses.
+    """
+
+    def __init__(self, method: str, setup: Setup | str, pairs: str = "all") -> None:
+        self.method, self.setup, self.pairs = method, Setup.parse(setup), pairs
+
+    def __call__(self, F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
+        """(X, Y), metres, of the closed form on the views F, C (``train`` unused)."""
+        res = calibrate(F, C, self.setup, self.method, self.pairs)
         return res.X, res.Y
 
-    return fit
+    def all_folds(self, F: NDArray, C: NDArray) -> list[FoldResult] | None:
+        """Per view i of F, C: (X, Y) calibrated without view i, or the error; None when the
+        pairing does not allow it (only ``"all"`` keeps a fold's pairs a subset of all)."""
+        if self.pairs != "all":
+            return None
+        return calibrate_leave_one_out(F, C, self.setup, self.method)
+
+
+def closed_form_fit(method: str, setup: Setup | str, pairs: str = "all") -> ClosedFormFit:
+    """A :data:`FitFunction` running one closed form of :func:`handeye.calibrate`."""
+    return ClosedFormFit(method, setup, pairs)
 
 
 def heldout_errors(
@@ -197,12 +217,17 @@ def heldout_errors(
     npts = None if images is None else np.array([len(q) for q in images[1]], dtype=np.int64)
     failed: list[tuple[int, str]] = []
     idx = np.arange(n)
+    # A closed form gives every fold at once from the all-pairs moments; others fit each fold.
+    folds = fit.all_folds(F, C) if isinstance(fit, ClosedFormFit) else None
     for i in range(n):
         if progress is not None:
             progress(i, n)
         train = idx != i
         try:
-            X, Y = fit(F[train], C[train], idx[train])
+            fold = fit(F[train], C[train], idx[train]) if folds is None else folds[i]
+            if isinstance(fold, HandEyeError):
+                raise fold
+            X, Y = fold
         except HandEyeError as exc:
             failed.append((i, str(exc)))
             continue

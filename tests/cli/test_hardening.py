@@ -374,6 +374,39 @@ def test_duplicated_views_are_named(tmp_path, capsys) -> None:
     )
 
 
+def _relabel(root: Path, header: str) -> None:
+    """Replace the header line of the robot pose table, keeping its numbers."""
+    path = root / "poses.csv"
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text(header + "\n" + "".join(lines[1:]))
+
+
+def test_relabelled_csv_header_is_named(tmp_path, capsys) -> None:
+    """A robot table whose header swaps the quaternion labels over unchanged numbers: the run
+    names the header's disagreement with the convention in its notes (stdout, result.json)."""
+    root = _native(tmp_path / "d")
+    _relabel(root, "view,x,y,z,qx,qy,qz,qw")
+    assert main(["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST[1:]]) == 0
+    note = "poses.csv: the header orders the pose columns x, y, z, qx, qy, qz, qw, not as the"
+    assert note in capsys.readouterr().out
+    assert any(
+        note in n for n in json.loads((tmp_path / "o" / "result.json").read_text())["notes"]
+    )
+
+
+def test_positional_csv_header_naming_other_columns_is_refused(tmp_path, capsys) -> None:
+    """A header read by position whose names contradict the positions: exit 1, one line."""
+    root = _native(tmp_path / "d")
+    _relabel(root, "view,tx,ty,tz,qx,qy,qz,qw")
+    _fail(
+        capsys,
+        ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST],
+        r"poses\.csv: line 1: the header names column 5 'qx', but without all of x, y, z, qw, "
+        r"qx, qy, qz in the header the columns are read by position and column 5 is 'qw'",
+    )
+    _no_partial(tmp_path, tmp_path / "o")
+
+
 def test_refine_start_from_the_other_setup_is_refused() -> None:
     """refine with an X0 of the other setup: refused, with the misfit in degrees."""
     cap, other = _capture(3, 12), _capture(4, 12, "eye_to_hand")

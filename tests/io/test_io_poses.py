@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from handeye.errors import DatasetError, InvalidArgumentError, InvalidPoseError
+from handeye.errors import DatasetError, HandEyeWarning, InvalidArgumentError, InvalidPoseError
 from handeye.io.poses import (
     PRESETS,
     PoseConvention,
@@ -212,9 +212,36 @@ def test_header_by_name_in_any_order(tmp_path) -> None:
     p = tmp_path / "t.csv"
     s = math.sqrt(0.5)
     p.write_text(f"id;qz;qw;qx;qy;z;y;x;extra\n7;{s};{s};0;0;3;2;1;foo\n")
-    T = read_pose_table(p, PRESETS["native"])
+    with pytest.warns(HandEyeWarning, match=r"header orders the pose columns qz, qw, qx, qy"):
+        T = read_pose_table(p, PRESETS["native"])
     np.testing.assert_allclose(T[0, :3, 3], [1, 2, 3])
     np.testing.assert_allclose(T[0, :3, :3], Rz(90), atol=EXACT)
+
+
+def test_header_in_the_conventions_order_reads_silently(tmp_path, recwarn) -> None:
+    """Extra columns around the convention's columns in its own order: no warning."""
+    p = tmp_path / "t.csv"
+    p.write_text("id,x,y,t,z,qw,qx,qy,qz\n7,1,2,0.5,3,1,0,0,0\n")
+    T = read_pose_table(p, PRESETS["native"])
+    np.testing.assert_allclose(T[0, :3, 3], [1, 2, 3])
+    assert not [w for w in recwarn if issubclass(w.category, HandEyeWarning)]
+
+
+@pytest.mark.parametrize(
+    "header",
+    ["tx,ty,tz,qx,qy,qz,qw", "a,b,c,qw,qz,qy,qx", "y,x,z,q0,q1,q2,q3"],
+)
+def test_positional_header_naming_other_columns_is_refused(tmp_path, header) -> None:
+    """A header read by position (it lacks some convention names) that names a convention
+    column where the position holds another is an error naming both."""
+    p = tmp_path / "t.csv"
+    p.write_text(f"{header}\n1,2,3,1,0,0,0\n")
+    with pytest.raises(
+        DatasetError,
+        match=r"line 1: the header names column \d '\w+', but .* "
+        r"read by position and column \d is '\w+'",
+    ):
+        read_pose_table(p, PRESETS["native"])
 
 
 def test_no_header_whitespace_and_comments(tmp_path) -> None:

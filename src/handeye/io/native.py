@@ -40,13 +40,15 @@ images, the view names are the image file names (relative to the images folder).
 from __future__ import annotations
 
 import shutil
+import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
-from handeye.errors import DatasetError
+from handeye.errors import DatasetError, HandEyeWarning
 from handeye.io._common import (
     check_image_file,
     check_keys,
@@ -127,6 +129,17 @@ def _check_schema(cfg: dict[str, Any], yaml_path: Path) -> None:
             check_keys(block, allowed, f"{yaml_path}: {key}")
 
 
+def _table_notes(caught: Sequence[warnings.WarningMessage]) -> list[str]:
+    """The HandEyeWarnings of reading the pose tables as notes; other warnings re-issued."""
+    notes = []
+    for w in caught:
+        if issubclass(w.category, HandEyeWarning):
+            notes.append(str(w.message))
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return notes
+
+
 def load_native(path: str | Path, allow_outside_paths: bool = False) -> Dataset:
     """Load a data set in the native format.
 
@@ -163,14 +176,22 @@ def load_native(path: str | Path, allow_outside_paths: bool = False) -> Dataset:
     # Either name column is read (write_pose_table's default is "view").
     name_column = ("image", "view") if has_images else ("view", "image")
     robot_file, robot_conv = _pose_block(cfg, "robot_poses", yaml_path, allow_outside_paths)
-    names, T_base_flange = read_named_pose_table(robot_file, robot_conv, name_column=name_column)
+    # The tables' soft problems (a header ordered unlike the convention) become the set's notes.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", HandEyeWarning)
+        names, T_base_flange = read_named_pose_table(
+            robot_file, robot_conv, name_column=name_column
+        )
     assert names is not None
     T_cam_target = None
     if cfg.get("cam_target_poses") is not None:
         cam_file, cam_conv = _pose_block(cfg, "cam_target_poses", yaml_path, allow_outside_paths)
-        cam_names, T_cam_target = read_named_pose_table(
-            cam_file, cam_conv, name_column=name_column
-        )
+        with warnings.catch_warnings(record=True) as caught_cam:
+            warnings.simplefilter("always", HandEyeWarning)
+            cam_names, T_cam_target = read_named_pose_table(
+                cam_file, cam_conv, name_column=name_column
+            )
+        caught += caught_cam
         assert cam_names is not None
         if cam_names != names:
             diff = next(
@@ -206,7 +227,7 @@ def load_native(path: str | Path, allow_outside_paths: bool = False) -> Dataset:
             camera=cfg.get("camera"),
             target=cfg.get("target"),
             source=root,
-            notes=list(cfg.get("notes") or []),
+            notes=list(cfg.get("notes") or []) + _table_notes(caught),
         )
     except DatasetError as exc:
         raise DatasetError(f"{yaml_path}: {exc}") from None

@@ -442,6 +442,41 @@ def text_lines(path: Path) -> list[str]:
     return text.splitlines()
 
 
+def _warn_reordered(path: Path, header: list[str], idx: list[int], names: tuple[str, ...]) -> None:
+    """Warn when a header orders the convention's columns differently from the convention.
+
+    The columns are read by the header's names, which is right when the header is; a header
+    relabelled by hand (swapped names over unchanged numbers) reads a plausible but wrong pose,
+    so the disagreement is named for the user to confirm.
+    """
+    if idx == sorted(idx):
+        return
+    order = ", ".join(header[i] for i in sorted(idx))
+    warnings.warn(
+        f"{path.name}: the header orders the pose columns {order}, not as the convention "
+        f"({', '.join(names)}); they are read by the header's names: if the header was "
+        "relabelled by hand, fix it (a wrong header gives a wrong pose, not an error)",
+        HandEyeWarning,
+        stacklevel=4,
+    )
+
+
+def _check_positional(
+    path: Path, header: list[str], idx: list[int], names: tuple[str, ...], lineno: int
+) -> None:
+    """Refuse a header that names a convention column where the positional reading puts
+    another: the header and the convention then disagree about what the numbers are."""
+    for j, c in enumerate(idx):
+        h = header[c].strip().lower()
+        if h in names and h != names[j]:
+            raise DatasetError(
+                f"{path}: line {lineno}: the header names column {c + 1} {header[c]!r}, but "
+                f"without all of {', '.join(names)} in the header the columns are read by "
+                f"position and column {c + 1} is {names[j]!r}; name every column as the "
+                "convention does, or fix the convention (e.g. quat_order)"
+            )
+
+
 def _resolve_columns(
     path: Path,
     header: list[str] | None,
@@ -449,14 +484,18 @@ def _resolve_columns(
     wanted: Sequence[str | int] | None,
     names: tuple[str, ...],
     lineno: int,
+    header_line: int = 1,
 ) -> list[int]:
-    """Indices of the pose columns in a row."""
+    """Indices of the pose columns in a row (``lineno`` the first data line's number)."""
     if wanted is None:
         if header is not None:
             low = [h.lower() for h in header]
             if all(n in low for n in names):
-                return [low.index(n) for n in names]
+                by_name = [low.index(n) for n in names]
+                _warn_reordered(path, header, by_name, names)
+                return by_name
             if len(header) == len(names):
+                _check_positional(path, header, list(range(len(names))), names, header_line)
                 return list(range(len(names)))
             missing = [n for n in names if n not in low]
             raise DatasetError(
@@ -532,6 +571,7 @@ def read_named_pose_table(
     if not lines:
         raise DatasetError(f"{path}: no data rows")
     header = None
+    header_line = lines[0][0]
     if not any(_is_number(f) for f in lines[0][1]):
         header = lines[0][1]
         lines = lines[1:]
@@ -563,7 +603,9 @@ def read_named_pose_table(
                     f"{path}: line {lines[0][0]}: expected {len(names) + 1} columns (a name and "
                     f"{', '.join(names)}), got {n_fields}"
                 )
-    idx = _resolve_columns(path, header, n_fields, cols_wanted, names, lines[0][0])
+            if header is not None:
+                _check_positional(path, header, cols_wanted, names, header_line)
+    idx = _resolve_columns(path, header, n_fields, cols_wanted, names, lines[0][0], header_line)
     values = np.empty((len(lines), len(names)))
     view_names: list[str] = []
     for r, (lineno, fields) in enumerate(lines):

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from handeye.evaluation import closed_form_fit
+from handeye.evaluation import FitFunction, closed_form_fit
 from handeye.pipeline.records import MethodResult
 from handeye.pipeline.refinement import refined_fit
 from handeye.refine import RefineContext
@@ -45,7 +45,7 @@ def method_uncertainty(
     if n < 4:
         return None
     if m.refined_from is None:
-        fit = closed_form_fit(m.name, setup)
+        fit: FitFunction = closed_form_fit(m.name, setup)
     else:
         fit = refined_fit(m.name.split("(")[0], setup, names, context)
 

@@ -32,42 +32,62 @@ from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import QUAT_OUTER_TO_MATRIX
 from handeye.solvers.motions import Motions
 from handeye.solvers.scaled import SCALE_TOLERANCE, block_scale, normalize_rotation
-from handeye.solvers.stacked import StackedMotions, translation_lstsq_stacked
+from handeye.solvers.stacked import (
+    TRANSLATION_MOMENTS,
+    MomentFunction,
+    Moments,
+    StackedMotions,
+    moments_RA_t_of,
+    sum_RA_of,
+    translation_lstsq_moments,
+)
+
+
+def _oo(m: StackedMotions) -> NDArray[np.float64]:
+    """sum kron(q_A, q_A) kron(q_B, q_B)^T (H, 16, 16): the moment of sum kron(R_A, R_B)."""
+    H, M = m.n_sets, m.n_motions
+    outer_b = (m.qb[..., :, None] * m.qb[..., None, :]).reshape(H, M, 16)
+    OO: NDArray[np.float64] = np.swapaxes(m.outer_a, -1, -2) @ outer_b
+    return OO
+
+
+#: The moments Andreff's solve reads: the translation's, ``andreff_OO`` (:func:`_oo`),
+#: ``tb_tb`` = sum t_B t_B^T and ``ta_tb`` = sum t_A t_B^T.
+ANDREFF_MOMENTS: dict[str, MomentFunction] = {
+    **TRANSLATION_MOMENTS,
+    "andreff_OO": _oo,
+    "tb_tb": lambda m: np.swapaxes(m.tb, -1, -2) @ m.tb,
+    "ta_tb": lambda m: np.swapaxes(m.ta, -1, -2) @ m.tb,
+}
 
 
 def _andreff_normal(
-    m: StackedMotions,
+    m: StackedMotions | Moments,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The joint 12x12 normal matrices (H, 12, 12), right-hand sides (H, 12) and the rotation
     rows' 9x9 Gram matrices (H, 9, 9) of eq. (10), from the motion moments."""
-    H, M = m.n_sets, m.n_motions
-    ta, tb = m.ta, m.tb
+    mo = m if isinstance(m, Moments) else Moments.of(m, ANDREFF_MOMENTS)
+    H, M = mo.n_sets, mo["count"][:, None, None]
     eye3 = np.eye(3)
     C = QUAT_OUTER_TO_MATRIX
     # Sum of kron(RA, RB) laid out as [(i, a), (j, b)] = RA[i, j] RB[a, b], from the (16, 16)
     # moment of the quaternion outer products.
-    outer_b = (m.qb[..., :, None] * m.qb[..., None, :]).reshape(H, M, 16)
-    OO = np.swapaxes(m.outer_a, -1, -2) @ outer_b
-    K = np.einsum("ka,hkl,lb->hab", C, OO, C)
+    K = np.einsum("ka,hkl,lb->hab", C, mo["andreff_OO"], C)
     K = K.reshape(H, 3, 3, 3, 3).transpose(0, 1, 3, 2, 4).reshape(H, 9, 9)
-    SA = m.sum_RA
-    W_ta, W_tb = m.moments_RA_t  # W_v[h, i, j, l] = sum_k RA_k[i, j] v_k[l]
-    TT = np.swapaxes(tb, -1, -2) @ tb
+    SA = sum_RA_of(mo)
+    W_ta, W_tb = moments_RA_t_of(mo)  # W_v[h, i, j, l] = sum_k RA_k[i, j] v_k[l]
+    TT = mo["tb_tb"]
     rot_gram = 2.0 * M * np.eye(9) - K - np.swapaxes(K, -1, -2)
     G = np.zeros((H, 12, 12))
     # (I - K_k)^T (I - K_k) = 2 I - K_k - K_k^T, plus the translation rows' Gram I_3 (x) t t^T.
     G[:, :9, :9] = rot_gram + np.einsum("ij,hab->hiajb", eye3, TT).reshape(H, 9, 9)
     # Block [(i, b), c] = sum_k t_B[b] (I - R_A)[i, c].
-    cross = np.einsum("ic,hb->hibc", eye3, tb.sum(axis=1)) - W_tb.transpose(0, 1, 3, 2)
+    cross = np.einsum("ic,hb->hibc", eye3, mo["tb_sum"]) - W_tb.transpose(0, 1, 3, 2)
     G[:, :9, 9:] = cross.reshape(H, 9, 3)
     G[:, 9:, :9] = np.swapaxes(G[:, :9, 9:], -1, -2)
     G[:, 9:, 9:] = 2.0 * M * eye3 - SA - np.swapaxes(SA, -1, -2)
     rhs = np.concatenate(
-        [
-            (np.swapaxes(ta, -1, -2) @ tb).reshape(H, 9),
-            ta.sum(axis=1) - np.einsum("hiji->hj", W_ta),
-        ],
-        axis=1,
+        [mo["ta_tb"].reshape(H, 9), mo["ta_sum"] - np.einsum("hiji->hj", W_ta)], axis=1
     )
     return G, rhs, rot_gram
 
@@ -75,11 +95,18 @@ def _andreff_normal(
 def solve_andreff_stacked(m: StackedMotions) -> NDArray[np.float64]:
     """X (H, 4, 4), metres, one per motion set of m (see the module docstring for the
     two-step fallback and its warning, issued once for all the sets that need it)."""
-    G, rhs, rot_gram = _andreff_normal(m)
+    return solve_andreff_moments(Moments.of(m, ANDREFF_MOMENTS))
+
+
+def solve_andreff_moments(mo: Moments) -> NDArray[np.float64]:
+    """X (H, 4, 4), metres, from the :data:`ANDREFF_MOMENTS` of H motion sets (the two-step
+    fallback and its warning as in :func:`solve_andreff_stacked`)."""
+    G, rhs, rot_gram = _andreff_normal(mo)
     x = np.asarray(np.linalg.solve(G, rhs[..., None])[..., 0], dtype=np.float64)
-    X = np.zeros((m.n_sets, 4, 4))
+    n_sets = mo.n_sets
+    X = np.zeros((n_sets, 4, 4))
     bad = []
-    for h in range(m.n_sets):
+    for h in range(n_sets):
         block = x[h, :9].reshape(3, 3)
         scale = block_scale(block)
         if abs(scale - 1.0) <= SCALE_TOLERANCE:
@@ -92,17 +119,16 @@ def solve_andreff_stacked(m: StackedMotions) -> NDArray[np.float64]:
     # Two steps: the null vector of the rotation rows' Gram, sum (I - K_k)^T (I - K_k).
     _, vecs = np.linalg.eigh(rot_gram[idx])
     R = np.stack([normalize_rotation(v[:, 0].reshape(3, 3)) for v in vecs])
-    sub = StackedMotions(m.qa[idx], m.ta[idx], m.qb[idx], m.tb[idx])
-    X[idx] = make_transform(R, translation_lstsq_stacked(sub, R))
+    X[idx] = make_transform(R, translation_lstsq_moments(mo.take(idx), R))
     what = f"rotation block scale {bad[0][1]:.3g}, expected 1"
-    if m.n_sets > 1:
-        what = f"{len(bad)} of {m.n_sets} sets; the first: {what}"
+    if n_sets > 1:
+        what = f"{len(bad)} of {n_sets} sets; the first: {what}"
     warnings.warn(
         f"andreff: the joint linear system does not fix the rotation's scale ({what}), as when "
         "the motions rotate about a common point or the data hold outliers; rotation taken from "
         "the rotation equations alone and translation re-solved",
         HandEyeWarning,
-        stacklevel=4,
+        stacklevel=5,
     )
     return X
 

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from handeye.geometry.dualquat import transform_from_dualquat
 from handeye.geometry.so3 import hat, quat_wxyz_multiply
 from handeye.solvers.motions import Motions
-from handeye.solvers.stacked import StackedMotions
+from handeye.solvers.stacked import MomentFunction, Moments, StackedMotions
 
 
 def _dual(q: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -86,8 +86,9 @@ _ROW_BASIS = _rows(np.eye(12))  # (12, 6, 8)
 _GRAM_BASIS = np.einsum("mri,nrj->mnij", _ROW_BASIS, _ROW_BASIS).reshape(144, 64)
 
 
-def solve_daniilidis_stacked(m: StackedMotions) -> NDArray[np.float64]:
-    """X (H, 4, 4), metres, one per motion set of m."""
+def _z_moment(m: StackedMotions) -> NDArray[np.float64]:
+    """Z = sum z z^T (H, 12, 12), z = [a, b, a', b'] the vector parts of the sign-consistent
+    dual quaternions of A_k and B_k."""
     qa, qb = m.quats
     H, M = qa.shape[:2]
     z = np.concatenate(
@@ -99,8 +100,26 @@ def solve_daniilidis_stacked(m: StackedMotions) -> NDArray[np.float64]:
         ],
         axis=-1,
     )
-    Z = (np.swapaxes(z, -1, -2) @ z).reshape(H, 144)
-    G = np.einsum("hk,kl->hl", Z, _GRAM_BASIS).reshape(H, 8, 8)
+    Z: NDArray[np.float64] = np.swapaxes(z, -1, -2) @ z
+    return Z
+
+
+#: The moments Daniilidis's solve reads: ``count`` and ``daniilidis_Z`` (:func:`_z_moment`).
+DANIILIDIS_MOMENTS: dict[str, MomentFunction] = {
+    "count": lambda m: np.full(m.n_sets, float(m.n_motions)),
+    "daniilidis_Z": _z_moment,
+}
+
+
+def solve_daniilidis_stacked(m: StackedMotions) -> NDArray[np.float64]:
+    """X (H, 4, 4), metres, one per motion set of m."""
+    return solve_daniilidis_moments(Moments.of(m, DANIILIDIS_MOMENTS))
+
+
+def solve_daniilidis_moments(mo: Moments) -> NDArray[np.float64]:
+    """X (H, 4, 4), metres, from the :data:`DANIILIDIS_MOMENTS` of H motion sets."""
+    H = mo.n_sets
+    G = np.einsum("hk,kl->hl", mo["daniilidis_Z"].reshape(H, 144), _GRAM_BASIS).reshape(H, 8, 8)
     _, vecs = np.linalg.eigh(G)  # ascending: vecs[:, 0] is v8, vecs[:, 1] is v7
     dq = np.stack([daniilidis_combination(v[:, 1], v[:, 0])[0] for v in vecs])
     return transform_from_dualquat(dq)

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from handeye.errors import DegenerateMotionError
 from handeye.solvers.motions import Motions
+from handeye.solvers.stacked import TRANSLATION_MOMENTS, MomentFunction, StackedMotions
 
 #: Below this rotation (radians) a motion carries no usable axis.
 MIN_ROTATION_RAD = 1e-3
@@ -36,7 +37,8 @@ class MotionDiagnostics:
     ----------
     n_views, n_motions : int
     rotation_angles_rad : ndarray, shape (M,)
-        Rotation angle of each hand motion A_k, radians.
+        Rotation angle of each hand motion A_k, radians (empty in the diagnostics of a
+        leave-one-view-out fold, which are formed from sums, see :func:`diagnostics_from_sums`).
     min_rotation_rad, max_rotation_rad : float
     axis_scatter_eigenvalues : ndarray, shape (3,)
         Eigenvalues of the axis scatter matrix, descending.
@@ -79,19 +81,60 @@ def diagnose_motions(motions: Motions | NDArray[np.float64], n_views: int) -> Mo
     use = ang >= MIN_ROTATION_RAD
     n_use = int(use.sum())
     axes = v[use] / s[use, None]
-    SA = m.sum_RA
+    return diagnostics_from_sums(n_views, len(m), ang, axes.T @ axes, n_use, m.sum_RA)
+
+
+def _axis_sums(m: StackedMotions) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Per set: sum of a a^T (H, 3, 3) over the unit axes a of the hand motions rotating by at
+    least MIN_ROTATION_RAD, and their number (H,)."""
+    v = m.qa[..., 1:]
+    s = np.sqrt(np.einsum("hmi,hmi->hm", v, v))
+    use = 2.0 * np.arctan2(s, m.qa[..., 0]) >= MIN_ROTATION_RAD
+    axes = np.where(use[..., None], v / np.maximum(s, 1e-300)[..., None], 0.0)
+    return np.swapaxes(axes, -1, -2) @ axes, use.sum(axis=1).astype(float)
+
+
+#: The moments behind the diagnostics: the axis scatter sum and count (:func:`_axis_sums`) and
+#: ``qa_qa`` (sum R_A); the angle extremes are not sums and are found separately.
+DIAGNOSTIC_MOMENTS: dict[str, MomentFunction] = {
+    "axis_scatter": lambda m: _axis_sums(m)[0],
+    "axis_count": lambda m: _axis_sums(m)[1],
+    "qa_qa": TRANSLATION_MOMENTS["qa_qa"],
+}
+
+
+def diagnostics_from_sums(
+    n_views: int,
+    n_motions: int,
+    angles: NDArray[np.float64],
+    scatter_sum: NDArray[np.float64],
+    n_use: int,
+    sum_RA: NDArray[np.float64],
+    extremes: tuple[float, float] | None = None,
+) -> MotionDiagnostics:
+    """Diagnostics from the motions' sums: the hand rotation angles (M,), the axis scatter sum
+    (3, 3) over the ``n_use`` usable axes, and sum R_A (3, 3).
+
+    ``extremes`` = (smallest, largest) rotation angle, radians, when ``angles`` is not given
+    (empty): the diagnostics of a leave-one-view-out fold, whose sums come from the all-pairs
+    moments and whose per-motion angles are not formed.
+    """
+    SA = sum_RA
     # One batched call for the axis scatter and the translation normal matrix.
-    both = np.stack([axes.T @ axes / max(n_use, 1), 2.0 * len(m) * np.eye(3) - SA - SA.T])
-    eig = np.linalg.eigvalsh(both)
-    ev = eig[0, ::-1] if n_use else np.zeros(3)
+    both = np.stack([scatter_sum / max(n_use, 1), 2.0 * n_motions * np.eye(3) - SA - SA.T])
+    eig = np.asarray(np.linalg.eigvalsh(both), dtype=np.float64)
+    ev: NDArray[np.float64] = eig[0, ::-1] if n_use else np.zeros(3)
     ew = eig[1]
     cond = float(ew[-1] / ew[0]) if ew[0] > 1e-12 * max(ew[-1], 1e-300) else float("inf")
+    if extremes is None:
+        extremes = (float(angles.min()), float(angles.max())) if angles.size else (0.0, 0.0)
+    lo, hi = extremes
     notes = []
     if n_views < WARN_MIN_VIEWS:
         notes.append(f"only {n_views} views: capture at least {WARN_MIN_VIEWS}, better 10 to 20")
-    if ang.size and ang.max() < WARN_MAX_ROTATION_RAD:
+    if n_motions and hi < WARN_MAX_ROTATION_RAD:
         notes.append(
-            f"the largest hand rotation is {np.degrees(ang.max()):.2f} deg: rotations of 20 deg "
+            f"the largest hand rotation is {np.degrees(hi):.2f} deg: rotations of 20 deg "
             "or more between views make the result far less sensitive to noise"
         )
     if MIN_AXIS_SPREAD <= ev[1] < WARN_AXIS_SPREAD:
@@ -102,10 +145,10 @@ def diagnose_motions(motions: Motions | NDArray[np.float64], n_views: int) -> Mo
         )
     return MotionDiagnostics(
         n_views=n_views,
-        n_motions=len(m),
-        rotation_angles_rad=ang,
-        min_rotation_rad=float(ang.min()) if ang.size else 0.0,
-        max_rotation_rad=float(ang.max()) if ang.size else 0.0,
+        n_motions=n_motions,
+        rotation_angles_rad=angles,
+        min_rotation_rad=lo,
+        max_rotation_rad=hi,
         axis_scatter_eigenvalues=ev,
         condition_number=cond,
         warnings=tuple(notes),

@@ -20,7 +20,15 @@ from numpy.typing import NDArray
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import matrix_from_quat_wxyz
 from handeye.solvers.motions import Motions
-from handeye.solvers.stacked import StackedMotions, horaud_quaternions, translation_lstsq_stacked
+from handeye.solvers.stacked import (
+    TRANSLATION_MOMENTS,
+    MomentFunction,
+    Moments,
+    StackedMotions,
+    horaud_from_product,
+    horaud_quaternions,
+    translation_lstsq_moments,
+)
 
 
 def horaud_rotation(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -28,11 +36,26 @@ def horaud_rotation(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray
     return matrix_from_quat_wxyz(horaud_quaternions(qa[None], qb[None])[0])
 
 
+def _product(m: StackedMotions) -> NDArray[np.float64]:
+    qa, qb = m.quats
+    P: NDArray[np.float64] = np.swapaxes(qa, -1, -2) @ qb
+    return P
+
+
+#: The moments Horaud's solve reads: the translation's and ``horaud_P`` = sum q_A q_B^T of the
+#: sign-consistent quaternions.
+HORAUD_MOMENTS: dict[str, MomentFunction] = {**TRANSLATION_MOMENTS, "horaud_P": _product}
+
+
 def solve_horaud_stacked(m: StackedMotions) -> NDArray[np.float64]:
     """X (H, 4, 4), metres, one per motion set of m."""
-    qa, qb = m.quats
-    R = matrix_from_quat_wxyz(horaud_quaternions(qa, qb))
-    return make_transform(R, translation_lstsq_stacked(m, R))
+    return solve_horaud_moments(Moments.of(m, HORAUD_MOMENTS))
+
+
+def solve_horaud_moments(mo: Moments) -> NDArray[np.float64]:
+    """X (H, 4, 4), metres, from the :data:`HORAUD_MOMENTS` of H motion sets."""
+    R = matrix_from_quat_wxyz(horaud_from_product(mo["horaud_P"], mo["count"]))
+    return make_transform(R, translation_lstsq_moments(mo, R))
 
 
 def solve_horaud(m: Motions) -> NDArray[np.float64]:

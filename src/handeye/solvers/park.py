@@ -19,15 +19,31 @@ from numpy.typing import NDArray
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import rotvec_from_quat_wxyz
 from handeye.solvers.motions import Motions
-from handeye.solvers.stacked import StackedMotions, translation_lstsq_stacked
+from handeye.solvers.stacked import (
+    TRANSLATION_MOMENTS,
+    MomentFunction,
+    Moments,
+    StackedMotions,
+    translation_lstsq_moments,
+)
 
 
 def park_rotations(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[np.float64]:
     """R_X (H, 3, 3) by Park and Martin's eq. (13) from the quaternions (H, M, 4) of the
     motions' rotations (their log maps, angles in [0, pi], are taken through the quaternions)."""
+    return park_rotations_from_moment(_beta_alpha(qa, qb))
+
+
+def _beta_alpha(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[np.float64]:
+    """M = sum_k beta_k alpha_k^T (H, 3, 3) of the rotation vectors of B_k and A_k."""
     alpha = rotvec_from_quat_wxyz(qa)
     beta = rotvec_from_quat_wxyz(qb)
-    M = np.swapaxes(beta, -1, -2) @ alpha
+    M: NDArray[np.float64] = np.swapaxes(beta, -1, -2) @ alpha
+    return M
+
+
+def park_rotations_from_moment(M: NDArray[np.float64]) -> NDArray[np.float64]:
+    """R_X (H, 3, 3) = V U^T from the SVD of M = sum beta alpha^T (H, 3, 3), det +1."""
     U, _, Vt = np.linalg.svd(M)
     V = np.swapaxes(Vt, -1, -2)
     Ut = np.swapaxes(U, -1, -2)
@@ -38,6 +54,13 @@ def park_rotations(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[
     return R
 
 
+#: The moments Park's solve reads: the translation's and ``park_M`` = sum beta alpha^T.
+PARK_MOMENTS: dict[str, MomentFunction] = {
+    **TRANSLATION_MOMENTS,
+    "park_M": lambda m: _beta_alpha(m.qa, m.qb),
+}
+
+
 def park_rotation(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[np.float64]:
     """R_X (3, 3) of one motion set, quaternions (M, 4): see :func:`park_rotations`."""
     R: NDArray[np.float64] = park_rotations(qa[None], qb[None])[0]
@@ -46,8 +69,13 @@ def park_rotation(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[n
 
 def solve_park_stacked(m: StackedMotions) -> NDArray[np.float64]:
     """X (H, 4, 4), metres, one per motion set of m."""
-    R = park_rotations(m.qa, m.qb)
-    return make_transform(R, translation_lstsq_stacked(m, R))
+    return solve_park_moments(Moments.of(m, PARK_MOMENTS))
+
+
+def solve_park_moments(mo: Moments) -> NDArray[np.float64]:
+    """X (H, 4, 4), metres, from the :data:`PARK_MOMENTS` of H motion sets."""
+    R = park_rotations_from_moment(mo["park_M"])
+    return make_transform(R, translation_lstsq_moments(mo, R))
 
 
 def solve_park(m: Motions) -> NDArray[np.float64]:

@@ -8,20 +8,25 @@ OpenCV's integer constants map onto the same names (``cv2.CALIB_HAND_EYE_TSAI`` 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from handeye.errors import HandEyeError
-from handeye.solvers.andreff import solve_andreff
-from handeye.solvers.daniilidis import solve_daniilidis
-from handeye.solvers.horaud import solve_horaud
+from handeye.solvers.andreff import ANDREFF_MOMENTS, solve_andreff, solve_andreff_moments
+from handeye.solvers.daniilidis import (
+    DANIILIDIS_MOMENTS,
+    solve_daniilidis,
+    solve_daniilidis_moments,
+)
+from handeye.solvers.horaud import HORAUD_MOMENTS, solve_horaud, solve_horaud_moments
 from handeye.solvers.motions import Motions
-from handeye.solvers.park import solve_park
+from handeye.solvers.park import PARK_MOMENTS, solve_park, solve_park_moments
 from handeye.solvers.robot_world import solve_li, solve_shah
-from handeye.solvers.tsai import solve_tsai
+from handeye.solvers.stacked import MomentFunction, Moments
+from handeye.solvers.tsai import TSAI_MOMENTS, solve_tsai, solve_tsai_moments
 
 #: An ``"AX=XB"`` solver: X (4, 4) from the motions.
 MotionSolver = Callable[[Motions], NDArray[np.float64]]
@@ -57,6 +62,27 @@ SOLVERS: dict[str, SolverInfo] = {
         SolverInfo("shah", "AX=YB", solve_shah, "Shah 2013", 0),
         SolverInfo("li", "AX=YB", solve_li, "Li, Wang & Wu 2010", 1),
     ]
+}
+
+
+@dataclass(frozen=True)
+class MomentForm:
+    """An AX = XB closed form as it runs: the moments it reads, its solve from them (X (H, 4, 4)
+    from the moments of H motion sets), and whether those moments use the sign-consistent
+    quaternions."""
+
+    moments: Mapping[str, MomentFunction]
+    solve: Callable[[Moments], NDArray[np.float64]]
+    signs: bool
+
+
+#: Every AX = XB closed form from its moments (its stacked and single solves run the same).
+MOMENT_FORMS: dict[str, MomentForm] = {
+    "tsai": MomentForm(TSAI_MOMENTS, solve_tsai_moments, True),
+    "park": MomentForm(PARK_MOMENTS, solve_park_moments, False),
+    "horaud": MomentForm(HORAUD_MOMENTS, solve_horaud_moments, True),
+    "andreff": MomentForm(ANDREFF_MOMENTS, solve_andreff_moments, False),
+    "daniilidis": MomentForm(DANIILIDIS_MOMENTS, solve_daniilidis_moments, True),
 }
 
 AXXB_METHODS = tuple(n for n, s in SOLVERS.items() if s.kind == "AX=XB")

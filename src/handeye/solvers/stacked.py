@@ -6,12 +6,18 @@ shape (H, M, ...), so that the sums of H subsets are one batched product and the
 one batched ``eigh`` / ``svd`` / ``solve``. The single-set solvers run the same code with H = 1,
 which is what makes a batch solve equal, bit for bit, to solving each subset alone.
 
+The sums are kept by name in a :class:`Moments` (each solver states which ones it reads and
+how each is formed from the motions). Moments add over disjoint motion sets and subtract: the
+sums of many motions are accumulated chunk by chunk, and the sums of a leave-one-view-out fold
+are the all-pairs sums minus those of the held-out view's pairs (:mod:`handeye.solvers.folds`).
+
 Mapping: A_k = hand motion (quaternion ``qa``, translation ``ta``), B_k = camera motion
 (``qb``, ``tb``), ``A_k @ X == X @ B_k``; see :mod:`handeye.solvers.motions` for the frames.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -49,8 +55,14 @@ def horaud_quaternions(
     """
     count = np.full(qa.shape[0], float(qa.shape[1])) if weight is None else weight.sum(axis=1)
     qa_w = qa if weight is None else qa * weight[..., None]
-    H = qa.shape[0]
-    K = np.einsum("hk,kl->hl", (_t(qa_w) @ qb).reshape(H, 16), HORAUD_BASIS).reshape(H, 4, 4)
+    return horaud_from_product(_t(qa_w) @ qb, count)
+
+
+def horaud_from_product(P: NDArray[np.float64], count: NDArray[np.float64]) -> NDArray[np.float64]:
+    """q_X (H, 4) of eq. (47) from the moments ``P = sum_k q_A q_B^T`` (H, 4, 4) of ``count``
+    (H,) sign-consistent motions."""
+    H = P.shape[0]
+    K = np.einsum("hk,kl->hl", P.reshape(H, 16), HORAUD_BASIS).reshape(H, 4, 4)
     S = 2.0 * count[:, None, None] * np.eye(4) - K - _t(K)
     _, vecs = np.linalg.eigh(S)
     q: NDArray[np.float64] = vecs[..., 0]
@@ -74,6 +86,15 @@ def consistent_stacked(
     few = ok.sum(axis=1) < 2
     ok[few] = 1.0
     qx = horaud_quaternions(qa, qb, ok)
+    flip = near & disagrees(qa, qb, qx)
+    return qa, np.where(flip[..., None], -qb, qb)
+
+
+def disagrees(
+    qa: NDArray[np.float64], qb: NDArray[np.float64], qx: NDArray[np.float64]
+) -> NDArray[np.bool_]:
+    """Per motion (H, M): whether q_B must change sign to agree with ``q_X q_B q_X^*`` for the
+    rough q_X (H, 4) of its set (quaternions (H, M, 4))."""
     # q_x q_B q_x^* = L(q_x) W(q_x^*) q_B: one 4x4 map per set.
     H = qa.shape[0]
     Lx = np.einsum("hk,kl->hl", qx, LEFT_PRODUCT_BASIS.reshape(4, 16)).reshape(H, 4, 4)
@@ -81,8 +102,8 @@ def consistent_stacked(
         "hk,kl->hl", quat_wxyz_conjugate(qx), RIGHT_PRODUCT_BASIS.reshape(4, 16)
     ).reshape(H, 4, 4)
     rotated = qb @ _t(Lx @ Wx)
-    flip = near & (np.sum(qa * rotated, axis=-1) < 0)
-    return qa, np.where(flip[..., None], -qb, qb)
+    out: NDArray[np.bool_] = np.sum(qa * rotated, axis=-1) < 0
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,35 +149,128 @@ class StackedMotions:
     @cached_property
     def sum_RA(self) -> NDArray[np.float64]:
         """sum_k R_A_k per set, (H, 3, 3), from the (4, 4) moment sum_k q_A q_A^T."""
-        H = self.n_sets
-        QQ = (_t(self.qa) @ self.qa).reshape(H, 16)
-        S: NDArray[np.float64] = np.einsum("hk,kl->hl", QQ, QUAT_OUTER_TO_MATRIX)
-        return S.reshape(H, 3, 3)
+        return sum_RA_of(Moments({"qa_qa": _t(self.qa) @ self.qa}))
 
     @cached_property
     def moments_RA_t(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(W_ta, W_tb), each (H, 3, 3, 3): ``W_v[h, i, j, l] = sum_k R_A_k[i, j] v_k[l]``."""
-        E = _t(self.outer_a) @ np.concatenate([self.ta, self.tb], axis=-1)  # (H, 16, 6)
-        W = (QUAT_OUTER_TO_MATRIX.T @ E).reshape(self.n_sets, 3, 3, 6)
-        return W[..., :3], W[..., 3:]
+        E = _t(self.outer_a) @ _cat_t(self)
+        return moments_RA_t_of(Moments({"outer_a_t": E}))
+
+
+#: A moment: one sum over the motions of each set of a :class:`StackedMotions`, (H, ...).
+MomentFunction = Callable[["StackedMotions"], NDArray[np.float64]]
+
+
+@dataclass(frozen=True, eq=False)
+class Moments:
+    """Named sums over the motions of H sets (each array (H, ...)): what the solvers read.
+
+    ``a + b`` sums the moments of two disjoint motion sets, ``a - b`` removes the motions of b
+    from a (b's sets broadcast against a's); both need the same names.
+    """
+
+    sums: Mapping[str, NDArray[np.float64]]
+
+    @classmethod
+    def of(cls, m: StackedMotions, funcs: Mapping[str, MomentFunction]) -> Moments:
+        """The moments ``funcs`` (name -> function of the motions) of the sets of m."""
+        return cls({k: f(m) for k, f in funcs.items()})
+
+    def __getitem__(self, name: str) -> NDArray[np.float64]:
+        return self.sums[name]
+
+    def __add__(self, other: Moments) -> Moments:
+        return Moments({k: v + other.sums[k] for k, v in self.sums.items()})
+
+    def __sub__(self, other: Moments) -> Moments:
+        return Moments({k: v - other.sums[k] for k, v in self.sums.items()})
+
+    @property
+    def n_sets(self) -> int:
+        """H, the number of motion sets."""
+        return int(next(iter(self.sums.values())).shape[0])
+
+    def take(self, h: NDArray[np.intp] | slice) -> Moments:
+        """The moments of the sets ``h``."""
+        return Moments({k: v[h] for k, v in self.sums.items()})
+
+    @classmethod
+    def concatenate(cls, parts: list[Moments]) -> Moments:
+        """The sets of several :class:`Moments` (same names) one after the other."""
+        return cls({k: np.concatenate([p.sums[k] for p in parts]) for k in parts[0].sums})
+
+
+def _cat_t(m: StackedMotions) -> NDArray[np.float64]:
+    return np.concatenate([m.ta, m.tb], axis=-1)
+
+
+#: The moments of the translation least squares (and of sum R_A): count, sum q_A q_A^T,
+#: sum kron(q_A, q_A) [t_A, t_B]^T, sum t_A, sum t_B.
+TRANSLATION_MOMENTS: dict[str, MomentFunction] = {
+    "count": lambda m: np.full(m.n_sets, float(m.n_motions)),
+    "qa_qa": lambda m: _t(m.qa) @ m.qa,
+    "outer_a_t": lambda m: _t(m.outer_a) @ _cat_t(m),
+    "ta_sum": lambda m: m.ta.sum(axis=1),
+    "tb_sum": lambda m: m.tb.sum(axis=1),
+}
+
+
+def sum_RA_of(mo: Moments) -> NDArray[np.float64]:
+    """sum_k R_A_k per set, (H, 3, 3), from the moment ``qa_qa``."""
+    H = mo.n_sets
+    S: NDArray[np.float64] = np.einsum(
+        "hk,kl->hl", mo["qa_qa"].reshape(H, 16), QUAT_OUTER_TO_MATRIX
+    )
+    return S.reshape(H, 3, 3)
+
+
+def moments_RA_t_of(mo: Moments) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(W_ta, W_tb), each (H, 3, 3, 3), ``W_v[h, i, j, l] = sum_k R_A_k[i, j] v_k[l]``, from
+    the moment ``outer_a_t``."""
+    W = (QUAT_OUTER_TO_MATRIX.T @ mo["outer_a_t"]).reshape(mo.n_sets, 3, 3, 6)
+    return W[..., :3], W[..., 3:]
 
 
 def translation_lstsq_stacked(m: StackedMotions, R: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Least-squares t (H, 3) of ``(R_A - I) t = R t_B - t_A`` per set, for rotations R (H, 3, 3).
+    """Least-squares t (H, 3) of ``(R_A - I) t = R t_B - t_A`` per set, for rotations R (H, 3, 3)
+    (:func:`translation_lstsq_moments` of the motions' :data:`TRANSLATION_MOMENTS`)."""
+    return translation_lstsq_moments(Moments.of(m, TRANSLATION_MOMENTS), R)
+
+
+def translation_lstsq_moments(mo: Moments, R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Least-squares t (H, 3) of ``(R_A - I) t = R t_B - t_A`` per set, from its moments.
 
     Normal matrix ``sum (R_A - I)^T (R_A - I) = 2 M I - S - S^T`` with ``S = sum R_A``; the
     right-hand side ``sum (R_A - I)^T (R t_B - t_A)`` from the motion moments, so no per-motion
     work happens here.
     """
-    S = m.sum_RA
-    N = 2.0 * m.n_motions * np.eye(3) - S - _t(S)
-    W_ta, W_tb = m.moments_RA_t
+    S = sum_RA_of(mo)
+    N = 2.0 * mo["count"][:, None, None] * np.eye(3) - S - _t(S)
+    W_ta, W_tb = moments_RA_t_of(mo)
     # sum_k R_A^T R t_B = sum_{i,l} R[i, l] W_tb[i, :, l]; sum_k R_A^T t_A = sum_i W_ta[i, :, i].
     rhs = (
         np.einsum("hil,hijl->hj", R, W_tb)
         - np.einsum("hiji->hj", W_ta)
-        - np.einsum("hij,hj->hi", R, m.tb.sum(axis=1))
-        + m.ta.sum(axis=1)
+        - np.einsum("hij,hj->hi", R, mo["tb_sum"])
+        + mo["ta_sum"]
     )
     t: NDArray[np.float64] = np.linalg.solve(N, rhs[..., None])[..., 0]
     return t
+
+
+def gather_motions(
+    m: StackedMotions, index: NDArray[np.intp], quats_from: StackedMotions | None = None
+) -> StackedMotions:
+    """The motions ``index`` (H', k) of the one set of m, as H' sets of k motions each.
+
+    ``quats_from`` (a one-set stack over the same motions as m, often m itself): the new sets
+    keep its sign-consistent quaternions instead of choosing their own, so that their moments
+    are exactly the share of those motions in the moments of ``quats_from``.
+    """
+    sub = StackedMotions(m.qa[0][index], m.ta[0][index], m.qb[0][index], m.tb[0][index])
+    if quats_from is not None:
+        qa, qb = quats_from.quats
+        # cached_property stores in the instance dict; a frozen dataclass allows that write.
+        sub.__dict__["quats"] = (qa[0][index], qb[0][index])
+    return sub

@@ -30,36 +30,64 @@ from handeye.errors import DegenerateMotionError
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import matrix_from_quat_wxyz
 from handeye.solvers.motions import Motions
-from handeye.solvers.stacked import StackedMotions, translation_lstsq_stacked
+from handeye.solvers.stacked import (
+    TRANSLATION_MOMENTS,
+    MomentFunction,
+    Moments,
+    StackedMotions,
+    translation_lstsq_moments,
+)
 
 #: OpenCV's window on |P| = 2 sin(theta/2) (rotations of 17.3 to 116.4 deg).
 OPENCV_P_WINDOW = (0.3, 1.7)
+
+
+def _tsai_sums(
+    qa: NDArray[np.float64], qb: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """SS = sum s s^T and G = sum d s^T (H, 3, 3), s = P_A + P_B, d = P_B - P_A, from
+    sign-consistent quaternions (H, M, 4)."""
+    pa, pb = 2.0 * qa[..., 1:], 2.0 * qb[..., 1:]
+    s = pa + pb
+    d = pb - pa
+    return np.swapaxes(s, -1, -2) @ s, np.swapaxes(d, -1, -2) @ s
+
+
+#: The moments Tsai's solve reads: the translation's, ``tsai_SS`` and ``tsai_G`` (see
+#: :func:`_tsai_sums`) of the sign-consistent quaternions.
+TSAI_MOMENTS: dict[str, MomentFunction] = {
+    **TRANSLATION_MOMENTS,
+    "tsai_SS": lambda m: _tsai_sums(*m.quats)[0],
+    "tsai_G": lambda m: _tsai_sums(*m.quats)[1],
+}
+
+
+def solve_tsai_moments(mo: Moments) -> NDArray[np.float64]:
+    """X (H, 4, 4), metres, from the :data:`TSAI_MOMENTS` of H motion sets."""
+    # sum hat(s)^T hat(s) = sum (|s|^2 I - s s^T) and sum hat(s)^T d = sum d x s, the
+    # latter read off the skew part of G = sum d s^T.
+    SS, G = mo["tsai_SS"], mo["tsai_G"]
+    N = np.trace(SS, axis1=-2, axis2=-1)[:, None, None] * np.eye(3) - SS
+    rhs = np.stack([G[:, 1, 2] - G[:, 2, 1], G[:, 2, 0] - G[:, 0, 2], G[:, 0, 1] - G[:, 1, 0]], 1)
+    x = np.linalg.solve(N, rhs[..., None])[..., 0]
+    q = np.concatenate([np.ones((len(x), 1)), x], axis=1)
+    q = q / np.sqrt(1.0 + np.einsum("hi,hi->h", x, x))[:, None]
+    R = matrix_from_quat_wxyz(q)
+    return make_transform(R, translation_lstsq_moments(mo, R))
 
 
 def _tsai_x(
     m: StackedMotions, qa: NDArray[np.float64], qb: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """X (H, 4, 4) from the motion sets m and their sign-consistent quaternions (H, M, 4)."""
-    pa, pb = 2.0 * qa[..., 1:], 2.0 * qb[..., 1:]
-    s = pa + pb
-    d = pb - pa
-    # sum hat(s)^T hat(s) = sum (|s|^2 I - s s^T) and sum hat(s)^T d = sum d x s, the
-    # latter read off the skew part of G = sum d s^T.
-    SS = np.swapaxes(s, -1, -2) @ s
-    N = np.trace(SS, axis1=-2, axis2=-1)[:, None, None] * np.eye(3) - SS
-    G = np.swapaxes(d, -1, -2) @ s
-    rhs = np.stack([G[:, 1, 2] - G[:, 2, 1], G[:, 2, 0] - G[:, 0, 2], G[:, 0, 1] - G[:, 1, 0]], 1)
-    x = np.linalg.solve(N, rhs[..., None])[..., 0]
-    q = np.concatenate([np.ones((len(x), 1)), x], axis=1)
-    q = q / np.sqrt(1.0 + np.einsum("hi,hi->h", x, x))[:, None]
-    R = matrix_from_quat_wxyz(q)
-    return make_transform(R, translation_lstsq_stacked(m, R))
+    SS, G = _tsai_sums(qa, qb)
+    mo = Moments.of(m, TRANSLATION_MOMENTS)
+    return solve_tsai_moments(Moments({**mo.sums, "tsai_SS": SS, "tsai_G": G}))
 
 
 def solve_tsai_stacked(m: StackedMotions) -> NDArray[np.float64]:
     """X (H, 4, 4), metres, one per motion set of m (every motion kept)."""
-    qa, qb = m.quats
-    return _tsai_x(m, qa, qb)
+    return solve_tsai_moments(Moments.of(m, TSAI_MOMENTS))
 
 
 def solve_tsai(m: Motions, p_window: tuple[float, float] | None = None) -> NDArray[np.float64]:

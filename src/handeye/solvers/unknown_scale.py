@@ -22,6 +22,13 @@ from handeye.solvers.andreff import _andreff_normal
 from handeye.solvers.motions import Motions
 from handeye.solvers.registry import MotionSolver, get_solver
 from handeye.solvers.scaled import normalize_rotation
+from handeye.solvers.stacked import (
+    TRANSLATION_MOMENTS,
+    MomentFunction,
+    Moments,
+    moments_RA_t_of,
+    sum_RA_of,
+)
 
 SCALE_MODES = ("known", "estimate")
 #: Closed forms whose rotation step does not use the translations.
@@ -44,15 +51,39 @@ def check_scale_mode(scale: str, method: str) -> None:
         )
 
 
+#: The moments of the (t_X, s) system: the translation's, and ``ta_tb``, ``tb_tb``, ``ta_ta``
+#: (sums of the outer products of the motions' translations).
+SCALE_MOMENTS: dict[str, MomentFunction] = {
+    **TRANSLATION_MOMENTS,
+    "ta_tb": lambda m: np.swapaxes(m.ta, -1, -2) @ m.tb,
+    "tb_tb": lambda m: np.swapaxes(m.tb, -1, -2) @ m.tb,
+    "ta_ta": lambda m: np.swapaxes(m.ta, -1, -2) @ m.ta,
+}
+
+
 def _scale_system(
-    m: Motions, R: NDArray[np.float64]
+    m: Motions | Moments, R: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """Normal matrix (4, 4), right-hand side (4,) and sum |t_A|^2 of the (t_X, s) system."""
-    u = m.tb @ R.T  # R_X t_B
-    J = np.concatenate([m.RA - np.eye(3), -u[:, :, None]], axis=2)  # (M, 3, 4)
-    N = np.einsum("kai,kaj->ij", J, J)
-    rhs = np.einsum("kai,ka->i", J, -m.ta)
-    return N, rhs, float(np.einsum("ka,ka->", m.ta, m.ta))
+    """Normal matrix (4, 4), right-hand side (4,) and sum |t_A|^2 of the (t_X, s) system, from
+    the motions' :data:`SCALE_MOMENTS` (a one-set :class:`Moments` or the motions themselves).
+
+    Rows ``J_k = [R_A - I, -R t_B]``, right-hand side ``-t_A``: ``J^T J`` and ``J^T (-t_A)`` are
+    sums of the moments, so no per-motion work happens here.
+    """
+    mo = m if isinstance(m, Moments) else Moments.of(m.stacked, SCALE_MOMENTS)
+    S = sum_RA_of(mo)[0]
+    W_ta, W_tb = (w[0] for w in moments_RA_t_of(mo))
+    tb_sum, ta_sum = mo["tb_sum"][0], mo["ta_sum"][0]
+    # sum (R_A - I)^T R t_B = sum_{i,l} R[i, l] W_tb[i, :, l] - R sum t_B.
+    cross = np.einsum("il,ijl->j", R, W_tb) - R @ tb_sum
+    N = np.empty((4, 4))
+    N[:3, :3] = 2.0 * mo["count"][0] * np.eye(3) - S - S.T
+    N[:3, 3] = N[3, :3] = -cross
+    N[3, 3] = np.trace(mo["tb_tb"][0])  # |R t_B|^2 = |t_B|^2
+    rhs = np.empty(4)
+    rhs[:3] = ta_sum - np.einsum("iji->j", W_ta)  # -sum (R_A - I)^T t_A
+    rhs[3] = np.sum(R * mo["ta_tb"][0])  # sum (R t_B) . t_A
+    return N, rhs, float(np.trace(mo["ta_ta"][0]))
 
 
 def rotation_only(method: str, m: Motions) -> NDArray[np.float64]:
@@ -87,7 +118,7 @@ def solve_with_scale(method: str, m: Motions) -> tuple[NDArray[np.float64], floa
     return make_transform(R, x[:3]), float(x[3])
 
 
-def scale_inconsistency(m: Motions, X: NDArray[np.float64]) -> str | None:
+def scale_inconsistency(m: Motions | Moments, X: NDArray[np.float64]) -> str | None:
     """A warning when the camera translations fit the hand motions far better after one common
     factor (they look like structure-from-motion output of unknown scale), else None."""
     R, t = X[:3, :3], X[:3, 3]
