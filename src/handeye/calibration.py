@@ -17,10 +17,12 @@ from typing import cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import HandEyeError, HandEyeWarning, InvalidArgumentError
+from handeye.errors import HandEyeError, HandEyeWarning, InvalidArgumentError, ResultCheckWarning
 from handeye.geometry.averaging import Spread, pose_spread
 from handeye.geometry.checks import check_pose_pairs, check_transforms
 from handeye.geometry.se3 import invert, pose_distance
+from handeye.plausibility import MAX_MOUNT_M, Fit, implausible, inversion_fits
+from handeye.robust import flag_outlying
 from handeye.robust_fit import ROBUST_MODES, RobustReport, robust_views
 from handeye.setup import Setup
 from handeye.solvers.diagnostics import (
@@ -393,6 +395,8 @@ def calibrate(
     notes = diag.warnings + (
         (report.describe(),) if report is not None and (~inliers).any() else ()
     )
+    if robust == "none":  # robust estimation names its outliers itself
+        notes += result_checks(F, C, setup, X, Y, np.degrees(ang), 1e3 * dist)
     unc = None
     if bootstrap:  # over the views the calibration used
         unc = _bootstrap(F[inliers], C[inliers], setup, info.name, pairs, X, bootstrap, rng)
@@ -513,9 +517,78 @@ def _fold(
     note = scale_inconsistency(mo, X)
     if note:
         warnings.warn(note, HandEyeWarning, stacklevel=3)
+    Y_views = constant_transform_estimates(F, C, X, setup)
     if Y is None:
-        Y = pose_spread(constant_transform_estimates(F, C, X, setup)).mean
+        Y = pose_spread(Y_views).mean
+    ang, dist = pose_distance(Y, Y_views)
+    result_checks(F, C, setup, X, Y, np.degrees(ang), 1e3 * dist)
     return X, Y
+
+
+def result_checks(
+    F: NDArray[np.float64],
+    C: NDArray[np.float64],
+    setup: Setup,
+    X: NDArray[np.float64],
+    Y: NDArray[np.float64],
+    rot_err_deg: NDArray[np.float64],
+    trans_err_mm: NDArray[np.float64],
+) -> tuple[str, ...]:
+    """The checks of a calibration's own result, each issued as a :class:`ResultCheckWarning`
+    and returned: views whose closing residuals (rotation deg, translation mm, per view) stand
+    out under the noise model of :func:`handeye.robust.flag_outlying`, and an X that cannot be
+    the setup's (:mod:`handeye.plausibility`, default mount distance) with the inversion of the
+    inputs that fits instead. F, C, X, Y in metres."""
+    notes = []
+    flagged = flag_outlying(
+        [
+            (trans_err_mm, "deviation of the constant transform", "mm"),
+            (rot_err_deg, "rotation deviation of the constant transform", "deg"),
+        ]
+    )
+    if flagged:
+        views = "; ".join(f"view {i}: {', '.join(r)}" for i, r in flagged.items())
+        notes.append(
+            f"suspect views (kept): {views}; check these views' robot and target poses, or "
+            "pass robust='ransac' to leave such views out"
+        )
+    why = implausible(F, C, setup, X, Y, MAX_MOUNT_M)
+    if why is not None:
+        fits = inversion_fits(F, C, setup, MAX_MOUNT_M, _park_fit)
+        found = "; ".join(
+            f"{f.text}: then the mounted frame is {f.mount_m:.3g} m from the flange and Park's "
+            f"closing spread {f.spread_mm:.3g} mm{_pass_hint(f, setup)}"
+            for f in fits
+        )
+        notes.append(
+            f"implausible X for {setup}: {why}; "
+            + (found or "no inversion of the inputs fits either: check setup, units, conventions")
+        )
+    for n in notes:
+        warnings.warn(n, ResultCheckWarning, stacklevel=3)
+    return tuple(notes)
+
+
+def _pass_hint(f: Fit, setup: Setup) -> str:
+    """What to pass instead, for an alternative that fits."""
+    if f.setup is not setup:
+        return f" (pass setup={f.setup.value!r})"
+    args = [
+        "invert(T_base_flange)" if f.invert_robot else "T_base_flange",
+        "invert(T_cam_target)" if f.invert_camera else "T_cam_target",
+    ]
+    return f" (pass {', '.join(args)})"
+
+
+def _park_fit(
+    F: NDArray[np.float64], C: NDArray[np.float64], setup: Setup
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """Park's X, Y (metres) and closing spread (mm) on validated poses, without checks."""
+    motions = motions_from_poses(F, C, setup, "all")
+    require_solvable(diagnose_motions(motions, len(F)))
+    X, _ = _solve("park", F, C, setup, motions)
+    spread = pose_spread(constant_transform_estimates(F, C, X, setup))
+    return X, spread.mean, spread.trans_rms_mm
 
 
 def _bootstrap(

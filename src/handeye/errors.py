@@ -35,3 +35,9 @@ class DatasetError(HandEyeError):
 
 class HandEyeWarning(UserWarning):
     """A soft problem in the input: few views, small rotations, units that look like mm."""
+
+
+class ResultCheckWarning(HandEyeWarning):
+    """A calibration's own result looks wrong: views whose residuals stand out, or an X that
+    cannot be the setup's (a pose table inverted?). The pipeline runs the same checks with the
+    user's settings and reports them itself."""

@@ -7,6 +7,7 @@ import ast
 import errno
 import json
 import os
+import re
 import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -17,7 +18,13 @@ import yaml
 
 import handeye
 from handeye.cli.main import main
-from handeye.errors import DatasetError, HandEyeError, InvalidArgumentError, InvalidPoseError
+from handeye.errors import (
+    DatasetError,
+    HandEyeError,
+    InvalidArgumentError,
+    InvalidPoseError,
+    ResultCheckWarning,
+)
 from handeye.geometry.se3 import invert
 from handeye.io import Dataset, load_dataset, save_native
 from handeye.io.ros import RosFrames, launch_file_text, write_ros_files
@@ -360,6 +367,55 @@ def test_plausibility_on_simulated_captures(setup) -> None:
             else:
                 with pytest.raises(DatasetError, match="both pose tables look inverted"):
                     check_plausible(F, C, Setup(setup), m)
+
+
+def test_api_names_an_outlier_view() -> None:
+    """calibrate on a capture with view 3's robot pose 10 cm off: a ResultCheckWarning and
+    result.warnings name view 3 and its deviation against the limit; the clean capture has none."""
+    cap = _capture()
+    F = cap.T_base_flange.copy()
+    clean = handeye.calibrate(F, cap.T_cam_target)
+    assert not [w for w in clean.warnings if "suspect" in w]
+    F[3, :3, 3] += [0.1, 0.0, 0.0]
+    with pytest.warns(ResultCheckWarning, match=r"suspect views \(kept\): view 3: deviation"):
+        res = handeye.calibrate(F, cap.T_cam_target)
+    note = next(w for w in res.warnings if w.startswith("suspect views"))
+    assert re.search(r"view 3: deviation of the constant transform [\d.]+ mm > limit", note)
+    assert "view 2" not in note and "view 4" not in note
+
+
+@pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
+def test_api_inverted_inputs_name_the_inversion(setup) -> None:
+    """calibrate(invert(F), invert(C)): a ResultCheckWarning that names both inputs as inverted
+    and what to pass; the right inputs give none."""
+    cap = _capture(setup=setup)
+    F, C = cap.T_base_flange, cap.T_cam_target
+    assert not [w for w in handeye.calibrate(F, C, setup).warnings if "implausible" in w]
+    with pytest.warns(ResultCheckWarning) as caught:
+        res = handeye.calibrate(invert(F), invert(C), setup)
+    msg = next(str(w.message) for w in caught if "implausible" in str(w.message))
+    assert msg in res.warnings
+    assert re.search(
+        rf"implausible X for {setup}: the (camera|board) would be [\d.]+ m from the flange, "
+        r"more than the 0\.5 m a mount allows; both pose tables look inverted: then the mounted "
+        r"frame is [\d.]+ m from the flange and Park's closing spread [\d.]+ mm \(pass "
+        r"invert\(T_base_flange\), invert\(T_cam_target\)\)",
+        msg,
+    ), msg
+
+
+def test_pipeline_keeps_its_own_checks_not_the_apis() -> None:
+    """The API's ResultCheckWarnings never become pipeline notes (the pipeline flags suspects
+    and checks plausibility itself, with the user's mount distance)."""
+    import warnings
+
+    from handeye.pipeline.checks import warnings_as_notes
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        warnings.warn("suspect views (kept): view 3", ResultCheckWarning, stacklevel=1)
+        warnings.warn("only 4 views", handeye.HandEyeWarning, stacklevel=1)
+    assert warnings_as_notes(caught) == ["only 4 views"]
 
 
 def test_duplicated_views_are_named(tmp_path, capsys) -> None:

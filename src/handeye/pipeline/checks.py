@@ -15,11 +15,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.calibration import calibrate
-from handeye.errors import DatasetError, HandEyeError, HandEyeWarning
+from handeye.errors import DatasetError, HandEyeError, HandEyeWarning, ResultCheckWarning
 from handeye.geometry.checks import MM_SUSPECT_M
-from handeye.geometry.se3 import invert
 from handeye.pipeline.records import MethodResult, ViewResidual
-from handeye.robust import norm_threshold
+from handeye.plausibility import MAX_MOUNT_M, implausible, inversion_fits
+from handeye.robust import SUSPECT_ALPHA, SUSPECT_MIN_VIEWS, flag_outlying
 from handeye.setup import Setup
 
 __all__ = [
@@ -36,20 +36,6 @@ __all__ = [
     "mark_suspects",
     "warnings_as_notes",
 ]
-
-#: Probability that a good view is flagged (all tests together), under the noise model of
-#: :func:`flag_inconsistent_views`; split evenly over the tests.
-SUSPECT_ALPHA = 0.005
-#: Below this many views the robust scales are too uncertain to flag anything.
-SUSPECT_MIN_VIEWS = 5
-
-#: Largest distance (m) of a flange-mounted frame from the flange: the camera (eye-in-hand) or
-#: the board (eye-to-hand) rides on a bracket or tool bolted to the flange, whose length is a
-#: fraction of the arm's reach (tools of arms up to ~1.5 m reach are a few decimetres long);
-#: 0.5 m leaves margin. A wrong convention (an inverted pose table) puts the mounted frame at the
-#: distance of the static frame from the base instead, typically 0.5-1.5 m (the tests check both
-#: on simulated captures with the true mount drawn within 0.3 m).
-MAX_MOUNT_M = 0.5
 
 #: Two views are the same record when both their robot poses and their camera poses agree to
 #: 1 micrometre and 1 microradian: below the resolution robot controllers report (0.001 mm,
@@ -104,6 +90,8 @@ def warnings_as_notes(caught: Sequence[warnings.WarningMessage]) -> list[str]:
     """HandEyeWarnings as notes, one per kind with its count; other warnings are re-raised."""
     kinds: dict[str, list[str]] = {}
     for w in caught:
+        if issubclass(w.category, ResultCheckWarning):
+            continue  # the pipeline's own checks (suspects, plausibility) use the user's settings
         if issubclass(w.category, HandEyeWarning):
             kinds.setdefault(str(w.message).split("(")[0].strip(), []).append(str(w.message))
         else:
@@ -129,26 +117,16 @@ def flag_inconsistent_views(views: Sequence[ViewResidual], with_px: bool) -> dic
     pose deviations. Returns ``{file: reason}`` (the view's name when it has no file); the views
     stay in the calibration, for the user to judge.
     """
-    if len(views) < SUSPECT_MIN_VIEWS:
-        return {}
     tests = [
-        ("spread_trans_mm", "deviation of the constant transform", "mm"),
-        ("spread_rot_deg", "rotation deviation of the constant transform", "deg"),
+        ([v.spread_trans_mm for v in views], "deviation of the constant transform", "mm"),
+        ([v.spread_rot_deg for v in views], "rotation deviation of the constant transform", "deg"),
     ]
     if with_px:
-        tests.insert(0, ("chain_rmse_px", "reprojection RMSE through the robot chain", "px"))
-    alpha = SUSPECT_ALPHA / len(tests)
+        px = [v.chain_rmse_px for v in views]
+        tests.insert(0, (px, "reprojection RMSE through the robot chain", "px"))
     found: dict[str, list[str]] = {}
-    for key, what, unit in tests:
-        vals = np.array([getattr(v, key) for v in views], dtype=float)
-        rule = norm_threshold(vals, alpha)
-        if not rule.sigma > 0:
-            continue  # no spread to judge against (exact data)
-        for v, x in zip(views, vals, strict=True):
-            if x > rule.threshold:
-                found.setdefault(v.file or v.name, []).append(
-                    f"{what} {x:.3g} {unit} > {rule.describe(unit)}"
-                )
+    for i, reasons in flag_outlying(tests, SUSPECT_ALPHA).items():
+        found.setdefault(views[i].file or views[i].name, []).extend(reasons)
     check = "robot pose and image" if with_px else "robot pose and target pose"
     return {k: "; ".join(r) + f"; kept: check this view's {check}" for k, r in found.items()}
 
@@ -198,63 +176,21 @@ def _same(T: NDArray, U: NDArray) -> bool:
     return dt <= DUPLICATE_TRANS_M and dr <= DUPLICATE_ROT_RAD
 
 
-def _implausible(
-    F: NDArray, C: NDArray, setup: Setup, X: NDArray, Y: NDArray, max_mount_m: float
-) -> str | None:
-    """Why X, Y cannot be this setup's transforms, or None.
-
-    The flange-mounted frame (eye-in-hand X = T_flange_cam, eye-to-hand Y = T_flange_target) is
-    within ``max_mount_m`` of the flange. Eye-to-hand, the camera sees the board on the flange,
-    so by the triangle inequality |t_base_cam| <= max |t_base_flange| + max_mount_m +
-    max |t_cam_target| (the robot's reach as the data show it, plus the mount and the viewing
-    distance).
-    """
-    mounted, what = (X, "camera") if setup is Setup.EYE_IN_HAND else (Y, "board")
-    d = float(np.linalg.norm(mounted[:3, 3]))
-    if d > max_mount_m:
-        return (
-            f"the {what} would be {d:.3g} m from the flange, more than the {max_mount_m:g} m a "
-            "mount allows"
-        )
-    if setup is Setup.EYE_TO_HAND:
-        reach = float(np.max(np.linalg.norm(F[:, :3, 3], axis=1)))
-        view = float(np.max(np.linalg.norm(C[:, :3, 3], axis=1)))
-        dc = float(np.linalg.norm(X[:3, 3]))
-        if dc > reach + max_mount_m + view:
-            return (
-                f"the camera would be {dc:.3g} m from the base, farther than the robot's reach "
-                f"({reach:.3g} m) plus the mount ({max_mount_m:g} m) plus the viewing distance "
-                f"({view:.3g} m) allow"
-            )
-    return None
+#: The pipeline's hint per alternative of :data:`handeye.plausibility.ALTERNATIVES`.
+_HINTS = {
+    "both pose tables look inverted": "flip 'inverse' in both tables' pose conventions",
+    "the robot pose table looks inverted": "flip 'inverse' in the robot pose table's convention",
+    "the camera pose table looks inverted": "flip 'inverse' in the camera pose table's convention",
+    "the setup looks wrong": "state the other setup",
+}
 
 
-#: The alternatives tried when X is implausible: (description, hint, invert robot poses, invert
-#: camera poses, use the other setup).
-_ALTERNATIVES = (
-    (
-        "both pose tables look inverted",
-        "flip 'inverse' in both tables' pose conventions",
-        True,
-        True,
-        False,
-    ),
-    (
-        "the robot pose table looks inverted",
-        "flip 'inverse' in the robot pose table's convention",
-        True,
-        False,
-        False,
-    ),
-    (
-        "the camera pose table looks inverted",
-        "flip 'inverse' in the camera pose table's convention",
-        False,
-        True,
-        False,
-    ),
-    ("the setup looks wrong", "state the other setup", False, False, True),
-)
+def _park(F: NDArray, C: NDArray, setup: Setup) -> tuple[NDArray, NDArray, float]:
+    """Park's X, Y (metres) and closing spread (mm), the input's soft warnings silenced."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HandEyeWarning)
+        alt = calibrate(F, C, setup, "park")
+    return alt.X, alt.Y, alt.spread_mm
 
 
 def check_plausible(
@@ -273,23 +209,10 @@ def check_plausible(
         X or Y is implausible; the message names the inversion that fits (with its distance and
         Park's closing spread) or says that none does.
     """
-    why = _implausible(F, C, setup, best.X, best.Y, max_mount_m)
+    why = implausible(F, C, setup, best.X, best.Y, max_mount_m)
     if why is None:
         return
-    fits = []
-    for text, hint, inv_f, inv_c, swap in _ALTERNATIVES:
-        F2, C2 = (invert(F) if inv_f else F), (invert(C) if inv_c else C)
-        setup2 = setup.other if swap else setup
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", HandEyeWarning)
-                alt = calibrate(F2, C2, setup2, "park")
-        except HandEyeError:
-            continue
-        if _implausible(F2, C2, setup2, alt.X, alt.Y, max_mount_m) is None:
-            if swap:
-                text, hint = f"{text}: these poses fit {setup2}", f"state setup: {setup2}"
-            fits.append((alt.spread_mm, text, hint, alt, setup2))
+    fits = inversion_fits(F, C, setup, max_mount_m, _park)
     head = f"{setup}: {why} (--max-mount-distance)"
     if not fits:
         raise DatasetError(
@@ -300,13 +223,14 @@ def check_plausible(
     # way (eye-in-hand poses equal eye-to-hand ones with the camera table inverted, target and
     # camera swapping roles), which the data cannot tell apart.
     clauses = []
-    for spread, text, hint, alt, setup2 in sorted(fits, key=lambda f: f[0]):
-        mounted = alt.X if setup2 is Setup.EYE_IN_HAND else alt.Y
-        how = f"as {setup2}" if setup2 is not setup else "inverted"
-        native = "" if setup2 is not setup else " ('inverse: true' for the native format)"
+    for f in fits:
+        swapped = f.setup is not setup
+        hint = f"state setup: {f.setup}" if swapped else _HINTS[f.text]
+        how = f"as {f.setup}" if swapped else "inverted"
+        native = "" if swapped else " ('inverse: true' for the native format)"
         clauses.append(
-            f"{text}: {how}, the mounted frame is {np.linalg.norm(mounted[:3, 3]):.3g} m from "
-            f"the flange and Park's closing spread is {spread:.3g} mm (against "
+            f"{f.text}: {how}, the mounted frame is {f.mount_m:.3g} m from "
+            f"the flange and Park's closing spread is {f.spread_mm:.3g} mm (against "
             f"{best.spread_mm:.3g} mm as given); {hint}{native}"
         )
     raise DatasetError(f"{head}; " + "; or ".join(clauses))

@@ -135,7 +135,8 @@ def _signs_kept(m: StackedMotions, K: NDArray[np.intp]) -> NDArray[np.bool_]:
     qx = horaud_from_product((qa_ok.T @ qb)[None] - P, count)
     J = np.flatnonzero(near)
     flipped = np.sum(m.quats[1][0, J] * qb[J], axis=-1) < 0
-    kept: NDArray[np.bool_] = count >= 2  # fewer: the fold's rough q_X would come from all its motions
+    # Fewer than 2 unambiguous motions: the fold's rough q_X would come from all its motions.
+    kept: NDArray[np.bool_] = count >= 2
     for c in _view_chunks(n, len(J)):
         views = np.arange(c.start, c.stop)
         fold_flip = disagrees(
