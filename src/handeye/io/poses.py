@@ -597,14 +597,15 @@ def read_named_pose_table(
             name_idx = int(name_column) % n_fields
         has_names = header is not None and all(n in [h.lower() for h in header] for n in names)
         if cols_wanted is None and not has_names:
-            cols_wanted = [i for i in range(n_fields) if i != name_idx]
+            positional = [i for i in range(n_fields) if i != name_idx]
+            cols_wanted = positional
             if len(cols_wanted) != len(names):
                 raise DatasetError(
                     f"{path}: line {lines[0][0]}: expected {len(names) + 1} columns (a name and "
                     f"{', '.join(names)}), got {n_fields}"
                 )
             if header is not None:
-                _check_positional(path, header, cols_wanted, names, header_line)
+                _check_positional(path, header, positional, names, header_line)
     idx = _resolve_columns(path, header, n_fields, cols_wanted, names, lines[0][0], header_line)
     values = np.empty((len(lines), len(names)))
     view_names: list[str] = []

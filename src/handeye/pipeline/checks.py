@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from handeye.calibration import calibrate
 from handeye.errors import DatasetError, HandEyeError, HandEyeWarning, ResultCheckWarning
@@ -117,12 +117,12 @@ def flag_inconsistent_views(views: Sequence[ViewResidual], with_px: bool) -> dic
     pose deviations. Returns ``{file: reason}`` (the view's name when it has no file); the views
     stay in the calibration, for the user to judge.
     """
-    tests = [
+    tests: list[tuple[ArrayLike, str, str]] = [
         ([v.spread_trans_mm for v in views], "deviation of the constant transform", "mm"),
         ([v.spread_rot_deg for v in views], "rotation deviation of the constant transform", "deg"),
     ]
     if with_px:
-        px = [v.chain_rmse_px for v in views]
+        px = np.array([v.chain_rmse_px for v in views], dtype=float)
         tests.insert(0, (px, "reprojection RMSE through the robot chain", "px"))
     found: dict[str, list[str]] = {}
     for i, reasons in flag_outlying(tests, SUSPECT_ALPHA).items():
