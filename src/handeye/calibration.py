@@ -41,7 +41,8 @@ from handeye.solvers.registry import (
     PoseSolver,
     get_solver,
 )
-from handeye.solvers.stacked import sum_RA_of
+from handeye.solvers.stacked import Moments, sum_RA_of
+from handeye.solvers.streamed import all_pair_moments
 from handeye.solvers.unknown_scale import (
     SCALE_MOMENTS,
     check_scale_mode,
@@ -78,9 +79,11 @@ class CalibrationResult:
         The per-view estimates of Y about their own mean (the closing-transform spread, the
         same figure as :func:`closing_spread`); for AX = XB methods that mean is Y itself.
     motion_rot_err_deg, motion_trans_err_mm : ndarray, shape (M,)
-        Per motion: the AX = XB residual, angle and distance between ``A_k X`` and ``X B_k``.
+        Per motion: the AX = XB residual, angle and distance between ``A_k X`` and ``X B_k``
+        (empty with ``pairs="all"`` above :data:`STREAM_MOTIONS` motions, whose arrays the
+        bounded-memory solve does not form; ``diagnostics`` then holds their sums).
     motions : Motions
-        The relative motions the residuals refer to.
+        The relative motions the residuals refer to (empty in the same case).
     diagnostics : MotionDiagnostics
         Rotation angles, axis spread and conditioning of the hand motions.
     warnings : tuple of str
@@ -275,9 +278,14 @@ def calibrate(
     method : str
         A closed form: ``"tsai"``, ``"park"``, ``"horaud"``, ``"andreff"``, ``"daniilidis"``
         (AX = XB) or ``"shah"``, ``"li"`` (AX = YB, solving X and Y together).
-    pairs : {"all", "consecutive", "first"} or array of int, shape (M, 2)
+    pairs : {"all", "consecutive", "first", "spread"} or array of int, shape (M, 2)
         Which view pairs form the motions of AX = XB solvers. ``"all"`` makes the result
-        independent of view order. AX = YB solvers use the views directly; the motions then
+        independent of view order; above :data:`STREAM_MOTIONS` motions its moments are
+        accumulated in chunks (memory bounded at any N) and the result's per-motion fields are
+        empty. ``"spread"``: about N log2(N) pairs
+        (:func:`handeye.solvers.motions.spread_pairs`), also independent of view order, for
+        captures of thousands of views (its accuracy against all pairs is measured in
+        ``docs/benchmarks.md``). AX = YB solvers use the views directly; the motions then
         serve only for diagnostics and residuals.
     normalize : bool
         Re-orthonormalise slightly non-orthonormal input rotations instead of raising.
@@ -352,6 +360,10 @@ def calibrate(
             raise InvalidArgumentError(
                 f"T_cam_target_alt: expected shape {C.shape}, got {C_alt.shape}"
             )
+    n = len(F)
+    plain = robust == "none" and scale == "known" and not bootstrap
+    if plain and isinstance(pairs, str) and pairs == "all" and n * (n - 1) // 2 > STREAM_MOTIONS:
+        return _calibrate_streamed(F, C, setup, info.name)
     motions = motions_from_poses(F, C, setup, pairs)
     diag = diagnose_motions(motions, F.shape[0])
     require_solvable(diag)
@@ -419,6 +431,12 @@ def calibrate(
         uncertainty=unc,
     )
 
+
+#: Above this many all-pairs motions (about 630 views) :func:`calibrate` accumulates the
+#: moments in chunks instead of forming every motion: the materialised motions, their matrices
+#: and residuals take about 1.3 kB per motion at the peak (660 MB at 1000 views, measured with
+#: tracemalloc), which would pass 500 MB a little above this size.
+STREAM_MOTIONS = 200_000
 
 #: A fold's outcome in :func:`calibrate_leave_one_out`: (X, Y), or the error calibrate raised.
 FoldResult = tuple[NDArray[np.float64], NDArray[np.float64]] | HandEyeError
@@ -494,6 +512,21 @@ def _fold(
     """(X, Y) of fold i from its moments, with calibrate's checks and warnings in its order."""
     mo = folds.moments.take(np.array([i]))
     lo, hi = folds.extremes[i]
+    X, Y, _, _ = _from_moments(F, C, setup, method, mo, (float(lo), float(hi)))
+    return X, Y
+
+
+def _from_moments(
+    F: NDArray[np.float64],
+    C: NDArray[np.float64],
+    setup: Setup,
+    method: str,
+    mo: Moments,
+    extremes: tuple[float, float],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], MotionDiagnostics, tuple[str, ...]]:
+    """calibrate's steps (pairs="all") from the all-pairs moments ``mo`` (one set) of the views
+    F, C: X, Y (metres), the diagnostics and the notes, every warning issued in calibrate's
+    order."""
     diag = diagnostics_from_sums(
         len(F),
         int(round(mo["count"][0])),
@@ -501,28 +534,64 @@ def _fold(
         mo["axis_scatter"][0],
         int(round(mo["axis_count"][0])),
         sum_RA_of(mo)[0],
-        (float(lo), float(hi)),
+        extremes,
     )
     require_solvable(diag)
     for w in diag.warnings:
-        warnings.warn(w, HandEyeWarning, stacklevel=3)
+        warnings.warn(w, HandEyeWarning, stacklevel=4)
     form = MOMENT_FORMS.get(method)
     if form is not None:
         X: NDArray[np.float64] = form.solve(mo)[0]
         Y = None
-    else:  # AX = YB: a solve over the fold's views, O(N); the motions serve no purpose there
+    else:  # AX = YB: a solve over the views, O(N); the motions serve no purpose there
         H = setup.hand_poses(F)
         U, V = cast(PoseSolver, get_solver(method).func)(C, invert(H))
         X, Y = invert(V), invert(U)
     note = scale_inconsistency(mo, X)
     if note:
-        warnings.warn(note, HandEyeWarning, stacklevel=3)
+        warnings.warn(note, HandEyeWarning, stacklevel=4)
+        diag = replace(diag, warnings=diag.warnings + (note,))
     Y_views = constant_transform_estimates(F, C, X, setup)
     if Y is None:
         Y = pose_spread(Y_views).mean
     ang, dist = pose_distance(Y, Y_views)
-    result_checks(F, C, setup, X, Y, np.degrees(ang), 1e3 * dist)
-    return X, Y
+    notes = diag.warnings + result_checks(F, C, setup, X, Y, np.degrees(ang), 1e3 * dist)
+    return X, Y, diag, notes
+
+
+def _calibrate_streamed(
+    F: NDArray[np.float64], C: NDArray[np.float64], setup: Setup, method: str
+) -> CalibrationResult:
+    """calibrate with pairs="all" over more than :data:`STREAM_MOTIONS` motions: the moments
+    accumulated in bounded memory (:mod:`handeye.solvers.streamed`); no per-motion fields."""
+    form = MOMENT_FORMS.get(method)
+    funcs = {**SCALE_MOMENTS, **DIAGNOSTIC_MOMENTS, **(form.moments if form else {})}
+    mo, extremes = all_pair_moments(F, C, setup, funcs)
+    X, Y, diag, notes = _from_moments(F, C, setup, method, mo, extremes)
+    Y_views = constant_transform_estimates(F, C, X, setup)
+    ang, dist = pose_distance(Y, Y_views)
+    none = np.zeros(0)
+    return CalibrationResult(
+        setup=setup,
+        method=method,
+        X=X,
+        Y=Y,
+        rot_err_deg=np.degrees(ang),
+        trans_err_mm=1e3 * dist,
+        motion_rot_err_deg=none,
+        motion_trans_err_mm=none,
+        motions=Motions(
+            np.zeros((0, 4)),
+            np.zeros((0, 3)),
+            np.zeros((0, 4)),
+            np.zeros((0, 3)),
+            np.zeros((0, 2), dtype=np.int64),
+            setup,
+        ),
+        diagnostics=diag,
+        spread=pose_spread(Y_views),
+        warnings=notes,
+    )
 
 
 def result_checks(

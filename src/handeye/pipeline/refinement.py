@@ -80,13 +80,13 @@ def refine_method(
 
 
 def refined_fit(
-    name: str, setup: Setup, names: Sequence[str], context: RefineContext
+    name: str, setup: Setup, names: Sequence[str], context: RefineContext, pairs: str = "all"
 ) -> FitFunction:
     """A :data:`~handeye.evaluation.FitFunction` running the refiner ``name`` from the fold's
     best closed form of ``names`` (the whole method re-run on the fold, its start included)."""
 
     def fit(F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
-        r0 = best_closed_form(F, C, setup, names)
+        r0 = best_closed_form(F, C, setup, names, pairs)
         r = run_refiner(name, F, C, r0.X, r0.Y, setup, context.subset(train))
         return r.X, r.Y
 

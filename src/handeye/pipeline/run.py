@@ -18,7 +18,7 @@ from handeye.pipeline.checks import (
     mark_suspects,
     warnings_as_notes,
 )
-from handeye.pipeline.closed_forms import closed_form_methods
+from handeye.pipeline.closed_forms import closed_form_methods, pairing
 from handeye.pipeline.evaluate import HeldOutRuns, view_residuals
 from handeye.pipeline.inputs import Inputs, load_inputs
 from handeye.pipeline.records import MethodResult, PipelineResult, Progress
@@ -124,7 +124,9 @@ def run_pipeline(
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the resamples' soft warnings are the input's own
-        u = method_uncertainty(best, F, C, setup, names, inputs.context, seed)
+        u = method_uncertainty(
+            best, F, C, setup, names, inputs.context, seed, pairs=pairing(len(F))[0]
+        )
     timings["uncertainty"] = time.perf_counter() - t0
     return PipelineResult(
         dataset=dataset,
@@ -167,8 +169,11 @@ def _calibrate(
     apply at the end.
     """
     F, C, ctx = inputs.T_base_flange, inputs.T_cam_target, inputs.context
+    pairs, pairs_note = pairing(len(F))
+    if pairs_note:
+        notes.append(pairs_note)
     t0 = time.perf_counter()
-    results = closed_form_methods(F, C, setup, names)
+    results = closed_form_methods(F, C, setup, names, pairs)
     timings["closed_forms"] = time.perf_counter() - t0
     setup_note = check_setup_fits(F, C, setup, results)
     if setup_note:
@@ -181,7 +186,7 @@ def _calibrate(
     t0 = time.perf_counter()
     if runs is not None:
         for n in names:
-            results[n].heldout = runs.run(closed_form_fit(n, setup))
+            results[n].heldout = runs.run(closed_form_fit(n, setup, pairs))
     for rname in refiners:
         try:
             m = refine_method(rname, F, C, setup, start, ctx)
@@ -193,7 +198,7 @@ def _calibrate(
             # parameters, and re-estimating them would multiply each fold's cost by the
             # variance-component iterations.
             fold_ctx = replace(ctx, noise=m.info["noise_values"]) if rname == "ml" else ctx
-            m.heldout = runs.run(refined_fit(rname, setup, names, fold_ctx))
+            m.heldout = runs.run(refined_fit(rname, setup, names, fold_ctx, pairs))
         results[m.name] = m
     timings["refine_and_heldout"] = time.perf_counter() - t0
     return results

@@ -33,6 +33,7 @@ def method_uncertainty(
     context: RefineContext,
     seed: int,
     n_samples: int = BOOTSTRAP_SAMPLES,
+    pairs: str = "all",
 ) -> Uncertainty | None:
     """``m``'s uncertainty of X: its own (the ML covariance), else a bootstrap over views.
 
@@ -45,9 +46,9 @@ def method_uncertainty(
     if n < 4:
         return None
     if m.refined_from is None:
-        fit: FitFunction = closed_form_fit(m.name, setup)
+        fit: FitFunction = closed_form_fit(m.name, setup, pairs)
     else:
-        fit = refined_fit(m.name.split("(")[0], setup, names, context)
+        fit = refined_fit(m.name.split("(")[0], setup, names, context, pairs)
 
     def solve(idx: np.ndarray) -> np.ndarray:
         return fit(T_base_flange[idx], T_cam_target[idx], idx)[0]

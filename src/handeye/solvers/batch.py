@@ -100,6 +100,11 @@ def stacked_motions(
     """Motions of each subset (H, P per subset), built as :func:`motions_from_poses` builds
     them for that subset alone (``"all"`` pairs oriented by the canonical view order)."""
     H, k = subsets.shape
+    if pairs == "spread":
+        raise InvalidArgumentError(
+            "pairs='spread' is for large captures; the subsets of a batch take 'all', "
+            "'consecutive' or 'first'"
+        )
     hand = setup.hand_poses(T_base_flange)
     parts = view_parts(
         hand[:, :3, :3], hand[:, :3, 3], T_cam_target[:, :3, :3], T_cam_target[:, :3, 3]

@@ -32,7 +32,7 @@ from handeye.geometry.so3 import (
 from handeye.setup import Setup
 from handeye.solvers.stacked import StackedMotions
 
-PAIRINGS = ("all", "consecutive", "first")
+PAIRINGS = ("all", "consecutive", "first", "spread")
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,8 +159,9 @@ def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
 
     ``"all"``: every pair once (n(n-1)/2 motions); :func:`motions_from_poses` orients them by a
     canonical order of the views, so the result does not depend on the order they are given in;
-    ``"consecutive"``: (i, i+1), the paper's choice; ``"first"``: (0, j). An explicit integer
-    array of shape (M, 2) is checked and returned.
+    ``"consecutive"``: (i, i+1), the paper's choice; ``"first"``: (0, j); ``"spread"``: about
+    n log2(n) pairs (:func:`spread_pairs`), which :func:`motions_from_poses` takes in the
+    canonical order. An explicit integer array of shape (M, 2) is checked and returned.
     """
     if isinstance(pairs, str):
         if pairs == "all":
@@ -172,6 +173,8 @@ def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
         if pairs == "first":
             j = np.arange(1, n)
             return np.stack([np.zeros_like(j), j], axis=1).astype(np.int64)
+        if pairs == "spread":
+            return spread_pairs(n)
         raise InvalidArgumentError(
             f"pairs: expected one of {PAIRINGS} or an (M, 2) index array, got {pairs!r}"
         )
@@ -188,6 +191,27 @@ def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
         k = int(np.argmax(p[:, 0] == p[:, 1]))
         raise InvalidArgumentError(f"pairs[{k}]: pairs a view with itself ({p[k, 0]}, {p[k, 1]})")
     return p.astype(np.int64)
+
+
+def spread_pairs(n: int) -> NDArray[np.int64]:
+    """Each view k paired with the views k + 1, k + 2, k + 4, ... (mod n): about n log2(n)
+    distinct pairs (M, 2), i < j, in sorted order.
+
+    Every view takes part in about 2 log2(n) pairs whose partners lie at every scale of the
+    order, near and far: in a capture sequence, consecutive views differ by small and similar
+    motions (poorly conditioned), far ones by large and varied motions, so the pairs keep
+    motions of all sizes and directions at O(n log n) cost. In the canonical order of
+    :func:`motions_from_poses` (sorted poses) the partners of a view are unrelated to it.
+    """
+    if n < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    steps = 1 << np.arange(max(1, int(np.ceil(np.log2(n)))))
+    k = np.arange(n)
+    i = np.repeat(k, len(steps))
+    j = (i + np.tile(steps, n)) % n
+    p = np.unique(np.sort(np.stack([i, j], axis=1), axis=1), axis=0)
+    out: NDArray[np.int64] = p[p[:, 0] != p[:, 1]].astype(np.int64)
+    return out
 
 
 def pose_ranks(F: NDArray[np.float64], C: NDArray[np.float64]) -> NDArray[np.int64]:
@@ -285,7 +309,11 @@ def motions_from_poses(
     H = setup.hand_poses(T_base_flange)
     n = H.shape[0]
     p = pair_indices(n, pairs)
-    if isinstance(pairs, str) and pairs == "all":
+    if isinstance(pairs, str) and pairs == "spread":
+        # Positions in the canonical order -> views, so that the pairs do not depend on the
+        # order the views are given in.
+        p = np.argsort(pose_ranks(T_base_flange, T_cam_target))[p]
+    if isinstance(pairs, str) and pairs in ("all", "spread"):
         p = _canonical_orientation(p, T_base_flange, T_cam_target)
     return motions_from_parts(
         H[:, :3, :3], H[:, :3, 3], T_cam_target[:, :3, :3], T_cam_target[:, :3, 3], p, setup
