@@ -125,7 +125,7 @@ def run_pipeline(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the resamples' soft warnings are the input's own
         u = method_uncertainty(
-            best, F, C, setup, names, inputs.context, seed, pairs=pairing(len(F))[0]
+            best, F, C, setup, inputs.context, seed, pairs=pairing(len(F))[0]
         )
     timings["uncertainty"] = time.perf_counter() - t0
     return PipelineResult(
