@@ -261,6 +261,14 @@ def _gather(a: NDArray[np.float64], idx: NDArray[np.int64]) -> NDArray[np.float6
     return out
 
 
+def _many_pairs(n_pairs: int, n: int) -> bool:
+    """Whether n_pairs pairs of n views are many enough to form all n^2 per-view products
+    at once: more than 4n of them (the products' fixed cost pays off) and more than n^2 / 4
+    (the n^2 products then cost at most 4x the pairs' own memory; a sparse pairing of
+    thousands of views would otherwise allocate gigabytes)."""
+    return n_pairs > 4 * n and 4 * n_pairs > n * n
+
+
 def _pair_products(
     p: NDArray[np.float64],
     q: NDArray[np.float64],
@@ -275,7 +283,7 @@ def _pair_products(
     """
     H, n = p.shape[:2]
     L = (p @ basis).reshape(H, n, 4, 4)
-    if i.shape[1] > 4 * n:
+    if _many_pairs(i.shape[1], n):
         # all[j, i, c] = sum_b q[j, b] L[i, c, b], laid out so that each pair is one row.
         every = (q @ np.swapaxes(L.reshape(H, 4 * n, 4), -1, -2)).reshape(H, n * n, 4)
         return _gather(every, j * n + i)
@@ -369,7 +377,7 @@ def stacked_pair_motions(parts: ViewParts, p: NDArray[np.int64]) -> StackedMotio
     qa = _canonical_rows(_pair_products(qH, qH, _LCONJ, i, j).reshape(H * M, 4))
     qb = _canonical_rows(_pair_products(qC, qC, _LD, i, j).reshape(H * M, 4))
     # t_A = R_Hi^T (t_Hj - t_Hi); t_B = t_Ci - R_Ci R_Cj^T t_Cj.
-    if M > 4 * n:
+    if _many_pairs(M, n):
         # Row j * n + i of P holds R_Hi^T t_Hj; of Q, R_Ci u_j: one product each, row gathers.
         P = (tH @ RH.transpose(0, 2, 1, 3).reshape(H, 3, 3 * n)).reshape(H, n * n, 3)
         ta = _gather(P, j * n + i)
