@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import argparse
 import time
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from handeye.errors import HandEyeError, InvalidArgumentError
+from handeye.errors import HandEyeError, InvalidArgumentError, ResultCheckWarning
 from handeye.setup import Setup
 
 if TYPE_CHECKING:
@@ -116,7 +117,10 @@ def _simulate_and_calibrate(args: argparse.Namespace, folder: Path) -> int:
         )
         for name in SOLVERS:
             t0 = time.perf_counter()
-            res = calibrate(cap.T_base_flange, cap.T_cam_target, setup, name)
+            with warnings.catch_warnings():
+                # The end-to-end run below names suspect views itself, once; the table does not.
+                warnings.simplefilter("ignore", ResultCheckWarning)
+                res = calibrate(cap.T_base_flange, cap.T_cam_target, setup, name)
             dt = 1e3 * (time.perf_counter() - t0)
             ang, dist = pose_distance(res.X, cap.X_true)
             print(
