@@ -32,7 +32,7 @@ from handeye.geometry.so3 import (
 from handeye.setup import Setup
 from handeye.solvers.stacked import StackedMotions
 
-PAIRINGS = ("all", "consecutive", "first")
+PAIRINGS = ("all", "consecutive", "first", "spread")
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,8 +159,9 @@ def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
 
     ``"all"``: every pair once (n(n-1)/2 motions); :func:`motions_from_poses` orients them by a
     canonical order of the views, so the result does not depend on the order they are given in;
-    ``"consecutive"``: (i, i+1), the paper's choice; ``"first"``: (0, j). An explicit integer
-    array of shape (M, 2) is checked and returned.
+    ``"consecutive"``: (i, i+1), the paper's choice; ``"first"``: (0, j); ``"spread"``: about
+    n log2(n) pairs (:func:`spread_pairs`), which :func:`motions_from_poses` takes in the
+    canonical order. An explicit integer array of shape (M, 2) is checked and returned.
     """
     if isinstance(pairs, str):
         if pairs == "all":
@@ -172,6 +173,8 @@ def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
         if pairs == "first":
             j = np.arange(1, n)
             return np.stack([np.zeros_like(j), j], axis=1).astype(np.int64)
+        if pairs == "spread":
+            return spread_pairs(n)
         raise InvalidArgumentError(
             f"pairs: expected one of {PAIRINGS} or an (M, 2) index array, got {pairs!r}"
         )
@@ -188,6 +191,27 @@ def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
         k = int(np.argmax(p[:, 0] == p[:, 1]))
         raise InvalidArgumentError(f"pairs[{k}]: pairs a view with itself ({p[k, 0]}, {p[k, 1]})")
     return p.astype(np.int64)
+
+
+def spread_pairs(n: int) -> NDArray[np.int64]:
+    """Each view k paired with the views k + 1, k + 2, k + 4, ... (mod n): about n log2(n)
+    distinct pairs (M, 2), i < j, in sorted order.
+
+    Every view takes part in about 2 log2(n) pairs whose partners lie at every scale of the
+    order, near and far: in a capture sequence, consecutive views differ by small and similar
+    motions (poorly conditioned), far ones by large and varied motions, so the pairs keep
+    motions of all sizes and directions at O(n log n) cost. In the canonical order of
+    :func:`motions_from_poses` (sorted poses) the partners of a view are unrelated to it.
+    """
+    if n < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    steps = 1 << np.arange(max(1, int(np.ceil(np.log2(n)))))
+    k = np.arange(n)
+    i = np.repeat(k, len(steps))
+    j = (i + np.tile(steps, n)) % n
+    p = np.unique(np.sort(np.stack([i, j], axis=1), axis=1), axis=0)
+    out: NDArray[np.int64] = p[p[:, 0] != p[:, 1]].astype(np.int64)
+    return out
 
 
 def pose_ranks(F: NDArray[np.float64], C: NDArray[np.float64]) -> NDArray[np.int64]:
@@ -237,6 +261,14 @@ def _gather(a: NDArray[np.float64], idx: NDArray[np.int64]) -> NDArray[np.float6
     return out
 
 
+def _many_pairs(n_pairs: int, n: int) -> bool:
+    """Whether n_pairs pairs of n views are many enough to form all n^2 per-view products
+    at once: more than 4n of them (the products' fixed cost pays off) and more than n^2 / 4
+    (the n^2 products then cost at most 4x the pairs' own memory; a sparse pairing of
+    thousands of views would otherwise allocate gigabytes)."""
+    return n_pairs > 4 * n and 4 * n_pairs > n * n
+
+
 def _pair_products(
     p: NDArray[np.float64],
     q: NDArray[np.float64],
@@ -251,7 +283,7 @@ def _pair_products(
     """
     H, n = p.shape[:2]
     L = (p @ basis).reshape(H, n, 4, 4)
-    if i.shape[1] > 4 * n:
+    if _many_pairs(i.shape[1], n):
         # all[j, i, c] = sum_b q[j, b] L[i, c, b], laid out so that each pair is one row.
         every = (q @ np.swapaxes(L.reshape(H, 4 * n, 4), -1, -2)).reshape(H, n * n, 4)
         return _gather(every, j * n + i)
@@ -285,7 +317,11 @@ def motions_from_poses(
     H = setup.hand_poses(T_base_flange)
     n = H.shape[0]
     p = pair_indices(n, pairs)
-    if isinstance(pairs, str) and pairs == "all":
+    if isinstance(pairs, str) and pairs == "spread":
+        # Positions in the canonical order -> views, so that the pairs do not depend on the
+        # order the views are given in.
+        p = np.argsort(pose_ranks(T_base_flange, T_cam_target))[p]
+    if isinstance(pairs, str) and pairs in ("all", "spread"):
         p = _canonical_orientation(p, T_base_flange, T_cam_target)
     return motions_from_parts(
         H[:, :3, :3], H[:, :3, 3], T_cam_target[:, :3, :3], T_cam_target[:, :3, 3], p, setup
@@ -341,7 +377,7 @@ def stacked_pair_motions(parts: ViewParts, p: NDArray[np.int64]) -> StackedMotio
     qa = _canonical_rows(_pair_products(qH, qH, _LCONJ, i, j).reshape(H * M, 4))
     qb = _canonical_rows(_pair_products(qC, qC, _LD, i, j).reshape(H * M, 4))
     # t_A = R_Hi^T (t_Hj - t_Hi); t_B = t_Ci - R_Ci R_Cj^T t_Cj.
-    if M > 4 * n:
+    if _many_pairs(M, n):
         # Row j * n + i of P holds R_Hi^T t_Hj; of Q, R_Ci u_j: one product each, row gathers.
         P = (tH @ RH.transpose(0, 2, 1, 3).reshape(H, 3, 3 * n)).reshape(H, n * n, 3)
         ta = _gather(P, j * n + i)
