@@ -38,3 +38,29 @@ def test_pose_pair_needs_four_points():
     P = _board()[:3]
     with pytest.raises(DetectionError, match="at least 4 points"):
         planar_pose_pair(P, np.zeros((3, 2)), K)
+
+
+def test_rendered_view_whose_pnp_picks_the_mirror_gets_the_truth_back():
+    """A rendered far, nearly frontal board on which PnP picks the mirror pose (17 deg off):
+    mirror_pose returns the other solution, within 1.5 deg of the truth."""
+    from handeye.simulation import CameraModel, SimBoard, render_view
+    from handeye.vision.detect import detect
+    from handeye.vision.pnp import estimate_pose, mirror_pose
+
+    # A long lens (f = 12000 px) 14 m from a 0.18 m board tilted 8.8 deg: weak perspective,
+    # the two planar solutions reproject almost alike and the image noise decides.
+    cam = CameraModel(320, 240, 12000.0, 12000.0, 160.5, 120.5, (0.0, 0.0, 0.0, 0.0, 0.0))
+    board = SimBoard()
+    rng = np.random.default_rng(41)
+    tilt, az = rng.uniform(4, 9), rng.uniform(0, 2 * np.pi)
+    rv = np.radians(tilt) * np.array([np.cos(az), np.sin(az), 0.0])
+    T = make_transform(matrix_from_rotvec(rv) @ np.diag([1.0, -1.0, -1.0]), [0.0, 0.0, 14.0])
+    img = render_view(board, cam, T, rng, blur=1.2, noise_sigma=6.0)
+    det = detect(img, board.chessboard())
+    assert det.success, det.reason
+    truth = T @ board.T_target_board  # the detection's frame is the board's
+    est = estimate_pose(det, cam.K, cam.dist_coeffs)
+    assert np.degrees(pose_distance(est.T_cam_target, truth)[0]) > 10.0  # PnP flipped
+    alt = mirror_pose(det, est.T_cam_target, cam.K, cam.dist_coeffs)
+    assert alt is not None
+    assert np.degrees(pose_distance(alt, truth)[0]) < 1.5

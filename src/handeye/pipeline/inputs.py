@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
 from numpy.typing import NDArray
 
 from handeye.errors import DatasetError
@@ -46,6 +47,9 @@ class Inputs:
     viewset_rows : ndarray of int or None
         The rows of ``viewset`` these views are (None: all of them, in order); set when a later
         stage leaves views out.
+    T_cam_target_alt : ndarray, shape (N, 4, 4), or None
+        With images of a planar target: each view's other planar (IPPE) board pose, metres, NaN
+        where there is none (for the robust stage's flip repair); None without images.
     """
 
     T_base_flange: NDArray
@@ -57,6 +61,7 @@ class Inputs:
     viewset: ViewSet | None
     context: RefineContext
     viewset_rows: NDArray | None = None
+    T_cam_target_alt: NDArray | None = None
 
     @property
     def with_px(self) -> bool:
@@ -108,4 +113,17 @@ def _from_images(
         context=RefineContext(
             [d.object_points for d in vs.detections], list(vs.uv), vs.K, vs.dist, seed
         ),
+        T_cam_target_alt=_mirror_poses(vs),
     )
+
+
+def _mirror_poses(vs: ViewSet) -> NDArray:
+    """Each kept view's other planar PnP solution (K, 4, 4), metres; NaN where none."""
+    from handeye.vision.pnp import mirror_pose
+
+    out = np.full((len(vs.detections), 4, 4), np.nan)
+    for i, (det, T) in enumerate(zip(vs.detections, vs.T_cam_target, strict=True)):
+        alt = mirror_pose(det, T, vs.K, vs.dist)
+        if alt is not None:
+            out[i] = alt
+    return out

@@ -4,7 +4,10 @@ RANSAC (or LMedS) over view triples with Park's closed form, as :func:`handeye.c
 with ``robust=`` (see :mod:`handeye.robust_fit` for the noise model and the threshold). On data
 with no outlier every view is kept and the inputs are returned unchanged, so the later stages
 give exactly the results of a run without this stage. Each view left out joins ``skipped`` with
-its residual and the threshold, and a note says how many views were kept.
+its residual and the threshold, and a note says how many views were kept. With images of a
+planar target, each view's other planar PnP solution is offered to the fit: a view whose mirror
+pose agrees with the others gets it (a repaired flip, named in the note) instead of being left
+out.
 """
 
 from __future__ import annotations
@@ -13,14 +16,19 @@ import warnings
 from dataclasses import replace
 
 import numpy as np
+from numpy.typing import NDArray
 
 from handeye.calibration import calibrate
 from handeye.errors import HandEyeError, HandEyeWarning, InvalidArgumentError
 from handeye.pipeline.inputs import Inputs
-from handeye.robust_fit import ROBUST_MODES
+from handeye.robust_fit import ROBUST_MODES, RobustReport
 from handeye.setup import Setup
 
-__all__ = ["ROBUST_MODES", "check_robust", "drop_outlier_views"]
+__all__ = ["ROBUST_MODES", "ROBUST_REFINER_LOSS", "check_robust", "drop_outlier_views"]
+
+#: The least-squares refiners' loss when the robust stage runs (redescending: a bad view the
+#: stage kept loses its pull; 98 % efficient on clean data, see handeye.refine.robust_loss).
+ROBUST_REFINER_LOSS = "cauchy"
 
 
 def check_robust(mode: str) -> None:
@@ -32,25 +40,67 @@ def check_robust(mode: str) -> None:
 def drop_outlier_views(
     inputs: Inputs, setup: Setup, mode: str, seed: int
 ) -> tuple[Inputs, str | None]:
-    """The inputs without the outlier views, and a note (None when nothing was left out or
-    ``mode`` is ``"none"``)."""
+    """The inputs without the outlier views and with flipped board poses repaired, and a note
+    (None when nothing changed or ``mode`` is ``"none"``).
+
+    With images of a planar target, each view's other planar PnP solution
+    (``inputs.T_cam_target_alt``) is offered to the robust fit: a view whose mirror pose agrees
+    with the others gets that pose instead of being left out.
+    """
     if mode == "none" or len(inputs.T_base_flange) < 6:
         return inputs, None
     F, C = inputs.T_base_flange, inputs.T_cam_target
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", HandEyeWarning)  # the main stages report them
-            res = calibrate(F, C, setup, "park", robust=mode, seed=seed)
+            res = calibrate(
+                F,
+                C,
+                setup,
+                "park",
+                robust=mode,
+                seed=seed,
+                T_cam_target_alt=inputs.T_cam_target_alt,
+            )
     except HandEyeError as exc:
         return inputs, f"robust ({mode}) not applied: {exc}"
     rep = res.robust
-    if rep is None or rep.inliers.all():
+    if rep is None or (rep.inliers.all() and not rep.flipped.any()):
         return inputs, None
+    notes = []
+    if rep.flipped.any():
+        inputs, flip_note = _repair_flips(inputs, rep.flipped, mode)
+        notes.append(flip_note)
+    if not rep.inliers.all():
+        inputs, drop_note = _leave_out(inputs, rep, mode)
+        notes.append(drop_note)
+    return inputs, "; ".join(notes)
+
+
+def _name(inputs: Inputs, i: int) -> str:
+    return str(inputs.files[i] or inputs.view_names[i]).split("/")[-1]
+
+
+def _repair_flips(inputs: Inputs, flipped: NDArray[np.bool_], mode: str) -> tuple[Inputs, str]:
+    """The inputs with the flipped views' board poses replaced by their mirror solutions."""
+    assert inputs.T_cam_target_alt is not None  # flips are only found with mirror poses
+    C = np.where(flipped[:, None, None], inputs.T_cam_target_alt, inputs.T_cam_target)
+    alt = np.where(flipped[:, None, None], inputs.T_cam_target, inputs.T_cam_target_alt)
+    names = [_name(inputs, int(i)) for i in np.flatnonzero(flipped)]
+    note = (
+        f"robust ({mode}): board pose of {', '.join(names)} replaced by its other planar PnP "
+        "solution (the mirror pose agrees with the robot)"
+    )
+    return replace(inputs, T_cam_target=C, T_cam_target_alt=alt), note
+
+
+def _leave_out(inputs: Inputs, rep: RobustReport, mode: str) -> tuple[Inputs, str]:
+    """The inputs without the robust fit's outlier views, each in ``skipped`` with its reason."""
     keep = np.flatnonzero(rep.inliers)
     rows = [int(i) for i in keep]
     reasons = [
         (
-            inputs.files[i] or inputs.view_names[i],
+            _name(inputs, i),
             f"robust ({mode}): left out, closing deviation {rep.rot_dev_deg[i]:.3g} deg / "
             f"{rep.trans_dev_mm[i]:.3g} mm, score {rep.score[i]:.3g} > {rep.threshold:.3g} "
             f"(chi-square 6 dof; noise {rep.sigma_rot_deg:.3g} deg, {rep.sigma_trans_mm:.3g} mm)",
@@ -58,13 +108,15 @@ def drop_outlier_views(
         for i in rep.outliers
     ]
     ctx = inputs.context
+    alt = inputs.T_cam_target_alt
     kept = replace(
         inputs,
-        T_base_flange=F[keep],
-        T_cam_target=C[keep],
+        T_base_flange=inputs.T_base_flange[keep],
+        T_cam_target=inputs.T_cam_target[keep],
+        T_cam_target_alt=None if alt is None else alt[keep],
         view_names=[inputs.view_names[i] for i in keep],
         files=[inputs.files[i] for i in keep],
-        skipped=inputs.skipped + [(str(n).split("/")[-1], r) for n, r in reasons],
+        skipped=inputs.skipped + reasons,
         context=replace(
             ctx,
             object_points=None
@@ -75,8 +127,8 @@ def drop_outlier_views(
         viewset_rows=keep if inputs.viewset_rows is None else inputs.viewset_rows[keep],
     )
     note = (
-        f"robust ({mode}): kept {len(keep)} of {len(F)} views; left out "
-        + ", ".join(str(n).split("/")[-1] for n, _ in reasons)
+        f"robust ({mode}): kept {len(keep)} of {len(rep.inliers)} views; left out "
+        + ", ".join(n for n, _ in reasons)
         + " (see skipped)"
     )
     return kept, note

@@ -23,7 +23,7 @@ from handeye.pipeline.evaluate import HeldOutRuns, view_residuals
 from handeye.pipeline.inputs import Inputs, load_inputs
 from handeye.pipeline.records import MethodResult, PipelineResult, Progress
 from handeye.pipeline.refinement import check_refiners, refine_method, refined_fit
-from handeye.pipeline.robust_stage import check_robust, drop_outlier_views
+from handeye.pipeline.robust_stage import ROBUST_REFINER_LOSS, check_robust, drop_outlier_views
 from handeye.pipeline.selection import check_select, choose, score_spread
 from handeye.pipeline.uncertainty import method_uncertainty
 from handeye.pipeline.verdict import judge
@@ -81,7 +81,10 @@ def run_pipeline(
         :mod:`handeye.pipeline.robust_stage`). Default ``"none"``: on clean simulated captures
         whose errors are systematic (a detector's corner bias, exact robot poses) the RANSAC
         threshold, scaled by the views' own robust spread, still leaves good views out, so
-        robust estimation is asked for, not assumed; suspect views are named either way.
+        robust estimation is asked for, not assumed; suspect views are named either way. With
+        ``"ransac"`` or ``"lmeds"`` the least-squares refiners also use the Cauchy loss
+        (:mod:`handeye.refine.robust_loss`, scale estimated), against bad views the robust
+        stage kept.
 
     Returns
     -------
@@ -104,6 +107,8 @@ def run_pipeline(
     inputs, robust_note = drop_outlier_views(inputs, setup, robust, seed)
     if robust_note:
         notes.append(robust_note)
+    if robust != "none":  # what the robust stage missed: the refiners' Cauchy loss
+        inputs = replace(inputs, context=replace(inputs.context, loss=ROBUST_REFINER_LOSS))
     F, C = inputs.T_base_flange, inputs.T_cam_target
     runs = None
     if heldout and len(F) >= 4:

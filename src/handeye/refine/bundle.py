@@ -17,6 +17,13 @@ Two costs, both minimised with ``scipy.optimize.least_squares`` from a closed-fo
 
 Parametrisation: ``X = X0 @ exp(dx)``, ``Y = Y0 @ exp(dy)`` (twists [omega, v]; rotation vectors
 only for the first stage of ``"pose"``).
+
+Robust loss (``loss="huber"`` or ``"cauchy"``, :mod:`handeye.refine.robust_loss`): each residual
+component (a pixel coordinate, a rotation-vector or a translation component) enters through the
+M-estimator with its scale estimated from the residuals (normalised MAD at the start, then
+re-estimated at each solution until it settles), so a bad view's components weigh little. The
+nonlinear stages use ``least_squares``' loss with ``f_scale`` = tuning constant times the scale;
+the linear translation stage of ``"pose"`` is solved by iteratively reweighted least squares.
 """
 
 from __future__ import annotations
@@ -24,7 +31,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,14 +40,23 @@ from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import exp_se3, invert, make_transform
 from handeye.geometry.so3 import matrix_from_rotvec, rotvec_from_matrix
 from handeye.refine.result import RefineResult
+from handeye.refine.robust_loss import (
+    MAX_SCALE_ROUNDS,
+    SCALE_TOL,
+    TUNING,
+    RobustScale,
+    check_loss,
+    irls_weights,
+    residual_scale,
+)
 from handeye.setup import Setup
 
 __all__ = ["BUNDLE_COSTS", "refine_xy"]
 
 BUNDLE_COSTS = ("reprojection", "pose")
 
-#: The robust losses of ``scipy.optimize.least_squares``.
-Loss = Literal["linear", "soft_l1", "huber", "cauchy", "arctan"]
+#: A loss name of :data:`handeye.refine.robust_loss.ROBUST_LOSSES`.
+Loss = str
 
 #: A residual function of the local parameters ``z``.
 _Residuals = Callable[[NDArray], NDArray]
@@ -81,8 +96,9 @@ def refine_xy(
         (M_i, 2), pixels (``"reprojection"`` only).
     K, dist : ndarray
         Camera matrix (3, 3) and distortion (``"reprojection"`` only).
-    loss : str
-        ``least_squares`` loss (``"linear"``, ``"soft_l1"``, ``"huber"``, ...).
+    loss : {"linear", "huber", "cauchy"}
+        Least squares, or an M-estimator whose scale is estimated from the residuals (see the
+        module docstring).
     max_nfev : int
         Budget of residual evaluations.
 
@@ -91,11 +107,13 @@ def refine_xy(
     RefineResult
         X, Y; ``fun0`` and ``fun`` are the RMS residual at the start and at the end (pixels, or
         radians for ``"pose"``'s rotation stage); ``nfev`` and ``history`` count residual
-        evaluations (Jacobian ones included).
+        evaluations (Jacobian ones included); with a robust loss, ``robust_scale`` holds the
+        final scale (of the pixels, or of the rotation stage in radians).
     """
     setup = Setup.parse(setup)
     if cost not in BUNDLE_COSTS:
         raise InvalidArgumentError(f"cost: expected one of {BUNDLE_COSTS}, got {cost!r}")
+    check_loss(loss)
     H = setup.hand_poses(np.asarray(T_base_flange, float))
     C = np.asarray(T_cam_target, float)
     X0 = np.asarray(X0, float)
@@ -116,7 +134,7 @@ def refine_xy(
     else:
         RX = X0[:3, :3] @ matrix_from_rotvec(run.z[:3])
         RY = Y0[:3, :3] @ matrix_from_rotvec(run.z[3:])
-        X, Y = _pose_translations(H, C, RX, RY)
+        X, Y = _pose_translations(H, C, RX, RY, loss)
     return RefineResult(
         X=X,
         Y=Y,
@@ -130,6 +148,7 @@ def refine_xy(
         optimizer="trf",
         objective=cost,
         Y0=Y0,
+        robust_scale=run.scale,
     )
 
 
@@ -177,17 +196,37 @@ def _rotation_residuals(H: NDArray, C: NDArray, RX0: NDArray, RY0: NDArray) -> _
 
 
 def _pose_translations(
-    H: NDArray, C: NDArray, RX: NDArray, RY: NDArray
+    H: NDArray, C: NDArray, RX: NDArray, RY: NDArray, loss: Loss = "linear"
 ) -> tuple[NDArray, NDArray]:
     """Stage 2 of ``"pose"``, exact: X and Y with the translations that minimise the closing
-    spread's translation part for the rotations ``RX``, ``RY``."""
+    spread's translation part for the rotations ``RX``, ``RY`` (in the M-estimator's sense for
+    a robust ``loss``: iteratively reweighted, the scale re-estimated each round)."""
     # t_Y = t_H + R_H t_X + R_H R_X t_C is linear in (t_X, t_Y); solve it in least squares.
     RH = H[:, :3, :3]
     n = len(H)
     A = np.concatenate([RH, -np.broadcast_to(np.eye(3), (n, 3, 3))], axis=2).reshape(-1, 6)
     b = -(H[:, :3, 3] + np.einsum("nij,nj->ni", RH @ RX, C[:, :3, 3])).ravel()
     u = np.linalg.lstsq(A, b, rcond=None)[0]
+    if loss != "linear":
+        u = _irls_linear(A, b, u, loss)
     return make_transform(RX, u[:3]), make_transform(RY, u[3:])
+
+
+def _irls_linear(A: NDArray, b: NDArray, u: NDArray, loss: Loss) -> NDArray:
+    """The M-estimate of ``A u = b`` from the least-squares ``u``: weights from the residuals
+    scaled by their robust scale, re-solved until the solution settles."""
+    for _ in range(10 * MAX_SCALE_ROUNDS):
+        r = A @ u - b
+        sigma = residual_scale(r, A.shape[1])
+        if not sigma > 0:
+            break
+        sw = np.sqrt(irls_weights(r / sigma, loss))
+        new = np.linalg.lstsq(A * sw[:, None], b * sw, rcond=None)[0]
+        done = float(np.linalg.norm(new - u)) <= 1e-9 * max(float(np.linalg.norm(u)), 1.0)
+        u = new
+        if done:
+            break
+    return u
 
 
 @dataclass(frozen=True)
@@ -199,6 +238,7 @@ class _Run:
     rms_final: float
     nfev: int
     history: NDArray
+    scale: RobustScale | None = None
 
 
 def _rms(r: NDArray, n_per: int) -> float:
@@ -207,7 +247,9 @@ def _rms(r: NDArray, n_per: int) -> float:
 
 
 def _minimise(residuals: _Residuals, n_z: int, n_per: int, loss: Loss, max_nfev: int) -> _Run:
-    """``least_squares`` (trf) from ``z = 0``, recording the best-so-far RMS per evaluation."""
+    """``least_squares`` (trf) from ``z = 0``, recording the best-so-far RMS per evaluation;
+    with a robust loss, re-run with the scale re-estimated at each solution until it settles
+    (the budget is shared by the rounds)."""
     from scipy.optimize import least_squares
 
     trace: list[tuple[int, float]] = []
@@ -221,13 +263,38 @@ def _minimise(residuals: _Residuals, n_z: int, n_per: int, loss: Loss, max_nfev:
             trace.append((counter[0], rms))
         return r
 
-    z0 = np.zeros(n_z)
-    rms_start = _rms(residuals(z0), n_per)
-    sol = least_squares(tracked, z0, method="trf", loss=loss, max_nfev=max_nfev, x_scale="jac")
+    z = np.zeros(n_z)
+    r0 = residuals(z)
+    rms_start = _rms(r0, n_per)
+    scale = None
+    sigma = 0.0 if loss == "linear" else residual_scale(r0, n_z)
+    if not sigma > 0:  # least squares, or a start whose median residual is already zero
+        z = least_squares(tracked, z, method="trf", max_nfev=max_nfev, x_scale="jac").x
+    else:
+        rounds, converged = 0, False
+        while sigma > 0 and rounds < MAX_SCALE_ROUNDS and counter[0] < max_nfev:
+            rounds += 1
+            z = least_squares(
+                tracked,
+                z,
+                method="trf",
+                loss="huber" if loss == "huber" else "cauchy",  # scipy's rho for the two
+                f_scale=TUNING[loss] * sigma,
+                max_nfev=max(max_nfev - counter[0], 1),
+                x_scale="jac",
+            ).x
+            new = residual_scale(residuals(z), n_z)
+            converged = abs(new - sigma) <= SCALE_TOL * sigma
+            sigma = new
+            if converged:
+                break
+        low = int(np.sum(irls_weights(residuals(z) / sigma, loss) < 0.5)) if sigma > 0 else 0
+        scale = RobustScale(loss, sigma, rounds, converged, low)
     return _Run(
-        z=sol.x,
+        z=z,
         rms_start=rms_start,
-        rms_final=_rms(residuals(sol.x), n_per),
+        rms_final=_rms(residuals(z), n_per),
         nfev=int(counter[0]),
         history=np.array(trace, dtype=float).reshape(-1, 2),
+        scale=scale,
     )

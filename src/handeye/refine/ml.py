@@ -30,6 +30,15 @@ sizes (12 + 6 N unknowns, N up to about 70) this was several times faster on the
 machine than ``jac_sparsity`` with the trust-region solver's iterative (LSMR) steps, and than a
 dense trust-region step, whose SVD suffers from multi-threaded BLAS on a shared machine.
 
+Robust loss (``loss="huber"`` or ``"cauchy"``, :mod:`handeye.refine.robust_loss`): every whitened
+residual component enters through the M-estimator, by iteratively reweighted least squares inside
+the variance-component loop (MINPACK's LM takes no loss): each round weighs the rows by
+``psi(u) / u`` of the previous solution's standardised residuals ``u``, and each group's scale is
+re-estimated robustly, ``1.4826 median |e / sqrt(1 - h)|`` (whitened residual ``e``, row leverage
+``h``, so that ``e / sqrt(1 - h)`` is standard Gaussian under the model) instead of the sum of
+squares, which a bad view inflates. A wrong robot pose then moves that view's own flange
+correction instead of X: its robot rows are the ones downweighted.
+
 Parametrisation: ``X = make_transform(R_X0 @ expm([omega_X]), t_X0 + dt_X)`` (the covariance's
 parametrisation of :mod:`handeye.uncertainty`), Y likewise, ``F_i = F~_i @ exp(delta_i)``.
 """
@@ -48,6 +57,13 @@ from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import exp_se3, invert, log_se3, make_transform
 from handeye.geometry.so3 import matrix_from_rotvec
 from handeye.refine.result import RefineResult
+from handeye.refine.robust_loss import (
+    MAD_TO_SIGMA,
+    RobustScale,
+    check_loss,
+    irls_weights,
+    residual_scale,
+)
 from handeye.setup import Setup
 
 __all__ = ["NOISE_FLOORS", "NoiseScales", "refine_ml"]
@@ -158,6 +174,7 @@ def refine_ml(
     dist: NDArray | None = None,
     fixed: Mapping[str, float] | None = None,
     max_vce: int = 12,
+    loss: str = "linear",
 ) -> RefineResult:
     """Maximum-likelihood (X, Y) with robot and camera noise (see the module docstring).
 
@@ -180,14 +197,18 @@ def refine_ml(
         Noise scales to hold fixed instead of estimating: ``robot_rot`` (rad), ``robot_trans``
         (m), ``pixel`` (px), ``cam_rot`` (rad), ``cam_trans`` (m).
     max_vce : int
-        Most variance-component iterations.
+        Most variance-component iterations (with a robust loss, twice as many).
+    loss : {"linear", "huber", "cauchy"}
+        Least squares, or an M-estimator on the whitened residuals (see the module docstring).
 
     Returns
     -------
     RefineResult
         X, Y; ``objective="ml"``; ``fun`` and ``fun0`` are the RMS whitened residual at the end
         and at the start (1 when the model fits); ``cov_xy`` (12, 12) is the covariance of
-        ``[omega_X, dt_X, omega_Y, dt_Y]`` and ``noise`` the :class:`NoiseScales`.
+        ``[omega_X, dt_X, omega_Y, dt_Y]`` and ``noise`` the :class:`NoiseScales`; with a
+        robust loss, ``robust_scale`` (its ``sigma`` is 1: the residuals are whitened by the
+        group scales in ``noise``).
 
     Raises
     ------
@@ -204,6 +225,7 @@ def refine_ml(
     from scipy.optimize import least_squares
 
     setup = Setup.parse(setup)
+    check_loss(loss)
     Fm = np.asarray(T_base_flange, float)
     Cm = np.asarray(T_cam_target, float)
     X0 = np.asarray(X0, float)
@@ -260,13 +282,23 @@ def refine_ml(
         return np.concatenate([cam, -z[12:]])
 
     row_view = _row_view(n, rows)
-    w = np.empty(len(gid))  # the current weights, 1 / sigma of each row's group
+    w = np.empty(len(gid))  # the current weights: robust weight / sigma of each row's group
+    rw = np.ones(len(gid))  # square roots of the robust weights (1 for least squares)
+    robust = loss != "linear"
+    if robust:  # the camera groups' start scales from the start's residuals (flange rows: 0)
+        e0 = raw(np.zeros(12 + 6 * n))
+        for gi, g in enumerate(groups[:-2]):
+            if g not in fixed:
+                sig[g] = max(residual_scale(e0[gid == gi], 12), NOISE_FLOORS[g])
 
     def whitened(zz: NDArray) -> NDArray:
         return w * raw(zz)
 
     def jacobian(zz: NDArray) -> NDArray:
         return _jacobian(whitened, zz, whitened(zz), row_view, n)
+
+    def sigma_rows() -> NDArray:
+        return np.array([sig[g] for g in groups])[gid]
 
     z = np.zeros(12 + 6 * n)
     t0 = time.perf_counter()
@@ -276,10 +308,12 @@ def refine_ml(
     converged = False
     redund: dict[str, float] = {}
     it = 0
-    for it in range(1, max_vce + 1):
-        w[:] = 1.0 / np.array([sig[g] for g in groups])[gid]
+    if robust:
+        rw = np.sqrt(irls_weights(raw(z) / sigma_rows(), loss))
+    for it in range(1, (2 if robust else 1) * max_vce + 1):
+        w[:] = rw / sigma_rows()
         if it == 1:
-            fun0 = float(np.sqrt(np.mean((w * raw(z)) ** 2)))
+            fun0 = float(np.sqrt(np.mean((raw(z) * (1.0 / sigma_rows())) ** 2)))
         sol = least_squares(
             whitened,
             z,
@@ -290,33 +324,30 @@ def refine_ml(
         )
         z = sol.x
         nfev += int(sol.nfev) + 19 * int(sol.njev or 0)
-        e = sol.fun
+        e = raw(z) * (1.0 / sigma_rows())  # whitened, without the robust weights
         trace.append((nfev, float(np.sqrt(np.mean(e**2)))))
         J = np.asarray(sol.jac)
         Ninv = _inverse(J.T @ J)
         h = np.sum((J @ Ninv) * J, axis=1)  # leverage of each row; 1 - h its redundancy
-        change = 0.0
-        for gi, g in enumerate(groups):
-            m = gid == gi
-            r_g = float(np.sum(1.0 - h[m]))
-            redund[g] = r_g
-            if g in fixed or r_g <= 0.5:
-                continue
-            new = sig[g] * float(np.sqrt(np.sum(e[m] ** 2) / r_g))
-            new = max(new, NOISE_FLOORS[g])
-            change = max(change, abs(new - sig[g]) / sig[g])
-            sig[g] = new
+        change = _update_scales(sig, e, h, gid, groups, fixed, redund, robust)
+        if robust:
+            rw_next = np.sqrt(irls_weights(raw(z) / sigma_rows(), loss))
+            change = max(change, float(np.max(np.abs(rw_next - rw))))
+            rw_used, rw = rw, rw_next
         if change < _VCE_TOL:
             converged = True
             break
+    if robust:
+        rw = rw_used
     # The covariance with the final scales: the last solve's weights differ from them by less
     # than the convergence tolerance; rescale the normal matrix's inverse to the final scales.
-    w_final = 1.0 / np.array([sig[g] for g in groups])[gid]
+    w_final = rw / sigma_rows()
     Jf = J * (w_final / w)[:, None]
     cov = _inverse(Jf.T @ Jf)
+    res_final = float(np.sqrt(np.mean((w_final * raw(z)) ** 2)))
+    rscale = RobustScale(loss, 1.0, it, converged, int(np.sum(rw**2 < 0.5))) if robust else None
     X, Y, _ = unpack(z)
     noise = NoiseScales(dict(sig), tuple(sorted(fixed)), redund, it, converged)
-    res_final = float(np.sqrt(np.mean((w_final * raw(z)) ** 2)))
     return RefineResult(
         X=X,
         Y=Y,
@@ -332,4 +363,44 @@ def refine_ml(
         Y0=Y0,
         cov_xy=cov[:12, :12],
         noise=noise,
+        robust_scale=rscale,
     )
+
+
+#: Rows whose redundancy ``1 - h`` is below this do not enter the robust scale estimate (the fit
+#: nearly reproduces them, so their standardised residual is numerically unreliable).
+_MIN_REDUNDANCY = 0.05
+
+
+def _update_scales(
+    sig: dict[str, float],
+    e: NDArray,
+    h: NDArray,
+    gid: NDArray,
+    groups: tuple[str, ...],
+    fixed: Mapping[str, float],
+    redund: dict[str, float],
+    robust: bool,
+) -> float:
+    """One variance-component step in place on ``sig`` from the whitened residuals ``e`` and
+    leverages ``h``: Förstner's sum of squares over the redundancy, or (``robust``) the
+    normalised MAD of the standardised residuals; returns the largest relative change."""
+    change = 0.0
+    for gi, g in enumerate(groups):
+        m = gid == gi
+        r_g = float(np.sum(1.0 - h[m]))
+        redund[g] = r_g
+        if g in fixed or r_g <= 0.5:
+            continue
+        if robust:
+            ok = m & (1.0 - h > _MIN_REDUNDANCY)
+            if ok.sum() < 6:
+                continue
+            std = np.abs(e[ok]) / np.sqrt(1.0 - h[ok])
+            new = sig[g] * MAD_TO_SIGMA * float(np.median(std))
+        else:
+            new = sig[g] * float(np.sqrt(np.sum(e[m] ** 2) / r_g))
+        new = max(new, NOISE_FLOORS[g])
+        change = max(change, abs(new - sig[g]) / sig[g])
+        sig[g] = new
+    return change

@@ -19,6 +19,10 @@ intrinsics, and the seed of the stochastic ones. Built in:
     X alone by :func:`~handeye.refine.metaheuristics.refine` on the paper's objective with its
     defaults (consecutive view pairs, 60,000 evaluations), seeded by the context; Y is the
     mean of the per-view estimates.
+
+The context's ``loss`` (``"linear"``, ``"huber"``, ``"cauchy"``; :mod:`handeye.refine.robust_loss`)
+applies to the least-squares refiners (``"lsq*"``, ``"ml"``); the metaheuristics minimise the
+paper's objective, which is not a sum of squares, and ignore it.
 """
 
 from __future__ import annotations
@@ -63,6 +67,9 @@ class RefineContext:
         Seed of the stochastic refiners.
     noise : dict of str to float or None
         Noise scales the ``"ml"`` refiner holds fixed (see :func:`~handeye.refine.ml.refine_ml`).
+    loss : {"linear", "huber", "cauchy"}
+        The least-squares refiners' loss: least squares, or an M-estimator whose scale is
+        estimated from the residuals (:mod:`handeye.refine.robust_loss`).
     """
 
     object_points: Sequence[NDArray] | None = None
@@ -71,6 +78,7 @@ class RefineContext:
     dist: NDArray | None = None
     seed: int = 0
     noise: Mapping[str, float] | None = None
+    loss: str = "linear"
 
     @property
     def has_images(self) -> bool:
@@ -89,6 +97,7 @@ class RefineContext:
             self.dist,
             self.seed,
             self.noise,
+            self.loss,
         )
 
 
@@ -122,6 +131,7 @@ def _lsq(F, C, X0, Y0, setup: Setup, ctx: RefineContext, cost: str | None) -> Re
         uv=ctx.uv,
         K=ctx.K,
         dist=ctx.dist,
+        loss=ctx.loss,
     )
 
 
@@ -138,6 +148,7 @@ def _ml(F, C, X0, Y0, setup: Setup, ctx: RefineContext) -> RefineResult:
         K=ctx.K,
         dist=ctx.dist,
         fixed=ctx.noise,
+        loss=ctx.loss,
     )
 
 

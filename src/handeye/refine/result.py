@@ -74,6 +74,8 @@ class RefineResult:
         (rad, m; see :mod:`handeye.uncertainty`), else None.
     noise : NoiseScales or None
         The noise scales the maximum-likelihood refiner estimated or was given, else None.
+    robust_scale : RobustScale or None
+        With a robust loss (:mod:`handeye.refine.robust_loss`): its estimated scale, else None.
     """
 
     X: NDArray[np.float64]
@@ -98,6 +100,7 @@ class RefineResult:
     weight: float | None = None
     cov_xy: NDArray[np.float64] | None = None
     noise: Any = None
+    robust_scale: Any = None
 
     @property
     def label(self) -> str:

@@ -20,6 +20,7 @@ __all__ = [
     "PoseEstimate",
     "check_intrinsics",
     "estimate_pose",
+    "mirror_pose",
     "planar_pose_pair",
     "project_points",
 ]
@@ -195,3 +196,55 @@ def planar_pose_pair(object_points, uv, K, dist=None) -> tuple[np.ndarray, np.nd
         raise DetectionError("planar PnP (IPPE) found no solution")
     poses = [_pose_from_rt(r, t) for r, t in zip(rvecs, tvecs, strict=True)]
     return poses[0], (poses[1] if n > 1 else None)
+
+
+def mirror_pose(detection: Detection, T_cam_target, K, dist=None) -> np.ndarray | None:
+    """The other planar (IPPE) solution of a view whose pose is ``T_cam_target``, or None.
+
+    Of the two solutions of ``cv2.solvePnPGeneric`` (``SOLVEPNP_IPPE``), the one farther in
+    rotation from ``T_cam_target`` (the view's chosen pose, e.g. from :func:`estimate_pose`),
+    refined by Levenberg-Marquardt like the chosen one. Robust hand-eye
+    (``calibrate(..., T_cam_target_alt=...)``) uses it where the chosen pose disagrees with the
+    robot: a planar target seen nearly head-on or from afar can make PnP pick the mirror.
+
+    Parameters
+    ----------
+    detection : Detection
+        A successful detection (at least 4 points, planar target).
+    T_cam_target : array_like, shape (4, 4)
+        The view's chosen pose of the target in the camera, metres.
+    K, dist : camera matrix (3, 3) and distortion coefficients (see :func:`check_intrinsics`).
+
+    Returns
+    -------
+    ndarray, shape (4, 4), or None
+        The mirror pose, metres; None when IPPE gives one solution, or when the refined mirror
+        falls back onto ``T_cam_target`` (within 0.01 deg) or behind the camera.
+    """
+    P = np.ascontiguousarray(detection.object_points, dtype=np.float64).reshape(-1, 3)
+    uv = np.ascontiguousarray(detection.uv, dtype=np.float64).reshape(-1, 2)
+    if len(P) < 4 or np.ptp(P[:, 2]) > 1e-9:  # not a planar target in its z = 0 plane
+        return None
+    T = np.asarray(T_cam_target, dtype=np.float64)
+    K, dist = check_intrinsics(K, dist)
+    n, rvecs, tvecs, _ = cv2.solvePnPGeneric(P, uv, K, dist, flags=cv2.SOLVEPNP_IPPE)
+    if n < 2:
+        return None
+    poses = [_pose_from_rt(r, t) for r, t in zip(rvecs, tvecs, strict=True)]
+    far = max(poses, key=lambda c: _angle(c[:3, :3], T[:3, :3]))
+    # Both vectors as (3, 1): solvePnPRefineLM misreads a (3,) translation.
+    rvec, tvec = cv2.solvePnPRefineLM(
+        P, uv, K, dist, cv2.Rodrigues(far[:3, :3])[0], far[:3, 3].reshape(3, 1).copy()
+    )
+    alt = _pose_from_rt(rvec, tvec)
+    depth = (P @ alt[:3, :3].T + alt[:3, 3])[:, 2]
+    if not np.all(np.isfinite(alt)) or np.any(depth <= 0):
+        return None
+    if np.degrees(_angle(alt[:3, :3], T[:3, :3])) < 0.01:
+        return None
+    return alt
+
+
+def _angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
+    """Angle of ``R_a^T R_b``, radians."""
+    return float(np.arccos(np.clip((np.trace(R_a.T @ R_b) - 1.0) / 2.0, -1.0, 1.0)))
