@@ -22,25 +22,25 @@ the weights are the estimated noise scales). The noise scales are estimated by v
 estimation (Förstner's iterated estimator: each group's scale is its weighted residual sum over
 its redundancy number, re-solved until stable); any of them can be fixed.
 
-The least squares is ``scipy.optimize.least_squares`` with a Jacobian built from its sparsity
-pattern: each view's rows depend on X, Y and that view's flange pose only, so forward
-differences need 18 residual evaluations per Jacobian whatever the number of views. The
-Jacobian is then held dense and minimised by MINPACK's Levenberg-Marquardt: at calibration
-sizes (12 + 6 N unknowns, N up to about 70) this was several times faster on the project's
-machine than ``jac_sparsity`` with the trust-region solver's iterative (LSMR) steps, and than a
-dense trust-region step, whose SVD suffers from multi-threaded BLAS on a shared machine.
-
-Robust loss (``loss="huber"`` or ``"cauchy"``, :mod:`handeye.refine.robust_loss`): every whitened
-residual component enters through the M-estimator, by iteratively reweighted least squares inside
-the variance-component loop (MINPACK's LM takes no loss): each round weighs the rows by
-``psi(u) / u`` of the previous solution's standardised residuals ``u``, and each group's scale is
-re-estimated robustly, ``1.4826 median |e / sqrt(1 - h)|`` (whitened residual ``e``, row leverage
-``h``, so that ``e / sqrt(1 - h)`` is standard Gaussian under the model) instead of the sum of
-squares, which a bad view inflates. A wrong robot pose then moves that view's own flange
-correction instead of X: its robot rows are the ones downweighted.
+The least squares is Levenberg-Marquardt on the arrowhead normal equations
+(:mod:`handeye.refine.arrowhead`): each view's rows depend on X, Y and that view's flange pose
+only, so the per-view unknowns are eliminated by the Schur complement and an iteration costs
+O(N) small products; forward differences need 18 residual evaluations per Jacobian whatever the
+number of views. It replaced MINPACK's dense Levenberg-Marquardt on the same residuals (equal
+solutions to about 1e-9): on a 68-view pose set one pipeline run took 10.7 s against 54 s, the
+dense QR and the normal matrix's inverse having grown with (12 + 6 N)^2 and worse.
 
 Parametrisation: ``X = make_transform(R_X0 @ expm([omega_X]), t_X0 + dt_X)`` (the covariance's
 parametrisation of :mod:`handeye.uncertainty`), Y likewise, ``F_i = F~_i @ exp(delta_i)``.
+
+Robust loss (``loss="huber"`` or ``"cauchy"``, :mod:`handeye.refine.robust_loss`): every whitened
+residual component enters through the M-estimator, by iteratively reweighted least squares inside
+the variance-component loop: each round weighs the rows by ``psi(u) / u`` of the previous
+solution's standardised residuals ``u``, and each group's scale is re-estimated robustly,
+``1.4826 median |e / sqrt(1 - h)|`` (whitened residual ``e``, row leverage ``h``, so that
+``e / sqrt(1 - h)`` is standard Gaussian under the model) instead of the sum of squares, which a
+bad view inflates. A wrong robot pose then moves that view's own flange correction instead of
+X: its robot rows are the ones downweighted.
 """
 
 from __future__ import annotations
@@ -56,6 +56,12 @@ from handeye.errors import InvalidArgumentError
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import exp_se3, invert, log_se3, make_transform
 from handeye.geometry.so3 import matrix_from_rotvec
+from handeye.refine.arrowhead import (
+    ArrowheadBlocks,
+    jacobian_blocks,
+    levenberg_marquardt,
+    leverages,
+)
 from handeye.refine.result import RefineResult
 from handeye.refine.robust_loss import (
     MAD_TO_SIGMA,
@@ -126,41 +132,6 @@ class NoiseScales:
 _VCE_TOL = 1e-2
 
 
-def _inverse(N: NDArray) -> NDArray:
-    """Inverse of a normal matrix (symmetric positive definite; pseudo-inverse if singular)."""
-    try:
-        return np.linalg.inv(N)
-    except np.linalg.LinAlgError:
-        return np.linalg.pinv(N)
-
-
-#: Forward-difference step of the Jacobian (rad and m; the unknowns are corrections near 0).
-_STEP = 1e-7
-
-
-def _row_view(n: int, rows_per_view: Sequence[int]) -> NDArray[np.int64]:
-    """The view each residual row belongs to: camera rows per view, then 6 flange rows each."""
-    cam = np.repeat(np.arange(n), rows_per_view)
-    return np.concatenate([cam, np.repeat(np.arange(n), 6)])
-
-
-def _jacobian(fun, z: NDArray, f0: NDArray, row_view: NDArray[np.int64], n: int) -> NDArray:
-    """Dense forward-difference Jacobian using its sparsity: each view's rows depend on (X, Y)
-    and on that view's flange correction only, so 12 + 6 evaluations suffice for any N (the
-    six per-view directions are stepped in every view at once)."""
-    J = np.zeros((len(f0), len(z)))
-    for k in range(12):
-        dz = np.zeros_like(z)
-        dz[k] = _STEP
-        J[:, k] = (fun(z + dz) - f0) / _STEP
-    rows = np.arange(len(f0))
-    for k in range(6):
-        dz = np.zeros_like(z)
-        dz[12 + k :: 6] = _STEP
-        J[rows, 12 + 6 * row_view + k] = (fun(z + dz) - f0) / _STEP
-    return J
-
-
 def refine_ml(
     T_base_flange: NDArray,
     T_cam_target: NDArray,
@@ -222,8 +193,6 @@ def refine_ml(
     W. Förstner, "Ein Verfahren zur Schätzung von Varianz- und Kovarianzkomponenten",
     Allgemeine Vermessungs-Nachrichten 86, 1979.
     """
-    from scipy.optimize import least_squares
-
     setup = Setup.parse(setup)
     check_loss(loss)
     Fm = np.asarray(T_base_flange, float)
@@ -269,38 +238,42 @@ def refine_ml(
         F = Fm @ exp_se3(z[12:].reshape(n, 6))
         return X, Y, F
 
-    def raw(z: NDArray) -> NDArray:
-        """Unwhitened residuals: camera rows (px or twist), then the flange twists."""
+    def cam_raw(z: NDArray) -> NDArray:
+        """Unwhitened camera rows: image point errors (px) or target pose twists."""
         X, Y, F = unpack(z)
         Cp = invert(setup.hand_poses(F) @ X) @ Y
         if images:
             Cv = Cp[view]
             p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
-            cam = (project_pinhole(p_cam, Kf, dist_f) - Q).ravel()
-        else:
-            cam = log_se3(invert(Cp) @ Cm).ravel()
-        return np.concatenate([cam, -z[12:]])
+            return (project_pinhole(p_cam, Kf, dist_f) - Q).ravel()
+        return log_se3(invert(Cp) @ Cm).ravel()
 
-    row_view = _row_view(n, rows)
+    starts = np.concatenate([[0], np.cumsum(rows)[:-1]]).astype(np.int64)
     w = np.empty(len(gid))  # the current weights: robust weight / sigma of each row's group
     rw = np.ones(len(gid))  # square roots of the robust weights (1 for least squares)
     robust = loss != "linear"
-    if robust:  # the camera groups' start scales from the start's residuals (flange rows: 0)
-        e0 = raw(np.zeros(12 + 6 * n))
-        for gi, g in enumerate(groups[:-2]):
-            if g not in fixed:
-                sig[g] = max(residual_scale(e0[gid == gi], 12), NOISE_FLOORS[g])
-
-    def whitened(zz: NDArray) -> NDArray:
-        return w * raw(zz)
-
-    def jacobian(zz: NDArray) -> NDArray:
-        return _jacobian(whitened, zz, whitened(zz), row_view, n)
 
     def sigma_rows() -> NDArray:
         return np.array([sig[g] for g in groups])[gid]
 
+    def standardised(zz: NDArray) -> NDArray:
+        """Residual rows over their group's scale, without the robust weights."""
+        return np.concatenate([cam_raw(zz), -zz[12:]]) * (1.0 / sigma_rows())
+
+    def cam_fun(zz: NDArray) -> NDArray:
+        return w[:n_cam] * cam_raw(zz)
+
+    def jac_fun(zz: NDArray, f0: NDArray) -> ArrowheadBlocks:
+        return jacobian_blocks(cam_fun, zz, f0, 12, n, w[n_cam:].reshape(n, 6), starts)
+
     z = np.zeros(12 + 6 * n)
+    if robust:  # the camera groups' start scales from the start's residuals (flange rows: 0)
+        e0 = cam_raw(z)
+        for gi, g in enumerate(groups[:-2]):
+            if g not in fixed:
+                sig[g] = max(residual_scale(e0[gid[:n_cam] == gi], 12), NOISE_FLOORS[g])
+        rw = np.sqrt(irls_weights(standardised(z), loss))
+    rw_used = rw
     t0 = time.perf_counter()
     nfev = 0
     trace: list[tuple[int, float]] = []
@@ -308,44 +281,38 @@ def refine_ml(
     converged = False
     redund: dict[str, float] = {}
     it = 0
-    if robust:
-        rw = np.sqrt(irls_weights(raw(z) / sigma_rows(), loss))
     for it in range(1, (2 if robust else 1) * max_vce + 1):
         w[:] = rw / sigma_rows()
         if it == 1:
-            fun0 = float(np.sqrt(np.mean((raw(z) * (1.0 / sigma_rows())) ** 2)))
-        sol = least_squares(
-            whitened,
-            z,
-            jac=jacobian,
-            method="lm",  # MINPACK: dense, single-threaded, fastest at these sizes
-            x_scale="jac",
-            max_nfev=200,
-        )
-        z = sol.x
-        nfev += int(sol.nfev) + 19 * int(sol.njev or 0)
-        e = raw(z) * (1.0 / sigma_rows())  # whitened, without the robust weights
+            fun0 = float(np.sqrt(np.mean(np.concatenate([cam_fun(z), w[n_cam:] * z[12:]]) ** 2)))
+        fit = levenberg_marquardt(cam_fun, jac_fun, z, 12, w[n_cam:].reshape(n, 6))
+        z = fit.z
+        nfev += fit.nfev + 18 * fit.njev
+        e = np.concatenate([fit.cam, fit.prior.ravel()]) if not robust else standardised(z)
         trace.append((nfev, float(np.sqrt(np.mean(e**2)))))
-        J = np.asarray(sol.jac)
-        Ninv = _inverse(J.T @ J)
-        h = np.sum((J @ Ninv) * J, axis=1)  # leverage of each row; 1 - h its redundancy
+        h_cam, h_prior, _ = leverages(fit.jac)
+        h = np.concatenate([h_cam, h_prior.ravel()])  # 1 - h: each row's redundancy
         change = _update_scales(sig, e, h, gid, groups, fixed, redund, robust)
+        rw_used = rw
         if robust:
-            rw_next = np.sqrt(irls_weights(raw(z) / sigma_rows(), loss))
-            change = max(change, float(np.max(np.abs(rw_next - rw))))
-            rw_used, rw = rw, rw_next
+            rw = np.sqrt(irls_weights(standardised(z), loss))
+            change = max(change, float(np.max(np.abs(rw - rw_used))))
         if change < _VCE_TOL:
             converged = True
             break
-    if robust:
-        rw = rw_used
     # The covariance with the final scales: the last solve's weights differ from them by less
-    # than the convergence tolerance; rescale the normal matrix's inverse to the final scales.
-    w_final = rw / sigma_rows()
-    Jf = J * (w_final / w)[:, None]
-    cov = _inverse(Jf.T @ Jf)
-    res_final = float(np.sqrt(np.mean((w_final * raw(z)) ** 2)))
-    rscale = RobustScale(loss, 1.0, it, converged, int(np.sum(rw**2 < 0.5))) if robust else None
+    # than the convergence tolerance; rescale the Jacobian's rows to the final scales.
+    w_final = rw_used / sigma_rows()
+    ratio = w_final / w
+    cov = leverages(fit.jac.scaled(ratio[:n_cam], ratio[n_cam:].reshape(n, 6)))[2]
+    res_final = float(
+        np.sqrt(
+            np.mean(np.concatenate([w_final[:n_cam] * cam_raw(z), w_final[n_cam:] * z[12:]]) ** 2)
+        )
+    )
+    rscale = (
+        RobustScale(loss, 1.0, it, converged, int(np.sum(rw_used**2 < 0.5))) if robust else None
+    )
     X, Y, _ = unpack(z)
     noise = NoiseScales(dict(sig), tuple(sorted(fixed)), redund, it, converged)
     return RefineResult(
@@ -361,7 +328,7 @@ def refine_ml(
         optimizer="lm",
         objective="ml",
         Y0=Y0,
-        cov_xy=cov[:12, :12],
+        cov_xy=cov,
         noise=noise,
         robust_scale=rscale,
     )
