@@ -25,7 +25,8 @@ same captures (at 0 % outliers, the price of robustness on clean data). Run:
 
     .venv/bin/python benchmarks/bench_robust_loss.py --captures 200 --json loss.json
 
-(``--refiners lsq-pose,lsq-reproj`` runs the fast refiners alone, e.g. with more captures.)
+(``--refiners lsq-pose,lsq-reproj`` runs the fast refiners alone, e.g. with more captures;
+``--cells 0,6`` the two clean Gaussian cells, the price of robustness on clean data.)
 """
 
 from __future__ import annotations
@@ -144,9 +145,11 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", help="write the raw figures here")
     ap.add_argument("--refiners", default="", help="comma-separated subset of the refiners")
+    ap.add_argument("--cells", default="", help="comma-separated indices into CELLS (default all)")
     args = ap.parse_args()
     only = tuple(r for r in args.refiners.split(",") if r)
-    jobs = [(seed, cell, only) for cell in CELLS for seed in range(args.captures)]
+    cells = [CELLS[int(i)] for i in args.cells.split(",") if i] or CELLS
+    jobs = [(seed, cell, only) for cell in cells for seed in range(args.captures)]
     t0 = time.perf_counter()
     rows: dict = {}
     with ProcessPoolExecutor(args.workers) as ex:
