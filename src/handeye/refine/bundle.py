@@ -134,7 +134,7 @@ def refine_xy(
     else:
         RX = X0[:3, :3] @ matrix_from_rotvec(run.z[:3])
         RY = Y0[:3, :3] @ matrix_from_rotvec(run.z[3:])
-        X, Y = _pose_translations(H, C, RX, RY, loss)
+        X, Y = _pose_translations(H, C, RX, RY, loss, np.r_[X0[:3, 3], Y0[:3, 3]])
     return RefineResult(
         X=X,
         Y=Y,
@@ -196,19 +196,27 @@ def _rotation_residuals(H: NDArray, C: NDArray, RX0: NDArray, RY0: NDArray) -> _
 
 
 def _pose_translations(
-    H: NDArray, C: NDArray, RX: NDArray, RY: NDArray, loss: Loss = "linear"
+    H: NDArray,
+    C: NDArray,
+    RX: NDArray,
+    RY: NDArray,
+    loss: Loss = "linear",
+    u0: NDArray | None = None,
 ) -> tuple[NDArray, NDArray]:
     """Stage 2 of ``"pose"``, exact: X and Y with the translations that minimise the closing
     spread's translation part for the rotations ``RX``, ``RY`` (in the M-estimator's sense for
-    a robust ``loss``: iteratively reweighted, the scale re-estimated each round)."""
+    a robust ``loss``: iteratively reweighted from the start's translations ``u0`` = [t_X0,
+    t_Y0], the scale re-estimated each round; the least-squares solution would be a start
+    already pulled by the bad views)."""
     # t_Y = t_H + R_H t_X + R_H R_X t_C is linear in (t_X, t_Y); solve it in least squares.
     RH = H[:, :3, :3]
     n = len(H)
     A = np.concatenate([RH, -np.broadcast_to(np.eye(3), (n, 3, 3))], axis=2).reshape(-1, 6)
     b = -(H[:, :3, 3] + np.einsum("nij,nj->ni", RH @ RX, C[:, :3, 3])).ravel()
-    u = np.linalg.lstsq(A, b, rcond=None)[0]
+    if loss == "linear" or u0 is None:
+        u = np.linalg.lstsq(A, b, rcond=None)[0]
     if loss != "linear":
-        u = _irls_linear(A, b, u, loss)
+        u = _irls_linear(A, b, u if u0 is None else np.asarray(u0, float), loss)
     return make_transform(RX, u[:3]), make_transform(RY, u[3:])
 
 
