@@ -8,6 +8,7 @@ import argparse
 from pathlib import Path
 
 from handeye.cli.progress import ProgressBar
+from handeye.cli.recordings import add_arguments as add_recording_arguments
 
 #: Shared by ``handeye demo``.
 TABLE_HEADER = (
@@ -87,6 +88,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "inversion of the pose tables that fits",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_recording_arguments(p)
     p.add_argument(
         "--fail-on-poor",
         action="store_true",
@@ -227,6 +229,7 @@ def calibrate_and_write(dataset, args, folder: Path) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    from handeye.cli.recordings import reader_options
     from handeye.errors import InvalidArgumentError
     from handeye.io import load_dataset
     from handeye.io.loaders import detect_format
@@ -244,6 +247,8 @@ def run(args: argparse.Namespace) -> int:
             raise InvalidArgumentError(f"--every: expected 1 or more, got {args.every}")
         options["every"] = args.every
     with OutputFolder(args.out, overwrite=args.overwrite) as folder:
+        # After --out's checks (OutputFolder), as the data set's own errors come after them.
+        options.update(reader_options(args, detect_format(args.dataset), folder))
         dataset = load_dataset(
             args.dataset, allow_outside_paths=args.allow_outside_paths, **options
         )

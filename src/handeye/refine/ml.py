@@ -46,7 +46,7 @@ X: its robot rows are the ones downweighted.
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,6 +132,44 @@ class NoiseScales:
 _VCE_TOL = 1e-2
 
 
+@dataclass(frozen=True, eq=False)
+class _Points:
+    """The image observations of the model: per point its view, model point and pixel."""
+
+    view: NDArray[np.int64]
+    P: NDArray[np.float64]
+    Q: NDArray[np.float64]
+    K: NDArray[np.float64]
+    dist: NDArray[np.float64]
+
+
+def _camera_model(
+    setup: Setup, Fm: NDArray, Cm: NDArray | None, X0: NDArray, Y0: NDArray, pts: _Points | None
+) -> tuple[Callable[[NDArray], tuple[NDArray, NDArray, NDArray]], Callable[[NDArray], NDArray]]:
+    """The model's unknowns -> (X, Y, F), and its unwhitened camera rows: image point errors
+    (px) with ``pts``, else target pose twists against the measured ``Cm``."""
+    n = len(Fm)
+
+    def unpack(z: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        X = make_transform(X0[:3, :3] @ matrix_from_rotvec(z[:3]), X0[:3, 3] + z[3:6])
+        Y = make_transform(Y0[:3, :3] @ matrix_from_rotvec(z[6:9]), Y0[:3, 3] + z[9:12])
+        F = Fm @ exp_se3(z[12:].reshape(n, 6))
+        return X, Y, F
+
+    def cam_raw(z: NDArray) -> NDArray:
+        """Unwhitened camera rows: image point errors (px) or target pose twists."""
+        X, Y, F = unpack(z)
+        Cp = invert(setup.hand_poses(F) @ X) @ Y
+        if pts is not None:
+            Cv = Cp[pts.view]
+            p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], pts.P) + Cv[:, :3, 3]
+            return (project_pinhole(p_cam, pts.K, pts.dist) - pts.Q).ravel()
+        assert Cm is not None  # without image points the target poses are observed
+        return log_se3(invert(Cp) @ Cm).ravel()
+
+    return unpack, cam_raw
+
+
 def refine_ml(
     T_base_flange: NDArray,
     T_cam_target: NDArray,
@@ -213,14 +251,17 @@ def refine_ml(
                 f"{', '.join(groups)}"
             )
     sig = {g: float(fixed.get(g, _START[g])) for g in groups}
+    pts = None
     if images:
         assert object_points is not None and uv is not None and K is not None
         rows = [2 * len(q) for q in uv]
-        view = np.concatenate([np.full(len(q), i) for i, q in enumerate(uv)])
-        P = np.concatenate([np.asarray(p, float) for p in object_points])
-        Q = np.concatenate([np.asarray(q, float) for q in uv])
-        Kf = np.asarray(K, float)
-        dist_f = np.zeros(5) if dist is None else np.asarray(dist, float)
+        pts = _Points(
+            view=np.concatenate([np.full(len(q), i) for i, q in enumerate(uv)]),
+            P=np.concatenate([np.asarray(p, float) for p in object_points]),
+            Q=np.concatenate([np.asarray(q, float) for q in uv]),
+            K=np.asarray(K, float),
+            dist=np.zeros(5) if dist is None else np.asarray(dist, float),
+        )
     else:
         rows = [6] * n
     n_cam = int(sum(rows))
@@ -232,21 +273,7 @@ def refine_ml(
         gid[:n_cam] = np.tile([0, 0, 0, 1, 1, 1], n)
     gid[n_cam:] = np.tile([len(groups) - 2] * 3 + [len(groups) - 1] * 3, n)
 
-    def unpack(z: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-        X = make_transform(X0[:3, :3] @ matrix_from_rotvec(z[:3]), X0[:3, 3] + z[3:6])
-        Y = make_transform(Y0[:3, :3] @ matrix_from_rotvec(z[6:9]), Y0[:3, 3] + z[9:12])
-        F = Fm @ exp_se3(z[12:].reshape(n, 6))
-        return X, Y, F
-
-    def cam_raw(z: NDArray) -> NDArray:
-        """Unwhitened camera rows: image point errors (px) or target pose twists."""
-        X, Y, F = unpack(z)
-        Cp = invert(setup.hand_poses(F) @ X) @ Y
-        if images:
-            Cv = Cp[view]
-            p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
-            return (project_pinhole(p_cam, Kf, dist_f) - Q).ravel()
-        return log_se3(invert(Cp) @ Cm).ravel()
+    unpack, cam_raw = _camera_model(setup, Fm, Cm, X0, Y0, pts)
 
     starts = np.concatenate([[0], np.cumsum(rows)[:-1]]).astype(np.int64)
     w = np.empty(len(gid))  # the current weights: robust weight / sigma of each row's group
