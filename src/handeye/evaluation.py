@@ -218,7 +218,9 @@ def heldout_errors(
     failed: list[tuple[int, str]] = []
     idx = np.arange(n)
     # A closed form gives every fold at once from the all-pairs moments; others fit each fold.
-    folds = fit.all_folds(F, C) if isinstance(fit, ClosedFormFit) else None
+    # A fit that gives every fold at once (closed forms and refiners from the moments).
+    all_folds = getattr(fit, "all_folds", None)
+    folds = all_folds(F, C) if all_folds is not None else None
     for i in range(n):
         if progress is not None:
             progress(i, n)

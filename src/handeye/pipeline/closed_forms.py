@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
+import numpy as np
 from numpy.typing import NDArray
 
-from handeye.calibration import CalibrationResult, calibrate_all
+from handeye.calibration import (
+    CalibrationResult,
+    FoldResult,
+    calibrate_all,
+    calibrate_leave_one_out,
+    closing_spread,
+)
+from handeye.errors import HandEyeError, HandEyeWarning
 from handeye.pipeline.records import MethodResult
 from handeye.pipeline.selection import score_spread
 from handeye.setup import Setup
@@ -17,6 +26,7 @@ __all__ = [
     "CLOSED_FORMS",
     "SPREAD_PAIRS_VIEWS",
     "best_closed_form",
+    "best_closed_form_folds",
     "closed_form_methods",
     "pairing",
 ]
@@ -66,3 +76,39 @@ def best_closed_form(
     res = calibrate_all(T_base_flange, T_cam_target, setup, names, pairs)
     score = score_spread(res)
     return res[min(score, key=score.__getitem__)]
+
+
+def best_closed_form_folds(
+    T_base_flange: NDArray, T_cam_target: NDArray, setup: Setup, names: Sequence[str]
+) -> list[FoldResult]:
+    """Per leave-one-view-out fold i: the (X, Y) of :func:`best_closed_form` (all pairs) on every
+    view but i, or the error it raises, at O(N) closed-form work per fold.
+
+    Each closed form's folds come from :func:`handeye.calibration.calibrate_leave_one_out`
+    (equal to solving the fold alone up to rounding), and the best is chosen by the same spread
+    score on the fold's views. As :func:`handeye.calibrate_all` does, a fold fails with the first
+    method's error, and only the first method's soft warnings are issued.
+    """
+    per_method = []
+    for k, name in enumerate(names):
+        with warnings.catch_warnings():
+            if k:
+                warnings.simplefilter("ignore", HandEyeWarning)
+            per_method.append(calibrate_leave_one_out(T_base_flange, T_cam_target, setup, name))
+    idx = np.arange(len(T_base_flange))
+    out: list[FoldResult] = []
+    for i in idx:
+        fold = [m[i] for m in per_method]
+        err = next((f for f in fold if isinstance(f, HandEyeError)), None)
+        if err is not None:
+            out.append(err)
+            continue
+        keep = idx != i
+        methods = {}
+        for n, f in zip(names, fold, strict=True):
+            assert not isinstance(f, HandEyeError)  # none failed: checked above
+            sp = closing_spread(T_base_flange[keep], T_cam_target[keep], f[0], setup)
+            methods[n] = MethodResult(n, f[0], f[1], sp.trans_rms_mm, sp.rot_rms_deg)
+        score = score_spread(methods)
+        out.append(fold[list(names).index(min(score, key=score.__getitem__))])
+    return out

@@ -11,17 +11,19 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 from numpy.typing import NDArray
 
-from handeye.errors import InvalidArgumentError
+from handeye.calibration import FoldResult
+from handeye.errors import HandEyeError, InvalidArgumentError
 from handeye.evaluation import FitFunction, spread_mm_deg
-from handeye.pipeline.closed_forms import best_closed_form
+from handeye.pipeline.closed_forms import best_closed_form, best_closed_form_folds
 from handeye.pipeline.records import MethodResult
 from handeye.refine import REFINERS, RefineContext, RefineResult, run_refiner
 from handeye.setup import Setup
 from handeye.uncertainty import Uncertainty
 
-__all__ = ["check_refiners", "refine_method", "refined_fit", "warm_refined_fit"]
+__all__ = ["RefinedFit", "check_refiners", "refine_method", "refined_fit", "warm_refined_fit"]
 
 
 def check_refiners(refiners: Sequence[str]) -> None:
@@ -79,18 +81,72 @@ def refine_method(
     )
 
 
-def refined_fit(
-    name: str, setup: Setup, names: Sequence[str], context: RefineContext, pairs: str = "all"
-) -> FitFunction:
+class RefinedFit:
     """A :data:`~handeye.evaluation.FitFunction` running the refiner ``name`` from the fold's
-    best closed form of ``names`` (the whole method re-run on the fold, its start included)."""
+    best closed form of ``names`` (the whole method re-run on the fold, its start included).
 
-    def fit(F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
-        r0 = best_closed_form(F, C, setup, names, pairs)
-        r = run_refiner(name, F, C, r0.X, r0.Y, setup, context.subset(train))
+    With ``pairs="all"``, :meth:`all_folds` gives every leave-one-view-out fold at once: the
+    starts from :func:`best_closed_form_folds` (O(N) closed-form work per fold, shared through
+    ``starts`` by every refiner of one run), then the refiner on each fold.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        setup: Setup,
+        names: Sequence[str],
+        context: RefineContext,
+        pairs: str = "all",
+        starts: dict[str, list[FoldResult]] | None = None,
+    ) -> None:
+        self.name, self.setup, self.names, self.context, self.pairs = (
+            name, setup, tuple(names), context, pairs,
+        )  # fmt: skip
+        self.starts = {} if starts is None else starts
+
+    def __call__(self, F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
+        """(X, Y), metres, of the refiner on the views F, C (``train``: their indices)."""
+        r0 = best_closed_form(F, C, self.setup, self.names, self.pairs)
+        r = run_refiner(self.name, F, C, r0.X, r0.Y, self.setup, self.context.subset(train))
         return r.X, r.Y
 
-    return fit
+    def all_folds(self, F: NDArray, C: NDArray) -> list[FoldResult] | None:
+        """Per view i of F, C: (X, Y) refined without view i, or the error; None unless all
+        pairs (only then is a fold's start a subset of the full set's moments)."""
+        if self.pairs != "all":
+            return None
+        if "folds" not in self.starts:
+            self.starts["folds"] = best_closed_form_folds(F, C, self.setup, self.names)
+        idx = np.arange(len(F))
+        out: list[FoldResult] = []
+        for i, start in enumerate(self.starts["folds"]):
+            if isinstance(start, HandEyeError):
+                out.append(start)
+                continue
+            keep = idx != i
+            try:
+                r = run_refiner(
+                    self.name, F[keep], C[keep], start[0], start[1], self.setup,
+                    self.context.subset(keep),
+                )  # fmt: skip
+            except HandEyeError as exc:
+                out.append(exc)
+                continue
+            out.append((r.X, r.Y))
+        return out
+
+
+def refined_fit(
+    name: str,
+    setup: Setup,
+    names: Sequence[str],
+    context: RefineContext,
+    pairs: str = "all",
+    starts: dict[str, list[FoldResult]] | None = None,
+) -> RefinedFit:
+    """The :class:`RefinedFit` of refiner ``name`` (``starts``: a dict shared by the refiners of
+    one run, to compute the folds' closed-form starts once)."""
+    return RefinedFit(name, setup, names, context, pairs, starts)
 
 
 def warm_refined_fit(

@@ -190,6 +190,7 @@ def _calibrate(
     if runs is not None:
         for n in names:
             results[n].heldout = runs.run(closed_form_fit(n, setup, pairs))
+    fold_starts: dict = {}  # the folds' closed-form starts, computed once for every refiner
     for rname in refiners:
         try:
             m = refine_method(rname, F, C, setup, start, ctx)
@@ -201,7 +202,7 @@ def _calibrate(
             # parameters, and re-estimating them would multiply each fold's cost by the
             # variance-component iterations.
             fold_ctx = replace(ctx, noise=m.info["noise_values"]) if rname == "ml" else ctx
-            m.heldout = runs.run(refined_fit(rname, setup, names, fold_ctx, pairs))
+            m.heldout = runs.run(refined_fit(rname, setup, names, fold_ctx, pairs, fold_starts))
         results[m.name] = m
     timings["refine_and_heldout"] = time.perf_counter() - t0
     return results
