@@ -140,3 +140,40 @@ def shared_run(shared_detections) -> Callable[[str], object]:
         return cache[name]
 
     return run
+
+
+@pytest.fixture(scope="session")
+def small_runs(tmp_path_factory) -> Callable[[str, str], tuple[object, object]]:
+    """``small_runs(setup, quality)``: ``(main file, PipelineResult)`` of a native pose-only
+    data set of 8 simulated views written once a session, calibrated by closed forms only (no
+    refiner, no held-out runs, 0.2 s); quality ``"good"`` (default noise: verdict good) or
+    ``"poor"`` (noise 40 times larger: do not use). Tests must not modify them."""
+    from handeye.io import Dataset, load_native, save_native
+    from handeye.pipeline import run_pipeline
+    from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+
+    cache: dict[tuple[str, str], tuple[object, object]] = {}
+    noises = {"good": NoiseModel(), "poor": NoiseModel(2.0, 20.0, 0.5, 5.0)}
+
+    def run(setup: str, quality: str = "good") -> tuple[object, object]:
+        if (setup, quality) not in cache:
+            rng = np.random.default_rng(7)
+            cap = simulate_capture(random_camera_poses(8, rng), rng, setup, noises[quality])
+            ds = Dataset(
+                name=f"small_{setup}_{quality}",
+                setup=setup,
+                T_base_flange=cap.T_base_flange,
+                T_cam_target=cap.T_cam_target,
+                image_paths=None,
+                view_names=[f"v{i}" for i in range(8)],
+                camera=None,
+                target=None,
+                source=".",
+            )
+            folder = tmp_path_factory.mktemp("small_runs") / f"{setup}_{quality}"
+            main_file = save_native(ds, folder)
+            loaded = load_native(main_file)
+            cache[setup, quality] = (main_file, run_pipeline(loaded, refiners=(), heldout=False))
+        return cache[setup, quality]
+
+    return run

@@ -36,6 +36,7 @@ from handeye.errors import (
     HandEyeWarning,
     InvalidArgumentError,
     InvalidPoseError,
+    ResultFileError,
 )
 
 #: Public name -> the module that defines it, imported by :func:`__getattr__` on first use.
@@ -52,6 +53,8 @@ _LAZY = {
     "calibrate_hand_eye": "handeye.opencv_compat",
     "calibrate_robot_world_hand_eye": "handeye.opencv_compat",
     "plan_star": "handeye.planning.star",
+    "SavedResult": "handeye.io.result_file",
+    "load_result": "handeye.io.result_file",
     "RefineResult": "handeye.refine",
     "refine": "handeye.refine",
     "__version__": "handeye._version",
@@ -70,6 +73,8 @@ __all__ = [
     "InvalidArgumentError",
     "InvalidPoseError",
     "RefineResult",
+    "ResultFileError",
+    "SavedResult",
     "UnknownMethodError",
     "__version__",
     "calibrate",
@@ -77,6 +82,7 @@ __all__ = [
     "calibrate_hand_eye",
     "calibrate_robot_world_hand_eye",
     "closing_spread",
+    "load_result",
     "plan_star",
     "refine",
     "solve_batch",

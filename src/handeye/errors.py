@@ -33,5 +33,9 @@ class DatasetError(HandEyeError):
     """A data set on disk is missing files or has malformed contents."""
 
 
+class ResultFileError(HandEyeError):
+    """A saved result (``result.json``) is missing, malformed or of an unknown format version."""
+
+
 class HandEyeWarning(UserWarning):
     """A soft problem in the input: few views, small rotations, units that look like mm."""

@@ -5,7 +5,9 @@ easy_handeye YAML, a ROS 2 launch file, a URDF joint snippet and an HTML report 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+from typing import IO, Any
 
 from handeye.cli.progress import ProgressBar
 
@@ -18,12 +20,29 @@ TABLE_HEADER = (
 #: Exit code of ``--fail-on-poor`` when the verdict is not good.
 EXIT_POOR = 3
 
+#: The exit codes, as ``calibrate --help``, the README and docs/result-format.md state them.
+EXIT_CODES = f"""exit codes:
+  0    calibrated, outputs written (whatever the verdict, unless --fail-on-poor)
+  1    error: bad input or an unsolvable problem, one line on stderr, nothing written
+  2    usage: the command line cannot be parsed (argparse's message on stderr)
+  {EXIT_POOR}    --fail-on-poor and the verdict is not 'good' (outputs still written)
+  130  interrupted (Ctrl-C), nothing written"""
+
+#: Default published camera frame: the optical frame, or the camera link when one is given.
+OPTICAL_FRAME, CAMERA_LINK = "camera_optical_frame", "camera_link"
+
+#: Largest accepted |1 - |q|| of --camera-link-to-optical's quaternion (typed with 4 decimals,
+#: a unit quaternion is off by about 1e-4); it is then normalised.
+QUAT_NORM_TOL = 1e-3
+
 
 def add_parser(sub) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "calibrate",
         help="calibrate from a data set folder and write the result and a report",
         description=__doc__,
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("dataset", type=Path, help="data-set folder or main file (any known format)")
     p.add_argument(
@@ -75,7 +94,40 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--base-frame", default="base_link", help="ROS name of the robot base frame")
     p.add_argument("--flange-frame", default="tool0", help="ROS name of the flange frame")
     p.add_argument(
-        "--camera-frame", default="camera_optical_frame", help="ROS name of the camera frame"
+        "--camera-frame",
+        default=None,
+        help=f"ROS name of the published camera frame (default {OPTICAL_FRAME}, or "
+        f"{CAMERA_LINK} with --camera-link-to-optical, the --camera-link name with --camera-urdf)",
+    )
+    p.add_argument(
+        "--camera-link-to-optical",
+        nargs=7,
+        type=float,
+        default=None,
+        metavar=("X", "Y", "Z", "QX", "QY", "QZ", "QW"),
+        help="the camera driver's camera_link -> optical frame transform (metres, quaternion "
+        f"normalised if within {QUAT_NORM_TOL:g} of unit): the ROS files then publish the camera "
+        "link, X @ inv(link->optical), so the optical frame keeps its one parent",
+    )
+    p.add_argument(
+        "--camera-urdf",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="read the camera link -> optical frame transform from this URDF (fixed joints "
+        "between --camera-link and --optical-frame)",
+    )
+    p.add_argument("--camera-link", default=None, help="with --camera-urdf: the camera's link")
+    p.add_argument(
+        "--optical-frame", default=None, help="with --camera-urdf: the camera's optical frame"
+    )
+    p.add_argument(
+        "--easy-handeye-namespace",
+        default=None,
+        metavar="NS",
+        help="easy_handeye (ROS 1) calibration namespace written into result.yaml (default "
+        "easy_handeye_eye_on_hand or easy_handeye_eye_on_base, its launch files' default "
+        "namespace_prefix); its publisher reads ~/.ros/easy_handeye/NS.yaml",
     )
     p.add_argument(
         "--max-mount-distance",
@@ -88,6 +140,16 @@ def add_parser(sub) -> argparse.ArgumentParser:
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument(
+        "--json",
+        action="store_true",
+        help="print result.json to stdout and nothing else there (the summary goes to stderr)",
+    )
+    p.add_argument(
+        "--verbose",
+        action="store_true",
+        help="also print the time of each stage, the per-view table and the refiners' details",
+    )
+    p.add_argument(
         "--fail-on-poor",
         action="store_true",
         help=f"exit with code {EXIT_POOR} when the verdict is not 'good' (outputs still written)",
@@ -95,9 +157,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     return p
 
 
-def print_table(result) -> None:
-    """The per-method table, the chosen method marked with ``*``."""
-    print(TABLE_HEADER)
+def print_table(result, file: IO[str] | None = None) -> None:
+    """The per-method table, the chosen method marked with ``*`` (on ``file``, default stdout)."""
+    file = file or sys.stdout
+    print(TABLE_HEADER, file=file)
 
     def f(v, nd):
         return "n/a" if v is None else f"{v:.{nd}f}"
@@ -109,12 +172,13 @@ def print_table(result) -> None:
         print(
             f"{mark}{n:<19} {m.spread_mm:>9.2f} {m.spread_deg:>10.3f} {f(m.heldout_px, 3):>10} "
             f"{f(h and h.trans_rms_mm, 2):>10} {f(h and h.rot_rms_deg, 3):>11} "
-            f"{f(u and u.trans_mm_95, 2):>8} {f(u and u.rot_deg_95, 3):>8}"
+            f"{f(u and u.trans_mm_95, 2):>8} {f(u and u.rot_deg_95, 3):>8}",
+            file=file,
         )
     for note in result.notes:
-        print(f"note: {note}")
+        print(f"note: {note}", file=file)
     for f, r in result.suspects:
-        print(f"suspect {f}: {r}")
+        print(f"suspect {f}: {r}", file=file)
 
 
 def make_progress(quiet: bool):
@@ -131,20 +195,67 @@ def make_progress(quiet: bool):
     return progress
 
 
+def _camera_link_to_optical(args: argparse.Namespace) -> tuple[Any, str | None]:
+    """``(T_camlink_cam or None, the camera link's name or None)`` from the camera options."""
+    import numpy as np
+
+    from handeye.errors import InvalidArgumentError
+    from handeye.geometry.se3 import make_transform
+    from handeye.geometry.so3 import matrix_from_quat_wxyz
+    from handeye.io.urdf_chain import link_transform
+
+    values, urdf = args.camera_link_to_optical, args.camera_urdf
+    names = {"--camera-link": args.camera_link, "--optical-frame": args.optical_frame}
+    if urdf is None:
+        given = [k for k, v in names.items() if v is not None]
+        if given:
+            raise InvalidArgumentError(f"{given[0]} applies with --camera-urdf only")
+        if values is None:
+            return None, None
+        q = np.asarray(values[3:])
+        norm = float(np.linalg.norm(q)) if np.all(np.isfinite(values)) else float("nan")
+        if not abs(norm - 1.0) <= QUAT_NORM_TOL:
+            raise InvalidArgumentError(
+                f"--camera-link-to-optical: quaternion (qx, qy, qz, qw) = {values[3:]} has norm "
+                f"{norm:.6g}, not 1 within {QUAT_NORM_TOL:g}: give x y z (m) qx qy qz qw"
+            )
+        R = matrix_from_quat_wxyz(np.r_[q[3], q[:3]] / norm)
+        return make_transform(R, values[:3]), None
+    if values is not None:
+        raise InvalidArgumentError("--camera-link-to-optical and --camera-urdf: give one of them")
+    missing = [k for k, v in names.items() if v is None]
+    if missing:
+        raise InvalidArgumentError(f"--camera-urdf needs {' and '.join(missing)}")
+    return link_transform(urdf, args.camera_link, args.optical_frame), args.camera_link
+
+
 def check_common_args(args: argparse.Namespace):
     """Validate the arguments ``calibrate`` and ``demo`` share before any work; returns the
-    :class:`~handeye.io.ros.RosFrames` of the frame-name arguments."""
+    :class:`~handeye.io.ros.RosExport` of the frame, camera-link and namespace arguments."""
     import math
 
     from handeye.errors import InvalidArgumentError
-    from handeye.io.ros import RosFrames
+    from handeye.io.ros import RosExport, RosFrames
 
     if args.seed < 0:
         raise InvalidArgumentError(f"--seed: expected 0 or more, got {args.seed}")
     m = args.max_mount_distance
     if m is not None and not (math.isfinite(m) and m > 0):
         raise InvalidArgumentError(f"--max-mount-distance: expected metres > 0, got {m}")
-    return RosFrames(args.base_frame, args.flange_frame, args.camera_frame)
+    T_camlink_cam, link = _camera_link_to_optical(args)
+    camera = args.camera_frame
+    if link is not None and camera not in (None, link):
+        raise InvalidArgumentError(
+            f"--camera-frame {camera} differs from --camera-link {link}: the published frame is "
+            "the camera link; give one name"
+        )
+    if camera is None:
+        camera = link or (OPTICAL_FRAME if T_camlink_cam is None else CAMERA_LINK)
+    return RosExport(
+        RosFrames(args.base_frame, args.flange_frame, camera),
+        T_camlink_cam,
+        args.easy_handeye_namespace,
+    )
 
 
 def _relocated(result, folder: Path, out: Path):
@@ -166,9 +277,53 @@ def _relocated(result, folder: Path, out: Path):
     )
 
 
+def _print_verbose(result, file: IO[str]) -> None:
+    """``--verbose``: each stage's time, the per-view table, the refiners' details."""
+    times = ", ".join(f"{k} {v:.2f} s" for k, v in result.timings_s.items())
+    print(f"time per stage: {times}", file=file)
+
+    def f(v, nd):
+        return "n/a" if v is None else f"{v:.{nd}f}"
+
+    print(
+        f"{'view':<24} {'spread_deg':>10} {'spread_mm':>9} {'pnp_px':>7} {'chain_px':>8} "
+        f"{'heldout_deg':>11} {'heldout_mm':>10} {'heldout_px':>10}  suspect",
+        file=file,
+    )
+    for v in result.views:
+        mark = "yes" if v.suspect else ""
+        print(
+            f"{v.name:<24} {v.spread_rot_deg:>10.3f} {v.spread_trans_mm:>9.2f} "
+            f"{f(v.pnp_rmse_px, 3):>7} {f(v.chain_rmse_px, 3):>8} {f(v.heldout_rot_deg, 3):>11} "
+            f"{f(v.heldout_trans_mm, 2):>10} {f(v.heldout_px, 3):>10}  {mark}",
+            file=file,
+        )
+    for n, m in result.methods.items():
+        if m.info:
+            i = m.info
+            noise = f", noise {i['noise']}" if "noise" in i else ""
+            print(
+                f"{n}: {i.get('objective')} from {i.get('start'):.6g} to {i.get('final'):.6g} "
+                f"in {i.get('nfev')} evaluations{noise}",
+                file=file,
+            )
+
+
+def _headline(result) -> str:
+    """X in the units of a tape measure and a CAD model: xyz mm, rpy deg, quaternion."""
+    from handeye.io.result_file import pose_entry
+
+    e = pose_entry(result.X, result.frames[0])
+    xyz = " ".join(f"{1e3 * v:.2f}" for v in e["xyz_m"])
+    rpy = " ".join(f"{v:.3f}" for v in e["rpy_deg"])
+    q = " ".join(f"{v:.6f}" for v in e["quat_xyzw"])
+    return f"{result.frames[0]}: xyz {xyz} mm, rpy {rpy} deg (fixed-axis x-y-z), quat_xyzw {q}"
+
+
 def calibrate_and_write(dataset, args, folder: Path) -> int:
     """Run the pipeline on a loaded data set, print the summary, write the outputs into
     ``folder`` (the staging folder of ``args.out``: the printed paths are those of ``args.out``).
+    With ``args.json`` the summary goes to stderr and stdout gets result.json alone.
     """
     from handeye.errors import HandEyeError
     from handeye.pipeline import run_pipeline, write_outputs
@@ -176,7 +331,12 @@ def calibrate_and_write(dataset, args, folder: Path) -> int:
     from handeye.pipeline.run import DEFAULT_REFINERS
     from handeye.report.html import write_html
 
-    frames = check_common_args(args)
+    ros = check_common_args(args)
+    stream = sys.stderr if args.json else sys.stdout
+
+    def say(text: str) -> None:
+        print(text, file=stream)
+
     refiners = tuple(args.refiner) if args.refiner else DEFAULT_REFINERS
     result = run_pipeline(
         dataset,
@@ -190,23 +350,26 @@ def calibrate_and_write(dataset, args, folder: Path) -> int:
         robust=args.robust,
     )
     result = _relocated(result, folder, Path(args.out))
-    print(
+    say(
         f"{dataset.name}: {result.setup}, {len(result.view_names)} views used, "
         f"{len(result.skipped)} left out"
     )
     for f, r in result.skipped:
-        print(f"  skipped {f}: {r}")
+        say(f"  skipped {f}: {r}")
     if result.intrinsics is not None:
         i = result.intrinsics
         K = i.K
-        print(
+        say(
             f"intrinsics {i.mode}: fx {K[0, 0]:.2f} fy {K[1, 1]:.2f} cx {K[0, 2]:.2f} "
             f"cy {K[1, 2]:.2f} px, RMSE {i.rmse_px:.3f} px"
         )
-    print_table(result)
-    print(f"chosen: {result.reason}")
+    print_table(result, stream)
+    if args.verbose:
+        _print_verbose(result, stream)
+    say(f"chosen: {result.reason}")
+    say(_headline(result))
     try:
-        paths = write_outputs(result, folder, frames)
+        paths = write_outputs(result, folder, ros, place=args.out)
         if not args.no_html:
             paths["html"] = write_html(result, folder / "report.html")
     except OSError as exc:
@@ -215,14 +378,18 @@ def calibrate_and_write(dataset, args, folder: Path) -> int:
             f"nothing was written to {args.out}"
         ) from None
     out = Path(args.out)
-    print(
-        f"{result.frames[0]} written to {out / paths['json'].name} (and {paths['yaml'].name}, "
-        f"{paths['yaml2'].name}, {paths['launch'].name}, {paths['urdf'].name})"
+    published = f"{ros.frames.parent(result.setup)} -> {ros.frames.camera}"
+    say(
+        f"{result.frames[0]} written to {out / paths['json'].name} (and, publishing "
+        f"{published}, {paths['yaml'].name}, {paths['yaml2'].name}, {paths['launch'].name}, "
+        f"{paths['urdf'].name})"
     )
     if "html" in paths:
-        print(f"report: {out / paths['html'].name}")
+        say(f"report: {out / paths['html'].name}")
     v = result.verdict
-    print(f"verdict: {v.level}: {v.reason}")
+    say(f"verdict: {v.level}: {v.reason}")
+    if args.json:
+        sys.stdout.write(paths["json"].read_text(encoding="utf-8"))
     return EXIT_POOR if args.fail_on_poor and not v.good else 0
 
 

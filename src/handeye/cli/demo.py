@@ -216,6 +216,13 @@ def _end_to_end(
         base_frame="base_link",
         flange_frame="tool0",
         camera_frame="camera_optical_frame",
+        camera_link_to_optical=None,
+        camera_urdf=None,
+        camera_link=None,
+        optical_frame=None,
+        easy_handeye_namespace=None,
+        json=False,
+        verbose=False,
         quiet=args.quiet,
         out=out,
         fail_on_poor=False,
@@ -224,10 +231,9 @@ def _end_to_end(
     # The data set's source is where it will be once the folder is in place.
     dataset = dataclasses.replace(load_native(yaml_path), source=out / "dataset")
     code = calibrate_and_write(dataset, calib_args, folder)
-    import json
+    from handeye.io.result_file import load_result
 
-    chosen = json.loads((folder / "result.json").read_text(encoding="utf-8"))
-    X = np.array(chosen["X"])
+    X = load_result(folder / "result.json").X
     ang, dist = pose_distance(X, X_true)
     print(
         f"chosen method's error against the ground truth: {np.degrees(ang):.4f} deg, "

@@ -2,7 +2,8 @@
 
 A :class:`~handeye.errors.HandEyeError` is printed as one line on stderr with exit code 1; an
 interrupt (Ctrl-C, SIGINT) as one line with exit code 130; any other exception is a bug and keeps
-its traceback.
+its traceback. A command line that cannot be parsed exits with 2 (argparse's usage message), and
+``handeye calibrate --fail-on-poor`` with 3 when the verdict is not good (:data:`EXIT_CODES`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,14 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from handeye.errors import HandEyeError
+
+#: The exit codes of every subcommand, as ``handeye --help`` prints them.
+EXIT_CODES = """exit codes:
+  0    success
+  1    error: bad input or an unsolvable problem, one line on stderr, nothing written
+  2    usage: the command line cannot be parsed, or no command given
+  3    handeye calibrate --fail-on-poor: the verdict is not 'good' (outputs still written)
+  130  interrupted (Ctrl-C), nothing written"""
 
 #: Subcommand modules under handeye.cli, imported lazily so that --help stays fast.
 SUBCOMMANDS = ("demo", "calibrate", "plan", "reproduce", "dataset")
@@ -46,6 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="handeye",
         description="Robot hand-eye calibration: closed forms, refinement, pose planning.",
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

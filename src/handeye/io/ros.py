@@ -3,7 +3,10 @@
 The transform written is X: eye-in-hand ``T_flange_cam`` (parent = the robot's flange frame,
 child = the camera frame), eye-to-hand ``T_base_cam`` (parent = the robot's base frame). The
 camera frame is the one PnP works in (OpenCV's optical frame: x right, y down, z forward), so
-the default child name is ``camera_optical_frame``.
+the default child name is ``camera_optical_frame``. When the camera's driver already publishes
+``camera_link -> optical frame`` (``T_camlink_cam``), the optical frame must not get a second
+parent: the files then publish ``camera_link`` at ``X @ inv(T_camlink_cam)``
+(:func:`published_transform`), and tf composes the chain back to X.
 
 External conventions translated here (and nowhere else):
 
@@ -11,33 +14,41 @@ External conventions translated here (and nowhere else):
   from our wxyz with w >= 0;
 - URDF ``rpy`` are fixed-axis roll-pitch-yaw, ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``;
 - easy_handeye (ROS 1) stores ``eye_on_hand``, the two frame names and ``transformation: {x, y,
-  z, qx, qy, qz, qw}`` (metres); easy_handeye2 (ROS 2) stores ``parameters`` and ``transform:
-  {translation: {x, y, z}, rotation: {x, y, z, w}}``.
+  z, qx, qy, qz, qw}`` (metres) and the calibration's ``namespace`` (``/<name>/``; its
+  publisher looks for ``~/.ros/easy_handeye/<name>.yaml``, ``<name>`` being
+  ``<namespace_prefix>_eye_on_hand`` or ``_eye_on_base``); easy_handeye2 (ROS 2) stores
+  ``parameters`` and ``transform: {translation: {x, y, z}, rotation: {x, y, z, w}}``;
+- the URDF file is a ``<robot>`` holding one fixed joint, so that ``xacro:include`` (which
+  inserts the children of the included file's root) adds the joint to the user's robot.
 """
 
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 import yaml
-from numpy.typing import ArrayLike
-from scipy.spatial.transform import Rotation
+from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.checks import check_transform
+from handeye.geometry.se3 import invert
 from handeye.geometry.so3 import quat_wxyz_from_matrix
+from handeye.io.result_file import rpy_from_matrix
 from handeye.setup import Setup
 
 __all__ = [
     "FRAME_NAME_PATTERN",
+    "RosExport",
     "RosFrames",
+    "default_namespace",
     "easy_handeye2_dict",
     "easy_handeye_dict",
     "launch_file_text",
+    "published_transform",
     "quat_xyzw_from_transform",
     "rpy_from_transform",
     "urdf_joint_text",
@@ -88,6 +99,64 @@ class RosFrames:
         return self.flange if Setup.parse(setup) is Setup.EYE_IN_HAND else self.base
 
 
+def default_namespace(setup: Setup | str) -> str:
+    """easy_handeye's namespace of a calibration launched with its default prefix:
+    ``/easy_handeye_eye_on_hand/`` or ``/easy_handeye_eye_on_base/``."""
+    hand = Setup.parse(setup) is Setup.EYE_IN_HAND
+    return f"/easy_handeye_{'eye_on_hand' if hand else 'eye_on_base'}/"
+
+
+def _namespace(name: str) -> str:
+    """A ROS namespace as easy_handeye stores it (``/a/b/``), or an error naming the option."""
+    stripped = name.strip("/")
+    if not stripped or not FRAME_NAME_PATTERN.fullmatch(stripped):
+        raise InvalidArgumentError(
+            f"--easy-handeye-namespace: {name!r} is not a ROS namespace: use letters, digits "
+            "and '_' (not starting with a digit), segments separated by '/'"
+        )
+    return f"/{stripped}/"
+
+
+@dataclass(frozen=True, eq=False)
+class RosExport:
+    """What the ROS files publish: frame names, the camera link's optical frame, a namespace.
+
+    Attributes
+    ----------
+    frames : RosFrames
+        The frame names; ``frames.camera`` is the published child (the camera link when
+        ``T_camlink_cam`` is given, else the optical frame).
+    T_camlink_cam : ndarray, shape (4, 4), or None
+        Pose of the optical frame (the one PnP works in) in the published camera frame, metres,
+        as the camera's driver or URDF publishes it; None: the child is the optical frame.
+    namespace : str or None
+        easy_handeye's calibration namespace (``/name/``); None: :func:`default_namespace`.
+    """
+
+    frames: RosFrames = field(default_factory=RosFrames)
+    T_camlink_cam: NDArray[np.float64] | None = None
+    namespace: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.T_camlink_cam is not None:
+            T = check_transform(self.T_camlink_cam, "T_camlink_cam (--camera-link-to-optical)")
+            object.__setattr__(self, "T_camlink_cam", T)
+        if self.namespace is not None:
+            object.__setattr__(self, "namespace", _namespace(self.namespace))
+
+
+def published_transform(X: ArrayLike, T_camlink_cam: ArrayLike | None = None) -> np.ndarray:
+    """The pose of the published camera frame in X's parent frame (flange or base), metres.
+
+    ``X @ inv(T_camlink_cam)``: the camera link's pose, so that tf's ``parent -> camera_link ->
+    optical`` chain composes back to X; X itself when ``T_camlink_cam`` is None.
+    """
+    X = check_transform(X, "X")
+    if T_camlink_cam is None:
+        return X
+    return X @ invert(check_transform(T_camlink_cam, "T_camlink_cam"))
+
+
 def quat_xyzw_from_transform(X: ArrayLike) -> list[float]:
     """Rotation of X (4, 4) as a ROS quaternion [x, y, z, w] with w >= 0."""
     w, x, y, z = quat_wxyz_from_matrix(check_transform(X, "X")[:3, :3])
@@ -97,10 +166,12 @@ def quat_xyzw_from_transform(X: ArrayLike) -> list[float]:
 def rpy_from_transform(X: ArrayLike) -> list[float]:
     """URDF roll, pitch, yaw (radians) of X: ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
     R = check_transform(X, "X")[:3, :3]
-    return [float(v) for v in Rotation.from_matrix(R).as_euler("xyz")]
+    return [float(v) for v in rpy_from_matrix(R)]
 
 
-def easy_handeye_dict(X: ArrayLike, setup: Setup | str, frames: RosFrames) -> dict:
+def easy_handeye_dict(
+    X: ArrayLike, setup: Setup | str, frames: RosFrames, namespace: str | None = None
+) -> dict:
     """easy_handeye's (ROS 1) calibration dictionary, as its ``HandeyeCalibration.to_dict``.
 
     Current easy_handeye reads ``parameters`` (a ``HandeyeCalibrationParameters``) and
@@ -108,16 +179,18 @@ def easy_handeye_dict(X: ArrayLike, setup: Setup | str, frames: RosFrames) -> di
     ``transformation`` keys. Both are written, so either version loads the file. The
     transformation is ``robot_effector_frame -> tracking_base_frame`` (eye-on-hand) or
     ``robot_base_frame -> tracking_base_frame`` (eye-on-base): the pose of the camera in the
-    parent frame, metres and an xyzw quaternion.
+    parent frame, metres and an xyzw quaternion. ``namespace`` is the calibration's namespace
+    (default :func:`default_namespace`): easy_handeye's publisher stores the parameters under it.
     """
     setup = Setup.parse(setup)
+    ns = default_namespace(setup) if namespace is None else _namespace(namespace)
     X = check_transform(X, "X")
     qx, qy, qz, qw = quat_xyzw_from_transform(X)
     x, y, z = (float(v) for v in X[:3, 3])
     eye_on_hand = setup is Setup.EYE_IN_HAND
     out = {
         "parameters": {
-            "namespace": "/",
+            "namespace": ns,
             "move_group_namespace": "/",
             "move_group": "manipulator",
             "eye_on_hand": eye_on_hand,
@@ -198,25 +271,52 @@ def generate_launch_description():
 """
 
 
+_URDF_OPTICAL_NOTE = (
+    "     The child is the optical frame PnP works in (x right, y down, z forward). If your\n"
+    "     camera driver publishes camera_link to that optical frame, calibrate again with\n"
+    "     the camera link to optical transform (option camera-link-to-optical or\n"
+    "     camera-urdf) and the child becomes camera_link, so the optical frame keeps one parent."
+)
+_URDF_LINK_NOTE = (
+    "     The child is the camera link: its pose is the calibrated optical frame's composed\n"
+    "     with the inverse of the given camera link to optical frame transform."
+)
+
+
 def urdf_joint_text(
-    X: ArrayLike, setup: Setup | str, frames: RosFrames, name: str = "handeye"
+    X: ArrayLike,
+    setup: Setup | str,
+    frames: RosFrames,
+    name: str = "handeye",
+    child_is_link: bool = False,
 ) -> str:
-    """A URDF fixed joint placing the camera frame at X (``origin xyz rpy``)."""
+    """A URDF ``<robot>`` holding one fixed joint that places the camera frame at X.
+
+    ``xacro:include`` adds the joint to the including robot (xacro inserts the children of the
+    included root); the joint's ``origin`` holds X's translation (metres) and fixed-axis roll,
+    pitch, yaw (radians). The file is well-formed XML: its comment holds no ``--``.
+    ``child_is_link``: X is already the camera link's pose (:func:`published_transform`).
+    """
     setup = Setup.parse(setup)
     X = check_transform(X, "X")
     xyz = " ".join(f"{float(v)!r}" for v in X[:3, 3])
     rpy = " ".join(f"{v!r}" for v in rpy_from_transform(X))
     joint = quoteattr(f"{name}_camera_joint")
+    parent, child = frames.parent(setup), frames.camera
     return (
-        f"<!-- hand-eye calibration ({setup}) written by handeye; add the link if your URDF "
-        "lacks it. The child is the optical frame PnP works in (x right, y down, z forward): if "
-        "your camera driver already publishes camera_link -> optical frame, attach this pose "
-        "through that chain instead (or set --camera-frame) so the frame keeps one parent -->\n"
-        f'<joint name={joint} type="fixed">\n'
-        f"  <parent link={quoteattr(frames.parent(setup))}/>\n"
-        f"  <child link={quoteattr(frames.camera)}/>\n"
-        f'  <origin xyz="{xyz}" rpy="{rpy}"/>\n'
-        "</joint>\n"
+        '<?xml version="1.0"?>\n'
+        f"<!-- Hand-eye calibration ({setup}) written by handeye: the pose of {child} in "
+        f"{parent}.\n"
+        '     Use: <xacro:include filename="handeye_joint.urdf"/> inside your robot\'s xacro\n'
+        f'     (both links must exist there: add <link name="{child}"/> if it lacks it).\n'
+        f"{_URDF_LINK_NOTE if child_is_link else _URDF_OPTICAL_NOTE} -->\n"
+        '<robot name="handeye_calibration">\n'
+        f'  <joint name={joint} type="fixed">\n'
+        f"    <parent link={quoteattr(parent)}/>\n"
+        f"    <child link={quoteattr(child)}/>\n"
+        f'    <origin xyz="{xyz}" rpy="{rpy}"/>\n'
+        "  </joint>\n"
+        "</robot>\n"
     )
 
 
@@ -226,9 +326,17 @@ def write_ros_files(
     out_dir: str | Path,
     frames: RosFrames | None = None,
     name: str = "",
+    *,
+    T_camlink_cam: ArrayLike | None = None,
+    namespace: str | None = None,
 ) -> dict[str, Path]:
     """Write ``result.yaml`` (easy_handeye), ``result_easy_handeye2.yaml``,
     ``handeye_calibration.launch.py`` and ``handeye_joint.urdf`` into ``out_dir``.
+
+    Each file publishes ``frames.camera`` at :func:`published_transform` of X (metres): X itself,
+    or the camera link's pose ``X @ inv(T_camlink_cam)`` when ``T_camlink_cam`` (the optical
+    frame's pose in the camera link) is given. ``namespace``: easy_handeye's, see
+    :func:`easy_handeye_dict`; ``name``: easy_handeye2's calibration name.
 
     Returns
     -------
@@ -239,7 +347,7 @@ def write_ros_files(
     frames = frames or RosFrames()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    X = np.asarray(check_transform(X, "X"))
+    X = published_transform(X, T_camlink_cam)
     paths = {
         "yaml": out / "result.yaml",
         "yaml2": out / "result_easy_handeye2.yaml",
@@ -247,12 +355,14 @@ def write_ros_files(
         "urdf": out / "handeye_joint.urdf",
     }
     paths["yaml"].write_text(
-        yaml.safe_dump(easy_handeye_dict(X, setup, frames), sort_keys=False), encoding="utf-8"
+        yaml.safe_dump(easy_handeye_dict(X, setup, frames, namespace), sort_keys=False),
+        encoding="utf-8",
     )
     paths["yaml2"].write_text(
         yaml.safe_dump(easy_handeye2_dict(X, setup, frames, name or "handeye"), sort_keys=False),
         encoding="utf-8",
     )
     paths["launch"].write_text(launch_file_text(X, setup, frames), encoding="utf-8")
-    paths["urdf"].write_text(urdf_joint_text(X, setup, frames), encoding="utf-8")
+    urdf = urdf_joint_text(X, setup, frames, child_is_link=T_camlink_cam is not None)
+    paths["urdf"].write_text(urdf, encoding="utf-8")
     return paths

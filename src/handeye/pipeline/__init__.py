@@ -38,7 +38,7 @@ the robot and the camera noisy, its noise scales estimated; ``select="auto"`` ch
 from handeye.pipeline.checks import SUSPECT_ALPHA, flag_inconsistent_views
 from handeye.pipeline.closed_forms import CLOSED_FORMS
 from handeye.pipeline.detection import target_from_dataset
-from handeye.pipeline.outputs import result_to_dict, write_outputs
+from handeye.pipeline.outputs import result_json_text, result_to_dict, write_outputs
 from handeye.pipeline.records import (
     Intrinsics,
     MethodResult,
@@ -57,6 +57,7 @@ __all__ = [
     "Progress",
     "ViewResidual",
     "flag_inconsistent_views",
+    "result_json_text",
     "result_to_dict",
     "run_pipeline",
     "target_from_dataset",
