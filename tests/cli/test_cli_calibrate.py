@@ -63,8 +63,9 @@ def _check_outputs(out: Path) -> dict:
     for f in FILES:
         assert (out / f).is_file(), f
     d = json.loads((out / "result.json").read_text())
-    for key in ("setup", "method", "X", "methods", "views", "skipped", "suspects", "verdict"):
+    for key in ("setup", "method", "hand_eye", "methods", "views", "skipped", "suspects"):
         assert key in d, key
+    assert "verdict" in d and d["schema_version"] == "1.0"
     u = d["uncertainty"]
     assert np.shape(u["cov_X"]) == (6, 6) and "parametrisation" in u
     assert len(u["sigma_trans_mm"]) == 3 and len(u["sigma_rot_deg"]) == 3
@@ -72,8 +73,8 @@ def _check_outputs(out: Path) -> dict:
     assert d["verdict"]["level"] in ("good", "usable", "do not use")
     assert d["method"] in d["methods"]
     for m in d["methods"].values():
-        assert {"X", "spread_mm", "spread_deg", "heldout_px"} <= set(m)
-    X = np.array(d["X"])
+        assert {d["hand_eye"], "spread_mm", "spread_deg", "heldout_px"} <= set(m)
+    X = np.array(d[d["hand_eye"]]["matrix"])
     assert X.shape == (4, 4) and np.allclose(X[3], [0, 0, 0, 1])
     np.testing.assert_allclose(X[:3, :3] @ X[:3, :3].T, np.eye(3), atol=1e-9)
     html = (out / "report.html").read_text()
@@ -104,7 +105,7 @@ def test_calibrate_pose_only_set(tmp_path, capsys, shared_pipeline):
     assert f"Note: {note}." in (out / "report.html").read_text()
     y = yaml.safe_load((out / "result.yaml").read_text())
     np.testing.assert_allclose(
-        [y["transformation"][k] for k in "xyz"], np.array(d["X"])[:3, 3], atol=1e-12
+        [y["transformation"][k] for k in "xyz"], d["T_flange_cam"]["xyz_m"], atol=1e-12
     )
 
 
@@ -117,7 +118,7 @@ def test_calibrate_image_set_reports_skipped_view(tmp_path, capsys, shared_pipel
     assert main(["calibrate", str(charuco), "--out", str(out), "--quiet"]) == 0
     d = _check_outputs(out)
     # 2.png fails detection; 15.png (5.8 mm off the others) is kept and named as a suspect.
-    assert [s["file"] for s in d["skipped"]] == ["2.png"]
+    assert [s["file"] for s in d["skipped"]] == ["images/2.png"]
     assert "15.png" in [Path(s["file"]).name for s in d["suspects"]]
     assert all(m["heldout_px"] > 0 for m in d["methods"].values())
     assert d["intrinsics"]["mode"] == "refine"
@@ -164,8 +165,9 @@ def test_demo_runs_pipeline_end_to_end(demo_eye_to_hand):
     result = json.loads((out / "result.json").read_text(encoding="utf-8"))
     assert result["skipped"] == [] and len(result["views"]) == 8
     assert all(v["pnp_rmse_px"] < 0.5 for v in result["views"])  # rendered corners found
-    # Written through a staging folder, the files are named at their final place.
-    assert all(v["file"].startswith(str(out / "dataset" / "images")) for v in result["views"])
+    # Written through a staging folder, the files are named at their final place (relative).
+    assert result["dataset"]["folder"] == "dataset"
+    assert all((out / "dataset" / v["file"]).is_file() for v in result["views"])
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]
     assert result["methods"][result["method"]]["heldout_px"] is not None
     lines = stdout.strip().splitlines()

@@ -426,7 +426,6 @@ def _published(launch: str) -> list[str]:
     return captured["arguments"]
 
 
-@pytest.mark.filterwarnings("ignore:Gimbal lock")  # the eye-to-hand truth has pitch 90 deg
 @pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
 def test_generated_files_compile_and_read_back(tmp_path, setup) -> None:
     """Each generated file parses (Python, YAML, XML) and gives back the frames and X."""
@@ -444,7 +443,7 @@ def test_generated_files_compile_and_read_back(tmp_path, setup) -> None:
     assert y1["tracking_base_frame"] == frames.camera
     y2 = yaml.safe_load(paths["yaml2"].read_text())
     assert y2["parameters"]["robot_effector_frame"] == frames.flange
-    joint = ET.fromstring(paths["urdf"].read_text().split("-->", 1)[1])
+    joint = ET.parse(paths["urdf"]).getroot().find("joint")
     assert joint.find("parent").get("link") == parent
     xyz = [float(v) for v in joint.find("origin").get("xyz").split()]
     np.testing.assert_allclose(xyz, cap.X_true[:3, 3], atol=1e-15)

@@ -64,18 +64,98 @@ def test_launch_file_parses_with_ros2_arguments(tmp_path, X):
     np.testing.assert_allclose([float(kv[k]) for k in ("--x", "--y", "--z")], X[:3, 3])
 
 
-def test_urdf_joint_parses_and_rpy_rebuilds_x(tmp_path, X):
-    """The URDF snippet is XML; origin rpy = fixed-axis roll, pitch, yaw of X."""
-    paths = write_ros_files(X, "eye_to_hand", tmp_path)
-    joint = ET.fromstring(paths["urdf"].read_text().split("-->", 1)[1])
-    assert joint.tag == "joint" and joint.get("type") == "fixed"
-    assert joint.find("parent").get("link") == "base_link"
-    origin = joint.find("origin")
-    xyz = [float(v) for v in origin.get("xyz").split()]
-    roll, pitch, yaw = (float(v) for v in origin.get("rpy").split())
+def _origin_matrix(xyz: str, rpy: str) -> np.ndarray:
+    """A URDF origin's T_parent_child, rebuilt independently: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    roll, pitch, yaw = (float(v) for v in rpy.split())
     Rz, Ry, Rx = (
         Rotation.from_euler(a, v).as_matrix() for a, v in (("z", yaw), ("y", pitch), ("x", roll))
     )
-    np.testing.assert_allclose(Rz @ Ry @ Rx, X[:3, :3], atol=1e-12)
-    np.testing.assert_allclose(xyz, X[:3, 3])
-    np.testing.assert_allclose(rpy_from_transform(X), [roll, pitch, yaw])
+    return make_transform(Rz @ Ry @ Rx, [float(v) for v in xyz.split()])
+
+
+@pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
+def test_urdf_file_is_well_formed_and_rebuilds_x(tmp_path, X, setup):
+    """The whole URDF file parses with xml.dom.minidom (what xacro uses) and urdf_parser_py
+    (ROS's URDF reader); its fixed joint's origin xyz and fixed-axis rpy rebuild X."""
+    import xml.dom.minidom
+
+    from urdf_parser_py.urdf import URDF
+
+    paths = write_ros_files(X, setup, tmp_path)
+    text = paths["urdf"].read_text()
+    dom = xml.dom.minidom.parse(str(paths["urdf"]))
+    comments = [n for n in dom.childNodes if n.nodeType == n.COMMENT_NODE]
+    assert comments and all("--" not in c.data for c in comments)
+    robot = URDF.from_xml_string(text)
+    (joint,) = robot.joints
+    assert joint.type == "fixed" and joint.child == "camera_optical_frame"
+    assert joint.parent == ("tool0" if setup == "eye_in_hand" else "base_link")
+    xyz = " ".join(map(repr, joint.origin.xyz))
+    rpy = " ".join(map(repr, joint.origin.rpy))
+    np.testing.assert_allclose(_origin_matrix(xyz, rpy), X, atol=1e-12)
+    np.testing.assert_allclose(rpy_from_transform(X), joint.origin.rpy, atol=0)
+
+
+def test_urdf_file_joins_a_robot_through_xacro_include(tmp_path, X):
+    """xacro:include of the file adds its joint to the including robot (xacro inserts the
+    children of the included root), and the processed robot parses with urdf_parser_py."""
+    import xacro
+    from urdf_parser_py.urdf import URDF
+
+    write_ros_files(X, "eye_in_hand", tmp_path, RosFrames(flange="tool0", camera="cam"))
+    main = tmp_path / "robot.urdf.xacro"
+    main.write_text(
+        '<?xml version="1.0"?>\n<robot name="cell" xmlns:xacro="http://www.ros.org/wiki/xacro">'
+        '<link name="tool0"/><link name="cam"/>'
+        f'<xacro:include filename="{tmp_path / "handeye_joint.urdf"}"/></robot>'
+    )
+    robot = URDF.from_xml_string(xacro.process_file(str(main)).toxml())
+    assert [j.name for j in robot.joints] == ["handeye_camera_joint"]
+    assert robot.get_chain("tool0", "cam", links=False) == ["handeye_camera_joint"]
+    o = robot.joints[0].origin
+    T = _origin_matrix(" ".join(map(repr, o.xyz)), " ".join(map(repr, o.rpy)))
+    np.testing.assert_allclose(T, X, atol=1e-12)
+
+
+@pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
+def test_camera_link_child_composes_back_to_x(tmp_path, rng, setup):
+    """With the driver's camera_link -> optical transform, every file publishes camera_link at
+    the composed truth T_parent_link, so parent -> camera_link -> optical gives back X."""
+    T_parent_link = make_transform(
+        Rotation.random(random_state=rng).as_matrix(), rng.normal(0, 0.2, 3)
+    )
+    # A RealSense-like link -> optical: 15 mm along y, then the optical rotation rpy (-90, 0, -90).
+    T_link_cam = make_transform(
+        Rotation.from_euler("xyz", [-90, 0, -90], degrees=True).as_matrix(), [0, 0.015, 0]
+    )
+    X = T_parent_link @ T_link_cam
+    frames = RosFrames(camera="camera_link")
+    paths = write_ros_files(X, setup, tmp_path, frames, T_camlink_cam=T_link_cam)
+    t = yaml.safe_load(paths["yaml"].read_text())["transformation"]
+    R = Rotation.from_quat([t["qx"], t["qy"], t["qz"], t["qw"]]).as_matrix()
+    np.testing.assert_allclose(
+        make_transform(R, [t["x"], t["y"], t["z"]]), T_parent_link, atol=1e-12
+    )
+    root = ET.parse(paths["urdf"]).getroot()
+    origin = root.find("joint/origin")
+    assert root.find("joint/child").get("link") == "camera_link"
+    T = _origin_matrix(origin.get("xyz"), origin.get("rpy"))
+    np.testing.assert_allclose(T, T_parent_link, atol=1e-12)
+    np.testing.assert_allclose(T @ T_link_cam, X, atol=1e-12)
+    assert "camera link" in paths["urdf"].read_text()
+
+
+def test_easy_handeye_namespace_default_and_given(tmp_path, X):
+    """result.yaml carries the namespace easy_handeye's publisher stores the calibration under:
+    its launch files' default (easy_handeye_eye_on_hand / _eye_on_base) or the one given, as
+    /name/; a malformed one is refused naming the option."""
+    from handeye.errors import InvalidArgumentError
+
+    for setup, ns in (("eye_in_hand", "/easy_handeye_eye_on_hand/"), ("eye_to_hand", None)):
+        d = yaml.safe_load(write_ros_files(X, setup, tmp_path)["yaml"].read_text())
+        assert d["parameters"]["namespace"] == (ns or "/easy_handeye_eye_on_base/")
+    paths = write_ros_files(X, "eye_in_hand", tmp_path, namespace="cell_2/wrist_eye_on_hand")
+    d = yaml.safe_load(paths["yaml"].read_text())
+    assert d["parameters"]["namespace"] == "/cell_2/wrist_eye_on_hand/"
+    with pytest.raises(InvalidArgumentError, match="--easy-handeye-namespace: 'a b'"):
+        write_ros_files(X, "eye_in_hand", tmp_path, namespace="a b")

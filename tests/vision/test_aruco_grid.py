@@ -105,11 +105,13 @@ def test_aruco_grid_dataset_calibrates_end_to_end(tmp_path, K_synth):
     assert main(["calibrate", str(tmp_path / "ds"), "--out", str(out), "--quiet"]) == 0
     res = json.loads((out / "result.json").read_text())
     assert len(res["views"]) == len(angles)
-    assert [s["file"] for s in res["skipped"]] == ["blank.png"]
+    assert [s["file"] for s in res["skipped"]] == ["images/blank.png"]
     page = (out / "report.html").read_text()
     assert page.count("<figure class=thumb") == len(angles) + 1
     assert page.count("<b>left out</b>") == 1 and page.count("chain ") >= len(angles)
-    X_est = np.array(res["X"])
+    X_est = np.array(
+        res["T_base_cam" if res["setup"] == "eye_to_hand" else "T_flange_cam"]["matrix"]
+    )
     assert np.linalg.norm(X_est[:3, 3] - X[:3, 3]) < 3e-3
     R = X_est[:3, :3].T @ X[:3, :3]
     assert np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))) < 0.5
