@@ -36,6 +36,7 @@ from handeye.errors import (
     HandEyeWarning,
     InvalidArgumentError,
     InvalidPoseError,
+    MissingDependencyError,
     ResultFileError,
 )
 
@@ -53,6 +54,8 @@ _LAZY = {
     "calibrate_hand_eye": "handeye.opencv_compat",
     "calibrate_robot_world_hand_eye": "handeye.opencv_compat",
     "plan_star": "handeye.planning.star",
+    "plan_optimal": "handeye.planning.optimal",
+    "load_urdf": "handeye.kinematics.urdf",
     "SavedResult": "handeye.io.result_file",
     "load_result": "handeye.io.result_file",
     "RefineResult": "handeye.refine",
@@ -72,6 +75,7 @@ __all__ = [
     "HandEyeWarning",
     "InvalidArgumentError",
     "InvalidPoseError",
+    "MissingDependencyError",
     "RefineResult",
     "ResultFileError",
     "SavedResult",
@@ -83,6 +87,8 @@ __all__ = [
     "calibrate_robot_world_hand_eye",
     "closing_spread",
     "load_result",
+    "plan_optimal",
+    "load_urdf",
     "plan_star",
     "refine",
     "solve_batch",

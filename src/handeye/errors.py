@@ -37,5 +37,9 @@ class ResultFileError(HandEyeError):
     """A saved result (``result.json``) is missing, malformed or of an unknown format version."""
 
 
+class MissingDependencyError(HandEyeError, ImportError):
+    """An optional feature's package is not installed; the message names the extra to install."""
+
+
 class HandEyeWarning(UserWarning):
     """A soft problem in the input: few views, small rotations, units that look like mm."""

@@ -1,6 +1,8 @@
 """``handeye plan``: plan capture poses with the paper's star-polygon scheme, predict the
 calibration error before the robot moves (Tsai's bound and a Monte-Carlo simulation), check the
-robot can reach every view, and write the plan as JSON (and CSV).
+robot can reach every view, and write the plan as JSON (and CSV). With --strategy optimal: the
+views that minimise the predicted uncertainty of X for the robot (default ur5e); with --next
+--dataset DIR: the next views to capture after those of a data set.
 
 Frames: the board frame has its origin at the board centre and z along the board normal towards
 the camera; poses are given as 'x y z qw qx qy qz' (metres, unit quaternion scalar first).
@@ -13,6 +15,8 @@ import argparse
 import os
 from pathlib import Path
 
+from handeye.cli import plan_optimal
+from handeye.cli.plan_export import add_output_arguments, output_format, write_output
 from handeye.errors import HandEyeError, InvalidArgumentError
 
 
@@ -47,7 +51,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     _setup_arguments(p)
     _reach_arguments(p)
     _prediction_arguments(p)
-    _output_arguments(p)
+    add_output_arguments(p)
+    plan_optimal.add_arguments(p)
     return p
 
 
@@ -112,6 +117,24 @@ def _reach_arguments(p: argparse.ArgumentParser) -> None:
         "--robot",
         default=None,
         help="robot model for inverse kinematics: ur5e or panda (default: none, no check)",
+    )
+    g.add_argument(
+        "--urdf",
+        default=None,
+        metavar="FILE",
+        help="the robot from its URDF instead of --robot (needs pip install 'handeye[urdf]'); "
+        "with --base-link and --tip-link. A chain equal to the built-in UR5e uses its closed-form "
+        "IK, any other the numerical IK",
+    )
+    g.add_argument(
+        "--base-link",
+        default=None,
+        help="--urdf: the link the flange poses are given in (e.g. base_link)",
+    )
+    g.add_argument(
+        "--tip-link",
+        default=None,
+        help="--urdf: the flange link (e.g. tool0 for a Universal Robots arm)",
     )
     g.add_argument(
         "--adapt",
@@ -190,21 +213,6 @@ def _prediction_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _output_arguments(p: argparse.ArgumentParser) -> None:
-    """The option group "output"."""
-    g = p.add_argument_group("output")
-    g.add_argument(
-        "-o",
-        "--output",
-        default="plan.json",
-        help="plan file, JSON (default plan.json): flange poses in the robot base (metres, "
-        "wxyz quaternion), camera poses in the board frame, joint angles in radians",
-    )
-    g.add_argument(
-        "--csv", default=None, help="also write the flange poses (and joints) as CSV to this path"
-    )
-
-
 def _mc_line(label: str, mc) -> str:
     import numpy as np
 
@@ -279,15 +287,24 @@ def run(args: argparse.Namespace) -> int:
         describe_motions,
         predict_plan,
         star_plan,
-        write_plan_csv,
-        write_plan_json,
     )
     from handeye.simulation import NoiseModel
 
     _check_args(args)
+    plan_optimal.check_arguments(args)
+    fmt = output_format(args)
+    args.robot = _robot(args)
     outputs = [_check_output(args.output, "-o/--output")]
     if args.csv:
         outputs.append(_check_output(args.csv, "--csv"))
+
+    def write(F, T, q, robot, parameters, prediction, setup=None):
+        _write_outputs(outputs, fmt, args, F, T, q, robot, parameters, prediction, setup)
+
+    if args.next:
+        return plan_optimal.run_next(args, write)
+    if args.strategy == "optimal":
+        return plan_optimal.run_optimal(args, write)
     noise = NoiseModel(
         args.cam_rot_deg, args.cam_trans_mm, args.robot_rot_deg, args.robot_trans_mm
     )
@@ -318,15 +335,29 @@ def run(args: argparse.Namespace) -> int:
     prediction = _print_prediction(pred, args)
     if plan.reach is not None:
         print("\n" + plan.reach.describe())
+    _write_outputs(
+        outputs, fmt, args, plan.T_base_flange, T, plan.q,
+        None if plan.reach is None else plan.reach.robot, _parameters(plan, noise, args),
+        prediction,
+    )  # fmt: skip
+    return 0 if plan.reachable else 1
+
+
+def _write_outputs(
+    outputs, fmt, args, T_base_flange, T_target_cam, q, robot, parameters, prediction, setup=None
+) -> None:
+    """Write the plan in ``fmt`` (and the CSV) all at once: staged files renamed into place."""
+    from handeye.planning import write_plan_csv
+
     staged = [_staged(p) for p in outputs]
     try:
-        write_plan_json(
-            staged[0], plan.T_base_flange, T_target_cam=T, q=plan.q, setup=args.setup,
-            robot=None if plan.reach is None else plan.reach.robot,
-            parameters=_parameters(plan, noise, args), prediction=prediction,
+        json_fields = dict(
+            T_target_cam=T_target_cam, q=q, setup=setup or args.setup, robot=robot,
+            parameters=parameters, prediction=prediction,
         )  # fmt: skip
+        write_output(staged[0], fmt, args, T_base_flange, q, json_fields)
         if args.csv:
-            write_plan_csv(staged[1], plan.T_base_flange, plan.q)
+            write_plan_csv(staged[1], T_base_flange, q)
         for tmp, final in zip(staged, outputs, strict=True):
             os.replace(tmp, final)
     except OSError as exc:
@@ -334,10 +365,9 @@ def run(args: argparse.Namespace) -> int:
     finally:
         for tmp in staged:
             tmp.unlink(missing_ok=True)
-    print(f"\nwrote {outputs[0]}")
+    print(f"\nwrote {outputs[0]} ({fmt})")
     if args.csv:
         print(f"wrote {outputs[1]}")
-    return 0 if plan.reachable else 1
 
 
 #: Float options and whether they must be > 0 (True) or >= 0 (False); all must be finite.
@@ -372,6 +402,25 @@ def _check_args(args: argparse.Namespace) -> None:
         if getattr(args, name) < 0:
             raise InvalidArgumentError(f"--{name}: expected 0 or more, got {getattr(args, name)}")
     check_plan_cost(args.views, args.trials, args.pairs, args.compare_random)
+
+
+def _robot(args: argparse.Namespace):
+    """The robot of --robot, or the chain of --urdf between --base-link and --tip-link."""
+    if args.urdf is None:
+        if args.base_link is not None or args.tip_link is not None:
+            raise InvalidArgumentError("--base-link and --tip-link go with --urdf FILE")
+        return args.robot
+    if args.robot is not None:
+        raise InvalidArgumentError("give either --robot or --urdf, not both")
+    if args.base_link is None or args.tip_link is None:
+        raise InvalidArgumentError(
+            "--urdf: name the chain with --base-link and --tip-link (e.g. base_link, tool0)"
+        )
+    from handeye.kinematics import load_urdf
+
+    robot = load_urdf(args.urdf, args.base_link, args.tip_link)
+    print(f"robot from URDF: {robot.description}")
+    return robot
 
 
 def _check_output(path: str, option: str) -> Path:

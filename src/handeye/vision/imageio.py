@@ -64,3 +64,31 @@ def thumbnail_png(
     if not ok:
         raise DatasetError("thumbnail: OpenCV could not encode the PNG")
     return bytes(buf)
+
+
+def encode_png(image: np.ndarray) -> bytes:
+    """The PNG file bytes of an 8-bit image (H, W) or (H, W, 3) (e.g. a ROS CompressedImage).
+
+    Raises
+    ------
+    DatasetError
+        When OpenCV cannot encode the array.
+    """
+    ok, buf = cv2.imencode(".png", np.asarray(image))
+    if not ok:
+        raise DatasetError(f"cannot encode an image of shape {np.shape(image)} as PNG")
+    return bytes(buf.tobytes())
+
+
+def decode_image(data: bytes, name: str = "image") -> np.ndarray:
+    """An encoded image file's bytes (PNG, JPEG, ...) as 8-bit grayscale, shape (H, W).
+
+    Raises
+    ------
+    DatasetError
+        When OpenCV cannot decode the bytes.
+    """
+    img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_GRAYSCALE)
+    if img is None:
+        raise DatasetError(f"{name}: cannot decode the image bytes")
+    return np.asarray(img)
