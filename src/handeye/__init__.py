@@ -37,6 +37,7 @@ from handeye.errors import (
     InvalidArgumentError,
     InvalidPoseError,
     MissingDependencyError,
+    ResultFileError,
 )
 
 #: Public name -> the module that defines it, imported by :func:`__getattr__` on first use.
@@ -55,6 +56,8 @@ _LAZY = {
     "plan_star": "handeye.planning.star",
     "plan_optimal": "handeye.planning.optimal",
     "load_urdf": "handeye.kinematics.urdf",
+    "SavedResult": "handeye.io.result_file",
+    "load_result": "handeye.io.result_file",
     "RefineResult": "handeye.refine",
     "refine": "handeye.refine",
     "__version__": "handeye._version",
@@ -74,6 +77,8 @@ __all__ = [
     "InvalidPoseError",
     "MissingDependencyError",
     "RefineResult",
+    "ResultFileError",
+    "SavedResult",
     "UnknownMethodError",
     "__version__",
     "calibrate",
@@ -81,6 +86,7 @@ __all__ = [
     "calibrate_hand_eye",
     "calibrate_robot_world_hand_eye",
     "closing_spread",
+    "load_result",
     "plan_optimal",
     "load_urdf",
     "plan_star",

@@ -33,6 +33,10 @@ class DatasetError(HandEyeError):
     """A data set on disk is missing files or has malformed contents."""
 
 
+class ResultFileError(HandEyeError):
+    """A saved result (``result.json``) is missing, malformed or of an unknown format version."""
+
+
 class MissingDependencyError(HandEyeError, ImportError):
     """An optional feature's package is not installed; the message names the extra to install."""
 

@@ -159,7 +159,6 @@ def _end_to_end(
     """Render a capture, write it as a native data set, calibrate it like ``handeye calibrate``
     (into ``folder``, the staging folder of ``args.out``)."""
     import dataclasses
-    import json
     import tempfile
 
     import numpy as np
@@ -168,6 +167,7 @@ def _end_to_end(
     from handeye.cli.demo_bag import calibrate_bag, write_demo_bag
     from handeye.geometry.se3 import invert, pose_distance
     from handeye.io import Dataset, load_native, save_native
+    from handeye.io.result_file import load_result
     from handeye.planning.flange import flange_poses_from_camera
     from handeye.simulation import default_ground_truth
     from handeye.simulation.measure import FlangeNoise, PnPNoise
@@ -225,6 +225,13 @@ def _end_to_end(
         base_frame="base_link",
         flange_frame="tool0",
         camera_frame="camera_optical_frame",
+        camera_link_to_optical=None,
+        camera_urdf=None,
+        camera_link=None,
+        optical_frame=None,
+        easy_handeye_namespace=None,
+        json=False,
+        verbose=False,
         quiet=args.quiet,
         out=out,
         fail_on_poor=False,
@@ -239,7 +246,7 @@ def _end_to_end(
     bag_code, bag_json = calibrate_bag(bag, ds.target or {}, setup, calib_args, folder)
     print(f"\n{setup}: the chosen method's error against the ground truth")
     for what, path in (("native data set", folder / "result.json"), ("ROS 2 bag", bag_json)):
-        X = np.array(json.loads(path.read_text(encoding="utf-8"))["X"])
+        X = load_result(path).X
         ang, dist = pose_distance(X, X_true)
         print(f"  {what:<16} {np.degrees(ang):.4f} deg, {1e3 * dist:.3f} mm")
     print(f"\nreport written to {(out / 'report.html').resolve()}")
