@@ -78,8 +78,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument(
         "--method",
         default="auto",
-        help="the method to report: a closed form or '<refiner>(<closed form>)' (default: the "
-        "lowest closing spread)",
+        help="the method to report: a closed form or '<refiner>(<closed form>)' (default: ml, "
+        "maximum likelihood, when it runs; else the lowest closing spread)",
     )
     p.add_argument(
         "--robust",
