@@ -6,14 +6,15 @@ Eye-to-hand: the camera is fixed and the target rides on the flange; X = ``T_bas
 Y = ``T_flange_target``, and ``inv(T_base_flange[i]) @ X @ T_cam_target[i] == Y``. In both,
 ``H_i @ X @ T_cam_target[i] == Y`` with the hand poses ``H_i`` of :meth:`Setup.hand_poses`.
 
-:class:`Setup` is a :class:`~enum.StrEnum`: a member equals its string value
+:class:`Setup` is a string enum (``str`` and :class:`~enum.Enum`, with ``str()`` and ``format()``
+giving the value, as :class:`enum.StrEnum` of Python 3.11 does): a member equals its string value
 (``Setup.EYE_IN_HAND == "eye_in_hand"``), formats and serialises to JSON as that string, so
 functions that take a setup accept either.
 """
 
 from __future__ import annotations
 
-from enum import StrEnum
+from enum import Enum
 from typing import TYPE_CHECKING
 
 from handeye.errors import InvalidArgumentError
@@ -25,7 +26,7 @@ if TYPE_CHECKING:
 __all__ = ["Setup"]
 
 
-class Setup(StrEnum):
+class Setup(str, Enum):
     """Where the camera is mounted: on the flange (eye-in-hand) or fixed (eye-to-hand).
 
     Examples
@@ -54,6 +55,13 @@ class Setup(StrEnum):
 
     EYE_IN_HAND = "eye_in_hand"
     EYE_TO_HAND = "eye_to_hand"
+
+    # The value, not "Setup.EYE_IN_HAND", on every Python (3.12 changed Enum.__format__).
+    def __str__(self) -> str:
+        return str.__str__(self)
+
+    def __format__(self, format_spec: str) -> str:
+        return str.__format__(self, format_spec)
 
     @classmethod
     def parse(cls, value: Setup | str, name: str = "setup") -> Setup:

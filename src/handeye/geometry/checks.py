@@ -9,13 +9,17 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
-from typing import TypedDict, Unpack
+from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import HandEyeWarning, InvalidPoseError
 from handeye.geometry.so3 import project_to_so3
+
+if TYPE_CHECKING:
+    # typing.Unpack is Python 3.11+; typing_extensions (a dependency of mypy) has it for 3.10.
+    from typing_extensions import Unpack
 
 #: Default tolerance on max |R^T R - I| for a rotation to count as orthonormal.
 ORTHONORMAL_ATOL = 1e-6

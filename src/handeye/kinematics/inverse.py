@@ -10,7 +10,7 @@ least squares from many starts, for any chain). Frames and units as in
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TypedDict, Unpack
+from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -22,6 +22,10 @@ from handeye.kinematics.ik_common import IKResult
 from handeye.kinematics.numeric_ik import _solve_numeric
 from handeye.kinematics.robots import RobotModel, get_robot
 from handeye.kinematics.ur_analytic import _solve_ur, _ur_candidates
+
+if TYPE_CHECKING:
+    # typing.Unpack is Python 3.11+; typing_extensions (a dependency of mypy) has it for 3.10.
+    from typing_extensions import Unpack
 
 
 @dataclass(frozen=True, eq=False)

@@ -56,9 +56,9 @@ def _translations(
     C[:, :, :3] = -P[:, :3, :3]
     C[:, :, 3:] = np.eye(3)
     d = P[:, :3, 3] - Q[:, :3, 3] @ RV.T
-    x: NDArray[np.float64]
-    x, *_ = np.linalg.lstsq(  # type: ignore[assignment]  # stub: float64 in, `floating` out
-        C.reshape(3 * n, 6), d.reshape(3 * n), rcond=None
+    # asarray: numpy's stub types lstsq's solution as `floating` on some Python targets.
+    x = np.asarray(
+        np.linalg.lstsq(C.reshape(3 * n, 6), d.reshape(3 * n), rcond=None)[0], dtype=np.float64
     )
     return x[:3], x[3:]
 
