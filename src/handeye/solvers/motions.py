@@ -327,6 +327,10 @@ def view_parts(
 ) -> ViewParts:
     """Per-view terms (qH, RH, tH, qC, RC, tC, u) of the motions, u = R_C^T t_C, for views
     (N, ...): computed once, then gathered for any pairs or view subsets."""
+    # Contiguous copies: numpy < 2.3 runs matmul on a strided operand (a slice of (N, 4, 4)
+    # poses) with another kernel than on a contiguous one, rounding differently; a batch solve
+    # gathers (copies) its views, so a single solve must see contiguous parts too to match it.
+    RH, tH, RC, tC = (np.ascontiguousarray(a) for a in (RH, tH, RC, tC))
     u = np.einsum("nba,nb->na", RC, tC)
     return quat_wxyz_from_matrix(RH), RH, tH, quat_wxyz_from_matrix(RC), RC, tC, u
 
