@@ -71,6 +71,13 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--no-heldout", action="store_true", help="skip the leave-one-view-out loop")
     p.add_argument("--no-html", action="store_true", help="do not write report.html")
     p.add_argument("--every", type=int, default=None, help="ETH streams: keep every k-th view")
+    p.add_argument(
+        "--setup",
+        choices=("eye_in_hand", "eye_to_hand"),
+        default=None,
+        help="capture tools' sample files (easy_handeye, easy_handeye2, MoveIt Calibration): the "
+        "setup, where the file does not store it",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of stochastic refiners")
     p.add_argument("--base-frame", default="base_link", help="ROS name of the robot base frame")
     p.add_argument("--flange-frame", default="tool0", help="ROS name of the flange frame")
@@ -243,6 +250,8 @@ def run(args: argparse.Namespace) -> int:
         if args.every < 1:
             raise InvalidArgumentError(f"--every: expected 1 or more, got {args.every}")
         options["every"] = args.every
+    if args.setup is not None:
+        options["setup"] = args.setup
     with OutputFolder(args.out, overwrite=args.overwrite) as folder:
         dataset = load_dataset(
             args.dataset, allow_outside_paths=args.allow_outside_paths, **options

@@ -4,6 +4,11 @@ Everything outside our conventions (xyzw quaternions, Euler angles, millimetres,
 inverted transforms, other tools' folder layouts) is translated here and nowhere else.
 """
 
+from handeye.io.capture_tools import (
+    load_easy_handeye2_samples,
+    load_easy_handeye_samples,
+    load_moveit_samples,
+)
 from handeye.io.dataset import SETUPS, TARGET_TYPES, Dataset
 from handeye.io.ethz import interpolate_pose_stream, load_ethz, read_pose_stream
 from handeye.io.fishros import load_fishros
@@ -32,8 +37,11 @@ __all__ = [
     "detect_format",
     "interpolate_pose_stream",
     "load_dataset",
+    "load_easy_handeye2_samples",
+    "load_easy_handeye_samples",
     "load_ethz",
     "load_fishros",
+    "load_moveit_samples",
     "load_native",
     "load_ros_industrial",
     "poses_from_array",

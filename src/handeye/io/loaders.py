@@ -6,8 +6,15 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from handeye.errors import DatasetError
+from handeye.errors import DatasetError, InvalidArgumentError
 from handeye.io._common import load_yaml
+from handeye.io.capture_tools import (
+    CAPTURE_TOOL_FORMATS,
+    capture_tool_format,
+    load_easy_handeye2_samples,
+    load_easy_handeye_samples,
+    load_moveit_samples,
+)
 from handeye.io.dataset import Dataset
 from handeye.io.ethz import load_ethz
 from handeye.io.fishros import is_fishros_csv, load_fishros
@@ -20,7 +27,9 @@ __all__ = ["detect_format", "load_dataset"]
 _EXPECTED = (
     "expected one of: a native data set (dataset.yaml), a ROS-Industrial data set "
     "(cal_data.yaml with poses/ and images/), an ETH pose-stream pair (two CSVs of "
-    "t,x,y,z,qx,qy,qz,qw, the camera one named *_target_*.csv) or one fishros CSV (hand/eye lines)"
+    "t,x,y,z,qx,qy,qz,qw, the camera one named *_target_*.csv), one fishros CSV (hand/eye lines) "
+    "or a capture tool's sample file (easy_handeye SampleList YAML, easy_handeye2 *.samples, "
+    "MoveIt Calibration samples YAML)"
 )
 
 
@@ -55,12 +64,15 @@ def detect_format(path: str | Path) -> str:
     Parameters
     ----------
     path : str or Path
-        A data-set folder, or its main file (``dataset.yaml``, ``cal_data.yaml``, a fishros CSV).
+        A data-set folder, or its main file (``dataset.yaml``, ``cal_data.yaml``, a fishros CSV,
+        a capture tool's sample file).
 
     Returns
     -------
     str
-        ``"native"``, ``"ros_industrial"``, ``"ethz"`` or ``"fishros"``.
+        ``"native"``, ``"ros_industrial"``, ``"ethz"``, ``"fishros"``, or one of
+        :data:`~handeye.io.capture_tools.CAPTURE_TOOL_FORMATS` (``"easy_handeye"``,
+        ``"easy_handeye2"``, ``"moveit_calibration"``).
 
     Raises
     ------
@@ -78,6 +90,9 @@ def detect_format(path: str | Path) -> str:
             return "ros_industrial"
         if path.suffix == ".csv" and is_fishros_csv(path):
             return "fishros"
+        tool = capture_tool_format(path)
+        if tool is not None:
+            return tool
         if path.suffix == ".csv" and _is_stream_csv(path):
             raise DatasetError(
                 f"{path}: a time-stamped pose stream (ETH format) needs its pair: pass the folder "
@@ -119,7 +134,8 @@ def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options:
         Native and ROS-Industrial data sets: accept files named in the data set that resolve
         (symlinks followed) outside its folder; refused by default.
     **options
-        Passed to the format's reader (e.g. ``every=``, ``time_offset_s=`` for ETH streams).
+        Passed to the format's reader (e.g. ``every=``, ``time_offset_s=`` for ETH streams;
+        ``setup=`` for the capture tools' sample files, which may not store it).
 
     Returns
     -------
@@ -129,6 +145,8 @@ def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options:
     ------
     DatasetError
         From :func:`detect_format` or from the reader.
+    InvalidArgumentError
+        ``setup=`` for a format that stores its setup itself.
 
     Examples
     --------
@@ -173,7 +191,17 @@ def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options:
         "ros_industrial": load_ros_industrial,
         "ethz": load_ethz,
         "fishros": load_fishros,
+        "easy_handeye": load_easy_handeye_samples,
+        "easy_handeye2": load_easy_handeye2_samples,
+        "moveit_calibration": load_moveit_samples,
     }
+    if options.get("setup") is None:
+        options.pop("setup", None)
+    elif kind not in CAPTURE_TOOL_FORMATS:
+        raise InvalidArgumentError(
+            f"setup applies to the capture tools' sample files only; {path} is a {kind} data "
+            "set, whose setup is in its own files"
+        )
     if kind in ("native", "ros_industrial"):
         options["allow_outside_paths"] = allow_outside_paths
     return readers[kind](path, **options)
