@@ -1,11 +1,12 @@
 # Two commands do all the set-up on a fresh machine: `make demo` and `make test`.
+# Another interpreter gets its own venv: `make test PYTHON=python3.10 VENV=.venv310`.
 PYTHON ?= python3
-VENV := .venv
+VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 DOCS_STAMP := $(VENV)/.docs-stamp
 
-.PHONY: demo test test-fast fuzz lint typecheck docs bench clean browser
+.PHONY: demo test test-fast test-versions fuzz lint typecheck docs bench clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +23,19 @@ demo: $(STAMP)
 # The whole suite, as CI runs it.
 test: $(STAMP) browser
 	$(BIN)/python -m pytest -q
+
+# The whole suite on each other supported Python (the oldest, 3.10, and 3.12), each in its own
+# venv (.venv310, .venv312); the interpreter is pyenv's (`pyenv prefix 3.10`) or the first
+# python3.10 / python3.12 on the PATH. A missing one fails, naming it.
+TEST_VERSIONS ?= 3.10 3.12
+test-versions:
+	@set -e; for v in $(TEST_VERSIONS); do \
+	  py=$$( { pyenv prefix $$v 2>/dev/null | sed 's|$$|/bin/python'$$v'|'; command -v python$$v; } \
+	    | while read -r c; do [ -x "$$c" ] && { echo "$$c"; break; }; done ); \
+	  [ -n "$$py" ] || { echo "test-versions: no Python $$v found (pyenv prefix $$v, python$$v on the PATH); install it, e.g. pyenv install $$v" >&2; exit 1; }; \
+	  echo "== Python $$v: $$py"; \
+	  $(MAKE) --no-print-directory test PYTHON=$$py VENV=.venv$$(echo $$v | tr -d .); \
+	done
 
 # The CLI fuzz suite with many more examples than make test's (random draws, not derandomized).
 FUZZ_EXAMPLES ?= 5000
@@ -76,4 +90,4 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_refine.py quality --seeds 30 --budget 60000
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache
+	rm -rf $(VENV) .venv310 .venv312 .pytest_cache .ruff_cache .mypy_cache
