@@ -241,7 +241,7 @@ def _eh2_type(parameters: Any, where: str) -> Setup | None:
     value = parameters.get("calibration_type") or None
     if value is None:
         return None
-    if value not in _EH2_TYPES:
+    if not isinstance(value, str) or value not in _EH2_TYPES:
         raise DatasetError(
             f"{where}: calibration_type must be 'eye_in_hand' or 'eye_on_base', got {value!r}"
         )
@@ -254,7 +254,9 @@ def _eh2_stored_setup(path: Path, doc: dict[str, Any]) -> tuple[Setup | None, st
     if stored is not None:
         return stored, "parameters.calibration_type"
     params = doc.get("parameters")
-    name = (params.get("name") if isinstance(params, dict) else None) or path.stem
+    name = params.get("name") if isinstance(params, dict) else None
+    if not isinstance(name, str) or not name or Path(name).name != name:
+        name = path.stem  # easy_handeye2 names the file <name>.samples
     calib = path.parent.parent / "calibrations" / f"{name}.calib"
     if calib.is_file():
         found = load_yaml(calib)
