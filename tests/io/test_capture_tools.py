@@ -208,7 +208,7 @@ def test_setup_errors(tmp_path):
     native = tmp_path / "native"
     data = load_dataset(eh2)
     save_native(data, native)
-    with pytest.raises(InvalidArgumentError, match="setup applies to the capture tools'"):
+    with pytest.raises(InvalidArgumentError, match="setup applies to ROS bags and the capture"):
         load_dataset(native, setup="eye_in_hand")
     for err in (DatasetError, InvalidArgumentError):
         assert issubclass(err, handeye.HandEyeError)

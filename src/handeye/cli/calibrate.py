@@ -8,6 +8,7 @@ import argparse
 from pathlib import Path
 
 from handeye.cli.progress import ProgressBar
+from handeye.cli.recordings import add_arguments as add_recording_arguments
 
 #: Shared by ``handeye demo``.
 TABLE_HEADER = (
@@ -71,13 +72,6 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--no-heldout", action="store_true", help="skip the leave-one-view-out loop")
     p.add_argument("--no-html", action="store_true", help="do not write report.html")
     p.add_argument("--every", type=int, default=None, help="ETH streams: keep every k-th view")
-    p.add_argument(
-        "--setup",
-        choices=("eye_in_hand", "eye_to_hand"),
-        default=None,
-        help="capture tools' sample files (easy_handeye, easy_handeye2, MoveIt Calibration): the "
-        "setup, where the file does not store it",
-    )
     p.add_argument("--seed", type=int, default=0, help="seed of stochastic refiners")
     p.add_argument("--base-frame", default="base_link", help="ROS name of the robot base frame")
     p.add_argument("--flange-frame", default="tool0", help="ROS name of the flange frame")
@@ -94,6 +88,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "inversion of the pose tables that fits",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_recording_arguments(p)
     p.add_argument(
         "--fail-on-poor",
         action="store_true",
@@ -234,6 +229,7 @@ def calibrate_and_write(dataset, args, folder: Path) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    from handeye.cli.recordings import reader_options
     from handeye.errors import InvalidArgumentError
     from handeye.io import load_dataset
     from handeye.io.loaders import detect_format
@@ -250,9 +246,11 @@ def run(args: argparse.Namespace) -> int:
         if args.every < 1:
             raise InvalidArgumentError(f"--every: expected 1 or more, got {args.every}")
         options["every"] = args.every
-    if args.setup is not None:
+    if args.setup is not None:  # a bag's is among reader_options'
         options["setup"] = args.setup
     with OutputFolder(args.out, overwrite=args.overwrite) as folder:
+        # After --out's checks (OutputFolder), as the data set's own errors come after them.
+        options.update(reader_options(args, detect_format(args.dataset), folder))
         dataset = load_dataset(
             args.dataset, allow_outside_paths=args.allow_outside_paths, **options
         )

@@ -8,6 +8,7 @@ from typing import Any
 
 from handeye.errors import DatasetError, InvalidArgumentError
 from handeye.io._common import load_yaml
+from handeye.io.bag import is_bag, load_bag
 from handeye.io.capture_tools import (
     CAPTURE_TOOL_FORMATS,
     capture_tool_format,
@@ -27,9 +28,9 @@ __all__ = ["detect_format", "load_dataset"]
 _EXPECTED = (
     "expected one of: a native data set (dataset.yaml), a ROS-Industrial data set "
     "(cal_data.yaml with poses/ and images/), an ETH pose-stream pair (two CSVs of "
-    "t,x,y,z,qx,qy,qz,qw, the camera one named *_target_*.csv), one fishros CSV (hand/eye lines) "
-    "or a capture tool's sample file (easy_handeye SampleList YAML, easy_handeye2 *.samples, "
-    "MoveIt Calibration samples YAML)"
+    "t,x,y,z,qx,qy,qz,qw, the camera one named *_target_*.csv), one fishros CSV (hand/eye "
+    "lines), a ROS bag (.bag, .db3, .mcap or a ROS 2 bag folder) or a capture tool's sample file "
+    "(easy_handeye SampleList YAML, easy_handeye2 *.samples, MoveIt Calibration samples YAML)"
 )
 
 
@@ -70,7 +71,7 @@ def detect_format(path: str | Path) -> str:
     Returns
     -------
     str
-        ``"native"``, ``"ros_industrial"``, ``"ethz"``, ``"fishros"``, or one of
+        ``"native"``, ``"ros_industrial"``, ``"ethz"``, ``"fishros"``, ``"rosbag"``, or one of
         :data:`~handeye.io.capture_tools.CAPTURE_TOOL_FORMATS` (``"easy_handeye"``,
         ``"easy_handeye2"``, ``"moveit_calibration"``).
 
@@ -83,6 +84,8 @@ def detect_format(path: str | Path) -> str:
     path = Path(path)
     if not path.exists():
         raise DatasetError(f"{path}: no such file or folder")
+    if is_bag(path):
+        return "rosbag"
     if path.is_file():
         if path.name == "dataset.yaml":
             return "native"
@@ -135,6 +138,7 @@ def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options:
         (symlinks followed) outside its folder; refused by default.
     **options
         Passed to the format's reader (e.g. ``every=``, ``time_offset_s=`` for ETH streams;
+        the topics, frames and ``image_dir=`` of :func:`~handeye.io.bag.load_bag` for bags;
         ``setup=`` for the capture tools' sample files, which may not store it).
 
     Returns
@@ -146,7 +150,7 @@ def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options:
     DatasetError
         From :func:`detect_format` or from the reader.
     InvalidArgumentError
-        ``setup=`` for a format that stores its setup itself.
+        ``setup=`` for a format that stores its setup itself (neither a bag nor a sample file).
 
     Examples
     --------
@@ -191,16 +195,17 @@ def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options:
         "ros_industrial": load_ros_industrial,
         "ethz": load_ethz,
         "fishros": load_fishros,
+        "rosbag": load_bag,
         "easy_handeye": load_easy_handeye_samples,
         "easy_handeye2": load_easy_handeye2_samples,
         "moveit_calibration": load_moveit_samples,
     }
     if options.get("setup") is None:
         options.pop("setup", None)
-    elif kind not in CAPTURE_TOOL_FORMATS:
+    elif kind not in ("rosbag", *CAPTURE_TOOL_FORMATS):
         raise InvalidArgumentError(
-            f"setup applies to the capture tools' sample files only; {path} is a {kind} data "
-            "set, whose setup is in its own files"
+            f"setup applies to ROS bags and the capture tools' sample files only; {path} is a "
+            f"{kind} data set, whose setup is in its own files"
         )
     if kind in ("native", "ros_industrial"):
         options["allow_outside_paths"] = allow_outside_paths
