@@ -17,17 +17,39 @@ from typing import cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import HandEyeWarning, InvalidArgumentError
+from handeye.errors import HandEyeError, HandEyeWarning, InvalidArgumentError, ResultCheckWarning
 from handeye.geometry.averaging import Spread, pose_spread
 from handeye.geometry.checks import check_pose_pairs, check_transforms
 from handeye.geometry.se3 import invert, pose_distance
+from handeye.plausibility import MAX_MOUNT_M, Fit, implausible, inversion_fits
+from handeye.robust import flag_outlying
 from handeye.robust_fit import ROBUST_MODES, RobustReport, robust_views
 from handeye.setup import Setup
 from handeye.solvers.batch import solve_batch
-from handeye.solvers.diagnostics import MotionDiagnostics, diagnose_motions, require_solvable
+from handeye.solvers.diagnostics import (
+    DIAGNOSTIC_MOMENTS,
+    MotionDiagnostics,
+    diagnose_motions,
+    diagnostics_from_sums,
+    require_solvable,
+)
+from handeye.solvers.folds import Folds, leave_one_out
 from handeye.solvers.motions import Motions, motions_from_poses
-from handeye.solvers.registry import CLOSED_FORMS, MotionSolver, PoseSolver, get_solver
-from handeye.solvers.unknown_scale import check_scale_mode, scale_inconsistency, solve_with_scale
+from handeye.solvers.registry import (
+    CLOSED_FORMS,
+    MOMENT_FORMS,
+    MotionSolver,
+    PoseSolver,
+    get_solver,
+)
+from handeye.solvers.stacked import Moments, sum_RA_of
+from handeye.solvers.streamed import all_pair_moments
+from handeye.solvers.unknown_scale import (
+    SCALE_MOMENTS,
+    check_scale_mode,
+    scale_inconsistency,
+    solve_with_scale,
+)
 from handeye.uncertainty import Uncertainty, bootstrap_batch
 
 
@@ -58,9 +80,11 @@ class CalibrationResult:
         The per-view estimates of Y about their own mean (the closing-transform spread, the
         same figure as :func:`closing_spread`); for AX = XB methods that mean is Y itself.
     motion_rot_err_deg, motion_trans_err_mm : ndarray, shape (M,)
-        Per motion: the AX = XB residual, angle and distance between ``A_k X`` and ``X B_k``.
+        Per motion: the AX = XB residual, angle and distance between ``A_k X`` and ``X B_k``
+        (empty with ``pairs="all"`` above :data:`STREAM_MOTIONS` motions, whose arrays the
+        bounded-memory solve does not form; ``diagnostics`` then holds their sums).
     motions : Motions
-        The relative motions the residuals refer to.
+        The relative motions the residuals refer to (empty in the same case).
     diagnostics : MotionDiagnostics
         Rotation angles, axis spread and conditioning of the hand motions.
     warnings : tuple of str
@@ -255,9 +279,14 @@ def calibrate(
     method : str
         A closed form: ``"tsai"``, ``"park"``, ``"horaud"``, ``"andreff"``, ``"daniilidis"``
         (AX = XB) or ``"shah"``, ``"li"`` (AX = YB, solving X and Y together).
-    pairs : {"all", "consecutive", "first"} or array of int, shape (M, 2)
+    pairs : {"all", "consecutive", "first", "spread"} or array of int, shape (M, 2)
         Which view pairs form the motions of AX = XB solvers. ``"all"`` makes the result
-        independent of view order. AX = YB solvers use the views directly; the motions then
+        independent of view order; above :data:`STREAM_MOTIONS` motions its moments are
+        accumulated in chunks (memory bounded at any N) and the result's per-motion fields are
+        empty. ``"spread"``: about N log2(N) pairs
+        (:func:`handeye.solvers.motions.spread_pairs`), also independent of view order, for
+        captures of thousands of views (its accuracy against all pairs is measured in
+        ``docs/benchmarks.md``). AX = YB solvers use the views directly; the motions then
         serve only for diagnostics and residuals.
     normalize : bool
         Re-orthonormalise slightly non-orthonormal input rotations instead of raising.
@@ -332,6 +361,10 @@ def calibrate(
             raise InvalidArgumentError(
                 f"T_cam_target_alt: expected shape {C.shape}, got {C_alt.shape}"
             )
+    n = len(F)
+    plain = robust == "none" and scale == "known" and not bootstrap
+    if plain and isinstance(pairs, str) and pairs == "all" and n * (n - 1) // 2 > STREAM_MOTIONS:
+        return _calibrate_streamed(F, C, setup, info.name)
     motions = motions_from_poses(F, C, setup, pairs)
     diag = diagnose_motions(motions, F.shape[0])
     require_solvable(diag)
@@ -375,6 +408,8 @@ def calibrate(
     notes = diag.warnings + (
         (report.describe(),) if report is not None and (~inliers).any() else ()
     )
+    if robust == "none":  # robust estimation names its outliers itself
+        notes += result_checks(F, C, setup, X, Y, np.degrees(ang), 1e3 * dist)
     unc = None
     if bootstrap:  # over the views the calibration used
         unc = _bootstrap(F[inliers], C[inliers], setup, info.name, pairs, X, bootstrap, rng)
@@ -396,6 +431,234 @@ def calibrate(
         scale=s,
         uncertainty=unc,
     )
+
+
+#: Above this many all-pairs motions (about 630 views) :func:`calibrate` accumulates the
+#: moments in chunks instead of forming every motion: the materialised motions, their matrices
+#: and residuals take about 1.3 kB per motion at the peak (660 MB at 1000 views, measured with
+#: tracemalloc), which would pass 500 MB a little above this size.
+STREAM_MOTIONS = 200_000
+
+#: A fold's outcome in :func:`calibrate_leave_one_out`: (X, Y), or the error calibrate raised.
+FoldResult = tuple[NDArray[np.float64], NDArray[np.float64]] | HandEyeError
+
+
+def calibrate_leave_one_out(
+    T_base_flange: ArrayLike,
+    T_cam_target: ArrayLike,
+    setup: Setup | str = Setup.EYE_IN_HAND,
+    method: str = "park",
+) -> list[FoldResult]:
+    """:func:`calibrate` with ``pairs="all"`` on every leave-one-view-out fold, at O(N) per fold.
+
+    Fold i calibrates on every view but i. Its all-pairs motions are those of the full set that
+    do not touch view i, so the AX = XB solvers run from the all-pairs moments minus those of
+    view i's N - 1 pairs (:mod:`handeye.solvers.folds`), and the AX = YB solvers on the fold's
+    views with the fold's diagnostics formed the same way: O(N) work per fold, O(N^2) for all,
+    where re-solving each fold costs O(N^2) each. A fold whose near-pi quaternion signs would
+    change is solved alone. Each fold issues the warnings :func:`calibrate` would.
+
+    Parameters
+    ----------
+    T_base_flange : array_like, shape (N, 4, 4)
+        Pose of the flange in the robot base, one per view (metres), N >= 4.
+    T_cam_target : array_like, shape (N, 4, 4)
+        Pose of the target in the camera, one per view (metres).
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
+    method : str
+        A closed form of :data:`~handeye.solvers.CLOSED_FORMS`.
+
+    Returns
+    -------
+    list of (X, Y) or HandEyeError
+        Per fold i: X (``T_flange_cam`` or ``T_base_cam``) and Y (``T_base_target`` or
+        ``T_flange_target``), metres, equal up to rounding to ``calibrate(T_base_flange[keep],
+        T_cam_target[keep], setup, method)`` with ``keep`` every view but i; or the
+        :class:`~handeye.errors.HandEyeError` that call raises.
+    """
+    setup = Setup.parse(setup)
+    F = check_transforms(T_base_flange, "T_base_flange")
+    C = check_transforms(T_cam_target, "T_cam_target")
+    check_pose_pairs(F, C, "T_base_flange", "T_cam_target")
+    info = get_solver(method)
+    n = len(F)
+    if n < 4:
+        raise InvalidArgumentError(f"leave-one-out: need at least 4 views, got {n}")
+    form = MOMENT_FORMS.get(info.name)
+    funcs = {**SCALE_MOMENTS, **DIAGNOSTIC_MOMENTS, **(form.moments if form else {})}
+    motions = motions_from_poses(F, C, setup, "all")
+    folds = leave_one_out(motions.stacked, n, funcs, form is not None and form.signs)
+    out: list[FoldResult] = []
+    for i in range(n):
+        keep = np.arange(n) != i
+        try:
+            if folds.exact[i]:
+                out.append(_fold(F[keep], C[keep], setup, info.name, folds, i))
+            else:
+                r = calibrate(F[keep], C[keep], setup, info.name, "all")
+                out.append((r.X, r.Y))
+        except HandEyeError as exc:
+            out.append(exc)
+    return out
+
+
+def _fold(
+    F: NDArray[np.float64],
+    C: NDArray[np.float64],
+    setup: Setup,
+    method: str,
+    folds: Folds,
+    i: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(X, Y) of fold i from its moments, with calibrate's checks and warnings in its order."""
+    mo = folds.moments.take(np.array([i]))
+    lo, hi = folds.extremes[i]
+    X, Y, _, _ = _from_moments(F, C, setup, method, mo, (float(lo), float(hi)))
+    return X, Y
+
+
+def _from_moments(
+    F: NDArray[np.float64],
+    C: NDArray[np.float64],
+    setup: Setup,
+    method: str,
+    mo: Moments,
+    extremes: tuple[float, float],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], MotionDiagnostics, tuple[str, ...]]:
+    """calibrate's steps (pairs="all") from the all-pairs moments ``mo`` (one set) of the views
+    F, C: X, Y (metres), the diagnostics and the notes, every warning issued in calibrate's
+    order."""
+    diag = diagnostics_from_sums(
+        len(F),
+        int(round(mo["count"][0])),
+        np.empty(0),
+        mo["axis_scatter"][0],
+        int(round(mo["axis_count"][0])),
+        sum_RA_of(mo)[0],
+        extremes,
+    )
+    require_solvable(diag)
+    for w in diag.warnings:
+        warnings.warn(w, HandEyeWarning, stacklevel=4)
+    form = MOMENT_FORMS.get(method)
+    if form is not None:
+        X: NDArray[np.float64] = form.solve(mo)[0]
+        Y = None
+    else:  # AX = YB: a solve over the views, O(N); the motions serve no purpose there
+        H = setup.hand_poses(F)
+        U, V = cast(PoseSolver, get_solver(method).func)(C, invert(H))
+        X, Y = invert(V), invert(U)
+    note = scale_inconsistency(mo, X)
+    if note:
+        warnings.warn(note, HandEyeWarning, stacklevel=4)
+        diag = replace(diag, warnings=diag.warnings + (note,))
+    Y_views = constant_transform_estimates(F, C, X, setup)
+    if Y is None:
+        Y = pose_spread(Y_views).mean
+    ang, dist = pose_distance(Y, Y_views)
+    notes = diag.warnings + result_checks(F, C, setup, X, Y, np.degrees(ang), 1e3 * dist)
+    return X, Y, diag, notes
+
+
+def _calibrate_streamed(
+    F: NDArray[np.float64], C: NDArray[np.float64], setup: Setup, method: str
+) -> CalibrationResult:
+    """calibrate with pairs="all" over more than :data:`STREAM_MOTIONS` motions: the moments
+    accumulated in bounded memory (:mod:`handeye.solvers.streamed`); no per-motion fields."""
+    form = MOMENT_FORMS.get(method)
+    funcs = {**SCALE_MOMENTS, **DIAGNOSTIC_MOMENTS, **(form.moments if form else {})}
+    mo, extremes = all_pair_moments(F, C, setup, funcs)
+    X, Y, diag, notes = _from_moments(F, C, setup, method, mo, extremes)
+    Y_views = constant_transform_estimates(F, C, X, setup)
+    ang, dist = pose_distance(Y, Y_views)
+    none = np.zeros(0)
+    return CalibrationResult(
+        setup=setup,
+        method=method,
+        X=X,
+        Y=Y,
+        rot_err_deg=np.degrees(ang),
+        trans_err_mm=1e3 * dist,
+        motion_rot_err_deg=none,
+        motion_trans_err_mm=none,
+        motions=Motions(
+            np.zeros((0, 4)),
+            np.zeros((0, 3)),
+            np.zeros((0, 4)),
+            np.zeros((0, 3)),
+            np.zeros((0, 2), dtype=np.int64),
+            setup,
+        ),
+        diagnostics=diag,
+        spread=pose_spread(Y_views),
+        warnings=notes,
+    )
+
+
+def result_checks(
+    F: NDArray[np.float64],
+    C: NDArray[np.float64],
+    setup: Setup,
+    X: NDArray[np.float64],
+    Y: NDArray[np.float64],
+    rot_err_deg: NDArray[np.float64],
+    trans_err_mm: NDArray[np.float64],
+) -> tuple[str, ...]:
+    """The checks of a calibration's own result, each issued as a :class:`ResultCheckWarning`
+    and returned: views whose closing residuals (rotation deg, translation mm, per view) stand
+    out under the noise model of :func:`handeye.robust.flag_outlying`, and an X that cannot be
+    the setup's (:mod:`handeye.plausibility`, default mount distance) with the inversion of the
+    inputs that fits instead. F, C, X, Y in metres."""
+    notes = []
+    flagged = flag_outlying(
+        [
+            (trans_err_mm, "deviation of the constant transform", "mm"),
+            (rot_err_deg, "rotation deviation of the constant transform", "deg"),
+        ]
+    )
+    if flagged:
+        views = "; ".join(f"view {i}: {', '.join(r)}" for i, r in flagged.items())
+        notes.append(
+            f"suspect views (kept): {views}; check these views' robot and target poses, or "
+            "pass robust='ransac' to leave such views out"
+        )
+    why = implausible(F, C, setup, X, Y, MAX_MOUNT_M)
+    if why is not None:
+        fits = inversion_fits(F, C, setup, MAX_MOUNT_M, _park_fit)
+        found = "; ".join(
+            f"{f.text}: then the mounted frame is {f.mount_m:.3g} m from the flange and Park's "
+            f"closing spread {f.spread_mm:.3g} mm{_pass_hint(f, setup)}"
+            for f in fits
+        )
+        notes.append(
+            f"implausible X for {setup}: {why}; "
+            + (found or "no inversion of the inputs fits either: check setup, units, conventions")
+        )
+    for n in notes:
+        warnings.warn(n, ResultCheckWarning, stacklevel=3)
+    return tuple(notes)
+
+
+def _pass_hint(f: Fit, setup: Setup) -> str:
+    """What to pass instead, for an alternative that fits."""
+    if f.setup is not setup:
+        return f" (pass setup={f.setup.value!r})"
+    args = [
+        "invert(T_base_flange)" if f.invert_robot else "T_base_flange",
+        "invert(T_cam_target)" if f.invert_camera else "T_cam_target",
+    ]
+    return f" (pass {', '.join(args)})"
+
+
+def _park_fit(
+    F: NDArray[np.float64], C: NDArray[np.float64], setup: Setup
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """Park's X, Y (metres) and closing spread (mm) on validated poses, without checks."""
+    motions = motions_from_poses(F, C, setup, "all")
+    require_solvable(diagnose_motions(motions, len(F)))
+    X, _ = _solve("park", F, C, setup, motions)
+    spread = pose_spread(constant_transform_estimates(F, C, X, setup))
+    return X, spread.mean, spread.trans_rms_mm
 
 
 def _bootstrap(

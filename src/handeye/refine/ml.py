@@ -32,6 +32,15 @@ dense QR and the normal matrix's inverse having grown with (12 + 6 N)^2 and wors
 
 Parametrisation: ``X = make_transform(R_X0 @ expm([omega_X]), t_X0 + dt_X)`` (the covariance's
 parametrisation of :mod:`handeye.uncertainty`), Y likewise, ``F_i = F~_i @ exp(delta_i)``.
+
+Robust loss (``loss="huber"`` or ``"cauchy"``, :mod:`handeye.refine.robust_loss`): every whitened
+residual component enters through the M-estimator, by iteratively reweighted least squares inside
+the variance-component loop: each round weighs the rows by ``psi(u) / u`` of the previous
+solution's standardised residuals ``u``, and each group's scale is re-estimated robustly,
+``1.4826 median |e / sqrt(1 - h)|`` (whitened residual ``e``, row leverage ``h``, so that
+``e / sqrt(1 - h)`` is standard Gaussian under the model) instead of the sum of squares, which a
+bad view inflates. A wrong robot pose then moves that view's own flange correction instead of
+X: its robot rows are the ones downweighted.
 """
 
 from __future__ import annotations
@@ -54,6 +63,13 @@ from handeye.refine.arrowhead import (
     leverages,
 )
 from handeye.refine.result import RefineResult
+from handeye.refine.robust_loss import (
+    MAD_TO_SIGMA,
+    RobustScale,
+    check_loss,
+    irls_weights,
+    residual_scale,
+)
 from handeye.setup import Setup
 
 __all__ = ["NOISE_FLOORS", "NoiseScales", "refine_ml"]
@@ -167,6 +183,7 @@ def refine_ml(
     dist: NDArray | None = None,
     fixed: Mapping[str, float] | None = None,
     max_vce: int = 12,
+    loss: str = "linear",
 ) -> RefineResult:
     """Maximum-likelihood (X, Y) with robot and camera noise (see the module docstring).
 
@@ -189,14 +206,18 @@ def refine_ml(
         Noise scales to hold fixed instead of estimating: ``robot_rot`` (rad), ``robot_trans``
         (m), ``pixel`` (px), ``cam_rot`` (rad), ``cam_trans`` (m).
     max_vce : int
-        Most variance-component iterations.
+        Most variance-component iterations (with a robust loss, twice as many).
+    loss : {"linear", "huber", "cauchy"}
+        Least squares, or an M-estimator on the whitened residuals (see the module docstring).
 
     Returns
     -------
     RefineResult
         X, Y; ``objective="ml"``; ``fun`` and ``fun0`` are the RMS whitened residual at the end
         and at the start (1 when the model fits); ``cov_xy`` (12, 12) is the covariance of
-        ``[omega_X, dt_X, omega_Y, dt_Y]`` and ``noise`` the :class:`NoiseScales`.
+        ``[omega_X, dt_X, omega_Y, dt_Y]`` and ``noise`` the :class:`NoiseScales`; with a
+        robust loss, ``robust_scale`` (its ``sigma`` is 1: the residuals are whitened by the
+        group scales in ``noise``).
 
     Raises
     ------
@@ -211,6 +232,7 @@ def refine_ml(
     Allgemeine Vermessungs-Nachrichten 86, 1979.
     """
     setup = Setup.parse(setup)
+    check_loss(loss)
     Fm = np.asarray(T_base_flange, float)
     Cm = np.asarray(T_cam_target, float)
     X0 = np.asarray(X0, float)
@@ -254,7 +276,16 @@ def refine_ml(
     unpack, cam_raw = _camera_model(setup, Fm, Cm, X0, Y0, pts)
 
     starts = np.concatenate([[0], np.cumsum(rows)[:-1]]).astype(np.int64)
-    w = np.empty(len(gid))  # the current weights, 1 / sigma of each row's group
+    w = np.empty(len(gid))  # the current weights: robust weight / sigma of each row's group
+    rw = np.ones(len(gid))  # square roots of the robust weights (1 for least squares)
+    robust = loss != "linear"
+
+    def sigma_rows() -> NDArray:
+        return np.array([sig[g] for g in groups])[gid]
+
+    def standardised(zz: NDArray) -> NDArray:
+        """Residual rows over their group's scale, without the robust weights."""
+        return np.concatenate([cam_raw(zz), -zz[12:]]) * (1.0 / sigma_rows())
 
     def cam_fun(zz: NDArray) -> NDArray:
         return w[:n_cam] * cam_raw(zz)
@@ -263,6 +294,13 @@ def refine_ml(
         return jacobian_blocks(cam_fun, zz, f0, 12, n, w[n_cam:].reshape(n, 6), starts)
 
     z = np.zeros(12 + 6 * n)
+    if robust:  # the camera groups' start scales from the start's residuals (flange rows: 0)
+        e0 = cam_raw(z)
+        for gi, g in enumerate(groups[:-2]):
+            if g not in fixed:
+                sig[g] = max(residual_scale(e0[gid[:n_cam] == gi], 12), NOISE_FLOORS[g])
+        rw = np.sqrt(irls_weights(standardised(z), loss))
+    rw_used = rw
     t0 = time.perf_counter()
     nfev = 0
     trace: list[tuple[int, float]] = []
@@ -270,40 +308,37 @@ def refine_ml(
     converged = False
     redund: dict[str, float] = {}
     it = 0
-    for it in range(1, max_vce + 1):
-        w[:] = 1.0 / np.array([sig[g] for g in groups])[gid]
+    for it in range(1, (2 if robust else 1) * max_vce + 1):
+        w[:] = rw / sigma_rows()
         if it == 1:
             fun0 = float(np.sqrt(np.mean(np.concatenate([cam_fun(z), w[n_cam:] * z[12:]]) ** 2)))
         fit = levenberg_marquardt(cam_fun, jac_fun, z, 12, w[n_cam:].reshape(n, 6))
         z = fit.z
         nfev += fit.nfev + 18 * fit.njev
-        e = np.concatenate([fit.cam, fit.prior.ravel()])
+        e = np.concatenate([fit.cam, fit.prior.ravel()]) if not robust else standardised(z)
         trace.append((nfev, float(np.sqrt(np.mean(e**2)))))
         h_cam, h_prior, _ = leverages(fit.jac)
         h = np.concatenate([h_cam, h_prior.ravel()])  # 1 - h: each row's redundancy
-        change = 0.0
-        for gi, g in enumerate(groups):
-            m = gid == gi
-            r_g = float(np.sum(1.0 - h[m]))
-            redund[g] = r_g
-            if g in fixed or r_g <= 0.5:
-                continue
-            new = sig[g] * float(np.sqrt(np.sum(e[m] ** 2) / r_g))
-            new = max(new, NOISE_FLOORS[g])
-            change = max(change, abs(new - sig[g]) / sig[g])
-            sig[g] = new
+        change = _update_scales(sig, e, h, gid, groups, fixed, redund, robust)
+        rw_used = rw
+        if robust:
+            rw = np.sqrt(irls_weights(standardised(z), loss))
+            change = max(change, float(np.max(np.abs(rw - rw_used))))
         if change < _VCE_TOL:
             converged = True
             break
     # The covariance with the final scales: the last solve's weights differ from them by less
     # than the convergence tolerance; rescale the Jacobian's rows to the final scales.
-    w_final = 1.0 / np.array([sig[g] for g in groups])[gid]
+    w_final = rw_used / sigma_rows()
     ratio = w_final / w
     cov = leverages(fit.jac.scaled(ratio[:n_cam], ratio[n_cam:].reshape(n, 6)))[2]
     res_final = float(
         np.sqrt(
             np.mean(np.concatenate([w_final[:n_cam] * cam_raw(z), w_final[n_cam:] * z[12:]]) ** 2)
         )
+    )
+    rscale = (
+        RobustScale(loss, 1.0, it, converged, int(np.sum(rw_used**2 < 0.5))) if robust else None
     )
     X, Y, _ = unpack(z)
     noise = NoiseScales(dict(sig), tuple(sorted(fixed)), redund, it, converged)
@@ -322,4 +357,44 @@ def refine_ml(
         Y0=Y0,
         cov_xy=cov,
         noise=noise,
+        robust_scale=rscale,
     )
+
+
+#: Rows whose redundancy ``1 - h`` is below this do not enter the robust scale estimate (the fit
+#: nearly reproduces them, so their standardised residual is numerically unreliable).
+_MIN_REDUNDANCY = 0.05
+
+
+def _update_scales(
+    sig: dict[str, float],
+    e: NDArray,
+    h: NDArray,
+    gid: NDArray,
+    groups: tuple[str, ...],
+    fixed: Mapping[str, float],
+    redund: dict[str, float],
+    robust: bool,
+) -> float:
+    """One variance-component step in place on ``sig`` from the whitened residuals ``e`` and
+    leverages ``h``: Förstner's sum of squares over the redundancy, or (``robust``) the
+    normalised MAD of the standardised residuals; returns the largest relative change."""
+    change = 0.0
+    for gi, g in enumerate(groups):
+        m = gid == gi
+        r_g = float(np.sum(1.0 - h[m]))
+        redund[g] = r_g
+        if g in fixed or r_g <= 0.5:
+            continue
+        if robust:
+            ok = m & (1.0 - h > _MIN_REDUNDANCY)
+            if ok.sum() < 6:
+                continue
+            std = np.abs(e[ok]) / np.sqrt(1.0 - h[ok])
+            new = sig[g] * MAD_TO_SIGMA * float(np.median(std))
+        else:
+            new = sig[g] * float(np.sqrt(np.sum(e[m] ** 2) / r_g))
+        new = max(new, NOISE_FLOORS[g])
+        change = max(change, abs(new - sig[g]) / sig[g])
+        sig[g] = new
+    return change
