@@ -35,7 +35,10 @@ def capture(setup: Setup, seed: int = 7, n: int = 8) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(seed)
     F = _poses(rng, n, 0.6)
     X, Y = _poses(rng, 2, 1.0)
-    X[:3, 3] *= 0.2 if setup is Setup.EYE_IN_HAND else 2.0
+    # The mounted frame (camera or board) near the flange, the other about a metre away.
+    mounted, far = (X, Y) if setup is Setup.EYE_IN_HAND else (Y, X)
+    mounted[:3, 3] *= 0.2
+    far[:3, 3] *= 2.0
     H = F if setup is Setup.EYE_IN_HAND else invert(F)
     return {"F": F, "C": invert(X) @ invert(H) @ Y, "X": X}
 
