@@ -413,6 +413,8 @@ def run(args: argparse.Namespace) -> int:
         if args.every < 1:
             raise InvalidArgumentError(f"--every: expected 1 or more, got {args.every}")
         options["every"] = args.every
+    if args.setup is not None:  # a bag's is among reader_options'
+        options["setup"] = args.setup
     with OutputFolder(args.out, overwrite=args.overwrite) as folder:
         # After --out's checks (OutputFolder), as the data set's own errors come after them.
         options.update(reader_options(args, detect_format(args.dataset), folder))

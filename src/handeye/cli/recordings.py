@@ -53,7 +53,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--setup",
         choices=("eye_in_hand", "eye_to_hand"),
         default=None,
-        help="bag: where the camera is (default eye_in_hand)",
+        help="bag, and the capture tools' sample files that do not store it (easy_handeye, "
+        "MoveIt Calibration, easy_handeye2 without calibration_type): where the camera is (bag "
+        "default eye_in_hand)",
     )
     g.add_argument(
         "--max-angular-speed",
@@ -96,7 +98,6 @@ _BAG_ONLY = (
     "camera_info_topic",
     "target_pose_topic",
     "target",
-    "setup",
     "max_angular_speed",
     "max_linear_speed",
 )

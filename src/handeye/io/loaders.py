@@ -6,9 +6,16 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from handeye.errors import DatasetError
+from handeye.errors import DatasetError, InvalidArgumentError
 from handeye.io._common import load_yaml
 from handeye.io.bag import is_bag, load_bag
+from handeye.io.capture_tools import (
+    CAPTURE_TOOL_FORMATS,
+    capture_tool_format,
+    load_easy_handeye2_samples,
+    load_easy_handeye_samples,
+    load_moveit_samples,
+)
 from handeye.io.dataset import Dataset
 from handeye.io.ethz import load_ethz
 from handeye.io.fishros import is_fishros_csv, load_fishros
@@ -22,7 +29,8 @@ _EXPECTED = (
     "expected one of: a native data set (dataset.yaml), a ROS-Industrial data set "
     "(cal_data.yaml with poses/ and images/), an ETH pose-stream pair (two CSVs of "
     "t,x,y,z,qx,qy,qz,qw, the camera one named *_target_*.csv), one fishros CSV (hand/eye "
-    "lines) or a ROS bag (.bag, .db3, .mcap or a ROS 2 bag folder)"
+    "lines), a ROS bag (.bag, .db3, .mcap or a ROS 2 bag folder) or a capture tool's sample file "
+    "(easy_handeye SampleList YAML, easy_handeye2 *.samples, MoveIt Calibration samples YAML)"
 )
 
 
@@ -57,12 +65,15 @@ def detect_format(path: str | Path) -> str:
     Parameters
     ----------
     path : str or Path
-        A data-set folder, or its main file (``dataset.yaml``, ``cal_data.yaml``, a fishros CSV).
+        A data-set folder, or its main file (``dataset.yaml``, ``cal_data.yaml``, a fishros CSV,
+        a capture tool's sample file).
 
     Returns
     -------
     str
-        ``"native"``, ``"ros_industrial"``, ``"ethz"``, ``"fishros"`` or ``"rosbag"``.
+        ``"native"``, ``"ros_industrial"``, ``"ethz"``, ``"fishros"``, ``"rosbag"``, or one of
+        :data:`~handeye.io.capture_tools.CAPTURE_TOOL_FORMATS` (``"easy_handeye"``,
+        ``"easy_handeye2"``, ``"moveit_calibration"``).
 
     Raises
     ------
@@ -82,6 +93,9 @@ def detect_format(path: str | Path) -> str:
             return "ros_industrial"
         if path.suffix == ".csv" and is_fishros_csv(path):
             return "fishros"
+        tool = capture_tool_format(path)
+        if tool is not None:
+            return tool
         if path.suffix == ".csv" and _is_stream_csv(path):
             raise DatasetError(
                 f"{path}: a time-stamped pose stream (ETH format) needs its pair: pass the folder "
@@ -124,7 +138,8 @@ def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options:
         (symlinks followed) outside its folder; refused by default.
     **options
         Passed to the format's reader (e.g. ``every=``, ``time_offset_s=`` for ETH streams;
-        the topics, frames and ``image_dir=`` of :func:`~handeye.io.bag.load_bag` for bags).
+        the topics, frames and ``image_dir=`` of :func:`~handeye.io.bag.load_bag` for bags;
+        ``setup=`` for the capture tools' sample files, which may not store it).
 
     Returns
     -------
@@ -134,6 +149,8 @@ def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options:
     ------
     DatasetError
         From :func:`detect_format` or from the reader.
+    InvalidArgumentError
+        ``setup=`` for a format that stores its setup itself (neither a bag nor a sample file).
 
     Examples
     --------
@@ -179,7 +196,17 @@ def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options:
         "ethz": load_ethz,
         "fishros": load_fishros,
         "rosbag": load_bag,
+        "easy_handeye": load_easy_handeye_samples,
+        "easy_handeye2": load_easy_handeye2_samples,
+        "moveit_calibration": load_moveit_samples,
     }
+    if options.get("setup") is None:
+        options.pop("setup", None)
+    elif kind not in ("rosbag", *CAPTURE_TOOL_FORMATS):
+        raise InvalidArgumentError(
+            f"setup applies to ROS bags and the capture tools' sample files only; {path} is a "
+            f"{kind} data set, whose setup is in its own files"
+        )
     if kind in ("native", "ros_industrial"):
         options["allow_outside_paths"] = allow_outside_paths
     return readers[kind](path, **options)
