@@ -278,6 +278,6 @@ def test_cli_calibrates_a_sample_file(tmp_path, capsys):
     assert main([*args, "--refiner", "lm", "--setup", "eye_to_hand"]) == 0
     result = json.loads((out / "result.json").read_text())
     assert result["setup"] == "eye_to_hand"
-    np.testing.assert_allclose(result["X"], cap["X"], atol=1e-6)
+    np.testing.assert_allclose(result["T_base_cam"]["matrix"], cap["X"], atol=1e-6)
     assert main([*args, "--overwrite"]) == 1
     assert "does not store the setup" in capsys.readouterr().err
