@@ -31,3 +31,22 @@ needs_datasets = pytest.mark.skipif(not DATASETS.is_dir(), reason="shared data s
 
 #: The view whose robot pose the report tests' shared result moves (tests/report/conftest.py).
 BAD_VIEW = "v4"
+
+
+def png_bytes(width: int, height: int) -> bytes:
+    """A valid 8-bit grey PNG of the given size (all black), written without the library."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        body = kind + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
+
+    raw = b"".join(b"\x00" + bytes(width) for _ in range(height))
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", ihdr)
+        + chunk(b"IDAT", zlib.compress(raw))
+        + chunk(b"IEND", b"")
+    )

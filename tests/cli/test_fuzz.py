@@ -15,9 +15,7 @@ import contextlib
 import io
 import os
 import shutil
-import struct
 import tempfile
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +27,7 @@ from hypothesis import strategies as st
 from handeye.cli.main import main
 from handeye.io import Dataset, save_native
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+from helpers import png_bytes
 
 # End-to-end CLI runs: in make test, not in the quick loop (make test-fast).
 pytestmark = pytest.mark.slow
@@ -44,23 +43,6 @@ OUTPUTS = {
 }
 
 
-def _png(width: int, height: int) -> bytes:
-    """A valid all-black 8-bit grey PNG."""
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        body = kind + data
-        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
-
-    raw = b"".join(b"\x00" + bytes(width) for _ in range(height))
-    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
-    return (
-        b"\x89PNG\r\n\x1a\n"
-        + chunk(b"IHDR", ihdr)
-        + chunk(b"IDAT", zlib.compress(raw))
-        + chunk(b"IEND", b"")
-    )
-
-
 def _write_valid(root: Path, images: bool) -> None:
     """A valid 6-view eye-in-hand native data set: poses only, or 1x1 images with a board."""
     rng = np.random.default_rng(7)
@@ -72,7 +54,7 @@ def _write_valid(root: Path, images: bool) -> None:
         (root / "src").mkdir(parents=True)
         paths = [root / "src" / f"v{i}.png" for i in range(6)]
         for p in paths:
-            p.write_bytes(_png(8, 6))
+            p.write_bytes(png_bytes(8, 6))
     d = Dataset(
         name="fuzz",
         setup="eye_in_hand",

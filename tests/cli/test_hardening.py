@@ -29,6 +29,7 @@ from handeye.geometry.se3 import invert
 from handeye.io import Dataset, load_dataset, save_native
 from handeye.io.ros import RosFrames, launch_file_text, write_ros_files
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+from helpers import png_bytes
 
 NOISE = NoiseModel(0.05, 0.5, 0.01, 0.1)
 OUTPUTS = {
@@ -299,14 +300,12 @@ def test_api_argument_errors() -> None:
 
 def test_images_of_different_sizes_are_named(tmp_path) -> None:
     """A first image of another size is named instead of failing every view's calibration."""
-    from tests.cli.test_fuzz import _png
-
     root = tmp_path / "d"
     cap = _capture(n=4)
     (tmp_path / "src").mkdir()
     paths = [tmp_path / "src" / f"v{i}.png" for i in range(4)]
     for i, p in enumerate(paths):
-        p.write_bytes(_png(16, 12) if i else _png(8, 6))
+        p.write_bytes(png_bytes(16, 12) if i else png_bytes(8, 6))
     d = Dataset(
         name="x",
         setup="eye_in_hand",
@@ -573,10 +572,8 @@ def test_paths_outside_the_data_set(tmp_path, capsys, kind) -> None:
 
 def test_ros_industrial_pose_outside(tmp_path) -> None:
     """A ROS-Industrial pose entry pointing out of the folder is refused."""
-    from tests.cli.test_fuzz import _png
-
     (tmp_path / "d" / "images").mkdir(parents=True)
-    (tmp_path / "d" / "images" / "0.png").write_bytes(_png(4, 4))
+    (tmp_path / "d" / "images" / "0.png").write_bytes(png_bytes(4, 4))
     (tmp_path / "d" / "cal_data.yaml").write_text(
         "data:\n  - pose: ../../etc/passwd\n    image: images/0.png\n"
     )

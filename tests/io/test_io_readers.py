@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import struct
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -26,25 +24,9 @@ from handeye.io import (
     save_native,
 )
 from handeye.io.poses import PRESETS, PoseConvention
+from helpers import png_bytes
 
 EXACT = 1e-9
-
-
-def png_bytes(width: int, height: int) -> bytes:
-    """A valid 8-bit grey PNG of the given size (all black)."""
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        body = kind + data
-        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
-
-    raw = b"".join(b"\x00" + bytes(width) for _ in range(height))
-    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
-    return (
-        b"\x89PNG\r\n\x1a\n"
-        + chunk(b"IHDR", ihdr)
-        + chunk(b"IDAT", zlib.compress(raw))
-        + chunk(b"IEND", b"")
-    )
 
 
 PNG_1X1 = png_bytes(1, 1)
