@@ -105,21 +105,25 @@ def normal_blocks(
     return A, B, D
 
 
-def _solve_normal(
-    A: NDArray, B: NDArray, D: NDArray, bg: NDArray, bl: NDArray
-) -> tuple[NDArray, NDArray, NDArray]:
-    """Solve ``[[A, B^T], [B, D]] [x; y] = [bg; bl]`` by the Schur complement on A.
-
-    ``B`` is (N, G, L) with the coupling of view i in ``B[i]``. Returns x (G,), y (N, L) and the
-    inverse of the Schur complement (G, G), the global block of the normal matrix's inverse.
-    """
+def _schur(A: NDArray, B: NDArray, D: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """For the normal matrix ``[[A, B^T], [B, D]]`` (``B`` (N, G, L), view i's coupling in
+    ``B[i]``): ``D^-1`` (N, L, L), ``B D^-1`` (N, G, L) and the inverse of the Schur complement
+    ``A - sum B D^-1 B^T`` (G, G), the global block of the normal matrix's inverse."""
     Dinv = _inv(D)
     BDinv = np.einsum("ngl,nlk->ngk", B, Dinv)
-    S = A - np.einsum("ngl,nhl->gh", BDinv, B)
-    P = _inv(S)
+    P = _inv(A - np.einsum("ngl,nhl->gh", BDinv, B))
+    return Dinv, BDinv, P
+
+
+def _solve_normal(
+    A: NDArray, B: NDArray, D: NDArray, bg: NDArray, bl: NDArray
+) -> tuple[NDArray, NDArray]:
+    """Solve ``[[A, B^T], [B, D]] [x; y] = [bg; bl]`` by the Schur complement on A: x (G,) and
+    y (N, L)."""
+    Dinv, BDinv, P = _schur(A, B, D)
     x = P @ (bg - np.einsum("ngl,nl->g", BDinv, bl))
     y = np.einsum("nlk,nk->nl", Dinv, bl - np.einsum("ngl,g->nl", B, x))
-    return x, y, P
+    return x, y
 
 
 def _inv(M: NDArray) -> NDArray:
@@ -137,10 +141,7 @@ def leverages(J: ArrowheadBlocks) -> tuple[NDArray, NDArray, NDArray]:
 
     ``1 - h`` is a row's redundancy number, what variance-component estimation needs.
     """
-    A, B, D = normal_blocks(J)
-    Dinv = _inv(D)
-    BDinv = np.einsum("ngl,nlk->ngk", B, Dinv)
-    P = _inv(A - np.einsum("ngl,nhl->gh", BDinv, B))
+    Dinv, BDinv, P = _schur(*normal_blocks(J))
     E = -np.einsum("gh,nhl->ngl", P, BDinv)  # covariance of (global, local_i)
     Cl = Dinv - np.einsum("ngl,ngk->nlk", BDinv, E)  # covariance of local_i
     view = np.repeat(np.arange(len(J.starts)), np.diff(np.append(J.starts, len(J.Jg))))
@@ -199,13 +200,11 @@ def levenberg_marquardt(
         A, B, D = normal_blocks(J)
         bg = -(J.Jg.T @ cam)
         bl = -(np.add.reduceat(J.Jl * cam[:, None], J.starts, axis=0) - w_prior * prior)
+        idx = np.arange(n_local)
         while True:
-            dA = np.diag(A) * lam
-            dD = np.einsum("nll->nl", D) * lam
-            idx = np.arange(n_local)
             Dl = D.copy()
-            Dl[:, idx, idx] += dD
-            x, y, _ = _solve_normal(A + np.diag(dA), B, Dl, bg, bl)
+            Dl[:, idx, idx] += np.einsum("nll->nl", D) * lam  # Marquardt: diagonal * (1 + lam)
+            x, y = _solve_normal(A + np.diag(np.diag(A) * lam), B, Dl, bg, bl)
             step = np.concatenate([x, y.ravel()])
             z_new = z + step
             cam_new = cam_fun(z_new)
