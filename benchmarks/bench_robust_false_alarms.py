@@ -5,7 +5,9 @@ views, eye-in-hand): every view it leaves out is a false alarm. Generators: ``po
 Gaussian pose noise, camera 0.05 deg / 0.5 mm, robot 0.01 deg / 0.1 mm per axis: the robust
 fit's own noise model) and ``pixels`` (corners with 0.2 px Gaussian noise through the camera
 model and PnP, so the board poses carry PnP's anisotropic, view-dependent errors; the robot
-either 0.01 deg / 0.1 mm or exact). Target of the issue: at most 1 % of clean views. Run:
+either 0.01 deg / 0.1 mm or exact), each with the PnP covariance shapes passed
+(``cov_cam_target``, as the pipeline does) and without them (the pose-only camera model).
+Target: at most 1 % of clean views. Run:
 
     .venv/bin/python benchmarks/bench_robust_false_alarms.py --captures 60
 """
@@ -26,17 +28,32 @@ from handeye.simulation import (
     simulate_capture,
 )
 from handeye.simulation.points import simulate_point_capture
+from handeye.vision.pnp import pose_covariance
 
 N_VIEWS = 19
-REGIMES = ("pose gauss", "pixels robot 0.01 deg / 0.1 mm", "pixels exact robot")
+REGIMES = (
+    "pose gauss",
+    "pixels robot 0.01 deg / 0.1 mm, PnP shapes",
+    "pixels robot 0.01 deg / 0.1 mm, no shapes",
+    "pixels exact robot, PnP shapes",
+    "pixels exact robot, no shapes",
+)
 
 
 def _capture(regime: str, rng: np.random.Generator):
+    """(capture, PnP covariance shapes or None)."""
     poses = random_camera_poses(N_VIEWS, rng)
     if regime == "pose gauss":
-        return simulate_capture(poses, rng, "eye_in_hand", NoiseModel())
+        return simulate_capture(poses, rng, "eye_in_hand", NoiseModel()), None
     robot = FlangeNoise(0.0, 0.0) if "exact" in regime else FlangeNoise(0.01, 0.1)
-    return simulate_point_capture(poses, rng, "eye_in_hand", PnPNoise(0.2, robot=robot)).capture
+    pc = simulate_point_capture(poses, rng, "eye_in_hand", PnPNoise(0.2, robot=robot))
+    if "no shapes" in regime:
+        return pc.capture, None
+    shapes = [
+        pose_covariance(T, P, pc.K, pc.dist)
+        for T, P in zip(pc.capture.T_cam_target, pc.object_points, strict=True)
+    ]
+    return pc.capture, np.array(shapes)
 
 
 def main() -> None:
@@ -48,7 +65,7 @@ def main() -> None:
     for regime in REGIMES:
         left = total = hit = 0
         for seed in range(args.captures):
-            cap = _capture(regime, np.random.default_rng(1000 + seed))
+            cap, shapes = _capture(regime, np.random.default_rng(1000 + seed))
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", handeye.HandEyeWarning)
                 res = handeye.calibrate(
@@ -58,6 +75,7 @@ def main() -> None:
                     "park",
                     robust="ransac",
                     seed=seed,
+                    cov_cam_target=shapes,
                 )
             k = int((~res.inliers).sum())
             left, total, hit = left + k, total + len(res.inliers), hit + (k > 0)

@@ -38,7 +38,7 @@ def test_flags_only_the_view_that_stands_out():
     ]
     out = flag_inconsistent_views(views, with_px=True)
     assert list(out) == ["7.png"]
-    assert out["7.png"].startswith("reprojection RMSE through the robot chain 4 px > limit")
+    assert out["7.png"].startswith("reprojection RMSE through the robot chain 4 px > 2.")
     assert "kept: check this view's robot pose and image" in out["7.png"]
     assert flag_inconsistent_views(views[:4], with_px=True) == {}  # too few views to judge
 

@@ -22,8 +22,8 @@ from handeye.geometry.averaging import Spread, pose_spread
 from handeye.geometry.checks import check_pose_pairs, check_transforms
 from handeye.geometry.se3 import invert, pose_distance
 from handeye.plausibility import MAX_MOUNT_M, Fit, implausible, inversion_fits
-from handeye.robust import flag_outlying
 from handeye.robust_fit import ROBUST_MODES, RobustReport, robust_views
+from handeye.view_noise import flag_deviations
 from handeye.setup import Setup
 from handeye.solvers.batch import solve_batch
 from handeye.solvers.diagnostics import (
@@ -260,6 +260,7 @@ def calibrate(
     robust: str = "none",
     seed: int | np.random.Generator = 0,
     T_cam_target_alt: ArrayLike | None = None,
+    cov_cam_target: ArrayLike | None = None,
     scale: str = "known",
     bootstrap: int = 0,
     rng: np.random.Generator | None = None,
@@ -300,6 +301,13 @@ def calibrate(
     T_cam_target_alt : array_like, shape (N, 4, 4), optional
         With ``robust``: each view's second planar (IPPE) board pose, NaN where none; a view
         whose other pose agrees with the fit is repaired instead of left out.
+    cov_cam_target : array_like, shape (N, 6, 6), optional
+        Each board pose's covariance up to a common factor, for a right perturbation
+        ``T_cam_target @ exp([omega (rad), v (m)])`` in the target frame: what
+        :func:`handeye.vision.pnp.pose_covariance` gives for one pixel of noise. The robust
+        test and the suspect-view check then judge each view against its own PnP noise (depth
+        and tilt dominated, growing with distance); without it the board's noise is modelled
+        by rotation, lateral and depth scales common to all views.
     scale : {"known", "estimate"}
         ``"estimate"``: the camera translations are known only up to one common factor
         (monocular structure from motion, visual odometry); the factor is solved for with X
@@ -361,6 +369,7 @@ def calibrate(
             raise InvalidArgumentError(
                 f"T_cam_target_alt: expected shape {C.shape}, got {C_alt.shape}"
             )
+    shape = _check_cov(cov_cam_target, len(C))
     n = len(F)
     plain = robust == "none" and scale == "known" and not bootstrap
     if plain and isinstance(pairs, str) and pairs == "all" and n * (n - 1) // 2 > STREAM_MOTIONS:
@@ -379,7 +388,7 @@ def calibrate(
             m = motions_from_poses(F[idx], C_sub, setup, pairs)
             return _solve(info.name, F[idx], C_sub, setup, m)[0]
 
-        X, report = robust_views(F, C, setup, fit, robust, seed, C_alt)
+        X, report = robust_views(F, C, setup, fit, robust, seed, C_alt, shape)
         inliers = report.inliers
         if report.flipped.any() and C_alt is not None:
             C = np.where(report.flipped[:, None, None], C_alt, C)
@@ -409,7 +418,7 @@ def calibrate(
         (report.describe(),) if report is not None and (~inliers).any() else ()
     )
     if robust == "none":  # robust estimation names its outliers itself
-        notes += result_checks(F, C, setup, X, Y, np.degrees(ang), 1e3 * dist)
+        notes += result_checks(F, C, setup, X, Y, shape)
     unc = None
     if bootstrap:  # over the views the calibration used
         unc = _bootstrap(F[inliers], C[inliers], setup, info.name, pairs, X, bootstrap, rng)
@@ -555,8 +564,7 @@ def _from_moments(
     Y_views = constant_transform_estimates(F, C, X, setup)
     if Y is None:
         Y = pose_spread(Y_views).mean
-    ang, dist = pose_distance(Y, Y_views)
-    notes = diag.warnings + result_checks(F, C, setup, X, Y, np.degrees(ang), 1e3 * dist)
+    notes = diag.warnings + result_checks(F, C, setup, X, Y)
     return X, Y, diag, notes
 
 
@@ -601,21 +609,16 @@ def result_checks(
     setup: Setup,
     X: NDArray[np.float64],
     Y: NDArray[np.float64],
-    rot_err_deg: NDArray[np.float64],
-    trans_err_mm: NDArray[np.float64],
+    cam_shape: NDArray[np.float64] | None = None,
 ) -> tuple[str, ...]:
     """The checks of a calibration's own result, each issued as a :class:`ResultCheckWarning`
-    and returned: views whose closing residuals (rotation deg, translation mm, per view) stand
-    out under the noise model of :func:`handeye.robust.flag_outlying`, and an X that cannot be
-    the setup's (:mod:`handeye.plausibility`, default mount distance) with the inversion of the
-    inputs that fits instead. F, C, X, Y in metres."""
+    and returned: views whose closing deviations stand out from their own noise
+    (:func:`handeye.view_noise.flag_deviations`, with the board poses' covariance shapes
+    ``cam_shape`` (N, 6, 6) when given), and an X that cannot be the setup's
+    (:mod:`handeye.plausibility`, default mount distance) with the inversion of the inputs that
+    fits instead. F, C, X, Y in metres."""
     notes = []
-    flagged = flag_outlying(
-        [
-            (trans_err_mm, "deviation of the constant transform", "mm"),
-            (rot_err_deg, "rotation deviation of the constant transform", "deg"),
-        ]
-    )
+    flagged = flag_deviations(setup.hand_poses(F), X, C, setup, cam_shape).reasons()
     if flagged:
         views = "; ".join(f"view {i}: {', '.join(r)}" for i, r in flagged.items())
         notes.append(
@@ -637,6 +640,25 @@ def result_checks(
     for n in notes:
         warnings.warn(n, ResultCheckWarning, stacklevel=3)
     return tuple(notes)
+
+
+def _check_cov(cov: ArrayLike | None, n: int) -> NDArray[np.float64] | None:
+    """``cov_cam_target`` as an (N, 6, 6) array of symmetric positive-definite matrices."""
+    if cov is None:
+        return None
+    S = np.asarray(cov, dtype=float)
+    if S.shape != (n, 6, 6):
+        raise InvalidArgumentError(f"cov_cam_target: expected shape ({n}, 6, 6), got {S.shape}")
+    sym = np.allclose(S, np.swapaxes(S, 1, 2), rtol=1e-8, atol=0.0)
+    if not (np.isfinite(S).all() and sym and (np.linalg.eigvalsh(S)[:, 0] > 0).all()):
+        bad = int(np.flatnonzero(~np.isfinite(S).all(axis=(1, 2)))[0]) if not np.isfinite(
+            S
+        ).all() else None
+        where = f" (view {bad} is not finite)" if bad is not None else ""
+        raise InvalidArgumentError(
+            "cov_cam_target: expected finite, symmetric, positive-definite 6x6 matrices" + where
+        )
+    return S
 
 
 def _pass_hint(f: Fit, setup: Setup) -> str:

@@ -1,9 +1,8 @@
-"""Robust outlier thresholds shared by view rejection (vision) and view flagging (calibration,
-pipeline)."""
+"""Robust outlier thresholds over a set of values: view rejection (vision) and the pixel test of
+the pipeline's view flags."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,44 +108,3 @@ def norm_threshold(values: ArrayLike, alpha: float, dof: int = 3) -> NormThresho
         ratio = gammainc(dof / 2.0 + 1.0, q / 2.0) / gammainc(dof / 2.0, q / 2.0)
         sigma = float(np.sqrt(np.mean(kept**2) / (dof * ratio)))
     return NormThreshold(sigma, sigma * float(np.sqrt(q)), alpha, dof)
-
-
-#: Probability that a good view is flagged (all tests together), under the noise model of
-#: :func:`flag_outlying`; split evenly over the tests.
-SUSPECT_ALPHA = 0.005
-#: Below this many views the robust scales are too uncertain to flag anything.
-SUSPECT_MIN_VIEWS = 5
-#: A residual scale below this (in the values' unit: mm, deg, px) is floating-point round-off
-#: of exact data (metre-scale poses carry ~1e-13 mm of it), not noise to judge views against.
-ROUNDOFF_SCALE = 1e-9
-
-
-def flag_outlying(
-    tests: Sequence[tuple[ArrayLike, str, str]], alpha: float = SUSPECT_ALPHA
-) -> dict[int, list[str]]:
-    """Views whose residuals stand out, by index, with one reason per failed test.
-
-    ``tests`` holds, per test, the per-view values (N,) (norms of 3-D errors), what they are
-    and their unit. Each test's values follow the noise model of :func:`norm_threshold` with
-    their own scale; a view fails a test when its value exceeds the limit that a good view
-    exceeds with probability ``alpha / len(tests)``. With fewer than
-    :data:`SUSPECT_MIN_VIEWS` views nothing is flagged, nor in a test whose scale is round-off
-    (:data:`ROUNDOFF_SCALE`, exact data). The views
-    come in the order they are first flagged (test by test), their reasons in test order.
-    """
-    found: dict[int, list[str]] = {}
-    if not tests:
-        return found
-    each = alpha / len(tests)
-    for values, what, unit in tests:
-        vals = np.asarray(values, dtype=float)
-        if len(vals) < SUSPECT_MIN_VIEWS:
-            return {}
-        rule = norm_threshold(vals, each)
-        if not rule.sigma > ROUNDOFF_SCALE:
-            continue  # no spread to judge against (exact data)
-        for i in np.flatnonzero(vals > rule.threshold):
-            found.setdefault(int(i), []).append(
-                f"{what} {vals[i]:.3g} {unit} > {rule.describe(unit)}"
-            )
-    return found

@@ -2,29 +2,31 @@
 
 Noise model. For a hand-eye transform X, each view i closes the chain ``Y_i = H_i @ X @ C_i``
 (``H_i`` the hand pose, ``C_i = T_cam_target[i]``) on an estimate of the constant transform Y.
-For an inlier view, the rotation deviation ``r_i`` (radians) and the translation deviation ``d_i``
-(metres) of ``Y_i`` from Y are modelled as 3-D isotropic Gaussian errors of unknown scales
-``sigma_r``, ``sigma_t``, so that ``e_i = (r_i / sigma_r)^2 + (d_i / sigma_t)^2`` follows a
-chi-square law with 6 degrees of freedom. A view is an outlier when ``e_i`` exceeds the
-``1 - alpha`` quantile of that law (alpha = :data:`OUTLIER_ALPHA`): under the model, a fraction
-alpha of good views is rejected, whatever the data set's noise level. The scales are estimated
-robustly: the norm of a 3-D Gaussian error has median ``1.5382 sigma``.
+An inlier's deviation twist ``delta_i`` of ``Y_i`` from Y is Gaussian with its own covariance
+``Sigma_i``: robot noise through the view's lever arm plus the board pose's noise (PnP's
+covariance when given, else rotation, lateral and depth scales), the scales estimated by
+maximum likelihood over the inliers (:mod:`handeye.view_noise`). So
+``e_i = delta_i^T Sigma_i^-1 delta_i`` follows a chi-square law with 6 degrees of freedom,
+whatever the view's distance, tilt or lever arm, and a view is an outlier when ``e_i`` exceeds
+its ``1 - alpha`` quantile (alpha = :data:`OUTLIER_ALPHA`): under the model, a fraction alpha
+of good views is rejected, whatever the data set's noise level.
 
 Algorithm.
 1. Hypotheses: :data:`N_HYPOTHESES` random subsets of three views whose hand motions rotate about
    two clearly non-parallel axes (the middle axis-scatter eigenvalue at least
    :data:`MIN_HYPOTHESIS_SPREAD`), solved in one call of :func:`handeye.solvers.solve_batch`
    (Park); Y of a hypothesis is the mean of its three views' estimates.
-2. Scales: each hypothesis's median residuals over all views; the smallest medians set the
-   relative weight of rotation and translation, and the least-median hypothesis (LMedS) fixes
-   the absolute scale (with Rousseeuw's small-sample factor ``1 + 5 / (n - 3)``).
+2. Scoring, cheap and isotropic: the rotation and translation deviations ``r_i``, ``d_i`` of
+   every view under every hypothesis, scaled by one robust scale each (the smallest
+   hypothesis medians set their relative weight, the least-median hypothesis (LMedS) the
+   absolute scale, with Rousseeuw's small-sample factor ``1 + 5 / (n - 3)``).
 3. Choice: ``"ransac"`` minimises the MSAC score ``sum_i min(e_i, tau^2)``; ``"lmeds"`` keeps the
-   least-median hypothesis.
-4. Local optimisation: the chosen closed form on the current inliers, the scales re-estimated
-   from the inliers' residuals, the inliers re-selected, until the set repeats.
+   least-median hypothesis. Its views within ``tau^2`` are the first inliers.
+4. Local optimisation: the chosen closed form on the inliers, the per-view noise model fitted
+   on them, every view re-judged by its whitened deviation, until the inlier set repeats.
 5. Planar-ambiguity flips: when the second IPPE solution of each view is given, every residual
-   is taken with whichever of the two board poses agrees better with the hypothesis, and the
-   final fit uses the chosen poses.
+   is taken with whichever of the two board poses agrees better with the fit, and the final
+   fit uses the chosen poses.
 
 Deterministic per seed: the only randomness is the subset draw from ``np.random.default_rng``.
 """
@@ -43,6 +45,15 @@ from handeye.geometry.se3 import pose_distance
 from handeye.geometry.so3 import project_to_so3
 from handeye.setup import Setup
 from handeye.solvers.batch import solvable_sets, solve_batch, stacked_motions
+from handeye.view_noise import (
+    ViewNoise,
+    chordal_mean,
+    closing_deviations,
+    fit_view_noise,
+    noise_bases,
+    robot_adjoints,
+    whitened_scores,
+)
 
 ROBUST_MODES = ("none", "ransac", "lmeds")
 #: Fraction of good views the outlier test rejects under the noise model.
@@ -81,8 +92,9 @@ class RobustReport:
         the final fit.
     threshold : float
         ``tau^2``, the chi-square quantile a view's score must not exceed.
-    sigma_rot_deg, sigma_trans_mm : float
-        The noise scales estimated from the inliers (degrees, millimetres).
+    noise : str
+        The noise scales estimated from the inliers (:class:`handeye.view_noise.ViewNoise`),
+        with their units.
     rot_dev_deg, trans_dev_mm : ndarray, shape (N,)
         Each view's closing deviation from the final fit (degrees, millimetres).
     flipped : ndarray of bool, shape (N,)
@@ -95,8 +107,7 @@ class RobustReport:
     inliers: NDArray[np.bool_]
     score: NDArray[np.float64]
     threshold: float
-    sigma_rot_deg: float
-    sigma_trans_mm: float
+    noise: str
     rot_dev_deg: NDArray[np.float64]
     trans_dev_mm: NDArray[np.float64]
     flipped: NDArray[np.bool_]
@@ -117,7 +128,7 @@ class RobustReport:
         head = (
             f"{self.mode}: kept {int(self.inliers.sum())} of {len(self.inliers)} views "
             f"(threshold chi2_6 score {self.threshold:.3g}, alpha {OUTLIER_ALPHA:g}; noise "
-            f"{self.sigma_rot_deg:.3g} deg, {self.sigma_trans_mm:.3g} mm)"
+            f"{self.noise})"
         )
         flips = f"; {int(self.flipped.sum())} board pose(s) flipped" if self.flipped.any() else ""
         return head + flips + ("; outliers: " + "; ".join(parts) if parts else "")
@@ -198,6 +209,34 @@ def _best_of_pair(
     return r, d, e, flip
 
 
+def _whitened(
+    H: NDArray[np.float64],
+    X: NDArray[np.float64],
+    C: NDArray[np.float64],
+    C_alt: NDArray[np.float64] | None,
+    Y: NDArray[np.float64],
+    setup: Setup,
+    cam_shape: NDArray[np.float64] | None,
+    inl: NDArray[np.bool_],
+    flip: NDArray[np.bool_],
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], ViewNoise]:
+    """Each view's whitened closing deviation (chi-square 6 dof for a good view) with its
+    better board pose, which views take their alternative pose, and the noise model fitted on
+    the inliers ``inl`` with the poses chosen so far (``flip``)."""
+    Cb = C if C_alt is None else np.where(flip[:, None, None], C_alt, C)
+    dev = closing_deviations(H, X, Cb, Y)
+    names, bases = noise_bases(robot_adjoints(H, X, Cb, setup), Cb, cam_shape)
+    noise = fit_view_noise(dev, names, bases, inl)
+    cov = noise.covariances()
+    if C_alt is None:
+        return whitened_scores(dev, cov), flip, noise
+    ok = np.asarray(np.isfinite(C_alt).all(axis=(1, 2)), dtype=bool)
+    e = whitened_scores(closing_deviations(H, X, C, Y), cov)
+    e_alt = whitened_scores(closing_deviations(H, X, np.where(ok[:, None, None], C_alt, C), Y), cov)
+    new_flip = np.logical_and(ok, e_alt < e)
+    return np.where(new_flip, e_alt, e), new_flip, noise
+
+
 def robust_views(
     T_base_flange: NDArray[np.float64],
     T_cam_target: NDArray[np.float64],
@@ -206,6 +245,7 @@ def robust_views(
     mode: str = "ransac",
     seed: int | np.random.Generator = 0,
     T_cam_target_alt: NDArray[np.float64] | None = None,
+    cam_shape: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], RobustReport]:
     """Robust X and the inlier views (see the module docstring for the noise model and steps).
 
@@ -221,6 +261,10 @@ def robust_views(
         Seeds the subset draw; the same seed gives the same result.
     T_cam_target_alt : ndarray, shape (N, 4, 4), optional
         Each view's second planar (IPPE) board pose, NaN where there is none.
+    cam_shape : ndarray, shape (N, 6, 6), optional
+        Each board pose's covariance for one pixel of noise
+        (:func:`handeye.vision.pnp.pose_covariance`); without it the board's noise is modelled
+        by rotation, lateral and depth scales.
 
     Returns
     -------
@@ -261,31 +305,31 @@ def robust_views(
     else:
         h = h_lmeds
     X, Y = Xh[h], Yh[h]
-    inl: NDArray[np.bool_] = np.zeros(n, dtype=bool)
+    # First inliers: the isotropic scores of the chosen hypothesis; from there on each view is
+    # judged against its own covariance (handeye.view_noise), refitted on the inliers.
+    r, d, e, flip = _best_of_pair(H, X, C, T_cam_target_alt, Y, w)
+    inl = e <= tau2
+    noise = None
     for _ in range(MAX_ROUNDS):
-        r, d, e, flip = _best_of_pair(H, X, C, T_cam_target_alt, Y, w)
-        new = e <= tau2
-        if new.sum() < SUBSET_SIZE or np.array_equal(new, inl):
+        if inl.sum() < SUBSET_SIZE:
             break
-        inl = new
         Cb = C if T_cam_target_alt is None else np.where(flip[:, None, None], T_cam_target_alt, C)
         idx = np.flatnonzero(inl)
         X = fit(idx, Cb[idx])
-        Y = _mean_pose(H[idx] @ X @ Cb[idx])
-        r, d, _, _ = _best_of_pair(H, X, C, T_cam_target_alt, Y, w)
-        k = inl.sum()
-        dof = np.sqrt(k / max(k - 2, 1))  # X and Y take 12 of the 6k residual components
-        w = (
-            max(float(np.median(r[inl])) / MEDIAN_NORM_3D * dof, 1e-12),
-            max(float(np.median(d[inl])) / MEDIAN_NORM_3D * dof, 1e-12),
-        )
+        Y = chordal_mean(H[idx] @ X @ Cb[idx])
+        e, flip, noise = _whitened(H, X, C, T_cam_target_alt, Y, setup, cam_shape, inl, flip)
+        new = e <= tau2
+        if np.array_equal(new, inl):
+            break
+        inl = new
+    Cb = C if T_cam_target_alt is None else np.where(flip[:, None, None], T_cam_target_alt, C)
+    r, d = _deviations(H, X, Cb, Y)
     report = RobustReport(
         mode=mode,
         inliers=inl,
         score=e,
         threshold=tau2,
-        sigma_rot_deg=float(np.degrees(w[0])),
-        sigma_trans_mm=1e3 * w[1],
+        noise=noise.describe() if noise is not None else "not estimated (too few inliers)",
         rot_dev_deg=np.degrees(r),
         trans_dev_mm=1e3 * d,
         flipped=flip & inl,

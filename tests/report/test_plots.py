@@ -19,8 +19,9 @@ def _named_in_section(result) -> set[str]:
 
 
 def test_suspects_are_exactly_the_views_plotted_beyond_the_limits(bad_view_result):
-    """Per panel, the red bars are the bars above the dashed limit, and the views they name
-    (the tick labels) are exactly the views the suspects section names."""
+    """Per panel, the red bars are the bars above their limit (one dashed line, or one mark per
+    view), and the views they name (the tick labels) are exactly the views the suspects
+    section names."""
     r = bad_view_result
     fig = residuals_figure(r)
     axes = fig.axes
@@ -28,8 +29,11 @@ def test_suspects_are_exactly_the_views_plotted_beyond_the_limits(bad_view_resul
     assert names == [v.name for v in r.views]
     beyond: set[str] = set()
     for ax, test in zip(axes, residual_tests(r), strict=True):
-        (limit,) = [ln.get_ydata()[0] for ln in ax.get_lines() if ln.get_linestyle() == "--"]
-        assert limit == test.rule.threshold
+        dashed = [ln.get_ydata()[0] for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+        marks = [ln.get_ydata() for ln in ax.get_lines() if ln.get_marker() == "_"]
+        assert test.limits is not None
+        limit = np.full(len(names), dashed[0]) if dashed else np.asarray(marks[-1], float)
+        assert np.array_equal(limit, test.limits)
         heights = np.array([p.get_height() for p in ax.patches])
         red = np.array(
             [p.get_facecolor()[0] > 0.7 and p.get_facecolor()[2] < 0.3 for p in ax.patches]

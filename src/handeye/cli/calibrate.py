@@ -84,9 +84,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument(
         "--robust",
         choices=("ransac", "lmeds", "none"),
-        default="none",
+        default="ransac",
         help="leave out views that do not fit the others (a wrong robot pose, a flipped or "
-        "misdetected board) before calibrating; default none (every view kept, suspects named)",
+        "misdetected board) before calibrating, each judged against its own noise (default "
+        "ransac; none keeps every view, suspects are named either way)",
     )
     p.add_argument("--no-heldout", action="store_true", help="skip the leave-one-view-out loop")
     p.add_argument("--no-html", action="store_true", help="do not write report.html")

@@ -221,7 +221,7 @@ def _end_to_end(
         no_heldout=False,
         no_html=False,
         seed=args.seed,
-        robust="none",
+        robust="ransac",
         base_frame="base_link",
         flange_frame="tool0",
         camera_frame="camera_optical_frame",

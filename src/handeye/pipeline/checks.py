@@ -19,8 +19,9 @@ from handeye.errors import DatasetError, HandEyeError, HandEyeWarning, ResultChe
 from handeye.geometry.checks import MM_SUSPECT_M
 from handeye.pipeline.records import MethodResult, ViewResidual
 from handeye.plausibility import MAX_MOUNT_M, implausible, inversion_fits
-from handeye.robust import SUSPECT_ALPHA, SUSPECT_MIN_VIEWS, NormThreshold, norm_threshold
+from handeye.robust import norm_threshold
 from handeye.setup import Setup
+from handeye.view_noise import SUSPECT_ALPHA, SUSPECT_MIN_VIEWS
 
 __all__ = [
     "DUPLICATE_ROT_RAD",
@@ -108,7 +109,7 @@ def warnings_as_notes(caught: Sequence[warnings.WarningMessage]) -> list[str]:
 
 @dataclass(frozen=True)
 class SuspectTest:
-    """One residual :func:`flag_inconsistent_views` tests, with its limit.
+    """One residual :func:`flag_inconsistent_views` tests, with each view's limit.
 
     Attributes
     ----------
@@ -116,9 +117,12 @@ class SuspectTest:
         The :class:`ViewResidual` attribute tested.
     what, unit : str
         What it measures and its unit, as the reasons name them.
-    rule : NormThreshold or None
-        The limit over these views; None when nothing can be flagged (fewer than
-        :data:`SUSPECT_MIN_VIEWS` views, or no spread to judge against: exact data).
+    limits : ndarray, shape (N,), or None
+        Per view, the value beyond which it is flagged (the deviations' limits differ from view
+        to view: each comes from the view's own noise); None when nothing can be flagged (fewer
+        than :data:`SUSPECT_MIN_VIEWS` views, or no spread to judge against: exact data).
+    rule : str
+        How the limits were set, for the reasons and the report.
     values : ndarray, shape (N,)
         The views' values, in their order.
     """
@@ -126,55 +130,77 @@ class SuspectTest:
     key: str
     what: str
     unit: str
-    rule: NormThreshold | None
+    limits: NDArray[np.float64] | None
+    rule: str
     values: NDArray[np.float64]
 
     def beyond(self) -> NDArray[np.bool_]:
-        """Which views exceed the limit (none without a rule)."""
-        if self.rule is None:
+        """Which views exceed their limit (none without limits)."""
+        if self.limits is None:
             return np.zeros(len(self.values), dtype=bool)
-        return self.values > self.rule.threshold
+        out: NDArray[np.bool_] = self.values > self.limits
+        return out
 
 
 def suspect_tests(views: Sequence[ViewResidual], with_px: bool) -> list[SuspectTest]:
-    """The tests of :func:`flag_inconsistent_views` on ``views``, each with its limit: the one
-    place the limits are computed, for the flags and for the report's plots alike."""
-    tests = [
-        ("spread_trans_mm", "deviation of the constant transform", "mm"),
-        ("spread_rot_deg", "rotation deviation of the constant transform", "deg"),
-    ]
-    if with_px:
-        tests.insert(0, ("chain_rmse_px", "reprojection RMSE through the robot chain", "px"))
-    alpha = SUSPECT_ALPHA / len(tests)
+    """The tests of :func:`flag_inconsistent_views` on ``views``, each with its limits: the one
+    place the limits are gathered, for the flags and for the report's plots alike.
+
+    The constant transform's rotation and translation deviations carry per-view limits from the
+    views' own noise (:func:`handeye.view_noise.flag_deviations`, computed with the residuals);
+    the reprojection RMSE through the robot chain has one robust limit over the views
+    (:func:`handeye.robust.norm_threshold`). Each test's false-alarm rate is
+    ``SUSPECT_ALPHA / n_tests``.
+    """
+    n_tests = 3 if with_px else 2
+    alpha = SUSPECT_ALPHA / n_tests
     out = []
-    for key, what, unit in tests:
+    for key, lim_key, what, unit in (
+        ("spread_trans_mm", "limit_trans_mm", "deviation of the constant transform", "mm"),
+        ("spread_rot_deg", "limit_rot_deg", "rotation deviation of the constant transform", "deg"),
+    ):
         vals = np.array([getattr(v, key) for v in views], dtype=float)
-        rule = norm_threshold(vals, alpha) if len(views) >= SUSPECT_MIN_VIEWS else None
-        if rule is not None and not rule.sigma > 0:
-            rule = None  # no spread to judge against (exact data)
-        out.append(SuspectTest(key, what, unit, rule, vals))
+        lims = [getattr(v, lim_key) for v in views]
+        limits = None if not views or any(x is None for x in lims) else np.array(lims, float)
+        rule = f"this view's limit from its own noise (chi-square 3 dof, false-alarm rate {alpha:.2g})"
+        out.append(SuspectTest(key, what, unit, limits, rule, vals))
+    if with_px:
+        vals = np.array([v.chain_rmse_px for v in views], dtype=float)
+        nt = norm_threshold(vals, alpha) if len(views) >= SUSPECT_MIN_VIEWS else None
+        ok = nt is not None and nt.sigma > 0
+        limits = np.full(len(vals), nt.threshold) if ok and nt is not None else None
+        rule = nt.describe("px") if ok and nt is not None else ""
+        out.insert(
+            0,
+            SuspectTest(
+                "chain_rmse_px", "reprojection RMSE through the robot chain", "px", limits, rule, vals
+            ),
+        )
     return out
 
 
 def flag_inconsistent_views(views: Sequence[ViewResidual], with_px: bool) -> dict[str, str]:
-    """Views whose residuals under the chosen calibration stand out from the others.
+    """Views whose residuals under the chosen calibration stand out from their noise.
 
-    The same noise model on every data set: each tested residual is the norm of a 3-D isotropic
-    Gaussian error with its own scale, estimated robustly from the views' median
-    (:func:`handeye.robust.norm_threshold`); a view is flagged when a residual exceeds the
-    quantile that a good view exceeds with probability ``SUSPECT_ALPHA / n_tests``. Tested
-    always: the view's rotation and translation deviation of the constant transform (deg, mm);
-    with images also the reprojection RMSE of the board predicted through the robot chain (px),
+    The same noise model on every data set: each view's rotation and translation deviation of
+    the constant transform, whitened by that view's own covariance (robot noise through its
+    lever arm plus the board pose's noise, PnP's covariance with images; scales by maximum
+    likelihood over the views not flagged: :func:`handeye.view_noise.flag_deviations`), and
+    with images the reprojection RMSE of the board predicted through the robot chain (px),
     where a bad robot pose or a wrong detection shows even when PnP's depth error dominates the
-    pose deviations (:func:`suspect_tests`). Returns ``{file: reason}`` (the view's name when it
-    has no file); the views stay in the calibration, for the user to judge.
+    pose deviations, against one robust scale. A view is flagged when a test exceeds the limit
+    that a good view exceeds with probability ``SUSPECT_ALPHA / n_tests`` (:func:`suspect_tests`).
+    Returns ``{file: reason}`` (the view's name when it has no file); the views stay in the
+    calibration, for the user to judge.
     """
     found: dict[str, list[str]] = {}
     for test in suspect_tests(views, with_px):
-        for v, x, out in zip(views, test.values, test.beyond(), strict=True):
-            if out and test.rule is not None:
+        if test.limits is None:
+            continue
+        for v, x, lim, out in zip(views, test.values, test.limits, test.beyond(), strict=True):
+            if out:
                 found.setdefault(v.file or v.name, []).append(
-                    f"{test.what} {x:.3g} {test.unit} > {test.rule.describe(test.unit)}"
+                    f"{test.what} {x:.3g} {test.unit} > {lim:.3g} {test.unit} ({test.rule})"
                 )
     check = "robot pose and image" if with_px else "robot pose and target pose"
     return {k: "; ".join(r) + f"; kept: check this view's {check}" for k, r in found.items()}

@@ -11,7 +11,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.calibration import closing_spread
 from handeye.evaluation import (
     FitFunction,
     HeldOut,
@@ -23,6 +22,7 @@ from handeye.pipeline.inputs import Inputs
 from handeye.pipeline.records import MethodResult, Progress, ViewResidual
 from handeye.refine import RefineContext
 from handeye.setup import Setup
+from handeye.view_noise import SUSPECT_ALPHA, flag_deviations
 
 __all__ = ["HeldOutRuns", "view_residuals"]
 
@@ -69,9 +69,14 @@ class HeldOutRuns:
 
 
 def view_residuals(inputs: Inputs, best: MethodResult, setup: Setup) -> list[ViewResidual]:
-    """Per kept view: the residuals of the method ``best`` (no suspect reasons yet)."""
+    """Per kept view: the residuals of the method ``best`` and the limits of its constant
+    transform's deviations (no suspect reasons yet: :func:`handeye.pipeline.mark_suspects`)."""
     F, C, ctx = inputs.T_base_flange, inputs.T_cam_target, inputs.context
-    spread = closing_spread(F, C, best.X, setup)
+    n_tests = 3 if inputs.with_px else 2
+    flags = flag_deviations(
+        setup.hand_poses(F), best.X, C, setup, inputs.cov_cam_target, SUSPECT_ALPHA * 2 / n_tests
+    )
+    judged = flags.why_not is None
     n = len(F)
     pnp_px: list[float | None] = [None] * n
     chain_px: list[float | None] = [None] * n
@@ -98,13 +103,15 @@ def view_residuals(inputs: Inputs, best: MethodResult, setup: Setup) -> list[Vie
         ViewResidual(
             name=inputs.view_names[k],
             file=inputs.files[k],
-            spread_rot_deg=float(np.degrees(spread.rot_dev_rad[k])),
-            spread_trans_mm=float(1e3 * spread.trans_dev_m[k]),
+            spread_rot_deg=float(flags.rot_dev_deg[k]),
+            spread_trans_mm=float(flags.trans_dev_mm[k]),
             pnp_rmse_px=pnp_px[k],
             chain_rmse_px=chain_px[k],
             heldout_rot_deg=None if h is None else float(h.rot_err_deg[k]),
             heldout_trans_mm=None if h is None else float(h.trans_err_mm[k]),
             heldout_px=None if h is None or h.rmse_px is None else float(h.rmse_px[k]),
+            limit_rot_deg=float(flags.rot_limit_deg[k]) if judged else None,
+            limit_trans_mm=float(flags.trans_limit_mm[k]) if judged else None,
         )
         for k in range(n)
     ]

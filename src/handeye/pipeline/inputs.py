@@ -50,6 +50,10 @@ class Inputs:
     T_cam_target_alt : ndarray, shape (N, 4, 4), or None
         With images of a planar target: each view's other planar (IPPE) board pose, metres, NaN
         where there is none (for the robust stage's flip repair); None without images.
+    cov_cam_target : ndarray, shape (N, 6, 6), or None
+        With images: each board pose's PnP covariance for one pixel of noise
+        (:func:`handeye.vision.pnp.pose_covariance`, target frame, rad and m), which the robust
+        stage and the suspect flags judge each view's deviation by; None without images.
     """
 
     T_base_flange: NDArray
@@ -62,6 +66,7 @@ class Inputs:
     context: RefineContext
     viewset_rows: NDArray | None = None
     T_cam_target_alt: NDArray | None = None
+    cov_cam_target: NDArray | None = None
 
     @property
     def with_px(self) -> bool:
@@ -114,7 +119,22 @@ def _from_images(
             [d.object_points for d in vs.detections], list(vs.uv), vs.K, vs.dist, seed
         ),
         T_cam_target_alt=_mirror_poses(vs),
+        cov_cam_target=_pose_covariances(vs),
     )
+
+
+def _pose_covariances(vs: ViewSet) -> NDArray | None:
+    """Each kept view's PnP covariance for one pixel of noise (K, 6, 6); None when a view's
+    points do not fix its pose (the views are then judged without PnP shapes)."""
+    from handeye.vision.pnp import pose_covariance
+
+    out = np.array(
+        [
+            pose_covariance(T, d.object_points, vs.K, vs.dist)
+            for d, T in zip(vs.detections, vs.T_cam_target, strict=True)
+        ]
+    ).reshape(-1, 6, 6)
+    return out if np.isfinite(out).all() else None
 
 
 def _mirror_poses(vs: ViewSet) -> NDArray:

@@ -69,7 +69,8 @@ class ViewResidual:
     file : str or None
         Its image file (None for pose-only data sets).
     spread_rot_deg, spread_trans_mm : float
-        This view's estimate of the constant transform against the mean, degrees and millimetres.
+        This view's estimate of the constant transform against the mean of the views not
+        flagged as suspects, degrees and millimetres.
     pnp_rmse_px, chain_rmse_px : float or None
         Reprojection RMSE of the PnP pose and of the board predicted through the robot chain with
         the chosen X and Y, pixels (None without images).
@@ -81,6 +82,9 @@ class ViewResidual:
         errors).
     suspect : str or None
         Why this view disagrees with the others (see :func:`flag_inconsistent_views`), or None.
+    limit_rot_deg, limit_trans_mm : float or None
+        The deviations (along this view's own) beyond which it is flagged, from its own noise
+        (:func:`handeye.view_noise.flag_deviations`); None when the views are not judged.
     """
 
     name: str
@@ -93,6 +97,8 @@ class ViewResidual:
     heldout_trans_mm: float | None = None
     heldout_px: float | None = None
     suspect: str | None = None
+    limit_rot_deg: float | None = None
+    limit_trans_mm: float | None = None
 
 
 @dataclass(frozen=True)

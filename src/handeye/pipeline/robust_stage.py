@@ -61,6 +61,7 @@ def drop_outlier_views(
                 robust=mode,
                 seed=seed,
                 T_cam_target_alt=inputs.T_cam_target_alt,
+                cov_cam_target=inputs.cov_cam_target,
             )
     except HandEyeError as exc:
         return inputs, f"robust ({mode}) not applied: {exc}"
@@ -102,18 +103,20 @@ def _leave_out(inputs: Inputs, rep: RobustReport, mode: str) -> tuple[Inputs, st
         (
             _name(inputs, i),
             f"robust ({mode}): left out, closing deviation {rep.rot_dev_deg[i]:.3g} deg / "
-            f"{rep.trans_dev_mm[i]:.3g} mm, score {rep.score[i]:.3g} > {rep.threshold:.3g} "
-            f"(chi-square 6 dof; noise {rep.sigma_rot_deg:.3g} deg, {rep.sigma_trans_mm:.3g} mm)",
+            f"{rep.trans_dev_mm[i]:.3g} mm, whitened score {rep.score[i]:.3g} > "
+            f"{rep.threshold:.3g} (chi-square 6 dof; noise {rep.noise})",
         )
         for i in rep.outliers
     ]
     ctx = inputs.context
     alt = inputs.T_cam_target_alt
+    cov = inputs.cov_cam_target
     kept = replace(
         inputs,
         T_base_flange=inputs.T_base_flange[keep],
         T_cam_target=inputs.T_cam_target[keep],
         T_cam_target_alt=None if alt is None else alt[keep],
+        cov_cam_target=None if cov is None else cov[keep],
         view_names=[inputs.view_names[i] for i in keep],
         files=[inputs.files[i] for i in keep],
         skipped=inputs.skipped + reasons,

@@ -48,7 +48,7 @@ def run_pipeline(
     seed: int = 0,
     progress: Progress | None = None,
     max_mount_m: float = MAX_MOUNT_M,
-    robust: str = "none",
+    robust: str = "ransac",
 ) -> PipelineResult:
     """Detect, calibrate with every method, refine, measure and choose.
 
@@ -78,11 +78,12 @@ def run_pipeline(
         :func:`handeye.pipeline.checks.check_plausible`).
     robust : {"ransac", "lmeds", "none"}
         Leave out the views that do not fit the others before calibrating (see
-        :mod:`handeye.pipeline.robust_stage`). Default ``"none"``: on clean simulated captures
-        whose errors are systematic (a detector's corner bias, exact robot poses) the RANSAC
-        threshold, scaled by the views' own robust spread, still leaves good views out, so
-        robust estimation is asked for, not assumed; suspect views are named either way. With
-        ``"ransac"`` or ``"lmeds"`` the least-squares refiners also use the Cauchy loss
+        :mod:`handeye.pipeline.robust_stage`): each view's closing deviation is judged against
+        its own noise (robot noise through its lever arm plus, with images, its PnP covariance),
+        so that on clean captures a good view is left out with probability 0.1 %; the run's
+        notes and ``skipped`` name every view left out with its score and the threshold.
+        ``"none"`` keeps every view (suspects are named either way). With ``"ransac"`` or
+        ``"lmeds"`` the least-squares refiners also use the Cauchy loss
         (:mod:`handeye.refine.robust_loss`, scale estimated), against bad views the robust
         stage kept.
 

@@ -74,8 +74,9 @@ def residuals_figure(result):
     """Per-view residuals the suspect tests judge, each with its limit (a matplotlib Figure).
 
     One panel per test of :func:`handeye.report.suspects.residual_tests`: bars per view (red:
-    beyond the limit, i.e. named a suspect), the limit as a dashed line; the PnP fit's RMSE is
-    marked on the reprojection panel for reference.
+    beyond the limit, i.e. named a suspect), the limit as a dashed line, or as a mark per view
+    where each view has its own; the PnP fit's RMSE is marked on the reprojection panel for
+    reference.
     """
     tests = residual_tests(result)
     names = [v.name for v in result.views]
@@ -86,16 +87,10 @@ def residuals_figure(result):
         for ax, t in zip(axes, tests, strict=True):
             colours = [_BAD if b else _OK for b in t.beyond()]
             ax.bar(idx, t.values, 0.7, color=colours)
-            if t.rule is not None:
-                r = t.rule
-                ax.axhline(
-                    r.threshold,
-                    color=_LIMIT,
-                    ls="--",
-                    lw=1,
-                    label=f"limit {r.threshold:.3g} {t.unit} ({r.threshold / r.sigma:.2g} robust "
-                    f"sigma)",
-                )
+            if t.limits is not None and np.ptp(t.limits) <= 1e-9 * t.limits.max():
+                ax.axhline(t.limits[0], color=_LIMIT, ls="--", lw=1, label=f"limit: {t.rule}")
+            elif t.limits is not None:
+                ax.plot(idx, t.limits, "_", color=_LIMIT, ms=12, mew=2, label="this view's limit")
             if t.key == "chain_rmse_px":
                 pnp = [v.pnp_rmse_px for v in result.views]
                 ax.plot(idx, pnp, "k_", ms=10, mew=2, label="PnP fit (reference)")

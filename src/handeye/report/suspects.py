@@ -23,12 +23,21 @@ def suspect_names(result) -> list[str]:
     return [v.name for v in result.views if v.suspect]
 
 
+def _limit_text(t: SuspectTest) -> str:
+    """A test's limit in words: one value, or the range of the per-view limits."""
+    assert t.limits is not None
+    lo, hi = float(t.limits.min()), float(t.limits.max())
+    if hi <= lo * (1 + 1e-9):
+        return f"{lo:.3g} {t.unit}"
+    return f"a per-view limit of {lo:.3g}-{hi:.3g} {t.unit}"
+
+
 def suspects_html(result) -> str:
     """The section's body: a table of the flagged views and why, or why there are none."""
     esc = html.escape
     tests = residual_tests(result)
     limits = "; ".join(
-        f"{esc(t.what)} above {t.rule.threshold:.3g} {t.unit}" for t in tests if t.rule is not None
+        f"{esc(t.what)} above {_limit_text(t)} ({esc(t.rule)})" for t in tests if t.limits is not None
     )
     if len(result.views) < SUSPECT_MIN_VIEWS:
         return (
@@ -38,7 +47,7 @@ def suspects_html(result) -> str:
     if not limits:
         return "<p>Not judged: the views' residuals have no spread (exact data).</p>"
     head = (
-        f"<p>A view is named when a residual is beyond its limit (the dashed lines of the "
+        f"<p>A view is named when a residual is beyond its limit (the limit marks of the "
         f"per-view residuals): {limits}. Named views are kept in the calibration: check their "
         "robot pose and image, and remove them from the data set if they are bad.</p>"
     )

@@ -14,6 +14,8 @@ import cv2
 import numpy as np
 
 from handeye.errors import DetectionError, InvalidArgumentError, InvalidPoseError
+from handeye.geometry.projection import project_pinhole
+from handeye.geometry.se3 import exp_se3
 from handeye.vision.detect import Detection
 
 __all__ = [
@@ -248,3 +250,40 @@ def mirror_pose(detection: Detection, T_cam_target, K, dist=None) -> np.ndarray 
 def _angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
     """Angle of ``R_a^T R_b``, radians."""
     return float(np.arccos(np.clip((np.trace(R_a.T @ R_b) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+def pose_covariance(T_cam_target, object_points, K, dist=None) -> np.ndarray:
+    """Covariance (6, 6) of a PnP board pose for one pixel of image noise per axis.
+
+    The pose is perturbed on the right, ``T_cam_target @ exp([omega, v])`` with ``omega``
+    (rad) and ``v`` (m) in the target frame; for i.i.d. Gaussian corner noise of ``sigma`` px
+    per image axis the pose's covariance is ``sigma^2 (J^T J)^-1`` to first order, ``J``
+    (2M, 6) the Jacobian of the projected points (central differences). Depth along the line
+    of sight and rotation about the board's in-plane axes dominate it.
+
+    Parameters
+    ----------
+    T_cam_target : array_like, shape (4, 4)
+        Pose of the target in the camera, metres.
+    object_points : array_like, shape (M, 3)
+        Observed points in the target frame, metres (M >= 3, not collinear).
+    K, dist : camera matrix (3, 3) and distortion coefficients (see :func:`check_intrinsics`).
+
+    Returns
+    -------
+    ndarray, shape (6, 6)
+        ``(J^T J)^-1`` in rad and m; infinite where the points do not fix the pose.
+    """
+    K, dist = check_intrinsics(K, dist)
+    T = np.asarray(T_cam_target, dtype=np.float64)
+    P = np.asarray(object_points, dtype=np.float64).reshape(-1, 3)
+    h = 1e-6
+    steps = np.concatenate([np.eye(6), -np.eye(6)]) * h
+    Tp = T @ exp_se3(steps)  # (12, 4, 4)
+    p_cam = np.einsum("kij,mj->kmi", Tp[:, :3, :3], P) + Tp[:, None, :3, 3]
+    uv = project_pinhole(p_cam, K, dist)  # (12, M, 2)
+    J = ((uv[:6] - uv[6:]) / (2 * h)).reshape(6, -1).T  # (2M, 6)
+    N = J.T @ J
+    if np.linalg.cond(N) > 1e14:
+        return np.full((6, 6), np.inf)
+    return np.linalg.inv(N)

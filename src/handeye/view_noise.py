@@ -1,0 +1,421 @@
+"""The noise model of a view's closing deviation: how robot and camera noise move ``H_i X C_i``.
+
+For a hand-eye transform X and the constant transform Y, view i closes the chain
+``Y_i = H_i @ X @ C_i`` (``H_i`` the hand pose: ``T_base_flange`` eye-in-hand, its inverse
+eye-to-hand; ``C_i = T_cam_target[i]``). Its deviation is the twist
+``delta_i = [omega, v]`` of ``inv(Y) @ Y_i`` in the target frame, to first order
+``omega = rotvec(R_Y^T R_i)`` (rad), ``v = R_Y^T (t_i - t_Y)`` (m). Two noise sources move it:
+
+* the robot: the reported flange pose is ``F_i @ exp(xi_i)``, ``xi_i`` Gaussian in the flange
+  frame with ``robot_rot`` (rad) and ``robot_trans`` (m) per axis; it enters ``delta_i`` through
+  the adjoint ``Ad(inv(X C_i))`` (eye-in-hand) or ``Ad(inv(Y_i))`` (eye-to-hand), so a view's
+  translation deviation grows with its lever arm;
+* the camera: the measured board pose is ``C_i @ exp(eta_i)``, ``eta_i`` in the target frame,
+  which is ``delta_i``'s own frame. Its covariance is either ``cam_factor^2 S_i`` with a given
+  per-view shape ``S_i`` (PnP's ``(J^T J)^-1`` for one pixel of noise: depth along the line of
+  sight and rotation about the board's in-plane axes dominate, and both grow with distance and
+  tilt), or, without image points, isotropic: ``cam_rot`` and ``cam_trans`` per axis.
+
+So ``Sigma_i = Ad_i D_robot Ad_i^T + Sigma_cam,i`` and a good view's whitened deviation
+``delta_i^T Sigma_i^-1 delta_i`` is chi-square with 6 degrees of freedom (each 3-D part with 3),
+whatever the view's distance, tilt or lever arm. The scales are unknown; they are estimated by
+maximum likelihood over the views judged good (:func:`fit_view_noise`), the residual sum
+corrected for the 12 parameters of X and Y that the deviations were fitted with.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import quad as integrate
+from scipy.optimize import brentq
+from scipy.stats import chi2
+
+from handeye.geometry.so3 import hat, rotvec_from_matrix
+from handeye.setup import Setup
+
+__all__ = [
+    "SUSPECT_ALPHA",
+    "SUSPECT_MIN_VIEWS",
+    "ViewFlags",
+    "ViewNoise",
+    "chordal_mean",
+    "flag_deviations",
+    "closing_deviations",
+    "fit_view_noise",
+    "noise_bases",
+    "robot_adjoints",
+    "whitened_scores",
+]
+
+#: A noise scale below this fraction of its start is treated as absent (the likelihood is flat
+#: there; the bound keeps every covariance positive definite).
+_MIN_RELATIVE_SCALE = 1e-6
+#: Fixed-point rounds of the variance-component fit, at most (it stops when no variance
+#: changes by 1e-5 relative); by then the log-likelihood is within about 1e-3 of its optimum
+#: (measured on 19-view captures), far below what moves a view's score.
+_VCE_ROUNDS = 60
+
+
+def closing_deviations(
+    H: NDArray[np.float64], X: NDArray[np.float64], C: NDArray[np.float64], Y: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Each view's deviation twist (N, 6), ``[omega (rad), v (m)]`` of ``inv(Y) H_i X C_i`` in
+    the target frame, for hand poses H, board poses C (N, 4, 4) and X, Y (4, 4) in metres."""
+    Yv = H @ X @ C
+    RtY = Y[:3, :3].T
+    omega = rotvec_from_matrix(RtY @ Yv[:, :3, :3])
+    v = (Yv[:, :3, 3] - Y[:3, 3]) @ RtY.T
+    out: NDArray[np.float64] = np.concatenate([omega, v], axis=1)
+    return out
+
+
+def _adjoint(T: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Adjoints (..., 6, 6) of transforms (..., 4, 4) for twists ``[omega, v]``:
+    ``T exp(xi) inv(T) = exp(Ad(T) xi)``."""
+    R, t = T[..., :3, :3], T[..., :3, 3]
+    out = np.zeros(T.shape[:-2] + (6, 6))
+    out[..., :3, :3] = R
+    out[..., 3:, 3:] = R
+    out[..., 3:, :3] = hat(t) @ R
+    return out
+
+
+def robot_adjoints(
+    H: NDArray[np.float64], X: NDArray[np.float64], C: NDArray[np.float64], setup: Setup
+) -> NDArray[np.float64]:
+    """Per view (N, 6, 6): how a flange-frame twist of the robot's error moves the view's
+    deviation twist (see the module docstring); H, C (N, 4, 4), X (4, 4), metres."""
+    XC = X @ C
+    chain = XC if setup is Setup.EYE_IN_HAND else H @ XC
+    R, t = chain[:, :3, :3], chain[:, :3, 3]
+    inv = np.zeros_like(chain)
+    inv[:, :3, :3] = np.swapaxes(R, 1, 2)
+    inv[:, :3, 3] = -np.einsum("nji,nj->ni", R, t)
+    inv[:, 3, 3] = 1.0
+    return _adjoint(inv)
+
+
+def noise_bases(
+    adjoints: NDArray[np.float64],
+    C: NDArray[np.float64],
+    cam_shape: NDArray[np.float64] | None,
+) -> tuple[tuple[str, ...], NDArray[np.float64]]:
+    """The variance components' names and per-view covariance bases (K, N, 6, 6).
+
+    Robot rotation and translation (flange frame, through ``adjoints``); then the camera:
+    the PnP shape ``cam_shape`` (N, 6, 6) when given, else rotation (isotropic), and
+    translation across and along the line of sight (the camera's x-y and z axes, rotated into
+    the target frame by ``C``'s rotation: PnP's depth error is its largest).
+    """
+    n = len(adjoints)
+    rot = np.zeros((6, 6))
+    rot[:3, :3] = np.eye(3)
+    trans = np.zeros((6, 6))
+    trans[3:, 3:] = np.eye(3)
+    At = np.swapaxes(adjoints, 1, 2)
+    bases = [adjoints @ rot @ At, adjoints @ trans @ At]
+    names: tuple[str, ...] = ("robot rotation", "robot translation")
+    if cam_shape is not None:
+        return names + ("camera pixels",), np.stack(bases + [cam_shape])
+    Rt = np.swapaxes(C[:, :3, :3], 1, 2)  # camera axes in the target frame, as columns
+    lateral = np.zeros((n, 6, 6))
+    depth = np.zeros((n, 6, 6))
+    lateral[:, 3:, 3:] = Rt[:, :, :2] @ np.swapaxes(Rt[:, :, :2], 1, 2)
+    depth[:, 3:, 3:] = Rt[:, :, 2:] @ np.swapaxes(Rt[:, :, 2:], 1, 2)
+    bases += [np.broadcast_to(rot, (n, 6, 6)), lateral, depth]
+    return names + ("camera rotation", "camera lateral", "camera depth"), np.stack(bases)
+
+
+#: Units of the variance components' standard deviations, for messages (value, factor).
+_UNITS = {
+    "robot rotation": ("deg", float(np.degrees(1.0))),
+    "robot translation": ("mm", 1e3),
+    "camera pixels": ("px", 1.0),
+    "camera rotation": ("deg", float(np.degrees(1.0))),
+    "camera lateral": ("mm", 1e3),
+    "camera depth": ("mm", 1e3),
+}
+
+
+@dataclass(frozen=True)
+class ViewNoise:
+    """Noise scales of the closing deviations and the per-view covariances they give.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The variance components (see :func:`noise_bases`).
+    sigmas : ndarray, shape (K,)
+        Their standard deviations: rad, m, or px for the PnP shape.
+    bases : ndarray, shape (K, N, 6, 6)
+        Per-view covariance of each component for a unit standard deviation.
+    inflation : float
+        Variance factor for deviations measured against a fitted X and Y (6k / (6k - 12) for k
+        views): residuals are smaller than the noise by the parameters they absorbed.
+    """
+
+    names: tuple[str, ...]
+    sigmas: NDArray[np.float64]
+    bases: NDArray[np.float64]
+    inflation: float
+
+    def covariances(self) -> NDArray[np.float64]:
+        """Per-view covariance (N, 6, 6) of the deviation twist, rad and m."""
+        out: NDArray[np.float64] = self.inflation * np.einsum(
+            "k,knij->nij", self.sigmas**2, self.bases
+        )
+        return out
+
+    def describe(self) -> str:
+        """The scales with their units, for messages."""
+        return ", ".join(
+            f"{name} {f * s:.3g} {unit}"
+            for name, s in zip(self.names, self.sigmas, strict=True)
+            for unit, f in [_UNITS[name]]
+        )
+
+
+def whitened_scores(
+    dev: NDArray[np.float64], cov: NDArray[np.float64], part: slice = slice(0, 6)
+) -> NDArray[np.float64]:
+    """``delta_i^T Sigma_i^-1 delta_i`` (N,) over ``part`` of the twist (all 6, rotation
+    ``slice(0, 3)`` or translation ``slice(3, 6)``): chi-square with that many degrees of
+    freedom for a good view."""
+    d = dev[:, part]
+    S = cov[:, part, part]
+    out: NDArray[np.float64] = np.einsum("ni,ni->n", d, np.linalg.solve(S, d[..., None])[..., 0])
+    return out
+
+
+def fit_view_noise(
+    dev: NDArray[np.float64],
+    names: tuple[str, ...],
+    bases: NDArray[np.float64],
+    mask: NDArray[np.bool_],
+    absorbed: float = 12.0,
+    robust: bool = False,
+) -> ViewNoise:
+    """Maximum-likelihood noise scales of the deviations ``dev`` (N, 6) of the views in
+    ``mask``, which were measured against an X and Y that took ``absorbed`` parameters' worth
+    of their freedom (12 when both were fitted to those views); ``names`` and ``bases`` from
+    :func:`noise_bases`.
+
+    The Gaussian negative log-likelihood ``sum_i log det Sigma_i + delta_i^T Sigma_i^-1
+    delta_i``, with ``Sigma_i = sum_k theta_k B_ki``, is minimised by the fixed-point iteration
+    of its stationarity conditions, ``theta_k <- theta_k sum_i u_i^T B_ki u_i / sum_i tr(
+    Sigma_i^-1 B_ki)`` (``u_i = Sigma_i^-1 delta_i``), which keeps every variance positive and
+    raises the likelihood at each step; each variance is bounded below by 1e-12 of its start
+    so that an absent source (an exact robot) stays representable. The start shares the mean
+    square of the deviations evenly among the components.
+
+    ``robust``: the likelihood of a multivariate Student-t law with :data:`T_DOF` degrees of
+    freedom instead (``(nu + 6) log(1 + e_i / nu)`` in place of ``e_i``), so that a bad view's
+    pull on the scales is bounded; its scale matrices are divided by the factor that makes them
+    consistent for Gaussian views (:func:`_t_consistency`).
+    """
+    k = int(mask.sum())
+    D, B = dev[mask], bases[:, mask]
+    # Start: each component alone explains the deviations (mean whitened square / 6).
+    theta = np.empty(len(B))
+    for j, Bj in enumerate(B):
+        w = np.einsum("ni,nij,nj->n", D, np.linalg.pinv(Bj), D)
+        theta[j] = max(float(np.mean(w)) / 6.0, 1e-30) / len(B)
+    floor = _MIN_RELATIVE_SCALE**2 * theta
+    for _ in range(_VCE_ROUNDS):
+        S = np.einsum("k,knij->nij", theta, B)
+        Si = np.linalg.inv(S)
+        u = Si @ D[..., None]  # (k, 6, 1)
+        e = np.einsum("ni,ni->n", D, u[..., 0])
+        w = (T_DOF + 6.0) / (T_DOF + e) if robust else np.ones(k)
+        # The likelihood's fixed point per component: weighted residual over expected share.
+        num = np.einsum("n,ni,knij,nj->k", w, u[..., 0], B, u[..., 0])
+        den = np.einsum("nij,knji->k", Si, B)
+        new = np.maximum(theta * num / den, floor)
+        done = np.max(np.abs(new - theta) / np.maximum(new, 1e-300)) < 1e-5
+        theta = new
+        if done:
+            break
+    inflation = 6.0 * k / max(6.0 * k - absorbed, 1.0)
+    if robust:
+        inflation /= _t_consistency()
+    return ViewNoise(names, np.sqrt(theta), bases, inflation)
+
+
+#: Degrees of freedom of the Student-t likelihood of the robust noise fit: heavy enough tails
+#: that a view 5 sigma out weighs a third of a typical one.
+T_DOF = 4.0
+
+
+@lru_cache(maxsize=1)
+def _t_consistency() -> float:
+    """c such that Student-t (:data:`T_DOF`) scale matrices fitted to 6-D Gaussian deviations
+    are ``c`` times their covariance: the root of ``E[(nu + 6) u / (nu + u)] = 6`` with
+    ``u = chi2_6 / c`` (the fixed point of the t likelihood's scale), by quadrature."""
+    nu = T_DOF
+
+    def excess(c: float) -> float:
+        f = lambda x: (nu + 6.0) * (x / c) / (nu + x / c) * chi2.pdf(x, 6)  # noqa: E731
+        return float(integrate(f, 0.0, np.inf)[0]) - 6.0
+
+    return float(brentq(excess, 0.05, 1.0))
+
+
+#: Probability that a good view is flagged by :func:`flag_deviations` (its rotation and
+#: translation tests together), under the noise model of this module.
+SUSPECT_ALPHA = 0.01
+#: Below this many views the noise scales are too uncertain to flag anything.
+SUSPECT_MIN_VIEWS = 5
+#: Deviations whose RMS is below this (rad, m) are floating-point round-off of exact data
+#: (metre-scale poses carry ~1e-16 m of it), not noise to judge views against.
+ROUNDOFF = 1e-12
+
+
+def chordal_mean(T: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Chordal mean pose (4, 4) of poses (K, 4, 4): the rotation nearest the sum of the
+    rotations, the mean translation."""
+    U, _, Vt = np.linalg.svd(T[:, :3, :3].sum(axis=0))
+    D = np.diag([1.0, 1.0, float(np.sign(np.linalg.det(U @ Vt)))])
+    out = np.eye(4)
+    out[:3, :3] = U @ D @ Vt
+    out[:3, 3] = T[:, :3, 3].mean(axis=0)
+    return out
+
+
+@dataclass(frozen=True)
+class ViewFlags:
+    """Which views deviate beyond what their noise explains (:func:`flag_deviations`).
+
+    Attributes
+    ----------
+    rot_dev_deg, trans_dev_mm : ndarray, shape (N,)
+        Each view's rotation and translation deviation of the constant transform (deg, mm).
+    rot_limit_deg, trans_limit_mm : ndarray, shape (N,)
+        The deviation, in the view's own direction, beyond which it is flagged: its covariance
+        sets it, so it differs from view to view (NaN when not judged).
+    rot_flagged, trans_flagged : ndarray of bool, shape (N,)
+    noise : ViewNoise or None
+        The scales, fitted robustly over all views (None when not judged).
+    alpha : float
+        Each test's false-alarm probability for a good view (half of the total).
+    why_not : str or None
+        Why nothing was judged (too few views, exact data), else None.
+    """
+
+    rot_dev_deg: NDArray[np.float64]
+    trans_dev_mm: NDArray[np.float64]
+    rot_limit_deg: NDArray[np.float64]
+    trans_limit_mm: NDArray[np.float64]
+    rot_flagged: NDArray[np.bool_]
+    trans_flagged: NDArray[np.bool_]
+    noise: ViewNoise | None
+    alpha: float
+    why_not: str | None
+
+    def reasons(self) -> dict[int, list[str]]:
+        """Per flagged view index, one reason per failed test, with the numbers."""
+        out: dict[int, list[str]] = {}
+        tests = (
+            (self.trans_flagged, self.trans_dev_mm, self.trans_limit_mm, "translation", "mm"),
+            (self.rot_flagged, self.rot_dev_deg, self.rot_limit_deg, "rotation", "deg"),
+        )
+        for flagged, dev, lim, what, unit in tests:
+            for i in np.flatnonzero(flagged):
+                out.setdefault(int(i), []).append(
+                    f"{what} deviation of the constant transform {dev[i]:.3g} {unit} > this "
+                    f"view's limit {lim[i]:.3g} {unit} (chi-square 3 dof, false-alarm rate "
+                    f"{self.alpha:.2g}; noise {self.noise.describe() if self.noise else '-'})"
+                )
+        return out
+
+
+def _limits(
+    dev: NDArray[np.float64], cov: NDArray[np.float64], part: slice, q: float
+) -> NDArray[np.float64]:
+    """Per view, the deviation length along its own direction at which its whitened score
+    reaches ``q`` (along the largest-variance axis where the deviation is zero)."""
+    d = dev[:, part]
+    S = cov[:, part, part]
+    norm = np.linalg.norm(d, axis=1)
+    _, vecs = np.linalg.eigh(S)
+    u = np.where(norm[:, None] > 0, d / np.maximum(norm, 1e-300)[:, None], vecs[:, :, -1])
+    quad = np.einsum("ni,ni->n", u, np.linalg.solve(S, u[..., None])[..., 0])
+    out: NDArray[np.float64] = np.sqrt(q / quad)
+    return out
+
+
+def flag_deviations(
+    H: NDArray[np.float64],
+    X: NDArray[np.float64],
+    C: NDArray[np.float64],
+    setup: Setup,
+    cam_shape: NDArray[np.float64] | None = None,
+    alpha: float = SUSPECT_ALPHA,
+) -> ViewFlags:
+    """Views whose closing deviation under X is beyond what robot and camera noise explain.
+
+    Each view's rotation and translation deviation of the constant transform (the chordal
+    mean of ``H_i X C_i`` over the views not flagged) is whitened by its own covariance
+    (:class:`ViewNoise`, scales by maximum likelihood over the views not flagged) and tested
+    against the chi-square (3 dof) quantile that a good view exceeds with probability
+    ``alpha / 2``. The scales come from one fit over all views with a Student-t likelihood
+    (:func:`fit_view_noise` with ``robust``), so that a bad view does not hide itself by
+    inflating them, while every good view's evidence stays in the fit.
+
+    Parameters
+    ----------
+    H, C : ndarray, shape (N, 4, 4)
+        Hand poses (``T_base_flange`` eye-in-hand, its inverse eye-to-hand) and board poses in
+        the camera, metres.
+    X : ndarray, shape (4, 4)
+        The calibration's hand-eye transform, metres.
+    setup : Setup
+    cam_shape : ndarray, shape (N, 6, 6), optional
+        Each board pose's covariance for one pixel of noise
+        (:func:`handeye.vision.pnp.pose_covariance`); without it the camera noise is modelled
+        per axis (rotation, lateral and depth translation).
+    alpha : float
+        The false-alarm probability per good view, both tests together.
+    """
+    n = len(H)
+    q = float(chi2.ppf(1.0 - alpha / 2.0, 3))
+    Yv = H @ X @ C
+    keep = np.ones(n, dtype=bool)
+    nan = np.full(n, np.nan)
+    none = np.zeros(n, dtype=bool)
+    Y = chordal_mean(Yv)
+    dev = closing_deviations(H, X, C, Y)
+    rot_deg, trans_mm = np.degrees(np.linalg.norm(dev[:, :3], axis=1)), 1e3 * np.linalg.norm(
+        dev[:, 3:], axis=1
+    )
+    if n < SUSPECT_MIN_VIEWS:
+        why = f"{n} views, fewer than the {SUSPECT_MIN_VIEWS} the noise scales need"
+        return ViewFlags(rot_deg, trans_mm, nan, nan, none, none, None, alpha / 2, why)
+    if float(np.sqrt(np.mean(dev**2))) < ROUNDOFF:
+        why = "the deviations are round-off (exact data)"
+        return ViewFlags(rot_deg, trans_mm, nan, nan, none, none, None, alpha / 2, why)
+    names, bases = noise_bases(robot_adjoints(H, X, C, setup), C, cam_shape)
+
+    # One fit over every view with the Student-t likelihood: a bad view's pull on the scales is
+    # bounded, so it cannot mask itself, and no good view's evidence is left out of the fit.
+    dev = closing_deviations(H, X, C, Y)
+    noise = fit_view_noise(dev, names, bases, keep, 12.0, robust=True)
+    cov = noise.covariances()
+    rot = whitened_scores(dev, cov, slice(0, 3)) > q
+    trans = whitened_scores(dev, cov, slice(3, 6)) > q
+    rot_deg = np.degrees(np.linalg.norm(dev[:, :3], axis=1))
+    trans_mm = 1e3 * np.linalg.norm(dev[:, 3:], axis=1)
+    return ViewFlags(
+        rot_deg,
+        trans_mm,
+        np.degrees(_limits(dev, cov, slice(0, 3), q)),
+        1e3 * _limits(dev, cov, slice(3, 6), q),
+        rot,
+        trans,
+        noise,
+        alpha / 2,
+        None,
+    )
