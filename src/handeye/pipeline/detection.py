@@ -82,6 +82,7 @@ def detect(dataset: Dataset, intrinsics: str, progress: Progress | None) -> View
         dist=dist,
         intrinsics=mode,
         T_base_flange=dataset.T_base_flange,
+        setup=dataset.setup,
         progress=cb,
     )
     if progress is not None:

@@ -20,17 +20,10 @@ the symmetry angle about its normal (90 deg for a 180-degree-symmetric board); o
 accordingly or pass hints.
 
 With robot poses (``T_base_flange``, either setup) and no hints, the orientation comes from the
-robot instead, whatever the image order: the rotation angle of a camera motion between two
-views equals that of the robot motion between them (``A_k X = X B_k`` makes A_k and B_k
-conjugate; for eye-to-hand the same holds for the inverted flange poses, whose relative
-rotations have the same angles). Flipping view j's orientation changes its camera rotation
-angles to the other views, so the candidate whose angles match the robot's is the right one.
-Noise model: PnP rotations err by a few tenths of a degree and robot rotations by less, so the
-right candidate's median mismatch is well under ``robot_angle_tol_deg`` (2 deg); a wrong
-candidate differs by the symmetry angle's effect on the motion, typically tens of degrees. A
-view is chosen only when its best candidate is within the tolerance and the next beyond twice
-it; otherwise it is left out, saying whether no candidate fits (image and pose mismatched) or
-the motions cannot tell them apart (and what to do).
+robot instead, whatever the image order (:mod:`handeye.vision.orientation`): first the rotation
+angles of camera and robot motions must agree, then, with ``setup`` given, the closed-form
+hand-eye consistency breaks the ties the angles leave; a view the robot poses cannot decide is
+left out, saying so and what to do.
 
 Outliers
 --------
@@ -52,21 +45,18 @@ import numpy as np
 
 from handeye.errors import DetectionError, HandEyeWarning, InvalidArgumentError, InvalidPoseError
 from handeye.robust import robust_threshold
+from handeye.setup import Setup
 from handeye.vision.detect import Detection, detect, read_image
 from handeye.vision.intrinsics import INTRINSICS_MODES, IntrinsicsResult, calibrate_intrinsics
+from handeye.vision.orientation import (
+    ROBOT_ANGLE_TOL_DEG,
+    orientations_from_robot,
+    rotation_angle_deg,
+)
 from handeye.vision.pnp import PoseEstimate, check_intrinsics, estimate_pose
 from handeye.vision.targets import Target
 
 __all__ = ["ViewSet", "detect_views", "rotation_angle_deg"]
-
-#: Default tolerance of the robot-motion orientation rule, degrees (see the module docstring).
-ROBOT_ANGLE_TOL_DEG = 2.0
-
-
-def rotation_angle_deg(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    """Angle of the rotation ``R_a^T @ R_b``, degrees."""
-    c = (np.trace(R_a.T @ R_b) - 1.0) / 2.0
-    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,6 +140,7 @@ def detect_views(
     outlier_floor_px: float = 0.5,
     T_cam_target_hint: np.ndarray | None = None,
     T_base_flange: np.ndarray | None = None,
+    setup: Setup | str | None = None,
     ambiguity_margin_deg: float = 30.0,
     robot_angle_tol_deg: float = ROBOT_ANGLE_TOL_DEG,
     detect_options: Mapping[str, Any] | None = None,
@@ -181,11 +172,15 @@ def detect_views(
         Robot flange pose per image, metres (either setup). When given (and no hints), a
         symmetric target's orientation is chosen so that camera and robot motions rotate by
         the same angles (see the module docstring).
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}, optional
+        Where the camera is mounted, for ``T_base_flange``: with it, views the rotation angles
+        cannot decide are decided by the closed-form hand-eye consistency
+        (:mod:`handeye.vision.orientation`).
     ambiguity_margin_deg : float
         Least separation of the two nearest orientation candidates, degrees.
     robot_angle_tol_deg : float
-        Largest median mismatch between camera and robot rotation angles of the chosen
-        orientation, and least gap to the next one, degrees (see the module docstring).
+        Largest score of the chosen orientation in the robot's tests, and half the least score
+        of the others, degrees (:mod:`handeye.vision.orientation`).
     detect_options : mapping, optional
         Keyword arguments for :func:`handeye.vision.detect.detect` (``blob_params``,
         ``aruco_params``, ``min_points``).
@@ -216,7 +211,7 @@ def detect_views(
     est = work.poses(order, K_used, dist_used)
     if robot is not None and hints is None and len(target.symmetries()) > 1:
         order = _orientation_from_robot(
-            work, est, list(est), target, robot, robot_angle_tol_deg, K_used, dist_used
+            work, est, list(est), target, robot, setup, robot_angle_tol_deg, K_used, dist_used
         )
     else:
         order = _settle_orientation(
@@ -403,67 +398,26 @@ def _orientation_from_robot(
     order: list[int],
     target: Target,
     T_base_flange: np.ndarray,
+    setup: Setup | str | None,
     tol_deg: float,
     K: np.ndarray,
     dist: np.ndarray,
 ) -> list[int]:
-    """A symmetric target's orientation per view from the robot motion (module docstring).
-
-    The first view fixes the target frame. Each other view takes the candidate orientation
-    whose camera rotation angles to the views resolved so far match the robot's (median of the
-    absolute differences), when that median is below ``tol_deg`` and the next candidate's is
-    above ``2 * tol_deg``; views left undecided are tried again once all others are resolved.
-    """
-    S_inv = np.linalg.inv(target.symmetries())
+    """A symmetric target's orientation per view from the robot poses
+    (:func:`handeye.vision.orientation.orientations_from_robot`; the first of ``order`` fixes
+    the target frame). Relabels detections (and re-estimates their poses) in place; returns the
+    views kept, the undecided ones skipped with their reasons."""
+    C = np.array([est[i].T_cam_target for i in order])
+    res = orientations_from_robot(C, target.symmetries(), T_base_flange[order], setup, tol_deg)
     perms = target.symmetry_permutations()
-    R_f = T_base_flange[:, :3, :3]
-    resolved, pending = order[:1], order[1:]
-    reasons: dict[int, str] = {}
-    for _ in range(2):
-        still = []
-        for j in pending:
-            cands = est[j].T_cam_target @ S_inv
-            scores = []
-            for c in cands:
-                d = [
-                    abs(
-                        rotation_angle_deg(est[i].T_cam_target[:3, :3], c[:3, :3])
-                        - rotation_angle_deg(R_f[i], R_f[j])
-                    )
-                    for i in resolved
-                ]
-                scores.append(float(np.median(d)))
-            rank = np.argsort(scores)
-            best, second = scores[rank[0]], scores[rank[1]]
-            if best <= tol_deg and second > 2 * tol_deg:
-                if rank[0] != 0:
-                    work.dets[j] = work.dets[j].relabel(perms[rank[0]], target)
-                    est[j] = estimate_pose(work.dets[j], K, dist)
-                resolved.append(j)
-                continue
-            still.append(j)
-            reasons[j] = _robot_undecided(best, second, tol_deg, len(resolved))
-        pending = still
-    for j in pending:
-        work.skipped[j] = reasons[j]
-    return [i for i in order if i in resolved]
-
-
-def _robot_undecided(best: float, second: float, tol_deg: float, n_ref: int) -> str:
-    """The reason a view's orientation could not be chosen from the robot motion."""
-    if best > tol_deg:
-        return (
-            f"ambiguous orientation: no orientation of the symmetric target matches the robot "
-            f"motion (median rotation-angle mismatch {best:.2f} deg > {tol_deg} deg over "
-            f"{n_ref} views): check that this image and its robot pose belong together"
-        )
-    return (
-        f"ambiguous orientation: the robot motion cannot tell the symmetric target's "
-        f"orientations apart (rotation-angle mismatches {best:.2f} and {second:.2f} deg, need "
-        f"the second > {2 * tol_deg} deg): add views with larger rotations, or use a target "
-        "whose pattern fixes its orientation (a chessboard with rows + cols odd, a ChArUco "
-        "board)"
-    )
+    for pos, k in res.choice.items():
+        if k != 0:
+            i = order[pos]
+            work.dets[i] = work.dets[i].relabel(perms[k], target)
+            est[i] = estimate_pose(work.dets[i], K, dist)
+    for pos, reason in res.reasons.items():
+        work.skipped[order[pos]] = reason
+    return [i for pos, i in enumerate(order) if pos in res.choice]
 
 
 def _nearest_orientation(
