@@ -23,7 +23,8 @@ and the 1st percentile of the flipped one's, degrees, against the rule's 2 and 4
 
 Run from the repository root:
 
-    .venv/bin/python benchmarks/bench_orientation.py [--sets 200]
+    .venv/bin/python benchmarks/bench_orientation.py [--sets 200] [--setups eye_to_hand]
+        [--factors 2.5 5]
 """
 
 from __future__ import annotations
@@ -132,6 +133,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sets", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--setups", nargs="+", default=["eye_in_hand", "eye_to_hand"])
+    parser.add_argument("--factors", nargs="+", type=float, default=list(FACTORS))
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     print(f"{args.sets} sets per row; seed {args.seed}")
@@ -139,8 +142,8 @@ def main(argv: list[str] | None = None) -> int:
         "setup        px   | random: right wrong out (closed form) | forced: right undec "
         "wrong p99-true p1-flip | quarter: angle-undecided right wrong out"
     )
-    for setup in ("eye_in_hand", "eye_to_hand"):
-        for f in FACTORS:
+    for setup in args.setups:
+        for f in args.factors:
             noise = PnPNoise().scaled(f)
             r, forced, (p_true, p_flip) = random_sets(rng, setup, noise, args.sets)
             qt = quarter_sets(rng, setup, noise, args.sets)

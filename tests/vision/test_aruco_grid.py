@@ -47,11 +47,12 @@ def test_partial_view_keeps_the_visible_markers(K_synth):
 
 
 def test_aprilgrid_keys_map_to_a_grid():
-    """Kalibr's AprilGrid keys (tag size, spacing ratio) give the equivalent ArUco grid."""
+    """Kalibr's AprilGrid keys (tag size, spacing ratio) give the equivalent ArUco grid in
+    Kalibr's layout, and the grid's dictionary round-trips."""
     g = target_from_dict(
         {"type": "aprilgrid", "rows": 4, "cols": 5, "tag_m": 0.03, "spacing": 0.3}
     )
-    assert g == ArucoGrid(4, 5, 0.03, 0.009, "DICT_APRILTAG_36h11")
+    assert g == ArucoGrid(4, 5, 0.03, 0.009, "DICT_APRILTAG_36h11", layout="kalibr")
     assert target_from_dict(g.to_dict()) == g
 
 
@@ -77,11 +78,13 @@ def test_aruco_grid_dataset_calibrates_end_to_end(tmp_path, K_synth):
     T_base_target[:3, 3] = [0.6, 0.0, 0.0]
     angles = [(0, 0, 0), (20, 0, 30), (-20, 15, 60), (15, -20, 100), (-15, -15, 150),
               (25, 10, 200), (-10, 25, 250), (10, -25, 300)]  # fmt: skip
+    april = {"type": "aprilgrid", "rows": 4, "cols": 5, "tag_m": 0.03, "spacing": 0.3}
+    printed = target_from_dict(april)  # Kalibr's print of this AprilGrid
     images, T_cam_target = [], []
     for k, (rx, ry, rz) in enumerate(angles):
-        T = centred_pose(GRID, rx, ry, rz, 0.55 + 0.02 * (k % 3))
+        T = centred_pose(printed, rx, ry, rz, 0.55 + 0.02 * (k % 3))
         f = tmp_path / f"{k}.png"
-        cv2.imwrite(str(f), render_target(GRID, T, K_synth, (800, 600), 0.7))
+        cv2.imwrite(str(f), render_target(printed, T, K_synth, (800, 600), 0.7))
         images.append(f)
         T_cam_target.append(T)
     blank = tmp_path / "blank.png"

@@ -124,8 +124,31 @@ def _aruco_grid_texture(target, px_per_m: float) -> tuple[NDArray[np.uint8], flo
             f"target: marker_m and gap_m must be multiples of {1 / px_per_m} m for rendering"
         )
     W, H, M = (int(v) for v in np.rint(dims[:3]))
+    if target.layout == "kalibr":
+        m, g = (int(v) for v in np.rint(dims[3:]))
+        return _kalibr_texture(target, W, H, M, m, g), margin
     img = target.cv_board().generateImage((W + 2 * M, H + 2 * M), marginSize=M, borderBits=1)
     return np.asarray(img, dtype=np.uint8), margin
+
+
+def _kalibr_texture(target, W: int, H: int, M: int, m: int, g: int) -> NDArray[np.uint8]:
+    """Kalibr's AprilGrid as ``kalibr_create_target_pdf`` prints it, in texture pixels (board
+    W x H, margin M, marker m, gap g): tag k is OpenCV's marker ``first_id + k`` with two border
+    bits turned a half turn, in the print cell of :meth:`ArucoGrid.marker_cells`, with a black
+    g x g square at each of its corners (Kalibr's ``symmCorners``)."""
+    import cv2
+
+    from handeye.vision.targets import ARUCO_DICTIONARIES
+
+    img = np.full((H + 2 * M, W + 2 * M), 255, np.uint8)
+    dictionary = cv2.aruco.getPredefinedDictionary(ARUCO_DICTIONARIES[target.dictionary])
+    for k, (row, col) in enumerate(target.marker_cells()):
+        x, y = M + col * (m + g), M + row * (m + g)
+        for cx, cy in ((x - g, y - g), (x + m, y - g), (x + m, y + m), (x - g, y + m)):
+            img[cy : cy + g, cx : cx + g] = 0
+        tag = cv2.aruco.generateImageMarker(dictionary, target.first_id + k, m, borderBits=2)
+        img[y : y + m, x : x + m] = np.rot90(tag, 2)
+    return img
 
 
 def render_target(

@@ -462,6 +462,8 @@ def _detect_aruco_grid(gray, target: ArucoGrid, name, size, min_points, aruco_pa
     params = _aruco_parameters(aruco_params)
     if not aruco_params or "cornerRefinementMethod" not in aruco_params:
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    if not aruco_params or "markerBorderBits" not in aruco_params:
+        params.markerBorderBits = target.border_bits  # Kalibr prints two border bits
     dictionary = cv2.aruco.getPredefinedDictionary(ARUCO_DICTIONARIES[target.dictionary])
     corners, ids, _ = cv2.aruco.ArucoDetector(dictionary, params).detectMarkers(gray)
     n_markers = 0 if ids is None else len(ids)
@@ -488,7 +490,28 @@ def _detect_aruco_grid(gray, target: ArucoGrid, name, size, min_points, aruco_pa
             f"({len(point_ids)} corners, need >= {min_points})",
         )
     uv = np.concatenate([corners[i].reshape(4, 2) for i in np.nonzero(inside)[0]])
+    if target.layout == "kalibr":
+        uv = _refine_kalibr_corners(gray, uv, target)
     return _success(name, size, target, point_ids, uv)
+
+
+def _refine_kalibr_corners(gray, uv: np.ndarray, target: ArucoGrid) -> np.ndarray:
+    """Kalibr's tag corners refined to the X-corner each forms with its corner square.
+
+    The corner squares touch the tags, so the marker contour OpenCV fits runs into them and its
+    corners sit pixels off; ``cv2.cornerSubPix`` (as Kalibr does) moves each to the saddle
+    point. The window's half-width is 0.8 of the smaller of the tag's border (2 of its 10 bits)
+    and the gap, measured on the tag's image side, so that it sees only that X-corner.
+    """
+    quads = uv.reshape(-1, 4, 2)
+    side = np.linalg.norm(quads - np.roll(quads, 1, axis=1), axis=2).min()
+    bit_px = side / (6 + 2 * target.border_bits)
+    gap_px = side * target.gap_m / target.marker_m
+    half = max(2, int(0.8 * min(2 * bit_px, gap_px)))
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 40, 0.01)
+    pts = np.ascontiguousarray(uv, dtype=np.float32).reshape(-1, 1, 2)
+    cv2.cornerSubPix(gray, pts, (half, half), (-1, -1), criteria)
+    return pts.reshape(-1, 2).astype(np.float64)
 
 
 def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params) -> Detection:

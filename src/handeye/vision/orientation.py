@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from handeye.errors import DegenerateMotionError
 from handeye.geometry.se3 import invert
 from handeye.setup import Setup
 from handeye.solvers.robot_world import solve_shah
@@ -165,7 +166,12 @@ def closing_scores(
     for k, cand in enumerate(candidates):
         C[-1] = cand
         # P_i U = V Q_i with P = T_cam_target, Q = inv(H): U = inv(Y), V = inv(X).
-        U, V = solve_shah(C, invert(H))
+        try:
+            U, V = solve_shah(C, invert(H))
+        except DegenerateMotionError:
+            # The poses do not fix the rotations: any candidate may fit, none is ruled out.
+            scores[k] = 0.0
+            continue
         R_Y, R_fit = (H @ invert(V) @ C)[:, :3, :3], U[:3, :3].T
         scores[k] = max(rotation_angle_deg(R, R_fit) for R in R_Y)
     return scores

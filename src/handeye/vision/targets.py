@@ -390,18 +390,29 @@ class ArucoGrid(Target):
     dictionary : str
         OpenCV predefined dictionary, e.g. ``"DICT_APRILTAG_36h11"`` (Kalibr's tags).
     first_id : int
-        Id of the marker at the origin; ids increase along a row, then down the rows.
+        Id of the first marker; ids increase along a row, then from row to row.
+    layout : {"opencv", "kalibr"}
+        ``"opencv"``: OpenCV's ``aruco.GridBoard`` (first marker top-left, rows going down,
+        markers upright, one border bit). ``"kalibr"``: Kalibr's AprilGrid as its
+        ``kalibr_create_target_pdf`` prints it (first tag bottom-left, rows going up, each tag
+        turned a half turn from OpenCV's drawing of the same id, two border bits, and a black
+        square of the gap's size at every tag corner).
 
     Notes
     -----
-    Target frame as for every target: origin at the top-left corner of the first marker, x
-    along a row, y down the rows, z into the board. Point ``4 * k + c`` is corner ``c``
-    (top-left, top-right, bottom-right, bottom-left) of marker ``k``, at ``(col * (marker_m +
-    gap_m), row * (marker_m + gap_m))`` plus the corner's offset. Every marker's id is unique,
-    so the orientation is never ambiguous, and a view may show only part of the grid. A Kalibr
-    AprilGrid (``tagRows``, ``tagCols``, ``tagSize``, ``tagSpacing``) is ``ArucoGrid(tagRows,
-    tagCols, tagSize, tagSize * tagSpacing, "DICT_APRILTAG_36h11")``
-    (:func:`target_from_dict` type ``aprilgrid``).
+    Target frame as for every target: origin at the top-left corner of the printed grid's
+    top-left marker, x along a row, y down the print, z into the board. Point ``4 * k + c`` is
+    corner ``c`` of marker ``k`` in OpenCV's order (the marker's own top-left, top-right,
+    bottom-right, bottom-left); markers are ``marker_m + gap_m`` apart. Every marker's id is
+    unique, so the orientation is never ambiguous, and a view may show only part of the grid.
+
+    A Kalibr AprilGrid (``tagRows``, ``tagCols``, ``tagSize``, ``tagSpacing``) is
+    ``ArucoGrid(tagRows, tagCols, tagSize, tagSize * tagSpacing, "DICT_APRILTAG_36h11",
+    layout="kalibr")`` (:func:`target_from_dict` type ``aprilgrid``). Its tag k lies in print
+    row ``rows - 1 - k // cols`` (from the top), column ``k % cols``; Kalibr's own target frame
+    (origin at tag 0's bottom-left corner, x along a row, y up the print, z out of it) is
+    ``p_kalibr = (x, h - y, -z)`` with ``h = rows * marker_m + (rows - 1) * gap_m``, the
+    transform :meth:`T_kalibr_target`.
     """
 
     rows: int
@@ -410,6 +421,7 @@ class ArucoGrid(Target):
     gap_m: float
     dictionary: str = "DICT_APRILTAG_36h11"
     first_id: int = 0
+    layout: str = "opencv"
     kind: ClassVar[str] = "aruco"
 
     def __post_init__(self) -> None:
@@ -425,16 +437,41 @@ class ArucoGrid(Target):
                 f"dictionary: expected one of {sorted(ARUCO_DICTIONARIES)}, "
                 f"got {self.dictionary!r}"
             )
+        if self.layout not in ("opencv", "kalibr"):
+            raise InvalidArgumentError(
+                f"layout: expected 'opencv' or 'kalibr', got {self.layout!r}"
+            )
+
+    @property
+    def border_bits(self) -> int:
+        """Width of each marker's black border in code bits: 1 (OpenCV), 2 (Kalibr)."""
+        return 2 if self.layout == "kalibr" else 1
+
+    def marker_cells(self) -> np.ndarray:
+        """(row, col) of each marker in the print, row 0 at the top: shape (rows * cols, 2)."""
+        k = np.arange(self.rows * self.cols)
+        row = k // self.cols
+        if self.layout == "kalibr":
+            row = self.rows - 1 - row
+        return np.column_stack([row, k % self.cols])
 
     def object_points(self) -> np.ndarray:
         """Marker corners, shape (4 * rows * cols, 3), metres; id = 4 * marker + corner."""
-        r, c = np.mgrid[0 : self.rows, 0 : self.cols]
+        cells = self.marker_cells()
         pitch = self.marker_m + self.gap_m
-        tl = np.column_stack([c.ravel() * pitch, r.ravel() * pitch])
+        tl = cells[:, ::-1] * pitch
         m = self.marker_m
         offsets = np.array([[0.0, 0.0], [m, 0.0], [m, m], [0.0, m]])
+        if self.layout == "kalibr":
+            offsets = m - offsets  # each tag turned a half turn about its centre
         xy = (tl[:, None, :] + offsets[None]).reshape(-1, 2)
         return np.column_stack([xy, np.zeros(len(xy))])
+
+    def T_kalibr_target(self) -> np.ndarray:
+        """Pose (4, 4) of this target frame in Kalibr's AprilGrid frame, metres (module
+        docstring of the class): ``p_kalibr = T_kalibr_target() @ p_target``."""
+        h = self.rows * self.marker_m + (self.rows - 1) * self.gap_m
+        return np.array([[1.0, 0, 0, 0], [0, -1.0, 0, h], [0, 0, -1.0, 0], [0, 0, 0, 1.0]])
 
     def _scale(self) -> float:
         return self.marker_m
@@ -443,9 +480,13 @@ class ArucoGrid(Target):
         return bool(np.all(perm == np.arange(len(perm))))
 
     def cv_board(self):
-        """The equivalent ``cv2.aruco.GridBoard`` (imports cv2)."""
+        """The equivalent ``cv2.aruco.GridBoard`` of the ``"opencv"`` layout (imports cv2)."""
         import cv2
 
+        if self.layout != "opencv":
+            raise InvalidArgumentError(
+                f"layout {self.layout!r}: OpenCV's GridBoard draws only the 'opencv' layout"
+            )
         dictionary = cv2.aruco.getPredefinedDictionary(ARUCO_DICTIONARIES[self.dictionary])
         ids = np.arange(self.first_id, self.first_id + self.rows * self.cols, dtype=np.int32)
         return cv2.aruco.GridBoard(
@@ -469,7 +510,13 @@ def _aprilgrid(d: dict[str, Any]) -> ArucoGrid:
     except (TypeError, ValueError):
         raise InvalidArgumentError(f"spacing: expected a ratio, got {d['spacing']!r}") from None
     return ArucoGrid(
-        d["rows"], d["cols"], tag, tag * spacing, "DICT_APRILTAG_36h11", d.get("first_id", 0)
+        d["rows"],
+        d["cols"],
+        tag,
+        tag * spacing,
+        "DICT_APRILTAG_36h11",
+        d.get("first_id", 0),
+        layout="kalibr",
     )
 
 
@@ -493,10 +540,11 @@ def target_from_dict(d: dict[str, Any]) -> Chessboard | Charuco | CircleGrid | A
     - circle_grid: ``rows``, ``cols``, ``pitch_m``, ``asymmetric`` and ``origin_marker`` (optional,
       default False);
     - aruco (OpenCV ``GridBoard``): ``rows``, ``cols``, ``marker_m``, ``gap_m``, ``dictionary``
-      (default ``"DICT_APRILTAG_36h11"``), ``first_id`` (default 0);
+      (default ``"DICT_APRILTAG_36h11"``), ``first_id`` (default 0), ``layout`` (default
+      ``"opencv"``, or ``"kalibr"``);
     - aprilgrid (Kalibr): ``rows``, ``cols`` (tagRows, tagCols), ``tag_m`` (tagSize),
       ``spacing`` (tagSpacing, the gap over the tag size), ``first_id`` (default 0); read as an
-      ``aruco`` grid of ``DICT_APRILTAG_36h11`` tags.
+      ``aruco`` grid of ``DICT_APRILTAG_36h11`` tags in the ``"kalibr"`` layout.
 
     Raises
     ------
