@@ -50,7 +50,7 @@ def _load(name: str):
 def _default_detection_request(dataset) -> dict:
     """The arguments :func:`handeye.pipeline.run_pipeline` passes to ``detect_views`` with its
     default ``intrinsics="auto"``: refine the data set's camera when it has one, else estimate;
-    the robot poses settle a symmetric target's orientation."""
+    the robot poses and the setup settle a symmetric target's orientation."""
     from handeye.pipeline import target_from_dataset
 
     cam = dataset.camera
@@ -61,6 +61,7 @@ def _default_detection_request(dataset) -> dict:
         "dist": None if cam is None else cam["dist"],
         "intrinsics": "estimate" if cam is None else "refine",
         "T_base_flange": dataset.T_base_flange,
+        "setup": dataset.setup,
     }
 
 
@@ -102,6 +103,7 @@ def _detections_from(dataset, viewset) -> Iterator[None]:
         asked = {"image_paths": list(image_paths), "target": target, "K": K, "dist": dist}
         asked["intrinsics"] = intrinsics
         asked["T_base_flange"] = options.pop("T_base_flange", None)
+        asked["setup"] = options.pop("setup", None)
         if _same_request(asked, expected) and options in ({}, {"progress": None}):
             return viewset
         return real(
@@ -111,6 +113,7 @@ def _detections_from(dataset, viewset) -> Iterator[None]:
             dist,
             intrinsics,
             T_base_flange=asked["T_base_flange"],
+            setup=asked["setup"],
             **options,
         )
 
