@@ -6,6 +6,7 @@ import pytest
 
 from handeye.vision import Charuco, CircleGrid, detect_views, project_points
 from handeye.vision.detect import _blob_detector, read_image
+from handeye.vision.pose_quality import MAX_ROTATION_SIGMA_DEG, pooled_sigma_px, rotation_sigma_deg
 from handeye.vision.views import rotation_angle_deg
 from helpers import SHARED_SETS, needs_datasets
 
@@ -86,16 +87,24 @@ def test_ric10_orientation_consistent(ric10_estimated):
 
 
 def test_charuco_views_and_image_2(charuco_default):
-    """15 of 16 views kept; image 2 (4 corners) is skipped with its reason."""
+    """All 16 views kept, as OpenCV's detector keeps them: image 2's 4 corners determine a pose
+    under the rule (predicted rotation sigma well under the bound), and its pose agrees with
+    plain OpenCV PnP on OpenCV's own corners."""
     vs = charuco_default
-    assert len(vs.kept) == 15
-    assert len(vs.skipped) == 1
-    f, reason = vs.skipped[0]
-    assert f.endswith("2.png")
-    assert reason == (
-        "detection failed: only 4 ChArUco corners found from 6 markers (need >= 6; "
-        "legacy and current layouts both tried)"
+    assert len(vs.kept) == 16 and vs.skipped == []
+    k = [i for i, f in enumerate(vs.kept_files) if f.endswith("/2.png")][0]
+    d, T = vs.detections[k], vs.T_cam_target[k]
+    assert len(d.ids) == 4
+    sigma = rotation_sigma_deg(T, d.object_points, vs.K, vs.dist, pooled_sigma_px(vs.residuals_px))
+    assert sigma < MAX_ROTATION_SIGMA_DEG / 2
+    gray = cv2.cvtColor(cv2.imread(vs.kept_files[k]), cv2.COLOR_BGR2GRAY)
+    corners, ids, _, _ = cv2.aruco.CharucoDetector(BOARD.cv_board()).detectBoard(gray)
+    ok, rvec, tvec = cv2.solvePnP(
+        BOARD.object_points()[ids.ravel()], corners.reshape(-1, 2), vs.K, vs.dist
     )
+    assert ok and sorted(ids.ravel()) == sorted(d.ids)
+    R = cv2.Rodrigues(rvec)[0].T @ T[:3, :3]
+    assert np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))) < 3 * sigma
     assert np.all(vs.reproj_rmse_px < 1.5)
 
 

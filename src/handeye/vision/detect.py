@@ -187,8 +187,9 @@ def detect(
     name : str, optional
         Name used in messages; default the file name, or ``"image"``.
     min_points : int, optional
-        Fewest points accepted (ChArUco: default 6; ArUco grids: default 8, two markers;
-        chessboards and circle grids need every point).
+        Fewest points accepted (ChArUco and ArUco grids: default 4, PnP's minimum, whether
+        they determine a pose is :func:`handeye.vision.detect_views`'s rule; chessboards and
+        circle grids need every point).
     blob_params : mapping, optional
         Overrides of ``cv2.SimpleBlobDetector_Params`` attributes for circle grids.
     aruco_params : mapping, optional
@@ -458,7 +459,7 @@ def _min_points(min_points, default: int) -> int:
 
 def _detect_aruco_grid(gray, target: ArucoGrid, name, size, min_points, aruco_params):
     """The grid's markers (sub-pixel corners); partial views are fine, unknown ids ignored."""
-    min_points = _min_points(min_points, 8)
+    min_points = _min_points(min_points, 4)
     params = _aruco_parameters(aruco_params)
     if not aruco_params or "cornerRefinementMethod" not in aruco_params:
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
@@ -515,7 +516,7 @@ def _refine_kalibr_corners(gray, uv: np.ndarray, target: ArucoGrid) -> np.ndarra
 
 
 def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params) -> Detection:
-    min_points = _min_points(min_points, 6)
+    min_points = _min_points(min_points, 4)
     params = _aruco_parameters(aruco_params)
     board, corners, ids, n_markers = _charuco_corners(gray, target, params)
     n = 0 if ids is None else len(ids)

@@ -5,7 +5,13 @@ estimated or refined), estimates each view's ``T_cam_target`` by PnP, makes the 
 orientation consistent across views, and drops outliers. A view that is left out is never
 dropped silently: ``ViewSet.skipped`` lists ``(file, reason)`` for each, where the reason starts
 with one of ``"unreadable"``, ``"detection failed"``, ``"image size"``, ``"pnp failed"``,
-``"ambiguous orientation"`` or ``"outlier"``.
+``"pose not determined"``, ``"ambiguous orientation"`` or ``"outlier"``.
+
+A view with few points (a partial ChArUco or ArUco-grid view, down to PnP's 4) is kept when
+its points determine a pose: not all on one line, and a PnP rotation whose predicted standard
+deviation under the set's pooled corner noise is at most 5 deg (:mod:`handeye.vision.
+pose_quality`); how much it agrees with the others is for the outlier test and the later
+stages to judge.
 
 Orientation of symmetric targets
 --------------------------------
@@ -54,6 +60,7 @@ from handeye.vision.orientation import (
     rotation_angle_deg,
 )
 from handeye.vision.pnp import PoseEstimate, check_intrinsics, estimate_pose
+from handeye.vision.pose_quality import pooled_sigma_px, undetermined
 from handeye.vision.targets import Target
 
 __all__ = ["ViewSet", "detect_views", "rotation_angle_deg"]
@@ -209,6 +216,7 @@ def detect_views(
     work.require(order, f"too few views with the target for intrinsics={intrinsics!r}")
     _, K_used, dist_used = work.settle(order)
     est = work.poses(order, K_used, dist_used)
+    dropped = _drop_undetermined(work, est, K_used, dist_used)
     if robot is not None and hints is None and len(target.symmetries()) > 1:
         order = _orientation_from_robot(
             work, est, list(est), target, robot, setup, robot_angle_tol_deg, K_used, dist_used
@@ -223,14 +231,30 @@ def detect_views(
     )
     work.require(order, "too few views left after removing PnP outliers")
     result, K_used, dist_used = work.settle(order)
-    if outliers and result is not None:
-        # The intrinsics were re-estimated without the outliers: the poses follow them.
+    if (outliers or dropped) and result is not None:
+        # The intrinsics were re-estimated without the views left out: the poses follow them.
         est = work.poses(order, K_used, dist_used)
         order = list(est)
     kept = [est[i] for i in order]
     if result is None:
         result = _given_intrinsics(K_used, dist_used, kept)
     return _view_set(work, order, kept, result, threshold)
+
+
+def _drop_undetermined(
+    work: _Work, est: dict[int, PoseEstimate], K: np.ndarray, dist: np.ndarray
+) -> list[int]:
+    """Skip the views whose points do not determine their pose (:mod:`handeye.vision.
+    pose_quality`, corner noise pooled over ``est``); returns them, ``est`` updated."""
+    sigma = pooled_sigma_px([e.residuals_px for e in est.values()])
+    dropped = []
+    for i in list(est):
+        reason = undetermined(work.dets[i], est[i], K, dist, sigma)
+        if reason is not None:
+            work.skipped[i] = reason
+            del est[i]
+            dropped.append(i)
+    return dropped
 
 
 def _checked_options(
