@@ -54,24 +54,22 @@ def opencv_park(result) -> tuple[float, float, np.ndarray]:
 
 
 def test_loads_detects_and_counts_views(run):
-    """Views: 15 of ric_10x10; 15 of 16 of ric_charuco (2.png fails detection); every pose pair
-    (no view is left out by default: robust estimation is asked for); on ric_charuco the view
-    15.png, 5.8 mm / 0.43 deg off the others, is named as a suspect."""
+    """Views: 15 of ric_10x10; all 16 of ric_charuco (2.png's 4 corners determine a pose, as
+    OpenCV keeps it); every pose pair (no view is left out by default: robust estimation is
+    asked for); on ric_charuco the view 15.png, 5.8 mm / 0.43 deg off the others, and 2.png are
+    named as suspects."""
     name, r = run
     expected = {
         "ric_10x10": 15,
-        "ric_charuco": 15,
+        "ric_charuco": 16,
         "ethz": 68,
         "fishros_i5": 32,
         "fishros_i10": 27,
     }
     assert len(r.view_names) == expected[name] and len(r.views) == len(r.view_names)
-    skipped = [f for f, _ in r.skipped]
+    assert r.skipped == []
     if name == "ric_charuco":
-        assert skipped == ["2.png"] and r.skipped[0][1].startswith("detection failed")
-        assert "15.png" in [Path(f).name for f, _ in r.suspects]
-    else:
-        assert skipped == []
+        assert {"15.png", "2.png"} <= {Path(f).name for f, _ in r.suspects}
     assert set(CLOSED_FORMS) <= set(r.methods)
     assert (r.intrinsics is not None) == name.startswith("ric")
 

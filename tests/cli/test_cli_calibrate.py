@@ -113,18 +113,19 @@ def test_calibrate_pose_only_set(tmp_path, capsys, shared_pipeline):
 
 @needs_datasets
 @pytest.mark.slow
-def test_calibrate_image_set_reports_skipped_view(tmp_path, capsys, shared_pipeline):
-    """ric_charuco: image 2 is listed as skipped with its reason; held-out px per method."""
+def test_calibrate_image_set_keeps_the_partial_view(tmp_path, capsys, shared_pipeline):
+    """ric_charuco: every view kept, image 2 (4 corners) too, and named with 15.png as a
+    suspect; held-out px per method."""
     out = tmp_path / "charuco"
     charuco = SHARED_SETS["ric_charuco"]
     assert main(["calibrate", str(charuco), "--out", str(out), "--quiet"]) == 0
     d = _check_outputs(out)
-    # 2.png fails detection; 15.png (5.8 mm off the others) is kept and named as a suspect.
-    assert [s["file"] for s in d["skipped"]] == ["images/2.png"]
-    assert "15.png" in [Path(s["file"]).name for s in d["suspects"]]
+    # 2.png's 4 corners determine a pose; it and 15.png (5.8 mm off the others) are suspects.
+    assert d["skipped"] == []
+    assert {"15.png", "2.png"} <= {Path(s["file"]).name for s in d["suspects"]}
     assert all(m["heldout_px"] > 0 for m in d["methods"].values())
     assert d["intrinsics"]["mode"] == "refine"
-    assert "skipped 2.png" in capsys.readouterr().out
+    assert "skipped" not in capsys.readouterr().out
 
 
 @needs_datasets
