@@ -15,7 +15,8 @@ capture. Figures: median and 90th percentile of X's translation error (mm) and r
 
     .venv/bin/python benchmarks/bench_robust.py --captures 200 --json robust.json
 
-(``--captures`` per cell; ``--workers`` processes.)
+(``--captures`` per cell; ``--workers`` processes; ``--track scale`` or ``--track outliers`` runs
+one track only.)
 """
 
 from __future__ import annotations
@@ -226,6 +227,8 @@ def print_tables(summary, scale):
             if row[lab]
         ]
         se = row["scale_err_pct"]
+        if se is None:  # the scale track did not run
+            continue
         print(
             f"  {m:8s} "
             + " | ".join(parts)
@@ -238,7 +241,7 @@ def markdown(summary, scale) -> str:
     """The tables of docs/robustness.md: per kind, rows method x variant, columns fractions;
     cells "median / p90" of X's translation error (mm) and, below, rotation error (deg)."""
     out = []
-    for unit, key in (("mm", "trans_mm"), ("deg", "rot_deg")):
+    for unit, key in (("mm", "trans_mm"), ("deg", "rot_deg")) if summary else ():
         for kind in KINDS:
             cols = [f"{kind}:{int(round(100 * f))}" for f in FRACTIONS]
             cols = [c if c in summary else "random:0" for c in cols]
@@ -259,6 +262,8 @@ def markdown(summary, scale) -> str:
                         st = summary[c][m][lab][key]
                         cells.append(f"{st['median']:.3g} / {st['p90']:.3g}" if st else "failed")
                     out.append(f"| {m} {lab} | " + " | ".join(cells) + " |")
+    if all(row["scale_err_pct"] is None for row in scale.values()):
+        return "\n".join(out)  # the scale track did not run
     out.append("\n**unknown scale** (X's translation error, mm, median / p90)\n")
     out.append(
         "| method | known scale | scale='estimate' | scale error % | ratio (median) "
@@ -284,6 +289,9 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", help="write the summary here")
     ap.add_argument("--markdown", help="only render the tables of a --json file")
+    ap.add_argument(
+        "--track", choices=("all", "outliers", "scale"), default="all", help="which track to run"
+    )
     args = ap.parse_args(argv)
     if args.markdown:
         with open(args.markdown) as fh:
@@ -294,8 +302,12 @@ def main(argv=None):
     jobs += [(s, f, k) for f in FRACTIONS[1:] for k in KINDS for s in range(args.captures)]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as ex:
-        cells = list(ex.map(outlier_cell, jobs, chunksize=8))
-        scale_rows = list(ex.map(scale_cell, range(args.captures), chunksize=8))
+        cells = list(ex.map(outlier_cell, jobs, chunksize=8)) if args.track != "scale" else []
+        scale_rows = (
+            list(ex.map(scale_cell, range(args.captures), chunksize=8))
+            if args.track != "outliers"
+            else []
+        )
     summary, scale = summarise(cells, scale_rows)
     print_tables(summary, scale)
     meta = {

@@ -14,10 +14,15 @@ A failure mode of the joint solve, repaired here: when every camera motion rotat
 common point (the paper's star scheme, whose optical axes all meet at the board centre), the
 scale of vec(R_X) trades off exactly against t_X along (R_A - I) and the joint system is
 rank-deficient; OpenCV then returns a translation hundreds of millimetres off (exact data), or a
-near-zero rotation block. The joint solution is kept only when its rotation block has unit scale
+near-zero rotation block. The joint solution is kept when its rotation block has unit scale
 (within :data:`~handeye.solvers.scaled.SCALE_TOLERANCE`); otherwise R_X comes from the
 homogeneous rotation equations alone (their null vector) and t_X from the least squares of
-``(R_A - I) t = R_X t_B - t_A``, with a :class:`~handeye.HandEyeWarning`.
+``(R_A - I) t = R_X t_B - t_A``, with a :class:`~handeye.HandEyeWarning`. A block off unit scale
+has a second cause: camera translations of another scale (structure from motion), which the
+block absorbs (``vec(s R_X)`` times ``t_B / s``) while t_X stays metric. The two are told apart
+by :func:`~handeye.solvers.scale_fit.fit_scale` at the two-step rotation: when the motions
+determine one common factor and it fits the translations far better
+(:func:`~handeye.solvers.scale_fit.looks_scaled`), the joint solution is kept.
 """
 
 from __future__ import annotations
@@ -31,9 +36,9 @@ from handeye.errors import HandEyeWarning
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import QUAT_OUTER_TO_MATRIX
 from handeye.solvers.motions import Motions
+from handeye.solvers.scale_fit import SCALE_MOMENTS, fit_scale, looks_scaled
 from handeye.solvers.scaled import SCALE_TOLERANCE, block_scale, normalize_rotation
 from handeye.solvers.stacked import (
-    TRANSLATION_MOMENTS,
     MomentFunction,
     Moments,
     StackedMotions,
@@ -51,13 +56,11 @@ def _oo(m: StackedMotions) -> NDArray[np.float64]:
     return OO
 
 
-#: The moments Andreff's solve reads: the translation's, ``andreff_OO`` (:func:`_oo`),
-#: ``tb_tb`` = sum t_B t_B^T and ``ta_tb`` = sum t_A t_B^T.
+#: The moments Andreff's solve reads: the (t_X, s) system's (:data:`SCALE_MOMENTS`: the
+#: translation's and sums of t_A t_B^T, t_B t_B^T, t_A t_A^T) and ``andreff_OO`` (:func:`_oo`).
 ANDREFF_MOMENTS: dict[str, MomentFunction] = {
-    **TRANSLATION_MOMENTS,
+    **SCALE_MOMENTS,
     "andreff_OO": _oo,
-    "tb_tb": lambda m: np.swapaxes(m.tb, -1, -2) @ m.tb,
-    "ta_tb": lambda m: np.swapaxes(m.ta, -1, -2) @ m.tb,
 }
 
 
@@ -120,6 +123,14 @@ def solve_andreff_moments(mo: Moments) -> NDArray[np.float64]:
     _, vecs = np.linalg.eigh(rot_gram[idx])
     R = np.stack([normalize_rotation(v[:, 0].reshape(3, 3)) for v in vecs])
     X[idx] = make_transform(R, translation_lstsq_moments(mo.take(idx), R))
+    # A block scale the motions determine is the camera translations' own (scaled input): the
+    # joint solve's t_X is then metric, as in the paper, and calibrate warns about the units.
+    scaled = looks_scaled(*fit_scale(mo.take(idx), R)[:2])
+    for h in idx[scaled]:
+        X[h] = make_transform(normalize_rotation(x[h, :9].reshape(3, 3)), x[h, 9:])
+    bad = [b for b, keep in zip(bad, scaled, strict=True) if not keep]
+    if not bad:
+        return X
     what = f"rotation block scale {bad[0][1]:.3g}, expected 1"
     if n_sets > 1:
         what = f"{len(bad)} of {n_sets} sets; the first: {what}"

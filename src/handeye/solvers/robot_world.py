@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from handeye.errors import HandEyeWarning
 from handeye.geometry.se3 import make_transform
+from handeye.solvers.scale_fit import SCALE_CONDITION, looks_scaled
 from handeye.solvers.scaled import SCALE_TOLERANCE, block_scale, normalize_rotation
 
 
@@ -102,6 +103,13 @@ def solve_li(
     _, _, Vt = np.linalg.svd(rot_rows, full_matrices=False)
     RU = normalize_rotation(Vt[-1, :9].reshape(3, 3))
     RV = normalize_rotation(Vt[-1, 9:].reshape(3, 3))
+    if looks_scaled(*_scale_fit(P, Q, RV))[0]:
+        # Camera translations of another scale, which the blocks absorb (both are the true
+        # rotations over the factor, and so are the translations): the joint solve, rescaled.
+        return (
+            make_transform(normalize_rotation(bu), x[18:21] / sv),
+            make_transform(normalize_rotation(bv), x[21:24] / sv),
+        )
     warnings.warn(
         f"li: the joint linear system does not fix the rotations' scale (blocks {su:.3g}, "
         f"{sv:.3g}, expected 1), as when the motions rotate about a common point or the data "
@@ -112,3 +120,27 @@ def solve_li(
     )
     tU, tV = _translations(P, Q, RV)
     return make_transform(RU, tU), make_transform(RV, tV)
+
+
+def _scale_fit(
+    P: NDArray[np.float64], Q: NDArray[np.float64], RV: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(s (1,), residual sums of squares (1, 3)) of the least squares of
+    ``R_P t_U + s t_P = R_V t_Q + t_V`` over (t_U, t_V): with s = 1, with the best s, with
+    s = 0 (the view form of :func:`handeye.solvers.scale_fit.fit_scale`; NaN when s is not
+    determined)."""
+    n = len(P)
+    C = np.zeros((n, 3, 7))
+    C[:, :, :3] = P[:, :3, :3]
+    C[:, :, 3:6] = -np.eye(3)
+    C[:, :, 6] = P[:, :3, 3]
+    A, d = C.reshape(3 * n, 7), (Q[:, :3, 3] @ RV.T).reshape(3 * n)
+    ev = np.linalg.eigvalsh(A.T @ A)
+    if ev[0] <= SCALE_CONDITION * ev[-1]:
+        return np.full(1, np.nan), np.full((1, 3), np.nan)
+    fits = [
+        (cols, target, np.linalg.lstsq(cols, target, rcond=None)[0])
+        for cols, target in ((A[:, :6], d - A[:, 6]), (A, d), (A[:, :6], d))
+    ]
+    res = np.array([[float(np.sum((c @ x - t) ** 2)) for c, t, x in fits]])
+    return np.array([fits[1][2][6]]), res

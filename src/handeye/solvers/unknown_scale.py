@@ -21,22 +21,32 @@ from handeye.geometry.se3 import make_transform
 from handeye.solvers.andreff import _andreff_normal
 from handeye.solvers.motions import Motions
 from handeye.solvers.registry import MotionSolver, get_solver
-from handeye.solvers.scaled import normalize_rotation
-from handeye.solvers.stacked import (
-    TRANSLATION_MOMENTS,
-    MomentFunction,
-    Moments,
-    moments_RA_t_of,
-    sum_RA_of,
+from handeye.solvers.scale_fit import (
+    SCALE_MOMENTS,
+    SCALE_WARN_DEVIATION,
+    SCALE_WARN_GAIN,
+    fit_scale,
+    looks_scaled,
+    scale_system,
 )
+from handeye.solvers.scaled import normalize_rotation
+from handeye.solvers.stacked import Moments
+
+__all__ = [
+    "SCALE_METHODS",
+    "SCALE_MODES",
+    "SCALE_MOMENTS",
+    "SCALE_WARN_DEVIATION",
+    "SCALE_WARN_GAIN",
+    "check_scale_mode",
+    "rotation_only",
+    "scale_inconsistency",
+    "solve_with_scale",
+]
 
 SCALE_MODES = ("known", "estimate")
 #: Closed forms whose rotation step does not use the translations.
 SCALE_METHODS = ("tsai", "park", "horaud", "andreff")
-#: Warn when the best common factor differs from 1 by more than this ...
-SCALE_WARN_DEVIATION = 0.05
-#: ... and the translation residual with it is below this fraction of the residual without.
-SCALE_WARN_GAIN = 0.5
 
 
 def check_scale_mode(scale: str, method: str) -> None:
@@ -49,41 +59,6 @@ def check_scale_mode(scale: str, method: str) -> None:
             f"scale='estimate' needs a rotation step free of translations: use one of "
             f"{', '.join(SCALE_METHODS)}, not {method!r}"
         )
-
-
-#: The moments of the (t_X, s) system: the translation's, and ``ta_tb``, ``tb_tb``, ``ta_ta``
-#: (sums of the outer products of the motions' translations).
-SCALE_MOMENTS: dict[str, MomentFunction] = {
-    **TRANSLATION_MOMENTS,
-    "ta_tb": lambda m: np.swapaxes(m.ta, -1, -2) @ m.tb,
-    "tb_tb": lambda m: np.swapaxes(m.tb, -1, -2) @ m.tb,
-    "ta_ta": lambda m: np.swapaxes(m.ta, -1, -2) @ m.ta,
-}
-
-
-def _scale_system(
-    m: Motions | Moments, R: NDArray[np.float64]
-) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """Normal matrix (4, 4), right-hand side (4,) and sum |t_A|^2 of the (t_X, s) system, from
-    the motions' :data:`SCALE_MOMENTS` (a one-set :class:`Moments` or the motions themselves).
-
-    Rows ``J_k = [R_A - I, -R t_B]``, right-hand side ``-t_A``: ``J^T J`` and ``J^T (-t_A)`` are
-    sums of the moments, so no per-motion work happens here.
-    """
-    mo = m if isinstance(m, Moments) else Moments.of(m.stacked, SCALE_MOMENTS)
-    S = sum_RA_of(mo)[0]
-    W_ta, W_tb = (w[0] for w in moments_RA_t_of(mo))
-    tb_sum, ta_sum = mo["tb_sum"][0], mo["ta_sum"][0]
-    # sum (R_A - I)^T R t_B = sum_{i,l} R[i, l] W_tb[i, :, l] - R sum t_B.
-    cross = np.einsum("il,ijl->j", R, W_tb) - R @ tb_sum
-    N = np.empty((4, 4))
-    N[:3, :3] = 2.0 * mo["count"][0] * np.eye(3) - S - S.T
-    N[:3, 3] = N[3, :3] = -cross
-    N[3, 3] = np.trace(mo["tb_tb"][0])  # |R t_B|^2 = |t_B|^2
-    rhs = np.empty(4)
-    rhs[:3] = ta_sum - np.einsum("iji->j", W_ta)  # -sum (R_A - I)^T t_A
-    rhs[3] = np.sum(R * mo["ta_tb"][0])  # sum (R t_B) . t_A
-    return N, rhs, float(np.trace(mo["ta_ta"][0]))
 
 
 def rotation_only(method: str, m: Motions) -> NDArray[np.float64]:
@@ -101,7 +76,8 @@ def solve_with_scale(method: str, m: Motions) -> tuple[NDArray[np.float64], floa
     """X (4, 4) with metric translation and the factor s (camera translations times s are
     metric), from motions whose camera translations share one unknown scale."""
     R = rotation_only(method, m)
-    N, rhs, _ = _scale_system(m, R)
+    N3, rhs3, _ = scale_system(m, R)
+    N, rhs = N3[0], rhs3[0]
     ev = np.linalg.eigvalsh(N)
     if ev[0] <= 1e-12 * ev[-1]:
         raise DegenerateMotionError(
@@ -121,21 +97,12 @@ def solve_with_scale(method: str, m: Motions) -> tuple[NDArray[np.float64], floa
 def scale_inconsistency(m: Motions | Moments, X: NDArray[np.float64]) -> str | None:
     """A warning when the camera translations fit the hand motions far better after one common
     factor (they look like structure-from-motion output of unknown scale), else None."""
-    R, t = X[:3, :3], X[:3, 3]
-    N, rhs, taa = _scale_system(m, R)
-    ev = np.linalg.eigvalsh(N)
-    if ev[0] <= 1e-8 * ev[-1]:
-        return None  # the scale is not determined by these motions: nothing to compare
-    x = np.linalg.solve(N, rhs)
-    res_fit = max(taa - float(rhs @ x), 0.0)
-    x1 = np.concatenate([t, [1.0]])
-    res_one = max(float(x1 @ N @ x1 - 2.0 * rhs @ x1 + taa), 0.0)
-    s = float(x[3])
-    if abs(s - 1.0) > SCALE_WARN_DEVIATION and res_fit < SCALE_WARN_GAIN**2 * res_one:
-        gain = np.sqrt(res_one / max(res_fit, 1e-300))
-        return (
-            f"the camera translations fit the robot motions {gain:.3g}x "
-            f"better after scaling them by {s:.4g}: if they come from structure from motion or "
-            "visual odometry (unknown scale), pass scale='estimate'; otherwise check the units"
-        )
-    return None
+    s, res, _ = fit_scale(m, X[:3, :3])
+    if not looks_scaled(s, res)[0]:
+        return None
+    gain = np.sqrt(res[0, 0] / max(res[0, 1], 1e-300))
+    return (
+        f"the camera translations fit the robot motions {gain:.3g}x "
+        f"better after scaling them by {s[0]:.4g}: if they come from structure from motion or "
+        "visual odometry (unknown scale), pass scale='estimate'; otherwise check the units"
+    )
