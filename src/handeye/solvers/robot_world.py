@@ -70,7 +70,12 @@ def solve_li(
     """(U, V), each (4, 4), of P[i] @ U = V @ Q[i] by Li, Wang and Wu's linear system; metres.
 
     Unknowns [vec(R_U), vec(R_V), t_U, t_V] (row-major vec), eq. (19), solved jointly in least
-    squares; the rotation blocks are then projected onto SO(3).
+    squares; the rotation blocks are then projected onto SO(3). Blocks off unit scale (beyond
+    :data:`~handeye.solvers.scaled.SCALE_TOLERANCE`): camera translations (P's) of another
+    scale, when one common factor fits them far better
+    (:func:`~handeye.solvers.scale_fit.looks_scaled`), keep the joint solution with its
+    translations divided by the block's factor (metric); otherwise the motions leave the scale
+    free, and rotations and translations are re-solved in two steps, with a warning.
     """
     n = len(P)
     RP, tP = P[:, :3, :3], P[:, :3, 3]
