@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from handeye.errors import HandEyeWarning
 from handeye.geometry.se3 import make_transform
+from handeye.solvers.scale_fit import SCALE_CONDITION, looks_scaled
 from handeye.solvers.scaled import SCALE_TOLERANCE, block_scale, normalize_rotation
 
 
@@ -69,7 +70,12 @@ def solve_li(
     """(U, V), each (4, 4), of P[i] @ U = V @ Q[i] by Li, Wang and Wu's linear system; metres.
 
     Unknowns [vec(R_U), vec(R_V), t_U, t_V] (row-major vec), eq. (19), solved jointly in least
-    squares; the rotation blocks are then projected onto SO(3).
+    squares; the rotation blocks are then projected onto SO(3). Blocks off unit scale (beyond
+    :data:`~handeye.solvers.scaled.SCALE_TOLERANCE`): camera translations (P's) of another
+    scale, when one common factor fits them far better
+    (:func:`~handeye.solvers.scale_fit.looks_scaled`), keep the joint solution with its
+    translations divided by the block's factor (metric); otherwise the motions leave the scale
+    free, and rotations and translations are re-solved in two steps, with a warning.
     """
     n = len(P)
     RP, tP = P[:, :3, :3], P[:, :3, 3]
@@ -102,6 +108,13 @@ def solve_li(
     _, _, Vt = np.linalg.svd(rot_rows, full_matrices=False)
     RU = normalize_rotation(Vt[-1, :9].reshape(3, 3))
     RV = normalize_rotation(Vt[-1, 9:].reshape(3, 3))
+    if looks_scaled(*_scale_fit(P, Q, RV))[0]:
+        # Camera translations of another scale, which the blocks absorb (both are the true
+        # rotations over the factor, and so are the translations): the joint solve, rescaled.
+        return (
+            make_transform(normalize_rotation(bu), x[18:21] / sv),
+            make_transform(normalize_rotation(bv), x[21:24] / sv),
+        )
     warnings.warn(
         f"li: the joint linear system does not fix the rotations' scale (blocks {su:.3g}, "
         f"{sv:.3g}, expected 1), as when the motions rotate about a common point or the data "
@@ -112,3 +125,27 @@ def solve_li(
     )
     tU, tV = _translations(P, Q, RV)
     return make_transform(RU, tU), make_transform(RV, tV)
+
+
+def _scale_fit(
+    P: NDArray[np.float64], Q: NDArray[np.float64], RV: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(s (1,), residual sums of squares (1, 3)) of the least squares of
+    ``R_P t_U + s t_P = R_V t_Q + t_V`` over (t_U, t_V): with s = 1, with the best s, with
+    s = 0 (the view form of :func:`handeye.solvers.scale_fit.fit_scale`; NaN when s is not
+    determined)."""
+    n = len(P)
+    C = np.zeros((n, 3, 7))
+    C[:, :, :3] = P[:, :3, :3]
+    C[:, :, 3:6] = -np.eye(3)
+    C[:, :, 6] = P[:, :3, 3]
+    A, d = C.reshape(3 * n, 7), (Q[:, :3, 3] @ RV.T).reshape(3 * n)
+    ev = np.linalg.eigvalsh(A.T @ A)
+    if ev[0] <= SCALE_CONDITION * ev[-1]:
+        return np.full(1, np.nan), np.full((1, 3), np.nan)
+    fits = [
+        (cols, target, np.linalg.lstsq(cols, target, rcond=None)[0])
+        for cols, target in ((A[:, :6], d - A[:, 6]), (A, d), (A[:, :6], d))
+    ]
+    res = np.array([[float(np.sum((c @ x - t) ** 2)) for c, t, x in fits]])
+    return np.array([fits[1][2][6]]), res
