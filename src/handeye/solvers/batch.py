@@ -29,14 +29,16 @@ from handeye.solvers.daniilidis import solve_daniilidis_stacked
 from handeye.solvers.diagnostics import MIN_AXIS_SPREAD, MIN_ROTATION_RAD
 from handeye.solvers.horaud import solve_horaud_stacked
 from handeye.solvers.motions import (
+    many_pairs,
     pair_indices,
+    pair_motions,
     pose_ranks,
     stacked_pair_motions,
     view_parts,
 )
 from handeye.solvers.park import solve_park_stacked
 from handeye.solvers.registry import PoseSolver, get_solver
-from handeye.solvers.stacked import StackedMotions
+from handeye.solvers.stacked import PER_MOTION_TERMS, StackedMotions, gather_motions
 from handeye.solvers.tsai import solve_tsai_stacked
 
 #: The stacked form of every AX = XB solver: X (H, 4, 4) from H motion sets.
@@ -99,7 +101,12 @@ def stacked_motions(
     pairs: str = "all",
 ) -> StackedMotions:
     """Motions of each subset (H, P per subset), built as :func:`motions_from_poses` builds
-    them for that subset alone (``"all"`` pairs oriented by the canonical view order)."""
+    them for that subset alone (``"all"`` pairs oriented by the canonical view order).
+
+    A subset of few views has its motions formed pair by pair (:func:`pair_motions`), so each
+    distinct (ordered) pair of views is formed once for the whole batch and gathered; a subset
+    of many views forms its own from per-view products, as a single solve of it does.
+    """
     H, k = subsets.shape
     if pairs == "spread":
         raise InvalidArgumentError(
@@ -111,27 +118,79 @@ def stacked_motions(
         hand[:, :3, :3], hand[:, :3, 3], T_cam_target[:, :3, :3], T_cam_target[:, :3, 3]
     )
     local = pair_indices(k, pairs)
-    p = np.broadcast_to(local, (H,) + local.shape)
+    M = len(local)
+    if many_pairs(M, k):
+        p = np.broadcast_to(local, (H, M, 2))
+        if pairs == "all":
+            # The canonical order of a subset's views is the order of their ranks among all.
+            rank = pose_ranks(T_base_flange, T_cam_target)[subsets]
+            swap = np.take_along_axis(rank, p[..., 0], 1) > np.take_along_axis(rank, p[..., 1], 1)
+            p = np.where(swap[..., None], p[..., ::-1], p)
+        picked = tuple(v[subsets] for v in parts)
+        return stacked_pair_motions(picked, np.ascontiguousarray(p))  # type: ignore[arg-type]
+    i, j = subsets[:, local[:, 0]], subsets[:, local[:, 1]]
     if pairs == "all":
-        # The canonical order of a subset's views is the order of their ranks among all views.
-        rank = pose_ranks(T_base_flange, T_cam_target)[subsets]
-        swap = np.take_along_axis(rank, p[..., 0], 1) > np.take_along_axis(rank, p[..., 1], 1)
-        p = np.where(swap[..., None], p[..., ::-1], p)
-    picked = tuple(v[subsets] for v in parts)
-    return stacked_pair_motions(picked, np.ascontiguousarray(p))  # type: ignore[arg-type]
+        rank = pose_ranks(T_base_flange, T_cam_target)
+        swap = rank[i] > rank[j]
+        i, j = np.where(swap, j, i), np.where(swap, i, j)
+    n = len(T_base_flange)
+    code = i * n + j
+    if n * n <= 2 * code.size:
+        # Every ordered pair of the views (a view with itself included: repeats).
+        formed, where = np.arange(n * n), code
+    else:
+        formed, inverse = np.unique(code, return_inverse=True)
+        where = inverse.reshape(code.shape)
+    qa, ta, qb, tb = pair_motions(parts, formed // n, formed % n)
+    pairs_formed = StackedMotions(qa[None], ta[None], qb[None], tb[None])
+    return gather_motions(pairs_formed, where, terms=PER_MOTION_TERMS)
+
+
+def _middle_eigenvalues(A: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The middle eigenvalue (H,) of symmetric 3x3 matrices A (H, 3, 3), in closed form (the
+    trigonometric solution of the characteristic cubic); its error, up to about 1e-8 times
+    the eigenvalues' scale where two of them nearly coincide, is bounded by the caller."""
+    a00, a11, a22 = A[:, 0, 0], A[:, 1, 1], A[:, 2, 2]
+    a01, a02, a12 = A[:, 0, 1], A[:, 0, 2], A[:, 1, 2]
+    q = (a00 + a11 + a22) / 3.0
+    b00, b11, b22 = a00 - q, a11 - q, a22 - q
+    p = np.sqrt(
+        (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0
+    )
+    det = (
+        b00 * (b11 * b22 - a12 * a12)
+        - a01 * (a01 * b22 - a12 * a02)
+        + a02 * (a01 * a12 - b11 * a02)
+    )
+    safe = np.where(p > 0, p, 1.0)
+    phi = np.arccos(np.clip(det / (2.0 * safe * safe * safe), -1.0, 1.0)) / 3.0
+    hi = q + 2.0 * p * np.cos(phi)
+    lo = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    mid: NDArray[np.float64] = (3.0 * q - hi) - lo
+    return mid
+
+
+#: Relative to the eigenvalues' scale, the margin around MIN_AXIS_SPREAD within which the
+#: closed-form middle eigenvalue (error below ~1.2e-8 of that scale, measured on 10^6 scatter
+#: matrices down to nearly parallel axes) does not decide and ``eigvalsh`` does.
+SPREAD_MARGIN = 1e-6
 
 
 def solvable_sets(m: StackedMotions) -> NDArray[np.bool_]:
-    """Per set (H,): a hand rotation of at least MIN_ROTATION_RAD and two non-parallel axes."""
-    v = m.qa[..., 1:]
-    s = np.sqrt(np.einsum("hmi,hmi->hm", v, v))
-    ang = 2.0 * np.arctan2(s, m.qa[..., 0])
+    """Per set (H,): a hand rotation of at least MIN_ROTATION_RAD and two non-parallel axes
+    (the middle eigenvalue of the axis scatter at least MIN_AXIS_SPREAD: the test of
+    :func:`handeye.calibrate`, decided by ``eigvalsh`` for every set near the threshold)."""
+    ang, unit = m.hand_axes
     use = ang >= MIN_ROTATION_RAD
-    axes = np.where(use[..., None], v / np.maximum(s, 1e-300)[..., None], 0.0)
+    axes = np.where(use[..., None], unit, 0.0)
     n_use = np.maximum(use.sum(axis=1), 1)
     scatter = np.swapaxes(axes, -1, -2) @ axes / n_use[:, None, None]
-    ev = np.linalg.eigvalsh(scatter)  # ascending: the middle one is index 1
-    ok: NDArray[np.bool_] = (ang.max(axis=1) >= MIN_ROTATION_RAD) & (ev[:, 1] >= MIN_AXIS_SPREAD)
+    middle = _middle_eigenvalues(scatter)
+    scale = np.abs(np.trace(scatter, axis1=1, axis2=2)) + np.abs(scatter).max(axis=(1, 2))
+    near = ~(np.abs(middle - MIN_AXIS_SPREAD) > SPREAD_MARGIN * scale)  # NaN counts as near
+    if near.any():
+        middle[near] = np.linalg.eigvalsh(scatter[near])[:, 1]  # ascending: the middle one
+    ok: NDArray[np.bool_] = (ang.max(axis=1) >= MIN_ROTATION_RAD) & (middle >= MIN_AXIS_SPREAD)
     return ok
 
 

@@ -239,10 +239,15 @@ def _canonical_orientation(
 
 
 def _canonical_rows(q: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Quaternion rows (M, 4) flipped into the hemisphere w >= 0."""
+    """Quaternion rows (M, 4) flipped into the hemisphere w >= 0, each row on its own (a row's
+    bits do not depend on the other rows)."""
     w = q[:, 0]
     q = q * np.where(w < 0, -1.0, 1.0)[:, None]
-    return q if w.all() else quat_wxyz_canonical(q)
+    if w.all():
+        return q
+    zero = w == 0
+    q[zero] = quat_wxyz_canonical(q[zero])
+    return q
 
 
 # Left-product matrices of conj(p): conj(p) * q == (p @ _LCONJ)[...] @ q, and of p times D,
@@ -250,6 +255,61 @@ def _canonical_rows(q: NDArray[np.float64]) -> NDArray[np.float64]:
 _D = np.diag([1.0, -1.0, -1.0, -1.0])
 _LCONJ = np.einsum("aij,ab->bij", LEFT_PRODUCT_BASIS, _D).reshape(4, 16)
 _LD = (LEFT_PRODUCT_BASIS @ _D).reshape(4, 16)
+
+
+def _conj_times(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """conj(p) * q for quaternion rows (P, 4), term by term in a fixed order."""
+    pw, px, py, pz = p[:, 0], p[:, 1], p[:, 2], p[:, 3]
+    qw, qx, qy, qz = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    out = np.empty_like(p)
+    out[:, 0] = pw * qw + px * qx + py * qy + pz * qz
+    out[:, 1] = pw * qx - px * qw - py * qz + pz * qy
+    out[:, 2] = pw * qy + px * qz - py * qw - pz * qx
+    out[:, 3] = pw * qz - px * qy + py * qx - pz * qw
+    return out
+
+
+def _times_conj(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """p * conj(q) for quaternion rows (P, 4), term by term in a fixed order."""
+    pw, px, py, pz = p[:, 0], p[:, 1], p[:, 2], p[:, 3]
+    qw, qx, qy, qz = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    out = np.empty_like(p)
+    out[:, 0] = pw * qw + px * qx + py * qy + pz * qz
+    out[:, 1] = -pw * qx + px * qw - py * qz + pz * qy
+    out[:, 2] = -pw * qy + px * qz + py * qw - pz * qx
+    out[:, 3] = -pw * qz - px * qy + py * qx + pz * qw
+    return out
+
+
+def _rotate(
+    R: NDArray[np.float64], v: NDArray[np.float64], transpose: bool
+) -> NDArray[np.float64]:
+    """R v (or R^T v) for rows R (P, 3, 3), v (P, 3), term by term in a fixed order."""
+    Rt = np.swapaxes(R, -1, -2) if transpose else R
+    out: NDArray[np.float64] = (
+        Rt[:, :, 0] * v[:, 0, None] + Rt[:, :, 1] * v[:, 1, None] + Rt[:, :, 2] * v[:, 2, None]
+    )
+    return out
+
+
+def pair_motions(
+    parts: ViewParts, i: NDArray[np.int64], j: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], ...]:
+    """(qa, ta, qb, tb) of the view pairs (i[k], j[k]) (P,) from the per-view terms
+    (:func:`view_parts`, each (n, ...)).
+
+    Each motion is formed on its own by elementwise arithmetic in a fixed order, so its bits do
+    not depend on which or how many pairs are formed with it: a batch solve forms each pair of
+    its views once and gathers them per subset, and a single solve of a few views forms the
+    same bits.
+    """
+    qH, RH, tH, qC, RC, tC, u = parts
+    qa = _canonical_rows(_conj_times(qH[i], qH[j]))
+    qb = _canonical_rows(_times_conj(qC[i], qC[j]))
+    # t_A = R_Hi^T (t_Hj - t_Hi); t_B = t_Ci - R_Ci R_Cj^T t_Cj = t_Ci - R_Ci u_j.
+    ta = _rotate(RH[i], tH[j] - tH[i], transpose=True)
+    tb = tC[i] - _rotate(RC[i], u[j], transpose=False)
+    return qa, ta, qb, tb
 
 
 def _gather(a: NDArray[np.float64], idx: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -261,7 +321,7 @@ def _gather(a: NDArray[np.float64], idx: NDArray[np.int64]) -> NDArray[np.float6
     return out
 
 
-def _many_pairs(n_pairs: int, n: int) -> bool:
+def many_pairs(n_pairs: int, n: int) -> bool:
     """Whether n_pairs pairs of n views are many enough to form all n^2 per-view products
     at once: more than 4n of them (the products' fixed cost pays off) and more than n^2 / 4
     (the n^2 products then cost at most 4x the pairs' own memory; a sparse pairing of
@@ -276,21 +336,14 @@ def _pair_products(
     i: NDArray[np.int64],
     j: NDArray[np.int64],
 ) -> NDArray[np.float64]:
-    """Rows ``L(p_i) @ q_j`` (H, M, 4) for pairs (i, j) of each set (indices (H, M) into the
-    set's n views), L = p @ basis (4, 16) reshaped (4, 4); p, q of shape (H, n, 4).
-
-    With many pairs, every (i, j) product of a set comes from one (4n, 4) @ (4, n) product.
-    """
+    """Rows ``L(p_i) @ q_j`` (H, M, 4) for many pairs (i, j) of each set (indices (H, M) into
+    the set's n views), L = p @ basis (4, 16) reshaped (4, 4); p, q of shape (H, n, 4): every
+    (i, j) product of a set comes from one (4n, 4) @ (4, n) product."""
     H, n = p.shape[:2]
     L = (p @ basis).reshape(H, n, 4, 4)
-    if _many_pairs(i.shape[1], n):
-        # all[j, i, c] = sum_b q[j, b] L[i, c, b], laid out so that each pair is one row.
-        every = (q @ np.swapaxes(L.reshape(H, 4 * n, 4), -1, -2)).reshape(H, n * n, 4)
-        return _gather(every, j * n + i)
-    Li = _gather(L, i)
-    qj = _gather(q, j)
-    products: NDArray[np.float64] = np.einsum("hkab,hkb->hka", Li, qj)
-    return products
+    # all[j, i, c] = sum_b q[j, b] L[i, c, b], laid out so that each pair is one row.
+    every = (q @ np.swapaxes(L.reshape(H, 4 * n, 4), -1, -2)).reshape(H, n * n, 4)
+    return _gather(every, j * n + i)
 
 
 def motions_from_poses(
@@ -378,21 +431,24 @@ def stacked_pair_motions(parts: ViewParts, p: NDArray[np.int64]) -> StackedMotio
     H, n = qH.shape[:2]
     i, j = p[..., 0], p[..., 1]
     M = i.shape[1]
+    if not many_pairs(M, n):
+        flat = tuple(v.reshape((H * n,) + v.shape[2:]) for v in parts)
+        offset = n * np.arange(H)[:, None]
+        qa, ta, qb, tb = pair_motions(
+            flat,  # type: ignore[arg-type]  # a 7-tuple
+            (i + offset).reshape(-1),
+            (j + offset).reshape(-1),
+        )
+        return StackedMotions(
+            qa.reshape(H, M, 4), ta.reshape(H, M, 3), qb.reshape(H, M, 4), tb.reshape(H, M, 3)
+        )
     qa = _canonical_rows(_pair_products(qH, qH, _LCONJ, i, j).reshape(H * M, 4))
     qb = _canonical_rows(_pair_products(qC, qC, _LD, i, j).reshape(H * M, 4))
-    # t_A = R_Hi^T (t_Hj - t_Hi); t_B = t_Ci - R_Ci R_Cj^T t_Cj.
-    if _many_pairs(M, n):
-        # Row j * n + i of P holds R_Hi^T t_Hj; of Q, R_Ci u_j: one product each, row gathers.
-        P = (tH @ RH.transpose(0, 2, 1, 3).reshape(H, 3, 3 * n)).reshape(H, n * n, 3)
-        ta = _gather(P, j * n + i)
-        ta = ta - _gather(P, i * n + i)
-        Q = (u @ np.swapaxes(RC.reshape(H, 3 * n, 3), -1, -2)).reshape(H, n * n, 3)
-        tb = _gather(tC, i) - np.take_along_axis(Q, (j * n + i)[..., None], 1)
-    else:
-        RHi = _gather(RH, i)
-        tHi = _gather(tH, i)
-        tHj = _gather(tH, j)
-        ta = np.einsum("hkba,hkb->hka", RHi, tHj - tHi)
-        RCi = _gather(RC, i)
-        tb = _gather(tC, i) - np.einsum("hkab,hkb->hka", RCi, _gather(u, j))
+    # t_A = R_Hi^T (t_Hj - t_Hi); t_B = t_Ci - R_Ci R_Cj^T t_Cj, from all n^2 products: row
+    # j * n + i of P holds R_Hi^T t_Hj; of Q, R_Ci u_j: one product each, row gathers.
+    P = (tH @ RH.transpose(0, 2, 1, 3).reshape(H, 3, 3 * n)).reshape(H, n * n, 3)
+    ta = _gather(P, j * n + i)
+    ta = ta - _gather(P, i * n + i)
+    Q = (u @ np.swapaxes(RC.reshape(H, 3 * n, 3), -1, -2)).reshape(H, n * n, 3)
+    tb = _gather(tC, i) - np.take_along_axis(Q, (j * n + i)[..., None], 1)
     return StackedMotions(qa.reshape(H, M, 4), ta, qb.reshape(H, M, 4), tb)

@@ -6,9 +6,11 @@ IEEE Trans. Robotics and Automation 10(5):717-721, 1994.
 Mapping: A_k = hand motion, B_k = camera motion, X = the hand-eye transform.
 
 Rotation: with alpha_k = log R_A, beta_k = log R_B (rotation vectors), M = sum beta_k alpha_k^T
-and R_X = (M^T M)^(-1/2) M^T (eq. 13), computed as V U^T from the SVD M = U S V^T with det = +1
-enforced (the textbook formula returns a reflection when det M < 0). Translation: least squares of
-``(I - R_A) t_X = t_A - R_X t_B``. Same as OpenCV's ``CALIB_HAND_EYE_PARK``.
+and R_X = (M^T M)^(-1/2) M^T (eq. 13), i.e. V U^T from the SVD M = U S V^T, with det = +1
+enforced (the textbook formula returns a reflection when det M < 0): the rotation maximising
+tr(R M), computed as Horn's quaternion (the top eigenvector of a symmetric 4x4 matrix).
+Translation: least squares of ``(I - R_A) t_X = t_A - R_X t_B``. Same as OpenCV's
+``CALIB_HAND_EYE_PARK``.
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.geometry.se3 import make_transform
-from handeye.geometry.so3 import rotvec_from_quat_wxyz
+from handeye.geometry.so3 import matrix_from_quat_wxyz, rotvec_from_quat_wxyz
+from handeye.geometry.sym4 import smallest_eigenvectors
 from handeye.solvers.motions import Motions
 from handeye.solvers.stacked import (
     TRANSLATION_MOMENTS,
@@ -36,28 +39,59 @@ def park_rotations(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[
 
 def _beta_alpha(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[np.float64]:
     """M = sum_k beta_k alpha_k^T (H, 3, 3) of the rotation vectors of B_k and A_k."""
-    alpha = rotvec_from_quat_wxyz(qa)
-    beta = rotvec_from_quat_wxyz(qb)
+    return _moment_of_rotvecs(rotvec_from_quat_wxyz(qa), rotvec_from_quat_wxyz(qb))
+
+
+def _moment_of_rotvecs(
+    alpha: NDArray[np.float64], beta: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """M = sum_k beta_k alpha_k^T (H, 3, 3) from the rotation vectors (H, M, 3)."""
     M: NDArray[np.float64] = np.swapaxes(beta, -1, -2) @ alpha
     return M
 
 
+def horn_matrix(M: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Horn's symmetric 4x4 matrix N (H, 4, 4) of correlations M (H, 3, 3): for a unit
+    quaternion q of rotation R, ``q^T N q = tr(R M)``."""
+    xx, xy, xz = M[:, 0, 0], M[:, 0, 1], M[:, 0, 2]
+    yx, yy, yz = M[:, 1, 0], M[:, 1, 1], M[:, 1, 2]
+    zx, zy, zz = M[:, 2, 0], M[:, 2, 1], M[:, 2, 2]
+    N = np.empty((len(M), 4, 4))
+    N[:, 0, 0] = (xx + yy) + zz
+    N[:, 1, 1] = (xx - yy) - zz
+    N[:, 2, 2] = (yy - xx) - zz
+    N[:, 3, 3] = (zz - xx) - yy
+    for (i, j), v in {
+        (0, 1): yz - zy,
+        (0, 2): zx - xz,
+        (0, 3): xy - yx,
+        (1, 2): xy + yx,
+        (1, 3): zx + xz,
+        (2, 3): yz + zy,
+    }.items():
+        N[:, i, j] = v
+        N[:, j, i] = v
+    return N
+
+
 def park_rotations_from_moment(M: NDArray[np.float64]) -> NDArray[np.float64]:
-    """R_X (H, 3, 3) = V U^T from the SVD of M = sum beta alpha^T (H, 3, 3), det +1."""
-    U, _, Vt = np.linalg.svd(M)
-    V = np.swapaxes(Vt, -1, -2)
-    Ut = np.swapaxes(U, -1, -2)
-    d = np.sign(np.linalg.det(V @ Ut))
-    D = np.ones(M.shape[:-2] + (3,))
-    D[..., 2] = np.where(d == 0, 1.0, d)
-    R: NDArray[np.float64] = (V * D[..., None, :]) @ Ut
+    """R_X (H, 3, 3) from M = sum beta alpha^T (H, 3, 3): the rotation maximising
+    ``tr(R M) = sum alpha^T R beta``, which is V D U^T of the SVD M = U S V^T with
+    D = diag(1, 1, det(V U^T)) (eq. 13 with det +1 enforced).
+
+    Computed as Horn's quaternion: the eigenvector of the largest eigenvalue of
+    :func:`horn_matrix` (:func:`~handeye.geometry.sym4.smallest_eigenvectors` of -N), by
+    elementwise arithmetic, so that a stack of a thousand sets costs a few dozen numpy
+    operations and each set's bits do not depend on the stack.
+    """
+    R: NDArray[np.float64] = matrix_from_quat_wxyz(smallest_eigenvectors(-horn_matrix(M)))
     return R
 
 
 #: The moments Park's solve reads: the translation's and ``park_M`` = sum beta alpha^T.
 PARK_MOMENTS: dict[str, MomentFunction] = {
     **TRANSLATION_MOMENTS,
-    "park_M": lambda m: _beta_alpha(m.qa, m.qb),
+    "park_M": lambda m: _moment_of_rotvecs(*m.rotvecs),
 }
 
 

@@ -29,7 +29,9 @@ from handeye.geometry.so3 import (
     QUAT_OUTER_TO_MATRIX,
     RIGHT_PRODUCT_BASIS,
     quat_wxyz_conjugate,
+    rotvec_from_quat_wxyz,
 )
+from handeye.geometry.sym4 import smallest_eigenvectors
 
 # sum_k Q(q_A)^T W(q_B) = sum_ab (sum_k q_A,a q_B,b) LB[a]^T RB[b]: a constant (16, 16) map.
 HORAUD_BASIS = np.einsum("aji,bjl->abil", LEFT_PRODUCT_BASIS, RIGHT_PRODUCT_BASIS).reshape(16, 16)
@@ -64,9 +66,7 @@ def horaud_from_product(P: NDArray[np.float64], count: NDArray[np.float64]) -> N
     H = P.shape[0]
     K = np.einsum("hk,kl->hl", P.reshape(H, 16), HORAUD_BASIS).reshape(H, 4, 4)
     S = 2.0 * count[:, None, None] * np.eye(4) - K - _t(K)
-    _, vecs = np.linalg.eigh(S)
-    q: NDArray[np.float64] = vecs[..., 0]
-    return q
+    return smallest_eigenvectors(S)
 
 
 def consistent_stacked(
@@ -139,6 +139,20 @@ class StackedMotions:
     def quats(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(qa, qb) with sign-consistent q_B per set (:func:`consistent_stacked`)."""
         return consistent_stacked(self.qa, self.qb)
+
+    @cached_property
+    def rotvecs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(alpha, beta), each (H, M, 3): the rotation vectors (radians, angles in [0, pi]) of
+        the hand and camera motions."""
+        return rotvec_from_quat_wxyz(self.qa), rotvec_from_quat_wxyz(self.qb)
+
+    @cached_property
+    def hand_axes(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(angle (H, M), radians in [0, pi], and unit axis (H, M, 3)) of each hand motion's
+        rotation; the axis of a zero rotation is 0."""
+        v = self.qa[..., 1:]
+        s = np.sqrt(np.einsum("...i,...i->...", v, v))
+        return 2.0 * np.arctan2(s, self.qa[..., 0]), v / np.maximum(s, 1e-300)[..., None]
 
     @cached_property
     def outer_a(self) -> NDArray[np.float64]:
@@ -259,16 +273,29 @@ def translation_lstsq_moments(mo: Moments, R: NDArray[np.float64]) -> NDArray[np
     return t
 
 
+#: The terms of a :class:`StackedMotions` that each motion gives on its own (elementwise, so
+#: the same bits in any set): :func:`gather_motions` can carry them over instead of re-forming
+#: them per set.
+PER_MOTION_TERMS = ("rotvecs", "hand_axes")
+
+
 def gather_motions(
-    m: StackedMotions, index: NDArray[np.intp], quats_from: StackedMotions | None = None
+    m: StackedMotions,
+    index: NDArray[np.intp],
+    quats_from: StackedMotions | None = None,
+    terms: tuple[str, ...] = (),
 ) -> StackedMotions:
     """The motions ``index`` (H', k) of the one set of m, as H' sets of k motions each.
 
     ``quats_from`` (a one-set stack over the same motions as m, often m itself): the new sets
     keep its sign-consistent quaternions instead of choosing their own, so that their moments
-    are exactly the share of those motions in the moments of ``quats_from``.
+    are exactly the share of those motions in the moments of ``quats_from``. ``terms`` (names
+    from :data:`PER_MOTION_TERMS`) are formed once on m and gathered with the motions.
     """
     sub = StackedMotions(m.qa[0][index], m.ta[0][index], m.qb[0][index], m.tb[0][index])
+    for name in terms:
+        # cached_property stores in the instance dict; a frozen dataclass allows that write.
+        sub.__dict__[name] = tuple(v[0][index] for v in getattr(m, name))
     if quats_from is not None:
         qa, qb = quats_from.quats
         # cached_property stores in the instance dict; a frozen dataclass allows that write.
