@@ -1,6 +1,7 @@
 """Batched closed forms: 1000 subsets of 3 to 5 views of a 19-view capture in one call each.
 
-``handeye.solve_batch`` (three calls: 334 triples, 333 quadruples, 333 quintuples) against a
+``handeye.solve_batch`` (one call on 334 triples, 333 quadruples and 333 quintuples, given as a
+list of the three index arrays; and, for comparison, three calls, one per size) against a
 Python loop of ``cv2.calibrateHandEye`` over the same 1000 subsets, interleaved in one run; the
 median of repeated runs and their ratio. Single-threaded BLAS (see bench_closed_forms). Run:
 
@@ -51,12 +52,15 @@ def main(argv=None):
     )
     for m in args.methods:
         code = SOLVERS[m].opencv_constant
-        tb, tc = [], []
+        tb, t3, tc = [], [], []
         for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            handeye.solve_batch(m, F, C, S)
+            tb.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             for s in S:
                 handeye.solve_batch(m, F, C, s)
-            tb.append(time.perf_counter() - t0)
+            t3.append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             for s in S:
                 for r in s:
@@ -64,9 +68,11 @@ def main(argv=None):
                         F[r, :3, :3], F[r, :3, 3], C[r, :3, :3], C[r, :3, 3], method=code
                     )
             tc.append(time.perf_counter() - t0)
-        b, c = 1e3 * np.median(tb), 1e3 * np.median(tc)
-        print(f"{m:10s} solve_batch {b:7.1f} ms | cv2 loop {c:7.1f} ms | ratio {c / b:5.1f}x")
-
+        b, b3, c = (1e3 * np.median(t) for t in (tb, t3, tc))
+        print(
+            f"{m:10s} solve_batch {b:7.1f} ms (three calls {b3:7.1f} ms) | cv2 loop {c:7.1f} ms"
+            f" | ratio {c / b:5.1f}x ({c / b3:5.1f}x)"
+        )
 
 if __name__ == "__main__":
     main()

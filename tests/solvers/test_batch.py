@@ -76,3 +76,63 @@ def test_batch_rejects_bad_subsets(subsets, match):
     case = make_case(1, n=10)
     with pytest.raises(InvalidArgumentError, match=match):
         solve_batch("park", case.T_base_flange, case.T_cam_target, subsets)
+
+
+@pytest.mark.parametrize("method", CLOSED_FORMS)
+def test_batch_of_several_sizes_in_one_call_equals_single_solves(method):
+    """A list of subset arrays of sizes 3, 4, 6 is solved in one call, rows in list order."""
+    case = make_case(4, n=12, cam_noise=(1e-3, 1e-3))
+    rng = np.random.default_rng(1)
+    groups = [np.array([rng.choice(12, k, replace=False) for _ in range(6)]) for k in (3, 4, 6)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", handeye.HandEyeWarning)
+        out = solve_batch(method, case.T_base_flange, case.T_cam_target, groups)
+    rows = [s for g in groups for s in g]
+    assert out.X.shape == (len(rows), 4, 4)
+    for h, s in enumerate(rows):
+        assert np.array_equal(out.X[h], _single(method, case, s), equal_nan=True), h
+
+
+@pytest.mark.parametrize("pairs", ["consecutive", "first"])
+@pytest.mark.parametrize("method", ["park", "tsai", "daniilidis"])
+def test_batch_with_ordered_pairings_equals_single_solves(method, pairs):
+    """Pairings in the subset's own order gather both orientations of a pair bit for bit."""
+    case = make_case(6, n=10, cam_noise=(1e-3, 1e-3))
+    rng = np.random.default_rng(2)
+    subsets = np.array([rng.choice(10, 5, replace=False) for _ in range(12)])
+    F, C = case.T_base_flange, case.T_cam_target
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", handeye.HandEyeWarning)
+        out = solve_batch(method, F, C, subsets, pairs=pairs)
+        for h, s in enumerate(subsets):
+            X = handeye.calibrate(F[s], C[s], method=method, pairs=pairs).X
+            assert np.array_equal(out.X[h], X), h
+
+
+def test_batch_with_repeated_views_equals_single_solves():
+    """Bootstrap rows (repeats) equal calibrate() on the repeated views bit for bit."""
+    case = make_case(7, n=9, cam_noise=(1e-3, 1e-3))
+    rng = np.random.default_rng(3)
+    subsets = rng.integers(0, 9, size=(15, 9))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", handeye.HandEyeWarning)
+        out = solve_batch("park", case.T_base_flange, case.T_cam_target, subsets, distinct=False)
+    for h, s in enumerate(subsets):
+        assert np.array_equal(out.X[h], _single("park", case, s), equal_nan=True), h
+
+
+def test_axis_spread_decides_as_eigvalsh_at_the_threshold():
+    """The closed-form spread test agrees with eigvalsh just above and below MIN_AXIS_SPREAD."""
+    from handeye.solvers.batch import axis_spread
+    from handeye.solvers.diagnostics import MIN_AXIS_SPREAD
+
+    rng = np.random.default_rng(4)
+    Q = np.linalg.qr(rng.normal(size=(400, 3, 3)))[0]
+    middle = MIN_AXIS_SPREAD * (1.0 + rng.choice([-1, 1], 400) * 10 ** rng.uniform(-12, 0, 400))
+    ev = np.stack([rng.uniform(0, 1, 400) * middle, middle, rng.uniform(0.3, 1, 400)], axis=1)
+    scatter = Q * ev[:, None, :] @ np.swapaxes(Q, -1, -2)
+    scatter = (scatter + np.swapaxes(scatter, -1, -2)) / 2
+    lapack = np.linalg.eigvalsh(scatter)[:, 1]
+    assert np.array_equal(axis_spread(scatter) >= MIN_AXIS_SPREAD, lapack >= MIN_AXIS_SPREAD)
+    far = np.abs(lapack / MIN_AXIS_SPREAD - 1) > 0.5
+    assert np.allclose(axis_spread(scatter)[far], lapack[far], rtol=0, atol=1e-7)

@@ -362,3 +362,20 @@ def test_linear_methods_on_a_common_rotation_centre(method):
         res = handeye.calibrate(F, C, method=method)
     ang, dist = pose_error(res.X, X)
     assert ang < EXACT_TOL and dist < EXACT_TOL
+
+
+def test_park_rotation_is_the_svd_form_with_det_plus_one():
+    """Horn's quaternion gives Park's V D U^T of the SVD (det +1 enforced), det M < 0 too."""
+    from handeye.solvers.park import park_rotations_from_moment
+
+    rng = np.random.default_rng(0)
+    M = rng.normal(size=(3000, 3, 3))
+    U, sv, Vt = np.linalg.svd(M)
+    d = np.sign(np.linalg.det(np.swapaxes(Vt, -1, -2) @ np.swapaxes(U, -1, -2)))
+    D = np.stack([np.ones_like(d), np.ones_like(d), d], axis=1)
+    R_svd = (np.swapaxes(Vt, -1, -2) * D[:, None, :]) @ np.swapaxes(U, -1, -2)
+    gap = (sv[:, 1] + d * sv[:, 2]) / sv[:, 0]  # the rotation's conditioning
+    R = park_rotations_from_moment(M)
+    assert (d < 0).sum() > 1000
+    assert np.all(np.abs(R - R_svd).max(axis=(1, 2)) * gap < 1e-13)
+    assert np.allclose(np.linalg.det(R), 1.0)

@@ -211,7 +211,7 @@ def smallest_eigenvectors(S: NDArray[np.float64]) -> NDArray[np.float64]:
     H = len(S)
     if H == 0:
         return np.zeros((0, 4))
-    raw = np.ascontiguousarray(S.reshape(H, 16).T)  # entry-major (16, H)
+    raw = S.reshape(H, 16).T.copy()  # entry-major (16, H), C-contiguous
     mu = 0.25 * (((raw[0] + raw[5]) + raw[10]) + raw[15])
     raw[_DIAG] = raw[_DIAG] - mu
     scale = np.abs(raw).max(axis=0)

@@ -13,7 +13,7 @@ Frames: X is ``T_flange_cam`` (eye-in-hand) or ``T_base_cam`` (eye-to-hand), met
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import cast
 
@@ -24,10 +24,7 @@ from handeye.errors import InvalidArgumentError
 from handeye.geometry.checks import check_pose_pairs, check_transforms
 from handeye.geometry.se3 import invert
 from handeye.setup import Setup
-from handeye.solvers.andreff import solve_andreff_stacked
-from handeye.solvers.daniilidis import solve_daniilidis_stacked
 from handeye.solvers.diagnostics import MIN_AXIS_SPREAD, MIN_ROTATION_RAD
-from handeye.solvers.horaud import solve_horaud_stacked
 from handeye.solvers.motions import (
     many_pairs,
     pair_indices,
@@ -36,19 +33,8 @@ from handeye.solvers.motions import (
     stacked_pair_motions,
     view_parts,
 )
-from handeye.solvers.park import solve_park_stacked
-from handeye.solvers.registry import PoseSolver, get_solver
-from handeye.solvers.stacked import PER_MOTION_TERMS, StackedMotions, gather_motions
-from handeye.solvers.tsai import solve_tsai_stacked
-
-#: The stacked form of every AX = XB solver: X (H, 4, 4) from H motion sets.
-STACKED_SOLVERS: dict[str, Callable[[StackedMotions], NDArray[np.float64]]] = {
-    "tsai": solve_tsai_stacked,
-    "park": solve_park_stacked,
-    "horaud": solve_horaud_stacked,
-    "andreff": solve_andreff_stacked,
-    "daniilidis": solve_daniilidis_stacked,
-}
+from handeye.solvers.registry import MOMENT_FORMS, PoseSolver, get_solver
+from handeye.solvers.stacked import PER_MOTION_TERMS, Moments, StackedMotions, gather_motions
 
 
 @dataclass(frozen=True)
@@ -101,13 +87,25 @@ def stacked_motions(
     pairs: str = "all",
 ) -> StackedMotions:
     """Motions of each subset (H, P per subset), built as :func:`motions_from_poses` builds
-    them for that subset alone (``"all"`` pairs oriented by the canonical view order).
+    them for that subset alone (``"all"`` pairs oriented by the canonical view order)."""
+    return group_motions(T_base_flange, T_cam_target, [subsets], setup, pairs)[0]
+
+
+def group_motions(
+    T_base_flange: NDArray[np.float64],
+    T_cam_target: NDArray[np.float64],
+    groups: Sequence[NDArray[np.int64]],
+    setup: Setup,
+    pairs: str = "all",
+) -> list[StackedMotions]:
+    """The motions of each group of subsets (a :class:`StackedMotions` per (H, k) group), as
+    :func:`stacked_motions` builds them.
 
     A subset of few views has its motions formed pair by pair (:func:`pair_motions`), so each
-    distinct (ordered) pair of views is formed once for the whole batch and gathered; a subset
-    of many views forms its own from per-view products, as a single solve of it does.
+    distinct (ordered) pair of views is formed once for all the groups and gathered, with its
+    per-motion terms; a subset of many views forms its own from per-view products, as a single
+    solve of it does.
     """
-    H, k = subsets.shape
     if pairs == "spread":
         raise InvalidArgumentError(
             "pairs='spread' is for large captures; the subsets of a batch take 'all', "
@@ -117,33 +115,54 @@ def stacked_motions(
     parts = view_parts(
         hand[:, :3, :3], hand[:, :3, 3], T_cam_target[:, :3, :3], T_cam_target[:, :3, 3]
     )
-    local = pair_indices(k, pairs)
-    M = len(local)
-    if many_pairs(M, k):
-        p = np.broadcast_to(local, (H, M, 2))
-        if pairs == "all":
-            # The canonical order of a subset's views is the order of their ranks among all.
-            rank = pose_ranks(T_base_flange, T_cam_target)[subsets]
-            swap = np.take_along_axis(rank, p[..., 0], 1) > np.take_along_axis(rank, p[..., 1], 1)
-            p = np.where(swap[..., None], p[..., ::-1], p)
-        picked = tuple(v[subsets] for v in parts)
-        return stacked_pair_motions(picked, np.ascontiguousarray(p))  # type: ignore[arg-type]
-    i, j = subsets[:, local[:, 0]], subsets[:, local[:, 1]]
-    if pairs == "all":
-        rank = pose_ranks(T_base_flange, T_cam_target)
-        swap = rank[i] > rank[j]
-        i, j = np.where(swap, j, i), np.where(swap, i, j)
+    rank = pose_ranks(T_base_flange, T_cam_target) if pairs == "all" else None
     n = len(T_base_flange)
-    code = i * n + j
-    if n * n <= 2 * code.size:
-        # Every ordered pair of the views (a view with itself included: repeats).
-        formed, where = np.arange(n * n), code
-    else:
-        formed, inverse = np.unique(code, return_inverse=True)
-        where = inverse.reshape(code.shape)
-    qa, ta, qb, tb = pair_motions(parts, formed // n, formed % n)
-    pairs_formed = StackedMotions(qa[None], ta[None], qb[None], tb[None])
-    return gather_motions(pairs_formed, where, terms=PER_MOTION_TERMS)
+    out: list[StackedMotions | None] = [None] * len(groups)
+    codes: dict[int, NDArray[np.int64]] = {}
+    for g, subsets in enumerate(groups):
+        H, k = subsets.shape
+        local = pair_indices(k, pairs)
+        M = len(local)
+        if many_pairs(M, k):
+            p = np.broadcast_to(local, (H, M, 2))
+            if rank is not None:
+                # The canonical order of a subset's views is the order of their ranks.
+                r = rank[subsets]
+                swap = np.take_along_axis(r, p[..., 0], 1) > np.take_along_axis(r, p[..., 1], 1)
+                p = np.where(swap[..., None], p[..., ::-1], p)
+            picked = tuple(v[subsets] for v in parts)
+            out[g] = stacked_pair_motions(picked, np.ascontiguousarray(p))  # type: ignore[arg-type]
+            continue
+        i, j = np.take(subsets, local[:, 0], axis=1), np.take(subsets, local[:, 1], axis=1)
+        if rank is not None:
+            swap = np.take(rank, i) > np.take(rank, j)
+            i, j = np.where(swap, j, i), np.where(swap, i, j)
+        codes[g] = i * n + j
+    if codes:
+        every = np.concatenate([c.ravel() for c in codes.values()])
+        formed, where = _distinct(every, n * n)
+        qa, ta, qb, tb = pair_motions(parts, formed // n, formed % n)
+        bank = StackedMotions(qa[None], ta[None], qb[None], tb[None])
+        start = 0
+        for g, c in codes.items():
+            index = where[start : start + c.size].reshape(c.shape)
+            start += c.size
+            out[g] = gather_motions(bank, index, terms=PER_MOTION_TERMS)
+    return [m for m in out if m is not None]
+
+
+def _distinct(
+    codes: NDArray[np.int64], n_codes: int
+) -> tuple[NDArray[np.int64], NDArray[np.intp]]:
+    """The distinct values of ``codes`` (in [0, n_codes)), ascending, and each code's position
+    among them."""
+    if n_codes <= 4 * codes.size + 65536:
+        used = np.zeros(n_codes, dtype=bool)
+        used[codes] = True
+        position = np.cumsum(used) - 1
+        return np.flatnonzero(used), np.take(position, codes)
+    formed, inverse = np.unique(codes, return_inverse=True)
+    return formed, inverse.ravel()
 
 
 def _middle_eigenvalues(A: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -176,21 +195,29 @@ def _middle_eigenvalues(A: NDArray[np.float64]) -> NDArray[np.float64]:
 SPREAD_MARGIN = 1e-6
 
 
-def solvable_sets(m: StackedMotions) -> NDArray[np.bool_]:
-    """Per set (H,): a hand rotation of at least MIN_ROTATION_RAD and two non-parallel axes
-    (the middle eigenvalue of the axis scatter at least MIN_AXIS_SPREAD: the test of
-    :func:`handeye.calibrate`, decided by ``eigvalsh`` for every set near the threshold)."""
-    ang, unit = m.hand_axes
-    use = ang >= MIN_ROTATION_RAD
-    axes = np.where(use[..., None], unit, 0.0)
-    n_use = np.maximum(use.sum(axis=1), 1)
-    scatter = np.swapaxes(axes, -1, -2) @ axes / n_use[:, None, None]
+def axis_spread(scatter: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The middle eigenvalue (H,) of axis scatter matrices (H, 3, 3): in closed form where that
+    decides the test against MIN_AXIS_SPREAD beyond doubt, else by ``eigvalsh`` (the value
+    :func:`handeye.calibrate`'s test reads), so that the decision is ``eigvalsh``'s."""
     middle = _middle_eigenvalues(scatter)
     scale = np.abs(np.trace(scatter, axis1=1, axis2=2)) + np.abs(scatter).max(axis=(1, 2))
     near = ~(np.abs(middle - MIN_AXIS_SPREAD) > SPREAD_MARGIN * scale)  # NaN counts as near
     if near.any():
         middle[near] = np.linalg.eigvalsh(scatter[near])[:, 1]  # ascending: the middle one
-    ok: NDArray[np.bool_] = (ang.max(axis=1) >= MIN_ROTATION_RAD) & (middle >= MIN_AXIS_SPREAD)
+    return middle
+
+
+def solvable_sets(m: StackedMotions) -> NDArray[np.bool_]:
+    """Per set (H,): a hand rotation of at least MIN_ROTATION_RAD and two non-parallel axes
+    (the middle eigenvalue of the axis scatter at least MIN_AXIS_SPREAD: the test of
+    :func:`handeye.calibrate`, see :func:`axis_spread`)."""
+    ang, unit = m.hand_axes
+    use = ang >= MIN_ROTATION_RAD
+    axes = np.where(use[..., None], unit, 0.0)
+    n_use = np.maximum(use.sum(axis=1), 1)
+    scatter = np.swapaxes(axes, -1, -2) @ axes / n_use[:, None, None]
+    spread = axis_spread(scatter)
+    ok: NDArray[np.bool_] = (ang.max(axis=1) >= MIN_ROTATION_RAD) & (spread >= MIN_AXIS_SPREAD)
     return ok
 
 
@@ -198,7 +225,7 @@ def solve_batch(
     method: str,
     T_base_flange: ArrayLike,
     T_cam_target: ArrayLike,
-    subsets: ArrayLike,
+    subsets: ArrayLike | Sequence[ArrayLike],
     setup: Setup | str = Setup.EYE_IN_HAND,
     pairs: str = "all",
     *,
@@ -214,8 +241,10 @@ def solve_batch(
         Flange pose in the robot base per view, metres.
     T_cam_target : array_like, shape (N, 4, 4)
         Target pose in the camera per view, metres.
-    subsets : array_like of int, shape (H, k)
-        View indices of each subset, k >= 3 distinct views per row.
+    subsets : array_like of int, shape (H, k), or a list of such arrays
+        View indices of each subset, k >= 3 distinct views per row. Subsets of several sizes
+        come as a list of (H_g, k_g) arrays: one call forms each view pair's motion once for all
+        of them and solves them together; the rows of the result follow the list's order.
     setup : Setup or {"eye_in_hand", "eye_to_hand"}
     pairs : {"all", "consecutive", "first"}
         The motions of each subset, as in :func:`handeye.calibrate` on that subset.
@@ -236,20 +265,29 @@ def solve_batch(
     F = check_transforms(T_base_flange, "T_base_flange")
     C = check_transforms(T_cam_target, "T_cam_target")
     check_pose_pairs(F, C, "T_base_flange", "T_cam_target")
-    s = check_subsets(subsets, len(F), distinct)
-    m = stacked_motions(F, C, s, setup, pairs)
-    ok = solvable_sets(m)
-    X = np.full((len(s), 4, 4), np.nan)
+    ragged = isinstance(subsets, (list, tuple)) and all(np.ndim(g) == 2 for g in subsets)
+    groups = [check_subsets(g, len(F), distinct) for g in (subsets if ragged else [subsets])]
+    motions = group_motions(F, C, groups, setup, pairs)
+    oks = [solvable_sets(m) for m in motions]
+    ok = np.concatenate(oks)
+    X = np.full((len(ok), 4, 4), np.nan)
     if not ok.any():
         return BatchSolution(X, ok)
     if info.kind == "AX=XB":
-        good = m if ok.all() else StackedMotions(m.qa[ok], m.ta[ok], m.qb[ok], m.tb[ok])
-        X[ok] = STACKED_SOLVERS[info.name](good)
+        form = MOMENT_FORMS[info.name]
+        parts = [Moments.of(m, form.moments) for m in motions]
+        mo = Moments.concatenate(
+            [p if o.all() else p.take(o) for p, o in zip(parts, oks, strict=True)]
+        )
+        X[ok] = form.solve(mo)
         return BatchSolution(X, ok)
     # H_i X C_i = Y  <=>  C_i inv(Y) = inv(X) inv(H_i): P = C, Q = inv(H), U = inv(Y), V = inv(X).
     Q = invert(setup.hand_poses(F))
     solver = cast(PoseSolver, info.func)
+    rows = np.concatenate([np.arange(len(g)) for g in groups])
+    which = np.concatenate([np.full(len(g), k) for k, g in enumerate(groups)])
     for h in np.flatnonzero(ok):
-        _, V = solver(C[s[h]], Q[s[h]])
+        s = groups[which[h]][rows[h]]
+        _, V = solver(C[s], Q[s])
         X[h] = invert(V)
     return BatchSolution(X, ok)

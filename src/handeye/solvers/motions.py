@@ -16,7 +16,7 @@ form here is OpenCV's and the one that holds exactly on noise-free data.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -164,20 +164,8 @@ def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
     canonical order. An explicit integer array of shape (M, 2) is checked and returned.
     """
     if isinstance(pairs, str):
-        if pairs == "all":
-            i, j = np.triu_indices(n, k=1)
-            return np.stack([i, j], axis=1).astype(np.int64)
-        if pairs == "consecutive":
-            i = np.arange(n - 1)
-            return np.stack([i, i + 1], axis=1).astype(np.int64)
-        if pairs == "first":
-            j = np.arange(1, n)
-            return np.stack([np.zeros_like(j), j], axis=1).astype(np.int64)
-        if pairs == "spread":
-            return spread_pairs(n)
-        raise InvalidArgumentError(
-            f"pairs: expected one of {PAIRINGS} or an (M, 2) index array, got {pairs!r}"
-        )
+        # Small captures' pairings are cached: a batch solve asks for the same few many times.
+        return _cached_pairs(n, pairs).copy() if n <= 64 else _named_pairs(n, pairs)
     p = np.asarray(pairs)
     if p.ndim != 2 or p.shape[1] != 2 or not np.issubdtype(p.dtype, np.integer):
         raise InvalidArgumentError(
@@ -191,6 +179,27 @@ def pair_indices(n: int, pairs: str | ArrayLike = "all") -> NDArray[np.int64]:
         k = int(np.argmax(p[:, 0] == p[:, 1]))
         raise InvalidArgumentError(f"pairs[{k}]: pairs a view with itself ({p[k, 0]}, {p[k, 1]})")
     return p.astype(np.int64)
+
+
+def _named_pairs(n: int, pairs: str) -> NDArray[np.int64]:
+    """The pairs (M, 2) of a named pairing of n views (see :func:`pair_indices`)."""
+    if pairs == "all":
+        i, j = np.triu_indices(n, k=1)
+        return np.stack([i, j], axis=1).astype(np.int64)
+    if pairs == "consecutive":
+        i = np.arange(n - 1)
+        return np.stack([i, i + 1], axis=1).astype(np.int64)
+    if pairs == "first":
+        j = np.arange(1, n)
+        return np.stack([np.zeros_like(j), j], axis=1).astype(np.int64)
+    if pairs == "spread":
+        return spread_pairs(n)
+    raise InvalidArgumentError(
+        f"pairs: expected one of {PAIRINGS} or an (M, 2) index array, got {pairs!r}"
+    )
+
+
+_cached_pairs = lru_cache(maxsize=256)(_named_pairs)
 
 
 def spread_pairs(n: int) -> NDArray[np.int64]:
@@ -257,27 +266,24 @@ _LCONJ = np.einsum("aij,ab->bij", LEFT_PRODUCT_BASIS, _D).reshape(4, 16)
 _LD = (LEFT_PRODUCT_BASIS @ _D).reshape(4, 16)
 
 
-def _conj_times(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
-    """conj(p) * q for quaternion rows (P, 4), term by term in a fixed order."""
-    pw, px, py, pz = p[:, 0], p[:, 1], p[:, 2], p[:, 3]
-    qw, qx, qy, qz = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    out = np.empty_like(p)
-    out[:, 0] = pw * qw + px * qx + py * qy + pz * qz
-    out[:, 1] = pw * qx - px * qw - py * qz + pz * qy
-    out[:, 2] = pw * qy + px * qz - py * qw - pz * qx
-    out[:, 3] = pw * qz - px * qy + py * qx - pz * qw
-    return out
+# Hamilton products as tables: (p * q)_a = sum_b sign[a, b] p[index[a, b]] q[b], for
+# conj(p) * q and p * conj(q), added over b in order.
+_CONJ_TIMES_INDEX = np.array([[0, 1, 2, 3], [1, 0, 3, 2], [2, 3, 0, 1], [3, 2, 1, 0]])
+_CONJ_TIMES_SIGN = np.array(
+    [[1.0, 1.0, 1.0, 1.0], [-1.0, 1.0, 1.0, -1.0], [-1.0, -1.0, 1.0, 1.0], [-1.0, 1.0, -1.0, 1.0]]
+)
+_TIMES_CONJ_SIGN = np.array(
+    [[1.0, 1.0, 1.0, 1.0], [1.0, -1.0, 1.0, -1.0], [1.0, -1.0, -1.0, 1.0], [1.0, 1.0, -1.0, -1.0]]
+)
 
 
-def _times_conj(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
-    """p * conj(q) for quaternion rows (P, 4), term by term in a fixed order."""
-    pw, px, py, pz = p[:, 0], p[:, 1], p[:, 2], p[:, 3]
-    qw, qx, qy, qz = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    out = np.empty_like(p)
-    out[:, 0] = pw * qw + px * qx + py * qy + pz * qz
-    out[:, 1] = -pw * qx + px * qw - py * qz + pz * qy
-    out[:, 2] = -pw * qy + px * qz + py * qw - pz * qx
-    out[:, 3] = -pw * qz - px * qy + py * qx + pz * qw
+def _product(
+    p: NDArray[np.float64], q: NDArray[np.float64], sign: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """conj(p) * q (``_CONJ_TIMES_SIGN``) or p * conj(q) (``_TIMES_CONJ_SIGN``) for quaternion
+    rows (P, 4), term by term in a fixed order."""
+    t = np.take(p, _CONJ_TIMES_INDEX, axis=1) * sign * q[:, None, :]  # (P, 4, 4)
+    out: NDArray[np.float64] = ((t[..., 0] + t[..., 1]) + t[..., 2]) + t[..., 3]
     return out
 
 
@@ -285,11 +291,11 @@ def _rotate(
     R: NDArray[np.float64], v: NDArray[np.float64], transpose: bool
 ) -> NDArray[np.float64]:
     """R v (or R^T v) for rows R (P, 3, 3), v (P, 3), term by term in a fixed order."""
-    Rt = np.swapaxes(R, -1, -2) if transpose else R
-    out: NDArray[np.float64] = (
-        Rt[:, :, 0] * v[:, 0, None] + Rt[:, :, 1] * v[:, 1, None] + Rt[:, :, 2] * v[:, 2, None]
-    )
-    return out
+    if transpose:
+        t = R * v[:, :, None]  # t[k, b, a] = R[b, a] v[b]
+        return (t[:, 0] + t[:, 1]) + t[:, 2]  # type: ignore[no-any-return]
+    t = R * v[:, None, :]
+    return (t[..., 0] + t[..., 1]) + t[..., 2]  # type: ignore[no-any-return]
 
 
 def pair_motions(
@@ -304,11 +310,15 @@ def pair_motions(
     same bits.
     """
     qH, RH, tH, qC, RC, tC, u = parts
-    qa = _canonical_rows(_conj_times(qH[i], qH[j]))
-    qb = _canonical_rows(_times_conj(qC[i], qC[j]))
+
+    def at(v: NDArray[np.float64], k: NDArray[np.int64]) -> NDArray[np.float64]:
+        return np.take(v, k, axis=0)
+
+    qa = _canonical_rows(_product(at(qH, i), at(qH, j), _CONJ_TIMES_SIGN))
+    qb = _canonical_rows(_product(at(qC, i), at(qC, j), _TIMES_CONJ_SIGN))
     # t_A = R_Hi^T (t_Hj - t_Hi); t_B = t_Ci - R_Ci R_Cj^T t_Cj = t_Ci - R_Ci u_j.
-    ta = _rotate(RH[i], tH[j] - tH[i], transpose=True)
-    tb = tC[i] - _rotate(RC[i], u[j], transpose=False)
+    ta = _rotate(at(RH, i), at(tH, j) - at(tH, i), transpose=True)
+    tb = at(tC, i) - _rotate(at(RC, i), at(u, j), transpose=False)
     return qa, ta, qb, tb
 
 

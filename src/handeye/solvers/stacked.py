@@ -157,8 +157,10 @@ class StackedMotions:
     @cached_property
     def outer_a(self) -> NDArray[np.float64]:
         """kron(q_A, q_A) per motion, (H, M, 16): sums of rotations are linear in them."""
-        H, M = self.qa.shape[:2]
-        return (self.qa[..., :, None] * self.qa[..., None, :]).reshape(H, M, 16)
+        out: NDArray[np.float64] = np.take(self.qa, _OUTER_I, axis=-1) * np.take(
+            self.qa, _OUTER_J, axis=-1
+        )
+        return out
 
     @cached_property
     def sum_RA(self) -> NDArray[np.float64]:
@@ -171,6 +173,9 @@ class StackedMotions:
         E = _t(self.outer_a) @ _cat_t(self)
         return moments_RA_t_of(Moments({"outer_a_t": E}))
 
+
+# kron(q, q)[4 a + b] = q[a] q[b].
+_OUTER_I, _OUTER_J = np.repeat(np.arange(4), 4), np.tile(np.arange(4), 4)
 
 #: A moment: one sum over the motions of each set of a :class:`StackedMotions`, (H, ...).
 MomentFunction = Callable[["StackedMotions"], NDArray[np.float64]]
@@ -262,13 +267,20 @@ def translation_lstsq_moments(mo: Moments, R: NDArray[np.float64]) -> NDArray[np
     S = sum_RA_of(mo)
     N = 2.0 * mo["count"][:, None, None] * np.eye(3) - S - _t(S)
     W_ta, W_tb = moments_RA_t_of(mo)
-    # sum_k R_A^T R t_B = sum_{i,l} R[i, l] W_tb[i, :, l]; sum_k R_A^T t_A = sum_i W_ta[i, :, i].
-    rhs = (
-        np.einsum("hil,hijl->hj", R, W_tb)
-        - np.einsum("hiji->hj", W_ta)
-        - np.einsum("hij,hj->hi", R, mo["tb_sum"])
-        + mo["ta_sum"]
-    )
+    # sum_k R_A^T R t_B = sum_{i,l} R[i, l] W_tb[i, :, l]; sum_k R_A^T t_A = sum_i W_ta[i, :, i];
+    # each sum written out in a fixed order (elementwise, so that a set's bits do not depend
+    # on the stack it is in).
+    H = len(R)
+    P = (W_tb * R[:, :, None, :]).transpose(0, 2, 1, 3).reshape(H, 3, 9)  # [h, j, (i, l)]
+    RtB = P[..., 0]
+    for k in range(1, 9):
+        RtB = RtB + P[..., k]
+    AtA = (W_ta[:, 0, :, 0] + W_ta[:, 1, :, 1]) + W_ta[:, 2, :, 2]
+    tb_sum = mo["tb_sum"]
+    RB = (R[:, :, 0] * tb_sum[:, 0, None] + R[:, :, 1] * tb_sum[:, 1, None]) + R[:, :, 2] * tb_sum[
+        :, 2, None
+    ]
+    rhs = ((RtB - AtA) - RB) + mo["ta_sum"]
     t: NDArray[np.float64] = np.linalg.solve(N, rhs[..., None])[..., 0]
     return t
 
@@ -276,7 +288,7 @@ def translation_lstsq_moments(mo: Moments, R: NDArray[np.float64]) -> NDArray[np
 #: The terms of a :class:`StackedMotions` that each motion gives on its own (elementwise, so
 #: the same bits in any set): :func:`gather_motions` can carry them over instead of re-forming
 #: them per set.
-PER_MOTION_TERMS = ("rotvecs", "hand_axes")
+PER_MOTION_TERMS = ("rotvecs", "hand_axes", "outer_a")
 
 
 def gather_motions(
@@ -292,10 +304,15 @@ def gather_motions(
     are exactly the share of those motions in the moments of ``quats_from``. ``terms`` (names
     from :data:`PER_MOTION_TERMS`) are formed once on m and gathered with the motions.
     """
-    sub = StackedMotions(m.qa[0][index], m.ta[0][index], m.qb[0][index], m.tb[0][index])
+
+    def at(v: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.take(v[0], index, axis=0)
+
+    sub = StackedMotions(at(m.qa), at(m.ta), at(m.qb), at(m.tb))
     for name in terms:
+        value = getattr(m, name)
         # cached_property stores in the instance dict; a frozen dataclass allows that write.
-        sub.__dict__[name] = tuple(v[0][index] for v in getattr(m, name))
+        sub.__dict__[name] = at(value) if isinstance(value, np.ndarray) else tuple(map(at, value))
     if quats_from is not None:
         qa, qb = quats_from.quats
         # cached_property stores in the instance dict; a frozen dataclass allows that write.
