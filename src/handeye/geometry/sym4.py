@@ -88,7 +88,7 @@ def _adjugate(a: NDArray[np.float64], m: NDArray[np.float64]) -> NDArray[np.floa
 
 def _shifted(a: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
     """The matrices (entry-major) minus x I."""
-    b = a.copy()
+    b: NDArray[np.float64] = a.copy()
     b[_DIAG] = a[_DIAG] - x
     return b
 

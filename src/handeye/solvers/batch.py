@@ -265,8 +265,10 @@ def solve_batch(
     F = check_transforms(T_base_flange, "T_base_flange")
     C = check_transforms(T_cam_target, "T_cam_target")
     check_pose_pairs(F, C, "T_base_flange", "T_cam_target")
-    ragged = isinstance(subsets, (list, tuple)) and all(np.ndim(g) == 2 for g in subsets)
-    groups = [check_subsets(g, len(F), distinct) for g in (subsets if ragged else [subsets])]
+    listed = cast(Sequence[ArrayLike], subsets) if isinstance(subsets, (list, tuple)) else None
+    ragged = listed is not None and all(np.ndim(g) == 2 for g in listed)
+    given = listed if ragged and listed is not None else [cast(ArrayLike, subsets)]
+    groups = [check_subsets(g, len(F), distinct) for g in given]
     motions = group_motions(F, C, groups, setup, pairs)
     oks = [solvable_sets(m) for m in motions]
     ok = np.concatenate(oks)
@@ -277,7 +279,7 @@ def solve_batch(
         form = MOMENT_FORMS[info.name]
         parts = [Moments.of(m, form.moments) for m in motions]
         mo = Moments.concatenate(
-            [p if o.all() else p.take(o) for p, o in zip(parts, oks, strict=True)]
+            [p if o.all() else p.take(np.flatnonzero(o)) for p, o in zip(parts, oks, strict=True)]
         )
         X[ok] = form.solve(mo)
         return BatchSolution(X, ok)

@@ -17,8 +17,6 @@ vanishing leading coefficient is solved as the linear equation it becomes.
 
 from __future__ import annotations
 
-from typing import cast
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -33,6 +31,13 @@ def _dual(q: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]
     return 0.5 * quat_wxyz_multiply(pure, q)
 
 
+def _dot4(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Row dot products (H,) of (H, 4) arrays, added in a fixed order."""
+    p = x * y
+    out: NDArray[np.float64] = ((p[:, 0] + p[:, 1]) + p[:, 2]) + p[:, 3]
+    return out
+
+
 def daniilidis_combination(
     v7: NDArray[np.float64], v8: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], bool]:
@@ -40,31 +45,49 @@ def daniilidis_combination(
 
     Returns the 8-vector and whether the discriminant had to be clamped.
     """
-    u1, w1 = v7[:4], v7[4:]
-    u2, w2 = v8[:4], v8[4:]
-    # A 1-D @ 1-D product is an np.float64 scalar (a float); numpy's stub calls it an array.
-    a = cast(float, u1 @ w1)
-    b = cast(float, u1 @ w2 + u2 @ w1)
-    c = cast(float, u2 @ w2)
+    dq, clamped = daniilidis_combinations(v7[None], v8[None])
+    return dq[0], bool(clamped[0])
+
+
+def daniilidis_combinations(
+    v7: NDArray[np.float64], v8: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """:func:`daniilidis_combination` of each row of v7, v8 (H, 8): the dual quaternions
+    (H, 8) and the clamped flags (H,), each row on its own (elementwise arithmetic)."""
+    u1, w1 = v7[:, :4], v7[:, 4:]
+    u2, w2 = v8[:, :4], v8[:, 4:]
+    a = _dot4(u1, w1)
+    b = _dot4(u1, w2) + _dot4(u2, w1)
+    c = _dot4(u2, w2)
     disc = b * b - 4.0 * a * c
-    clamped = bool(disc < 0)
-    disc = max(disc, 0.0)
-    if abs(a) > 1e-12 * max(abs(b), abs(c), 1e-300):
-        roots = [(-b + np.sqrt(disc)) / (2 * a), (-b - np.sqrt(disc)) / (2 * a)]
-    elif abs(b) > 0:
-        roots = [-c / b]  # a = 0: one finite root; the other is v7 alone, handled below
-    else:
-        roots = []
-    best, best_val = None, -np.inf
-    for s in roots:
-        val = cast(float, s * s * (u1 @ u1) + 2 * s * (u1 @ u2) + u2 @ u2)
-        if val > best_val:
-            best, best_val = s, val
-    if best is None or (abs(a) <= 1e-12 * max(abs(b), abs(c), 1e-300) and u1 @ u1 > best_val):
-        # lambda2 = 0: the solution is v7 scaled to |q| = 1.
-        return v7 / np.sqrt(u1 @ u1), clamped
-    lam2 = np.sqrt(1.0 / best_val)
-    return best * lam2 * v7 + lam2 * v8, clamped
+    clamped = disc < 0
+    root = np.sqrt(np.maximum(disc, 0.0))
+    uu, u12, vv = _dot4(u1, u1), _dot4(u1, u2), _dot4(u2, u2)
+
+    def value(s: NDArray[np.float64]) -> NDArray[np.float64]:
+        out: NDArray[np.float64] = s * s * uu + 2 * s * u12 + vv
+        return out
+
+    quadratic = np.abs(a) > 1e-12 * np.maximum(np.maximum(np.abs(b), np.abs(c)), 1e-300)
+    linear = ~quadratic & (np.abs(b) > 0)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        r1 = np.where(quadratic, (-b + root) / (2 * a), -c / b)
+        r2 = (-b - root) / (2 * a)
+        val1, val2 = value(r1), value(r2)
+    # The root with the larger |q|^2 (the first on a tie); a = 0 leaves one root, and lambda2 = 0
+    # (v7 alone) where no root is finite or v7 alone gives the larger |q|.
+    second = quadratic & (val2 > val1)
+    best = np.where(second, r2, r1)
+    best_val = np.where(second, val2, val1)
+    alone = ~(quadratic | linear) | (linear & (uu > best_val))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lam2 = np.sqrt(1.0 / np.where(alone, 1.0, best_val))
+        dq = np.where(
+            alone[:, None],
+            v7 / np.sqrt(uu)[:, None],
+            (best * lam2)[:, None] * v7 + lam2[:, None] * v8,
+        )
+    return dq, clamped
 
 
 def _rows(z: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -121,7 +144,7 @@ def solve_daniilidis_moments(mo: Moments) -> NDArray[np.float64]:
     H = mo.n_sets
     G = np.einsum("hk,kl->hl", mo["daniilidis_Z"].reshape(H, 144), _GRAM_BASIS).reshape(H, 8, 8)
     _, vecs = np.linalg.eigh(G)  # ascending: vecs[:, 0] is v8, vecs[:, 1] is v7
-    dq = np.stack([daniilidis_combination(v[:, 1], v[:, 0])[0] for v in vecs])
+    dq, _ = daniilidis_combinations(vecs[:, :, 1], vecs[:, :, 0])
     return transform_from_dualquat(dq)
 
 

@@ -293,9 +293,11 @@ def _rotate(
     """R v (or R^T v) for rows R (P, 3, 3), v (P, 3), term by term in a fixed order."""
     if transpose:
         t = R * v[:, :, None]  # t[k, b, a] = R[b, a] v[b]
-        return (t[:, 0] + t[:, 1]) + t[:, 2]  # type: ignore[no-any-return]
+        out: NDArray[np.float64] = (t[:, 0] + t[:, 1]) + t[:, 2]
+        return out
     t = R * v[:, None, :]
-    return (t[..., 0] + t[..., 1]) + t[..., 2]  # type: ignore[no-any-return]
+    out = (t[..., 0] + t[..., 1]) + t[..., 2]
+    return out
 
 
 def pair_motions(

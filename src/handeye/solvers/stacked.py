@@ -82,12 +82,17 @@ def consistent_stacked(
     near = (np.abs(qa[..., 0]) < NEAR_PI_W) | (np.abs(qb[..., 0]) < NEAR_PI_W)
     if not near.any():
         return qa, qb
-    ok = (~near).astype(float)
+    # Only the sets with a near-pi motion need their rough q_X (each set on its own).
+    sets = np.flatnonzero(near.any(axis=1))
+    qa_s, qb_s, near_s = qa[sets], qb[sets], near[sets]
+    ok = (~near_s).astype(float)
     few = ok.sum(axis=1) < 2
     ok[few] = 1.0
-    qx = horaud_quaternions(qa, qb, ok)
-    flip = near & disagrees(qa, qb, qx)
-    return qa, np.where(flip[..., None], -qb, qb)
+    qx = horaud_quaternions(qa_s, qb_s, ok)
+    flip = near_s & disagrees(qa_s, qb_s, qx)
+    qb = qb.copy()
+    qb[sets] = np.where(flip[..., None], -qb_s, qb_s)
+    return qa, qb
 
 
 def disagrees(
@@ -220,6 +225,24 @@ class Moments:
         return cls({k: np.concatenate([p.sums[k] for p in parts]) for k in parts[0].sums})
 
 
+#: Up to this many motions per set, :func:`motion_sum` adds them one by one.
+SMALL_SETS = 16
+
+
+def motion_sum(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """sum_k v[:, k] (H, ...) of per-motion terms v (H, M, ...): for small sets (at most
+    :data:`SMALL_SETS` motions, as batches of subsets have) added in motion order, faster than
+    numpy's reduction on such small arrays; the rounding depends on M only, never on H."""
+    M = v.shape[1]
+    if M == 0 or M > SMALL_SETS:
+        out: NDArray[np.float64] = v.sum(axis=1)
+        return out
+    acc = v[:, 0]
+    for k in range(1, M):
+        acc = acc + v[:, k]
+    return acc.copy() if M == 1 else acc
+
+
 def _cat_t(m: StackedMotions) -> NDArray[np.float64]:
     return np.concatenate([m.ta, m.tb], axis=-1)
 
@@ -230,8 +253,8 @@ TRANSLATION_MOMENTS: dict[str, MomentFunction] = {
     "count": lambda m: np.full(m.n_sets, float(m.n_motions)),
     "qa_qa": lambda m: _t(m.qa) @ m.qa,
     "outer_a_t": lambda m: _t(m.outer_a) @ _cat_t(m),
-    "ta_sum": lambda m: m.ta.sum(axis=1),
-    "tb_sum": lambda m: m.tb.sum(axis=1),
+    "ta_sum": lambda m: motion_sum(m.ta),
+    "tb_sum": lambda m: motion_sum(m.tb),
 }
 
 
