@@ -31,7 +31,7 @@ from handeye.errors import HandEyeWarning
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import QUAT_OUTER_TO_MATRIX
 from handeye.solvers.motions import Motions
-from handeye.solvers.scaled import SCALE_TOLERANCE, block_scale, normalize_rotation
+from handeye.solvers.scaled import SCALE_TOLERANCE, normalize_rotation, normalize_rotations
 from handeye.solvers.stacked import (
     TRANSLATION_MOMENTS,
     MomentFunction,
@@ -72,7 +72,7 @@ def _andreff_normal(
     C = QUAT_OUTER_TO_MATRIX
     # Sum of kron(RA, RB) laid out as [(i, a), (j, b)] = RA[i, j] RB[a, b], from the (16, 16)
     # moment of the quaternion outer products.
-    K = np.einsum("ka,hkl,lb->hab", C, mo["andreff_OO"], C)
+    K = C.T @ mo["andreff_OO"] @ C
     K = K.reshape(H, 3, 3, 3, 3).transpose(0, 1, 3, 2, 4).reshape(H, 9, 9)
     SA = sum_RA_of(mo)
     W_ta, W_tb = moments_RA_t_of(mo)  # W_v[h, i, j, l] = sum_k RA_k[i, j] v_k[l]
@@ -105,14 +105,12 @@ def solve_andreff_moments(mo: Moments) -> NDArray[np.float64]:
     x = np.asarray(np.linalg.solve(G, rhs[..., None])[..., 0], dtype=np.float64)
     n_sets = mo.n_sets
     X = np.zeros((n_sets, 4, 4))
-    bad = []
-    for h in range(n_sets):
-        block = x[h, :9].reshape(3, 3)
-        scale = block_scale(block)
-        if abs(scale - 1.0) <= SCALE_TOLERANCE:
-            X[h] = make_transform(normalize_rotation(block), x[h, 9:])
-        else:
-            bad.append((h, scale))
+    blocks = x[:, :9].reshape(n_sets, 3, 3)
+    scale = np.cbrt(np.abs(np.linalg.det(blocks)))
+    unit = np.abs(scale - 1.0) <= SCALE_TOLERANCE
+    if unit.any():
+        X[unit] = make_transform(normalize_rotations(blocks[unit]), x[unit, 9:])
+    bad = [(int(h), float(scale[h])) for h in np.flatnonzero(~unit)]
     if not bad:
         return X
     idx = np.array([h for h, _ in bad])

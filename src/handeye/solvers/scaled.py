@@ -32,3 +32,13 @@ def normalize_rotation(M: NDArray[np.float64]) -> NDArray[np.float64]:
             "do not determine the rotation"
         )
     return project_to_so3(np.cbrt(np.sign(det) / abs(det)) * M)
+
+
+def normalize_rotations(M: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`normalize_rotation` of each block of a stack (H, 3, 3), each on its own."""
+    det = np.linalg.det(M)
+    bad = ~np.isfinite(det) | (np.abs(det) < np.finfo(np.float32).eps)
+    if bad.any():
+        normalize_rotation(M[int(np.argmax(bad))])  # raises, naming the determinant
+    with np.errstate(divide="ignore"):
+        return project_to_so3(np.cbrt(np.sign(det) / np.abs(det))[:, None, None] * M)

@@ -53,12 +53,21 @@ def _tsai_sums(
     return np.swapaxes(s, -1, -2) @ s, np.swapaxes(d, -1, -2) @ s
 
 
+def _sums_of(m: StackedMotions) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`_tsai_sums` of m's sign-consistent quaternions, formed once per motion stack."""
+    sums = m.__dict__.get("_tsai_sums")
+    if sums is None:
+        # The stack's instance dict (as its cached properties use; a frozen dataclass allows it).
+        sums = m.__dict__["_tsai_sums"] = _tsai_sums(*m.quats)
+    return sums
+
+
 #: The moments Tsai's solve reads: the translation's, ``tsai_SS`` and ``tsai_G`` (see
 #: :func:`_tsai_sums`) of the sign-consistent quaternions.
 TSAI_MOMENTS: dict[str, MomentFunction] = {
     **TRANSLATION_MOMENTS,
-    "tsai_SS": lambda m: _tsai_sums(*m.quats)[0],
-    "tsai_G": lambda m: _tsai_sums(*m.quats)[1],
+    "tsai_SS": lambda m: _sums_of(m)[0],
+    "tsai_G": lambda m: _sums_of(m)[1],
 }
 
 
