@@ -37,6 +37,24 @@ def subsets(rng: np.random.Generator) -> list[np.ndarray]:
     ]
 
 
+def timed(f, *args):
+    """(wall, CPU time of this process) of one call f(*args), seconds."""
+    w, c = time.perf_counter(), time.process_time()
+    f(*args)
+    return time.perf_counter() - w, time.process_time() - c
+
+
+def batch_three_calls(method, F, C, S):
+    for s in S:
+        handeye.solve_batch(method, F, C, s)
+
+
+def cv2_loop(code, F, C, S):
+    for s in S:
+        for r in s:
+            cv2.calibrateHandEye(F[r, :3, :3], F[r, :3, 3], C[r, :3, :3], C[r, :3, 3], method=code)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=15)
@@ -48,31 +66,24 @@ def main(argv=None):
     S = subsets(rng)
     print(
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.machine()}, "
-        f"{os.cpu_count()} cpu, numpy {np.__version__}, opencv {cv2.__version__}"
+        f"{os.cpu_count()} cpu, numpy {np.__version__}, opencv {cv2.__version__}, "
+        f"load average {os.getloadavg()[0]:.1f}"
     )
+    print("median wall time [CPU time of this process: less sensitive to other load]")
     for m in args.methods:
         code = SOLVERS[m].opencv_constant
-        tb, t3, tc = [], [], []
+        one, three, ref = [], [], []
         for _ in range(args.repeats):
-            t0 = time.perf_counter()
-            handeye.solve_batch(m, F, C, S)
-            tb.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            for s in S:
-                handeye.solve_batch(m, F, C, s)
-            t3.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            for s in S:
-                for r in s:
-                    cv2.calibrateHandEye(
-                        F[r, :3, :3], F[r, :3, 3], C[r, :3, :3], C[r, :3, 3], method=code
-                    )
-            tc.append(time.perf_counter() - t0)
-        b, b3, c = (1e3 * np.median(t) for t in (tb, t3, tc))
+            one.append(timed(handeye.solve_batch, m, F, C, S))
+            three.append(timed(batch_three_calls, m, F, C, S))
+            ref.append(timed(cv2_loop, code, F, C, S))
+        (b, bc), (b3, b3c), (c, cc) = (1e3 * np.median(t, axis=0) for t in (one, three, ref))
         print(
-            f"{m:10s} solve_batch {b:7.1f} ms (three calls {b3:7.1f} ms) | cv2 loop {c:7.1f} ms"
-            f" | ratio {c / b:5.1f}x ({c / b3:5.1f}x)"
+            f"{m:10s} solve_batch {b:6.1f} ms [{bc:6.1f}] (three calls {b3:6.1f} [{b3c:6.1f}])"
+            f" | cv2 loop {c:6.1f} ms [{cc:6.1f}] | ratio {c / b:5.1f}x [{cc / bc:5.1f}x]"
+            f" (three calls {c / b3:5.1f}x [{cc / b3c:5.1f}x])"
         )
+
 
 if __name__ == "__main__":
     main()
