@@ -8,12 +8,15 @@ the whole stack), and a matrix's result depends on that matrix alone, so a batch
 solve agree bit for bit.
 
 Method: the smallest root of the characteristic polynomial (coefficients from the principal
-minors) by Newton's iteration from a lower bound (monotone for a real-rooted polynomial), the
+minors) by Newton's iteration from a start certified below every root (Ferrari's closed form less
+a margin, else the Laguerre-Samuelson bound; monotone for a real-rooted polynomial), the
 eigenvector as the largest column of the adjugate of the shifted matrix (rank one at a simple
 eigenvalue), then one Rayleigh-quotient step (the adjugate at the Rayleigh quotient of that
-vector), which brings the vector to the accuracy of a backward-stable solver: an error of order
-eps times the spread of the eigenvalues over the gap to the next one. A matrix whose smallest
-eigenvalue is (numerically) multiple has no unique eigenvector; it goes to ``eigh``, on its own.
+vector), which squares the error the polynomial's conditioning leaves in the eigenvalue: the
+vector's error is then of order eps times the spread of the eigenvalues over the gap to the next
+one, as ``eigh``'s. A matrix whose three gaps from the smallest eigenvalue have a small product
+(:data:`MIN_GAP_PRODUCT`; a multiple eigenvalue has no unique eigenvector, and near one the
+adjugate loses digits) goes to ``eigh``, on its own.
 """
 
 from __future__ import annotations
@@ -23,9 +26,10 @@ from numpy.typing import NDArray
 
 #: Newton steps at most (each matrix stops when a step no longer increases its estimate).
 MAX_NEWTON_STEPS = 100
-#: Below this largest diagonal entry of the adjugate (the product of the three gaps from the
-#: smallest eigenvalue, with the matrix scaled to entries of at most 1), the smallest eigenvalue
-#: counts as multiple and ``eigh`` decides.
+#: Below this largest diagonal entry of the adjugate (about the product of the three gaps from
+#: the smallest eigenvalue, with the matrix scaled to entries of at most 1), ``eigh`` solves the
+#: matrix. Park's Horn matrices of 15,000 simulated 3- to 5-view subsets: none below it, 0.05 %
+#: below 1e-3.
 MIN_GAP_PRODUCT = 1e-4
 
 #: The closed-form estimate of the smallest eigenvalue less this margin (eigenvalues scaled to at
