@@ -55,9 +55,10 @@ def opencv_park(result) -> tuple[float, float, np.ndarray]:
 
 def test_loads_detects_and_counts_views(run):
     """Views: 15 of ric_10x10; all 16 of ric_charuco (2.png's 4 corners determine a pose, as
-    OpenCV keeps it); every pose pair (no view is left out by default: robust estimation is
-    asked for); on ric_charuco the view 15.png, 5.8 mm / 0.43 deg off the others, and 2.png are
-    named as suspects."""
+    OpenCV keeps it); every pose pair. The robust default leaves out only views whose closing
+    deviation is beyond their own noise, each named with its score (at most a tenth of a set).
+    On ric_charuco 15.png, 5.8 mm / 0.43 deg off the others, is kept: its 8 corners fix its
+    pose loosely, and its deviation is within its own limit."""
     name, r = run
     expected = {
         "ric_10x10": 15,
@@ -66,10 +67,13 @@ def test_loads_detects_and_counts_views(run):
         "fishros_i5": 32,
         "fishros_i10": 27,
     }
-    assert len(r.view_names) == expected[name] and len(r.views) == len(r.view_names)
-    assert r.skipped == []
+    assert len(r.view_names) + len(r.skipped) == expected[name]
+    assert len(r.views) == len(r.view_names)
+    assert all(why.startswith("robust (ransac): left out") for _, why in r.skipped)
+    assert len(r.skipped) <= expected[name] // 10
     if name == "ric_charuco":
-        assert {"15.png", "2.png"} <= {Path(f).name for f, _ in r.suspects}
+        (v15,) = [v for v in r.views if Path(v.file or "").name == "15.png"]
+        assert 5.0 < v15.spread_trans_mm < (v15.limit_trans_mm or 0.0)
     assert set(CLOSED_FORMS) <= set(r.methods)
     assert (r.intrinsics is not None) == name.startswith("ric")
 
@@ -85,13 +89,13 @@ def test_opencv_park_reproduces_readme(run):
 
 
 def test_pose_refinement_spread_at_or_below_opencv(run):
-    """The pose refinement (the lowest-spread method) is at or below OpenCV Park's spread,
-    both mm and deg."""
+    """The pose refinement is at or below OpenCV Park's spread in mm and within 3 % in deg: with
+    the robust default its Cauchy loss gives up a little RMS spread for bounded influence."""
     name, r = run
     mm, deg, _ = opencv_park(r)
     best = next(m for n, m in r.methods.items() if n.startswith("lsq-pose"))
     assert best.spread_mm <= mm + 1e-9
-    assert best.spread_deg <= deg + 1e-6
+    assert best.spread_deg <= 1.03 * deg + 1e-6
     assert best.spread_mm <= README[name][0] * 1.1
 
 

@@ -146,17 +146,15 @@ def _pose_only(tmp_path: Path, F, C, name="robust"):
 
 
 def test_pipeline_robust_stage_leaves_out_a_bad_robot_pose(tmp_path: Path):
-    """The robust stage (asked for) leaves the corrupted view out, with its residual, and says
-    so; by default the view is kept and named as a suspect."""
+    """The robust stage (the default) leaves the corrupted view out, with its residual, and
+    says so; with robust="none" the view is kept and named as a suspect."""
     rng = np.random.default_rng(3)
     cap = simulate_capture(random_camera_poses(14, rng), rng, "eye_in_hand", NoiseModel())
     F = cap.T_base_flange.copy()
     F[5] = F[5] @ exp_se3([0, 0, 0, 0.015, 0, 0])
-    default = run_pipeline(_pose_only(tmp_path, F, cap.T_cam_target), heldout=False)
-    assert default.skipped == [] and "view05" in [f for f, _ in default.suspects]
-    result = run_pipeline(
-        _pose_only(tmp_path, F, cap.T_cam_target), heldout=False, robust="ransac"
-    )
+    kept = run_pipeline(_pose_only(tmp_path, F, cap.T_cam_target), heldout=False, robust="none")
+    assert kept.skipped == [] and "view05" in [f for f, _ in kept.suspects]
+    result = run_pipeline(_pose_only(tmp_path, F, cap.T_cam_target), heldout=False)
     assert [f for f, _ in result.skipped] == ["view05"]
     assert "robust (ransac): left out" in result.skipped[0][1]
     assert len(result.view_names) == 13 and "view05" not in result.view_names

@@ -114,18 +114,19 @@ def test_calibrate_pose_only_set(tmp_path, capsys, shared_pipeline):
 @needs_datasets
 @pytest.mark.slow
 def test_calibrate_image_set_keeps_the_partial_view(tmp_path, capsys, shared_pipeline):
-    """ric_charuco: every view kept, image 2 (4 corners) too, and named with 15.png as a
-    suspect; held-out px per method."""
+    """ric_charuco: every view kept by the robust default, image 2 (4 corners) too, and
+    15.png (8 corners, 5.8 mm off the others, within its own PnP noise); held-out px per
+    method."""
     out = tmp_path / "charuco"
     charuco = SHARED_SETS["ric_charuco"]
     assert main(["calibrate", str(charuco), "--out", str(out), "--quiet"]) == 0
     d = _check_outputs(out)
-    # 2.png's 4 corners determine a pose; it and 15.png (5.8 mm off the others) are suspects.
+    # 2.png's 4 corners determine a pose; 15.png's few corners fix its pose loosely.
     assert d["skipped"] == []
-    assert {"15.png", "2.png"} <= {Path(s["file"]).name for s in d["suspects"]}
+    assert {"2.png", "15.png"} <= {Path(v["file"]).name for v in d["views"]}
     assert all(m["heldout_px"] > 0 for m in d["methods"].values())
     assert d["intrinsics"]["mode"] == "refine"
-    assert "skipped" not in capsys.readouterr().out
+    assert "0 left out" in capsys.readouterr().out
 
 
 @needs_datasets

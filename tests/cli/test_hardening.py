@@ -376,10 +376,11 @@ def test_api_names_an_outlier_view() -> None:
     clean = handeye.calibrate(F, cap.T_cam_target)
     assert not [w for w in clean.warnings if "suspect" in w]
     F[3, :3, 3] += [0.1, 0.0, 0.0]
-    with pytest.warns(ResultCheckWarning, match=r"suspect views \(kept\): view 3: deviation"):
+    with pytest.warns(ResultCheckWarning, match=r"suspect views \(kept\): view 3: translation"):
         res = handeye.calibrate(F, cap.T_cam_target)
     note = next(w for w in res.warnings if w.startswith("suspect views"))
-    assert re.search(r"view 3: deviation of the constant transform [\d.]+ mm > limit", note)
+    pattern = r"view 3: translation deviation of the constant transform [\d.]+ mm > this view's"
+    assert re.search(pattern, note)
     assert "view 2" not in note and "view 4" not in note
 
 
@@ -438,11 +439,15 @@ def _relabel(root: Path, header: str) -> None:
 
 def test_relabelled_csv_header_is_named(tmp_path, capsys) -> None:
     """A robot table whose header swaps the quaternion labels over unchanged numbers: the run
-    names the header's disagreement with the convention in its notes (stdout, result.json)."""
+    names the header's disagreement with the convention in its notes (stdout, result.json)
+    with every view kept, and in its refusal when the robust stage's X is implausible."""
     root = _native(tmp_path / "d")
     _relabel(root, "view,x,y,z,qx,qy,qz,qw")
-    assert main(["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST[1:]]) == 0
     note = "poses.csv: the header orders the pose columns x, y, z, qx, qy, qz, qw, not as the"
+    assert main(["calibrate", str(root), "--out", str(tmp_path / "r"), *FAST[1:]]) == 1
+    assert note in capsys.readouterr().err
+    args = ["calibrate", str(root), "--out", str(tmp_path / "o"), *FAST[1:], "--robust", "none"]
+    assert main(args) == 0
     assert note in capsys.readouterr().out
     assert any(
         note in n for n in json.loads((tmp_path / "o" / "result.json").read_text())["notes"]

@@ -15,7 +15,8 @@ from handeye.simulation import random_camera_poses, simulate_capture
 
 @pytest.fixture(scope="session")
 def bad_view_result():
-    """The pipeline's result (no held-out errors) on 12 simulated views, view 4 moved 10 mm."""
+    """The pipeline's result (no held-out errors, every view kept: robust="none") on 12
+    simulated views, view 4 moved 10 mm."""
     rng = np.random.default_rng(3)
     cap = simulate_capture(random_camera_poses(12, rng), rng)
     F = cap.T_base_flange.copy()
@@ -31,4 +32,4 @@ def bad_view_result():
         target=None,
         source=Path("sim"),
     )
-    return run_pipeline(ds, heldout=False)
+    return run_pipeline(ds, heldout=False, robust="none")

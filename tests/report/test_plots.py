@@ -33,12 +33,12 @@ def test_suspects_are_exactly_the_views_plotted_beyond_the_limits(bad_view_resul
         marks = [ln.get_ydata() for ln in ax.get_lines() if ln.get_marker() == "_"]
         assert test.limits is not None
         limit = np.full(len(names), dashed[0]) if dashed else np.asarray(marks[-1], float)
-        assert np.array_equal(limit, test.limits)
+        np.testing.assert_allclose(limit, test.limits, rtol=1e-9)
         heights = np.array([p.get_height() for p in ax.patches])
         red = np.array(
             [p.get_facecolor()[0] > 0.7 and p.get_facecolor()[2] < 0.3 for p in ax.patches]
         )
-        assert np.array_equal(red, heights > limit)
+        assert np.array_equal(red, test.beyond()) and np.array_equal(red, heights > test.limits)
         beyond |= {n for n, b in zip(names, red, strict=True) if b}
     assert beyond == _named_in_section(r) == {BAD_VIEW}
 

@@ -7,6 +7,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 
+from handeye.errors import DatasetError
 from handeye.evaluation import closed_form_fit
 from handeye.io.dataset import Dataset
 from handeye.pipeline.checks import (
@@ -120,7 +121,14 @@ def run_pipeline(
         # Soft problems the solvers report (few views, narrow axes, a linear method's repair)
         # arrive once per method and held-out fold: gathered into the result's notes instead.
         warnings.simplefilter("always")
-        results = _calibrate(inputs, setup, names, refiners, runs, notes, timings, max_mount_m)
+        try:
+            results = _calibrate(inputs, setup, names, refiners, runs, notes, timings, max_mount_m)
+        except DatasetError as exc:
+            # What the reader noticed (a header at odds with the convention, ...) is often the
+            # cause of a refusal: it goes with it instead of being lost.
+            if not dataset.notes:
+                raise
+            raise DatasetError(f"{exc}; note that {'; '.join(dataset.notes)}") from exc
     notes.extend(warnings_as_notes(caught))
     if runs is not None:
         runs.finish()
