@@ -8,10 +8,10 @@ in rotation: the fraction of those views flagged (target: at least 95 %). ``--de
 true`` plants instead a shift of 5 of the view's own true standard deviations (the simulated
 noise model's covariance of its deviation, in a random direction of the translation or rotation
 part): the reading of "5 standard deviations" that a per-view noise model implies, for which an
-oracle chi-square test with known covariances flags 92.6 % (alpha 0.5 %) or 95.1 % (1 %). Generators: pose noise
-(Gaussian in three regimes, Student-t) with the pose-only camera model, and PnP from 0.2 px
-corners (an independent generator whose board-pose errors are PnP's, anisotropic and
-view-dependent) with and without the PnP covariance shapes. Run:
+oracle chi-square test with known covariances flags 92.6 % (alpha 0.5 %) or 95.1 % (1 %).
+Generators: pose noise (Gaussian in three regimes, Student-t) with the pose-only camera
+model, and PnP from 0.2 px corners (an independent generator whose board-pose errors are PnP's,
+anisotropic and view-dependent) with and without the PnP covariance shapes. Run:
 
     .venv/bin/python benchmarks/bench_flags.py --captures 400
 """
@@ -89,7 +89,13 @@ def true_covariances(F, X, C, regime, shapes):
         m = REGIMES[regime]
         names, bases = noise_bases(A, C, None)
         ct = 1e-3 * m.cam_trans_mm
-        sig = [np.radians(m.robot_rot_deg), 1e-3 * m.robot_trans_mm, np.radians(m.cam_rot_deg), ct, ct]
+        sig = [
+            np.radians(m.robot_rot_deg),
+            1e-3 * m.robot_trans_mm,
+            np.radians(m.cam_rot_deg),
+            ct,
+            ct,
+        ]
     return np.einsum("k,knij->nij", np.square(sig), bases)
 
 
@@ -140,8 +146,10 @@ def main(argv=None):
     ap.add_argument("--regimes", nargs="+", default=list(REGIMES) + list(OTHER))
     ap.add_argument("--definition", choices=("mad", "true"), default="mad")
     args = ap.parse_args(argv)
-    print("| regime | N | false alarms (target <= 1 %) | 5-SD view flagged, translation / "
-          "rotation (target >= 95 %) |")
+    print(
+        "| regime | N | false alarms (target <= 1 %) | 5-SD view flagged, translation / "
+        "rotation (target >= 95 %) |"
+    )
     print("|---|---:|---:|---|")
     for regime in args.regimes:
         for n in args.views:

@@ -18,7 +18,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 #: alone is the package root, whose ``__init__`` re-exports the public API.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("_version", "errors", "geometry", "setup"),
-    ("solvers", "kinematics", "vision", "io", "robust", "plausibility"),
+    ("solvers", "kinematics", "vision", "io", "robust", "view_noise", "plausibility"),
     ("uncertainty", "calibration", "robust_fit", "opencv_compat", "objectives", "optimizers"),
     ("refine",),
     ("simulation",),

@@ -23,7 +23,6 @@ from handeye.geometry.checks import check_pose_pairs, check_transforms
 from handeye.geometry.se3 import invert, pose_distance
 from handeye.plausibility import MAX_MOUNT_M, Fit, implausible, inversion_fits
 from handeye.robust_fit import ROBUST_MODES, RobustReport, robust_views
-from handeye.view_noise import flag_deviations
 from handeye.setup import Setup
 from handeye.solvers.batch import solve_batch
 from handeye.solvers.diagnostics import (
@@ -51,6 +50,7 @@ from handeye.solvers.unknown_scale import (
     solve_with_scale,
 )
 from handeye.uncertainty import Uncertainty, bootstrap_batch
+from handeye.view_noise import flag_deviations
 
 
 @dataclass(frozen=True, eq=False)
@@ -651,9 +651,11 @@ def _check_cov(cov: ArrayLike | None, n: int) -> NDArray[np.float64] | None:
         raise InvalidArgumentError(f"cov_cam_target: expected shape ({n}, 6, 6), got {S.shape}")
     sym = np.allclose(S, np.swapaxes(S, 1, 2), rtol=1e-8, atol=0.0)
     if not (np.isfinite(S).all() and sym and (np.linalg.eigvalsh(S)[:, 0] > 0).all()):
-        bad = int(np.flatnonzero(~np.isfinite(S).all(axis=(1, 2)))[0]) if not np.isfinite(
-            S
-        ).all() else None
+        bad = (
+            int(np.flatnonzero(~np.isfinite(S).all(axis=(1, 2)))[0])
+            if not np.isfinite(S).all()
+            else None
+        )
         where = f" (view {bad} is not finite)" if bad is not None else ""
         raise InvalidArgumentError(
             "cov_cam_target: expected finite, symmetric, positive-definite 6x6 matrices" + where

@@ -232,7 +232,9 @@ def _whitened(
         return whitened_scores(dev, cov), flip, noise
     ok = np.asarray(np.isfinite(C_alt).all(axis=(1, 2)), dtype=bool)
     e = whitened_scores(closing_deviations(H, X, C, Y), cov)
-    e_alt = whitened_scores(closing_deviations(H, X, np.where(ok[:, None, None], C_alt, C), Y), cov)
+    e_alt = whitened_scores(
+        closing_deviations(H, X, np.where(ok[:, None, None], C_alt, C), Y), cov
+    )
     new_flip = np.logical_and(ok, e_alt < e)
     return np.where(new_flip, e_alt, e), new_flip, noise
 

@@ -388,8 +388,9 @@ def flag_deviations(
     none = np.zeros(n, dtype=bool)
     Y = chordal_mean(Yv)
     dev = closing_deviations(H, X, C, Y)
-    rot_deg, trans_mm = np.degrees(np.linalg.norm(dev[:, :3], axis=1)), 1e3 * np.linalg.norm(
-        dev[:, 3:], axis=1
+    rot_deg, trans_mm = (
+        np.degrees(np.linalg.norm(dev[:, :3], axis=1)),
+        1e3 * np.linalg.norm(dev[:, 3:], axis=1),
     )
     if n < SUSPECT_MIN_VIEWS:
         why = f"{n} views, fewer than the {SUSPECT_MIN_VIEWS} the noise scales need"

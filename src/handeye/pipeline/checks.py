@@ -162,7 +162,10 @@ def suspect_tests(views: Sequence[ViewResidual], with_px: bool) -> list[SuspectT
         vals = np.array([getattr(v, key) for v in views], dtype=float)
         lims = [getattr(v, lim_key) for v in views]
         limits = None if not views or any(x is None for x in lims) else np.array(lims, float)
-        rule = f"this view's limit from its own noise (chi-square 3 dof, false-alarm rate {alpha:.2g})"
+        rule = (
+            f"this view's limit from its own noise (chi-square 3 dof, false-alarm rate "
+            f"{alpha:.2g})"
+        )
         out.append(SuspectTest(key, what, unit, limits, rule, vals))
     if with_px:
         vals = np.array([v.chain_rmse_px for v in views], dtype=float)
@@ -173,7 +176,12 @@ def suspect_tests(views: Sequence[ViewResidual], with_px: bool) -> list[SuspectT
         out.insert(
             0,
             SuspectTest(
-                "chain_rmse_px", "reprojection RMSE through the robot chain", "px", limits, rule, vals
+                "chain_rmse_px",
+                "reprojection RMSE through the robot chain",
+                "px",
+                limits,
+                rule,
+                vals,
             ),
         )
     return out

@@ -37,7 +37,9 @@ def suspects_html(result) -> str:
     esc = html.escape
     tests = residual_tests(result)
     limits = "; ".join(
-        f"{esc(t.what)} above {_limit_text(t)} ({esc(t.rule)})" for t in tests if t.limits is not None
+        f"{esc(t.what)} above {_limit_text(t)} ({esc(t.rule)})"
+        for t in tests
+        if t.limits is not None
     )
     if len(result.views) < SUSPECT_MIN_VIEWS:
         return (

@@ -284,6 +284,6 @@ def pose_covariance(T_cam_target, object_points, K, dist=None) -> np.ndarray:
     uv = project_pinhole(p_cam, K, dist)  # (12, M, 2)
     J = ((uv[:6] - uv[6:]) / (2 * h)).reshape(6, -1).T  # (2M, 6)
     N = J.T @ J
-    if np.linalg.cond(N) > 1e14:
+    if np.linalg.cond(N) > 1e12:
         return np.full((6, 6), np.inf)
     return np.linalg.inv(N)

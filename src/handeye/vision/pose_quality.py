@@ -12,9 +12,8 @@ Noise model: each detected corner errs by independent Gaussian noise of standard
 sigma per image axis; sigma is the set's own, pooled over its views,
 ``sigma^2 = sum_v SSE_v / sum_v (2 M_v - 6)`` (SSE the view's squared PnP residuals, M its
 points, 6 the pose's degrees of freedom). The pose's covariance is the Gauss-Newton one,
-``sigma^2 (J^T J)^-1``, J the (2M, 6) Jacobian of the projected points with respect to a twist
-``[omega, v]`` that moves the pose in the camera frame (``T' = exp(xi) @ T``); the rotation's
-standard deviation is the square root of the largest eigenvalue of its (3, 3) rotation block.
+``sigma^2 (J^T J)^-1`` (:func:`handeye.vision.pnp.pose_covariance`); the rotation's standard
+deviation is the square root of the largest eigenvalue of its (3, 3) rotation block.
 
 The bound, 5 deg: the Gauss-Newton covariance describes the pose's error only while the
 rotation's second-order terms, relatively about sigma / 2 (sigma in radians), are small; at
@@ -28,9 +27,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.geometry.se3 import exp_se3
 from handeye.vision.detect import Detection
-from handeye.vision.pnp import PoseEstimate, project_points
+from handeye.vision.pnp import PoseEstimate, pose_covariance
 
 __all__ = ["MAX_ROTATION_SIGMA_DEG", "pooled_sigma_px", "rotation_sigma_deg", "undetermined"]
 
@@ -39,8 +37,6 @@ MAX_ROTATION_SIGMA_DEG = 5.0
 #: Least ratio of the second to the first singular value of a view's centred target points: at
 #: or below it the points lie on a line and fix no pose.
 MIN_SPREAD_RATIO = 1e-3
-#: Step of the central differences of the Jacobian (radians; metres).
-_STEP = 1e-6
 
 
 def pooled_sigma_px(residuals_px: list[NDArray[np.float64]]) -> float:
@@ -85,17 +81,10 @@ def rotation_sigma_deg(
     s = np.linalg.svd(P - P.mean(axis=0), compute_uv=False)
     if len(P) < 4 or s[0] == 0 or s[1] <= MIN_SPREAD_RATIO * s[0]:
         return float("inf")
-    J = np.empty((2 * len(P), 6))
-    for k in range(6):
-        xi = np.zeros(6)
-        xi[k] = _STEP
-        plus = project_points(exp_se3(xi) @ T_cam_target, P, K, dist)
-        minus = project_points(exp_se3(-xi) @ T_cam_target, P, K, dist)
-        J[:, k] = ((plus - minus) / (2 * _STEP)).ravel()
-    info = J.T @ J
-    if np.linalg.cond(info) > 1e12:
+    # The rotation block's eigenvalues are the same whichever frame the twist is taken in.
+    cov = sigma_px**2 * pose_covariance(T_cam_target, P, K, dist)
+    if not np.isfinite(cov).all():
         return float("inf")
-    cov = sigma_px**2 * np.linalg.inv(info)
     return float(np.degrees(np.sqrt(max(np.linalg.eigvalsh(cov[:3, :3]).max(), 0.0))))
 
 

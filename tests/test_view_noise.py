@@ -1,0 +1,162 @@
+"""The closing-deviation noise model: adjoints against finite perturbations, the variance
+components recovered from deviations drawn from the model, PnP's covariance against Monte Carlo,
+and the robust stage's false alarms on PnP-simulated captures."""
+
+from __future__ import annotations
+
+import warnings
+
+import cv2
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+import handeye
+from handeye.geometry.se3 import exp_se3, invert, log_se3, make_transform
+from handeye.setup import Setup
+from handeye.simulation import (
+    FlangeNoise,
+    NoiseModel,
+    PnPNoise,
+    random_camera_poses,
+    simulate_capture,
+)
+from handeye.simulation.points import simulate_point_capture
+from handeye.view_noise import (
+    _t_consistency,
+    chordal_mean,
+    closing_deviations,
+    fit_view_noise,
+    flag_deviations,
+    noise_bases,
+    robot_adjoints,
+    whitened_scores,
+)
+from handeye.vision.pnp import pose_covariance, project_points
+
+
+@pytest.mark.parametrize("setup", [Setup.EYE_IN_HAND, Setup.EYE_TO_HAND])
+def test_robot_adjoint_moves_the_deviation_as_a_flange_twist_does(setup):
+    """A small flange-frame twist on one robot pose moves that view's deviation by the adjoint
+    times the twist (to second order), in both setups; the camera twist enters unchanged."""
+    rng = np.random.default_rng(0)
+    cap = simulate_capture(random_camera_poses(6, rng), rng, setup, NoiseModel(0, 0, 0, 0))
+    F, C, X = cap.T_base_flange, cap.T_cam_target, cap.X_true
+    H = setup.hand_poses(F)
+    Y = chordal_mean(H @ X @ C)
+    A = robot_adjoints(H, X, C, setup)
+    xi = 1e-6 * rng.normal(size=6)
+    F2 = F.copy()
+    F2[2] = F[2] @ exp_se3(xi)
+    moved = closing_deviations(setup.hand_poses(F2), X, C, Y)[2]
+    sign = 1.0 if setup is Setup.EYE_IN_HAND else -1.0
+    np.testing.assert_allclose(moved, sign * A[2] @ xi, atol=1e-11)
+    C2 = C.copy()
+    C2[2] = C[2] @ exp_se3(xi)
+    np.testing.assert_allclose(closing_deviations(H, X, C2, Y)[2], xi, atol=1e-11)
+
+
+def test_variance_components_recovered_from_model_draws():
+    """Deviations drawn from the model with known scales (400 views): each view's fitted
+    covariance within 10 % of the true one (robot translation and the camera's lateral
+    translation overlap, so only their sum is identified), the rotations' scales within 10 %,
+    and the whitened scores follow chi-square 6 (mean 6 within 5 %)."""
+    rng = np.random.default_rng(1)
+    cap = simulate_capture(random_camera_poses(400, rng), rng, noise=NoiseModel(0, 0, 0, 0))
+    F, C, X = cap.T_base_flange, cap.T_cam_target, cap.X_true
+    names, bases = noise_bases(robot_adjoints(F, X, C, Setup.EYE_IN_HAND), C, None)
+    true = np.array([np.radians(0.05), 0.4e-3, np.radians(0.03), 0.2e-3, 0.8e-3])
+    S = np.einsum("k,knij->nij", true**2, bases)
+    dev = np.einsum("nij,nj->ni", np.linalg.cholesky(S), rng.normal(size=(400, 6)))
+    fit = fit_view_noise(dev, names, bases, np.ones(400, dtype=bool), absorbed=0.0)
+    rel = np.linalg.norm(fit.covariances() - S, axis=(1, 2)) / np.linalg.norm(S, axis=(1, 2))
+    assert np.max(rel) < 0.10, np.max(rel)
+    np.testing.assert_allclose(fit.sigmas[[0, 2]], true[[0, 2]], rtol=0.10)
+    assert np.mean(whitened_scores(dev, fit.covariances())) == pytest.approx(6.0, rel=0.05)
+
+
+def test_t_consistency_matches_a_gaussian_sample():
+    """The Student-t fit's consistency factor: a robust fit of Gaussian 6-D deviations (isotropic
+    single component, 6000 draws) gives the true variance within 3 %."""
+    rng = np.random.default_rng(2)
+    dev = 1e-3 * rng.normal(size=(6000, 6))
+    base = np.broadcast_to(np.eye(6), (1, 6000, 6, 6)).copy()
+    fit = fit_view_noise(dev, ("camera pixels",), base, np.ones(6000, dtype=bool), 0.0, True)
+    assert fit.inflation * fit.sigmas[0] ** 2 == pytest.approx(1e-6, rel=0.03)
+    assert 0.7 < _t_consistency() < 0.9
+
+
+def test_pose_covariance_against_monte_carlo():
+    """PnP's predicted covariance (one pixel) scaled by the corner noise matches the scatter of
+    200 noisy solves to 20 % on every axis (target frame, right perturbation)."""
+    rng = np.random.default_rng(3)
+    pc = simulate_point_capture(random_camera_poses(1, rng), rng, "eye_in_hand", PnPNoise(0.0))
+    T, P = pc.capture.T_cam_target[0], pc.object_points[0]
+    uv = project_points(T, P, pc.K, pc.dist)
+    twists = []
+    for _ in range(200):
+        q = uv + rng.normal(0, 0.5, uv.shape)
+        _, r, t = cv2.solvePnP(P, q, pc.K, pc.dist, flags=cv2.SOLVEPNP_IPPE)
+        r, t = cv2.solvePnPRefineLM(P, q, pc.K, pc.dist, r, t)
+        est = make_transform(cv2.Rodrigues(r)[0], t.ravel())
+        twists.append(log_se3(invert(T) @ est))
+    mc = np.cov(np.array(twists).T)
+    pred = 0.25 * pose_covariance(T, P, pc.K, pc.dist)
+    np.testing.assert_allclose(np.sqrt(np.diag(mc)), np.sqrt(np.diag(pred)), rtol=0.2)
+
+
+def test_flags_name_a_view_out_by_ten_of_its_own_sigma_and_no_other():
+    """A view shifted by 10 of its own standard deviations is flagged and no clean view is, on
+    a 19-view capture; fewer than 5 views are not judged."""
+    rng = np.random.default_rng(4)
+    cap = simulate_capture(random_camera_poses(19, rng), rng, noise=NoiseModel())
+    F, C = cap.T_base_flange, cap.T_cam_target
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", handeye.HandEyeWarning)
+        X = handeye.calibrate(F, C).X
+    assert flag_deviations(F, X, C, Setup.EYE_IN_HAND).reasons() == {}
+    F2 = F.copy()
+    F2[7] = exp_se3([0, 0, 0, 0.004, 0, 0]) @ F[7]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", handeye.HandEyeWarning)
+        X2 = handeye.calibrate(F2, C).X
+    flags = flag_deviations(F2, X2, C, Setup.EYE_IN_HAND)
+    assert list(flags.reasons()) == [7]
+    assert "translation deviation" in flags.reasons()[7][0]
+    assert flag_deviations(F[:4], X, C[:4], Setup.EYE_IN_HAND).why_not is not None
+
+
+def test_robust_stage_keeps_every_good_view_of_pnp_captures():
+    """With PnP's covariances, RANSAC keeps every view of 8 clean PnP-simulated 19-view captures
+    (its false-alarm rate is 0.1 % per view under the model; the benchmark measures 0-0.35 %)."""
+    left = 0
+    for seed in range(8):
+        rng = np.random.default_rng(1000 + seed)
+        noise = PnPNoise(0.2, robot=FlangeNoise(0.01, 0.1))
+        pc = simulate_point_capture(random_camera_poses(19, rng), rng, "eye_in_hand", noise)
+        c = pc.capture
+        cov = [
+            pose_covariance(T, P, pc.K, pc.dist)
+            for T, P in zip(c.T_cam_target, pc.object_points, strict=True)
+        ]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", handeye.HandEyeWarning)
+            r = handeye.calibrate(
+                c.T_base_flange, c.T_cam_target, robust="ransac", seed=seed, cov_cam_target=cov
+            )
+        left += int((~r.inliers).sum())
+        assert r.robust is not None and r.robust.threshold == pytest.approx(chi2.ppf(0.999, 6))
+    assert left == 0
+
+
+def test_cov_cam_target_is_checked():
+    """A covariance stack of the wrong shape or not positive definite: one-line errors."""
+    rng = np.random.default_rng(5)
+    cap = simulate_capture(random_camera_poses(6, rng), rng)
+    F, C = cap.T_base_flange, cap.T_cam_target
+    with pytest.raises(
+        handeye.InvalidArgumentError, match=r"cov_cam_target: expected shape \(6, 6, 6\)"
+    ):
+        handeye.calibrate(F, C, cov_cam_target=np.zeros((5, 6, 6)))
+    with pytest.raises(handeye.InvalidArgumentError, match="positive-definite"):
+        handeye.calibrate(F, C, cov_cam_target=np.zeros((6, 6, 6)))
