@@ -28,19 +28,25 @@ def test_robust_threshold_rule():
     assert robust_threshold(v, k=3.0, floor=10.0).threshold == 10.0
 
 
-def test_flags_only_the_view_that_stands_out():
-    """With images the chain reprojection RMSE decides; one view far above the rest is named."""
+def test_flags_only_the_view_beyond_its_own_limit():
+    """A view is named when a deviation exceeds that view's own limit, with both numbers; views
+    without limits (not judged) are never named."""
     rng = np.random.default_rng(0)
-    px = rng.uniform(0.8, 1.2, 12)
-    px[7] = 4.0
+    mm = rng.uniform(0.5, 1.0, 12)
+    lim = rng.uniform(2.0, 4.0, 12)
+    mm[7] = lim[7] + 0.5
     views = [
-        ViewResidual(f"{i}.png", f"{i}.png", 0.0, 0.0, chain_rmse_px=x) for i, x in enumerate(px)
+        ViewResidual(f"{i}.png", f"{i}.png", 0.01, x, limit_rot_deg=0.1, limit_trans_mm=y)
+        for i, (x, y) in enumerate(zip(mm, lim, strict=True))
     ]
     out = flag_inconsistent_views(views, with_px=True)
     assert list(out) == ["7.png"]
-    assert out["7.png"].startswith("reprojection RMSE through the robot chain 4 px > 2.")
+    assert out["7.png"].startswith(
+        f"deviation of the constant transform {mm[7]:.3g} mm > {lim[7]:.3g} mm (this view's limit"
+    )
     assert "kept: check this view's robot pose and image" in out["7.png"]
-    assert flag_inconsistent_views(views[:4], with_px=True) == {}  # too few views to judge
+    unjudged = [ViewResidual(v.name, v.file, 0.01, v.spread_trans_mm) for v in views]
+    assert flag_inconsistent_views(unjudged, with_px=True) == {}
 
 
 def test_pipeline_names_a_corrupted_robot_pose(tmp_path: Path):

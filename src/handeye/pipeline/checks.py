@@ -19,7 +19,6 @@ from handeye.errors import DatasetError, HandEyeError, HandEyeWarning, ResultChe
 from handeye.geometry.checks import MM_SUSPECT_M
 from handeye.pipeline.records import MethodResult, ViewResidual
 from handeye.plausibility import MAX_MOUNT_M, implausible, inversion_fits
-from handeye.robust import norm_threshold
 from handeye.setup import Setup
 from handeye.view_noise import SUSPECT_ALPHA, SUSPECT_MIN_VIEWS
 
@@ -146,14 +145,13 @@ def suspect_tests(views: Sequence[ViewResidual], with_px: bool) -> list[SuspectT
     """The tests of :func:`flag_inconsistent_views` on ``views``, each with its limits: the one
     place the limits are gathered, for the flags and for the report's plots alike.
 
-    The constant transform's rotation and translation deviations carry per-view limits from the
-    views' own noise (:func:`handeye.view_noise.flag_deviations`, computed with the residuals);
-    the reprojection RMSE through the robot chain has one robust limit over the views
-    (:func:`handeye.robust.norm_threshold`). Each test's false-alarm rate is
-    ``SUSPECT_ALPHA / n_tests``.
+    The constant transform's rotation and translation deviations, with per-view limits from the
+    views' own noise (:func:`handeye.view_noise.flag_deviations`, computed with the residuals;
+    with images the board's noise there is its PnP covariance times the pixel scale, so the
+    pixels are judged through it); each test's false-alarm rate is ``SUSPECT_ALPHA / 2``.
+    ``with_px`` names the check the reasons ask for.
     """
-    n_tests = 3 if with_px else 2
-    alpha = SUSPECT_ALPHA / n_tests
+    alpha = SUSPECT_ALPHA / 2
     out = []
     for key, lim_key, what, unit in (
         ("spread_trans_mm", "limit_trans_mm", "deviation of the constant transform", "mm"),
@@ -167,23 +165,6 @@ def suspect_tests(views: Sequence[ViewResidual], with_px: bool) -> list[SuspectT
             f"{alpha:.2g})"
         )
         out.append(SuspectTest(key, what, unit, limits, rule, vals))
-    if with_px:
-        vals = np.array([v.chain_rmse_px for v in views], dtype=float)
-        nt = norm_threshold(vals, alpha) if len(views) >= SUSPECT_MIN_VIEWS else None
-        ok = nt is not None and nt.sigma > 0
-        limits = np.full(len(vals), nt.threshold) if ok and nt is not None else None
-        rule = nt.describe("px") if ok and nt is not None else ""
-        out.insert(
-            0,
-            SuspectTest(
-                "chain_rmse_px",
-                "reprojection RMSE through the robot chain",
-                "px",
-                limits,
-                rule,
-                vals,
-            ),
-        )
     return out
 
 
@@ -192,12 +173,11 @@ def flag_inconsistent_views(views: Sequence[ViewResidual], with_px: bool) -> dic
 
     The same noise model on every data set: each view's rotation and translation deviation of
     the constant transform, whitened by that view's own covariance (robot noise through its
-    lever arm plus the board pose's noise, PnP's covariance with images; scales by maximum
-    likelihood over the views not flagged: :func:`handeye.view_noise.flag_deviations`), and
-    with images the reprojection RMSE of the board predicted through the robot chain (px),
-    where a bad robot pose or a wrong detection shows even when PnP's depth error dominates the
-    pose deviations, against one robust scale. A view is flagged when a test exceeds the limit
-    that a good view exceeds with probability ``SUSPECT_ALPHA / n_tests`` (:func:`suspect_tests`).
+    lever arm plus the board pose's noise: with images PnP's covariance times the pixel scale,
+    so that a far or oblique view's depth error is expected and a bad detection or robot pose is
+    not; scales by a robust maximum-likelihood fit: :func:`handeye.view_noise.flag_deviations`).
+    A view is flagged when a test exceeds the limit that a good view exceeds with probability
+    ``SUSPECT_ALPHA / 2`` (:func:`suspect_tests`).
     Returns ``{file: reason}`` (the view's name when it has no file); the views stay in the
     calibration, for the user to judge.
     """

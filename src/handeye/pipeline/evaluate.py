@@ -72,9 +72,8 @@ def view_residuals(inputs: Inputs, best: MethodResult, setup: Setup) -> list[Vie
     """Per kept view: the residuals of the method ``best`` and the limits of its constant
     transform's deviations (no suspect reasons yet: :func:`handeye.pipeline.mark_suspects`)."""
     F, C, ctx = inputs.T_base_flange, inputs.T_cam_target, inputs.context
-    n_tests = 3 if inputs.with_px else 2
     flags = flag_deviations(
-        setup.hand_poses(F), best.X, C, setup, inputs.cov_cam_target, SUSPECT_ALPHA * 2 / n_tests
+        setup.hand_poses(F), best.X, C, setup, inputs.cov_cam_target, SUSPECT_ALPHA
     )
     judged = flags.why_not is None
     n = len(F)
