@@ -22,8 +22,9 @@ wherever the printed pattern allows it:
    makes it consistent from the previous view's pose (or a robot-predicted pose) and rejects a view
    that cannot be decided; the relabelling is :meth:`Detection.relabel`.
 
-Subpixel refinement: ``cornerSubPix`` on chessboard corners (window scaled to the square size in
-the image); ChArUco corners are interpolated from the markers and refined by OpenCV's
+Subpixel refinement: ``cornerSubPix`` on chessboard corners (each corner's window the largest
+that its neighbouring grid lines, the image border and the lens curvature allow; see
+:mod:`handeye.vision.chessboard`); ChArUco corners are interpolated from the markers and refined by OpenCV's
 ``CharucoDetector``; circle centres are the blob detector's centroids (see OpenCV's note on the
 perspective bias of circle centres).
 """
