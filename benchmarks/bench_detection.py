@@ -3,16 +3,20 @@
 Writes the tables of docs/detection.md (printed; ``--write`` replaces the generated block of the
 page). Run from the repository root:
 
-    .venv/bin/python benchmarks/bench_detection.py [--views 40] [--seed 0] [--write]
+    .venv/bin/python benchmarks/bench_detection.py [--views 40] [--seed 0] [--renderers sim,ss]
+        [--write]
 
 Images are rendered with known corners by two independent renderers:
 
 - ``sim``: the simulator's (:func:`handeye.simulation.render.render_target`: a texture warped by
   the exact plane homography with ``INTER_AREA``, lens distortion by a remap);
-- ``ss``: a supersampled analytic drawing written here (every pixel the mean of 3 x 3 samples,
-  each sample undistorted by ``cv2.undistortPoints``, taken back to the board plane by the
-  inverse homography and coloured by the chessboard's own rule), so that no detector is tuned to
-  one renderer's sampling.
+- ``ss``: a supersampled analytic drawing written here (every pixel the mean of 4 x 4 stratified
+  jittered samples, each sample undistorted by ``cv2.undistortPoints``, taken back to the board
+  plane by the inverse homography and coloured by the chessboard's own rule), so that no
+  detector is tuned to one renderer's sampling. The jitter (fixed, seeded) keeps an edge that
+  runs along the pixel rows from being drawn at a quantised position: a regular grid of n x n
+  samples (and a texture point-sampled by a warp, as ``sim`` does) puts such an edge up to
+  1 / (2 n) px off, the same way along the whole edge.
 
 Regimes (each a set of seeded views of a 7 x 10 inner-corner board, 25 mm squares, 800 x 600
 camera, f = 800 px): ``clean`` (blur 0.6 px, noise 1 grey level), ``blur`` (2.0 px, 2),
@@ -32,8 +36,11 @@ reported.
 from __future__ import annotations
 
 import argparse
+import os
+import platform
 import sys
 import time
+from functools import lru_cache
 from pathlib import Path
 
 import cv2
@@ -60,6 +67,8 @@ REGIMES = {
     "occlusion": (0.8, 2.0, MILD, (0, 40), True),
 }
 DETECTORS = ("ours", "SB", "classic")
+#: Samples per pixel of the ``ss`` renderer along x and y.
+SS_SAMPLES = 4
 
 
 def sample_pose(rng: np.random.Generator, tilt_deg: tuple[float, float]) -> np.ndarray:
@@ -88,29 +97,46 @@ def outline() -> np.ndarray:
     return np.array([[-s, -s, 0], [x1, -s, 0], [x1, y1, 0], [-s, y1, 0]], dtype=float)
 
 
-def render_ss(T_cam_target: np.ndarray, dist: np.ndarray, n: int = 3) -> np.ndarray:
-    """Supersampled analytic rendering (the module docstring's ``ss``), float grey levels."""
+@lru_cache(maxsize=2)
+def ss_samples(dist: tuple[float, ...], n: int = SS_SAMPLES) -> np.ndarray:
+    """Normalised camera coordinates (H, W, n * n, 2), float32, of ``n x n`` stratified jittered
+    samples in every pixel of the distorted image (the jitter is fixed, seeded, the same for
+    every view; cached per lens)."""
     w, h = SIZE
-    off = (np.arange(n) + 0.5) / n - 0.5
+    rng = np.random.default_rng(20261216)
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
-    shape = (h, w, n, n)
-    sx = np.broadcast_to(xx[..., None, None] + off[None, None, None, :], shape).ravel()
-    sy = np.broadcast_to(yy[..., None, None] + off[None, None, :, None], shape).ravel()
-    pts = np.stack([sx, sy], axis=1).reshape(-1, 1, 2)
+    cell = (np.arange(n) - 0.5 * (n - 1)) / n
+    ox = cell[None, None, None, :] + rng.uniform(-0.5, 0.5, (h, w, n, n)) / n
+    oy = cell[None, None, :, None] + rng.uniform(-0.5, 0.5, (h, w, n, n)) / n
+    sx = (xx[..., None, None] + ox).reshape(h, w, n * n)
+    sy = (yy[..., None, None] + oy).reshape(h, w, n * n)
+    pts = np.stack([sx, sy], axis=-1).reshape(-1, 1, 2)
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-9)
-    norm = cv2.undistortPoints(pts, K, dist, None, None, None, crit).reshape(-1, 2)
+    norm = cv2.undistortPoints(pts, K, np.array(dist), None, None, None, crit)
+    return norm.reshape(h, w, n * n, 2).astype(np.float32)
+
+
+def render_ss(T_cam_target: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """Supersampled analytic rendering (the module docstring's ``ss``), float grey levels."""
+    samples = ss_samples(tuple(float(x) for x in dist))
     T = T_cam_target
-    H = np.column_stack([T[:3, 0], T[:3, 1], T[:3, 3]])  # plane (x, y, 1) -> normalised camera
-    q = np.linalg.solve(H, np.column_stack([norm, np.ones(len(norm))]).T)
-    x, y = q[0] / q[2], q[1] / q[2]
+    Hinv = np.linalg.inv(np.column_stack([T[:3, 0], T[:3, 1], T[:3, 3]]))  # camera -> plane
     s = BOARD.square_m
-    inside = (x > -s) & (x < BOARD.cols * s) & (y > -s) & (y < BOARD.rows * s)
-    dark = (np.floor(x / s) + np.floor(y / s)) % 2 == 0
-    val = np.where(inside, np.where(dark, 20.0, 235.0), 128.0)
-    # Outside the board's white margin (2 squares) the background is grey.
-    margin = (x > -2 * s) & (x < (BOARD.cols + 1) * s) & (y > -2 * s) & (y < (BOARD.rows + 1) * s)
-    val = np.where(margin & ~inside, 235.0, val)
-    return val.reshape(h, w, n * n).mean(axis=2)
+    out = np.empty(samples.shape[:2])
+    for r0 in range(0, samples.shape[0], 100):  # row blocks keep the temporaries small
+        q = samples[r0 : r0 + 100].astype(np.float64)
+        w = Hinv[2, 0] * q[..., 0] + Hinv[2, 1] * q[..., 1] + Hinv[2, 2]
+        x = (Hinv[0, 0] * q[..., 0] + Hinv[0, 1] * q[..., 1] + Hinv[0, 2]) / w
+        y = (Hinv[1, 0] * q[..., 0] + Hinv[1, 1] * q[..., 1] + Hinv[1, 2]) / w
+        inside = (x > -s) & (x < BOARD.cols * s) & (y > -s) & (y < BOARD.rows * s)
+        dark = (np.floor(x / s) + np.floor(y / s)) % 2 == 0
+        val = np.where(inside, np.where(dark, 20.0, 235.0), 128.0)
+        # Outside the board's white margin (2 squares) the background is grey.
+        margin = (
+            (x > -2 * s) & (x < (BOARD.cols + 1) * s) & (y > -2 * s) & (y < (BOARD.rows + 1) * s)
+        )
+        out[r0 : r0 + 100] = np.where(margin & ~inside, 235.0, val).mean(axis=-1)
+    return out
 
 
 def make_image(
@@ -203,21 +229,34 @@ def study(renderer: str, n_views: int, seed: int) -> dict[str, dict[str, dict[st
     return out
 
 
+def verdict(r: dict) -> str:
+    """Whether ours is at least as accurate as the better OpenCV detector at the median and the
+    99th percentile (at the printed precision), and finds no fewer views; by how much not."""
+
+    def one(key: str) -> str:
+        best = float(np.nanmin([r["SB"][key], r["classic"][key]]))
+        gap = round(r["ours"][key], 3) - round(best, 3)
+        return "yes" if gap <= 0 else f"no (+{gap:.3f})"
+
+    views = r["ours"]["views"] >= max(r["SB"]["views"], r["classic"]["views"])
+    return f"{one('median')} / {one('p99')} / {'yes' if views else 'no'}"
+
+
 def table(renderer: str, res: dict, n_views: int) -> str:
     lines = [
         f"Renderer `{renderer}`, {n_views} views per regime. Corner error in pixels "
         "(median / 99th percentile); views detected; for ours, the fraction of corners kept.",
         "",
         "| regime | ours median | SB median | classic median | ours p99 | SB p99 | classic p99 "
-        "| views ours / SB / classic | ours corners kept |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| views ours / SB / classic | ours corners kept | target met: median / p99 / views |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for regime, r in res.items():
         lines.append(
             f"| {regime} | {r['ours']['median']:.3f} | {r['SB']['median']:.3f} | "
             f"{r['classic']['median']:.3f} | {r['ours']['p99']:.3f} | {r['SB']['p99']:.3f} | "
             f"{r['classic']['p99']:.3f} | {r['ours']['views']} / {r['SB']['views']} / "
-            f"{r['classic']['views']} | {100 * r['ours']['kept']:.1f}% |"
+            f"{r['classic']['views']} | {100 * r['ours']['kept']:.1f}% | {verdict(r)} |"
         )
     return "\n".join(lines)
 
@@ -236,8 +275,10 @@ def main(argv: list[str] | None = None) -> int:
         blocks.append(table(renderer, res, args.views))
         print(blocks[-1], "\n", flush=True)
     footer = (
-        f"Generated by `benchmarks/bench_detection.py --views {args.views} --seed {args.seed}` "
-        f"({time.strftime('%Y-%m-%d')}, OpenCV {cv2.__version__}, numpy {np.__version__}, "
+        f"Generated by `benchmarks/bench_detection.py --views {args.views} --seed {args.seed} "
+        f"--renderers {args.renderers}` ({time.strftime('%Y-%m-%d')}, {platform.machine()} "
+        f"{platform.system()}, {os.cpu_count()} shared cores, Python "
+        f"{platform.python_version()}, OpenCV {cv2.__version__}, numpy {np.__version__}, "
         f"{time.perf_counter() - t0:.0f} s)."
     )
     print(footer)
