@@ -24,9 +24,9 @@ wherever the printed pattern allows it:
 
 Subpixel refinement: ``cornerSubPix`` on chessboard corners (each corner's window the largest
 that its neighbouring grid lines, the image border and the lens curvature allow; see
-:mod:`handeye.vision.chessboard`); ChArUco corners are interpolated from the markers and refined by OpenCV's
-``CharucoDetector``; circle centres are the blob detector's centroids (see OpenCV's note on the
-perspective bias of circle centres).
+:mod:`handeye.vision.chessboard`); ChArUco corners are interpolated from the markers and refined
+by OpenCV's ``CharucoDetector``; circle centres are the blob detector's centroids (see OpenCV's
+note on the perspective bias of circle centres).
 """
 
 from __future__ import annotations
