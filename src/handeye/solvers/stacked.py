@@ -29,7 +29,9 @@ from handeye.geometry.so3 import (
     QUAT_OUTER_TO_MATRIX,
     RIGHT_PRODUCT_BASIS,
     quat_wxyz_conjugate,
+    rotvec_from_quat_wxyz,
 )
+from handeye.geometry.sym4 import smallest_eigenvectors
 
 # sum_k Q(q_A)^T W(q_B) = sum_ab (sum_k q_A,a q_B,b) LB[a]^T RB[b]: a constant (16, 16) map.
 HORAUD_BASIS = np.einsum("aji,bjl->abil", LEFT_PRODUCT_BASIS, RIGHT_PRODUCT_BASIS).reshape(16, 16)
@@ -64,9 +66,7 @@ def horaud_from_product(P: NDArray[np.float64], count: NDArray[np.float64]) -> N
     H = P.shape[0]
     K = np.einsum("hk,kl->hl", P.reshape(H, 16), HORAUD_BASIS).reshape(H, 4, 4)
     S = 2.0 * count[:, None, None] * np.eye(4) - K - _t(K)
-    _, vecs = np.linalg.eigh(S)
-    q: NDArray[np.float64] = vecs[..., 0]
-    return q
+    return smallest_eigenvectors(S)
 
 
 def consistent_stacked(
@@ -82,12 +82,17 @@ def consistent_stacked(
     near = (np.abs(qa[..., 0]) < NEAR_PI_W) | (np.abs(qb[..., 0]) < NEAR_PI_W)
     if not near.any():
         return qa, qb
-    ok = (~near).astype(float)
+    # Only the sets with a near-pi motion need their rough q_X (each set on its own).
+    sets = np.flatnonzero(near.any(axis=1))
+    qa_s, qb_s, near_s = qa[sets], qb[sets], near[sets]
+    ok = (~near_s).astype(float)
     few = ok.sum(axis=1) < 2
     ok[few] = 1.0
-    qx = horaud_quaternions(qa, qb, ok)
-    flip = near & disagrees(qa, qb, qx)
-    return qa, np.where(flip[..., None], -qb, qb)
+    qx = horaud_quaternions(qa_s, qb_s, ok)
+    flip = near_s & disagrees(qa_s, qb_s, qx)
+    qb = qb.copy()
+    qb[sets] = np.where(flip[..., None], -qb_s, qb_s)
+    return qa, qb
 
 
 def disagrees(
@@ -141,10 +146,26 @@ class StackedMotions:
         return consistent_stacked(self.qa, self.qb)
 
     @cached_property
+    def rotvecs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(alpha, beta), each (H, M, 3): the rotation vectors (radians, angles in [0, pi]) of
+        the hand and camera motions."""
+        return rotvec_from_quat_wxyz(self.qa), rotvec_from_quat_wxyz(self.qb)
+
+    @cached_property
+    def hand_axes(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(angle (H, M), radians in [0, pi], and unit axis (H, M, 3)) of each hand motion's
+        rotation; the axis of a zero rotation is 0."""
+        v = self.qa[..., 1:]
+        s = np.sqrt(np.einsum("...i,...i->...", v, v))
+        return 2.0 * np.arctan2(s, self.qa[..., 0]), v / np.maximum(s, 1e-300)[..., None]
+
+    @cached_property
     def outer_a(self) -> NDArray[np.float64]:
         """kron(q_A, q_A) per motion, (H, M, 16): sums of rotations are linear in them."""
-        H, M = self.qa.shape[:2]
-        return (self.qa[..., :, None] * self.qa[..., None, :]).reshape(H, M, 16)
+        out: NDArray[np.float64] = np.take(self.qa, _OUTER_I, axis=-1) * np.take(
+            self.qa, _OUTER_J, axis=-1
+        )
+        return out
 
     @cached_property
     def sum_RA(self) -> NDArray[np.float64]:
@@ -157,6 +178,9 @@ class StackedMotions:
         E = _t(self.outer_a) @ _cat_t(self)
         return moments_RA_t_of(Moments({"outer_a_t": E}))
 
+
+# kron(q, q)[4 a + b] = q[a] q[b].
+_OUTER_I, _OUTER_J = np.repeat(np.arange(4), 4), np.tile(np.arange(4), 4)
 
 #: A moment: one sum over the motions of each set of a :class:`StackedMotions`, (H, ...).
 MomentFunction = Callable[["StackedMotions"], NDArray[np.float64]]
@@ -201,6 +225,24 @@ class Moments:
         return cls({k: np.concatenate([p.sums[k] for p in parts]) for k in parts[0].sums})
 
 
+#: Up to this many motions per set, :func:`motion_sum` adds them one by one.
+SMALL_SETS = 16
+
+
+def motion_sum(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """sum_k v[:, k] (H, ...) of per-motion terms v (H, M, ...): for small sets (at most
+    :data:`SMALL_SETS` motions, as batches of subsets have) added in motion order, faster than
+    numpy's reduction on such small arrays; the rounding depends on M only, never on H."""
+    M = v.shape[1]
+    if M == 0 or M > SMALL_SETS:
+        out: NDArray[np.float64] = v.sum(axis=1)
+        return out
+    acc = v[:, 0]
+    for k in range(1, M):
+        acc = acc + v[:, k]
+    return acc.copy() if M == 1 else acc
+
+
 def _cat_t(m: StackedMotions) -> NDArray[np.float64]:
     return np.concatenate([m.ta, m.tb], axis=-1)
 
@@ -211,8 +253,8 @@ TRANSLATION_MOMENTS: dict[str, MomentFunction] = {
     "count": lambda m: np.full(m.n_sets, float(m.n_motions)),
     "qa_qa": lambda m: _t(m.qa) @ m.qa,
     "outer_a_t": lambda m: _t(m.outer_a) @ _cat_t(m),
-    "ta_sum": lambda m: m.ta.sum(axis=1),
-    "tb_sum": lambda m: m.tb.sum(axis=1),
+    "ta_sum": lambda m: motion_sum(m.ta),
+    "tb_sum": lambda m: motion_sum(m.tb),
 }
 
 
@@ -248,27 +290,52 @@ def translation_lstsq_moments(mo: Moments, R: NDArray[np.float64]) -> NDArray[np
     S = sum_RA_of(mo)
     N = 2.0 * mo["count"][:, None, None] * np.eye(3) - S - _t(S)
     W_ta, W_tb = moments_RA_t_of(mo)
-    # sum_k R_A^T R t_B = sum_{i,l} R[i, l] W_tb[i, :, l]; sum_k R_A^T t_A = sum_i W_ta[i, :, i].
-    rhs = (
-        np.einsum("hil,hijl->hj", R, W_tb)
-        - np.einsum("hiji->hj", W_ta)
-        - np.einsum("hij,hj->hi", R, mo["tb_sum"])
-        + mo["ta_sum"]
-    )
+    # sum_k R_A^T R t_B = sum_{i,l} R[i, l] W_tb[i, :, l]; sum_k R_A^T t_A = sum_i W_ta[i, :, i];
+    # each sum written out in a fixed order (elementwise, so that a set's bits do not depend
+    # on the stack it is in).
+    H = len(R)
+    P = (W_tb * R[:, :, None, :]).transpose(0, 2, 1, 3).reshape(H, 3, 9)  # [h, j, (i, l)]
+    RtB = P[..., 0]
+    for k in range(1, 9):
+        RtB = RtB + P[..., k]
+    AtA = (W_ta[:, 0, :, 0] + W_ta[:, 1, :, 1]) + W_ta[:, 2, :, 2]
+    tb_sum = mo["tb_sum"]
+    RB = (R[:, :, 0] * tb_sum[:, 0, None] + R[:, :, 1] * tb_sum[:, 1, None]) + R[:, :, 2] * tb_sum[
+        :, 2, None
+    ]
+    rhs = ((RtB - AtA) - RB) + mo["ta_sum"]
     t: NDArray[np.float64] = np.linalg.solve(N, rhs[..., None])[..., 0]
     return t
 
 
+#: The terms of a :class:`StackedMotions` that each motion gives on its own (elementwise, so
+#: the same bits in any set): :func:`gather_motions` can carry them over instead of re-forming
+#: them per set.
+PER_MOTION_TERMS = ("rotvecs", "hand_axes", "outer_a")
+
+
 def gather_motions(
-    m: StackedMotions, index: NDArray[np.intp], quats_from: StackedMotions | None = None
+    m: StackedMotions,
+    index: NDArray[np.intp],
+    quats_from: StackedMotions | None = None,
+    terms: tuple[str, ...] = (),
 ) -> StackedMotions:
     """The motions ``index`` (H', k) of the one set of m, as H' sets of k motions each.
 
     ``quats_from`` (a one-set stack over the same motions as m, often m itself): the new sets
     keep its sign-consistent quaternions instead of choosing their own, so that their moments
-    are exactly the share of those motions in the moments of ``quats_from``.
+    are exactly the share of those motions in the moments of ``quats_from``. ``terms`` (names
+    from :data:`PER_MOTION_TERMS`) are formed once on m and gathered with the motions.
     """
-    sub = StackedMotions(m.qa[0][index], m.ta[0][index], m.qb[0][index], m.tb[0][index])
+
+    def at(v: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.take(v[0], index, axis=0)
+
+    sub = StackedMotions(at(m.qa), at(m.ta), at(m.qb), at(m.tb))
+    for name in terms:
+        value = getattr(m, name)
+        # cached_property stores in the instance dict; a frozen dataclass allows that write.
+        sub.__dict__[name] = at(value) if isinstance(value, np.ndarray) else tuple(map(at, value))
     if quats_from is not None:
         qa, qb = quats_from.quats
         # cached_property stores in the instance dict; a frozen dataclass allows that write.
