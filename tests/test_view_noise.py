@@ -59,19 +59,19 @@ def test_robot_adjoint_moves_the_deviation_as_a_flange_twist_does(setup):
 def test_variance_components_recovered_from_model_draws():
     """Deviations drawn from the model with known scales (400 views): each view's fitted
     covariance within 10 % of the true one (robot translation and the camera's lateral
-    translation overlap, so only their sum is identified), the rotations' scales within 10 %,
-    and the whitened scores follow chi-square 6 (mean 6 within 5 %)."""
+    translation overlap, as do a camera scale and its distance-scaled twin, so only their sums
+    are identified), the robot rotation's scale within 10 %, and the whitened scores follow chi-square 6 (mean 6 within 5 %)."""
     rng = np.random.default_rng(1)
     cap = simulate_capture(random_camera_poses(400, rng), rng, noise=NoiseModel(0, 0, 0, 0))
     F, C, X = cap.T_base_flange, cap.T_cam_target, cap.X_true
     names, bases = noise_bases(robot_adjoints(F, X, C, Setup.EYE_IN_HAND), C, None)
-    true = np.array([np.radians(0.05), 0.4e-3, np.radians(0.03), 0.2e-3, 0.8e-3])
+    true = np.array([np.radians(0.05), 0.4e-3, np.radians(0.03), 0.2e-3, 0.8e-3, 0.0, 0.0, 0.0])
     S = np.einsum("k,knij->nij", true**2, bases)
     dev = np.einsum("nij,nj->ni", np.linalg.cholesky(S), rng.normal(size=(400, 6)))
     fit = fit_view_noise(dev, names, bases, np.ones(400, dtype=bool), absorbed=0.0)
     rel = np.linalg.norm(fit.covariances() - S, axis=(1, 2)) / np.linalg.norm(S, axis=(1, 2))
     assert np.max(rel) < 0.10, np.max(rel)
-    np.testing.assert_allclose(fit.sigmas[[0, 2]], true[[0, 2]], rtol=0.10)
+    assert fit.sigmas[0] == pytest.approx(true[0], rel=0.10)
     assert np.mean(whitened_scores(dev, fit.covariances())) == pytest.approx(6.0, rel=0.05)
 
 
