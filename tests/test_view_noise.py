@@ -60,7 +60,8 @@ def test_variance_components_recovered_from_model_draws():
     """Deviations drawn from the model with known scales (400 views): each view's fitted
     covariance within 10 % of the true one (robot translation and the camera's lateral
     translation overlap, as do a camera scale and its distance-scaled twin, so only their sums
-    are identified), the robot rotation's scale within 10 %, and the whitened scores follow chi-square 6 (mean 6 within 5 %)."""
+    are identified), the robot rotation's scale within 10 %, and the whitened scores follow
+    chi-square 6 (mean 6 within 5 %)."""
     rng = np.random.default_rng(1)
     cap = simulate_capture(random_camera_poses(400, rng), rng, noise=NoiseModel(0, 0, 0, 0))
     F, C, X = cap.T_base_flange, cap.T_cam_target, cap.X_true
