@@ -20,9 +20,15 @@ $(STAMP): pyproject.toml | $(BIN)/python
 demo: $(STAMP)
 	$(BIN)/handeye demo --overwrite
 
+# The suite runs on TEST_WORKERS processes (pytest-xdist; default one per core, `auto`;
+# TEST_WORKERS=0 runs it in this process). --dist loadgroup keeps the tests of each expensive
+# session fixture on one worker (tests/conftest.py), so the fixture is computed once.
+TEST_WORKERS ?= auto
+PYTEST := $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
+
 # The whole suite, as CI runs it.
 test: $(STAMP) browser
-	$(BIN)/python -m pytest -q
+	$(PYTEST)
 
 # The whole suite on each other supported Python (the oldest, 3.10, and 3.12), each in its own
 # venv (.venv310, .venv312); the interpreter is pyenv's (`pyenv prefix 3.10`) or the first
@@ -44,7 +50,7 @@ fuzz: $(STAMP)
 
 # The quick loop while editing: all but the tests marked `slow` (end-to-end runs, real images).
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(PYTEST) -m "not slow"
 
 # The HTML report test renders the report in headless Chromium (Debian's package). Installed when
 # missing and apt-get is usable (CI runs as root); otherwise that one test skips, saying why.

@@ -16,11 +16,34 @@ from hypothesis import settings  # noqa: E402
 
 from helpers import DATASETS, SHARED_SETS  # noqa: E402
 
+# Under pytest-xdist (make test) every core already runs a worker: OpenCV's own thread pool (one
+# thread per core by default) would only make the workers' detections compete for the cores.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    import cv2
+
+    cv2.setNumThreads(1)
+
 # CI draws the same hypothesis examples every run (a failure reproduces; no .hypothesis state
 # is needed); developers keep random draws, which explore more over time.
 settings.register_profile("ci", derandomize=True, database=None)
 if os.environ.get("CI"):
     settings.load_profile("ci")
+
+
+#: Session fixtures that take seconds (real-image detection and pipeline runs on the shared sets,
+#: the demo end to end), each with the xdist group of the tests that use it: under
+#: ``pytest -n N --dist loadgroup`` (make test) those tests run on one worker, so each fixture is
+#: still computed once a session instead of once per worker.
+_SHARED_GROUPS = {"shared_detections": "shared_sets", "demo_eye_to_hand": "demo"}
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Put the tests that use an expensive session fixture in that fixture's xdist group."""
+    for item in items:
+        used = getattr(item, "fixturenames", ())
+        groups = sorted({g for f, g in _SHARED_GROUPS.items() if f in used})
+        if groups:
+            item.add_marker(pytest.mark.xdist_group("+".join(groups)))
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:

@@ -163,9 +163,9 @@ def test_demo_runs_pipeline_end_to_end(demo_eye_to_hand):
     assert code == 0
     _check_outputs(out)
     assert (out / "dataset" / "dataset.yaml").is_file()
-    assert len(list((out / "dataset" / "images").glob("*.png"))) == 8
+    assert len(list((out / "dataset" / "images").glob("*.png"))) == 5
     result = json.loads((out / "result.json").read_text(encoding="utf-8"))
-    assert result["skipped"] == [] and len(result["views"]) == 8
+    assert result["skipped"] == [] and len(result["views"]) == 5
     assert all(v["pnp_rmse_px"] < 0.5 for v in result["views"])  # rendered corners found
     # Written through a staging folder, the files are named at their final place (relative).
     assert result["dataset"]["folder"] == "dataset"

@@ -39,7 +39,11 @@ OUTPUTS = {
     "handeye_calibration.launch.py",
     "handeye_joint.urdf",
 }
-FAST = ["--quiet", "--no-heldout", "--no-html", "--refiner", "lsq-pose"]
+# The cheap run: one refiner, and a closed form reported, whose bootstrap is one batched solve;
+# FAST_REFINED reports the method of the lowest spread, here the refined one, whose bootstrap
+# re-runs the refiner on each of its 100 resamples (10 times the cost).
+FAST = ["--quiet", "--no-heldout", "--no-html", "--refiner", "lsq-pose", "--method", "park"]
+FAST_REFINED = FAST[:-2]
 
 
 def _capture(seed: int = 5, n: int = 10, setup: str = "eye_in_hand"):
@@ -584,7 +588,8 @@ def test_ros_industrial_pose_outside(tmp_path) -> None:
 def test_result_json_is_valid_after_success(tmp_path) -> None:
     """A successful run leaves complete, parseable outputs."""
     out = tmp_path / "o"
-    assert main(["calibrate", str(_native(tmp_path / "d")), "--out", str(out), *FAST]) == 0
+    argv = ["calibrate", str(_native(tmp_path / "d")), "--out", str(out), *FAST_REFINED]
+    assert main(argv) == 0
     assert json.loads((out / "result.json").read_text())["setup"] == "eye_in_hand"
 
 

@@ -14,6 +14,9 @@ import pytest
 from handeye.cli.main import main
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+#: Views of the demo capture whose report is rendered (few: each is detected twice, in the data
+#: set and in the demo's bag).
+VIEWS = 5
 
 #: Appended to a copy of the report: works the 3-D view's controls as a user would (pick a view,
 #: hide the per-view frames, drag, zoom) and writes what the viewer reported into the page.
@@ -73,7 +76,7 @@ def test_report_renders_without_console_errors(tmp_path):
     draws, highlights the view picked, draws fewer segments without the per-view frames, and
     takes a drag, a zoom and a reset without an error."""
     out = tmp_path / "demo"
-    args = ["demo", "--out", str(out), "--quiet", "--setup", "eye_in_hand", "--views", "8"]
+    args = ["demo", "--out", str(out), "--quiet", "--setup", "eye_in_hand", "--views", str(VIEWS)]
     assert main(args) == 0
     report = out / "report.html"
     shot = tmp_path / "report.png"
@@ -92,4 +95,4 @@ def test_report_renders_without_console_errors(tmp_path):
     dom, console = _chromium(probe.resolve().as_uri(), "--window-size=1200,2000", "--dump-dom")
     assert console == [], console
     drawn, highlight, without_frames = re.search(r'data-test="([^"]*)"', dom).group(1).split(",")
-    assert int(drawn) > 8 * 6 and highlight == "1" and 0 < int(without_frames) < int(drawn)
+    assert int(drawn) > VIEWS * 6 and highlight == "1" and 0 < int(without_frames) < int(drawn)
