@@ -1,6 +1,7 @@
 """Batched closed forms: 1000 subsets of 3 to 5 views of a 19-view capture in one call each.
 
-``handeye.solve_batch`` (three calls: 334 triples, 333 quadruples, 333 quintuples) against a
+``handeye.solve_batch`` (one call on 334 triples, 333 quadruples and 333 quintuples, given as a
+list of the three index arrays; and, for comparison, three calls, one per size) against a
 Python loop of ``cv2.calibrateHandEye`` over the same 1000 subsets, interleaved in one run; the
 median of repeated runs and their ratio. Single-threaded BLAS (see bench_closed_forms). Run:
 
@@ -36,6 +37,24 @@ def subsets(rng: np.random.Generator) -> list[np.ndarray]:
     ]
 
 
+def timed(f, *args):
+    """(wall, CPU time of this process) of one call f(*args), seconds."""
+    w, c = time.perf_counter(), time.process_time()
+    f(*args)
+    return time.perf_counter() - w, time.process_time() - c
+
+
+def batch_three_calls(method, F, C, S):
+    for s in S:
+        handeye.solve_batch(method, F, C, s)
+
+
+def cv2_loop(code, F, C, S):
+    for s in S:
+        for r in s:
+            cv2.calibrateHandEye(F[r, :3, :3], F[r, :3, 3], C[r, :3, :3], C[r, :3, 3], method=code)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=15)
@@ -47,25 +66,23 @@ def main(argv=None):
     S = subsets(rng)
     print(
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.machine()}, "
-        f"{os.cpu_count()} cpu, numpy {np.__version__}, opencv {cv2.__version__}"
+        f"{os.cpu_count()} cpu, numpy {np.__version__}, opencv {cv2.__version__}, "
+        f"load average {os.getloadavg()[0]:.1f}"
     )
+    print("median wall time [CPU time of this process: less sensitive to other load]")
     for m in args.methods:
         code = SOLVERS[m].opencv_constant
-        tb, tc = [], []
+        one, three, ref = [], [], []
         for _ in range(args.repeats):
-            t0 = time.perf_counter()
-            for s in S:
-                handeye.solve_batch(m, F, C, s)
-            tb.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            for s in S:
-                for r in s:
-                    cv2.calibrateHandEye(
-                        F[r, :3, :3], F[r, :3, 3], C[r, :3, :3], C[r, :3, 3], method=code
-                    )
-            tc.append(time.perf_counter() - t0)
-        b, c = 1e3 * np.median(tb), 1e3 * np.median(tc)
-        print(f"{m:10s} solve_batch {b:7.1f} ms | cv2 loop {c:7.1f} ms | ratio {c / b:5.1f}x")
+            one.append(timed(handeye.solve_batch, m, F, C, S))
+            three.append(timed(batch_three_calls, m, F, C, S))
+            ref.append(timed(cv2_loop, code, F, C, S))
+        (b, bc), (b3, b3c), (c, cc) = (1e3 * np.median(t, axis=0) for t in (one, three, ref))
+        print(
+            f"{m:10s} solve_batch {b:6.1f} ms [{bc:6.1f}] (three calls {b3:6.1f} [{b3c:6.1f}])"
+            f" | cv2 loop {c:6.1f} ms [{cc:6.1f}] | ratio {c / b:5.1f}x [{cc / bc:5.1f}x]"
+            f" (three calls {c / b3:5.1f}x [{cc / b3c:5.1f}x])"
+        )
 
 
 if __name__ == "__main__":
