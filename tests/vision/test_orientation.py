@@ -83,13 +83,14 @@ def test_motions_about_one_axis_leave_the_view_out_with_the_remedy(rng):
 
 
 def test_closing_scores_are_zero_for_the_truth_and_large_for_the_flip(rng):
-    """Exact data: the true pose of a new view closes the chain (score ~ 0 deg), the flipped
-    one misses by tens of degrees, for both setups."""
+    """Exact data: the true pose of a new view closes the chain (score ~ 0 deg: below 1e-4 deg,
+    Shah's eigen-solve leaves ~1e-6 deg of round-off with numpy 2.5), the flipped one misses by
+    tens of degrees, for both setups."""
     for setup in ("eye_in_hand", "eye_to_hand"):
         _, F, truth = _capture(QUARTER, setup, rng, [0] * 6)
         cands = np.array([truth[5], truth[5] @ np.linalg.inv(S[1])])
         scores = closing_scores(truth[:5], F[:5], cands, F[5], setup)
-        assert scores[0] < 1e-6 and scores[1] > 30.0
+        assert scores[0] < 1e-4 and scores[1] > 30.0
 
 
 def test_a_robot_pose_that_fits_no_orientation_is_named(rng):
