@@ -96,6 +96,7 @@ def true_covariances(F, X, C, regime, shapes):
             ct,
             ct,
         ]
+        sig += [0.0, 0.0, 0.0]  # the generator's camera noise does not grow with distance
     return np.einsum("k,knij->nij", np.square(sig), bases)
 
 
