@@ -226,7 +226,7 @@ def _whitened(
     Cb = C if C_alt is None else np.where(flip[:, None, None], C_alt, C)
     dev = closing_deviations(H, X, Cb, Y)
     names, bases = noise_bases(robot_adjoints(H, X, Cb, setup), Cb, cam_shape)
-    noise = fit_view_noise(dev, names, bases, inl)
+    noise = fit_view_noise(dev, names, bases, inl, robust=True)
     cov = noise.covariances()
     if C_alt is None:
         return whitened_scores(dev, cov), flip, noise
