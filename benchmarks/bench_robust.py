@@ -237,10 +237,40 @@ def print_tables(summary, scale):
         )
 
 
+def ratio_table(summary) -> list[str]:
+    """The targets' ratios of median translation errors per method: ransac / none at 0 %, the
+    worst ransac / clean over the 10-40 % cells (with its cell), and the worst at 50 %."""
+    out = [
+        "| method | 0 %: ransac / none (target <= 1.02) | worst ransac / clean at 10-40 % "
+        "(target <= 1.2), cell | 50 %: worst ransac / clean |",
+        "|---|---:|---|---:|",
+    ]
+
+    def med(cell, m, lab):
+        st = summary[cell][m][lab]["trans_mm"]
+        return st["median"] if st else float("nan")
+
+    for m in CLOSED_FORMS:
+        r0 = med("random:0", m, "ransac") / med("random:0", m, "none")
+        worst, where, w50 = 0.0, "", 0.0
+        for cell in summary:
+            kind, pct = cell.split(":")
+            if pct == "0":
+                continue
+            r = med(cell, m, "ransac") / med(cell, m, "clean")
+            if int(pct) <= 40 and r > worst:
+                worst, where = r, f"{kind} {pct} %"
+            if pct == "50":
+                w50 = max(w50, r)
+        out.append(f"| {m} | {r0:.3f} | {worst:.2f} ({where}) | {w50:.2f} |")
+    return out
+
+
 def markdown(summary, scale) -> str:
-    """The tables of docs/robustness.md: per kind, rows method x variant, columns fractions;
-    cells "median / p90" of X's translation error (mm) and, below, rotation error (deg)."""
-    out = []
+    """The tables of docs/robustness.md: the targets' ratios, then per kind, rows method x
+    variant, columns fractions; cells "median / p90" of X's translation error (mm) and, below,
+    rotation error (deg)."""
+    out = ratio_table(summary) if summary else []
     for unit, key in (("mm", "trans_mm"), ("deg", "rot_deg")) if summary else ():
         for kind in KINDS:
             cols = [f"{kind}:{int(round(100 * f))}" for f in FRACTIONS]
