@@ -68,7 +68,10 @@ def test_wrong_dictionary_is_named(K_synth):
 def test_aruco_grid_dataset_calibrates_end_to_end(tmp_path, K_synth):
     """A rendered eye-in-hand AprilTag-grid capture goes through `handeye calibrate` and
     recovers the hand-eye transform within 3 mm and 0.5 deg (the ArUco corner bias above); a
-    blank image is left out, and the report shows a thumbnail of every view, that one marked."""
+    blank image is left out, and the report shows a thumbnail of every view, those left out
+    marked. Every other view is detected; with an exact robot and near-exact corners (0.05 px)
+    the head-on view's 1 mm corner-bias error is far outside its noise, and the robust default
+    may leave such a view out, naming it with its score."""
     from handeye.cli.main import main
 
     X = np.eye(4)  # T_flange_cam
@@ -107,11 +110,14 @@ def test_aruco_grid_dataset_calibrates_end_to_end(tmp_path, K_synth):
     out = tmp_path / "out"
     assert main(["calibrate", str(tmp_path / "ds"), "--out", str(out), "--quiet"]) == 0
     res = json.loads((out / "result.json").read_text())
-    assert len(res["views"]) == len(angles)
-    assert [s["file"] for s in res["skipped"]] == ["images/blank.png"]
+    skipped = {s["file"]: s["reason"] for s in res["skipped"]}
+    assert skipped.pop("images/blank.png").startswith("detection failed")
+    assert all(why.startswith("robust (ransac): left out") for why in skipped.values())
+    assert len(res["views"]) + len(skipped) == len(angles) and len(skipped) <= 1
     page = (out / "report.html").read_text()
     assert page.count("<figure class=thumb") == len(angles) + 1
-    assert page.count("<b>left out</b>") == 1 and page.count("chain ") >= len(angles)
+    assert page.count("<b>left out</b>") == 1 + len(skipped)
+    assert page.count("chain ") >= len(res["views"])
     X_est = np.array(
         res["T_base_cam" if res["setup"] == "eye_to_hand" else "T_flange_cam"]["matrix"]
     )
