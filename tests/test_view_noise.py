@@ -12,6 +12,7 @@ import pytest
 from scipy.stats import chi2
 
 import handeye
+from handeye.geometry.averaging import mean_transform
 from handeye.geometry.se3 import exp_se3, invert, log_se3, make_transform
 from handeye.setup import Setup
 from handeye.simulation import (
@@ -24,7 +25,6 @@ from handeye.simulation import (
 from handeye.simulation.points import simulate_point_capture
 from handeye.view_noise import (
     _t_consistency,
-    chordal_mean,
     closing_deviations,
     fit_view_noise,
     flag_deviations,
@@ -43,7 +43,7 @@ def test_robot_adjoint_moves_the_deviation_as_a_flange_twist_does(setup):
     cap = simulate_capture(random_camera_poses(6, rng), rng, setup, NoiseModel(0, 0, 0, 0))
     F, C, X = cap.T_base_flange, cap.T_cam_target, cap.X_true
     H = setup.hand_poses(F)
-    Y = chordal_mean(H @ X @ C)
+    Y = mean_transform(H @ X @ C)
     A = robot_adjoints(H, X, C, setup)
     xi = 1e-6 * rng.normal(size=6)
     F2 = F.copy()

@@ -41,13 +41,12 @@ from numpy.typing import NDArray
 from scipy.stats import chi2
 
 from handeye.errors import InvalidArgumentError
+from handeye.geometry.averaging import mean_transform
 from handeye.geometry.se3 import pose_distance
-from handeye.geometry.so3 import project_to_so3
 from handeye.setup import Setup
 from handeye.solvers.batch import solvable_sets, solve_batch, stacked_motions
 from handeye.view_noise import (
     ViewNoise,
-    chordal_mean,
     closing_deviations,
     fit_view_noise,
     noise_bases,
@@ -139,15 +138,6 @@ def outlier_threshold(alpha: float = OUTLIER_ALPHA) -> float:
     return float(chi2.ppf(1.0 - alpha, RESIDUAL_DOF))
 
 
-def _mean_pose(T: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Chordal mean (..., 4, 4) of poses (..., K, 4, 4) along axis -3."""
-    out = np.zeros(T.shape[:-3] + (4, 4))
-    out[..., :3, :3] = project_to_so3(T[..., :3, :3].sum(axis=-3))
-    out[..., :3, 3] = T[..., :3, 3].mean(axis=-2)
-    out[..., 3, 3] = 1.0
-    return out
-
-
 def _deviations(
     H: NDArray[np.float64], X: NDArray[np.float64], C: NDArray[np.float64], Y: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -187,6 +177,21 @@ def _scores(
     return (r / s_r) ** 2 + (d / s_t) ** 2
 
 
+def _with_flips(
+    C: NDArray[np.float64], C_alt: NDArray[np.float64] | None, flip: NDArray[np.bool_]
+) -> NDArray[np.float64]:
+    """The board poses (N, 4, 4) with the flipped views' alternative poses."""
+    return C if C_alt is None else np.where(flip[:, None, None], C_alt, C)
+
+
+def _alternatives(
+    C: NDArray[np.float64], C_alt: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Each view's alternative board pose (its own where it has none, NaN) and which have one."""
+    ok = np.asarray(np.isfinite(C_alt).all(axis=(1, 2)), dtype=bool)
+    return np.where(ok[:, None, None], C_alt, C), ok
+
+
 def _best_of_pair(
     H: NDArray[np.float64],
     X: NDArray[np.float64],
@@ -200,8 +205,7 @@ def _best_of_pair(
     e = _scores(r, d, *w)
     flip: NDArray[np.bool_] = np.zeros(e.shape, dtype=bool)
     if C_alt is not None:
-        ok = np.asarray(np.isfinite(C_alt).all(axis=(1, 2)), dtype=bool)
-        Ca = np.where(ok[:, None, None], C_alt, C)
+        Ca, ok = _alternatives(C, C_alt)
         r2, d2 = _deviations(H, X, Ca, Y)
         e2 = _scores(r2, d2, *w)
         flip = np.logical_and(ok, e2 < e)
@@ -223,18 +227,16 @@ def _whitened(
     """Each view's whitened closing deviation (chi-square 6 dof for a good view) with its
     better board pose, which views take their alternative pose, and the noise model fitted on
     the inliers ``inl`` with the poses chosen so far (``flip``)."""
-    Cb = C if C_alt is None else np.where(flip[:, None, None], C_alt, C)
+    Cb = _with_flips(C, C_alt, flip)
     dev = closing_deviations(H, X, Cb, Y)
     names, bases = noise_bases(robot_adjoints(H, X, Cb, setup), Cb, cam_shape)
     noise = fit_view_noise(dev, names, bases, inl, robust=True)
     cov = noise.covariances()
     if C_alt is None:
         return whitened_scores(dev, cov), flip, noise
-    ok = np.asarray(np.isfinite(C_alt).all(axis=(1, 2)), dtype=bool)
+    Ca, ok = _alternatives(C, C_alt)
     e = whitened_scores(closing_deviations(H, X, C, Y), cov)
-    e_alt = whitened_scores(
-        closing_deviations(H, X, np.where(ok[:, None, None], C_alt, C), Y), cov
-    )
+    e_alt = whitened_scores(closing_deviations(H, X, Ca, Y), cov)
     new_flip = np.logical_and(ok, e_alt < e)
     return np.where(new_flip, e_alt, e), new_flip, noise
 
@@ -287,7 +289,7 @@ def robust_views(
     H = setup.hand_poses(F)
     subsets = _draw_subsets(F, C, setup, rng)
     Xh = solve_batch("park", F, C, subsets, setup).X
-    Yh = _mean_pose(H[subsets] @ Xh[:, None] @ C[subsets])
+    Yh = mean_transform(H[subsets] @ Xh[:, None] @ C[subsets])
     r, d = _deviations(H, Xh, C, Yh)
     if T_cam_target_alt is not None:
         # The weights need the better pose of each view too: a flipped view is not noise.
@@ -315,16 +317,16 @@ def robust_views(
     for _ in range(MAX_ROUNDS):
         if inl.sum() < SUBSET_SIZE:
             break
-        Cb = C if T_cam_target_alt is None else np.where(flip[:, None, None], T_cam_target_alt, C)
+        Cb = _with_flips(C, T_cam_target_alt, flip)
         idx = np.flatnonzero(inl)
         X = fit(idx, Cb[idx])
-        Y = chordal_mean(H[idx] @ X @ Cb[idx])
+        Y = mean_transform(H[idx] @ X @ Cb[idx])
         e, flip, noise = _whitened(H, X, C, T_cam_target_alt, Y, setup, cam_shape, inl, flip)
         new = e <= tau2
         if np.array_equal(new, inl):
             break
         inl = new
-    Cb = C if T_cam_target_alt is None else np.where(flip[:, None, None], T_cam_target_alt, C)
+    Cb = _with_flips(C, T_cam_target_alt, flip)
     r, d = _deviations(H, X, Cb, Y)
     report = RobustReport(
         mode=mode,

@@ -35,6 +35,8 @@ from scipy.integrate import quad as integrate
 from scipy.optimize import brentq
 from scipy.stats import chi2
 
+from handeye.geometry.averaging import mean_transform
+from handeye.geometry.se3 import invert
 from handeye.geometry.so3 import hat, rotvec_from_matrix
 from handeye.setup import Setup
 
@@ -43,7 +45,6 @@ __all__ = [
     "SUSPECT_MIN_VIEWS",
     "ViewFlags",
     "ViewNoise",
-    "chordal_mean",
     "flag_deviations",
     "closing_deviations",
     "fit_view_noise",
@@ -91,13 +92,7 @@ def robot_adjoints(
     """Per view (N, 6, 6): how a flange-frame twist of the robot's error moves the view's
     deviation twist (see the module docstring); H, C (N, 4, 4), X (4, 4), metres."""
     XC = X @ C
-    chain = XC if setup is Setup.EYE_IN_HAND else H @ XC
-    R, t = chain[:, :3, :3], chain[:, :3, 3]
-    inv = np.zeros_like(chain)
-    inv[:, :3, :3] = np.swapaxes(R, 1, 2)
-    inv[:, :3, 3] = -np.einsum("nji,nj->ni", R, t)
-    inv[:, 3, 3] = 1.0
-    return _adjoint(inv)
+    return _adjoint(invert(XC if setup is Setup.EYE_IN_HAND else H @ XC))
 
 
 def noise_bases(
@@ -289,17 +284,6 @@ SUSPECT_MIN_VIEWS = 5
 ROUNDOFF = 1e-12
 
 
-def chordal_mean(T: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Chordal mean pose (4, 4) of poses (K, 4, 4): the rotation nearest the sum of the
-    rotations, the mean translation."""
-    U, _, Vt = np.linalg.svd(T[:, :3, :3].sum(axis=0))
-    D = np.diag([1.0, 1.0, float(np.sign(np.linalg.det(U @ Vt)))])
-    out = np.eye(4)
-    out[:3, :3] = U @ D @ Vt
-    out[:3, 3] = T[:, :3, 3].mean(axis=0)
-    return out
-
-
 @dataclass(frozen=True)
 class ViewFlags:
     """Which views deviate beyond what their noise explains (:func:`flag_deviations`).
@@ -401,7 +385,7 @@ def flag_deviations(
     keep = np.ones(n, dtype=bool)
     nan = np.full(n, np.nan)
     none = np.zeros(n, dtype=bool)
-    Y = chordal_mean(Yv)
+    Y = mean_transform(Yv)
     dev = closing_deviations(H, X, C, Y)
     rot_deg, trans_mm = (
         np.degrees(np.linalg.norm(dev[:, :3], axis=1)),

@@ -16,14 +16,16 @@ from handeye.geometry.so3 import project_to_so3
 
 
 def mean_rotation(R: ArrayLike) -> NDArray[np.float64]:
-    """Chordal L2 mean of rotations (N, 3, 3): the rotation nearest to their arithmetic mean."""
-    return project_to_so3(np.mean(np.asarray(R, dtype=float), axis=0))
+    """Chordal L2 mean (..., 3, 3) of rotations (..., N, 3, 3) along axis -3: the rotation
+    nearest to their arithmetic mean."""
+    return project_to_so3(np.mean(np.asarray(R, dtype=float), axis=-3))
 
 
 def mean_transform(T: ArrayLike) -> NDArray[np.float64]:
-    """Mean pose (4, 4) of a stack (N, 4, 4): chordal mean rotation, mean translation."""
+    """Mean pose (..., 4, 4) of stacks (..., N, 4, 4) along axis -3: chordal mean rotation,
+    mean translation."""
     T = np.asarray(T, dtype=float)
-    return make_transform(mean_rotation(T[:, :3, :3]), T[:, :3, 3].mean(axis=0))
+    return make_transform(mean_rotation(T[..., :3, :3]), T[..., :3, 3].mean(axis=-2))
 
 
 @dataclass(frozen=True)
