@@ -357,8 +357,8 @@ def flag_deviations(
     """Views whose closing deviation under X is beyond what robot and camera noise explain.
 
     Each view's rotation and translation deviation of the constant transform (the chordal
-    mean of ``H_i X C_i`` over the views not flagged) is whitened by its own covariance
-    (:class:`ViewNoise`, scales by maximum likelihood over the views not flagged) and tested
+    mean of ``H_i X C_i`` over the views) is whitened by its own covariance
+    (:class:`ViewNoise`) and tested
     against the chi-square (3 dof) quantile that a good view exceeds with probability
     ``alpha / 2``. The scales come from one fit over all views with a Student-t likelihood
     (:func:`fit_view_noise` with ``robust``), so that a bad view does not hide itself by
@@ -381,40 +381,29 @@ def flag_deviations(
     """
     n = len(H)
     q = float(chi2.ppf(1.0 - alpha / 2.0, 3))
-    Yv = H @ X @ C
-    keep = np.ones(n, dtype=bool)
-    nan = np.full(n, np.nan)
-    none = np.zeros(n, dtype=bool)
-    Y = mean_transform(Yv)
-    dev = closing_deviations(H, X, C, Y)
-    rot_deg, trans_mm = (
-        np.degrees(np.linalg.norm(dev[:, :3], axis=1)),
-        1e3 * np.linalg.norm(dev[:, 3:], axis=1),
-    )
-    if n < SUSPECT_MIN_VIEWS:
-        why = f"{n} views, fewer than the {SUSPECT_MIN_VIEWS} the noise scales need"
-        return ViewFlags(rot_deg, trans_mm, nan, nan, none, none, None, alpha / 2, why)
-    if float(np.sqrt(np.mean(dev**2))) < ROUNDOFF:
-        why = "the deviations are round-off (exact data)"
-        return ViewFlags(rot_deg, trans_mm, nan, nan, none, none, None, alpha / 2, why)
-    names, bases = noise_bases(robot_adjoints(H, X, C, setup), C, cam_shape)
-
-    # One fit over every view with the Student-t likelihood: a bad view's pull on the scales is
-    # bounded, so it cannot mask itself, and no good view's evidence is left out of the fit.
-    dev = closing_deviations(H, X, C, Y)
-    noise = fit_view_noise(dev, names, bases, keep, 12.0, robust=True)
-    cov = noise.covariances()
-    rot = whitened_scores(dev, cov, slice(0, 3)) > q
-    trans = whitened_scores(dev, cov, slice(3, 6)) > q
+    dev = closing_deviations(H, X, C, mean_transform(H @ X @ C))
     rot_deg = np.degrees(np.linalg.norm(dev[:, :3], axis=1))
     trans_mm = 1e3 * np.linalg.norm(dev[:, 3:], axis=1)
+    why = None
+    if n < SUSPECT_MIN_VIEWS:
+        why = f"{n} views, fewer than the {SUSPECT_MIN_VIEWS} the noise scales need"
+    elif float(np.sqrt(np.mean(dev**2))) < ROUNDOFF:
+        why = "the deviations are round-off (exact data)"
+    if why is not None:
+        nan, none = np.full(n, np.nan), np.zeros(n, dtype=bool)
+        return ViewFlags(rot_deg, trans_mm, nan, nan, none, none, None, alpha / 2, why)
+    names, bases = noise_bases(robot_adjoints(H, X, C, setup), C, cam_shape)
+    # One fit over every view with the Student-t likelihood: a bad view's pull on the scales is
+    # bounded, so it cannot mask itself, and no good view's evidence is left out of the fit.
+    noise = fit_view_noise(dev, names, bases, np.ones(n, dtype=bool), 12.0, robust=True)
+    cov = noise.covariances()
     return ViewFlags(
         rot_deg,
         trans_mm,
         np.degrees(_limits(dev, cov, slice(0, 3), q)),
         1e3 * _limits(dev, cov, slice(3, 6), q),
-        rot,
-        trans,
+        whitened_scores(dev, cov, slice(0, 3)) > q,
+        whitened_scores(dev, cov, slice(3, 6)) > q,
         noise,
         alpha / 2,
         None,
