@@ -37,7 +37,6 @@ from handeye.simulation import (
 )
 from handeye.simulation.points import simulate_point_capture
 from handeye.view_noise import flag_deviations, noise_bases, robot_adjoints
-from handeye.vision.pnp import pose_covariance
 
 REGIMES = {
     "gauss default": NoiseModel(),
@@ -68,12 +67,7 @@ def capture(seed, n, regime):
         c = pc.capture
         shapes = None
         if "no shapes" not in regime:
-            shapes = np.array(
-                [
-                    pose_covariance(T, P, pc.K, pc.dist)
-                    for T, P in zip(c.T_cam_target, pc.object_points, strict=True)
-                ]
-            )
+            shapes = pc.pose_covariances()
         return c.T_base_flange, c.T_cam_target, shapes, rng, c.X_true
     cap = simulate_capture(random_camera_poses(n, rng), rng, noise=REGIMES[regime])
     return cap.T_base_flange, cap.T_cam_target, None, rng, cap.X_true

@@ -28,7 +28,6 @@ from handeye.simulation import (
     simulate_capture,
 )
 from handeye.simulation.points import simulate_point_capture
-from handeye.vision.pnp import pose_covariance
 
 N_VIEWS = 19
 REGIMES = (
@@ -49,11 +48,7 @@ def _capture(regime: str, rng: np.random.Generator):
     pc = simulate_point_capture(poses, rng, "eye_in_hand", PnPNoise(0.2, robot=robot))
     if "no shapes" in regime:
         return pc.capture, None
-    shapes = [
-        pose_covariance(T, P, pc.K, pc.dist)
-        for T, P in zip(pc.capture.T_cam_target, pc.object_points, strict=True)
-    ]
-    return pc.capture, np.array(shapes)
+    return pc.capture, pc.pose_covariances()
 
 
 def main() -> None:

@@ -136,10 +136,7 @@ def test_robust_stage_keeps_every_good_view_of_pnp_captures():
         noise = PnPNoise(0.2, robot=FlangeNoise(0.01, 0.1))
         pc = simulate_point_capture(random_camera_poses(19, rng), rng, "eye_in_hand", noise)
         c = pc.capture
-        cov = [
-            pose_covariance(T, P, pc.K, pc.dist)
-            for T, P in zip(c.T_cam_target, pc.object_points, strict=True)
-        ]
+        cov = pc.pose_covariances()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", handeye.HandEyeWarning)
             r = handeye.calibrate(

@@ -126,14 +126,10 @@ def _from_images(
 def _pose_covariances(vs: ViewSet) -> NDArray | None:
     """Each kept view's PnP covariance for one pixel of noise (K, 6, 6); None when a view's
     points do not fix its pose (the views are then judged without PnP shapes)."""
-    from handeye.vision.pnp import pose_covariance
+    from handeye.vision.pnp import pose_covariances
 
-    out = np.array(
-        [
-            pose_covariance(T, d.object_points, vs.K, vs.dist)
-            for d, T in zip(vs.detections, vs.T_cam_target, strict=True)
-        ]
-    ).reshape(-1, 6, 6)
+    points = [d.object_points for d in vs.detections]
+    out = pose_covariances(vs.T_cam_target, points, vs.K, vs.dist)
     return out if np.isfinite(out).all() else None
 
 

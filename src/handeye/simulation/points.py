@@ -45,6 +45,13 @@ class PointCapture:
     K: NDArray[np.float64]
     dist: NDArray[np.float64]
 
+    def pose_covariances(self) -> NDArray[np.float64]:
+        """Each kept view's PnP covariance (N, 6, 6) for one pixel of noise, target frame, rad
+        and m (:func:`handeye.vision.pnp.pose_covariances`)."""
+        from handeye.vision.pnp import pose_covariances  # cv2, loaded on use like measure's
+
+        return pose_covariances(self.capture.T_cam_target, self.object_points, self.K, self.dist)
+
 
 def simulate_point_capture(
     T_target_cam: NDArray,

@@ -287,3 +287,11 @@ def pose_covariance(T_cam_target, object_points, K, dist=None) -> np.ndarray:
     if np.linalg.cond(N) > 1e12:
         return np.full((6, 6), np.inf)
     return np.linalg.inv(N)
+
+
+def pose_covariances(T_cam_target, object_points, K, dist=None) -> np.ndarray:
+    """:func:`pose_covariance` of each view (N, 6, 6): poses (N, 4, 4), metres, and a sequence
+    of N point arrays (M_i, 3) in the target frame, metres."""
+    return np.array(
+        [pose_covariance(T, P, K, dist) for T, P in zip(T_cam_target, object_points, strict=True)]
+    ).reshape(-1, 6, 6)
