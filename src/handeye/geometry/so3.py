@@ -32,10 +32,11 @@ def hat(v: ArrayLike) -> NDArray[np.float64]:
 def vee(M: ArrayLike) -> NDArray[np.float64]:
     """Inverse of :func:`hat`: the 3-vector of the skew part of M, shape (..., 3)."""
     M = np.asarray(M, dtype=float)
-    return 0.5 * np.stack(
+    out: NDArray[np.float64] = 0.5 * np.stack(
         [M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]],
         axis=-1,
     )
+    return out
 
 
 def matrix_from_rotvec(rotvec: ArrayLike) -> NDArray[np.float64]:
@@ -246,7 +247,8 @@ def slerp_matrix(R0: ArrayLike, R1: ArrayLike, t: ArrayLike) -> NDArray[np.float
     R1 = np.asarray(R1, dtype=float)
     w = rotvec_from_matrix(np.swapaxes(R0, -1, -2) @ R1)
     t = np.asarray(t, dtype=float)[..., None]
-    return R0 @ matrix_from_rotvec(t * w)
+    out: NDArray[np.float64] = R0 @ matrix_from_rotvec(t * w)
+    return out
 
 
 def project_to_so3(M: ArrayLike) -> NDArray[np.float64]:
