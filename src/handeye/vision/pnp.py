@@ -115,9 +115,10 @@ def project_points(T_cam_target, object_points, K, dist=None) -> np.ndarray:
 def estimate_pose(detection: Detection, K, dist=None) -> PoseEstimate:
     """Pose of the target in the camera from one detection.
 
-    ``cv2.solvePnP`` with ``SOLVEPNP_IPPE`` (the planar-target solver, which returns the better of
-    the two planar solutions), then Levenberg-Marquardt refinement of the reprojection error
-    (``cv2.solvePnPRefineLM``).
+    ``cv2.solvePnPGeneric`` with ``SOLVEPNP_IPPE`` (the planar-target solver: the finite one of
+    its two solutions, in front of the camera, with the lower reprojection error), else
+    ``SOLVEPNP_SQPNP``, else ``SOLVEPNP_ITERATIVE``; then Levenberg-Marquardt refinement of the
+    reprojection error (``cv2.solvePnPRefineLM``), kept where it lowers the error.
 
     Parameters
     ----------
@@ -133,8 +134,8 @@ def estimate_pose(detection: Detection, K, dist=None) -> PoseEstimate:
     Raises
     ------
     DetectionError
-        ``"<name>: ..."`` if the detection failed, has fewer than 4 points, PnP fails, or the
-        target would lie behind the camera.
+        ``"<name>: ..."`` if the detection failed, has fewer than 4 points, or no solver gives a
+        finite pose with the target in front of the camera.
     """
     K, dist = check_intrinsics(K, dist)
     if not detection.success:
@@ -143,22 +144,61 @@ def estimate_pose(detection: Detection, K, dist=None) -> PoseEstimate:
     uv = np.ascontiguousarray(detection.uv, dtype=np.float64)
     if len(P) < 4:
         raise DetectionError(f"{detection.name}: PnP needs at least 4 points, got {len(P)}")
-    ok, rvec, tvec = cv2.solvePnP(P, uv, K, dist, flags=cv2.SOLVEPNP_IPPE)
-    if not ok:
-        raise DetectionError(f"{detection.name}: solvePnP (IPPE) failed")
-    rvec, tvec = cv2.solvePnPRefineLM(P, uv, K, dist, rvec, tvec)
+    rvec, tvec = _initial_pose(P, uv, K, dist, detection.name)
     T = _pose_from_rt(rvec, tvec)
-    if not np.all(np.isfinite(T)):
-        raise DetectionError(f"{detection.name}: PnP returned a non-finite pose")
-    depth = (P @ T[:3, :3].T + T[:3, 3])[:, 2]
-    if np.any(depth <= 0):
-        raise DetectionError(
-            f"{detection.name}: PnP pose puts {int(np.sum(depth <= 0))} target points behind the "
-            "camera"
-        )
+    refined = _pose_from_rt(*cv2.solvePnPRefineLM(P, uv, K, dist, rvec, tvec))
+    if _usable(refined, P) and _rmse(refined, P, uv, K, dist) <= _rmse(T, P, uv, K, dist):
+        T = refined  # LM can diverge on exact points: keep the start where it does not improve
     residuals = uv - project_points(T, P, K, dist)
     rmse = float(np.sqrt(np.mean(np.sum(residuals**2, axis=1))))
     return PoseEstimate(T, rmse, residuals)
+
+
+#: The PnP solvers tried in turn for a view's start pose: IPPE (planar targets, both of its
+#: solutions), then SQPnP and OpenCV's iterative solver (any target). On exact image points
+#: with lens distortion IPPE can return ``ok`` with a NaN pose (OpenCV 5.1), so every
+#: solution is checked before it is used.
+_PNP_FALLBACKS = (("SQPNP", cv2.SOLVEPNP_SQPNP), ("ITERATIVE", cv2.SOLVEPNP_ITERATIVE))
+
+
+def _usable(T: np.ndarray, P: np.ndarray) -> bool:
+    """Whether a pose is finite and puts every target point in front of the camera."""
+    return bool(np.all(np.isfinite(T)) and np.all((P @ T[:3, :3].T + T[:3, 3])[:, 2] > 0))
+
+
+def _rmse(T: np.ndarray, P: np.ndarray, uv: np.ndarray, K, dist) -> float:
+    """Reprojection RMSE of the points P under pose T, pixels (inf where not finite)."""
+    r = uv - project_points(T, P, K, dist)
+    e = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
+    return e if np.isfinite(e) else float("inf")
+
+
+def _initial_pose(
+    P: np.ndarray, uv: np.ndarray, K, dist, name: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(rvec, tvec)`` of a view's start pose: the usable PnP solution with the lowest
+    reprojection error, IPPE's first, then :data:`_PNP_FALLBACKS`; else a one-line error that
+    says what each solver gave."""
+    tried = []
+    if np.ptp(P[:, 2]) <= 1e-9:  # a planar target in its z = 0 plane
+        n, rvecs, tvecs, _ = cv2.solvePnPGeneric(P, uv, K, dist, flags=cv2.SOLVEPNP_IPPE)
+        good = [
+            (r, t)
+            for r, t in zip(rvecs[:n], tvecs[:n], strict=True)
+            if _usable(_pose_from_rt(r, t), P)
+        ]
+        if good:
+            return min(good, key=lambda rt: _rmse(_pose_from_rt(*rt), P, uv, K, dist))
+        tried.append("IPPE " + ("no solution" if n == 0 else "non-finite or behind the camera"))
+    for label, flag in _PNP_FALLBACKS:
+        try:
+            ok, rvec, tvec = cv2.solvePnP(P, uv, K, dist, flags=flag)
+        except cv2.error:
+            ok = False
+        if ok and _usable(_pose_from_rt(rvec, tvec), P):
+            return rvec, tvec
+        tried.append(f"{label} " + ("non-finite or behind the camera" if ok else "failed"))
+    raise DetectionError(f"{name}: PnP found no pose in front of the camera ({'; '.join(tried)})")
 
 
 def planar_pose_pair(object_points, uv, K, dist=None) -> tuple[np.ndarray, np.ndarray | None]:
@@ -194,10 +234,11 @@ def planar_pose_pair(object_points, uv, K, dist=None) -> tuple[np.ndarray, np.nd
     if len(P) < 4:
         raise DetectionError(f"planar PnP needs at least 4 points, got {len(P)}")
     n, rvecs, tvecs, _ = cv2.solvePnPGeneric(P, q, K, dist, flags=cv2.SOLVEPNP_IPPE)
-    if n < 1:
-        raise DetectionError("planar PnP (IPPE) found no solution")
-    poses = [_pose_from_rt(r, t) for r, t in zip(rvecs, tvecs, strict=True)]
-    return poses[0], (poses[1] if n > 1 else None)
+    poses = [_pose_from_rt(r, t) for r, t in zip(rvecs[:n], tvecs[:n], strict=True)]
+    poses = [T for T in poses if np.all(np.isfinite(T))]
+    if not poses:
+        raise DetectionError("planar PnP (IPPE) found no finite solution")
+    return poses[0], (poses[1] if len(poses) > 1 else None)
 
 
 def mirror_pose(detection: Detection, T_cam_target, K, dist=None) -> np.ndarray | None:
@@ -230,9 +271,10 @@ def mirror_pose(detection: Detection, T_cam_target, K, dist=None) -> np.ndarray 
     T = np.asarray(T_cam_target, dtype=np.float64)
     K, dist = check_intrinsics(K, dist)
     n, rvecs, tvecs, _ = cv2.solvePnPGeneric(P, uv, K, dist, flags=cv2.SOLVEPNP_IPPE)
-    if n < 2:
+    poses = [_pose_from_rt(r, t) for r, t in zip(rvecs[:n], tvecs[:n], strict=True)]
+    poses = [c for c in poses if np.all(np.isfinite(c))]
+    if len(poses) < 2:
         return None
-    poses = [_pose_from_rt(r, t) for r, t in zip(rvecs, tvecs, strict=True)]
     far = max(poses, key=lambda c: _angle(c[:3, :3], T[:3, :3]))
     # Both vectors as (3, 1): solvePnPRefineLM misreads a (3,) translation.
     rvec, tvec = cv2.solvePnPRefineLM(
