@@ -5,16 +5,22 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 DOCS_STAMP := $(VENV)/.docs-stamp
+# Every package of a development install pinned (tools and libraries), so that lint, typecheck
+# and test give the same result on any day; `make lock` rewrites it, `make test-latest` runs
+# the suite on today's releases instead and names what moved.
+CONSTRAINTS := requirements/constraints.txt
+PIP_INSTALL = $(BIN)/python -m pip install --quiet -c $(CONSTRAINTS)
 
-.PHONY: demo test test-fast test-versions fuzz lint typecheck docs bench clean browser
+.PHONY: demo test test-fast test-versions test-latest test-oldest lock fuzz lint typecheck docs \
+  bench clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 
-# Reinstall when the project's dependencies change.
-$(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,urdf,bags]'
+# Reinstall when the project's dependencies or their pins change.
+$(STAMP): pyproject.toml $(CONSTRAINTS) | $(BIN)/python
+	$(PIP_INSTALL) --upgrade pip
+	$(PIP_INSTALL) -e '.[test,urdf,bags]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -43,6 +49,51 @@ test-versions:
 	  $(MAKE) --no-print-directory test PYTHON=$$py VENV=.venv$$(echo $$v | tr -d .); \
 	done
 
+# The suite on today's newest releases (a new venv each time, nothing pinned): the first lines
+# name every package that moved from requirements/constraints.txt, so a red result says which
+# release to look at; the pinned gates above are unaffected.
+LATEST_VENV ?= .venv-latest
+test-latest: browser
+	rm -rf $(LATEST_VENV)
+	$(PYTHON) -m venv $(LATEST_VENV)
+	$(LATEST_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(LATEST_VENV)/bin/python -m pip install --quiet --upgrade -e '.[test,urdf,bags]'
+	$(LATEST_VENV)/bin/python -m pip freeze --all --exclude-editable > $(LATEST_VENV)/freeze.txt
+	$(LATEST_VENV)/bin/python requirements/lock.py moved $(LATEST_VENV)/freeze.txt
+	$(LATEST_VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup; status=$$?; \
+	  $(LATEST_VENV)/bin/python requirements/lock.py moved $(LATEST_VENV)/freeze.txt; exit $$status
+
+# The suite with the lowest releases of the runtime dependencies that pyproject.toml admits
+# (requirements/oldest.txt) on the oldest supported Python: the lower bounds are tested. The
+# other packages are resolved freely (today's pins would contradict the old releases').
+OLDEST_PYTHON ?= 3.10
+OLDEST_VENV ?= .venv-oldest
+test-oldest: browser
+	@py=$$( { pyenv prefix $(OLDEST_PYTHON) 2>/dev/null | sed 's|$$|/bin/python$(OLDEST_PYTHON)|'; \
+	  command -v python$(OLDEST_PYTHON); } | while read -r c; do [ -x "$$c" ] && { echo "$$c"; break; }; done ); \
+	  [ -n "$$py" ] || { echo "test-oldest: no Python $(OLDEST_PYTHON) found" >&2; exit 1; }; \
+	  rm -rf $(OLDEST_VENV) && $$py -m venv $(OLDEST_VENV)
+	$(OLDEST_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(OLDEST_VENV)/bin/python -m pip install --quiet -c requirements/oldest.txt -e '.[test,urdf,bags]'
+	$(OLDEST_VENV)/bin/python -m pip freeze | grep -iE "^($$(sed -n 's/==.*//p' requirements/oldest.txt | paste -sd'|'))=="
+	$(OLDEST_VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
+
+# Rewrite requirements/constraints.txt from one fresh, unconstrained install per supported
+# Python (LOCK_VERSIONS), each frozen; review the diff before committing it.
+LOCK_VERSIONS ?= 3.10 3.11 3.12
+LOCK_DIR ?= .lock
+lock:
+	@set -e; rm -rf $(LOCK_DIR); mkdir -p $(LOCK_DIR); args=; for v in $(LOCK_VERSIONS); do \
+	  py=$$( { pyenv prefix $$v 2>/dev/null | sed 's|$$|/bin/python'$$v'|'; command -v python$$v; } \
+	    | while read -r c; do [ -x "$$c" ] && { echo "$$c"; break; }; done ); \
+	  [ -n "$$py" ] || { echo "lock: no Python $$v found" >&2; exit 1; }; \
+	  echo "== Python $$v: $$py"; $$py -m venv $(LOCK_DIR)/$$v; \
+	  $(LOCK_DIR)/$$v/bin/python -m pip install --quiet --upgrade pip; \
+	  $(LOCK_DIR)/$$v/bin/python -m pip install --quiet -e '.[test,urdf,bags,docs,bench]'; \
+	  $(LOCK_DIR)/$$v/bin/python -m pip freeze --all --exclude-editable > $(LOCK_DIR)/$$v.txt; \
+	  args="$$args $$v=$(LOCK_DIR)/$$v.txt"; done; \
+	  $(PYTHON) requirements/lock.py write $$args; rm -rf $(LOCK_DIR)
+
 # The CLI fuzz suite with many more examples than make test's (random draws, not derandomized).
 FUZZ_EXAMPLES ?= 5000
 fuzz: $(STAMP)
@@ -63,8 +114,8 @@ browser:
 	  echo "chromium unavailable: the report rendering test will be skipped"
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks
-	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks requirements
+	$(BIN)/ruff format --check src tests benchmarks requirements
 
 # mypy with the configuration in pyproject.toml (which files, which modules are strict).
 typecheck: $(STAMP)
@@ -79,7 +130,7 @@ API_MODULES = handeye $(filter-out handeye.refine,$(subst /,.,\
   $(patsubst src/%.py,%,$(wildcard src/handeye/[a-z]*.py))))
 
 $(DOCS_STAMP): $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[docs]'
+	$(PIP_INSTALL) -e '.[docs]'
 	touch $(DOCS_STAMP)
 
 docs: $(DOCS_STAMP)
@@ -89,11 +140,12 @@ docs: $(DOCS_STAMP)
 # mealpy 3.0 (the refinement speed reference) pins numpy <= 1.26, which would break OpenCV 5:
 # install it without its pins, and its own dependencies separately.
 bench: $(STAMP)
-	$(BIN)/python -m pip install --quiet pandas opfunu
-	$(BIN)/python -m pip install --quiet --no-deps 'mealpy==3.0.*'
+	$(PIP_INSTALL) -e '.[bench]'
+	$(PIP_INSTALL) --no-deps 'mealpy==3.0.3'
 	$(BIN)/python benchmarks/bench_closed_forms.py
 	$(BIN)/python benchmarks/bench_refine.py speed
 	$(BIN)/python benchmarks/bench_refine.py quality --seeds 30 --budget 60000
 
 clean:
-	rm -rf $(VENV) .venv310 .venv312 .pytest_cache .ruff_cache .mypy_cache
+	rm -rf $(VENV) .venv310 .venv312 $(LATEST_VENV) $(OLDEST_VENV) $(LOCK_DIR) .pytest_cache \
+	  .ruff_cache .mypy_cache
