@@ -73,10 +73,10 @@ def one_capture(args: tuple[Cell, int]) -> dict[str, object]:
     import warnings
 
     import handeye
+    from handeye.calibration.uncertainty import Uncertainty, x_error_twist
     from handeye.refine import RefineContext, run_refiner
     from handeye.simulation import random_camera_poses
     from handeye.simulation.points import simulate_point_capture
-    from handeye.uncertainty import Uncertainty, x_error_twist
 
     cell, seed = args
     rng = np.random.default_rng(seed)

@@ -1,17 +1,17 @@
 """False-alarm and detection rates of the suspect-view flags, in simulation against the truth.
 
 Clean captures (no outlier) under several noise regimes and view counts: the fraction of views
-:func:`handeye.view_noise.flag_deviations` flags under Park's X (target: at most 1 %). Then one
-view per capture is moved so that its deviation of the constant transform lies 5 robust standard
-deviations (1.4826 MAD) above the median of the clean capture's deviations, in translation or
-in rotation: the fraction of those views flagged (target: at least 95 %). ``--definition
-true`` plants instead a shift of 5 of the view's own true standard deviations (the simulated
-noise model's covariance of its deviation, in a random direction of the translation or rotation
-part): the reading of "5 standard deviations" that a per-view noise model implies, for which an
-oracle chi-square test with known covariances flags 92.6 % (alpha 0.5 %) or 95.1 % (1 %).
-Generators: pose noise (Gaussian in three regimes, Student-t) with the pose-only camera
-model, and PnP from 0.2 px corners (an independent generator whose board-pose errors are PnP's,
-anisotropic and view-dependent) with and without the PnP covariance shapes. Run:
+:func:`handeye.calibration.view_noise.flag_deviations` flags under Park's X (target: at most 1 %).
+Then one view per capture is moved so that its deviation of the constant transform lies 5 robust
+standard deviations (1.4826 MAD) above the median of the clean capture's deviations, in translation
+or in rotation: the fraction of those views flagged (target: at least 95 %). ``--definition true``
+plants instead a shift of 5 of the view's own true standard deviations (the simulated noise model's
+covariance of its deviation, in a random direction of the translation or rotation part): the
+reading of "5 standard deviations" that a per-view noise model implies, for which an oracle
+chi-square test with known covariances flags 92.6 % (alpha 0.5 %) or 95.1 % (1 %). Generators: pose
+noise (Gaussian in three regimes, Student-t) with the pose-only camera model, and PnP from 0.2 px
+corners (an independent generator whose board-pose errors are PnP's, anisotropic and
+view-dependent) with and without the PnP covariance shapes. Run:
 
     .venv/bin/python benchmarks/bench_flags.py --captures 400
 """
@@ -24,6 +24,7 @@ import warnings
 import numpy as np
 
 import handeye
+from handeye.calibration.view_noise import flag_deviations, noise_bases, robot_adjoints
 from handeye.geometry.se3 import exp_se3, make_transform
 from handeye.geometry.so3 import matrix_from_rotvec
 from handeye.setup import Setup
@@ -36,7 +37,6 @@ from handeye.simulation import (
     student_t_perturb,
 )
 from handeye.simulation.points import simulate_point_capture
-from handeye.view_noise import flag_deviations, noise_bases, robot_adjoints
 
 REGIMES = {
     "gauss default": NoiseModel(),

@@ -20,7 +20,7 @@ import numpy as np
 
 import handeye
 from handeye.calibration import calibrate
-from handeye.evaluation import closed_form_fit, heldout_errors
+from handeye.calibration.evaluation import closed_form_fit, heldout_errors
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
 
 

@@ -55,6 +55,7 @@ import warnings
 
 import numpy as np
 
+from handeye.calibration.uncertainty import x_error_twist
 from handeye.geometry.se3 import invert
 from handeye.geometry.so3 import rotation_angle
 from handeye.planning import reachable_star_plan, tsai_bound, valid_steps
@@ -63,7 +64,6 @@ from handeye.planning.optimal import DesignNoise, plan_optimal
 from handeye.simulation import NoiseModel
 from handeye.simulation.measure import FlangeNoise, JointNoise, PnPNoise
 from handeye.simulation.points import simulate_point_capture
-from handeye.uncertainty import x_error_twist
 
 SETUP = "eye_in_hand"
 POOL = 300

@@ -1,12 +1,12 @@
 """The PnP-RMSE outlier rule of ``detect_views`` validated in simulation (no shared data).
 
 Rule: a view is an outlier when its PnP RMSE exceeds ``max(floor, median + k * 1.4826 * MAD)``
-over the set's views (k = 3, floor 0.5 px; :func:`handeye.robust.robust_threshold`). Noise model:
-corners with i.i.d. Gaussian errors of standard deviation sigma per axis; a view's PnP RMSE is
-then about ``sigma * sqrt(2 - 12 / M)`` for M corners, with a spread that shrinks as
-``1 / sqrt(M)``, so the median + 3 robust sigmas bound the good views' RMSE with a false-rejection
-rate of about 0.1% per view, and the floor keeps sub-pixel sets (where the MAD is tiny) from
-rejecting views over differences nobody would act on.
+over the set's views (k = 3, floor 0.5 px; :func:`handeye.vision.robust.robust_threshold`). Noise
+model: corners with i.i.d. Gaussian errors of standard deviation sigma per axis; a view's PnP RMSE
+is then about ``sigma * sqrt(2 - 12 / M)`` for M corners, with a spread that shrinks as ``1 /
+sqrt(M)``, so the median + 3 robust sigmas bound the good views' RMSE with a false-rejection rate
+of about 0.1% per view, and the floor keeps sub-pixel sets (where the MAD is tiny) from rejecting
+views over differences nobody would act on.
 
 Measured per regime (sigma 0.05, 0.2, 0.5, 1.0 px; 15-view sets of a 9 x 11 chessboard at random
 poses, K of a 1280 x 720 camera; 200 sets each): the fraction of good views rejected, and the
@@ -24,9 +24,9 @@ import sys
 import numpy as np
 
 from handeye.geometry.se3 import invert
-from handeye.robust import robust_threshold
 from handeye.simulation.views import look_at
 from handeye.vision import Chessboard, Detection, estimate_pose, project_points
+from handeye.vision.robust import robust_threshold
 
 BOARD = Chessboard(9, 11, 0.0202)
 K = np.array([[900.0, 0.0, 639.5], [0.0, 900.0, 359.5], [0.0, 0.0, 1.0]])

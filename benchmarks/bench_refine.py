@@ -28,9 +28,9 @@ import numpy as np
 
 from handeye.calibration import calibrate
 from handeye.geometry.se3 import invert, pose_distance
-from handeye.objectives import PaperObjective, vector_from_transform
 from handeye.optimizers import minimize_dlh_gwo_de
-from handeye.refine import refine
+from handeye.refine import refine_x
+from handeye.refine.objectives import PaperObjective, vector_from_transform
 from handeye.simulation import random_camera_poses, simulate_capture
 from handeye.solvers.motions import motions_from_poses
 
@@ -148,95 +148,116 @@ def quality(seeds: int, budget: int) -> None:
     grid = np.linspace(0, budget, 401)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=False)
     for ax, layout in zip(axes, ("scheme", "random"), strict=True):
-        rows = {o: [] for o in OPTIMIZERS}
-        start = []
-        curves = {o: [] for o in OPTIMIZERS}
         t0 = time.perf_counter()
-        for s in range(seeds):
-            cap, X0 = _scene(s, layout)
-            a0, d0 = pose_distance(X0, cap.X_true)
-            runs = {}
-            for o in OPTIMIZERS:
-                r = refine(
-                    cap.T_base_flange, cap.T_cam_target, X0, optimizer=o, budget=budget, seed=s
-                )
-                runs[o] = r
-                a, d = pose_distance(r.X, cap.X_true)
-                rows[o].append((r.fun, r.e1, r.e2, np.degrees(a), 1e3 * d, r.nfev))
-            start.append((r.fun0, r.e1_0, r.e2_0, np.degrees(a0), 1e3 * d0))
-            best = min(r.fun for r in runs.values())
-            for o, r in runs.items():
-                # Best-so-far on a common grid (before the first record: the start value).
-                idx = np.searchsorted(r.history[:, 0], grid, side="right") - 1
-                c = np.where(idx >= 0, r.history[np.maximum(idx, 0), 1], r.fun0)
-                curves[o].append((c - best) / r.fun0)
+        rows, start, curves = _run_layout(layout, seeds, budget, grid)
         elapsed = time.perf_counter() - t0
         print(f"\n### {layout} poses: {seeds} seeds, budget {budget}, {elapsed:.0f} s\n")
-        print(
-            "| method | fobj median (IQR) | e1 x1e-3 | e2 x1e-3 | rot err deg median (IQR) "
-            "| trans err mm median (IQR) | nfe median |"
-        )
-        print("|---|---|---|---|---|---|---|")
         st = np.array(start)
-        cols = [_q(st[:, k]) for k in range(5)]
-        print(
-            f"| Tsai (start) | {cols[0][0]:.6f} ({cols[0][1]:.2e}) | {cols[1][0] * 1e3:.4f} "
-            f"| {cols[2][0] * 1e3:.4f} | {cols[3][0]:.4f} ({cols[3][1]:.4f}) "
-            f"| {cols[4][0]:.3f} ({cols[4][1]:.3f}) | - |"
-        )
-        for o in OPTIMIZERS:
-            a = np.array(rows[o])
-            cols = [_q(a[:, k]) for k in range(6)]
-            print(
-                f"| {o} | {cols[0][0]:.6f} ({cols[0][1]:.2e}) | {cols[1][0] * 1e3:.4f} "
-                f"| {cols[2][0] * 1e3:.4f} | {cols[3][0]:.4f} ({cols[3][1]:.4f}) "
-                f"| {cols[4][0]:.3f} ({cols[4][1]:.3f}) | {cols[5][0]:.0f} |"
-            )
-        # Paired comparisons per seed.
-        f = {o: np.array(rows[o])[:, 0] for o in OPTIMIZERS}
-        rot = {o: np.array(rows[o])[:, 3] for o in OPTIMIZERS}
-        tr = {o: np.array(rows[o])[:, 4] for o in OPTIMIZERS}
-        for a_, b_ in [
-            ("dlh-gwo-de", "igwo"),
-            ("dlh-gwo-de", "lm"),
-            ("igwo", "lm"),
-            ("dlh-gwo-de", "de"),
-        ]:
-            print(
-                f"\n{a_} vs {b_}: lower fobj in {np.sum(f[a_] < f[b_])}/{seeds} seeds "
-                f"(ties {np.sum(f[a_] == f[b_])}); median fobj ratio "
-                f"{np.median(f[a_] / f[b_]):.6f}; lower rot err in "
-                f"{np.sum(rot[a_] < rot[b_])}/{seeds}; lower trans err in "
-                f"{np.sum(tr[a_] < tr[b_])}/{seeds}"
-            )
-        rel = (st[:, 0] - f["dlh-gwo-de"]) / st[:, 0]
-        print(f"\nDLH-GWO-DE fobj reduction vs Tsai start: median {100 * np.median(rel):.2f} %")
-        rr = (st[:, 3] - rot["dlh-gwo-de"]) / st[:, 3]
-        tt = (st[:, 4] - tr["dlh-gwo-de"]) / st[:, 4]
-        print(
-            f"DLH-GWO-DE ground-truth change vs start: rot median {100 * np.median(rr):.1f} %, "
-            f"trans median {100 * np.median(tt):.1f} % (positive = better)"
-        )
-        for o in OPTIMIZERS:
-            c = np.array(curves[o])
-            lo, med, hi = np.percentile(c, [25, 50, 75], axis=0)
-            x = grid if o != "lm" else np.maximum(grid, 1)
-            (line,) = ax.plot(x, np.maximum(med, 1e-9), label=o)
-            ax.fill_between(
-                x, np.maximum(lo, 1e-9), np.maximum(hi, 1e-9), alpha=0.2, color=line.get_color()
-            )
-        ax.set_yscale("log")
-        ax.set_xscale("symlog", linthresh=100)
-        ax.set_xlim(0, budget)
-        ax.set_xlabel("objective evaluations")
-        ax.set_ylabel("(best-so-far fobj - seed's best) / fobj(start), floor 1e-9")
-        ax.set_title(f"{layout} poses, N = 19, {seeds} seeds: median and IQR")
-        ax.legend()
+        _print_table(rows, st)
+        _print_comparisons(rows, st, seeds)
+        _plot_curves(ax, grid, curves, layout, seeds, budget)
     fig.tight_layout()
     FIGURES.mkdir(parents=True, exist_ok=True)
     out = FIGURES / "refine_convergence.png"
     fig.savefig(out, dpi=110)
     print(f"\nwrote {out.relative_to(ROOT)}")
+
+
+def _run_layout(layout: str, seeds: int, budget: int, grid: np.ndarray):
+    """Every optimizer on every seed of one layout: per optimizer its rows (fobj, e1, e2, rot
+    err deg, trans err mm, nfe), the starts' rows, and the relative best-so-far curves."""
+    rows = {o: [] for o in OPTIMIZERS}
+    start = []
+    curves = {o: [] for o in OPTIMIZERS}
+    for s in range(seeds):
+        cap, X0 = _scene(s, layout)
+        a0, d0 = pose_distance(X0, cap.X_true)
+        runs = {}
+        for o in OPTIMIZERS:
+            r = refine_x(
+                cap.T_base_flange, cap.T_cam_target, X0, optimizer=o, budget=budget, seed=s
+            )
+            runs[o] = r
+            a, d = pose_distance(r.X, cap.X_true)
+            rows[o].append((r.fun, r.e1, r.e2, np.degrees(a), 1e3 * d, r.nfev))
+        start.append((r.fun0, r.e1_0, r.e2_0, np.degrees(a0), 1e3 * d0))
+        best = min(r.fun for r in runs.values())
+        for o, r in runs.items():
+            # Best-so-far on a common grid (before the first record: the start value).
+            idx = np.searchsorted(r.history[:, 0], grid, side="right") - 1
+            c = np.where(idx >= 0, r.history[np.maximum(idx, 0), 1], r.fun0)
+            curves[o].append((c - best) / r.fun0)
+    return rows, start, curves
+
+
+def _print_table(rows, st: np.ndarray) -> None:
+    """The markdown table of medians (IQR) of the start and of each optimizer."""
+    print(
+        "| method | fobj median (IQR) | e1 x1e-3 | e2 x1e-3 | rot err deg median (IQR) "
+        "| trans err mm median (IQR) | nfe median |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    cols = [_q(st[:, k]) for k in range(5)]
+    print(
+        f"| Tsai (start) | {cols[0][0]:.6f} ({cols[0][1]:.2e}) | {cols[1][0] * 1e3:.4f} "
+        f"| {cols[2][0] * 1e3:.4f} | {cols[3][0]:.4f} ({cols[3][1]:.4f}) "
+        f"| {cols[4][0]:.3f} ({cols[4][1]:.3f}) | - |"
+    )
+    for o in OPTIMIZERS:
+        a = np.array(rows[o])
+        cols = [_q(a[:, k]) for k in range(6)]
+        print(
+            f"| {o} | {cols[0][0]:.6f} ({cols[0][1]:.2e}) | {cols[1][0] * 1e3:.4f} "
+            f"| {cols[2][0] * 1e3:.4f} | {cols[3][0]:.4f} ({cols[3][1]:.4f}) "
+            f"| {cols[4][0]:.3f} ({cols[4][1]:.3f}) | {cols[5][0]:.0f} |"
+        )
+
+
+def _print_comparisons(rows, st: np.ndarray, seeds: int) -> None:
+    """Paired comparisons per seed, and DLH-GWO-DE's change against the start."""
+    f = {o: np.array(rows[o])[:, 0] for o in OPTIMIZERS}
+    rot = {o: np.array(rows[o])[:, 3] for o in OPTIMIZERS}
+    tr = {o: np.array(rows[o])[:, 4] for o in OPTIMIZERS}
+    for a_, b_ in [
+        ("dlh-gwo-de", "igwo"),
+        ("dlh-gwo-de", "lm"),
+        ("igwo", "lm"),
+        ("dlh-gwo-de", "de"),
+    ]:
+        print(
+            f"\n{a_} vs {b_}: lower fobj in {np.sum(f[a_] < f[b_])}/{seeds} seeds "
+            f"(ties {np.sum(f[a_] == f[b_])}); median fobj ratio "
+            f"{np.median(f[a_] / f[b_]):.6f}; lower rot err in "
+            f"{np.sum(rot[a_] < rot[b_])}/{seeds}; lower trans err in "
+            f"{np.sum(tr[a_] < tr[b_])}/{seeds}"
+        )
+    rel = (st[:, 0] - f["dlh-gwo-de"]) / st[:, 0]
+    print(f"\nDLH-GWO-DE fobj reduction vs Tsai start: median {100 * np.median(rel):.2f} %")
+    rr = (st[:, 3] - rot["dlh-gwo-de"]) / st[:, 3]
+    tt = (st[:, 4] - tr["dlh-gwo-de"]) / st[:, 4]
+    print(
+        f"DLH-GWO-DE ground-truth change vs start: rot median {100 * np.median(rr):.1f} %, "
+        f"trans median {100 * np.median(tt):.1f} % (positive = better)"
+    )
+
+
+def _plot_curves(ax, grid: np.ndarray, curves, layout: str, seeds: int, budget: int) -> None:
+    """One layout's panel: median and IQR of each optimizer's relative best-so-far curve."""
+    for o in OPTIMIZERS:
+        c = np.array(curves[o])
+        lo, med, hi = np.percentile(c, [25, 50, 75], axis=0)
+        x = grid if o != "lm" else np.maximum(grid, 1)
+        (line,) = ax.plot(x, np.maximum(med, 1e-9), label=o)
+        ax.fill_between(
+            x, np.maximum(lo, 1e-9), np.maximum(hi, 1e-9), alpha=0.2, color=line.get_color()
+        )
+    ax.set_yscale("log")
+    ax.set_xscale("symlog", linthresh=100)
+    ax.set_xlim(0, budget)
+    ax.set_xlabel("objective evaluations")
+    ax.set_ylabel("(best-so-far fobj - seed's best) / fobj(start), floor 1e-9")
+    ax.set_title(f"{layout} poses, N = 19, {seeds} seeds: median and IQR")
+    ax.legend()
 
 
 def main() -> None:

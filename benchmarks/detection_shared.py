@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 from handeye.calibration import constant_transform_estimates
-from handeye.evaluation import heldout_errors
+from handeye.calibration.evaluation import heldout_errors
 from handeye.geometry.averaging import mean_transform
 from handeye.geometry.se3 import invert
 from handeye.io import load_dataset

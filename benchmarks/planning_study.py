@@ -123,9 +123,19 @@ def table(seed: int, trials: int, plans: int) -> None:
 
 
 def sweep(seed: int, trials: int) -> None:
-    noise = NoiseModel()
     radii = (0.02, 0.04, 0.06, 0.1, 0.15)
     dists = (0.25, 0.38, 0.6)
+    rows = _sweep_rows(seed, trials, radii, dists)
+    _print_correlations(rows, trials, radii, dists)
+    _print_default_steps(rows, radii, dists)
+    _print_every_step(rows)
+    _print_trends(rows, radii, dists)
+
+
+def _sweep_rows(seed: int, trials: int, radii, dists) -> list[dict]:
+    """Per star plan of the sweep: N, r (m), |Pc| (m), s, Tsai's bound (rad, m) and the
+    Monte-Carlo medians (rad, m) with all and with consecutive pairs."""
+    noise = NoiseModel()
     rows = []
     for n, r, d in itertools.product((5, 10, 19), radii, dists):
         for s in valid_steps(n):
@@ -138,37 +148,46 @@ def sweep(seed: int, trials: int) -> None:
                 row[f"mr_{pairs}"] = mc.rot_median_rad
                 row[f"mt_{pairs}"] = mc.trans_median_m
             rows.append(row)
+    return rows
+
+
+def _rho(sub, pairs):
+    """Spearman's rho between the bound and the Monte-Carlo median: rotation, translation."""
+    a = spearmanr([x["br"] for x in sub], [x[f"mr_{pairs}"] for x in sub]).statistic
+    b = spearmanr([x["bt"] for x in sub], [x[f"mt_{pairs}"] for x in sub]).statistic
+    return a, b
+
+
+def _print_correlations(rows, trials: int, radii, dists) -> None:
+    """The table of rank correlations: overall, per N, default step only, s at N = 19."""
     print(f"\n### Rank correlation over the sweep ({len(rows)} plans, {trials} trials each)\n")
     print(f"r in {radii} m, |Pc| in {dists} m, N in (5, 10, 19), every s <= N/2 coprime with N.\n")
     print("| subset | pairs | plans | Spearman rho, rotation | Spearman rho, translation |")
     print("|---|---|---|---|---|")
-
-    def rho(sub, pairs):
-        a = spearmanr([x["br"] for x in sub], [x[f"mr_{pairs}"] for x in sub]).statistic
-        b = spearmanr([x["bt"] for x in sub], [x[f"mt_{pairs}"] for x in sub]).statistic
-        return a, b
-
     for pairs in ("all", "consecutive"):
-        a, b = rho(rows, pairs)
+        a, b = _rho(rows, pairs)
         print(f"| all plans | {pairs} | {len(rows)} | {a:.2f} | {b:.2f} |")
         for n in (5, 10, 19):
             sub = [x for x in rows if x["n"] == n]
-            a, b = rho(sub, pairs)
+            a, b = _rho(sub, pairs)
             print(f"| N = {n} | {pairs} | {len(sub)} | {a:.2f} | {b:.2f} |")
         sub = [x for x in rows if x["s"] == default_step(x["n"], x["r"], x["d"])]
-        a, b = rho(sub, pairs)
+        a, b = _rho(sub, pairs)
         print(f"| default step only (r, |Pc|, N vary) | {pairs} | {len(sub)} | {a:.2f} | "
               f"{b:.2f} |")  # fmt: skip
         # Choosing s at N = 19 for fixed r, |Pc|: mean rho over the 15 (r, |Pc|) groups.
         ra, rb = [], []
         for r, d in itertools.product(radii, dists):
             sub = [x for x in rows if x["n"] == 19 and x["r"] == r and x["d"] == d]
-            a, b = rho(sub, pairs)
+            a, b = _rho(sub, pairs)
             ra.append(a)
             rb.append(b)
         print(f"| N = 19, s varies (mean over 15 (r, |Pc|) groups) | {pairs} | 9 each | "
               f"{np.mean(ra):.2f} | {np.mean(rb):.2f} |")  # fmt: skip
 
+
+def _print_default_steps(rows, radii, dists) -> None:
+    """Per (r, |Pc|) at N = 19: the default step against the Monte-Carlo best one."""
     print("\n### Does the default step pick the Monte-Carlo best? (N = 19)\n")
     print("| r (m) | |Pc| (m) | default s | MC-best s (all pairs, trans) | ratio all | "
           "MC-best s (consecutive, trans) | ratio consecutive |")  # fmt: skip
@@ -183,6 +202,9 @@ def sweep(seed: int, trials: int) -> None:
             cells += [str(best["s"]), f"{dflt[f'mt_{pairs}'] / best[f'mt_{pairs}']:.2f}"]
         print(f"| {r} | {d} | {sd} | " + " | ".join(cells) + " |")
 
+
+def _print_every_step(rows) -> None:
+    """Every step at N = 19, r = 0.06 m, |Pc| = 0.38 m: bound and Monte-Carlo medians."""
     print("\n### Every step at N = 19, r = 0.06 m, |Pc| = 0.38 m\n")
     print("| s | bound rot (deg) | MC rot, all (deg) | MC rot, consecutive (deg) | "
           "bound trans (mm) | MC trans, all (mm) | MC trans, consecutive (mm) |")  # fmt: skip
@@ -193,6 +215,9 @@ def sweep(seed: int, trials: int) -> None:
                   f"{deg(x['mr_consecutive'])} | {mm(x['bt'])} | {mm(x['mt_all'])} | "
                   f"{mm(x['mt_consecutive'])} |")  # fmt: skip
 
+
+def _print_trends(rows, radii, dists) -> None:
+    """The default step's errors at N = 19 as r varies and as |Pc| varies (paper figures 5, 6)."""
     print("\n### Trends at N = 19, |Pc| = 0.38 m, default step (paper figure 5: r varies)\n")
     print("| r (m) | s | bound rot (deg) | MC rot (deg) | bound trans (mm) | MC trans (mm) |")
     print("|---|---|---|---|---|---|")

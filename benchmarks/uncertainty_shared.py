@@ -30,10 +30,10 @@ SETS = {
 
 def jackknife_sigma(r) -> tuple[np.ndarray, np.ndarray]:
     """Jackknife sigmas (rot deg (3,), trans mm (3,)) of the chosen method's X."""
-    from handeye.evaluation import closed_form_fit
+    from handeye.calibration.evaluation import closed_form_fit
+    from handeye.calibration.uncertainty import x_error_twist
     from handeye.pipeline.closed_forms import CLOSED_FORMS
     from handeye.pipeline.refinement import refined_fit
-    from handeye.uncertainty import x_error_twist
 
     m = r.chosen
     F, C = r.T_base_flange, r.T_cam_target

@@ -8,6 +8,7 @@ never hide an upward edge or a cycle. ``docs/architecture.md`` draws the same ta
 from __future__ import annotations
 
 import ast
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -17,13 +18,12 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 #: Each name is the first component under ``handeye`` (a subpackage or a module); ``handeye``
 #: alone is the package root, whose ``__init__`` re-exports the public API.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("_version", "errors", "geometry", "setup"),
-    ("solvers", "kinematics", "vision", "io", "robust", "view_noise", "plausibility"),
-    ("uncertainty", "calibration", "robust_fit", "opencv_compat", "objectives", "optimizers"),
+    ("_version", "errors", "geometry", "setup", "stats"),
+    ("solvers", "kinematics", "vision", "io"),
+    ("calibration", "opencv_compat", "optimizers"),
     ("refine",),
     ("simulation",),
     ("planning", "experiments"),
-    ("evaluation",),
     ("pipeline",),
     ("report",),
     ("handeye",),
@@ -95,6 +95,12 @@ def layer_of(module: str, layers: Sequence[Sequence[str]]) -> int:
 
 def _cycles(graph: Mapping[str, Mapping[str, int]]) -> list[list[str]]:
     """One cycle (as a closed path) per strongly connected component with more than one module."""
+    components = [c for c in _components(graph) if len(c) > 1]
+    return [_path_within(sorted(c)[0], set(c), graph) for c in components]
+
+
+def _components(graph: Mapping[str, Mapping[str, int]]) -> list[list[str]]:
+    """The strongly connected components of ``graph`` (Tarjan), in the order they complete."""
     index: dict[str, int] = {}
     low: dict[str, int] = {}
     stack: list[str] = []
@@ -112,20 +118,23 @@ def _cycles(graph: Mapping[str, Mapping[str, int]]) -> list[list[str]]:
             elif w in on_stack:
                 low[v] = min(low[v], index[w])
         if low[v] == index[v]:
-            component = []
-            while True:
-                w = stack.pop()
-                on_stack.discard(w)
-                component.append(w)
-                if w == v:
-                    break
-            if len(component) > 1:
-                components.append(component)
+            components.append(_pop_component(stack, on_stack, v))
 
     for v in sorted(graph):
         if v not in index:
             visit(v)
-    return [_path_within(sorted(c)[0], set(c), graph) for c in components]
+    return components
+
+
+def _pop_component(stack: list[str], on_stack: set[str], root: str) -> list[str]:
+    """Pop ``stack`` down to ``root``: the component ``root`` closes, in pop order."""
+    component = []
+    while True:
+        w = stack.pop()
+        on_stack.discard(w)
+        component.append(w)
+        if w == root:
+            return component
 
 
 def _path_within(start: str, members: set[str], graph: Mapping[str, Mapping[str, int]]) -> list:
@@ -222,3 +231,37 @@ def test_checker_passes_a_layered_package(tmp_path):
     )
     layers = (("low",), ("high",), ("pkg",))
     assert violations(import_graph(tmp_path, "pkg"), layers, allowed={}) == []
+
+
+DOC = SRC.parent / "docs" / "architecture.md"
+
+
+def documented_modules(doc: str) -> set[str]:
+    """The module files ``docs/architecture.md`` names in its list (backticked paths)."""
+    return set(re.findall(r"`([a-z_0-9/]+\.py)`", doc.split("## Modules", 1)[1]))
+
+
+def test_architecture_doc_lists_every_module():
+    """Every module of the package is listed (with its job) in docs/architecture.md, and every
+    listed module exists: subpackages' ``__init__.py`` only where they hold more than names."""
+    files = {p.relative_to(SRC / "handeye").as_posix() for p in (SRC / "handeye").rglob("*.py")}
+    required = {f for f in files if not f.endswith("/__init__.py")}
+    listed = documented_modules(DOC.read_text())
+    assert not required - listed, f"not in docs/architecture.md: {sorted(required - listed)}"
+    assert not listed - files, f"listed but not in the package: {sorted(listed - files)}"
+
+
+def test_architecture_doc_draws_the_tested_layers():
+    """The layer drawing of docs/architecture.md names the same components, layer by layer."""
+    drawing = DOC.read_text().split("```", 2)[1]
+    rows = {}
+    for line in drawing.splitlines():
+        m = re.match(r"\s*(\d+)\s+(.*)", line)
+        if m:
+            words = m.group(2).split()
+            rows[int(m.group(1))] = words
+    for index, names in enumerate(LAYERS):
+        drawn = rows[index + 1]
+        assert all(
+            n in drawn or (n == "__main__" and "__main__" in " ".join(drawn)) for n in names
+        )

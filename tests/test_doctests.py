@@ -21,7 +21,7 @@ ENTRY_POINTS = {
     "handeye.closing_spread": handeye.closing_spread,
     "handeye.calibrate_hand_eye": handeye.calibrate_hand_eye,
     "handeye.calibrate_robot_world_hand_eye": handeye.calibrate_robot_world_hand_eye,
-    "handeye.refine": handeye.refine,
+    "handeye.refine_x": handeye.refine_x,
     "handeye.refine.run_refiner": run_refiner,
     "handeye.plan_star": handeye.plan_star,
     "handeye.io.load_dataset": handeye.io.load_dataset,

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 import handeye
-from handeye import HandEyeError, InvalidArgumentError, refine
+from handeye import HandEyeError, InvalidArgumentError, refine_x
 from handeye.cli.main import main
 from handeye.geometry.se3 import compose
-from handeye.objectives import GeodesicObjective, PaperObjective, make_objective
 from handeye.optimizers import minimize_de, minimize_dlh_gwo_de, minimize_gwo, minimize_igwo
+from handeye.refine.objectives import GeodesicObjective, PaperObjective, make_objective
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
 from handeye.solvers.motions import motions_from_poses
 from handeye.vision import Chessboard, target_from_dict
@@ -69,17 +69,17 @@ def test_refine_box_and_options(capture):
     """refine checks box and options itself, before any optimiser runs."""
     F, C, X0 = capture.T_base_flange, capture.T_cam_target, capture.X_true
     with pytest.raises(InvalidArgumentError, match="box: half-widths must be positive"):
-        refine(F, C, X0, optimizer="gwo", budget=60, box=(0.01, 0.0))
+        refine_x(F, C, X0, optimizer="gwo", budget=60, box=(0.01, 0.0))
     with pytest.raises(InvalidArgumentError, match="box: expected two half-widths"):
-        refine(F, C, X0, optimizer="gwo", budget=60, box=0.01)
+        refine_x(F, C, X0, optimizer="gwo", budget=60, box=0.01)
     with pytest.raises(InvalidArgumentError, match=r"options: optimizer 'gwo' accepts \["):
-        refine(F, C, X0, optimizer="gwo", budget=60, options={"F": 0.5})
+        refine_x(F, C, X0, optimizer="gwo", budget=60, options={"F": 0.5})
     with pytest.raises(InvalidArgumentError, match=r"F: expected a value in \[0, 1\], got 2"):
-        refine(F, C, X0, optimizer="de", budget=60, options={"F": 2})
+        refine_x(F, C, X0, optimizer="de", budget=60, options={"F": 2})
     with pytest.raises(InvalidArgumentError, match=r"options\['CR'\]: expected a number"):
-        refine(F, C, X0, optimizer="de", budget=60, options={"CR": "high"})
+        refine_x(F, C, X0, optimizer="de", budget=60, options={"CR": "high"})
     with pytest.raises(InvalidArgumentError, match="options: optimizer 'lm' takes no options"):
-        refine(F, C, X0, optimizer="lm", budget=60, options={"F": 0.5})
+        refine_x(F, C, X0, optimizer="lm", budget=60, options={"F": 0.5})
 
 
 def test_objectives(capture):

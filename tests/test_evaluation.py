@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from handeye.calibration import calibrate
-from handeye.errors import HandEyeError
-from handeye.evaluation import (
+from handeye.calibration.evaluation import (
     closed_form_fit,
     heldout_errors,
     predict_cam_target,
     reprojection_residuals,
     spread_mm_deg,
 )
+from handeye.errors import HandEyeError
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import invert, pose_distance, transform_points
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture

@@ -52,10 +52,31 @@ def test_import_handeye_loads_no_numerical_library():
     assert {m for m in loaded if m.startswith("handeye")} == {"handeye", "handeye.errors"}
 
 
-def test_submodule_import_keeps_the_public_function():
-    """Importing the submodule handeye.refine first leaves handeye.refine the function."""
+def test_refine_is_the_package_and_still_callable_for_one_release():
+    """``handeye.refine`` is the refinement package (``import handeye.refine as hr`` reaches its
+    names); called as the old function it warns and runs :func:`handeye.refine_x`."""
     loaded_after(
-        "import sys\nimport handeye.refine\nfrom handeye import refine\n"
-        "assert callable(refine) and refine is handeye.refine\n"
-        "assert refine is sys.modules['handeye.refine'].refine"
+        "import warnings\nimport handeye.refine as hr\nimport handeye\n"
+        "assert callable(hr.run_refiner) and hr is handeye.refine\n"
+        "assert handeye.refine_x is hr.refine_x\n"
+        "with warnings.catch_warnings(record=True) as w:\n"
+        "    warnings.simplefilter('always')\n"
+        "    assert hr.refine is hr.refine_x\n"
+        "assert w and issubclass(w[0].category, DeprecationWarning)"
     )
+
+
+def test_moved_modules_import_from_their_old_names_with_a_warning():
+    """A module moved in 0.2 imports from its old name as the same module object, with a
+    DeprecationWarning that names the new one; its own __spec__ is kept."""
+    import warnings
+
+    from handeye import _MOVED_MODULES
+
+    for old, new in _MOVED_MODULES.items():
+        sys.modules.pop(old, None)
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            module = importlib.import_module(old)
+        assert module is importlib.import_module(new) and module.__spec__.name == new
+        assert any(issubclass(x.category, DeprecationWarning) and new in str(x.message) for x in w)

@@ -122,7 +122,7 @@ def test_default_heldout_px_beats_opencv_park(run):
     import cv2
 
     from handeye.calibration import constant_transform_estimates
-    from handeye.evaluation import heldout_errors
+    from handeye.calibration.evaluation import heldout_errors
     from handeye.geometry.averaging import mean_transform
 
     name, r = run

@@ -12,8 +12,8 @@ from handeye.errors import DatasetError
 from handeye.geometry.se3 import exp_se3
 from handeye.io import Dataset
 from handeye.pipeline import ViewResidual, flag_inconsistent_views, run_pipeline
-from handeye.robust import robust_threshold
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+from handeye.vision.robust import robust_threshold
 
 
 def test_robust_threshold_rule():

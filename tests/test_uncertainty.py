@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 import handeye
-from handeye.errors import InvalidArgumentError
+from handeye.calibration.uncertainty import PARAMETRISATION, Uncertainty, x_error_twist
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
-from handeye.uncertainty import PARAMETRISATION, Uncertainty, x_error_twist
 
 
 def test_sigmas_and_bounds_of_an_isotropic_covariance():
@@ -42,32 +41,41 @@ def test_bootstrap_on_exact_data_is_zero_and_on_noise_matches_scatter():
     rng = np.random.default_rng(3)
     T = random_camera_poses(15, rng)
     exact = simulate_capture(T, rng, noise=NoiseModel(0, 0, 0, 0))
-    r = handeye.calibrate(exact.T_base_flange, exact.T_cam_target, bootstrap=20, rng=rng)
+    r = handeye.calibrate(exact.T_base_flange, exact.T_cam_target, bootstrap=20, seed=rng)
     assert r.uncertainty.trans_mm_95 < 1e-6 and r.uncertainty.n_samples == 20
     errs, sig = [], []
     for _ in range(30):
         cap = simulate_capture(T, rng)
-        res = handeye.calibrate(cap.T_base_flange, cap.T_cam_target, bootstrap=40, rng=rng)
+        res = handeye.calibrate(cap.T_base_flange, cap.T_cam_target, bootstrap=40, seed=rng)
         errs.append(x_error_twist(res.X, cap.X_true)[3:])
         sig.append(res.uncertainty.sigma_trans_mm / 1e3)
     ratio = np.sqrt(np.mean(np.array(errs) ** 2, axis=0)) / np.mean(sig, axis=0)
     assert np.all((ratio > 0.5) & (ratio < 2.0)), ratio
 
 
-def test_bootstrap_needs_rng():
-    """calibrate(bootstrap=B) without rng is refused by name."""
+def test_bootstrap_is_seeded_by_seed_and_rng_is_deprecated():
+    """calibrate(bootstrap=B) draws its resamples from ``seed`` (the same seed, the same
+    covariance); the old ``rng`` still works for one release, with a DeprecationWarning, and
+    gives the covariance its generator gives."""
     rng = np.random.default_rng(0)
-    cap = simulate_capture(random_camera_poses(6, rng), rng)
-    with pytest.raises(InvalidArgumentError, match="bootstrap: needs rng"):
-        handeye.calibrate(cap.T_base_flange, cap.T_cam_target, bootstrap=20)
+    cap = simulate_capture(random_camera_poses(8, rng), rng)
+    F, C = cap.T_base_flange, cap.T_cam_target
+    a = handeye.calibrate(F, C, bootstrap=20, seed=7).uncertainty
+    b = handeye.calibrate(F, C, bootstrap=20, seed=7).uncertainty
+    c = handeye.calibrate(F, C, bootstrap=20, seed=np.random.default_rng(7)).uncertainty
+    np.testing.assert_array_equal(a.cov_X, b.cov_X)
+    np.testing.assert_array_equal(a.cov_X, c.cov_X)
+    with pytest.warns(DeprecationWarning, match="rng=.*deprecated.*seed="):
+        d = handeye.calibrate(F, C, bootstrap=20, rng=np.random.default_rng(7)).uncertainty
+    np.testing.assert_array_equal(a.cov_X, d.cov_X)
 
 
 @pytest.mark.parametrize("method", ["park", "li"])
 def test_batched_bootstrap_equals_the_loop_over_single_solves(method):
     """bootstrap_batch with solve_batch (repeats allowed) gives the covariance of the loop
     over calibrate() on each resample, to the last bit."""
+    from handeye.calibration.uncertainty import bootstrap_batch, bootstrap_uncertainty
     from handeye.solvers import solve_batch
-    from handeye.uncertainty import bootstrap_batch, bootstrap_uncertainty
 
     rng = np.random.default_rng(4)
     c = simulate_capture(random_camera_poses(9, rng), rng, "eye_in_hand", NoiseModel(*[0.1] * 4))

@@ -12,6 +12,15 @@ import pytest
 from scipy.stats import chi2
 
 import handeye
+from handeye.calibration.view_noise import (
+    _t_consistency,
+    closing_deviations,
+    fit_view_noise,
+    flag_deviations,
+    noise_bases,
+    robot_adjoints,
+    whitened_scores,
+)
 from handeye.geometry.averaging import mean_transform
 from handeye.geometry.se3 import exp_se3, invert, log_se3, make_transform
 from handeye.setup import Setup
@@ -23,15 +32,6 @@ from handeye.simulation import (
     simulate_capture,
 )
 from handeye.simulation.points import simulate_point_capture
-from handeye.view_noise import (
-    _t_consistency,
-    closing_deviations,
-    fit_view_noise,
-    flag_deviations,
-    noise_bases,
-    robot_adjoints,
-    whitened_scores,
-)
 from handeye.vision.pnp import pose_covariance, project_points
 
 

@@ -295,7 +295,7 @@ def test_api_argument_errors() -> None:
     with pytest.raises(InvalidPoseError, match=r"R_world2cam: no views \(an empty list\)"):
         handeye.calibrate_robot_world_hand_eye([], [], [], [])
     with pytest.raises(InvalidArgumentError, match=r"seed: expected None or an integer >= 0"):
-        handeye.refine(F, C, cap.X_true, seed=-1)
+        handeye.refine_x(F, C, cap.X_true, seed=-1)
     with pytest.raises(InvalidArgumentError, match=r"methods: expected a non-empty sequence"):
         handeye.calibrate_all(F, C, methods=())
     with pytest.raises(InvalidArgumentError, match=r"methods: expected a non-empty sequence"):
@@ -479,8 +479,8 @@ def test_refine_start_from_the_other_setup_is_refused() -> None:
         match=r"X0: its rotation misfits the eye_in_hand "
         r"motions by [\d.]+ deg .*is X0 from the other setup",
     ):
-        handeye.refine(cap.T_base_flange, cap.T_cam_target, other.X_true, budget=300)
-    handeye.refine(cap.T_base_flange, cap.T_cam_target, cap.X_true, budget=300)
+        handeye.refine_x(cap.T_base_flange, cap.T_cam_target, other.X_true, budget=300)
+    handeye.refine_x(cap.T_base_flange, cap.T_cam_target, cap.X_true, budget=300)
 
 
 # ------------------------------------------------------------------ 4. safe generated files

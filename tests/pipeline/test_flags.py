@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import handeye
+from handeye.calibration.view_noise import flag_deviations
 from handeye.geometry.se3 import make_transform
 from handeye.setup import Setup
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
-from handeye.view_noise import flag_deviations
 
 
 def _flags(F, C):

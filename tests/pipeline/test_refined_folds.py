@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from handeye.evaluation import heldout_errors
+from handeye.calibration.evaluation import heldout_errors
 from handeye.pipeline.closed_forms import best_closed_form, best_closed_form_folds
 from handeye.pipeline.refinement import refined_fit
 from handeye.refine import RefineContext

@@ -6,7 +6,7 @@ import numpy as np
 
 from handeye.pipeline.inputs import Inputs
 from handeye.pipeline.robust_stage import drop_outlier_views
-from handeye.refine import RefineContext
+from handeye.pipeline.views import Views
 from handeye.setup import Setup
 from handeye.simulation import NoiseModel, planar_flip, random_camera_poses, simulate_capture
 
@@ -18,17 +18,10 @@ def _inputs(n: int, flipped: int, with_alt: bool) -> tuple[Inputs, np.ndarray]:
     alt = planar_flip(C)  # what IPPE gives as the other solution of each view
     C[flipped], alt[flipped] = alt[flipped], cap.T_cam_target[flipped]
     names = [f"v{i}" for i in range(n)]
-    inputs = Inputs(
-        T_base_flange=cap.T_base_flange,
-        T_cam_target=C,
-        view_names=names,
-        files=[None] * n,
-        skipped=[],
-        intrinsics=None,
-        viewset=None,
-        context=RefineContext(),
-        T_cam_target_alt=alt if with_alt else None,
+    views = Views(
+        cap.T_base_flange, C, names, [None] * n, T_cam_target_alt=alt if with_alt else None
     )
+    inputs = Inputs(views, skipped=[], intrinsics=None, viewset=None)
     return inputs, cap.T_cam_target
 
 
@@ -36,8 +29,8 @@ def test_flipped_view_gets_its_mirror_pose_instead_of_being_left_out():
     """With each view's other planar solution, a flipped view is repaired and kept."""
     inputs, C_true = _inputs(12, 4, with_alt=True)
     out, note = drop_outlier_views(inputs, Setup.EYE_IN_HAND, "ransac", 0)
-    assert len(out.T_cam_target) == 12 and out.skipped == []
-    assert np.allclose(out.T_cam_target, C_true)
+    assert len(out.views) == 12 and out.skipped == []
+    assert np.allclose(out.views.T_cam_target, C_true)
     assert note is not None and "v4" in note and "other planar PnP solution" in note
 
 
@@ -45,5 +38,5 @@ def test_flipped_view_without_mirror_pose_is_left_out():
     """Without the other planar solutions, the flipped view is left out and named."""
     inputs, _ = _inputs(12, 4, with_alt=False)
     out, note = drop_outlier_views(inputs, Setup.EYE_IN_HAND, "ransac", 0)
-    assert out.view_names == [f"v{i}" for i in range(12) if i != 4]
+    assert out.views.names == [f"v{i}" for i in range(12) if i != 4]
     assert [n for n, _ in out.skipped] == ["v4"] and note is not None and "kept 11 of 12" in note

@@ -2,8 +2,8 @@
 
 import numpy as np
 
+from handeye.calibration.uncertainty import Uncertainty
 from handeye.pipeline.verdict import TOLERANCES, judge
-from handeye.uncertainty import Uncertainty
 
 
 def _u(mm: float, deg: float) -> Uncertainty:

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from handeye.calibration import calibrate
+from handeye.calibration.evaluation import spread_mm_deg
 from handeye.errors import HandEyeError
-from handeye.evaluation import spread_mm_deg
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import exp_se3, pose_distance, transform_points
 from handeye.refine import RefineResult, refine_xy

@@ -9,8 +9,8 @@ from scipy.spatial.transform import Rotation
 
 from handeye.errors import InvalidPoseError
 from handeye.geometry.se3 import exp_se3, pose_distance
-from handeye.objectives import vector_from_transform
-from handeye.refine import REFINE_OPTIMIZERS, RefineResult, refine
+from handeye.refine import REFINE_OPTIMIZERS, RefineResult, refine_x
+from handeye.refine.objectives import vector_from_transform
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
 from handeye.solvers.motions import motions_from_poses
 from handeye.solvers.registry import UnknownMethodError
@@ -38,7 +38,7 @@ def noisy():
 def test_every_optimizer_improves_within_budget(noisy, optimizer):
     """Each optimiser returns a valid X with a lower objective than the start, nfev <= budget."""
     cap, X0 = noisy
-    r = refine(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=BUDGET)
+    r = refine_x(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=BUDGET)
     assert isinstance(r, RefineResult)
     assert r.nfev <= BUDGET
     assert r.fun < r.fun0
@@ -59,9 +59,9 @@ def test_every_optimizer_improves_within_budget(noisy, optimizer):
 def test_deterministic_per_seed(noisy, optimizer):
     """Same seed, same X and history; another seed, another run."""
     cap, X0 = noisy
-    a = refine(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=1200, seed=5)
-    b = refine(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=1200, seed=5)
-    c = refine(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=1200, seed=6)
+    a = refine_x(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=1200, seed=5)
+    b = refine_x(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=1200, seed=5)
+    c = refine_x(cap.T_base_flange, cap.T_cam_target, X0, optimizer=optimizer, budget=1200, seed=6)
     np.testing.assert_array_equal(a.X, b.X)
     np.testing.assert_array_equal(a.history, b.history)
     assert not np.array_equal(a.X, c.X)
@@ -80,7 +80,7 @@ def test_exact_data_recovers_truth(setup, optimizer, budget, factor, terms):
     cap = _capture(1, setup, NoiseModel(0.0, 0.0, 0.0, 0.0))
     X0 = _start(cap.X_true)
     a0, d0 = pose_distance(X0, cap.X_true)
-    r = refine(
+    r = refine_x(
         cap.T_base_flange, cap.T_cam_target, X0, setup=setup, optimizer=optimizer, budget=budget
     )
     a, d = pose_distance(r.X, cap.X_true)
@@ -91,7 +91,7 @@ def test_exact_data_recovers_truth(setup, optimizer, budget, factor, terms):
 def test_geodesic_objective_and_weight(noisy):
     """The geodesic weight is RMS(theta) / RMS(dp) at X0; e1, e2 are eq. 7 at the refined X."""
     cap, X0 = noisy
-    r = refine(cap.T_base_flange, cap.T_cam_target, X0, objective="geodesic", budget=1200)
+    r = refine_x(cap.T_base_flange, cap.T_cam_target, X0, objective="geodesic", budget=1200)
     m = motions_from_poses(cap.T_base_flange, cap.T_cam_target, "eye_in_hand", "consecutive")
     A, B = m.A, m.B
     np.testing.assert_array_equal(r.motions.A, A)
@@ -124,13 +124,13 @@ def test_geodesic_objective_and_weight(noisy):
         )
     )
     assert r.e1 == pytest.approx(e1, rel=1e-6) and r.e2 == pytest.approx(e2, rel=1e-6)
-    assert refine(cap.T_base_flange, cap.T_cam_target, X0, budget=300).weight is None
+    assert refine_x(cap.T_base_flange, cap.T_cam_target, X0, budget=300).weight is None
 
 
 def test_seed_closed_forms(noisy):
     """Seeding with the closed forms' solutions (clipped into the box) runs and stays in it."""
     cap, X0 = noisy
-    r = refine(
+    r = refine_x(
         cap.T_base_flange, cap.T_cam_target, X0, budget=1200, seed_closed_forms=True, pairs="all"
     )
     assert r.fun <= r.fun0 and len(r.motions) == 66
@@ -139,8 +139,8 @@ def test_seed_closed_forms(noisy):
 def test_options_reach_the_optimizer(noisy):
     """Optimiser options pass through (the paper's literal selection rule differs)."""
     cap, X0 = noisy
-    a = refine(cap.T_base_flange, cap.T_cam_target, X0, budget=1200)
-    b = refine(cap.T_base_flange, cap.T_cam_target, X0, budget=1200, options={"greedy": False})
+    a = refine_x(cap.T_base_flange, cap.T_cam_target, X0, budget=1200)
+    b = refine_x(cap.T_base_flange, cap.T_cam_target, X0, budget=1200, options={"greedy": False})
     assert not np.array_equal(a.history, b.history)
 
 
@@ -149,12 +149,12 @@ def test_errors(noisy):
     cap, X0 = noisy
     F, C = cap.T_base_flange, cap.T_cam_target
     with pytest.raises(UnknownMethodError, match="optimizer: unknown 'pso'"):
-        refine(F, C, X0, optimizer="pso")
+        refine_x(F, C, X0, optimizer="pso")
     with pytest.raises(UnknownMethodError, match="objective: unknown 'l1'"):
-        refine(F, C, X0, objective="l1")
+        refine_x(F, C, X0, objective="l1")
     with pytest.raises(InvalidPoseError, match=r"X0: expected shape \(4, 4\)"):
-        refine(F, C, X0[:3])
+        refine_x(F, C, X0[:3])
     with pytest.raises(InvalidPoseError, match="must pair one to one"):
-        refine(F[:-1], C, X0)
+        refine_x(F[:-1], C, X0)
     with pytest.raises(ValueError, match="box: half-widths must be positive"):
-        refine(F, C, X0, box=(0.0, 0.01))
+        refine_x(F, C, X0, box=(0.0, 0.01))

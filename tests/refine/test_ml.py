@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 import handeye
+from handeye.calibration.uncertainty import Uncertainty, x_error_twist
 from handeye.errors import InvalidArgumentError
 from handeye.refine import RefineContext, refine_ml, run_refiner
 from handeye.simulation import FlangeNoise, NoiseModel, PnPNoise, random_camera_poses
 from handeye.simulation.capture import default_ground_truth, simulate_capture
 from handeye.simulation.points import simulate_point_capture
-from handeye.uncertainty import Uncertainty, x_error_twist
 
 EXACT = 1e-9
 

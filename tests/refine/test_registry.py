@@ -15,7 +15,7 @@ from handeye.refine import (
     RefineContext,
     RefineResult,
     get_refiner,
-    refine,
+    refine_x,
     refine_xy,
     run_refiner,
 )
@@ -83,8 +83,8 @@ def test_metaheuristic_refiners(name):
     assert isinstance(r, RefineResult) and r.optimizer == name and r.objective == "paper"
     assert r.fun < r.fun0 and r.nfev <= 60000 and r.history.shape[1] == 2
     assert r.label == "paper objective e1 + e2"
-    # The same call as handeye.refine.refine with the context's seed, Y the chain's mean.
-    direct = refine(
+    # The same call as handeye.refine.refine_x with the context's seed, Y the chain's mean.
+    direct = refine_x(
         cap.T_base_flange, cap.T_cam_target, X0, setup=cap.setup, optimizer=name, seed=2
     )
     np.testing.assert_array_equal(r.X, direct.X)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from handeye.calibration import calibrate, calibrate_leave_one_out
+from handeye.calibration.evaluation import closed_form_fit, heldout_errors
 from handeye.errors import DegenerateMotionError, HandEyeError, HandEyeWarning
-from handeye.evaluation import closed_form_fit, heldout_errors
 from handeye.geometry.se3 import invert, make_transform
 from handeye.geometry.so3 import matrix_from_rotvec
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
@@ -131,7 +131,7 @@ def test_heldout_uses_the_exact_path_for_other_pairings(rng):
 
 def test_folds_not_exact_are_solved_alone(rng, monkeypatch):
     """Folds marked not exact take calibrate's own path and still equal each fold alone."""
-    import handeye.calibration as calibration_module
+    import handeye.calibration.leave_one_out as calibration_module
     from handeye.solvers.folds import Folds
 
     cap = simulate_capture(random_camera_poses(6, rng), rng, "eye_in_hand", NoiseModel())

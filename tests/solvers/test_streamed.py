@@ -7,9 +7,10 @@ import warnings
 import numpy as np
 import pytest
 
-import handeye.calibration as calibration_module
+import handeye.calibration.moments as moments_module
 import handeye.solvers.streamed as streamed_module
 from handeye.calibration import calibrate
+from handeye.setup import Setup
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
 from handeye.solvers.motions import motions_from_poses
 from handeye.solvers.registry import CLOSED_FORMS, MOMENT_FORMS
@@ -31,7 +32,7 @@ def test_chunked_moments_equal_the_materialised_ones(rng, monkeypatch):
     cap = simulate_capture(random_camera_poses(12, rng), rng, "eye_to_hand", NoiseModel())
     F, C = cap.T_base_flange, cap.T_cam_target
     funcs = {k: v for f in MOMENT_FORMS.values() for k, v in f.moments.items()}
-    mo, (lo, hi) = all_pair_moments(F, C, calibration_module.Setup("eye_to_hand"), funcs)
+    mo, (lo, hi) = all_pair_moments(F, C, Setup("eye_to_hand"), funcs)
     m = motions_from_poses(F, C, "eye_to_hand")
     for k, f in funcs.items():
         full = f(m.stacked)
@@ -50,7 +51,7 @@ def test_streamed_calibrate_equals_the_materialised_one(rng, monkeypatch, method
     with warnings.catch_warnings(record=True) as w_full:
         warnings.simplefilter("always")
         full = calibrate(F, C, "eye_in_hand", method)
-    monkeypatch.setattr(calibration_module, "STREAM_MOTIONS", 20)
+    monkeypatch.setattr(moments_module, "STREAM_MOTIONS", 20)
     monkeypatch.setattr(streamed_module, "CHUNK_MOTIONS", 8)
     with warnings.catch_warnings(record=True) as w_str:
         warnings.simplefilter("always")

@@ -6,11 +6,15 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 from handeye.cli.progress import ProgressBar
 from handeye.cli.recordings import add_arguments as add_recording_arguments
+
+if TYPE_CHECKING:
+    from handeye.io.ros import RosExport
 
 #: Shared by ``handeye demo``.
 TABLE_HEADER = (
@@ -35,6 +39,68 @@ OPTICAL_FRAME, CAMERA_LINK = "camera_optical_frame", "camera_link"
 #: Largest accepted |1 - |q|| of --camera-link-to-optical's quaternion (typed with 4 decimals,
 #: a unit quaternion is off by about 1e-4); it is then normalised.
 QUAT_NORM_TOL = 1e-3
+
+
+@dataclass(frozen=True)
+class CalibrateOptions:
+    """What ``handeye calibrate`` does with a loaded data set, typed: the pipeline's options,
+    the ROS export and the output's. ``handeye calibrate`` builds it from its command line
+    (:meth:`from_args`), ``handeye demo`` directly; the defaults are the command's.
+
+    Attributes
+    ----------
+    out : Path
+        The output folder as the user named it (printed paths are inside it).
+    intrinsics, method, robust : str
+        As ``--intrinsics``, ``--method``, ``--robust``.
+    refiners : tuple of str or None
+        ``--refiner`` (None: the pipeline's default refiners).
+    heldout, html : bool
+        The leave-one-view-out loop and report.html (``--no-heldout``, ``--no-html``).
+    seed : int
+    max_mount_m : float or None
+        ``--max-mount-distance``, metres (None: the pipeline's default).
+    ros : RosExport or None
+        The published frames and camera link (None: ``base_link``, ``tool0`` and the optical
+        frame, as the command's defaults).
+    json, verbose, quiet, fail_on_poor : bool
+        As the options of those names.
+    """
+
+    out: Path
+    intrinsics: str = "auto"
+    refiners: tuple[str, ...] | None = None
+    method: str = "auto"
+    robust: str = "ransac"
+    heldout: bool = True
+    html: bool = True
+    seed: int = 0
+    max_mount_m: float | None = None
+    ros: RosExport | None = None
+    json: bool = False
+    verbose: bool = False
+    quiet: bool = False
+    fail_on_poor: bool = False
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> CalibrateOptions:
+        """The options of a parsed ``handeye calibrate`` command line, checked."""
+        return cls(
+            out=Path(args.out),
+            intrinsics=args.intrinsics,
+            refiners=tuple(args.refiner) if args.refiner else None,
+            method=args.method,
+            robust=args.robust,
+            heldout=not args.no_heldout,
+            html=not args.no_html,
+            seed=args.seed,
+            max_mount_m=args.max_mount_distance,
+            ros=check_common_args(args),
+            json=args.json,
+            verbose=args.verbose,
+            quiet=args.quiet,
+            fail_on_poor=args.fail_on_poor,
+        )
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -323,77 +389,85 @@ def _headline(result) -> str:
     return f"{result.frames[0]}: xyz {xyz} mm, rpy {rpy} deg (fixed-axis x-y-z), quat_xyzw {q}"
 
 
-def calibrate_and_write(dataset, args, folder: Path) -> int:
+def calibrate_and_write(dataset, options: CalibrateOptions, folder: Path) -> int:
     """Run the pipeline on a loaded data set, print the summary, write the outputs into
-    ``folder`` (the staging folder of ``args.out``: the printed paths are those of ``args.out``).
-    With ``args.json`` the summary goes to stderr and stdout gets result.json alone.
+    ``folder`` (the staging folder of ``options.out``: the printed paths are those of
+    ``options.out``). With ``options.json`` the summary goes to stderr and stdout gets
+    result.json alone.
     """
     from handeye.errors import HandEyeError
+    from handeye.io.ros import RosExport, RosFrames
     from handeye.pipeline import run_pipeline, write_outputs
     from handeye.pipeline.checks import MAX_MOUNT_M
     from handeye.pipeline.run import DEFAULT_REFINERS
     from handeye.report.html import write_html
 
-    ros = check_common_args(args)
-    stream = sys.stderr if args.json else sys.stdout
+    o = options
+    ros = o.ros or RosExport(RosFrames("base_link", "tool0", OPTICAL_FRAME), None, None)
+    stream = sys.stderr if o.json else sys.stdout
 
     def say(text: str) -> None:
         print(text, file=stream)
 
-    refiners = tuple(args.refiner) if args.refiner else DEFAULT_REFINERS
     result = run_pipeline(
         dataset,
-        refiners=refiners,
-        intrinsics=args.intrinsics,
-        heldout=not args.no_heldout,
-        select=args.method,
-        seed=args.seed,
-        progress=make_progress(args.quiet),
-        max_mount_m=args.max_mount_distance or MAX_MOUNT_M,
-        robust=args.robust,
+        refiners=o.refiners or DEFAULT_REFINERS,
+        intrinsics=o.intrinsics,
+        heldout=o.heldout,
+        select=o.method,
+        seed=o.seed,
+        progress=make_progress(o.quiet),
+        max_mount_m=o.max_mount_m or MAX_MOUNT_M,
+        robust=o.robust,
     )
-    result = _relocated(result, folder, Path(args.out))
-    say(
-        f"{dataset.name}: {result.setup}, {len(result.view_names)} views used, "
-        f"{len(result.skipped)} left out"
-    )
-    for f, r in result.skipped:
-        say(f"  skipped {f}: {r}")
-    if result.intrinsics is not None:
-        i = result.intrinsics
-        K = i.K
-        say(
-            f"intrinsics {i.mode}: fx {K[0, 0]:.2f} fy {K[1, 1]:.2f} cx {K[0, 2]:.2f} "
-            f"cy {K[1, 2]:.2f} px, RMSE {i.rmse_px:.3f} px"
-        )
-    print_table(result, stream)
-    if args.verbose:
-        _print_verbose(result, stream)
-    say(f"chosen: {result.reason}")
-    say(_headline(result))
+    result = _relocated(result, folder, o.out)
+    _print_summary(result, dataset.name, o.verbose, stream)
     try:
-        paths = write_outputs(result, folder, ros, place=args.out)
-        if not args.no_html:
+        paths = write_outputs(result, folder, ros, place=o.out)
+        if o.html:
             paths["html"] = write_html(result, folder / "report.html")
     except OSError as exc:
         raise HandEyeError(
             f"--out: writing {Path(exc.filename or folder).name} failed ({exc.strerror or exc}); "
-            f"nothing was written to {args.out}"
+            f"nothing was written to {o.out}"
         ) from None
-    out = Path(args.out)
     published = f"{ros.frames.parent(result.setup)} -> {ros.frames.camera}"
     say(
-        f"{result.frames[0]} written to {out / paths['json'].name} (and, publishing "
+        f"{result.frames[0]} written to {o.out / paths['json'].name} (and, publishing "
         f"{published}, {paths['yaml'].name}, {paths['yaml2'].name}, {paths['launch'].name}, "
         f"{paths['urdf'].name})"
     )
     if "html" in paths:
-        say(f"report: {out / paths['html'].name}")
+        say(f"report: {o.out / paths['html'].name}")
     v = result.verdict
     say(f"verdict: {v.level}: {v.reason}")
-    if args.json:
+    if o.json:
         sys.stdout.write(paths["json"].read_text(encoding="utf-8"))
-    return EXIT_POOR if args.fail_on_poor and not v.good else 0
+    return EXIT_POOR if o.fail_on_poor and not v.good else 0
+
+
+def _print_summary(result, name: str, verbose: bool, stream: IO[str]) -> None:
+    """The views used and left out, the intrinsics, the methods' table, the choice and X."""
+    print(
+        f"{name}: {result.setup}, {len(result.view_names)} views used, "
+        f"{len(result.skipped)} left out",
+        file=stream,
+    )
+    for f, r in result.skipped:
+        print(f"  skipped {f}: {r}", file=stream)
+    if result.intrinsics is not None:
+        i = result.intrinsics
+        K = i.K
+        print(
+            f"intrinsics {i.mode}: fx {K[0, 0]:.2f} fy {K[1, 1]:.2f} cx {K[0, 2]:.2f} "
+            f"cy {K[1, 2]:.2f} px, RMSE {i.rmse_px:.3f} px",
+            file=stream,
+        )
+    print_table(result, stream)
+    if verbose:
+        _print_verbose(result, stream)
+    print(f"chosen: {result.reason}", file=stream)
+    print(_headline(result), file=stream)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -403,7 +477,7 @@ def run(args: argparse.Namespace) -> int:
     from handeye.io.loaders import detect_format
     from handeye.io.output_folder import OutputFolder
 
-    check_common_args(args)
+    calibrate_options = CalibrateOptions.from_args(args)
     options = {}
     if args.every is not None:
         fmt = detect_format(args.dataset)
@@ -422,4 +496,4 @@ def run(args: argparse.Namespace) -> int:
         dataset = load_dataset(
             args.dataset, allow_outside_paths=args.allow_outside_paths, **options
         )
-        return calibrate_and_write(dataset, args, folder)
+        return calibrate_and_write(dataset, calibrate_options, folder)

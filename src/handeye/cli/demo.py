@@ -163,7 +163,7 @@ def _end_to_end(
 
     import numpy as np
 
-    from handeye.cli.calibrate import calibrate_and_write
+    from handeye.cli.calibrate import CalibrateOptions, calibrate_and_write
     from handeye.cli.demo_bag import calibrate_bag, write_demo_bag
     from handeye.geometry.se3 import invert, pose_distance
     from handeye.io import Dataset, load_native, save_native
@@ -214,36 +214,14 @@ def _end_to_end(
         f"{out / 'dataset' / yaml_path.name}"
     )
     print(f"handeye calibrate {out / 'dataset'} --out {out}\n")
-    calib_args = argparse.Namespace(
-        intrinsics="auto",
-        refiner=None,
-        method="auto",
-        no_heldout=False,
-        no_html=False,
-        seed=args.seed,
-        robust="ransac",
-        base_frame="base_link",
-        flange_frame="tool0",
-        camera_frame="camera_optical_frame",
-        camera_link_to_optical=None,
-        camera_urdf=None,
-        camera_link=None,
-        optical_frame=None,
-        easy_handeye_namespace=None,
-        json=False,
-        verbose=False,
-        quiet=args.quiet,
-        out=out,
-        fail_on_poor=False,
-        max_mount_distance=None,
-    )
+    options = CalibrateOptions(out=out, seed=args.seed, quiet=args.quiet)
     # The data set's source is where it will be once the folder is in place.
     dataset = dataclasses.replace(load_native(yaml_path), source=out / "dataset")
-    code = calibrate_and_write(dataset, calib_args, folder)
+    code = calibrate_and_write(dataset, options, folder)
     bag = write_demo_bag(
         folder / "demo_bag", setup, F_true, F_meas, X_true, Y_true, images, measure, rng
     )
-    bag_code, bag_json = calibrate_bag(bag, ds.target or {}, setup, calib_args, folder)
+    bag_code, bag_json = calibrate_bag(bag, ds.target or {}, setup, options, folder)
     print(f"\n{setup}: the chosen method's error against the ground truth")
     for what, path in (("native data set", folder / "result.json"), ("ROS 2 bag", bag_json)):
         X = load_result(path).X

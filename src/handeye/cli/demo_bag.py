@@ -13,15 +13,17 @@ still frame per stop.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from handeye.setup import Setup
+
+if TYPE_CHECKING:
+    from handeye.cli.calibrate import CalibrateOptions
 
 #: Seconds still at each view, and moving between neighbours.
 DWELL_S = 0.5
@@ -86,15 +88,15 @@ def write_demo_bag(
 
 
 def calibrate_bag(
-    bag: Path, target: dict[str, Any], setup: Setup, args: argparse.Namespace, folder: Path
+    bag: Path, target: dict[str, Any], setup: Setup, options: CalibrateOptions, folder: Path
 ) -> tuple[int, Path]:
-    """``handeye calibrate BAG`` into ``folder / "from_bag"`` (printed as ``args.out``'s),
+    """``handeye calibrate BAG`` into ``folder / "from_bag"`` (printed as ``options.out``'s),
     without the held-out loop and the report to keep the demo quick. Returns the exit code
     and the written result.json."""
     from handeye.cli.calibrate import calibrate_and_write
     from handeye.io.bag import load_bag
 
-    out = Path(args.out)
+    out = options.out
     sub = folder / "from_bag"
     print(
         f"\n{setup}: the same capture as a ROS 2 bag ({_describe()}): {out / bag.name}\n"
@@ -113,11 +115,8 @@ def calibrate_bag(
         image_dir=sub / "bag_images",
     )
     dataset = dataclasses.replace(dataset, source=out / bag.name)
-    bag_args = argparse.Namespace(**vars(args))
-    bag_args.out = out / "from_bag"
-    bag_args.no_heldout = True
-    bag_args.no_html = True
-    code = calibrate_and_write(dataset, bag_args, sub)
+    bag_options = dataclasses.replace(options, out=out / "from_bag", heldout=False, html=False)
+    code = calibrate_and_write(dataset, bag_options, sub)
     return code, sub / "result.json"
 
 

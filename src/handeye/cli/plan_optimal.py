@@ -185,12 +185,12 @@ def run_next(args: argparse.Namespace, write) -> int:
     ds, inputs, camera, target, notes = _views_so_far(args.dataset, args.seed)
     design = _design(args)
     design["setup"] = ds.setup
+    v = inputs.views
     nv = next_best_views(
-        inputs.T_base_flange, inputs.T_cam_target, args.k, target=target, camera=camera,
-        **design,
-    )  # fmt: skip
+        v.T_base_flange, v.T_cam_target, args.k, target=target, camera=camera, **design
+    )
     print(
-        f"handeye plan --next: {len(inputs.T_base_flange)} views of {ds.name} so far, "
+        f"handeye plan --next: {len(inputs.views)} views of {ds.name} so far, "
         f"{len(nv.T_base_flange)} proposals for {nv.pool.robot}, {ds.setup}"
     )
     print(_noise_line(args))

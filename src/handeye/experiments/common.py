@@ -19,9 +19,9 @@ Noise models (:func:`make_noise`), all stated per axis as standard deviations:
   robot 0.01 deg / 0.1 mm on the poses).
 
 Metrics of a calibration (:func:`evaluate`): the paper's e1 and e2 (eq. 7, e2 as norm ratio,
-:class:`handeye.objectives.PaperObjective`) over the consecutive motions (the paper's pairing),
-and the error of X against the truth: rotation angle (degrees) and translation distance (mm).
-The closed forms are solved on the same consecutive motions.
+:class:`handeye.refine.objectives.PaperObjective`) over the consecutive motions (the paper's
+pairing), and the error of X against the truth: rotation angle (degrees) and translation distance
+(mm). The closed forms are solved on the same consecutive motions.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from handeye.calibration import calibrate
 from handeye.errors import HandEyeWarning, InvalidArgumentError
 from handeye.geometry.se3 import make_transform, pose_distance
-from handeye.objectives import PaperObjective
+from handeye.refine.objectives import PaperObjective
 from handeye.simulation import (
     FlangeNoise,
     JointNoise,

@@ -4,7 +4,7 @@ error than the closed forms" of its conclusion.
 Each seed simulates one capture of the star scheme (|Pc| = 0.38 m, r = 0.06 m, N = 19), solves
 it with the four closed forms, and refines Tsai's X with DLH-GWO-DE, IGWO, GWO, DE (all with
 the same budget of objective evaluations, population 30, box +-0.01 per quaternion component and
-+-10 mm, :func:`handeye.refine`) and with Levenberg-Marquardt, on the paper's objective
++-10 mm, :func:`handeye.refine_x`) and with Levenberg-Marquardt, on the paper's objective
 ``e1 + e2`` over consecutive motions. Seed k of noise model m uses
 ``numpy.random.default_rng([seed, m, k])`` for the capture and ``seed * 1000 + k`` for the
 optimisers.
@@ -122,7 +122,7 @@ def _run_seed(
 ) -> tuple[list[dict], dict[str, NDArray]]:
     """One capture: a row per closed form and per optimiser refining Tsai's X, and each
     optimiser's best-so-far curve on ``grid`` relative to Tsai's objective."""
-    from handeye.refine import refine
+    from handeye.refine import refine_x
 
     metrics, Xs, _ = evaluate(cap, METHODS)
     rows = []
@@ -142,7 +142,7 @@ def _run_seed(
     f_tsai = metrics["tsai"]["e1"] + metrics["tsai"]["e2"]
     curves = {}
     for opt in OPTIMIZERS:
-        res = refine(
+        res = refine_x(
             cap.T_base_flange,
             cap.T_cam_target,
             Xs["tsai"],
@@ -161,7 +161,7 @@ def _run_seed(
 def _refined_row(res: RefineResult, X_true: NDArray, nm: str, k: int, opt: str) -> dict:
     """The row of one refinement: the paper's terms at the refined X and its errors."""
     ang, dist = pose_distance(res.X, X_true)
-    # refine() of X alone always reports the paper's terms.
+    # refine_x() of X alone always reports the paper's terms.
     assert res.e1 is not None and res.e2 is not None
     return {
         "noise": nm,

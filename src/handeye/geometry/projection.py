@@ -1,6 +1,6 @@
 """Pinhole projection with OpenCV's lens distortion, in numpy (no cv2).
 
-The one implementation behind :mod:`handeye.evaluation`'s reprojection residuals,
+The one implementation behind :mod:`handeye.calibration.evaluation`'s reprojection residuals,
 :meth:`handeye.simulation.CameraModel.project` and :meth:`handeye.planning.PinholeCamera.project`.
 It follows ``cv2.projectPoints`` for points already in the camera frame: normalised coordinates
 ``x = X / Z``, ``y = Y / Z``, then radial (with the rational denominator) and tangential

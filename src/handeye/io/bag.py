@@ -23,7 +23,7 @@ Quaternions in the messages are ``(x, y, z, w)``; translations metres; stamps se
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -228,48 +228,78 @@ def _read(
     total: int,
     progress: Callable[[int, int], None] | None,
 ) -> BagStreams:
-    tf: list[tuple[float, str, str, NDArray[np.float64], bool]] = []
-    stamps: list[float] = []
-    poses: list[NDArray[np.float64]] = []
-    camera = None
+    """The streams of an open bag: its tf, frame and camera_info messages, in one pass."""
+    acc = _Collected(path, tf_topics, frame_topic, images)
     wanted = tf_topics + (frame_topic,) + ((camera_info_topic,) if camera_info_topic else ())
     for k, (topic, msg) in enumerate(_messages(reader, wanted)):
         if progress is not None and k % 200 == 0:
             progress(k, total)
         try:
-            if topic in tf_topics:
-                static = topic.strip("/") == "tf_static"
-                for tr in msg.transforms:
-                    T = _pose(tr.transform.translation, tr.transform.rotation)
-                    tf.append((_stamp(tr), tr.header.frame_id, tr.child_frame_id, T, static))
-            elif topic == frame_topic:
-                stamps.append(_stamp(msg))
-                if not images:
-                    pose = msg.pose if hasattr(msg, "pose") else msg.transform
-                    loc = pose.position if hasattr(pose, "position") else pose.translation
-                    rot = pose.orientation if hasattr(pose, "orientation") else pose.rotation
-                    poses.append(_pose(loc, rot))
-            elif camera is None:
-                camera = camera_from_info(msg, f"{path}: {topic}")
+            acc.add(topic, msg)
         except DatasetError as exc:
             raise DatasetError(f"{path}: {topic}: message {k}: {exc}") from None
     if progress is not None:
         progress(total, total)
-    if not stamps:
-        raise DatasetError(f"{path}: {frame_topic} holds no message")
-    if camera_info_topic is not None and camera is None:
-        raise DatasetError(f"{path}: {camera_info_topic} holds no message")
-    t = np.array(stamps)
+    _check_collected(acc, camera_info_topic)
+    t = np.array(acc.stamps)
     order = np.argsort(t, kind="stable")
     return BagStreams(
         path=path,
-        tf=TfTree(tf),
+        tf=TfTree(acc.tf),
         t_frames=t[order],
-        T_cam_target=None if images else np.stack(poses)[order],
+        T_cam_target=None if images else np.stack(acc.poses)[order],
         image_topic=frame_topic if images else None,
-        camera=camera,
+        camera=acc.camera,
         topics=topics,
     )
+
+
+@dataclass
+class _Collected:
+    """The messages of a bag read so far: tf links (stamp s, parent, child, T_parent_child,
+    static), frame stamps (s), board poses ``T_cam_target`` (pose topic) and the camera."""
+
+    path: Path
+    tf_topics: tuple[str, ...]
+    frame_topic: str
+    images: bool
+    tf: list[tuple[float, str, str, NDArray[np.float64], bool]] = field(default_factory=list)
+    stamps: list[float] = field(default_factory=list)
+    poses: list[NDArray[np.float64]] = field(default_factory=list)
+    camera: dict[str, Any] | None = None
+
+    def add(self, topic: str, msg: Any) -> None:
+        """Take one message of a tf topic, the frame topic or camera_info (the first only)."""
+        if topic in self.tf_topics:
+            self._add_tf(msg, topic.strip("/") == "tf_static")
+        elif topic == self.frame_topic:
+            self.stamps.append(_stamp(msg))
+            if not self.images:
+                self.poses.append(_target_pose(msg))
+        elif self.camera is None:
+            self.camera = camera_from_info(msg, f"{self.path}: {topic}")
+
+    def _add_tf(self, msg: Any, static: bool) -> None:
+        """Take the links of a ``tf2_msgs/TFMessage``."""
+        for tr in msg.transforms:
+            T = _pose(tr.transform.translation, tr.transform.rotation)
+            self.tf.append((_stamp(tr), tr.header.frame_id, tr.child_frame_id, T, static))
+
+
+def _target_pose(msg: Any) -> NDArray[np.float64]:
+    """The board pose ``T_cam_target`` (metres) of a PoseStamped or TransformStamped message."""
+    pose = msg.pose if hasattr(msg, "pose") else msg.transform
+    loc = pose.position if hasattr(pose, "position") else pose.translation
+    rot = pose.orientation if hasattr(pose, "orientation") else pose.rotation
+    return _pose(loc, rot)
+
+
+def _check_collected(acc: _Collected, camera_info_topic: str | None) -> None:
+    """Refuse a bag whose frame topic, or given camera_info topic, holds no message."""
+    if not acc.stamps:
+        raise DatasetError(f"{acc.path}: {acc.frame_topic} holds no message")
+    if camera_info_topic is not None and acc.camera is None:
+        raise DatasetError(f"{acc.path}: {camera_info_topic} holds no message")
 
 
 def camera_from_info(msg: Any, where: str) -> dict[str, Any]:

@@ -187,6 +187,29 @@ def write_bag(
         The rosbags library missing, or ``path`` existing.
     """
     path = Path(path)
+    writer1, writer2, plugins = _import_writers(path)
+    if path.exists():
+        raise DatasetError(f"{path}: already exists; a bag is written only to a new path")
+    m = _Messages(ros1)
+    records = _records(m, content)
+    records.sort(key=lambda r: r[0])
+    if ros1:
+        writer: Any = writer1(path)
+    else:
+        plugin = plugins.MCAP if storage == "mcap" else plugins.SQLITE3
+        writer = writer2(path, version=9, storage_plugin=plugin)
+    with writer:
+        _write_records(writer, m, records)
+    return path
+
+
+#: One message of a bag: (record time s, topic, message type, message).
+_Record = tuple[float, str, str, Any]
+
+
+def _import_writers(path: Path) -> tuple[Any, Any, Any]:
+    """rosbags' ROS 1 writer, ROS 2 writer and ROS 2 storage plugins, or a one-line error
+    naming the extra."""
     try:
         from rosbags.rosbag1 import Writer as Writer1
         from rosbags.rosbag2 import StoragePlugin
@@ -195,21 +218,39 @@ def write_bag(
         raise DatasetError(
             f"{path}: writing ROS bags needs the rosbags library: pip install 'handeye[bags]'"
         ) from None
-    if path.exists():
-        raise DatasetError(f"{path}: already exists; a bag is written only to a new path")
-    m = _Messages(ros1)
+    return Writer1, Writer2, StoragePlugin
+
+
+def _records(m: _Messages, content: BagContent) -> list[_Record]:
+    """Every message of ``content``, unsorted: tf (one message per time), tf_static (at the
+    first time), images with their camera_info, board poses."""
     fr = content.camera_frame
-    records: list[tuple[float, str, str, Any]] = []
-    by_time: dict[float, list[tuple[float, str, str, NDArray[np.float64]]]] = {}
-    for entry in content.tf:
-        by_time.setdefault(entry[0], []).append(entry)
-    for t, entries in by_time.items():
-        records.append((t, "/tf", "tf2_msgs/msg/TFMessage", m.tf(entries)))
+    records = _tf_records(m, content.tf)
     times = [r[0] for r in records] + [t for t, _ in content.images + content.target_poses]
     t0 = min(times) if times else 0.0
     if content.tf_static:
         static = [(t0, p, c, T) for p, c, T in content.tf_static]
         records.append((t0, "/tf_static", "tf2_msgs/msg/TFMessage", m.tf(static)))
+    records += _image_records(m, content)
+    for t, T in content.target_poses:
+        records.append((t, "/target_pose", "geometry_msgs/msg/PoseStamped", m.pose(t, T, fr)))
+    return records
+
+
+def _tf_records(
+    m: _Messages, tf: Sequence[tuple[float, str, str, NDArray[np.float64]]]
+) -> list[_Record]:
+    """One ``/tf`` message per distinct time (s) with that time's links, in first-seen order."""
+    by_time: dict[float, list[tuple[float, str, str, NDArray[np.float64]]]] = {}
+    for entry in tf:
+        by_time.setdefault(entry[0], []).append(entry)
+    return [(t, "/tf", "tf2_msgs/msg/TFMessage", m.tf(entries)) for t, entries in by_time.items()]
+
+
+def _image_records(m: _Messages, content: BagContent) -> list[_Record]:
+    """Per image, its raw or compressed image message and (with a camera) its camera_info."""
+    fr = content.camera_frame
+    records: list[_Record] = []
     for t, img in content.images:
         if content.compressed:
             msg = m.compressed_image(t, img, fr)
@@ -219,18 +260,13 @@ def write_bag(
         if content.camera is not None:
             info = m.camera_info(t, content.camera, fr)
             records.append((t, "/camera/camera_info", "sensor_msgs/msg/CameraInfo", info))
-    for t, T in content.target_poses:
-        records.append((t, "/target_pose", "geometry_msgs/msg/PoseStamped", m.pose(t, T, fr)))
-    records.sort(key=lambda r: r[0])
-    if ros1:
-        writer: Any = Writer1(path)
-    else:
-        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-        writer = Writer2(path, version=9, storage_plugin=plugin)
-    with writer:
-        conns: dict[str, Any] = {}
-        for t, topic, msgtype, msg in records:
-            if topic not in conns:
-                conns[topic] = writer.add_connection(topic, msgtype, typestore=m.store)
-            writer.write(conns[topic], round(t * 1e9), m.serialize(msg, msgtype))
-    return path
+    return records
+
+
+def _write_records(writer: Any, m: _Messages, records: Sequence[_Record]) -> None:
+    """Write the records to an open writer, one connection per topic; record time = stamp, ns."""
+    conns: dict[str, Any] = {}
+    for t, topic, msgtype, msg in records:
+        if topic not in conns:
+            conns[topic] = writer.add_connection(topic, msgtype, typestore=m.store)
+        writer.write(conns[topic], round(t * 1e9), m.serialize(msg, msgtype))

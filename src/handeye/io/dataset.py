@@ -100,22 +100,8 @@ class Dataset:
                 f"{self.name}: setup must be 'eye_in_hand' or 'eye_to_hand', got {self.setup!r}"
             )
         self.setup = Setup(self.setup)
-        self.T_base_flange = check_pose_stack(self.T_base_flange, "T_base_flange")
-        n = len(self.T_base_flange)
-        if n == 0:
-            raise DatasetError(f"{self.name}: no views")
-        if self.T_cam_target is not None:
-            self.T_cam_target = check_pose_stack(self.T_cam_target, "T_cam_target")
-            if len(self.T_cam_target) != n:
-                raise DatasetError(
-                    f"{self.name}: {n} robot poses but {len(self.T_cam_target)} camera poses"
-                )
-        self.view_names = [str(v) for v in self.view_names]
-        if len(self.view_names) != n:
-            raise DatasetError(f"{self.name}: {n} views but {len(self.view_names)} view names")
-        if len(set(self.view_names)) != n:
-            dup = sorted({v for v in self.view_names if self.view_names.count(v) > 1})
-            raise DatasetError(f"{self.name}: duplicate view names {dup}")
+        n = self._check_poses()
+        self._check_view_names(n)
         if self.image_paths is not None:
             self.image_paths = [Path(p) for p in self.image_paths]
             if len(self.image_paths) != n:
@@ -126,6 +112,29 @@ class Dataset:
             self.camera = _check_camera(self.camera, self.name)
         if self.target is not None:
             self.target = _check_target(self.target, self.name)
+
+    def _check_poses(self) -> int:
+        """Check and convert the pose stacks (at least one view, equal lengths); returns N."""
+        self.T_base_flange = check_pose_stack(self.T_base_flange, "T_base_flange")
+        n = len(self.T_base_flange)
+        if n == 0:
+            raise DatasetError(f"{self.name}: no views")
+        if self.T_cam_target is not None:
+            self.T_cam_target = check_pose_stack(self.T_cam_target, "T_cam_target")
+            if len(self.T_cam_target) != n:
+                raise DatasetError(
+                    f"{self.name}: {n} robot poses but {len(self.T_cam_target)} camera poses"
+                )
+        return n
+
+    def _check_view_names(self, n: int) -> None:
+        """Convert the view names to str and check there are ``n`` of them, all different."""
+        self.view_names = [str(v) for v in self.view_names]
+        if len(self.view_names) != n:
+            raise DatasetError(f"{self.name}: {n} views but {len(self.view_names)} view names")
+        if len(set(self.view_names)) != n:
+            dup = sorted({v for v in self.view_names if self.view_names.count(v) > 1})
+            raise DatasetError(f"{self.name}: duplicate view names {dup}")
 
     def __len__(self) -> int:
         return len(self.T_base_flange)
@@ -206,6 +215,7 @@ def _check_camera(camera: dict[str, Any], name: str) -> dict[str, Any]:
 
 
 def _check_target(target: dict[str, Any], name: str) -> dict[str, Any]:
+    """A copy of the target dictionary, checked: a known type, counts as int, lengths in m."""
     if not isinstance(target, dict):
         raise DatasetError(f"{name}: target: expected a mapping with 'type', got {target!r}")
     out = dict(target)
@@ -216,22 +226,29 @@ def _check_target(target: dict[str, Any], name: str) -> dict[str, Any]:
         )
     for key in ("rows", "cols", "squares_x", "squares_y"):
         if key in out and out[key] is not None:
-            v = out[key]
-            number = isinstance(v, int | float) and not isinstance(v, bool)
-            if not (number and np.isfinite(v) and int(v) == v and v > 0):
-                raise DatasetError(f"{name}: target: {key} must be a positive integer, got {v!r}")
-            out[key] = int(out[key])
+            out[key] = _check_count(out[key], f"{name}: target: {key}")
     for key in [k for k in out if isinstance(k, str) and k.endswith("_m")]:
         if out[key] is not None:
-            arr = _float_array(out[key], f"{name}: target: {key}")
-            if arr.ndim != 0:
-                raise DatasetError(f"{name}: target: {key} must be a length in metres")
-            v = float(arr)
-            if not np.isfinite(v) or v <= 0:
-                raise DatasetError(f"{name}: target: {key} must be a positive length in metres")
-            if v > 1.0:
-                raise DatasetError(
-                    f"{name}: target: {key} = {v} m is implausibly large (millimetres given?)"
-                )
-            out[key] = v
+            out[key] = _check_length_m(out[key], f"{name}: target: {key}")
     return out
+
+
+def _check_count(v: Any, where: str) -> int:
+    """A board count (rows, columns, squares) as an int, checked to be a positive integer."""
+    number = isinstance(v, int | float) and not isinstance(v, bool)
+    if not (number and np.isfinite(v) and int(v) == v and v > 0):
+        raise DatasetError(f"{where} must be a positive integer, got {v!r}")
+    return int(v)
+
+
+def _check_length_m(value: Any, where: str) -> float:
+    """A board length (metres) as a float, checked to be a positive scalar of at most 1 m."""
+    arr = _float_array(value, where)
+    if arr.ndim != 0:
+        raise DatasetError(f"{where} must be a length in metres")
+    v = float(arr)
+    if not np.isfinite(v) or v <= 0:
+        raise DatasetError(f"{where} must be a positive length in metres")
+    if v > 1.0:
+        raise DatasetError(f"{where} = {v} m is implausibly large (millimetres given?)")
+    return v

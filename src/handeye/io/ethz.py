@@ -108,6 +108,73 @@ def _find_pair(folder: Path) -> tuple[Path, Path]:
     return robots[0], cams[0]
 
 
+def _stream_paths(path: Path, camera_csv: str | Path | None) -> tuple[Path, Path]:
+    """The robot and camera stream CSVs: given, or the pair in the folder ``path``."""
+    if camera_csv is None:
+        if not path.is_dir():
+            raise DatasetError(
+                f"{path}: an ETH robot stream needs its camera stream: pass camera_csv= or the "
+                "folder holding both"
+            )
+        return _find_pair(path)
+    return path, Path(camera_csv)
+
+
+def _check_options(every: int, outside: str, time_offset_s: float | str) -> bool:
+    """Check ``every``, ``outside`` and ``time_offset_s``; returns whether the offset is
+    ``"auto"``."""
+    if int(every) != every or every < 1:
+        raise DatasetError(f"every: expected a positive integer, got {every!r}")
+    if outside not in ("drop", "error"):
+        raise DatasetError(f"outside: expected 'drop' or 'error', got {outside!r}")
+    auto = isinstance(time_offset_s, str) and time_offset_s == "auto"
+    if not auto and not (isinstance(time_offset_s, int | float) and np.isfinite(time_offset_s)):
+        raise DatasetError(
+            f"time_offset_s: expected a finite number or 'auto', got {time_offset_s!r}"
+        )
+    return auto
+
+
+def _kept_samples(
+    t_rob: np.ndarray,
+    t_cam: np.ndarray,
+    cam_lines: list[int],
+    every: int,
+    time_offset_s: float,
+    outside: str,
+    robot_csv: Path,
+    cam_csv: Path,
+    notes: list[str],
+) -> tuple[np.ndarray, np.ndarray]:
+    """The kept camera rows (every ``every``-th, robot time ``t + time_offset_s`` inside the
+    robot stream's span, s) and the camera stamps dropped outside it (noted in ``notes``, or
+    an error with ``outside="error"``)."""
+    keep = np.arange(0, len(t_cam), int(every))
+    t_query = t_cam[keep] + time_offset_s
+    inside = (t_query >= t_rob[0]) & (t_query <= t_rob[-1])
+    dropped = t_cam[keep[~inside]]
+    if dropped.size:
+        k = keep[~inside][0]
+        if outside == "error":
+            raise DatasetError(
+                f"{cam_csv}: line {cam_lines[k]}: camera time {float(t_cam[k])!r} s "
+                f"(+ offset {time_offset_s} s) is outside the robot stream's span "
+                f"[{float(t_rob[0])!r}, {float(t_rob[-1])!r}] s of {robot_csv.name}: "
+                "refusing to extrapolate"
+            )
+        notes.append(
+            f"{dropped.size} camera sample(s) outside the robot stream's span dropped (no "
+            f"extrapolation): t = {', '.join(f'{x:.6f}' for x in dropped)} s"
+        )
+    keep = keep[inside]
+    if keep.size == 0:
+        raise DatasetError(
+            f"{cam_csv}: no camera sample falls inside the robot stream's span "
+            f"[{float(t_rob[0])!r}, {float(t_rob[-1])!r}] s with time_offset_s = {time_offset_s}"
+        )
+    return keep, dropped
+
+
 def load_ethz(
     path: str | Path,
     camera_csv: str | Path | None = None,
@@ -155,24 +222,8 @@ def load_ethz(
         ``outside="error"``, or no camera sample inside it.
     """
     path = Path(path)
-    if camera_csv is None:
-        if not path.is_dir():
-            raise DatasetError(
-                f"{path}: an ETH robot stream needs its camera stream: pass camera_csv= or the "
-                "folder holding both"
-            )
-        robot_csv, cam_csv = _find_pair(path)
-    else:
-        robot_csv, cam_csv = path, Path(camera_csv)
-    if int(every) != every or every < 1:
-        raise DatasetError(f"every: expected a positive integer, got {every!r}")
-    if outside not in ("drop", "error"):
-        raise DatasetError(f"outside: expected 'drop' or 'error', got {outside!r}")
-    auto = isinstance(time_offset_s, str) and time_offset_s == "auto"
-    if not auto and not (isinstance(time_offset_s, int | float) and np.isfinite(time_offset_s)):
-        raise DatasetError(
-            f"time_offset_s: expected a finite number or 'auto', got {time_offset_s!r}"
-        )
+    robot_csv, cam_csv = _stream_paths(path, camera_csv)
+    auto = _check_options(every, outside, time_offset_s)
     t_rob, T_base_flange_stream, _ = read_pose_stream(robot_csv)
     t_cam, T_target_cam, cam_lines = read_pose_stream(cam_csv)
     estimate = None
@@ -184,34 +235,14 @@ def load_ethz(
     assert not isinstance(time_offset_s, str)
     if len(t_rob) < 2:
         raise DatasetError(f"{robot_csv}: need at least 2 robot rows to interpolate")
-    keep = np.arange(0, len(t_cam), int(every))
-    t_query = t_cam[keep] + time_offset_s
-    inside = (t_query >= t_rob[0]) & (t_query <= t_rob[-1])
     notes: list[str] = [
         f"robot pose interpolated at every {every}th camera time stamp (+ {time_offset_s:.6g} s)"
     ]
     if estimate is not None:
         notes.append(f"estimated {estimate.describe()}")
-    dropped = t_cam[keep[~inside]]
-    if dropped.size:
-        k = keep[~inside][0]
-        if outside == "error":
-            raise DatasetError(
-                f"{cam_csv}: line {cam_lines[k]}: camera time {float(t_cam[k])!r} s "
-                f"(+ offset {time_offset_s} s) is outside the robot stream's span "
-                f"[{float(t_rob[0])!r}, {float(t_rob[-1])!r}] s of {robot_csv.name}: "
-                "refusing to extrapolate"
-            )
-        notes.append(
-            f"{dropped.size} camera sample(s) outside the robot stream's span dropped (no "
-            f"extrapolation): t = {', '.join(f'{x:.6f}' for x in dropped)} s"
-        )
-    keep = keep[inside]
-    if keep.size == 0:
-        raise DatasetError(
-            f"{cam_csv}: no camera sample falls inside the robot stream's span "
-            f"[{float(t_rob[0])!r}, {float(t_rob[-1])!r}] s with time_offset_s = {time_offset_s}"
-        )
+    keep, dropped = _kept_samples(
+        t_rob, t_cam, cam_lines, every, time_offset_s, outside, robot_csv, cam_csv, notes
+    )
     T_base_flange = interpolate_pose_stream(
         t_rob, T_base_flange_stream, t_cam[keep] + time_offset_s
     )

@@ -64,59 +64,8 @@ def load_fishros(path: str | Path) -> Dataset:
         message names the file and line.
     """
     path = Path(path)
-    if path.is_dir():
-        found = sorted(p.name for p in path.glob("*.csv") if is_fishros_csv(p))
-        raise DatasetError(
-            f"{path}: a fishros data set is one CSV file; pass one of: "
-            f"{', '.join(found) if found else '(no fishros CSV found here)'}"
-        )
-    if not path.is_file():
-        raise DatasetError(f"{path}: file not found")
-    hand, eye = [], []
-    skipped: list[int] = []
-    pending: int | None = None  # line number of a hand line waiting for its eye line
-    for lineno, raw in enumerate(text_lines(path), 1):
-        line = raw.strip()
-        if not line:
-            continue
-        fields = _split(line)
-        kind = fields[0].lower()
-        if kind not in _KINDS:
-            skipped.append(lineno)
-            continue
-        if len(fields) != 7:
-            raise DatasetError(
-                f"{path}: line {lineno}: expected 7 fields ({kind},x,y,z,rx,ry,rz), "
-                f"got {len(fields)}"
-            )
-        values = []
-        for name, f in zip(("x", "y", "z", "rx", "ry", "rz"), fields[1:], strict=True):
-            try:
-                v = float(f)
-            except ValueError:
-                raise DatasetError(
-                    f"{path}: line {lineno}: column {name}: {f!r} is not a number"
-                ) from None
-            if not np.isfinite(v):
-                raise DatasetError(f"{path}: line {lineno}: column {name}: non-finite value")
-            values.append(v)
-        if kind == "hand":
-            if pending is not None:
-                raise DatasetError(
-                    f"{path}: line {lineno}: 'hand' line follows the 'hand' line {pending} "
-                    "without an 'eye' line in between"
-                )
-            pending = lineno
-            hand.append(values)
-        else:
-            if pending is None:
-                raise DatasetError(
-                    f"{path}: line {lineno}: 'eye' line without a preceding 'hand' line"
-                )
-            pending = None
-            eye.append(values)
-    if pending is not None:
-        raise DatasetError(f"{path}: line {pending}: 'hand' line without a following 'eye' line")
+    _check_file(path)
+    hand, eye, skipped = _read_pairs(path)
     if not hand:
         raise DatasetError(f"{path}: no hand/eye pairs found")
     notes = [
@@ -141,3 +90,74 @@ def load_fishros(path: str | Path) -> Dataset:
         notes=notes,
         extra={"skipped_lines": skipped},
     )
+
+
+def _check_file(path: Path) -> None:
+    """Refuse a folder (naming the fishros CSV files in it) or a missing file."""
+    if path.is_dir():
+        found = sorted(p.name for p in path.glob("*.csv") if is_fishros_csv(p))
+        raise DatasetError(
+            f"{path}: a fishros data set is one CSV file; pass one of: "
+            f"{', '.join(found) if found else '(no fishros CSV found here)'}"
+        )
+    if not path.is_file():
+        raise DatasetError(f"{path}: file not found")
+
+
+def _read_pairs(path: Path) -> tuple[list[list[float]], list[list[float]], list[int]]:
+    """The ``hand`` and ``eye`` rows (x, y, z m; rx, ry, rz deg) in file order, checked to
+    alternate, and the 1-based numbers of the skipped non-data lines."""
+    hand: list[list[float]] = []
+    eye: list[list[float]] = []
+    skipped: list[int] = []
+    pending: int | None = None  # line number of a hand line waiting for its eye line
+    for lineno, raw in enumerate(text_lines(path), 1):
+        line = raw.strip()
+        if not line:
+            continue
+        fields = _split(line)
+        kind = fields[0].lower()
+        if kind not in _KINDS:
+            skipped.append(lineno)
+            continue
+        values = _line_values(path, lineno, kind, fields)
+        pending = _check_pairing(path, lineno, kind, pending)
+        (hand if kind == "hand" else eye).append(values)
+    if pending is not None:
+        raise DatasetError(f"{path}: line {pending}: 'hand' line without a following 'eye' line")
+    return hand, eye, skipped
+
+
+def _line_values(path: Path, lineno: int, kind: str, fields: list[str]) -> list[float]:
+    """The six finite numbers (x, y, z m; rx, ry, rz deg) of a ``hand`` or ``eye`` line."""
+    if len(fields) != 7:
+        raise DatasetError(
+            f"{path}: line {lineno}: expected 7 fields ({kind},x,y,z,rx,ry,rz), got {len(fields)}"
+        )
+    values = []
+    for name, f in zip(("x", "y", "z", "rx", "ry", "rz"), fields[1:], strict=True):
+        try:
+            v = float(f)
+        except ValueError:
+            raise DatasetError(
+                f"{path}: line {lineno}: column {name}: {f!r} is not a number"
+            ) from None
+        if not np.isfinite(v):
+            raise DatasetError(f"{path}: line {lineno}: column {name}: non-finite value")
+        values.append(v)
+    return values
+
+
+def _check_pairing(path: Path, lineno: int, kind: str, pending: int | None) -> int | None:
+    """Check that a ``hand`` line follows an ``eye`` line (or none) and an ``eye`` line a
+    ``hand`` line; returns the line number of the hand line now waiting, if any."""
+    if kind == "hand":
+        if pending is not None:
+            raise DatasetError(
+                f"{path}: line {lineno}: 'hand' line follows the 'hand' line {pending} "
+                "without an 'eye' line in between"
+            )
+        return lineno
+    if pending is None:
+        raise DatasetError(f"{path}: line {lineno}: 'eye' line without a preceding 'hand' line")
+    return None

@@ -87,25 +87,44 @@ def detect_format(path: str | Path) -> str:
     if is_bag(path):
         return "rosbag"
     if path.is_file():
-        if path.name == "dataset.yaml":
-            return "native"
-        if path.suffix in (".yaml", ".yml") and _is_ros_industrial_yaml(path):
-            return "ros_industrial"
-        if path.suffix == ".csv" and is_fishros_csv(path):
-            return "fishros"
-        tool = capture_tool_format(path)
-        if tool is not None:
-            return tool
-        if path.suffix == ".csv" and _is_stream_csv(path):
-            raise DatasetError(
-                f"{path}: a time-stamped pose stream (ETH format) needs its pair: pass the folder "
-                "holding both streams, or call load_ethz(robot_csv, camera_csv)"
-            )
-        raise DatasetError(f"{path}: not a recognised data-set file; {_EXPECTED}")
-    if (path / "dataset.yaml").is_file():
-        return "native"
-    if (path / "cal_data.yaml").is_file():
-        return "ros_industrial"
+        return _file_format(path)
+    return _folder_format(path)
+
+
+#: A data set given as its main file, tried in this order before the capture tools' sample
+#: files: (format, test of the file).
+_FILE_TESTS: tuple[tuple[str, Callable[[Path], bool]], ...] = (
+    ("native", lambda p: p.name == "dataset.yaml"),
+    ("ros_industrial", lambda p: p.suffix in (".yaml", ".yml") and _is_ros_industrial_yaml(p)),
+    ("fishros", lambda p: p.suffix == ".csv" and is_fishros_csv(p)),
+)
+
+#: A data set given as its folder, recognised by its main file: (format, file name).
+_FOLDER_FILES = (("native", "dataset.yaml"), ("ros_industrial", "cal_data.yaml"))
+
+
+def _file_format(path: Path) -> str:
+    """The format of a data set given as one file (not a bag), or a DatasetError."""
+    for kind, test in _FILE_TESTS:
+        if test(path):
+            return kind
+    tool = capture_tool_format(path)
+    if tool is not None:
+        return tool
+    if path.suffix == ".csv" and _is_stream_csv(path):
+        raise DatasetError(
+            f"{path}: a time-stamped pose stream (ETH format) needs its pair: pass the folder "
+            "holding both streams, or call load_ethz(robot_csv, camera_csv)"
+        )
+    raise DatasetError(f"{path}: not a recognised data-set file; {_EXPECTED}")
+
+
+def _folder_format(path: Path) -> str:
+    """The format of a data set given as its folder (not a bag), or a DatasetError listing
+    what the folder holds."""
+    for kind, name in _FOLDER_FILES:
+        if (path / name).is_file():
+            return kind
     csvs = sorted(path.glob("*.csv"))
     fishros = [p for p in csvs if is_fishros_csv(p)]
     streams = [p for p in csvs if _is_stream_csv(p)]
@@ -113,6 +132,12 @@ def detect_format(path: str | Path) -> str:
         return "ethz"
     if len(fishros) == 1 and not streams:
         return "fishros"
+    raise DatasetError(_unrecognised_folder(path, fishros, streams))
+
+
+def _unrecognised_folder(path: Path, fishros: list[Path], streams: list[Path]) -> str:
+    """The message for a folder without a data set: its first 20 entries and, for CSV files
+    that nearly make one, what is wrong with them."""
     entries = sorted(p.name + ("/" if p.is_dir() else "") for p in path.iterdir())
     found = ", ".join(entries[:20]) + (", ..." if len(entries) > 20 else "") or "nothing"
     detail = ""
@@ -123,7 +148,7 @@ def detect_format(path: str | Path) -> str:
         )
     elif streams:
         detail = f" ({len(streams)} pose-stream CSV file(s), an ETH pair needs exactly 2)"
-    raise DatasetError(f"{path}: no data set recognised{detail}; found: {found}; {_EXPECTED}")
+    return f"{path}: no data set recognised{detail}; found: {found}; {_EXPECTED}"
 
 
 def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options: Any) -> Dataset:

@@ -101,6 +101,13 @@ def _pose_block(
 def _check_schema(cfg: dict[str, Any], yaml_path: Path) -> None:
     """Refuse unknown keys (suggesting the closest known one) and values of the wrong type."""
     check_keys(cfg, TOP_KEYS, str(yaml_path))
+    _check_header(cfg, yaml_path)
+    _check_strings(cfg, yaml_path)
+    _check_blocks(cfg, yaml_path)
+
+
+def _check_header(cfg: dict[str, Any], yaml_path: Path) -> None:
+    """Refuse another format or version, or a missing ``setup`` or ``robot_poses``."""
     fmt, version = cfg.get("format"), cfg.get("version")
     if fmt != FORMAT_NAME:
         raise DatasetError(f"{yaml_path}: format: expected {FORMAT_NAME!r}, got {fmt!r}")
@@ -109,6 +116,11 @@ def _check_schema(cfg: dict[str, Any], yaml_path: Path) -> None:
     for key in ("setup", "robot_poses"):
         if key not in cfg:
             raise DatasetError(f"{yaml_path}: missing required key {key!r}")
+
+
+def _check_strings(cfg: dict[str, Any], yaml_path: Path) -> None:
+    """Refuse a ``name``, ``setup`` or ``images`` that is not a string, and ``notes`` that are
+    not a list of strings."""
     for key in ("name", "setup", "images"):
         if cfg.get(key) is not None and not isinstance(cfg[key], str):
             raise DatasetError(f"{yaml_path}: {key}: expected a string, got {cfg[key]!r}")
@@ -119,6 +131,10 @@ def _check_schema(cfg: dict[str, Any], yaml_path: Path) -> None:
         raise DatasetError(
             f"{yaml_path}: notes: expected a list of strings (- one note per line), got {notes!r}"
         )
+
+
+def _check_blocks(cfg: dict[str, Any], yaml_path: Path) -> None:
+    """Refuse a ``camera`` or ``target`` that is not a mapping, and unknown camera keys."""
     for key, allowed in (("camera", CAMERA_KEYS), ("target", None)):
         block = cfg.get(key)
         if block is None:

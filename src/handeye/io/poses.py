@@ -487,27 +487,39 @@ def _resolve_columns(
     header_line: int = 1,
 ) -> list[int]:
     """Indices of the pose columns in a row (``lineno`` the first data line's number)."""
-    if wanted is None:
-        if header is not None:
-            low = [h.lower() for h in header]
-            if all(n in low for n in names):
-                by_name = [low.index(n) for n in names]
-                _warn_reordered(path, header, by_name, names)
-                return by_name
-            if len(header) == len(names):
-                _check_positional(path, header, list(range(len(names))), names, header_line)
-                return list(range(len(names)))
-            missing = [n for n in names if n not in low]
-            raise DatasetError(
-                f"{path}: line {lineno}: header {header} lacks column(s) {missing} and has "
-                f"{len(header)} columns, not {len(names)}; pass columns= to select them"
-            )
+    if wanted is not None:
+        return _given_columns(path, header, wanted, names, lineno)
+    if header is None:
         if n_fields != len(names):
             raise DatasetError(
                 f"{path}: line {lineno}: expected {len(names)} columns "
                 f"({', '.join(names)}), got {n_fields}; pass columns= to select them"
             )
         return list(range(len(names)))
+    low = [h.lower() for h in header]
+    if all(n in low for n in names):
+        by_name = [low.index(n) for n in names]
+        # Called here, not deeper: its stacklevel points at read_named_pose_table's caller.
+        _warn_reordered(path, header, by_name, names)
+        return by_name
+    if len(header) == len(names):
+        _check_positional(path, header, list(range(len(names))), names, header_line)
+        return list(range(len(names)))
+    missing = [n for n in names if n not in low]
+    raise DatasetError(
+        f"{path}: line {lineno}: header {header} lacks column(s) {missing} and has "
+        f"{len(header)} columns, not {len(names)}; pass columns= to select them"
+    )
+
+
+def _given_columns(
+    path: Path,
+    header: list[str] | None,
+    wanted: Sequence[str | int],
+    names: tuple[str, ...],
+    lineno: int,
+) -> list[int]:
+    """Indices of the pose columns given by ``columns=``, by header name or index."""
     if len(wanted) != len(names):
         raise DatasetError(
             f"{path}: columns= lists {len(wanted)} columns, the convention needs {len(names)} "
@@ -567,7 +579,30 @@ def read_named_pose_table(
         non-finite value or an invalid quaternion; the message names the file, line and column.
     """
     path = Path(path)
-    lines = _read_lines(path)
+    header, header_line, lines = _split_header(path, _read_lines(path))
+    names = convention.columns
+    n_fields = len(header) if header is not None else len(lines[0][1])
+    name_idx = _name_index(path, header, name_column, n_fields)
+    cols_wanted = columns
+    if name_idx is not None and cols_wanted is None:
+        cols_wanted = _columns_beside_names(
+            path, header, names, n_fields, name_idx, lines[0][0], header_line
+        )
+    idx = _resolve_columns(path, header, n_fields, cols_wanted, names, lines[0][0], header_line)
+    values, view_names = _read_rows(path, lines, n_fields, idx, names, name_idx)
+    problems = _row_problems(values, convention)
+    if problems:
+        r, msg = problems[0]
+        raise DatasetError(f"{path}: line {lines[r][0]}: {msg}")
+    T = poses_from_array(values, convention)
+    return (view_names if name_idx is not None else None), T
+
+
+def _split_header(
+    path: Path, lines: list[tuple[int, list[str]]]
+) -> tuple[list[str] | None, int, list[tuple[int, list[str]]]]:
+    """The header's fields (None if the first line holds a number), the first line's number and
+    the data lines; refuses a table without data rows."""
     if not lines:
         raise DatasetError(f"{path}: no data rows")
     header = None
@@ -577,36 +612,67 @@ def read_named_pose_table(
         lines = lines[1:]
     if not lines:
         raise DatasetError(f"{path}: header line but no data rows")
-    names = convention.columns
-    n_fields = len(header) if header is not None else len(lines[0][1])
-    name_idx: int | None = None
-    cols_wanted = columns
+    return header, header_line, lines
+
+
+def _name_index(
+    path: Path,
+    header: list[str] | None,
+    name_column: str | int | tuple[str, ...] | None,
+    n_fields: int,
+) -> int | None:
+    """Index of the view-name column (a tuple of names: the first the header has), or None."""
     if isinstance(name_column, tuple):
         low_header = [h.lower() for h in header] if header is not None else []
         name_column = next((n for n in name_column if n.lower() in low_header), name_column[0])
-    if name_column is not None:
-        if isinstance(name_column, str):
-            low = [h.lower() for h in header] if header is not None else []
-            if name_column.lower() not in low:
-                raise DatasetError(
-                    f"{path}: name column {name_column!r} not found in header "
-                    f"{header if header is not None else '(no header line)'}"
-                )
-            name_idx = low.index(name_column.lower())
-        else:
-            name_idx = int(name_column) % n_fields
-        has_names = header is not None and all(n in [h.lower() for h in header] for n in names)
-        if cols_wanted is None and not has_names:
-            positional = [i for i in range(n_fields) if i != name_idx]
-            cols_wanted = positional
-            if len(cols_wanted) != len(names):
-                raise DatasetError(
-                    f"{path}: line {lines[0][0]}: expected {len(names) + 1} columns (a name and "
-                    f"{', '.join(names)}), got {n_fields}"
-                )
-            if header is not None:
-                _check_positional(path, header, positional, names, header_line)
-    idx = _resolve_columns(path, header, n_fields, cols_wanted, names, lines[0][0], header_line)
+    if name_column is None:
+        return None
+    if isinstance(name_column, str):
+        low = [h.lower() for h in header] if header is not None else []
+        if name_column.lower() not in low:
+            raise DatasetError(
+                f"{path}: name column {name_column!r} not found in header "
+                f"{header if header is not None else '(no header line)'}"
+            )
+        return low.index(name_column.lower())
+    return int(name_column) % n_fields
+
+
+def _columns_beside_names(
+    path: Path,
+    header: list[str] | None,
+    names: tuple[str, ...],
+    n_fields: int,
+    name_idx: int,
+    first_line: int,
+    header_line: int,
+) -> list[int] | None:
+    """Without ``columns=``, beside a name column: every other column, by position, unless the
+    header names all the convention's columns (None: they are read by name)."""
+    has_names = header is not None and all(n in [h.lower() for h in header] for n in names)
+    if has_names:
+        return None
+    positional = [i for i in range(n_fields) if i != name_idx]
+    if len(positional) != len(names):
+        raise DatasetError(
+            f"{path}: line {first_line}: expected {len(names) + 1} columns (a name and "
+            f"{', '.join(names)}), got {n_fields}"
+        )
+    if header is not None:
+        _check_positional(path, header, positional, names, header_line)
+    return positional
+
+
+def _read_rows(
+    path: Path,
+    lines: list[tuple[int, list[str]]],
+    n_fields: int,
+    idx: list[int],
+    names: tuple[str, ...],
+    name_idx: int | None,
+) -> tuple[np.ndarray, list[str]]:
+    """The pose columns ``idx`` of every data line as numbers, (N, len(names)), and the view
+    names (empty without a name column)."""
     values = np.empty((len(lines), len(names)))
     view_names: list[str] = []
     for r, (lineno, fields) in enumerate(lines):
@@ -614,23 +680,30 @@ def read_named_pose_table(
             raise DatasetError(
                 f"{path}: line {lineno}: expected {n_fields} fields, got {len(fields)}"
             )
-        for j, c in enumerate(idx):
-            if c >= len(fields) or c < -len(fields):
-                raise DatasetError(f"{path}: line {lineno}: no column {c} (row has {len(fields)})")
-            try:
-                values[r, j] = float(fields[c])
-            except ValueError:
-                raise DatasetError(
-                    f"{path}: line {lineno}: column {names[j]}: {fields[c]!r} is not a number"
-                ) from None
+        _fill_row(path, lineno, fields, idx, names, values[r])
         if name_idx is not None:
             view_names.append(fields[name_idx])
-    problems = _row_problems(values, convention)
-    if problems:
-        r, msg = problems[0]
-        raise DatasetError(f"{path}: line {lines[r][0]}: {msg}")
-    T = poses_from_array(values, convention)
-    return (view_names if name_idx is not None else None), T
+    return values, view_names
+
+
+def _fill_row(
+    path: Path,
+    lineno: int,
+    fields: list[str],
+    idx: list[int],
+    names: tuple[str, ...],
+    out: np.ndarray,
+) -> None:
+    """Write the numbers of one line's pose columns ``idx`` into ``out`` (a row of the table)."""
+    for j, c in enumerate(idx):
+        if c >= len(fields) or c < -len(fields):
+            raise DatasetError(f"{path}: line {lineno}: no column {c} (row has {len(fields)})")
+        try:
+            out[j] = float(fields[c])
+        except ValueError:
+            raise DatasetError(
+                f"{path}: line {lineno}: column {names[j]}: {fields[c]!r} is not a number"
+            ) from None
 
 
 def read_pose_table(

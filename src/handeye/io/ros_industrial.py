@@ -138,10 +138,38 @@ def load_ros_industrial(path: str | Path, allow_outside_paths: bool = False) -> 
     cfg = load_yaml(yaml_path)
     if not isinstance(cfg, dict):
         raise DatasetError(f"{yaml_path}: expected a mapping at the top level")
+    poses, images = _read_views(cfg, yaml_path, allow_outside_paths)
+    notes: list[str] = []
+    camera = _camera(cfg, yaml_path, images, notes)
+    setup = _setup(cfg, yaml_path)
+    target, target_note = _target(cfg.get("target_finder"), str(yaml_path))
+    if target_note:
+        notes.append(target_note)
+    guess = _initial_guess(cfg, yaml_path, setup)
+    return Dataset(
+        name=root.name,
+        setup=setup,
+        T_base_flange=np.stack(poses),
+        T_cam_target=None,
+        image_paths=images,
+        view_names=[p.name for p in images],
+        camera=camera,
+        target=target,
+        source=yaml_path,
+        notes=notes,
+        extra={"initial_guess": guess},
+    )
+
+
+def _read_views(
+    cfg: dict[str, Any], yaml_path: Path, allow_outside: bool
+) -> tuple[list[np.ndarray], list[Path]]:
+    """Per entry of the ``data`` list: its ``T_base_flange`` (metres, from the pose file) and
+    its image file, both checked to exist."""
+    root = yaml_path.parent
     entries = cfg.get("data")
     if not isinstance(entries, list) or not entries:
         raise DatasetError(f"{yaml_path}: expected a non-empty list under 'data'")
-    notes: list[str] = []
     poses, images = [], []
     for i, entry in enumerate(entries):
         where = f"{yaml_path}: data[{i}]"
@@ -149,13 +177,20 @@ def load_ros_industrial(path: str | Path, allow_outside_paths: bool = False) -> 
             raise DatasetError(
                 f"{where}: expected a mapping with 'pose' and 'image', got {entry!r}"
             )
-        pose_file = contained_path(root, entry["pose"], f"{where}: pose", allow_outside_paths)
-        image_file = contained_path(root, entry["image"], f"{where}: image", allow_outside_paths)
+        pose_file = contained_path(root, entry["pose"], f"{where}: pose", allow_outside)
+        image_file = contained_path(root, entry["image"], f"{where}: image", allow_outside)
         check_image_file(image_file, where)
         pose_yaml = load_yaml(pose_file)
         poses.append(pose_from_xyz_quat_xyzw(pose_yaml, str(pose_file)))
         images.append(image_file)
+    return poses, images
 
+
+def _camera(
+    cfg: dict[str, Any], yaml_path: Path, images: list[Path], notes: list[str]
+) -> dict[str, Any]:
+    """The camera from ``intrinsics`` (K pixels; dist zeros if none is given) and the images'
+    size; what was assumed is appended to ``notes``."""
     intr = cfg.get("intrinsics")
     if not isinstance(intr, dict):
         raise DatasetError(f"{yaml_path}: missing 'intrinsics' (fx, fy, cx, cy)")
@@ -175,37 +210,28 @@ def load_ros_industrial(path: str | Path, allow_outside_paths: bool = False) -> 
     size, size_note = image_size_of(images, str(yaml_path))
     if size_note:
         notes.append(size_note)
-    camera = {
+    return {
         "K": np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]]),
         "dist": dist,
         "image_size": size,
     }
 
+
+def _setup(cfg: dict[str, Any], yaml_path: Path) -> Setup:
+    """Eye-to-hand for ``static_camera: true``, else eye-in-hand; refuses a non-boolean."""
     static = cfg.get("static_camera", False)
     if not isinstance(static, bool):
         raise DatasetError(f"{yaml_path}: static_camera must be true or false, got {static!r}")
-    setup = Setup.EYE_TO_HAND if static else Setup.EYE_IN_HAND
-    target, target_note = _target(cfg.get("target_finder"), str(yaml_path))
-    if target_note:
-        notes.append(target_note)
+    return Setup.EYE_TO_HAND if static else Setup.EYE_IN_HAND
 
+
+def _initial_guess(cfg: dict[str, Any], yaml_path: Path, setup: Setup) -> dict[str, np.ndarray]:
+    """The mount-to-camera and mount-to-target guesses under our names of ``setup``'s
+    unknowns (``T_flange_cam``, ``T_base_target`` eye-in-hand; metres)."""
     guess = {}
     for key, name in zip(
         ("camera_mount_to_camera_guess", "target_mount_to_target_guess"), setup.frames, strict=True
     ):
         if key in cfg:
             guess[name] = pose_from_xyz_quat_xyzw(cfg[key], f"{yaml_path}: {key}")
-
-    return Dataset(
-        name=root.name,
-        setup=setup,
-        T_base_flange=np.stack(poses),
-        T_cam_target=None,
-        image_paths=images,
-        view_names=[p.name for p in images],
-        camera=camera,
-        target=target,
-        source=yaml_path,
-        notes=notes,
-        extra={"initial_guess": guess},
-    )
+    return guess

@@ -15,7 +15,8 @@
 4. **Refinement** (:mod:`~handeye.pipeline.refinement`): each refiner, by name from the one
    registry :data:`handeye.refine.REFINERS`, starts from the closed form with the best
    closing-spread score.
-5. **Evaluation** (:mod:`~handeye.pipeline.evaluate`, measured by :mod:`handeye.evaluation`):
+5. **Evaluation** (:mod:`~handeye.pipeline.evaluate`, measured by
+:mod:`handeye.calibration.evaluation`):
    the closing-transform spread on all views and the leave-one-view-out error per method (each
    fold re-runs the method, refiners included, on the other views), and the chosen method's
    residuals per view.

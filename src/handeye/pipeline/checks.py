@@ -14,13 +14,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.calibration import calibrate
+from handeye.calibration.plausibility import MAX_MOUNT_M, implausible, inversion_fits
+from handeye.calibration.solve import closing_spread, park_fit, solve_closed_form
+from handeye.calibration.view_noise import SUSPECT_ALPHA, SUSPECT_MIN_VIEWS
 from handeye.errors import DatasetError, HandEyeError, HandEyeWarning, ResultCheckWarning
 from handeye.geometry.checks import MM_SUSPECT_M
 from handeye.pipeline.records import MethodResult, ViewResidual
-from handeye.plausibility import MAX_MOUNT_M, implausible, inversion_fits
 from handeye.setup import Setup
-from handeye.view_noise import SUSPECT_ALPHA, SUSPECT_MIN_VIEWS
 
 __all__ = [
     "DUPLICATE_ROT_RAD",
@@ -74,15 +74,16 @@ def check_setup_fits(
             # The other setup's soft warnings describe a calibration nobody asked for (e.g. its
             # translations "fit better after scaling"): they must not become the run's notes.
             warnings.simplefilter("ignore", HandEyeWarning)
-            alt = calibrate(T_base_flange, T_cam_target, other, "park")
+            X = solve_closed_form(T_base_flange, T_cam_target, other, "park").X
     except HandEyeError:
         return None
+    alt = closing_spread(T_base_flange, T_cam_target, X, other)
     best_mm = min(r.spread_mm for r in results.values())
     best_deg = min(r.spread_deg for r in results.values())
-    if alt.spread_mm < 0.2 * best_mm and alt.spread_deg < 0.5 * best_deg:
+    if alt.trans_rms_mm < 0.2 * best_mm and alt.rot_rms_deg < 0.5 * best_deg:
         return (
             f"setup check: these poses fit {other} far better than {setup} (Park's closing "
-            f"spread {alt.spread_mm:.3g} mm / {alt.spread_deg:.3g} deg against the best "
+            f"spread {alt.trans_rms_mm:.3g} mm / {alt.rot_rms_deg:.3g} deg against the best "
             f"{best_mm:.3g} mm / {best_deg:.3g} deg here); is the setup right?"
         )
     return None
@@ -146,9 +147,9 @@ def suspect_tests(views: Sequence[ViewResidual], with_px: bool) -> list[SuspectT
     place the limits are gathered, for the flags and for the report's plots alike.
 
     The constant transform's rotation and translation deviations, with per-view limits from the
-    views' own noise (:func:`handeye.view_noise.flag_deviations`, computed with the residuals;
-    with images the board's noise there is its PnP covariance times the pixel scale, so the
-    pixels are judged through it); each test's false-alarm rate is ``SUSPECT_ALPHA / 2``.
+    views' own noise (:func:`handeye.calibration.view_noise.flag_deviations`, computed with the
+    residuals; with images the board's noise there is its PnP covariance times the pixel scale, so
+    the pixels are judged through it); each test's false-alarm rate is ``SUSPECT_ALPHA / 2``.
     ``with_px`` names the check the reasons ask for.
     """
     alpha = SUSPECT_ALPHA / 2
@@ -175,11 +176,11 @@ def flag_inconsistent_views(views: Sequence[ViewResidual], with_px: bool) -> dic
     the constant transform, whitened by that view's own covariance (robot noise through its
     lever arm plus the board pose's noise: with images PnP's covariance times the pixel scale,
     so that a far or oblique view's depth error is expected and a bad detection or robot pose is
-    not; scales by a robust maximum-likelihood fit: :func:`handeye.view_noise.flag_deviations`).
-    A view is flagged when a test exceeds the limit that a good view exceeds with probability
-    ``SUSPECT_ALPHA / 2`` (:func:`suspect_tests`).
-    Returns ``{file: reason}`` (the view's name when it has no file); the views stay in the
-    calibration, for the user to judge.
+    not; scales by a robust maximum-likelihood fit:
+    :func:`handeye.calibration.view_noise.flag_deviations`). A view is flagged when a test exceeds
+    the limit that a good view exceeds with probability ``SUSPECT_ALPHA / 2``
+    (:func:`suspect_tests`). Returns ``{file: reason}`` (the view's name when it has no file); the
+    views stay in the calibration, for the user to judge.
     """
     found: dict[str, list[str]] = {}
     for test in suspect_tests(views, with_px):
@@ -239,21 +240,13 @@ def _same(T: NDArray, U: NDArray) -> bool:
     return dt <= DUPLICATE_TRANS_M and dr <= DUPLICATE_ROT_RAD
 
 
-#: The pipeline's hint per alternative of :data:`handeye.plausibility.ALTERNATIVES`.
+#: The pipeline's hint per alternative of :data:`handeye.calibration.plausibility.ALTERNATIVES`.
 _HINTS = {
     "both pose tables look inverted": "flip 'inverse' in both tables' pose conventions",
     "the robot pose table looks inverted": "flip 'inverse' in the robot pose table's convention",
     "the camera pose table looks inverted": "flip 'inverse' in the camera pose table's convention",
     "the setup looks wrong": "state the other setup",
 }
-
-
-def _park(F: NDArray, C: NDArray, setup: Setup) -> tuple[NDArray, NDArray, float]:
-    """Park's X, Y (metres) and closing spread (mm), the input's soft warnings silenced."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", HandEyeWarning)
-        alt = calibrate(F, C, setup, "park")
-    return alt.X, alt.Y, alt.spread_mm
 
 
 def check_plausible(
@@ -275,7 +268,7 @@ def check_plausible(
     why = implausible(F, C, setup, best.X, best.Y, max_mount_m)
     if why is None:
         return
-    fits = inversion_fits(F, C, setup, max_mount_m, _park)
+    fits = inversion_fits(F, C, setup, max_mount_m, park_fit)
     head = f"{setup}: {why} (--max-mount-distance)"
     if not fits:
         raise DatasetError(

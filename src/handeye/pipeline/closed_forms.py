@@ -8,19 +8,15 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.calibration import (
-    CalibrationResult,
-    FoldResult,
-    calibrate_all,
-    calibrate_leave_one_out,
-    closing_spread,
-)
+from handeye.calibration.leave_one_out import FoldResult, calibrate_leave_one_out
+from handeye.calibration.moments import solve_xy
+from handeye.calibration.solve import closing_spread
 from handeye.errors import HandEyeError, HandEyeWarning
 from handeye.pipeline.records import MethodResult
 from handeye.pipeline.selection import score_spread
 from handeye.setup import Setup
 from handeye.solvers.motions import pair_indices
-from handeye.solvers.registry import CLOSED_FORMS
+from handeye.solvers.registry import CLOSED_FORMS, get_solver
 
 __all__ = [
     "CLOSED_FORMS",
@@ -60,9 +56,19 @@ def closed_form_methods(
     names: Sequence[str],
     pairs: str = "all",
 ) -> dict[str, MethodResult]:
-    """Each closed form of ``names`` on all views, by name (no held-out errors yet)."""
-    closed = calibrate_all(T_base_flange, T_cam_target, setup, names, pairs)
-    return {n: MethodResult(n, r.X, r.Y, r.spread_mm, r.spread_deg) for n, r in closed.items()}
+    """Each closed form of ``names`` on all views, by name (no held-out errors yet), as
+    :func:`handeye.calibrate_all` finds them: the input's soft warnings once (the first
+    method's), no checks of the results (the pipeline runs its own)."""
+    F, C = T_base_flange, T_cam_target
+    out = {}
+    with warnings.catch_warnings():
+        for k, name in enumerate(names):
+            if k:
+                warnings.simplefilter("ignore", HandEyeWarning)
+            X, Y = solve_xy(F, C, setup, get_solver(name).name, pairs)
+            s = closing_spread(F, C, X, setup)
+            out[name] = MethodResult(name, X, Y, s.trans_rms_mm, s.rot_rms_deg)
+    return out
 
 
 def best_closed_form(
@@ -71,9 +77,9 @@ def best_closed_form(
     setup: Setup,
     names: Sequence[str],
     pairs: str = "all",
-) -> CalibrationResult:
-    """The closed form of ``names`` with the best spread score on these views (its result)."""
-    res = calibrate_all(T_base_flange, T_cam_target, setup, names, pairs)
+) -> MethodResult:
+    """The closed form of ``names`` with the best spread score on these views."""
+    res = closed_form_methods(T_base_flange, T_cam_target, setup, names, pairs)
     score = score_spread(res)
     return res[min(score, key=score.__getitem__)]
 

@@ -11,18 +11,18 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.evaluation import (
+from handeye.calibration.evaluation import (
     FitFunction,
     HeldOut,
     heldout_errors,
     predict_cam_target,
     reprojection_residuals,
 )
+from handeye.calibration.view_noise import SUSPECT_ALPHA, flag_deviations
 from handeye.pipeline.inputs import Inputs
 from handeye.pipeline.records import MethodResult, Progress, ViewResidual
 from handeye.refine import RefineContext
 from handeye.setup import Setup
-from handeye.view_noise import SUSPECT_ALPHA, flag_deviations
 
 __all__ = ["HeldOutRuns", "view_residuals"]
 
@@ -40,7 +40,8 @@ class HeldOutRuns:
     done: int = 0
 
     def run(self, fit: FitFunction) -> HeldOut:
-        """:func:`handeye.evaluation.heldout_errors` of ``fit``, with pixel errors if possible."""
+        """:func:`handeye.calibration.evaluation.heldout_errors` of ``fit``, with pixel errors if
+        possible."""
         ctx = self.context
         # Without image points (uv None) heldout_errors ignores the other three.
         h = heldout_errors(
@@ -71,10 +72,9 @@ class HeldOutRuns:
 def view_residuals(inputs: Inputs, best: MethodResult, setup: Setup) -> list[ViewResidual]:
     """Per kept view: the residuals of the method ``best`` and the limits of its constant
     transform's deviations (no suspect reasons yet: :func:`handeye.pipeline.mark_suspects`)."""
-    F, C, ctx = inputs.T_base_flange, inputs.T_cam_target, inputs.context
-    flags = flag_deviations(
-        setup.hand_poses(F), best.X, C, setup, inputs.cov_cam_target, SUSPECT_ALPHA
-    )
+    v, ctx = inputs.views, inputs.context
+    F, C = v.T_base_flange, v.T_cam_target
+    flags = flag_deviations(setup.hand_poses(F), best.X, C, setup, v.cov_cam_target, SUSPECT_ALPHA)
     judged = flags.why_not is None
     n = len(F)
     pnp_px: list[float | None] = [None] * n
@@ -86,7 +86,7 @@ def view_residuals(inputs: Inputs, best: MethodResult, setup: Setup) -> list[Vie
         and ctx.uv is not None
         and ctx.K is not None
     ):
-        rows = inputs.viewset_rows
+        rows = v.rows
         all_px = inputs.viewset.reproj_rmse_px
         pnp_px = [float(all_px[i]) for i in (range(n) if rows is None else rows)]
         res = reprojection_residuals(
@@ -100,8 +100,8 @@ def view_residuals(inputs: Inputs, best: MethodResult, setup: Setup) -> list[Vie
     h = best.heldout
     return [
         ViewResidual(
-            name=inputs.view_names[k],
-            file=inputs.files[k],
+            name=v.names[k],
+            file=v.files[k],
             spread_rot_deg=float(flags.rot_dev_deg[k]),
             spread_trans_mm=float(flags.trans_dev_mm[k]),
             pnp_rmse_px=pnp_px[k],

@@ -18,6 +18,7 @@ from handeye.io.dataset import Dataset
 from handeye.pipeline.detection import detect
 from handeye.pipeline.intrinsics import intrinsics_used
 from handeye.pipeline.records import Intrinsics, Progress
+from handeye.pipeline.views import Views
 from handeye.refine import RefineContext
 
 if TYPE_CHECKING:
@@ -28,50 +29,47 @@ __all__ = ["Inputs", "load_inputs"]
 
 @dataclass(frozen=True)
 class Inputs:
-    """The kept views of a data set and what the later stages need of them.
+    """The kept views of a data set and what the later stages need besides them.
 
     Attributes
     ----------
-    T_base_flange, T_cam_target : ndarray, shape (N, 4, 4)
-        Flange pose in the base and board pose in the camera per kept view, metres.
-    view_names : list of str
-    files : list of str or None
-        Image file per kept view (None for pose-only data sets).
+    views : Views
+        Every per-view array of the views to calibrate on (poses, names, files, image points,
+        mirror poses, PnP covariances).
     skipped : list of (str, str)
-        ``(file name, reason)`` of every view detection left out.
+        ``(file name, reason)`` of every view left out so far.
     intrinsics : Intrinsics or None
     viewset : ViewSet or None
         The detections (with images).
-    context : RefineContext
-        Image points and intrinsics for the refiners and the pixel errors (None without images).
-    viewset_rows : ndarray of int or None
-        The rows of ``viewset`` these views are (None: all of them, in order); set when a later
-        stage leaves views out.
-    T_cam_target_alt : ndarray, shape (N, 4, 4), or None
-        With images of a planar target: each view's other planar (IPPE) board pose, metres, NaN
-        where there is none (for the robust stage's flip repair); None without images.
-    cov_cam_target : ndarray, shape (N, 6, 6), or None
-        With images: each board pose's PnP covariance for one pixel of noise
-        (:func:`handeye.vision.pnp.pose_covariance`, target frame, rad and m), which the robust
-        stage and the suspect flags judge each view's deviation by; None without images.
+    K, dist : ndarray or None
+        Camera matrix (3, 3), pixels, and distortion (OpenCV order) the image points were
+        measured with (None without images).
+    seed : int
+        Seed of the stochastic refiners.
+    loss : {"linear", "huber", "cauchy"}
+        The least-squares refiners' loss.
     """
 
-    T_base_flange: NDArray
-    T_cam_target: NDArray
-    view_names: list[str]
-    files: list[str | None]
+    views: Views
     skipped: list[tuple[str, str]]
     intrinsics: Intrinsics | None
     viewset: ViewSet | None
-    context: RefineContext
-    viewset_rows: NDArray | None = None
-    T_cam_target_alt: NDArray | None = None
-    cov_cam_target: NDArray | None = None
+    K: NDArray | None = None
+    dist: NDArray | None = None
+    seed: int = 0
+    loss: str = "linear"
 
     @property
     def with_px(self) -> bool:
         """Whether image points exist (pixel errors and the reprojection cost apply)."""
-        return self.context.uv is not None
+        return self.views.with_px
+
+    @property
+    def context(self) -> RefineContext:
+        """The refiners' context: the views' image points with the intrinsics, the seed and
+        the loss."""
+        v = self.views
+        return RefineContext(v.object_points, v.uv, self.K, self.dist, self.seed, loss=self.loss)
 
 
 def load_inputs(dataset: Dataset, intrinsics: str, seed: int, progress: Progress | None) -> Inputs:
@@ -86,16 +84,8 @@ def load_inputs(dataset: Dataset, intrinsics: str, seed: int, progress: Progress
             f"{dataset.name}: neither camera poses nor images with a target description"
         )
     names = list(dataset.view_names)
-    return Inputs(
-        T_base_flange=dataset.T_base_flange,
-        T_cam_target=dataset.T_cam_target,
-        view_names=names,
-        files=[None] * len(names),
-        skipped=[],
-        intrinsics=None,
-        viewset=None,
-        context=RefineContext(seed=seed),
-    )
+    views = Views(dataset.T_base_flange, dataset.T_cam_target, names, [None] * len(names))
+    return Inputs(views, skipped=[], intrinsics=None, viewset=None, seed=seed)
 
 
 def _from_images(
@@ -107,19 +97,24 @@ def _from_images(
 ) -> Inputs:
     vs = detect(dataset, intrinsics, progress)
     kept = [int(i) for i in vs.kept]
-    return Inputs(
+    views = Views(
         T_base_flange=dataset.T_base_flange[kept],
         T_cam_target=vs.T_cam_target,
-        view_names=[dataset.view_names[i] for i in kept],
+        names=[dataset.view_names[i] for i in kept],
         files=[str(image_paths[i]) for i in kept],
+        T_cam_target_alt=_mirror_poses(vs),
+        cov_cam_target=_pose_covariances(vs),
+        object_points=[d.object_points for d in vs.detections],
+        uv=list(vs.uv),
+    )
+    return Inputs(
+        views,
         skipped=[(Path(f).name, r) for f, r in vs.skipped],
         intrinsics=intrinsics_used(vs),
         viewset=vs,
-        context=RefineContext(
-            [d.object_points for d in vs.detections], list(vs.uv), vs.K, vs.dist, seed
-        ),
-        T_cam_target_alt=_mirror_poses(vs),
-        cov_cam_target=_pose_covariances(vs),
+        K=vs.K,
+        dist=vs.dist,
+        seed=seed,
     )
 
 

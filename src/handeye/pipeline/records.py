@@ -9,10 +9,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.evaluation import HeldOut
+from handeye.calibration.evaluation import HeldOut
+from handeye.calibration.uncertainty import Uncertainty
 from handeye.io.dataset import Dataset
 from handeye.setup import Setup
-from handeye.uncertainty import Uncertainty
 
 __all__ = ["Intrinsics", "MethodResult", "PipelineResult", "Progress", "ViewResidual"]
 
@@ -84,7 +84,8 @@ class ViewResidual:
         Why this view disagrees with the others (see :func:`flag_inconsistent_views`), or None.
     limit_rot_deg, limit_trans_mm : float or None
         The deviations (along this view's own) beyond which it is flagged, from its own noise
-        (:func:`handeye.view_noise.flag_deviations`); None when the views are not judged.
+        (:func:`handeye.calibration.view_noise.flag_deviations`); None when the views are not
+        judged.
     """
 
     name: str

@@ -15,13 +15,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.calibration import FoldResult
+from handeye.calibration.evaluation import FitFunction, spread_mm_deg
+from handeye.calibration.uncertainty import Uncertainty
 from handeye.errors import HandEyeError, InvalidArgumentError
-from handeye.evaluation import FitFunction, spread_mm_deg
 from handeye.pipeline.closed_forms import best_closed_form, best_closed_form_folds
 from handeye.pipeline.records import MethodResult
 from handeye.refine import REFINERS, RefineContext, RefineResult, run_refiner
 from handeye.setup import Setup
-from handeye.uncertainty import Uncertainty
 
 __all__ = ["RefinedFit", "check_refiners", "refine_method", "refined_fit", "warm_refined_fit"]
 
@@ -82,8 +82,8 @@ def refine_method(
 
 
 class RefinedFit:
-    """A :data:`~handeye.evaluation.FitFunction` running the refiner ``name`` from the fold's
-    best closed form of ``names`` (the whole method re-run on the fold, its start included).
+    """A :data:`~handeye.calibration.evaluation.FitFunction` running the refiner ``name`` from the
+    fold's best closed form of ``names`` (the whole method re-run on the fold, its start included).
 
     With ``pairs="all"``, :meth:`all_folds` gives every leave-one-view-out fold at once: the
     starts from :func:`best_closed_form_folds` (O(N) closed-form work per fold, shared through
@@ -152,8 +152,8 @@ def refined_fit(
 def warm_refined_fit(
     name: str, setup: Setup, context: RefineContext, X0: NDArray, Y0: NDArray
 ) -> FitFunction:
-    """A :data:`~handeye.evaluation.FitFunction` running the refiner ``name`` from a fixed
-    start ``X0``, ``Y0`` (4, 4), metres: the estimate from all views.
+    """A :data:`~handeye.calibration.evaluation.FitFunction` running the refiner ``name`` from a
+    fixed start ``X0``, ``Y0`` (4, 4), metres: the estimate from all views.
 
     For resamples of the same views (a bootstrap), whose optimum lies near the full estimate:
     it skips the closed forms that :func:`refined_fit` re-runs on every fold, and the start

@@ -1,7 +1,8 @@
 """The robust stage: views that do not fit the others are found and left out before calibrating.
 
-RANSAC (or LMedS) over view triples with Park's closed form, as :func:`handeye.calibrate` runs
-with ``robust=`` (see :mod:`handeye.robust_fit` for the noise model and the threshold). On data
+RANSAC (or LMedS) over view triples with Park's closed form, the steps :func:`handeye.calibrate`
+takes with ``robust=`` (:func:`handeye.calibration.robust_fit.solve_robust`; see that module for
+the noise model and the threshold). On data
 with no outlier every view is kept and the inputs are returned unchanged, so the later stages
 give exactly the results of a run without this stage. Each view left out joins ``skipped`` with
 its residual and the threshold, and a note says how many views were kept. With images of a
@@ -18,10 +19,14 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.calibration import calibrate
+from handeye.calibration.robust_fit import (
+    ROBUST_MODES,
+    RobustReport,
+    check_cam_shapes,
+    solve_robust,
+)
 from handeye.errors import HandEyeError, HandEyeWarning, InvalidArgumentError
 from handeye.pipeline.inputs import Inputs
-from handeye.robust_fit import ROBUST_MODES, RobustReport
 from handeye.setup import Setup
 
 __all__ = ["ROBUST_MODES", "ROBUST_REFINER_LOSS", "check_robust", "drop_outlier_views"]
@@ -44,29 +49,21 @@ def drop_outlier_views(
     (None when nothing changed or ``mode`` is ``"none"``).
 
     With images of a planar target, each view's other planar PnP solution
-    (``inputs.T_cam_target_alt``) is offered to the robust fit: a view whose mirror pose agrees
-    with the others gets that pose instead of being left out.
+    (``inputs.views.T_cam_target_alt``) is offered to the robust fit: a view whose mirror pose
+    agrees with the others gets that pose instead of being left out.
     """
-    if mode == "none" or len(inputs.T_base_flange) < 6:
+    v = inputs.views
+    if mode == "none" or len(v) < 6:
         return inputs, None
-    F, C = inputs.T_base_flange, inputs.T_cam_target
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", HandEyeWarning)  # the main stages report them
-            res = calibrate(
-                F,
-                C,
-                setup,
-                "park",
-                robust=mode,
-                seed=seed,
-                T_cam_target_alt=inputs.T_cam_target_alt,
-                cov_cam_target=inputs.cov_cam_target,
-            )
+            shape = check_cam_shapes(v.cov_cam_target, len(v))
+            F, C, alt = v.T_base_flange, v.T_cam_target, v.T_cam_target_alt
+            rep = solve_robust(F, C, setup, "park", "all", mode, seed, alt, shape).report
     except HandEyeError as exc:
         return inputs, f"robust ({mode}) not applied: {exc}"
-    rep = res.robust
-    if rep is None or (rep.inliers.all() and not rep.flipped.any()):
+    if rep.inliers.all() and not rep.flipped.any():
         return inputs, None
     notes = []
     if rep.flipped.any():
@@ -78,57 +75,29 @@ def drop_outlier_views(
     return inputs, "; ".join(notes)
 
 
-def _name(inputs: Inputs, i: int) -> str:
-    return str(inputs.files[i] or inputs.view_names[i]).split("/")[-1]
-
-
 def _repair_flips(inputs: Inputs, flipped: NDArray[np.bool_], mode: str) -> tuple[Inputs, str]:
     """The inputs with the flipped views' board poses replaced by their mirror solutions."""
-    assert inputs.T_cam_target_alt is not None  # flips are only found with mirror poses
-    C = np.where(flipped[:, None, None], inputs.T_cam_target_alt, inputs.T_cam_target)
-    alt = np.where(flipped[:, None, None], inputs.T_cam_target, inputs.T_cam_target_alt)
-    names = [_name(inputs, int(i)) for i in np.flatnonzero(flipped)]
+    names = [inputs.views.label(int(i)) for i in np.flatnonzero(flipped)]
     note = (
         f"robust ({mode}): board pose of {', '.join(names)} replaced by its other planar PnP "
         "solution (the mirror pose agrees with the robot)"
     )
-    return replace(inputs, T_cam_target=C, T_cam_target_alt=alt), note
+    return replace(inputs, views=inputs.views.with_flips(flipped)), note
 
 
 def _leave_out(inputs: Inputs, rep: RobustReport, mode: str) -> tuple[Inputs, str]:
     """The inputs without the robust fit's outlier views, each in ``skipped`` with its reason."""
     keep = np.flatnonzero(rep.inliers)
-    rows = [int(i) for i in keep]
     reasons = [
         (
-            _name(inputs, i),
+            inputs.views.label(i),
             f"robust ({mode}): left out, closing deviation {rep.rot_dev_deg[i]:.3g} deg / "
             f"{rep.trans_dev_mm[i]:.3g} mm, whitened score {rep.score[i]:.3g} > "
             f"{rep.threshold:.3g} (chi-square 6 dof; noise {rep.noise})",
         )
         for i in rep.outliers
     ]
-    ctx = inputs.context
-    alt = inputs.T_cam_target_alt
-    cov = inputs.cov_cam_target
-    kept = replace(
-        inputs,
-        T_base_flange=inputs.T_base_flange[keep],
-        T_cam_target=inputs.T_cam_target[keep],
-        T_cam_target_alt=None if alt is None else alt[keep],
-        cov_cam_target=None if cov is None else cov[keep],
-        view_names=[inputs.view_names[i] for i in keep],
-        files=[inputs.files[i] for i in keep],
-        skipped=inputs.skipped + reasons,
-        context=replace(
-            ctx,
-            object_points=None
-            if ctx.object_points is None
-            else [ctx.object_points[i] for i in rows],
-            uv=None if ctx.uv is None else [ctx.uv[i] for i in rows],
-        ),
-        viewset_rows=keep if inputs.viewset_rows is None else inputs.viewset_rows[keep],
-    )
+    kept = replace(inputs, views=inputs.views.take(keep), skipped=inputs.skipped + reasons)
     note = (
         f"robust ({mode}): kept {len(keep)} of {len(rep.inliers)} views; left out "
         + ", ".join(n for n, _ in reasons)

@@ -7,8 +7,8 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 
+from handeye.calibration.evaluation import closed_form_fit
 from handeye.errors import DatasetError
-from handeye.evaluation import closed_form_fit
 from handeye.io.dataset import Dataset
 from handeye.pipeline.checks import (
     MAX_MOUNT_M,
@@ -103,15 +103,15 @@ def run_pipeline(
     t0 = time.perf_counter()
     inputs = load_inputs(dataset, intrinsics, seed, progress)
     timings["detect"] = time.perf_counter() - t0
-    F, C, setup = inputs.T_base_flange, inputs.T_cam_target, dataset.setup
+    F, C, setup = inputs.views.T_base_flange, inputs.views.T_cam_target, dataset.setup
     check_poses(F, C, dataset.name)
-    check_duplicates(F, C, inputs.view_names)
+    check_duplicates(F, C, inputs.views.names)
     inputs, robust_note = drop_outlier_views(inputs, setup, robust, seed)
     if robust_note:
         notes.append(robust_note)
     if robust != "none":  # what the robust stage missed: the refiners' Cauchy loss
-        inputs = replace(inputs, context=replace(inputs.context, loss=ROBUST_REFINER_LOSS))
-    F, C = inputs.T_base_flange, inputs.T_cam_target
+        inputs = replace(inputs, loss=ROBUST_REFINER_LOSS)
+    F, C = inputs.views.T_base_flange, inputs.views.T_cam_target
     runs = None
     if heldout and len(F) >= 4:
         n_runs = len(names) + len(refiners)
@@ -149,7 +149,7 @@ def run_pipeline(
         X=best.X,
         Y=best.Y,
         methods=results,
-        view_names=inputs.view_names,
+        view_names=inputs.views.names,
         T_base_flange=F,
         T_cam_target=C,
         views=views,
@@ -159,7 +159,7 @@ def run_pipeline(
         timings_s=timings,
         notes=notes,
         suspects=suspects,
-        viewset_rows=inputs.viewset_rows,
+        viewset_rows=inputs.views.rows,
         uncertainty=u,
         verdict=judge(u, len(suspects)),
     )
@@ -180,7 +180,7 @@ def _calibrate(
     Adds the setup check's note at the front of ``notes`` and a note per refiner that does not
     apply at the end.
     """
-    F, C, ctx = inputs.T_base_flange, inputs.T_cam_target, inputs.context
+    F, C, ctx = inputs.views.T_base_flange, inputs.views.T_cam_target, inputs.context
     pairs, pairs_note = pairing(len(F))
     if pairs_note:
         notes.append(pairs_note)

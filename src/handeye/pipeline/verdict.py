@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from handeye.uncertainty import Uncertainty
+from handeye.calibration.uncertainty import Uncertainty
 
 __all__ = ["TOLERANCES", "Verdict", "judge"]
 

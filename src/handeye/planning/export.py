@@ -233,16 +233,40 @@ def read_plan_json(path: str | Path) -> PlanFile:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, json.JSONDecodeError) as exc:
         raise DatasetError(f"{path}: cannot read a JSON plan ({exc})") from None
+    _check_plan_header(path, doc)
+    views = doc.get("views") or []
+    if not views:
+        raise DatasetError(f"{path}: the plan has no views")
+    has_cam = all("camera_position_m" in v for v in views)
+    has_q = all("joints_rad" in v for v in views)
+    F, C, Q = _read_views(path, views, has_cam, has_q)
+    setup = _plan_setup(path, doc.get("setup"))
+    q = _joint_array(Q, doc.get("n_joints")) if has_q else None
+    return PlanFile(
+        T_base_flange=np.stack(F),
+        q=q,
+        T_target_cam=np.stack(C) if has_cam else None,
+        setup=setup,
+        robot=doc.get("robot"),
+        parameters=doc.get("parameters") or {},
+        prediction=doc.get("prediction") or {},
+    )
+
+
+def _check_plan_header(path: Path, doc: Any) -> None:
+    """Refuse a JSON document that is not a handeye plan of the supported version."""
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise DatasetError(f'{path}: not a handeye plan (missing "format": "{FORMAT}")')
     if doc.get("version") != VERSION:
         raise DatasetError(f"{path}: unsupported plan version {doc.get('version')!r}")
-    views = doc.get("views") or []
-    if not views:
-        raise DatasetError(f"{path}: the plan has no views")
+
+
+def _read_views(
+    path: Path, views: list[Any], has_cam: bool, has_q: bool
+) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]], list[Any]]:
+    """Per view: ``T_base_flange``, ``T_target_cam`` (if every view has it; metres) and the
+    joint angles as written (rad, None if unreachable; if every view has them)."""
     F, C, Q = [], [], []
-    has_cam = all("camera_position_m" in v for v in views)
-    has_q = all("joints_rad" in v for v in views)
     try:
         for i, v in enumerate(views):
             where = f"{path}: views[{i}]"
@@ -253,25 +277,23 @@ def read_plan_json(path: str | Path) -> PlanFile:
                 Q.append(v["joints_rad"])
     except (KeyError, TypeError) as exc:
         raise DatasetError(f"{path}: malformed view ({exc!r})") from None
-    setup = doc.get("setup")
-    if setup is not None:
-        try:
-            setup = Setup.parse(setup)
-        except InvalidArgumentError as exc:
-            raise DatasetError(f"{path}: {exc}") from None
-    q = None
-    if has_q:
-        n = doc.get("n_joints") or max((len(x) for x in Q if x is not None), default=0)
-        q = np.array([np.full(n, np.nan) if x is None else x for x in Q], dtype=float)
-    return PlanFile(
-        T_base_flange=np.stack(F),
-        q=q,
-        T_target_cam=np.stack(C) if has_cam else None,
-        setup=setup,
-        robot=doc.get("robot"),
-        parameters=doc.get("parameters") or {},
-        prediction=doc.get("prediction") or {},
-    )
+    return F, C, Q
+
+
+def _plan_setup(path: Path, setup: Any) -> Setup | None:
+    """The plan's setup, None if it names none; a DatasetError for an unknown one."""
+    if setup is None:
+        return None
+    try:
+        return Setup.parse(setup)
+    except InvalidArgumentError as exc:
+        raise DatasetError(f"{path}: {exc}") from None
+
+
+def _joint_array(Q: list[Any], n_joints: Any) -> NDArray[np.float64]:
+    """The joint angles (N, n), radians, NaN rows for unreachable views (``None``)."""
+    n = n_joints or max((len(x) for x in Q if x is not None), default=0)
+    return np.array([np.full(n, np.nan) if x is None else x for x in Q], dtype=float)
 
 
 _POSE_COLUMNS = ("x_m", "y_m", "z_m", "qw", "qx", "qy", "qz")

@@ -12,7 +12,7 @@ z towards the camera, the frame of :func:`handeye.plan_star`), ``T_base_flange``
 the robot base, metres; X is ``T_flange_cam`` (eye-in-hand) or ``T_base_cam`` (eye-to-hand), Y is
 ``T_base_target`` or ``T_flange_target``; joint angles in radians; the predicted standard
 deviations of X in degrees (rotation about the camera's axes) and millimetres (along X's parent
-frame's axes), the parametrisation of :mod:`handeye.uncertainty`.
+frame's axes), the parametrisation of :mod:`handeye.calibration.uncertainty`.
 """
 
 from __future__ import annotations

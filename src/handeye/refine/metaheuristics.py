@@ -33,7 +33,9 @@ from handeye.errors import DegenerateMotionError, HandEyeWarning, InvalidArgumen
 from handeye.geometry.averaging import mean_transform
 from handeye.geometry.checks import check_pose_pairs, check_transform, check_transforms
 from handeye.geometry.so3 import matrix_from_rotvec
-from handeye.objectives import (
+from handeye.optimizers import OPTIMIZERS, OptimizeResult
+from handeye.optimizers.base import check_f_cr
+from handeye.refine.objectives import (
     OBJECTIVES,
     GeodesicObjective,
     PaperObjective,
@@ -41,14 +43,12 @@ from handeye.objectives import (
     transform_from_vector,
     vector_from_transform,
 )
-from handeye.optimizers import OPTIMIZERS, OptimizeResult
-from handeye.optimizers.base import check_f_cr
 from handeye.refine.result import RefineResult
 from handeye.setup import Setup
 from handeye.solvers.motions import Motions, motions_from_poses
 from handeye.solvers.registry import AXXB_METHODS, UnknownMethodError
 
-__all__ = ["REFINE_OPTIMIZERS", "refine"]
+__all__ = ["REFINE_OPTIMIZERS", "refine_x"]
 
 REFINE_OPTIMIZERS = (*OPTIMIZERS, "lm")
 
@@ -180,7 +180,7 @@ def _check_start(
         )
 
 
-def refine(
+def refine_x(
     T_base_flange: ArrayLike,
     T_cam_target: ArrayLike,
     X0: ArrayLike,
@@ -209,7 +209,8 @@ def refine(
     setup : Setup or {"eye_in_hand", "eye_to_hand"}
     optimizer : {"gwo", "igwo", "de", "dlh-gwo-de", "lm"}
     objective : {"paper", "paper-elementwise", "geodesic"}
-        See :mod:`handeye.objectives`; the geodesic weight is re-estimated from X0's residuals.
+        See :mod:`handeye.refine.objectives`; the geodesic weight is re-estimated from X0's
+        residuals.
     budget : int
         Maximum objective evaluations (initial population included; LM's Jacobian too).
     pop : int
@@ -259,14 +260,14 @@ def refine(
     >>> T_cam_target = invert(T_base_cam) @ T_base_flange @ T_flange_target
     >>> nudge = make_transform(matrix_from_rotvec([0.002, 0, -0.001]), [0.002, -0.001, 0.001])
     >>> X0 = T_base_cam @ nudge
-    >>> ref = handeye.refine(T_base_flange, T_cam_target, X0, setup="eye_to_hand", budget=3000)
+    >>> ref = handeye.refine_x(T_base_flange, T_cam_target, X0, setup="eye_to_hand", budget=3000)
     >>> ref.optimizer, ref.nfev <= 3000, ref.fun < ref.fun0
     ('dlh-gwo-de', True, True)
 
     Levenberg-Marquardt on the same objective reaches the exact X:
 
     >>> from handeye.geometry import pose_distance
-    >>> lm = handeye.refine(T_base_flange, T_cam_target, X0, setup="eye_to_hand", optimizer="lm")
+    >>> lm = handeye.refine_x(T_base_flange, T_cam_target, X0, setup="eye_to_hand", optimizer="lm")
     >>> angle, dist = pose_distance(lm.X, T_base_cam)
     >>> print(f"{1e3 * dist:.3f} mm, {np.degrees(angle):.3f} deg from the true T_base_cam")
     0.000 mm, 0.000 deg from the true T_base_cam

@@ -31,7 +31,8 @@ solutions to about 1e-9): on a 68-view pose set one pipeline run took 10.7 s aga
 dense QR and the normal matrix's inverse having grown with (12 + 6 N)^2 and worse.
 
 Parametrisation: ``X = make_transform(R_X0 @ expm([omega_X]), t_X0 + dt_X)`` (the covariance's
-parametrisation of :mod:`handeye.uncertainty`), Y likewise, ``F_i = F~_i @ exp(delta_i)``.
+parametrisation of :mod:`handeye.calibration.uncertainty`), Y likewise, ``F_i = F~_i @
+exp(delta_i)``.
 
 Robust loss (``loss="huber"`` or ``"cauchy"``, :mod:`handeye.refine.robust_loss`): every whitened
 residual component enters through the M-estimator, by iteratively reweighted least squares inside
@@ -58,19 +59,15 @@ from handeye.geometry.se3 import exp_se3, invert, log_se3, make_transform
 from handeye.geometry.so3 import matrix_from_rotvec
 from handeye.refine.arrowhead import (
     ArrowheadBlocks,
+    ArrowheadFit,
     jacobian_blocks,
     levenberg_marquardt,
     leverages,
 )
 from handeye.refine.result import RefineResult
-from handeye.refine.robust_loss import (
-    MAD_TO_SIGMA,
-    RobustScale,
-    check_loss,
-    irls_weights,
-    residual_scale,
-)
+from handeye.refine.robust_loss import RobustScale, check_loss, irls_weights, residual_scale
 from handeye.setup import Setup
+from handeye.stats import MAD_TO_SIGMA
 
 __all__ = ["NOISE_FLOORS", "NoiseScales", "refine_ml"]
 
@@ -241,8 +238,38 @@ def refine_ml(
     images = uv is not None
     if images and (object_points is None or K is None):
         raise InvalidArgumentError("ml: image points need object_points and K")
+    groups = _noise_groups(images)
+    fixed = _check_fixed(fixed, groups)
+    sig = {g: float(fixed.get(g, _START[g])) for g in groups}
+    pts = None
+    if images:
+        assert object_points is not None and uv is not None and K is not None
+        rows = [2 * len(q) for q in uv]
+        pts = _image_points(object_points, uv, K, dist)
+    else:
+        rows = [6] * n
+    gid = _group_ids(rows, n, images, groups)
+    unpack, cam_raw = _camera_model(setup, Fm, Cm, X0, Y0, pts)
+    problem = _Problem(cam_raw, groups, sig, gid, rows, n)
+    z = np.zeros(12 + 6 * n)
+    rw = np.ones(len(gid))  # square roots of the robust weights (1 for least squares)
+    if loss != "linear":
+        rw = _robust_start(problem, z, fixed, loss)
+    t0 = time.perf_counter()
+    vce = _run_vce(problem, z, rw, fixed, loss, max_vce)
+    return _result(problem, vce, unpack, fixed, loss, t0, X0, Y0, setup)
+
+
+def _noise_groups(images: bool) -> tuple[str, ...]:
+    """The noise groups of the model: the camera's (pixel, or target pose rotation and
+    translation), then the robot's rotation and translation."""
     groups: tuple[str, ...] = ("pixel",) if images else ("cam_rot", "cam_trans")
     groups += ("robot_rot", "robot_trans")
+    return groups
+
+
+def _check_fixed(fixed: Mapping[str, float] | None, groups: tuple[str, ...]) -> dict[str, float]:
+    """The fixed noise scales as a dict, each checked to name one of ``groups`` and be positive."""
     fixed = dict(fixed or {})
     for k, v in fixed.items():
         if k not in groups or not v > 0:
@@ -250,58 +277,121 @@ def refine_ml(
                 f"ml: fixed noise scale {k}={v!r}: expected a positive value for one of "
                 f"{', '.join(groups)}"
             )
-    sig = {g: float(fixed.get(g, _START[g])) for g in groups}
-    pts = None
-    if images:
-        assert object_points is not None and uv is not None and K is not None
-        rows = [2 * len(q) for q in uv]
-        pts = _Points(
-            view=np.concatenate([np.full(len(q), i) for i, q in enumerate(uv)]),
-            P=np.concatenate([np.asarray(p, float) for p in object_points]),
-            Q=np.concatenate([np.asarray(q, float) for q in uv]),
-            K=np.asarray(K, float),
-            dist=np.zeros(5) if dist is None else np.asarray(dist, float),
-        )
-    else:
-        rows = [6] * n
+    return fixed
+
+
+def _image_points(
+    object_points: Sequence[NDArray], uv: Sequence[NDArray], K: NDArray, dist: NDArray | None
+) -> _Points:
+    """The image observations of all views stacked: model points (m, target frame) and pixels."""
+    return _Points(
+        view=np.concatenate([np.full(len(q), i) for i, q in enumerate(uv)]),
+        P=np.concatenate([np.asarray(p, float) for p in object_points]),
+        Q=np.concatenate([np.asarray(q, float) for q in uv]),
+        K=np.asarray(K, float),
+        dist=np.zeros(5) if dist is None else np.asarray(dist, float),
+    )
+
+
+def _group_ids(rows: list[int], n: int, images: bool, groups: tuple[str, ...]) -> NDArray:
+    """Group of each residual row (camera rows, then 6 flange rows per view), for the variance
+    components: index into ``groups``."""
     n_cam = int(sum(rows))
-    # Group of each residual row, for the variance components.
     gid = np.empty(n_cam + 6 * n, dtype=int)
     if images:
         gid[:n_cam] = 0
     else:
         gid[:n_cam] = np.tile([0, 0, 0, 1, 1, 1], n)
     gid[n_cam:] = np.tile([len(groups) - 2] * 3 + [len(groups) - 1] * 3, n)
+    return gid
 
-    unpack, cam_raw = _camera_model(setup, Fm, Cm, X0, Y0, pts)
 
-    starts = np.concatenate([[0], np.cumsum(rows)[:-1]]).astype(np.int64)
-    w = np.empty(len(gid))  # the current weights: robust weight / sigma of each row's group
-    rw = np.ones(len(gid))  # square roots of the robust weights (1 for least squares)
-    robust = loss != "linear"
+class _Problem:
+    """The whitened least squares of one variance-component round: the camera rows and the
+    flange rows, each weighed by its robust weight over its group's current scale."""
 
-    def sigma_rows() -> NDArray:
-        return np.array([sig[g] for g in groups])[gid]
+    def __init__(
+        self,
+        cam_raw: Callable[[NDArray], NDArray],
+        groups: tuple[str, ...],
+        sig: dict[str, float],
+        gid: NDArray,
+        rows: list[int],
+        n: int,
+    ) -> None:
+        self.cam_raw = cam_raw
+        self.groups = groups
+        self.sig = sig  # the current scale of each group, updated in place
+        self.gid = gid
+        self.n = n
+        self.n_cam = int(sum(rows))
+        self.starts = np.concatenate([[0], np.cumsum(rows)[:-1]]).astype(np.int64)
+        # The current weights: robust weight / sigma of each row's group.
+        self.w = np.empty(len(gid))
 
-    def standardised(zz: NDArray) -> NDArray:
+    def sigma_rows(self) -> NDArray:
+        """Each row's group scale (px, rad or m)."""
+        return np.array([self.sig[g] for g in self.groups])[self.gid]
+
+    def standardised(self, zz: NDArray) -> NDArray:
         """Residual rows over their group's scale, without the robust weights."""
-        return np.concatenate([cam_raw(zz), -zz[12:]]) * (1.0 / sigma_rows())
+        return np.concatenate([self.cam_raw(zz), -zz[12:]]) * (1.0 / self.sigma_rows())
 
-    def cam_fun(zz: NDArray) -> NDArray:
-        return w[:n_cam] * cam_raw(zz)
+    def cam_fun(self, zz: NDArray) -> NDArray:
+        """The weighted camera rows."""
+        return self.w[: self.n_cam] * self.cam_raw(zz)
 
-    def jac_fun(zz: NDArray, f0: NDArray) -> ArrowheadBlocks:
-        return jacobian_blocks(cam_fun, zz, f0, 12, n, w[n_cam:].reshape(n, 6), starts)
+    def w_prior(self) -> NDArray:
+        """The weights of the flange rows, (N, 6)."""
+        return self.w[self.n_cam :].reshape(self.n, 6)
 
-    z = np.zeros(12 + 6 * n)
-    if robust:  # the camera groups' start scales from the start's residuals (flange rows: 0)
-        e0 = cam_raw(z)
-        for gi, g in enumerate(groups[:-2]):
-            if g not in fixed:
-                sig[g] = max(residual_scale(e0[gid[:n_cam] == gi], 12), NOISE_FLOORS[g])
-        rw = np.sqrt(irls_weights(standardised(z), loss))
+    def jac_fun(self, zz: NDArray, f0: NDArray) -> ArrowheadBlocks:
+        """Forward-difference arrowhead Jacobian of the weighted rows at ``zz``."""
+        return jacobian_blocks(self.cam_fun, zz, f0, 12, self.n, self.w_prior(), self.starts)
+
+
+@dataclass(frozen=True, eq=False)
+class _VCE:
+    """Where the variance-component loop ended: the unknowns, the last solve and its weights."""
+
+    z: NDArray
+    fit: ArrowheadFit
+    rw_used: NDArray
+    nfev: int
+    trace: list[tuple[int, float]]
+    fun0: float
+    converged: bool
+    redund: dict[str, float]
+    it: int
+
+
+def _robust_start(problem: _Problem, z: NDArray, fixed: Mapping[str, float], loss: str) -> NDArray:
+    """The camera groups' start scales (in place on ``problem.sig``) from the start's residuals
+    (flange rows: 0); returns the square roots of the start's robust weights."""
+    e0 = problem.cam_raw(z)
+    gid_cam = problem.gid[: problem.n_cam]
+    for gi, g in enumerate(problem.groups[:-2]):
+        if g not in fixed:
+            problem.sig[g] = max(residual_scale(e0[gid_cam == gi], 12), NOISE_FLOORS[g])
+    return np.sqrt(irls_weights(problem.standardised(z), loss))
+
+
+def _run_vce(
+    problem: _Problem,
+    z: NDArray,
+    rw: NDArray,
+    fixed: Mapping[str, float],
+    loss: str,
+    max_vce: int,
+) -> _VCE:
+    """Variance-component estimation from the unknowns ``z`` and the square roots ``rw`` of the
+    robust weights (with a robust loss, IRLS inside it): alternate the weighted
+    Levenberg-Marquardt solve and the re-estimation of the scales (in place on ``problem.sig``)
+    until stable."""
+    n_cam = problem.n_cam
+    w = problem.w
+    robust = loss != "linear"
     rw_used = rw
-    t0 = time.perf_counter()
     nfev = 0
     trace: list[tuple[int, float]] = []
     fun0 = float("nan")
@@ -309,46 +399,73 @@ def refine_ml(
     redund: dict[str, float] = {}
     it = 0
     for it in range(1, (2 if robust else 1) * max_vce + 1):
-        w[:] = rw / sigma_rows()
+        w[:] = rw / problem.sigma_rows()
         if it == 1:
-            fun0 = float(np.sqrt(np.mean(np.concatenate([cam_fun(z), w[n_cam:] * z[12:]]) ** 2)))
-        fit = levenberg_marquardt(cam_fun, jac_fun, z, 12, w[n_cam:].reshape(n, 6))
+            fun0 = float(
+                np.sqrt(np.mean(np.concatenate([problem.cam_fun(z), w[n_cam:] * z[12:]]) ** 2))
+            )
+        fit = levenberg_marquardt(problem.cam_fun, problem.jac_fun, z, 12, problem.w_prior())
         z = fit.z
         nfev += fit.nfev + 18 * fit.njev
-        e = np.concatenate([fit.cam, fit.prior.ravel()]) if not robust else standardised(z)
+        e = np.concatenate([fit.cam, fit.prior.ravel()]) if not robust else problem.standardised(z)
         trace.append((nfev, float(np.sqrt(np.mean(e**2)))))
         h_cam, h_prior, _ = leverages(fit.jac)
         h = np.concatenate([h_cam, h_prior.ravel()])  # 1 - h: each row's redundancy
-        change = _update_scales(sig, e, h, gid, groups, fixed, redund, robust)
+        change = _update_scales(
+            problem.sig, e, h, problem.gid, problem.groups, fixed, redund, robust
+        )
         rw_used = rw
         if robust:
-            rw = np.sqrt(irls_weights(standardised(z), loss))
+            rw = np.sqrt(irls_weights(problem.standardised(z), loss))
             change = max(change, float(np.max(np.abs(rw - rw_used))))
         if change < _VCE_TOL:
             converged = True
             break
+    return _VCE(z, fit, rw_used, nfev, trace, fun0, converged, redund, it)
+
+
+def _result(
+    problem: _Problem,
+    vce: _VCE,
+    unpack: Callable[[NDArray], tuple[NDArray, NDArray, NDArray]],
+    fixed: Mapping[str, float],
+    loss: str,
+    t0: float,
+    X0: NDArray,
+    Y0: NDArray,
+    setup: Setup,
+) -> RefineResult:
+    """The result at the end of the loop: X, Y, the covariance of ``[omega_X, dt_X, omega_Y,
+    dt_Y]`` at the final scales, the final RMS whitened residual and the noise scales."""
+    n, n_cam, z = problem.n, problem.n_cam, vce.z
     # The covariance with the final scales: the last solve's weights differ from them by less
     # than the convergence tolerance; rescale the Jacobian's rows to the final scales.
-    w_final = rw_used / sigma_rows()
-    ratio = w_final / w
-    cov = leverages(fit.jac.scaled(ratio[:n_cam], ratio[n_cam:].reshape(n, 6)))[2]
+    w_final = vce.rw_used / problem.sigma_rows()
+    ratio = w_final / problem.w
+    cov = leverages(vce.fit.jac.scaled(ratio[:n_cam], ratio[n_cam:].reshape(n, 6)))[2]
     res_final = float(
         np.sqrt(
-            np.mean(np.concatenate([w_final[:n_cam] * cam_raw(z), w_final[n_cam:] * z[12:]]) ** 2)
+            np.mean(
+                np.concatenate([w_final[:n_cam] * problem.cam_raw(z), w_final[n_cam:] * z[12:]])
+                ** 2
+            )
         )
     )
+    robust = loss != "linear"
     rscale = (
-        RobustScale(loss, 1.0, it, converged, int(np.sum(rw_used**2 < 0.5))) if robust else None
+        RobustScale(loss, 1.0, vce.it, vce.converged, int(np.sum(vce.rw_used**2 < 0.5)))
+        if robust
+        else None
     )
     X, Y, _ = unpack(z)
-    noise = NoiseScales(dict(sig), tuple(sorted(fixed)), redund, it, converged)
+    noise = NoiseScales(dict(problem.sig), tuple(sorted(fixed)), vce.redund, vce.it, vce.converged)
     return RefineResult(
         X=X,
         Y=Y,
         fun=res_final,
-        fun0=fun0,
-        nfev=nfev,
-        history=np.array(trace, dtype=float).reshape(-1, 2),
+        fun0=vce.fun0,
+        nfev=vce.nfev,
+        history=np.array(vce.trace, dtype=float).reshape(-1, 2),
         time_s=time.perf_counter() - t0,
         X0=X0,
         setup=setup,

@@ -13,8 +13,8 @@ rows depend on (X, Y) and on its own flange correction ``delta_i``. Eliminating 
 (the Schur complement of its 6 x 6 block) leaves a 12 x 12 information matrix per view, and the
 information of a set of views is their sum: it does not depend on the views' order, and adding
 or removing a view is one addition. The inverse of the sum is the Cramér-Rao bound of
-``[omega_X, dt_X, omega_Y, dt_Y]``, the parametrisation of :mod:`handeye.uncertainty` (its
-upper-left 6 x 6 block is the predicted covariance of X).
+``[omega_X, dt_X, omega_Y, dt_Y]``, the parametrisation of :mod:`handeye.calibration.uncertainty`
+(its upper-left 6 x 6 block is the predicted covariance of X).
 """
 
 from __future__ import annotations

@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from handeye.errors import HandEyeError
 from handeye.refine.bundle import refine_xy
-from handeye.refine.metaheuristics import REFINE_OPTIMIZERS, refine
+from handeye.refine.metaheuristics import REFINE_OPTIMIZERS, refine_x
 from handeye.refine.ml import refine_ml
 from handeye.refine.result import RefineResult
 from handeye.setup import Setup
@@ -154,7 +154,7 @@ def _ml(F, C, X0, Y0, setup: Setup, ctx: RefineContext) -> RefineResult:
 
 def _metaheuristic(F, C, X0, Y0, setup: Setup, ctx: RefineContext, optimizer: str):
     """:func:`refine` of X alone with its defaults and the context's seed; Y0 is not used."""
-    return refine(F, C, X0, setup=setup, optimizer=optimizer, seed=ctx.seed)
+    return refine_x(F, C, X0, setup=setup, optimizer=optimizer, seed=ctx.seed)
 
 
 REFINERS: dict[str, Refiner] = {

@@ -71,7 +71,7 @@ class RefineResult:
         The geodesic objective's weight (rad/m), else None.
     cov_xy : ndarray, shape (12, 12) or None
         The maximum-likelihood refiner's covariance of ``[omega_X, dt_X, omega_Y, dt_Y]``
-        (rad, m; see :mod:`handeye.uncertainty`), else None.
+        (rad, m; see :mod:`handeye.calibration.uncertainty`), else None.
     noise : NoiseScales or None
         The noise scales the maximum-likelihood refiner estimated or was given, else None.
     robust_scale : RobustScale or None

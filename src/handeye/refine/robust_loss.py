@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import InvalidArgumentError
+from handeye.stats import MAD_TO_SIGMA
 
 __all__ = [
     "GAUSSIAN_EFFICIENCY",
@@ -57,8 +58,6 @@ ROBUST_LOSSES = ("linear", "huber", "cauchy")
 GAUSSIAN_EFFICIENCY = 0.98
 #: Tuning constants (multiples of sigma) for :data:`GAUSSIAN_EFFICIENCY`.
 TUNING = {"huber": 1.7459238733796212, "cauchy": 3.3961741159833108}
-#: MAD of a zero-mean Gaussian -> its standard deviation: 1 / Phi^-1(3/4).
-MAD_TO_SIGMA = 1.482602218505602
 #: Relative change of the scale at which its re-estimation stops.
 SCALE_TOL = 1e-2
 #: Most rounds of scale re-estimation.

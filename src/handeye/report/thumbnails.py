@@ -2,9 +2,9 @@
 the chosen calibration, for every view of the data set, kept or left out.
 
 The reprojection is the check users trust most: the board's points predicted from the robot
-pose alone, ``inv(H_i @ X) @ Y`` (see :func:`handeye.evaluation.predict_cam_target`), projected
-with the intrinsics used. Green crosses: detected; red circles: reprojected. A view left out is
-detected again to show what the detector saw (its reason is printed under it).
+pose alone, ``inv(H_i @ X) @ Y`` (see :func:`handeye.calibration.evaluation.predict_cam_target`),
+projected with the intrinsics used. Green crosses: detected; red circles: reprojected. A view left
+out is detected again to show what the detector saw (its reason is printed under it).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import base64
 import html
 from dataclasses import dataclass
 
-from handeye.evaluation import predict_cam_target
+from handeye.calibration.evaluation import predict_cam_target
 from handeye.report.names import skipped_views, view_anchor
 
 __all__ = ["ViewThumbnail", "thumbnails_html", "view_thumbnails"]

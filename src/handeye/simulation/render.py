@@ -39,7 +39,12 @@ def _ideal_pixel_map(
     yy, xx = np.mgrid[0:height, 0:width].astype(np.float64)
     pix = np.stack([xx.ravel(), yy.ravel()], axis=1).reshape(-1, 1, 2)
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10)
-    ideal = cv2.undistortPoints(pix, Km, np.array(dist), None, None, Km, crit)
+    # OpenCV 4 names the iterated undistortion undistortPointsIter; OpenCV 5 folds it into
+    # undistortPoints with a criteria argument (and drops the other name).
+    if hasattr(cv2, "undistortPointsIter"):
+        ideal = cv2.undistortPointsIter(pix, Km, np.array(dist), None, Km, crit)
+    else:
+        ideal = cv2.undistortPoints(pix, Km, np.array(dist), None, None, Km, crit)
     ideal = ideal.reshape(height, width, 2)
     x0, y0 = np.floor(ideal.reshape(-1, 2).min(axis=0)) - 2
     out = ideal.astype(np.float32)

@@ -35,7 +35,7 @@ sigma`` (< 2.2 px) of its prediction; the local homography's own error under len
 grows with the square of the window and stays below 1% of a square for the distortions of
 ordinary lenses. ``MIN_TOLERANCE_PX`` (2.5 px) covers the first, ``CORNER_TOLERANCE`` (10% of a
 square) the second, and a corner off by a tenth of a square is a detector failure, not noise.
-The finer test scales the same model by the view's own residuals (:func:`handeye.robust.
+The finer test scales the same model by the view's own residuals (:func:`handeye.vision.robust.
 norm_threshold`, two dimensions).
 """
 
@@ -47,7 +47,7 @@ import cv2
 import numpy as np
 from scipy.special import erf
 
-from handeye.robust import norm_threshold
+from handeye.vision.robust import norm_threshold
 
 __all__ = ["CornerResult", "find_corners"]
 

@@ -383,14 +383,10 @@ def _blob_detector(size, blob_params):
 
 
 def _detect_circles(gray, target: CircleGrid, name, size, blob_params) -> Detection:
+    """The dots of a circle grid (blob centres, pixels), oriented by the larger origin dot if
+    the grid has one."""
     detector = _blob_detector(size, blob_params)
-    pattern = (target.cols, target.rows)
-    kind = cv2.CALIB_CB_ASYMMETRIC_GRID if target.asymmetric else cv2.CALIB_CB_SYMMETRIC_GRID
-    ok, centres = cv2.findCirclesGrid(gray, pattern, flags=kind, blobDetector=detector)
-    if not ok:
-        ok, centres = cv2.findCirclesGrid(
-            gray, pattern, flags=kind | cv2.CALIB_CB_CLUSTERING, blobDetector=detector
-        )
+    ok, centres = _find_circle_grid(gray, target, detector)
     what = "asymmetric" if target.asymmetric else "symmetric"
     if not ok:
         return _fail(
@@ -402,27 +398,9 @@ def _detect_circles(gray, target: CircleGrid, name, size, blob_params) -> Detect
         if perm is None:
             return _fail(name, size, reason)
         return _success(name, size, target, perm, raw, n)
-
-    keypoints = detector.detect(gray)
-    kp_xy = np.array([k.pt for k in keypoints])
-    kp_size = np.array([k.size for k in keypoints])
-    nearest = np.argmin(np.linalg.norm(raw[:, None] - kp_xy[None], axis=-1), axis=1)
-    spacing = _grid_spacing(raw, target.rows, target.cols)
-    if np.any(np.linalg.norm(kp_xy[nearest] - raw, axis=1) > 0.25 * spacing):
-        return _fail(name, size, "circle grid centres do not match the detected blobs")
-    ratio = kp_size[nearest] / spacing
-    order = np.argsort(ratio)
-    big, runner_up = order[-1], order[-2]
-    if ratio[big] < MIN_ORIGIN_DOT_RATIO * ratio[runner_up]:
-        return _fail(
-            name,
-            size,
-            "no single larger origin dot: the largest dot is only "
-            f"{ratio[big] / ratio[runner_up]:.2f} times the next (need >= {MIN_ORIGIN_DOT_RATIO})",
-        )
-    corners = {0, target.cols - 1, (target.rows - 1) * target.cols, target.rows * target.cols - 1}
-    if int(big) not in corners:
-        return _fail(name, size, "the larger dot is not at a corner of the circle grid")
+    big, reason = _origin_dot(gray, target, detector, raw)
+    if big is None:
+        return _fail(name, size, reason)
 
     def score(perm):
         return 0.0 if perm[big] == 0 else 1.0
@@ -438,6 +416,42 @@ def _detect_circles(gray, target: CircleGrid, name, size, blob_params) -> Detect
             f"{target.cols} grid seen from the front (rows and cols swapped?)",
         )
     return _success(name, size, target, perm, raw, n)
+
+
+def _find_circle_grid(gray, target: CircleGrid, detector):
+    """OpenCV's circle grid search, retried with clustering: (found, centres in pixels)."""
+    pattern = (target.cols, target.rows)
+    kind = cv2.CALIB_CB_ASYMMETRIC_GRID if target.asymmetric else cv2.CALIB_CB_SYMMETRIC_GRID
+    ok, centres = cv2.findCirclesGrid(gray, pattern, flags=kind, blobDetector=detector)
+    if not ok:
+        ok, centres = cv2.findCirclesGrid(
+            gray, pattern, flags=kind | cv2.CALIB_CB_CLUSTERING, blobDetector=detector
+        )
+    return ok, centres
+
+
+def _origin_dot(gray, target: CircleGrid, detector, raw: np.ndarray):
+    """The index in ``raw`` (grid centres, pixels) of the single larger dot at a grid corner,
+    from the blobs' sizes; (None, why) if there is none."""
+    keypoints = detector.detect(gray)
+    kp_xy = np.array([k.pt for k in keypoints])
+    kp_size = np.array([k.size for k in keypoints])
+    nearest = np.argmin(np.linalg.norm(raw[:, None] - kp_xy[None], axis=-1), axis=1)
+    spacing = _grid_spacing(raw, target.rows, target.cols)
+    if np.any(np.linalg.norm(kp_xy[nearest] - raw, axis=1) > 0.25 * spacing):
+        return None, "circle grid centres do not match the detected blobs"
+    ratio = kp_size[nearest] / spacing
+    order = np.argsort(ratio)
+    big, runner_up = order[-1], order[-2]
+    if ratio[big] < MIN_ORIGIN_DOT_RATIO * ratio[runner_up]:
+        return None, (
+            "no single larger origin dot: the largest dot is only "
+            f"{ratio[big] / ratio[runner_up]:.2f} times the next (need >= {MIN_ORIGIN_DOT_RATIO})"
+        )
+    corners = {0, target.cols - 1, (target.rows - 1) * target.cols, target.rows * target.cols - 1}
+    if int(big) not in corners:
+        return None, "the larger dot is not at a corner of the circle grid"
+    return big, ""
 
 
 def _aruco_parameters(aruco_params):

@@ -50,7 +50,6 @@ from typing import Any
 import numpy as np
 
 from handeye.errors import DetectionError, HandEyeWarning, InvalidArgumentError, InvalidPoseError
-from handeye.robust import robust_threshold
 from handeye.setup import Setup
 from handeye.vision.detect import Detection, detect, read_image
 from handeye.vision.intrinsics import INTRINSICS_MODES, IntrinsicsResult, calibrate_intrinsics
@@ -61,6 +60,7 @@ from handeye.vision.orientation import (
 )
 from handeye.vision.pnp import PoseEstimate, check_intrinsics, estimate_pose
 from handeye.vision.pose_quality import pooled_sigma_px, undetermined
+from handeye.vision.robust import robust_threshold
 from handeye.vision.targets import Target
 
 __all__ = ["ViewSet", "detect_views", "rotation_angle_deg"]

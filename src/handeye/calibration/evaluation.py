@@ -29,7 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.calibration import FoldResult, calibrate, calibrate_leave_one_out, closing_spread
+from handeye.calibration.leave_one_out import FoldResult, calibrate_leave_one_out
+from handeye.calibration.solve import closing_spread, solve_closed_form
 from handeye.errors import HandEyeError
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import invert, pose_distance, transform_points
@@ -48,11 +49,17 @@ __all__ = [
 
 #: ``fit(T_base_flange, T_cam_target, train) -> (X, Y)`` on a subset of views (metres); ``train``
 #: holds the subset's indices into the full view list (for per-view side data).
-FitFunction = Callable[[NDArray, NDArray, NDArray], tuple[NDArray, NDArray]]
+FitFunction = Callable[
+    [NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]],
+    tuple[NDArray[np.float64], NDArray[np.float64]],
+]
 
 
 def spread_mm_deg(
-    T_base_flange: NDArray, T_cam_target: NDArray, X: NDArray, setup: Setup | str
+    T_base_flange: NDArray[np.float64],
+    T_cam_target: NDArray[np.float64],
+    X: NDArray[np.float64],
+    setup: Setup | str,
 ) -> tuple[float, float]:
     """Closing-transform spread of X: (RMS translation mm, RMS rotation deg)."""
     s = closing_spread(T_base_flange, T_cam_target, X, setup)
@@ -60,8 +67,11 @@ def spread_mm_deg(
 
 
 def predict_cam_target(
-    T_base_flange: NDArray, X: NDArray, Y: NDArray, setup: Setup | str
-) -> NDArray:
+    T_base_flange: NDArray[np.float64],
+    X: NDArray[np.float64],
+    Y: NDArray[np.float64],
+    setup: Setup | str,
+) -> NDArray[np.float64]:
     """Board pose in the camera predicted through the robot chain, ``inv(H_i @ X) @ Y``.
 
     Parameters
@@ -83,12 +93,12 @@ def predict_cam_target(
 
 
 def reprojection_residuals(
-    T_cam_target: NDArray | Sequence[NDArray],
-    object_points: Sequence[NDArray],
-    uv: Sequence[NDArray],
-    K: NDArray,
-    dist: NDArray | None,
-) -> list[NDArray]:
+    T_cam_target: NDArray[np.float64] | Sequence[NDArray[np.float64]],
+    object_points: Sequence[NDArray[np.float64]],
+    uv: Sequence[NDArray[np.float64]],
+    K: NDArray[np.float64],
+    dist: NDArray[np.float64] | None,
+) -> list[NDArray[np.float64]]:
     """Detected minus projected image points per view (each (M_i, 2), pixels)."""
     return [
         np.asarray(q, float) - project_pinhole(transform_points(C, np.asarray(P, float)), K, dist)
@@ -143,22 +153,26 @@ class HeldOut:
 
 
 class ClosedFormFit:
-    """A :data:`FitFunction` running one closed form of :func:`handeye.calibrate`.
+    """A :data:`FitFunction` running one closed form of :func:`handeye.calibrate` on validated
+    poses, without calibrate's checks of the result.
 
     With ``pairs="all"`` it also gives every leave-one-view-out fold at once
-    (:meth:`all_folds`, :func:`handeye.calibration.calibrate_leave_one_out`: the all-pairs
-    moments minus the held-out view's pairs, O(N) per fold), which :func:`heldout_errors` uses.
+    (:meth:`all_folds`, :func:`handeye.calibration.leave_one_out.calibrate_leave_one_out`: the
+    all-pairs moments minus the held-out view's pairs, O(N) per fold), which :func:`heldout_errors`
+    uses.
     """
 
     def __init__(self, method: str, setup: Setup | str, pairs: str = "all") -> None:
         self.method, self.setup, self.pairs = method, Setup.parse(setup), pairs
 
-    def __call__(self, F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
+    def __call__(
+        self, F: NDArray[np.float64], C: NDArray[np.float64], train: NDArray[np.int64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(X, Y), metres, of the closed form on the views F, C (``train`` unused)."""
-        res = calibrate(F, C, self.setup, self.method, self.pairs)
-        return res.X, res.Y
+        sol = solve_closed_form(F, C, self.setup, self.method, self.pairs)
+        return sol.X, sol.Y
 
-    def all_folds(self, F: NDArray, C: NDArray) -> list[FoldResult] | None:
+    def all_folds(self, F: NDArray[np.float64], C: NDArray[np.float64]) -> list[FoldResult] | None:
         """Per view i of F, C: (X, Y) calibrated without view i, or the error; None when the
         pairing does not allow it (only ``"all"`` keeps a fold's pairs a subset of all)."""
         if self.pairs != "all":
@@ -172,15 +186,15 @@ def closed_form_fit(method: str, setup: Setup | str, pairs: str = "all") -> Clos
 
 
 def heldout_errors(
-    T_base_flange: NDArray,
-    T_cam_target: NDArray,
+    T_base_flange: NDArray[np.float64],
+    T_cam_target: NDArray[np.float64],
     setup: Setup | str,
     fit: FitFunction,
     *,
-    object_points: Sequence[NDArray] | None = None,
-    uv: Sequence[NDArray] | None = None,
-    K: NDArray | None = None,
-    dist: NDArray | None = None,
+    object_points: Sequence[NDArray[np.float64]] | None = None,
+    uv: Sequence[NDArray[np.float64]] | None = None,
+    K: NDArray[np.float64] | None = None,
+    dist: NDArray[np.float64] | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> HeldOut:
     """Leave-one-view-out prediction of each view's board pose (and image points).

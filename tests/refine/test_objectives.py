@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from handeye.geometry.se3 import exp_se3, invert
-from handeye.objectives import (
+from handeye.refine.objectives import (
     GeodesicObjective,
     PaperObjective,
     make_objective,

@@ -33,12 +33,12 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import quad as integrate
 from scipy.optimize import brentq
-from scipy.stats import chi2
 
 from handeye.geometry.averaging import mean_transform
 from handeye.geometry.se3 import invert
 from handeye.geometry.so3 import hat, rotvec_from_matrix
 from handeye.setup import Setup
+from handeye.stats import chi2_pdf, chi2_ppf
 
 __all__ = [
     "SUSPECT_ALPHA",
@@ -268,7 +268,7 @@ def _t_consistency() -> float:
     nu = T_DOF
 
     def excess(c: float) -> float:
-        f = lambda x: (nu + 6.0) * (x / c) / (nu + x / c) * chi2.pdf(x, 6)  # noqa: E731
+        f = lambda x: (nu + 6.0) * (x / c) / (nu + x / c) * chi2_pdf(x, 6)  # noqa: E731
         return float(integrate(f, 0.0, np.inf)[0]) - 6.0
 
     return float(brentq(excess, 0.05, 1.0))
@@ -380,7 +380,7 @@ def flag_deviations(
         The false-alarm probability per good view, both tests together.
     """
     n = len(H)
-    q = float(chi2.ppf(1.0 - alpha / 2.0, 3))
+    q = chi2_ppf(1.0 - alpha / 2.0, 3)
     dev = closing_deviations(H, X, C, mean_transform(H @ X @ C))
     rot_deg = np.degrees(np.linalg.norm(dev[:, :3], axis=1))
     trans_mm = 1e3 * np.linalg.norm(dev[:, 3:], axis=1)

@@ -5,7 +5,7 @@ Noise model. For a hand-eye transform X, each view i closes the chain ``Y_i = H_
 An inlier's deviation twist ``delta_i`` of ``Y_i`` from Y is Gaussian with its own covariance
 ``Sigma_i``: robot noise through the view's lever arm plus the board pose's noise (PnP's
 covariance when given, else rotation, lateral and depth scales), the scales estimated by
-maximum likelihood over the inliers (:mod:`handeye.view_noise`). So
+maximum likelihood over the inliers (:mod:`handeye.calibration.view_noise`). So
 ``e_i = delta_i^T Sigma_i^-1 delta_i`` follows a chi-square law with 6 degrees of freedom,
 whatever the view's distance, tilt or lever arm, and a view is an outlier when ``e_i`` exceeds
 its ``1 - alpha`` quantile (alpha = :data:`OUTLIER_ALPHA`): under the model, a fraction alpha
@@ -33,19 +33,15 @@ Deterministic per seed: the only randomness is the subset draw from ``np.random.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
-from scipy.stats import chi2
+from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import InvalidArgumentError
-from handeye.geometry.averaging import mean_transform
-from handeye.geometry.se3 import pose_distance
-from handeye.setup import Setup
-from handeye.solvers.batch import solvable_sets, solve_batch, stacked_motions
-from handeye.view_noise import (
+from handeye.calibration.solve import solve_method
+from handeye.calibration.view_noise import (
     ViewNoise,
     closing_deviations,
     fit_view_noise,
@@ -53,6 +49,14 @@ from handeye.view_noise import (
     robot_adjoints,
     whitened_scores,
 )
+from handeye.errors import HandEyeWarning, InvalidArgumentError
+from handeye.geometry.averaging import mean_transform
+from handeye.geometry.se3 import pose_distance
+from handeye.setup import Setup
+from handeye.solvers.batch import solvable_sets, solve_batch, stacked_motions
+from handeye.solvers.diagnostics import MotionDiagnostics, diagnose_motions, require_solvable
+from handeye.solvers.motions import Motions, motions_from_poses
+from handeye.stats import chi2_ppf, median_norm
 
 ROBUST_MODES = ("none", "ransac", "lmeds")
 #: Fraction of good views the outlier test rejects under the noise model.
@@ -60,7 +64,7 @@ OUTLIER_ALPHA = 1e-3
 #: Degrees of freedom of a view's scaled residual (3 rotation + 3 translation).
 RESIDUAL_DOF = 6
 #: Median of the norm of a 3-D standard Gaussian vector: sqrt(chi2.ppf(0.5, 3)).
-MEDIAN_NORM_3D = float(np.sqrt(chi2.ppf(0.5, 3)))
+MEDIAN_NORM_3D = median_norm(3)
 #: Number of minimal-subset hypotheses drawn.
 N_HYPOTHESES = 500
 #: Minimal subset size (three views give three motions with two independent axes).
@@ -92,8 +96,8 @@ class RobustReport:
     threshold : float
         ``tau^2``, the chi-square quantile a view's score must not exceed.
     noise : str
-        The noise scales estimated from the inliers (:class:`handeye.view_noise.ViewNoise`),
-        with their units.
+        The noise scales estimated from the inliers
+        (:class:`handeye.calibration.view_noise.ViewNoise`), with their units.
     rot_dev_deg, trans_dev_mm : ndarray, shape (N,)
         Each view's closing deviation from the final fit (degrees, millimetres).
     flipped : ndarray of bool, shape (N,)
@@ -135,7 +139,7 @@ class RobustReport:
 
 def outlier_threshold(alpha: float = OUTLIER_ALPHA) -> float:
     """tau^2: the (1 - alpha) quantile of chi-square with :data:`RESIDUAL_DOF` degrees."""
-    return float(chi2.ppf(1.0 - alpha, RESIDUAL_DOF))
+    return chi2_ppf(1.0 - alpha, RESIDUAL_DOF)
 
 
 def _deviations(
@@ -301,7 +305,7 @@ def robust_views(
     r, d, e, _ = _best_of_pair(H, Xh, C, T_cam_target_alt, Yh, w)
     med = np.median(e, axis=1)
     h_lmeds = int(np.argmin(med))
-    c2 = float(med[h_lmeds]) / chi2.ppf(0.5, RESIDUAL_DOF) * (1.0 + 5.0 / (n - SUBSET_SIZE)) ** 2
+    c2 = float(med[h_lmeds]) / chi2_ppf(0.5, RESIDUAL_DOF) * (1.0 + 5.0 / (n - SUBSET_SIZE)) ** 2
     w = (w[0] * np.sqrt(c2), w[1] * np.sqrt(c2))
     tau2 = outlier_threshold()
     if mode == "ransac":
@@ -310,7 +314,7 @@ def robust_views(
         h = h_lmeds
     X, Y = Xh[h], Yh[h]
     # First inliers: the isotropic scores of the chosen hypothesis; from there on each view is
-    # judged against its own covariance (handeye.view_noise), refitted on the inliers.
+    # judged against its own covariance (handeye.calibration.view_noise), refitted on the inliers.
     r, d, e, flip = _best_of_pair(H, X, C, T_cam_target_alt, Y, w)
     inl = e <= tau2
     noise = None
@@ -340,3 +344,90 @@ def robust_views(
         n_hypotheses=len(subsets),
     )
     return X, report
+
+
+def check_cam_shapes(cov: ArrayLike | None, n: int) -> NDArray[np.float64] | None:
+    """``cov_cam_target`` (the board poses' covariance shapes) as an (N, 6, 6) array of
+    symmetric positive-definite matrices, or None; an error that names the view otherwise."""
+    if cov is None:
+        return None
+    S = np.asarray(cov, dtype=float)
+    if S.shape != (n, 6, 6):
+        raise InvalidArgumentError(f"cov_cam_target: expected shape ({n}, 6, 6), got {S.shape}")
+    sym = np.allclose(S, np.swapaxes(S, 1, 2), rtol=1e-8, atol=0.0)
+    if not (np.isfinite(S).all() and sym and (np.linalg.eigvalsh(S)[:, 0] > 0).all()):
+        bad = (
+            int(np.flatnonzero(~np.isfinite(S).all(axis=(1, 2)))[0])
+            if not np.isfinite(S).all()
+            else None
+        )
+        where = f" (view {bad} is not finite)" if bad is not None else ""
+        raise InvalidArgumentError(
+            "cov_cam_target: expected finite, symmetric, positive-definite 6x6 matrices" + where
+        )
+    return S
+
+
+@dataclass(frozen=True, eq=False)
+class RobustSolution:
+    """:func:`solve_robust`'s outcome: the closed form on the inliers, and the report.
+
+    Attributes
+    ----------
+    X, Y : ndarray, shape (4, 4)
+        On the inliers, metres (Y None for an AX = XB method: the caller takes the chordal
+        mean of the inliers' estimates).
+    T_cam_target : ndarray, shape (N, 4, 4)
+        Every view's board pose, the flipped views' replaced by their mirror solution.
+    motions : Motions
+        The inliers' motions.
+    diagnostics : MotionDiagnostics
+        The inliers' motion diagnostics.
+    report : RobustReport
+    """
+
+    X: NDArray[np.float64]
+    Y: NDArray[np.float64] | None
+    T_cam_target: NDArray[np.float64]
+    motions: Motions
+    diagnostics: MotionDiagnostics
+    report: RobustReport
+
+
+def solve_robust(
+    F: NDArray[np.float64],
+    C: NDArray[np.float64],
+    setup: Setup,
+    method: str,
+    pairs: str | ArrayLike,
+    mode: str,
+    seed: int | np.random.Generator,
+    C_alt: NDArray[np.float64] | None = None,
+    cam_shape: NDArray[np.float64] | None = None,
+    stacklevel: int = 2,
+) -> RobustSolution:
+    """Outlier views left out (:func:`robust_views`), flipped board poses repaired, and the
+    closed form ``method`` solved on the inliers: :func:`handeye.calibrate`'s robust steps on
+    validated poses F, C (metres).
+
+    The motions of all views must determine X (:class:`~handeye.errors.DegenerateMotionError`
+    otherwise); their soft problems are issued as :class:`~handeye.errors.HandEyeWarning`.
+    """
+    motions = motions_from_poses(F, C, setup, pairs)
+    diag = diagnose_motions(motions, F.shape[0])
+    require_solvable(diag)
+    for w in diag.warnings:
+        warnings.warn(w, HandEyeWarning, stacklevel=stacklevel + 1)
+
+    def fit(idx: NDArray[np.int64], C_sub: NDArray[np.float64]) -> NDArray[np.float64]:
+        m = motions_from_poses(F[idx], C_sub, setup, pairs)
+        return solve_method(method, F[idx], C_sub, setup, m)[0]
+
+    _, report = robust_views(F, C, setup, fit, mode, seed, C_alt, cam_shape)
+    if report.flipped.any() and C_alt is not None:
+        C = np.where(report.flipped[:, None, None], C_alt, C)
+    idx = np.flatnonzero(report.inliers)
+    motions = motions_from_poses(F[idx], C[idx], setup, pairs)
+    diag = diagnose_motions(motions, len(idx))
+    X, Y = solve_method(method, F[idx], C[idx], setup, motions)
+    return RobustSolution(X, Y, C, motions, diag, report)

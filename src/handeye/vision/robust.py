@@ -7,10 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.special import gammainc, gammaincinv
 
-#: MAD -> standard deviation for Gaussian errors.
-MAD_TO_SIGMA = 1.4826
+from handeye.stats import MAD_TO_SIGMA, chi2_cdf, chi2_ppf, median_norm
 
 
 @dataclass(frozen=True)
@@ -51,11 +49,6 @@ def robust_threshold(
     mad = float(np.median(np.abs(v - med)))
     thr = max(floor, ratio * med, med + k * MAD_TO_SIGMA * mad)
     return RobustThreshold(med, mad, thr, k, floor, ratio)
-
-
-#: Median of the norm of a d-dimensional standard Gaussian vector, d = 1, 2, 3:
-#: sqrt(chi2.ppf(0.5, d)).
-_MEDIAN_NORM = {1: 0.6744897501960817, 2: 1.1774100225154747, 3: 1.5381722544550522}
 
 
 @dataclass(frozen=True)
@@ -100,11 +93,10 @@ def norm_threshold(values: ArrayLike, alpha: float, dof: int = 3) -> NormThresho
     and so halves the scale's sampling error on 10 to 20 views.
     """
     v = np.asarray(values, dtype=float)
-    q = float(2.0 * gammaincinv(dof / 2.0, 1.0 - alpha))  # chi2.ppf(1 - alpha, dof)
-    sigma = float(np.median(v)) / _MEDIAN_NORM[dof]
+    q = chi2_ppf(1.0 - alpha, dof)
+    sigma = float(np.median(v)) / median_norm(dof)
     if sigma > 0:
         kept = v[v <= sigma * np.sqrt(q)]
-        # P(chi2_k < q) is the regularised lower incomplete gamma P(k / 2, q / 2).
-        ratio = gammainc(dof / 2.0 + 1.0, q / 2.0) / gammainc(dof / 2.0, q / 2.0)
+        ratio = float(chi2_cdf(q, dof + 2) / chi2_cdf(q, dof))
         sigma = float(np.sqrt(np.mean(kept**2) / (dof * ratio)))
     return NormThreshold(sigma, sigma * float(np.sqrt(q)), alpha, dof)

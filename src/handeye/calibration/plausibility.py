@@ -34,7 +34,12 @@ MAX_MOUNT_M = 0.5
 
 
 def implausible(
-    F: NDArray, C: NDArray, setup: Setup, X: NDArray, Y: NDArray, max_mount_m: float
+    F: NDArray[np.float64],
+    C: NDArray[np.float64],
+    setup: Setup,
+    X: NDArray[np.float64],
+    Y: NDArray[np.float64],
+    max_mount_m: float,
 ) -> str | None:
     """Why X, Y (metres) cannot be this setup's transforms for the poses F = ``T_base_flange``
     and C = ``T_cam_target`` (N, 4, 4), or None.
@@ -75,7 +80,10 @@ ALTERNATIVES = (
 )
 
 #: ``solve(T_base_flange, T_cam_target, setup) -> (X, Y, closing spread mm)``, metres.
-Solve = Callable[[NDArray, NDArray, Setup], tuple[NDArray, NDArray, float]]
+Solve = Callable[
+    [NDArray[np.float64], NDArray[np.float64], Setup],
+    tuple[NDArray[np.float64], NDArray[np.float64], float],
+]
 
 
 @dataclass(frozen=True)
@@ -100,8 +108,8 @@ class Fit:
     invert_robot: bool
     invert_camera: bool
     setup: Setup
-    X: NDArray
-    Y: NDArray
+    X: NDArray[np.float64]
+    Y: NDArray[np.float64]
     spread_mm: float
 
     @property
@@ -112,7 +120,7 @@ class Fit:
 
 
 def inversion_fits(
-    F: NDArray, C: NDArray, setup: Setup, max_mount_m: float, solve: Solve
+    F: NDArray[np.float64], C: NDArray[np.float64], setup: Setup, max_mount_m: float, solve: Solve
 ) -> list[Fit]:
     """The alternatives of :data:`ALTERNATIVES` under which ``solve`` gives a plausible
     calibration, lowest closing spread first (F, C as in :func:`implausible`).

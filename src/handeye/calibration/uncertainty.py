@@ -17,13 +17,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
 
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.so3 import rotvec_from_matrix
+from handeye.stats import norm_quantile
 
 __all__ = [
     "PARAMETRISATION",
@@ -41,20 +41,7 @@ PARAMETRISATION = (
 )
 
 
-@lru_cache(maxsize=1)
-def _unit_normals() -> NDArray[np.float64]:
-    """A fixed set of standard normal 3-vectors (a deterministic quadrature for norm quantiles)."""
-    return np.random.default_rng(20061014).standard_normal((40000, 3))
-
-
-def norm_quantile(cov3: NDArray, q: float = 0.95) -> float:
-    """The ``q`` quantile of ``|e|`` for ``e ~ N(0, cov3)`` (3 x 3), in cov3's unit."""
-    w = np.clip(np.linalg.eigvalsh(0.5 * (cov3 + cov3.T)), 0.0, None)
-    r = np.sqrt((_unit_normals() ** 2) @ w)
-    return float(np.quantile(r, q))
-
-
-def x_error_twist(X_hat: NDArray, X: NDArray) -> NDArray[np.float64]:
+def x_error_twist(X_hat: NDArray[np.float64], X: NDArray[np.float64]) -> NDArray[np.float64]:
     """``[omega (rad), dt (m)]`` (..., 6) of X (..., 4, 4) about X_hat, see PARAMETRISATION."""
     R_hat = X_hat[:3, :3]
     omega = rotvec_from_matrix(np.swapaxes(R_hat, -1, -2) @ X[..., :3, :3])
@@ -99,7 +86,9 @@ class Uncertainty:
         """95 % bound of X's translation error (the distance), millimetres."""
         return 1e3 * norm_quantile(self.cov_X[3:, 3:])
 
-    def contains(self, X_hat: NDArray, X_true: NDArray) -> tuple[bool, bool]:
+    def contains(
+        self, X_hat: NDArray[np.float64], X_true: NDArray[np.float64]
+    ) -> tuple[bool, bool]:
         """Whether X_true's rotation and translation errors about X_hat lie within the bounds."""
         e = x_error_twist(X_hat, X_true)
         return (
@@ -127,7 +116,7 @@ SubsetSolver = Callable[[NDArray[np.int64]], NDArray[np.float64]]
 
 def bootstrap_uncertainty(
     solve: SubsetSolver,
-    X_hat: NDArray,
+    X_hat: NDArray[np.float64],
     n_views: int,
     rng: np.random.Generator,
     n_samples: int = 100,
@@ -177,7 +166,7 @@ BatchSolver = Callable[[NDArray[np.int64]], NDArray[np.float64]]
 
 def bootstrap_batch(
     solve_many: BatchSolver,
-    X_hat: NDArray,
+    X_hat: NDArray[np.float64],
     n_views: int,
     rng: np.random.Generator,
     n_samples: int = 100,
@@ -206,7 +195,7 @@ def _check_sizes(n_views: int, n_samples: int) -> None:
         )
 
 
-def _from_twists(twists: list[NDArray], n_samples: int) -> Uncertainty:
+def _from_twists(twists: list[NDArray[np.float64]], n_samples: int) -> Uncertainty:
     """The bootstrap covariance of the resampled X's twists about the estimate."""
     if len(twists) < 10:
         raise InvalidArgumentError(
