@@ -14,7 +14,17 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import fdtrc, fdtri, gammainc, gammaincc, gammaincinv, gammaln, stdtr, xlogy
+from scipy.special import (
+    fdtrc,
+    fdtri,
+    gammainc,
+    gammaincc,
+    gammaincinv,
+    gammaln,
+    stdtr,
+    stdtrit,
+    xlogy,
+)
 
 __all__ = [
     "MAD_TO_SIGMA",
@@ -29,6 +39,7 @@ __all__ = [
     "median_norm",
     "norm_quantile",
     "paired_t_p",
+    "t_ppf",
 ]
 
 #: The median absolute deviation of a zero-mean Gaussian -> its standard deviation,
@@ -39,6 +50,11 @@ MAD_TO_SIGMA = 1.482602218505602
 def chi2_ppf(p: float, dof: float) -> float:
     """The ``p`` quantile of the chi-square law with ``dof`` degrees of freedom."""
     return float(2.0 * gammaincinv(dof / 2.0, p))
+
+
+def t_ppf(p: float, dof: float) -> float:
+    """The ``p`` quantile of Student's t law with ``dof`` degrees of freedom."""
+    return float(stdtrit(dof, p))
 
 
 def chi2_cdf(x: ArrayLike, dof: float) -> NDArray[np.float64]:

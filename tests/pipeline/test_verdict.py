@@ -56,7 +56,8 @@ def test_a_scale_error_the_data_show_is_do_not_use_with_its_advice():
     C[:, :3, 3] /= 1.144
     msg = scale_error(F, C, "eye_in_hand", X, target)
     assert msg is not None and "scaling them by 1.14" in msg
-    assert "square_m 0.0236 m is given, 0.027 m would fit" in msg
+    assert "square size looks 1.14x the given 23.6 mm: the robot's motion says 27.0 +- " in msg
+    assert "square_m: 0.027 would fit the robot" in msg
     pose_only = scale_error(F, C, "eye_in_hand", X, None)
     assert pose_only is not None and "length units" in pose_only
     g_mm, g_deg = TOLERANCES["good"]

@@ -95,3 +95,64 @@ def test_noisy_star_is_repaired_and_not_taken_for_scaled_input(seed):
         assert not [t for t in msgs if "after scaling them by" in t]
         assert bool([t for t in msgs if "joint linear system" in t]) == (method != "park")
         assert np.linalg.norm(res.X[:3, 3] - cap.X_true[:3, 3]) < 0.02
+
+
+@pytest.mark.parametrize("pairs", ["all", "consecutive"])
+def test_the_jackknife_equals_refitting_without_each_view(pairs):
+    """scale_jackknife's folds (the set's moments minus each view's motions) give the standard
+    error of refitting s on the motions that leave each view out, to rounding."""
+    from handeye.solvers.unknown_scale import scale_jackknife
+
+    rng = np.random.default_rng(6)
+    cap = simulate_capture(random_camera_poses(9, rng), rng, noise=NoiseModel())
+    m = motions_from_poses(cap.T_base_flange, _scaled(cap, 1.3), "eye_in_hand", pairs)
+    R = cap.X_true[:3, :3]
+    s = np.array([fit_scale(m.subset((m.pairs != v).all(axis=1)), R)[0][0] for v in range(9)])
+    ok = np.isfinite(s)
+    expected = np.sqrt((ok.sum() - 1) / ok.sum() * np.sum((s[ok] - s[ok].mean()) ** 2))
+    sigma, k = scale_jackknife(m, R)
+    assert k == ok.sum() >= 7
+    assert sigma == pytest.approx(expected, rel=1e-9)
+
+
+def test_an_exact_size_is_never_flagged_and_the_jackknife_is_calibrated():
+    """Metric camera translations (an exact target size), 200 captures of 4 to 20 views with
+    pose noise: scale_mismatch never fires; the factor's z-score against its jackknife standard
+    error has a standard deviation near 1 (0.7 to 1.4), so the statistical limit means what
+    its rate says."""
+    from handeye.solvers.unknown_scale import scale_jackknife, scale_mismatch
+
+    rng = np.random.default_rng(8)
+    z = []
+    for i in range(200):
+        n = 4 + i % 17
+        cap = simulate_capture(random_camera_poses(n, rng), rng, noise=NoiseModel())
+        m = motions_from_poses(cap.T_base_flange, cap.T_cam_target, "eye_in_hand", "all")
+        assert scale_mismatch(m, cap.X_true) is None
+        s = fit_scale(m, cap.X_true[:3, :3])[0][0]
+        sigma, _ = scale_jackknife(m, cap.X_true[:3, :3])
+        z.append((s - 1.0) / sigma)
+    assert 0.7 < np.std(z) < 1.4
+
+
+def test_a_factor_the_motions_fix_poorly_is_not_flagged():
+    """Camera translations 7 % long on 4 views: the fit's own uncertainty (s = 1.068 +- 0.018,
+    k = 4 folds) puts the limit at t(1 - alpha / 2, 3) sigma = 11 %, so the factor is not
+    flagged although it is over the 5 % floor; 12 views of the same error are."""
+    from handeye.solvers.unknown_scale import SCALE_ALPHA, scale_jackknife, scale_mismatch
+    from handeye.stats import t_ppf
+
+    found = []
+    for n, seed in ((4, 0), (12, 0)):
+        rng = np.random.default_rng(seed)
+        cap = simulate_capture(random_camera_poses(n, rng), rng, noise=NoiseModel())
+        m = motions_from_poses(cap.T_base_flange, _scaled(cap, 1.07), "eye_in_hand", "all")
+        s, res, _ = fit_scale(m, cap.X_true[:3, :3])
+        assert looks_scaled(s, res)[0]  # the practical conditions hold in both
+        sigma, k = scale_jackknife(m, cap.X_true[:3, :3])
+        limit = t_ppf(1 - SCALE_ALPHA / 2, k - 1) * sigma
+        found.append((scale_mismatch(m, cap.X_true), abs(s[0] - 1), limit))
+    (weak, dev4, limit4), (strong, dev12, limit12) = found
+    assert weak is None and dev4 < limit4
+    assert strong is not None and strong.limit == pytest.approx(max(0.05, limit12))
+    assert "+-" in strong.describe()

@@ -103,30 +103,47 @@ def scale_error(
     target: dict | None,
 ) -> str | None:
     """Why X's translation cannot be trusted when the camera translations (``T_cam_target``,
-    metres) fit the robot motions (``T_base_flange``) far better after one common factor
-    (:func:`handeye.solvers.unknown_scale.scale_mismatch`), at the chosen X (4, 4): the
-    target's size or a length unit is off. None when they fit as they are. With a target
-    description the advice names its size field and the value that would fit."""
+    metres) fit the robot motions (``T_base_flange``) far better after one common factor s, at
+    the chosen X (4, 4): the target's size or a length unit is off. None when they fit as they
+    are.
+
+    The test is :func:`handeye.solvers.unknown_scale.scale_mismatch`: s off 1 by more than 5 %
+    and by more than ``t(0.995, k - 1)`` times its jackknife standard error over the k views,
+    with the translation residual cut to a quarter or less. With a target description the
+    message names its size as the robot's motion measures it (the given size times s, with its
+    standard error), e.g. ``square size looks 0.8x the given 25 mm: the robot's motion says
+    20.0 +- 0.05 mm``, and the other lengths that scale with it."""
     found = scale_mismatch(motions_from_poses(T_base_flange, T_cam_target, setup, "all"), X)
     if found is None:
         return None
-    s, gain = found
-    size = next(((k, v) for k, v in (target or {}).items() if k in _SIZE_FIELDS and v), None)
-    if size is None:
-        advice = "check the length units of the robot and camera poses"
-    else:
-        advice = (
-            f"check the target's size: {size[0]} {size[1]:.4g} m is given, "
-            f"{size[1] * s:.4g} m would fit the robot (or the robot's length unit is off)"
-        )
+    fit = (
+        f"the camera translations fit the robot motions {found.gain:.3g}x better after scaling "
+        f"them by {found.describe()}"
+    )
+    sizes = {k: float(v) for k, v in (target or {}).items() if k in _SIZE_FIELDS and v}
+    if not sizes:
+        return f"{fit}: check the length units of the robot and camera poses"
+    key = next(k for k in _SIZE_FIELDS if k in sizes)
+    given, s = 1e3 * sizes[key], found.s
+    sigma = f" +- {given * found.sigma:.2g}" if np.isfinite(found.sigma) else ""
+    fits = ", ".join(f"{k}: {v * s:.4g}" for k, v in sizes.items() if k == key or k in _ALONG)
     return (
-        f"the camera translations fit the robot motions {gain:.3g}x better after scaling them "
-        f"by {s:.4g}: {advice}"
+        f"{_SIZE_FIELDS[key]} looks {s:.2f}x the given {given:.4g} mm: the robot's motion says "
+        f"{given * s:.1f}{sigma} mm ({fit}); check the target's {_SIZE_FIELDS[key]} ({fits} "
+        "would fit the robot) or the robot's length unit"
     )
 
 
-#: The target description's lengths that set the camera translations' scale.
-_SIZE_FIELDS = ("square_m", "pitch_m", "marker_m")
+#: The target description's lengths that set the camera translations' scale, by priority, with
+#: what the message calls them; :data:`_ALONG` scale with the first one present.
+_SIZE_FIELDS = {
+    "square_m": "square size",
+    "pitch_m": "dot pitch",
+    "marker_m": "marker size",
+    "tag_m": "tag size",
+    "gap_m": "marker gap",
+}
+_ALONG = ("marker_m", "gap_m")
 
 
 def check_setup_fits(

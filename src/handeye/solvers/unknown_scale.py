@@ -11,6 +11,7 @@ scale as an unknown), solved in least squares.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import cast
 
 import numpy as np
@@ -30,22 +31,32 @@ from handeye.solvers.scale_fit import (
     scale_system,
 )
 from handeye.solvers.scaled import normalize_rotation
-from handeye.solvers.stacked import Moments
+from handeye.solvers.stacked import Moments, gather_motions
+from handeye.stats import t_ppf
 
 __all__ = [
+    "SCALE_ALPHA",
     "SCALE_METHODS",
+    "SCALE_MIN_FOLDS",
     "SCALE_MODES",
     "SCALE_MOMENTS",
     "SCALE_WARN_DEVIATION",
     "SCALE_WARN_GAIN",
+    "ScaleMismatch",
     "check_scale_mode",
     "rotation_only",
     "scale_inconsistency",
+    "scale_jackknife",
     "scale_mismatch",
     "solve_with_scale",
 ]
 
 SCALE_MODES = ("known", "estimate")
+#: Two-sided false-alarm rate of the scale test against the factor's own noise (see
+#: :func:`scale_mismatch`).
+SCALE_ALPHA = 1e-2
+#: Fewest leave-one-view-out folds for the factor's jackknife standard error.
+SCALE_MIN_FOLDS = 4
 #: Closed forms whose rotation step does not use the translations.
 SCALE_METHODS = ("tsai", "park", "horaud", "andreff")
 
@@ -95,14 +106,81 @@ def solve_with_scale(method: str, m: Motions) -> tuple[NDArray[np.float64], floa
     return make_transform(R, x[:3]), float(x[3])
 
 
-def scale_mismatch(m: Motions | Moments, X: NDArray[np.float64]) -> tuple[float, float] | None:
-    """``(s, gain)`` when the camera translations fit the hand motions far better after one
-    common factor ``s`` (:func:`handeye.solvers.scale_fit.looks_scaled`; ``gain`` the ratio of
-    the translation residuals' RMS without and with it), else None; X (4, 4) gives R_X."""
+@dataclass(frozen=True)
+class ScaleMismatch:
+    """The camera translations fit the hand motions far better after one common factor.
+
+    Attributes
+    ----------
+    s : float
+        The best factor: the camera translations times s fit the robot's metres.
+    gain : float
+        The translation residuals' RMS with s = 1 over that with s.
+    sigma : float
+        s's standard error, the jackknife over the views (NaN when it cannot be formed: moments
+        without the views' motions, or fewer than :data:`SCALE_MIN_FOLDS` folds that fix s).
+    limit : float
+        The deviation ``|s - 1|`` beyond which the factor counts (see :func:`scale_mismatch`).
+    """
+
+    s: float
+    gain: float
+    sigma: float
+    limit: float
+
+    def describe(self) -> str:
+        """``"0.8001 +- 0.0021"``: s with its standard error where there is one."""
+        return f"{self.s:.4g}" + (f" +- {self.sigma:.2g}" if np.isfinite(self.sigma) else "")
+
+
+def scale_mismatch(m: Motions | Moments, X: NDArray[np.float64]) -> ScaleMismatch | None:
+    """The factor when the camera translations fit the hand motions far better after one common
+    factor ``s``, else None; X (4, 4) gives R_X.
+
+    Two conditions, both needed. Practical (:func:`handeye.solvers.scale_fit.looks_scaled`): s
+    off 1 by more than :data:`SCALE_WARN_DEVIATION` (5 %, beyond the model errors real sets
+    show: 0.5 % on ric_charuco, 6 % with a gain of 1.9 on ric_10x10) and the residual with it
+    below a quarter of both that with s = 1 and that without the camera translations.
+    Statistical: ``|s - 1|`` beyond ``t(1 - SCALE_ALPHA / 2, k - 1)`` times s's jackknife
+    standard error over the views (k folds), so that where the motions fix s poorly (few
+    views, small camera translations) an exact target size is not flagged in noise; on
+    simulated captures of 6-20 views the jackknife's z-score of an exact size has a standard
+    deviation of 0.9-1.2. With :class:`Moments` (no views) only the first applies.
+    """
     s, res, _ = fit_scale(m, X[:3, :3])
     if not looks_scaled(s, res)[0]:
         return None
-    return float(s[0]), float(np.sqrt(res[0, 0] / max(res[0, 1], 1e-300)))
+    sigma, k = scale_jackknife(m, X[:3, :3]) if isinstance(m, Motions) else (float("nan"), 0)
+    limit = SCALE_WARN_DEVIATION
+    if np.isfinite(sigma):
+        limit = max(limit, t_ppf(1.0 - SCALE_ALPHA / 2.0, k - 1) * sigma)
+    if abs(s[0] - 1.0) <= limit:
+        return None
+    gain = float(np.sqrt(res[0, 0] / max(res[0, 1], 1e-300)))
+    return ScaleMismatch(float(s[0]), gain, sigma, float(limit))
+
+
+def scale_jackknife(m: Motions, R: NDArray[np.float64]) -> tuple[float, int]:
+    """Jackknife standard error over the views of the best common factor s at rotation R
+    (3, 3), and the number k of leave-one-view-out folds whose motions fix s; NaN when k <
+    :data:`SCALE_MIN_FOLDS`.
+
+    Fold v holds the motions that do not involve view v: its moments are the set's minus those
+    of v's motions, so all folds cost O(M) for M motions. R stays the full set's (its own
+    noise is second order in s).
+    """
+    st = m.stacked
+    full = Moments.of(st, SCALE_MOMENTS)
+    touching = [np.flatnonzero((m.pairs == v).any(axis=1)) for v in np.unique(m.pairs)]
+    own = Moments.concatenate(
+        [Moments.of(gather_motions(st, idx[None]), SCALE_MOMENTS) for idx in touching]
+    )
+    s, _, ok = fit_scale(full - own, R)
+    s = s[ok]
+    k = len(s)
+    if k < SCALE_MIN_FOLDS:
+        return float("nan"), k
+    return float(np.sqrt((k - 1) / k * np.sum((s - s.mean()) ** 2))), k
 
 
 def scale_inconsistency(m: Motions | Moments, X: NDArray[np.float64]) -> str | None:
@@ -111,9 +189,9 @@ def scale_inconsistency(m: Motions | Moments, X: NDArray[np.float64]) -> str | N
     found = scale_mismatch(m, X)
     if found is None:
         return None
-    s, gain = found
     return (
-        f"the camera translations fit the robot motions {gain:.3g}x "
-        f"better after scaling them by {s:.4g}: if they come from structure from motion or "
-        "visual odometry (unknown scale), pass scale='estimate'; otherwise check the units"
+        f"the camera translations fit the robot motions {found.gain:.3g}x "
+        f"better after scaling them by {found.describe()}: if they come from structure from "
+        "motion or visual odometry (unknown scale), pass scale='estimate'; otherwise check the "
+        "units and the target's size"
     )
