@@ -5,6 +5,11 @@ page). Run from the repository root:
 
     .venv/bin/python benchmarks/bench_detection.py [--views 40] [--seed 0] [--renderers sim,ss]
         [--write]
+    .venv/bin/python benchmarks/bench_detection.py --real --set NAME=GLOB:COLSxROWS [...]
+        [--slips] [--render-views 10] [--write]
+
+``--real`` runs benchmarks/detection_real.py: real image sets (no truth needed: the camera
+model's residuals), slips of one row or column on them, and the truth at real scale.
 
 Images are rendered with known corners by two independent renderers:
 
@@ -229,6 +234,11 @@ def table(renderer: str, res: dict, n_views: int) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if "--real" in argv:  # real image sets, slips, truth at real scale: detection_real.py
+        import detection_real
+
+        return detection_real.main([a for a in argv if a != "--real"])
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--views", type=int, default=40)
     ap.add_argument("--seed", type=int, default=0)

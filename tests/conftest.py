@@ -3,12 +3,20 @@
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 # One BLAS thread, as the command sets it (see handeye.cli.main): before numpy loads.
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+
+# The detection cache (handeye calibrate's default, handeye.vision.detection_cache) of this
+# session's process: a fresh temporary folder, never the user's ~/.cache (nor a folder the user
+# exported), removed at the end (pytest_unconfigure).
+_CACHE_DIR = tempfile.mkdtemp(prefix="handeye-test-cache-")
+os.environ["HANDEYE_CACHE_DIR"] = _CACHE_DIR
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
@@ -70,6 +78,11 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             f"{sorted(_END_TO_END_FIXTURES)}) but are not marked slow, so make test-fast would "
             f"run them: {', '.join(unmarked)}; add @pytest.mark.slow (tests/conftest.py)"
         )
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """Remove this process's detection cache folder."""
+    shutil.rmtree(_CACHE_DIR, ignore_errors=True)
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:
@@ -164,6 +177,8 @@ def _detections_from(dataset, viewset) -> Iterator[None]:
         asked["intrinsics"] = intrinsics
         asked["T_base_flange"] = options.pop("T_base_flange", None)
         asked["setup"] = options.pop("setup", None)
+        # How many processes detect, and whether through the cache, does not change the answer.
+        how = {k: options.pop(k) for k in ("jobs", "cache") if k in options}
         if _same_request(asked, expected) and options in ({}, {"progress": None}):
             return viewset
         return real(
@@ -175,6 +190,7 @@ def _detections_from(dataset, viewset) -> Iterator[None]:
             T_base_flange=asked["T_base_flange"],
             setup=asked["setup"],
             **options,
+            **how,
         )
 
     with pytest.MonkeyPatch.context() as mp:

@@ -43,6 +43,8 @@ def shared_pipeline(monkeypatch, shared_run):
     served = []
 
     def run_pipeline(dataset, **settings):
+        # how many processes detect, and through the cache or not, does not change the result
+        settings = {k: v for k, v in settings.items() if k not in ("jobs", "cache")}
         if {**defaults, **settings} == defaults:
             source = Path(dataset.source).resolve()
             for name, path in SHARED_SETS.items():
@@ -215,3 +217,37 @@ def test_calibrate_refuses_millimetres(tmp_path, capsys):
     assert cli(["calibrate", str(mm), "--out", str(tmp_path / "o"), "--quiet"]) == 1
     err = capsys.readouterr().err
     assert "look like millimetres" in err and err.count("\n") == 1
+
+
+@pytest.mark.slow
+def test_camera_of_another_image_size_is_a_note_in_result_and_report(
+    demo_eye_to_hand, tmp_path, capsys
+):
+    """A camera stated for 1920 x 1080 with the demo's 1280 x 1024 images: calibrate (auto
+    intrinsics) goes on with the images' size and says so as a note in result.json, the
+    report and the terminal, not as a Python warning."""
+    import shutil
+    import warnings
+
+    from handeye.errors import HandEyeWarning
+
+    _, demo, _ = demo_eye_to_hand
+    ds = tmp_path / "ds"
+    shutil.copytree(demo / "dataset", ds)
+    cfg = yaml.safe_load((ds / "dataset.yaml").read_text(encoding="utf-8"))
+    cfg["camera"]["image_size"] = [1920, 1080]
+    (ds / "dataset.yaml").write_text(yaml.safe_dump(cfg), encoding="utf-8")
+    argv = ["calibrate", str(ds), "--out", str(tmp_path / "out"), "--quiet", "--no-heldout",
+            "--refiner", "lsq-pose"]  # fmt: skip
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert main(argv) == 0
+    assert not [w for w in caught if issubclass(w.category, HandEyeWarning)]
+    note = (
+        "camera image_size 1920 x 1080 differs from the images' 1280 x 1024 (view00.png); "
+        "intrinsics 'auto' uses the images' size 1280 x 1024"
+    )
+    result = json.loads((tmp_path / "out" / "result.json").read_text(encoding="utf-8"))
+    assert any(note in n for n in result["notes"])
+    assert note.replace("'", "&#x27;") in (tmp_path / "out" / "report.html").read_text("utf-8")
+    assert note in capsys.readouterr().out

@@ -1,5 +1,5 @@
-"""Detection that names the cause: swapped rows/cols, legacy ChArUco, a bad corner, symmetric
-boards settled from the robot motion, a camera for another image size."""
+"""Detection that names the cause: swapped rows/cols, legacy ChArUco, swapped ChArUco squares, a
+bad corner, symmetric boards settled from the robot motion, a camera for another image size."""
 
 from __future__ import annotations
 
@@ -69,6 +69,30 @@ def test_legacy_charuco_warns_in_detect_views(tmp_path, K_synth):
     with pytest.warns(HandEyeWarning, match="3 of 3 views: ChArUco board found in the legacy"):
         vs = detect_views(files, current, K=K_synth)
     assert len(vs.kept) == 3
+
+
+@pytest.mark.parametrize(
+    ("printed", "given", "fix"),
+    [
+        ((5, 7, False), (7, 5, False), "use squares_x: 5, squares_y: 7 ("),
+        ((7, 5, False), (5, 7, False), "use squares_x: 7, squares_y: 5 ("),
+        ((6, 8, True), (8, 6, True), "use squares_x: 6, squares_y: 8 ("),
+        ((6, 8, False), (8, 6, True), "use squares_x: 6, squares_y: 8, legacy: false ("),
+    ],
+)
+def test_swapped_charuco_squares_are_named(K_synth, printed, given, fix):
+    """A ChArUco board described with squares_x and squares_y swapped (markers found, no
+    corner) fails in one line naming the values to use, and the layout where it also differs;
+    the right description finds the board."""
+    sx, sy, legacy = printed
+    board = Charuco(sx, sy, 0.03, 0.022, "DICT_5X5_100", legacy=legacy)
+    img = _charuco_image(board, K_synth, centred_pose(board, 10, 5, 3, 0.7))
+    gx, gy, glegacy = given
+    d = detect(img, Charuco(gx, gy, 0.03, 0.022, "DICT_5X5_100", legacy=glegacy), name="v.png")
+    assert not d.success
+    assert d.reason.startswith(f"squares_x and squares_y swapped: {fix}"), d.reason
+    assert "\n" not in d.reason and len(d.reason) < 250
+    assert detect(img, board).success
 
 
 def test_a_bad_corner_is_redetected(K_synth):

@@ -214,8 +214,9 @@ def test_unreadable_and_missing_files(tmp_path, K_synth):
         cv2.imwrite(str(f), render(t, centred_pose(t, 10 + 5 * k, -10, rz, 0.6), K_synth))
         good.append(f)
     calls = []
+    files = [good[0], bad, good[1], tmp_path / "missing.png", good[2]]
     vs = detect_views(
-        [good[0], bad, good[1], tmp_path / "missing.png", good[2]],
+        files,
         t,
         K=K_synth,
         progress=lambda i, n, name: calls.append((i, n, name)),
@@ -224,7 +225,9 @@ def test_unreadable_and_missing_files(tmp_path, K_synth):
     reasons = dict(vs.skipped)
     assert reasons[str(bad)].startswith("unreadable")
     assert reasons[str(tmp_path / "missing.png")].startswith("unreadable")
-    assert [c[0] for c in calls] == [0, 1, 2, 3, 4] and all(c[1] == 5 for c in calls)
+    # one call per image as it is done, counting 1..n (in the order the images finish)
+    assert [c[0] for c in calls] == [1, 2, 3, 4, 5] and all(c[1] == 5 for c in calls)
+    assert sorted(c[2] for c in calls) == sorted(str(f) for f in files)
 
 
 def test_no_usable_view_raises_with_all_reasons(tmp_path):

@@ -65,6 +65,10 @@ class CalibrateOptions:
         frame, as the command's defaults).
     json, verbose, quiet, fail_on_poor : bool
         As the options of those names.
+    jobs : int or None
+        ``--jobs``: processes detecting the images (None: every core).
+    cache : bool
+        Detections cached by image content (``--no-cache``: False).
     """
 
     out: Path
@@ -82,6 +86,8 @@ class CalibrateOptions:
     verbose: bool = False
     quiet: bool = False
     fail_on_poor: bool = False
+    jobs: int | None = None
+    cache: bool = True
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> CalibrateOptions:
@@ -102,7 +108,18 @@ class CalibrateOptions:
             verbose=args.verbose,
             quiet=args.quiet,
             fail_on_poor=args.fail_on_poor,
+            jobs=check_jobs_arg(args.jobs),
+            cache=not args.no_cache,
         )
+
+
+def check_jobs_arg(jobs: int | None) -> int | None:
+    """``--jobs`` checked: None or 0 (every core) or a positive count."""
+    from handeye.errors import InvalidArgumentError
+
+    if jobs is not None and jobs < 0:
+        raise InvalidArgumentError(f"--jobs: expected 1 or more (0: every core), got {jobs}")
+    return jobs or None
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -165,6 +182,22 @@ def add_parser(sub) -> argparse.ArgumentParser:
         default="linear",
         help="the least-squares refiners' loss (default linear: least squares; huber or "
         "cauchy: an M-estimator with its scale estimated, against bad views kept)",
+    )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="detect the images in N processes (default: all cores this process may use, "
+        "once the images are enough to repay starting the workers; 1: in this process "
+        "alone); the result does not depend on it",
+    )
+    p.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="detect every image again instead of reusing the detections cached by image "
+        "content (and target and detector version) in $HANDEYE_CACHE_DIR, else "
+        "$XDG_CACHE_HOME/handeye/detections, else ~/.cache/handeye/detections",
     )
     p.add_argument("--no-heldout", action="store_true", help="skip the leave-one-view-out loop")
     p.add_argument("--no-html", action="store_true", help="do not write report.html")
@@ -439,6 +472,8 @@ def calibrate_and_write(dataset, options: CalibrateOptions, folder: Path) -> int
         max_mount_m=o.max_mount_m or MAX_MOUNT_M,
         robust=o.robust,
         loss=o.loss,
+        jobs=o.jobs,
+        cache=o.cache,
     )
     result = _relocated(result, folder, o.out)
     _print_summary(result, dataset.name, o.verbose, stream)

@@ -31,25 +31,37 @@ def target_from_dataset(target: dict[str, Any]) -> Target:
         raise DatasetError(f"target: {exc}") from None
 
 
-def check_image_size(dataset: Dataset, mode: str) -> None:
-    """Compare the camera's ``image_size`` with the first image's size.
+def check_image_size(
+    dataset: Dataset,
+    mode: str,
+    size: tuple[int, int] | None = None,
+    file: str | Path | None = None,
+) -> None:
+    """Compare the camera's ``image_size`` with the images' size.
 
-    A mismatch means the intrinsics belong to another resolution: with ``mode="given"`` it
-    raises :class:`DatasetError`; with ``"refine"`` or ``"estimate"`` it warns
+    ``size`` is the images' ``(width, height)`` as detection found it in ``file`` (the size the
+    intrinsics are used with); without it the first image is read. A mismatch means the
+    intrinsics belong to another resolution: with ``mode="given"`` it raises
+    :class:`DatasetError`; with ``"refine"`` or ``"estimate"`` it warns
     (:class:`~handeye.errors.HandEyeWarning`) that the images' size is the one used.
     """
-    from handeye.vision import read_image
-
     cam, paths = dataset.camera, dataset.image_paths
     stated = None if cam is None else cam.get("image_size")
     if stated is None or not paths:
         return
-    h, w = read_image(paths[0]).shape[:2]
+    if size is None:
+        from handeye.vision import read_image
+
+        h, w = read_image(paths[0]).shape[:2]
+        where = Path(paths[0]).name
+    else:
+        w, h = size
+        where = Path(file).name if file is not None else "as detected"
     if tuple(stated) == (w, h):
         return
     what = (
         f"{dataset.name}: camera image_size {stated[0]} x {stated[1]} differs from the images' "
-        f"{w} x {h} ({Path(paths[0]).name})"
+        f"{w} x {h} ({where})"
     )
     if mode == "given":
         raise DatasetError(
@@ -63,18 +75,33 @@ def check_image_size(dataset: Dataset, mode: str) -> None:
     )
 
 
-def detect(dataset: Dataset, intrinsics: str, progress: Progress | None) -> ViewSet:
+def detect(
+    dataset: Dataset,
+    intrinsics: str,
+    progress: Progress | None,
+    *,
+    jobs: int | None = None,
+    cache: bool = False,
+) -> ViewSet:
     """:func:`handeye.vision.detect_views` on the data set's images, intrinsics as requested
-    (see :func:`~handeye.pipeline.intrinsics.intrinsics_request`)."""
-    from handeye.vision import detect_views
+    (see :func:`~handeye.pipeline.intrinsics.intrinsics_request`).
+
+    ``jobs``: detection processes (None or 0: every core; 1: this process). ``cache``: look up
+    and store detections by image content in :func:`handeye.vision.detection_cache.
+    default_cache_dir`. The camera's stated ``image_size`` is checked against the size the
+    detection read (:func:`check_image_size`), each image being read once.
+    """
+    from handeye.vision import DetectionCache, detect_views
 
     paths, target_dict = dataset.image_paths, dataset.target
     if paths is None or target_dict is None:
         raise DatasetError(f"{dataset.name}: detection needs images and a target description")
     target = target_from_dataset(target_dict)
     mode, K, dist = intrinsics_request(dataset, intrinsics)
-    check_image_size(dataset, mode)
-    cb = None if progress is None else (lambda i, n, f: progress("detect", i, n))
+    cb = None
+    if progress is not None:
+        progress("detect", 0, len(paths))
+        cb = lambda i, n, f: progress("detect", i, n)  # noqa: E731
     vs = detect_views(
         paths,
         target,
@@ -84,7 +111,11 @@ def detect(dataset: Dataset, intrinsics: str, progress: Progress | None) -> View
         T_base_flange=dataset.T_base_flange,
         setup=dataset.setup,
         progress=cb,
+        jobs=jobs,
+        cache=DetectionCache() if cache else None,
     )
+    first = next(d.name for d in vs.found if d is not None and d.success)
+    check_image_size(dataset, mode, vs.image_size, first)
     if progress is not None:
         progress("detect", len(paths), len(paths))
     return vs

@@ -72,13 +72,24 @@ class Inputs:
         return RefineContext(v.object_points, v.uv, self.K, self.dist, self.seed, loss=self.loss)
 
 
-def load_inputs(dataset: Dataset, intrinsics: str, seed: int, progress: Progress | None) -> Inputs:
-    """The views to calibrate on: detected with images and a target, else the data set's poses.
+def load_inputs(
+    dataset: Dataset,
+    intrinsics: str,
+    seed: int,
+    progress: Progress | None,
+    *,
+    jobs: int | None = None,
+    cache: bool = False,
+) -> Inputs:
+    """The views to calibrate on: detected with images and a target (``jobs`` processes,
+    ``cache`` of detections by image content: see :func:`handeye.pipeline.detection.detect`),
+    else the data set's poses.
 
     Raises :class:`DatasetError` when the data set has neither.
     """
     if dataset.image_paths is not None and dataset.target is not None:
-        return _from_images(dataset, dataset.image_paths, intrinsics, seed, progress)
+        vs = detect(dataset, intrinsics, progress, jobs=jobs, cache=cache)
+        return _from_images(dataset, dataset.image_paths, vs, seed)
     if dataset.T_cam_target is None:
         raise DatasetError(
             f"{dataset.name}: neither camera poses nor images with a target description"
@@ -88,14 +99,7 @@ def load_inputs(dataset: Dataset, intrinsics: str, seed: int, progress: Progress
     return Inputs(views, skipped=[], intrinsics=None, viewset=None, seed=seed)
 
 
-def _from_images(
-    dataset: Dataset,
-    image_paths: list[Path],
-    intrinsics: str,
-    seed: int,
-    progress: Progress | None,
-) -> Inputs:
-    vs = detect(dataset, intrinsics, progress)
+def _from_images(dataset: Dataset, image_paths: list[Path], vs: ViewSet, seed: int) -> Inputs:
     kept = [int(i) for i in vs.kept]
     views = Views(
         T_base_flange=dataset.T_base_flange[kept],

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 from handeye.calibration.evaluation import closed_form_fit
-from handeye.errors import DatasetError
+from handeye.errors import DatasetError, HandEyeWarning
 from handeye.io.dataset import Dataset
 from handeye.pipeline.checks import (
     MAX_MOUNT_M,
@@ -53,6 +53,8 @@ def run_pipeline(
     max_mount_m: float = MAX_MOUNT_M,
     robust: str = "ransac",
     loss: str = "linear",
+    jobs: int | None = None,
+    cache: bool = False,
 ) -> PipelineResult:
     """Detect, calibrate with every method, refine, measure and choose.
 
@@ -92,6 +94,13 @@ def run_pipeline(
         The least-squares refiners' loss (:mod:`handeye.refine.robust_loss`): least squares,
         or an M-estimator whose scale is estimated, against bad views kept; its own option,
         independent of ``robust``.
+    jobs : int, optional
+        Processes detecting the images (None or 0: every core; 1: this process alone); the
+        result does not depend on it.
+    cache : bool
+        Look up and store each image's detection by its content (the target and detect options
+        in the key) in :func:`handeye.vision.detection_cache.default_cache_dir` (``handeye
+        calibrate`` does unless ``--no-cache``).
 
     Returns
     -------
@@ -107,7 +116,7 @@ def run_pipeline(
     notes = [f"data set: {n}" for n in dataset.notes]
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    inputs = load_inputs(dataset, intrinsics, seed, progress)
+    inputs = _load_inputs(dataset, intrinsics, seed, progress, notes, jobs, cache)
     timings["detect"] = time.perf_counter() - t0
     F, C, setup = inputs.views.T_base_flange, inputs.views.T_cam_target, dataset.setup
     check_poses(F, C, dataset.name, inputs.skipped)
@@ -178,6 +187,24 @@ def run_pipeline(
         uncertainty=u,
         verdict=judge(u, len(suspects), model_error=scale_msg),
     )
+
+
+def _load_inputs(
+    dataset: Dataset,
+    intrinsics: str,
+    seed: int,
+    progress: Progress | None,
+    notes: list[str],
+    jobs: int | None = None,
+    cache: bool = False,
+) -> Inputs:
+    """:func:`load_inputs`, its soft problems (a camera stated for another image size, a
+    legacy board layout, ...) added to ``notes`` like the solvers' instead of warning."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", HandEyeWarning)
+        inputs = load_inputs(dataset, intrinsics, seed, progress, jobs=jobs, cache=cache)
+    notes.extend(warnings_as_notes(caught))
+    return inputs
 
 
 def _calibrate(

@@ -4,7 +4,11 @@ the chosen calibration, for every view of the data set, kept or left out.
 The reprojection is the check users trust most: the board's points predicted from the robot
 pose alone, ``inv(H_i @ X) @ Y`` (see :func:`handeye.calibration.evaluation.predict_cam_target`),
 projected with the intrinsics used. Green crosses: detected; red circles: reprojected. A view left
-out is detected again to show what the detector saw (its reason is printed under it).
+out shows what the detector saw in it (its reason is printed under it).
+
+No image is read or detected again: the pictures are the previews and the detections detection
+kept in the view set (:attr:`handeye.vision.ViewSet.previews` and ``found``); only a view set
+built without them has its images read (and its left-out views detected) here.
 """
 
 from __future__ import annotations
@@ -56,8 +60,7 @@ def view_thumbnails(result, width: int = 320) -> list[ViewThumbnail]:
         Thumbnail width, pixels.
     """
     from handeye.pipeline.detection import target_from_dataset
-    from handeye.vision import detect, project_points, read_image
-    from handeye.vision.imageio import thumbnail_png
+    from handeye.vision import project_points
 
     vs, ds, intr = result.viewset, result.dataset, result.intrinsics
     if vs is None or ds.image_paths is None or intr is None:
@@ -70,20 +73,45 @@ def view_thumbnails(result, width: int = 320) -> list[ViewThumbnail]:
     P = target.object_points()
     out = []
     for i, (path, name) in enumerate(zip(ds.image_paths, ds.view_names, strict=True)):
-        gray = read_image(path)
-        det = vs.detections[detected[i]] if i in detected else detect(gray, target, name=name)
+        kept = vs.detections[detected[i]] if i in detected else None
         uv_pred = project_points(T_pred[i], P, intr.K, intr.dist)
         marks = [(uv_pred, _REPROJECTED, "circle")]
-        if det.success:
-            marks.append((det.uv, _DETECTED, "cross"))
+        png = _picture(vs, i, path, name, target, kept, marks, width)
         v = used.get(name)
         if v is not None and v.chain_rmse_px is not None:
             status = "used" if v.suspect is None else "suspect"
             caption = f"PnP {v.pnp_rmse_px:.2f} px, chain {v.chain_rmse_px:.2f} px"
         else:
             status, caption = "left out", skipped.get(name, "left out")
-        out.append(ViewThumbnail(name, thumbnail_png(gray, marks, width), status, caption))
+        out.append(ViewThumbnail(name, png, status, caption))
     return out
+
+
+def _picture(vs, i, path, name, target, kept, marks, width: int) -> bytes:
+    """The PNG of view ``i``: drawn on its preview with the detection kept in ``vs``; read (and
+    detected) from its file only for a view set without previews; the predicted points on grey,
+    in the set's aspect ratio, for an unreadable file."""
+    import numpy as np
+
+    from handeye.vision import detect, read_image
+    from handeye.vision.imageio import thumbnail_png
+
+    if not vs.previews:
+        gray = read_image(path)
+        det = kept if kept is not None else detect(gray, target, name=name)
+        return thumbnail_png(gray, _with_detected(marks, det), width)
+    det = kept if kept is not None else vs.found[i]
+    preview = vs.previews[i]
+    if preview is None or det is None:
+        w, h = vs.image_size
+        blank = np.full((max(1, round(h * width / w)), width), 128, np.uint8)
+        return thumbnail_png(blank, marks, width, (w, h))
+    return thumbnail_png(preview, _with_detected(marks, det), width, det.image_size)
+
+
+def _with_detected(marks, det):
+    """``marks`` and the detected points' crosses when the detection succeeded."""
+    return marks + [(det.uv, _DETECTED, "cross")] if det is not None and det.success else marks
 
 
 _STYLE = {"used": "", "suspect": ' style="outline:3px solid #e8590c"'}

@@ -4,6 +4,7 @@
 """
 
 from handeye.vision.detect import Detection, detect, read_image
+from handeye.vision.detection_cache import DetectionCache
 from handeye.vision.intrinsics import IntrinsicsResult, calibrate_intrinsics
 from handeye.vision.pnp import PoseEstimate, check_intrinsics, estimate_pose, project_points
 from handeye.vision.targets import (
@@ -22,6 +23,7 @@ __all__ = [
     "Chessboard",
     "CircleGrid",
     "Detection",
+    "DetectionCache",
     "IntrinsicsResult",
     "PoseEstimate",
     "Target",

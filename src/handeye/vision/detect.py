@@ -41,7 +41,8 @@ import cv2
 import numpy as np
 
 from handeye.errors import DetectionError, InvalidArgumentError
-from handeye.vision.chessboard import CornerResult, find_corners
+from handeye.vision.board_extent import not_found_reason, window_reason
+from handeye.vision.chessboard import CornerResult, find_corners, grid_spacing
 from handeye.vision.targets import (
     ARUCO_DICTIONARIES,
     ArucoGrid,
@@ -53,6 +54,8 @@ from handeye.vision.targets import (
 
 __all__ = ["Detection", "detect", "read_image"]
 
+#: Bump when a change alters what detect returns: cached detections of older versions expire.
+DETECTOR_VERSION = "2"
 #: Chessboard inner-cell contrast (grey levels, 0..255) below which colours are not trusted.
 MIN_CELL_CONTRAST = 5.0
 #: The origin dot's size / local spacing must exceed every other dot's by this factor.
@@ -247,24 +250,6 @@ def _success(name, size, target, ids, uv, n_orientations=1) -> Detection:
     )
 
 
-def _grid_spacing(raw_uv: np.ndarray, rows: int, cols: int) -> np.ndarray:
-    """Mean image distance from each raw grid point to its row/column neighbours, (N,)."""
-    g = raw_uv.reshape(rows, cols, 2)
-    total = np.zeros((rows, cols))
-    count = np.zeros((rows, cols))
-    dx = np.linalg.norm(np.diff(g, axis=1), axis=-1)
-    dy = np.linalg.norm(np.diff(g, axis=0), axis=-1)
-    total[:, 1:] += dx
-    total[:, :-1] += dx
-    count[:, 1:] += 1
-    count[:, :-1] += 1
-    total[1:, :] += dy
-    total[:-1, :] += dy
-    count[1:, :] += 1
-    count[:-1, :] += 1
-    return (total / count).ravel()
-
-
 def _orientations(
     target: Target, raw_uv: np.ndarray, score, name: str, what: str
 ) -> tuple[np.ndarray | None, int, str]:
@@ -306,11 +291,16 @@ def _detect_chessboard(gray, target: Chessboard, name, size) -> Detection:
         return _fail(
             name,
             size,
-            f"no chessboard with {target.rows}x{target.cols} inner corners found "
+            not_found_reason(gray, target.rows, target.cols, MIN_CELL_CONTRAST)
+            or f"no chessboard with {target.rows}x{target.cols} inner corners found "
             "(findChessboardCornersSB and findChessboardCorners)",
         )
     raw = found.uv
     blurred = cv2.GaussianBlur(gray, (5, 5), 0).astype(np.float64)
+    grid = raw.reshape(target.rows, target.cols, 2)
+    window = window_reason(gray, blurred, grid, MIN_CELL_CONTRAST)
+    if window:  # part of a larger board: its corners would name the wrong model points
+        return _fail(name, size, window)
     r, c = np.mgrid[0 : target.rows - 1, 0 : target.cols - 1]
     r, c = r.ravel(), c.ravel()
     dark = target.cell_is_dark(r, c)
@@ -437,7 +427,7 @@ def _origin_dot(gray, target: CircleGrid, detector, raw: np.ndarray):
     kp_xy = np.array([k.pt for k in keypoints])
     kp_size = np.array([k.size for k in keypoints])
     nearest = np.argmin(np.linalg.norm(raw[:, None] - kp_xy[None], axis=-1), axis=1)
-    spacing = _grid_spacing(raw, target.rows, target.cols)
+    spacing = grid_spacing(raw.reshape(target.rows, target.cols, 2)).ravel()
     if np.any(np.linalg.norm(kp_xy[nearest] - raw, axis=1) > 0.25 * spacing):
         return None, "circle grid centres do not match the detected blobs"
     ratio = kp_size[nearest] / spacing
@@ -536,14 +526,15 @@ def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params)
     board, corners, ids, n_markers = _charuco_corners(gray, target, params)
     n = 0 if ids is None else len(ids)
     note = ""
-    if n < min_points and n_markers > 0:
-        # Markers but too few corners: the board may be in the other layout (OpenCV's legacy
-        # pattern for an even number of rows moves the markers to the other squares).
-        other = dataclasses.replace(target, legacy=not target.legacy)
-        board2, corners2, ids2, _ = _charuco_corners(gray, other, params)
-        n2 = 0 if ids2 is None else len(ids2)
-        if n2 >= min_points:
-            board, corners, ids, n = board2, corners2, ids2, n2
+    if n_markers > 0 and (n < min_points or n < n_markers // 4):
+        # Markers but (almost) no corners: the board may be in the other layout (OpenCV's
+        # legacy pattern for an even number of rows moves the markers to the other squares),
+        # or squares_x and squares_y swapped (the marker ids then sit in other squares).
+        found = _charuco_alternative(gray, target, params, max(min_points, 2 * n))
+        if found is not None and found[0].squares_x != target.squares_x:
+            return _fail(name, size, _charuco_swapped(target, found[0], found[4], n, n_markers))
+        if found is not None:
+            board, corners, ids, n = found[1:]
             note = (
                 f"ChArUco board found in {'OpenCV' if target.legacy else 'the legacy'} layout "
                 f"(the target says legacy: {str(target.legacy).lower()}; set legacy: "
@@ -554,13 +545,45 @@ def _detect_charuco(gray, target: Charuco, name, size, min_points, aruco_params)
             name,
             size,
             f"only {n} ChArUco corners found from {n_markers} markers (need >= {min_points}; "
-            "legacy and current layouts both tried)",
+            "the other layout and squares_x, squares_y swapped tried where they differ)",
         )
     ids = ids.ravel().astype(np.int64)
     if board.checkCharucoCornersCollinear(ids.astype(np.int32).reshape(-1, 1)):
         return _fail(name, size, f"the {n} ChArUco corners found are collinear")
     det = _success(name, size, target, ids, corners.reshape(-1, 2))
     return dataclasses.replace(det, note=note) if note else det
+
+
+def _charuco_alternative(gray, target: Charuco, params, at_least: int):
+    """``(other target, board, corners, ids, n)`` of the description that finds the most
+    ChArUco corners (at least ``at_least``) among the other layout and, for a board that is not
+    square, squares_x and squares_y swapped in either layout; None if none does. The layouts
+    differ only for an even squares_y (OpenCV's ``setLegacyPattern``)."""
+    swapped = dataclasses.replace(target, squares_x=target.squares_y, squares_y=target.squares_x)
+    flip = not target.legacy
+    others = [dataclasses.replace(target, legacy=flip)] if target.squares_y % 2 == 0 else []
+    if target.squares_x != target.squares_y:
+        others.append(swapped)
+        if swapped.squares_y % 2 == 0:
+            others.append(dataclasses.replace(swapped, legacy=flip))
+    best = None
+    for other in others:
+        board, corners, ids, _ = _charuco_corners(gray, other, params)
+        n = 0 if ids is None else len(ids)
+        if n >= at_least and (best is None or n > best[4]):
+            best = (other, board, corners, ids, n)
+    return best
+
+
+def _charuco_swapped(target: Charuco, other: Charuco, n_other: int, n: int, n_markers: int) -> str:
+    """The refusal of a ChArUco board found with squares_x and squares_y swapped (one line)."""
+    legacy = f", legacy: {str(other.legacy).lower()}" if other.legacy != target.legacy else ""
+    return (
+        f"squares_x and squares_y swapped: use squares_x: {other.squares_x}, squares_y: "
+        f"{other.squares_y}{legacy} ({n_other} ChArUco corners from {n_markers} markers with "
+        f"them, {n} as given; squares_x counts the squares along the board's x axis, "
+        "docs/formats.md)"
+    )
 
 
 def _charuco_corners(gray, target: Charuco, params):

@@ -29,26 +29,35 @@ def thumbnail_png(
     gray: np.ndarray,
     marks: list[tuple[np.ndarray, tuple[int, int, int], str]],
     width: int = 320,
+    full_size: tuple[int, int] | None = None,
 ) -> bytes:
     """A small PNG of an image with points marked, for reports.
 
     Parameters
     ----------
     gray : ndarray, shape (H, W), uint8
-        The image.
+        The image, or a preview of it (:func:`handeye.vision.image_batch.preview_of`).
     marks : list of (uv, colour, shape)
         Points (M, 2) in the full image's pixels, a BGR colour, and ``"cross"`` or ``"circle"``.
     width : int
         Thumbnail width, pixels (the height keeps the aspect ratio).
+    full_size : (int, int), optional
+        ``(W, H)`` of the full image when ``gray`` is a preview of it: the marks and the
+        thumbnail's height follow the full image (default ``gray``'s own size). A preview of
+        the thumbnail's width gives the very thumbnail the full image would.
 
     Returns
     -------
     bytes
         The PNG file's content.
     """
-    h, w = gray.shape[:2]
+    w, h = full_size if full_size is not None else (gray.shape[1], gray.shape[0])
     s = width / float(w)
-    small = cv2.resize(gray, (width, max(1, round(h * s))), interpolation=cv2.INTER_AREA)
+    size = (width, max(1, round(h * s)))
+    if (gray.shape[1], gray.shape[0]) == size:
+        small = gray  # a preview of this width already (resize would copy it unchanged)
+    else:
+        small = cv2.resize(gray, size, interpolation=cv2.INTER_AREA)
     img = cv2.cvtColor(small, cv2.COLOR_GRAY2BGR)
     for uv, colour, shape in marks:
         for x, y in np.asarray(uv, dtype=float).reshape(-1, 2):

@@ -2,7 +2,10 @@
 
 :func:`detect_views` reads each image, detects the target, settles the intrinsics (given,
 estimated or refined), estimates each view's ``T_cam_target`` by PnP, makes the target's
-orientation consistent across views, and drops outliers. A view that is left out is never
+orientation consistent across views, and drops outliers. The images are read and detected once
+each, over the cores and through an optional cache of detections by image content
+(:mod:`handeye.vision.image_batch`); the views' detections (kept or not) and small previews
+stay in the :class:`ViewSet`, so a report needs no image again. A view that is left out is never
 dropped silently: ``ViewSet.skipped`` lists ``(file, reason)`` for each, where the reason starts
 with one of ``"unreadable"``, ``"detection failed"``, ``"image size"``, ``"pnp failed"``,
 ``"pose not determined"``, ``"ambiguous orientation"`` or ``"outlier"``.
@@ -51,7 +54,9 @@ import numpy as np
 
 from handeye.errors import DetectionError, HandEyeWarning, InvalidArgumentError, InvalidPoseError
 from handeye.setup import Setup
-from handeye.vision.detect import Detection, detect, read_image
+from handeye.vision.detect import Detection
+from handeye.vision.detection_cache import DetectionCache
+from handeye.vision.image_batch import ImageResult, detect_images
 from handeye.vision.intrinsics import INTRINSICS_MODES, IntrinsicsResult, calibrate_intrinsics
 from handeye.vision.orientation import (
     ROBOT_ANGLE_TOL_DEG,
@@ -92,6 +97,14 @@ class ViewSet:
         ``(width, height)``, pixels.
     outlier_threshold_px : float
         The RMSE above which a view was an outlier.
+    found : list of (Detection or None)
+        One per file, in the order of ``files``: what the detector found in it (before the
+        orientation was resolved; a failed detection with its reason), None when the file is
+        unreadable. Left-out views keep theirs, so a report shows them without detecting again.
+    previews : list of (ndarray, shape (h, w), uint8, or None)
+        One per file: the image at most :data:`handeye.vision.image_batch.PREVIEW_WIDTH` pixels
+        wide, for thumbnails (None when unreadable). Empty lists when the ViewSet was built
+        without them.
     """
 
     files: list[str]
@@ -104,6 +117,8 @@ class ViewSet:
     intrinsics: IntrinsicsResult
     image_size: tuple[int, int]
     outlier_threshold_px: float
+    found: list[Detection | None] = field(default_factory=list)
+    previews: list[np.ndarray | None] = field(default_factory=list)
 
     @property
     def uv(self) -> list[np.ndarray]:
@@ -154,6 +169,8 @@ def detect_views(
     calib_flags: int = 0,
     choose_model: bool = True,
     progress: Callable[[int, int, str], None] | None = None,
+    jobs: int | None = None,
+    cache: DetectionCache | None = None,
 ) -> ViewSet:
     """Detect the target in every image and estimate each kept view's camera-to-target pose.
 
@@ -199,7 +216,15 @@ def detect_views(
         False fits the full five-coefficient model (or ``calib_flags``'), and ``"auto"`` keeps
         a given camera.
     progress : callable, optional
-        Called as ``progress(i, n, file)`` before image i of n is processed.
+        Called as ``progress(k, n, file)`` as each image is detected, ``k`` = images done so
+        far (1..n), in the order they finish.
+    jobs : int, optional
+        Processes detecting the images: None or 0, every core this process may use (once the
+        images are enough to repay starting them, :mod:`handeye.vision.image_batch`); 1, this
+        process alone (no pool). The result does not depend on it, bit for bit.
+    cache : DetectionCache, optional
+        Look up each image's detection by its content (and the target and ``detect_options``)
+        and store new ones (:mod:`handeye.vision.detection_cache`); None: detect every image.
 
     Returns
     -------
@@ -218,7 +243,7 @@ def detect_views(
     work = _Work(files, intrinsics, K, dist, calib_flags, choose_model)
     if robot is not None and setup is not None:
         work.hand_poses = Setup.parse(setup).hand_poses(robot)
-    _detect_each(work, target, detect_options, progress)
+    _detect_each(work, target, detect_options, progress, jobs, cache)
     order = sorted(work.dets)
     work.require(order, f"too few views with the target for intrinsics={intrinsics!r}")
     _, K_used, dist_used = work.settle(order, final=False)
@@ -309,6 +334,8 @@ class _Work:
     choose_model: bool = True
     dets: dict[int, Detection] = field(default_factory=dict)
     skipped: dict[int, str] = field(default_factory=dict)
+    found: list[Detection | None] = field(default_factory=list)
+    previews: list[np.ndarray | None] = field(default_factory=list)
     image_size: tuple[int, int] | None = None
     hand_poses: np.ndarray | None = None
 
@@ -367,13 +394,17 @@ def _detect_each(
     target: Target,
     detect_options: Mapping[str, Any] | None,
     progress: Callable[[int, int, str], None] | None,
+    jobs: int | None,
+    cache: DetectionCache | None,
 ) -> None:
     """Read and detect every image into ``work``; the first detection fixes the image size."""
-    options = dict(detect_options or {})
-    for i, f in enumerate(work.files):
-        if progress is not None:
-            progress(i, len(work.files), f)
-        reason = _detect_one(work, i, f, target, options)
+    images = detect_images(
+        work.files, target, detect_options, jobs=jobs, cache=cache, progress=progress
+    )
+    for i, r in enumerate(images):
+        work.found.append(r.detection)
+        work.previews.append(r.preview)
+        reason = _accept(work, i, r)
         if reason is not None:
             work.skipped[i] = reason
     notes = sorted({d.note for d in work.dets.values() if d.note})
@@ -382,15 +413,11 @@ def _detect_each(
         warnings.warn(f"{n} of {len(work.files)} views: {note}", HandEyeWarning, stacklevel=3)
 
 
-def _detect_one(
-    work: _Work, i: int, file: str, target: Target, options: dict[str, Any]
-) -> str | None:
-    """Detect the target in image ``i`` into ``work``; the reason it is skipped, or None."""
-    try:
-        img = read_image(file)
-    except DetectionError as exc:
-        return f"unreadable: {exc}"
-    d = detect(img, target, name=file, **options)
+def _accept(work: _Work, i: int, r: ImageResult) -> str | None:
+    """Image ``i``'s detection into ``work``; the reason it is skipped, or None."""
+    d = r.detection
+    if d is None:
+        return f"unreadable: {r.unreadable}"
     if not d.success:
         return f"detection failed: {d.reason}"
     if work.image_size is None:
@@ -540,4 +567,6 @@ def _view_set(
         intrinsics=intrinsics,
         image_size=work.image_size,
         outlier_threshold_px=float(threshold),
+        found=work.found,
+        previews=work.previews,
     )

@@ -1,0 +1,325 @@
+"""Every image of a run read once and detected, over the cores, through the detection cache.
+
+:func:`detect_images` gives, per image file and in file order, the
+:class:`~handeye.vision.detect.Detection` (or why the file is unreadable) and a small grayscale
+preview for the report's thumbnail (:data:`PREVIEW_WIDTH` pixels wide at most): each file's bytes
+are read once (in this process), hashed for the cache (:mod:`handeye.vision.detection_cache`)
+and, on a miss, sent to a worker that decodes it once and detects. A run whose images are all
+in the cache starts no worker. At most two images per worker are in flight, and nothing larger
+than a preview travels back, so memory stays bounded whatever the number of images.
+
+Parallelism: ``jobs`` worker processes (default: every core this process may run on, at most one
+per image) started by ``spawn`` (safe whatever threads the caller runs); each worker runs OpenCV
+on one thread, and the BLAS libraries get one thread through ``OMP_NUM_THREADS``,
+``OPENBLAS_NUM_THREADS`` and ``MKL_NUM_THREADS`` (set for the workers unless the user exported
+them, as ``handeye`` itself sets them; see :mod:`handeye.cli.main`). With the default ``jobs``
+(None or 0) the first image to detect is detected here and timed, and the pool starts only when
+the images left would take longer than :data:`POOL_START_S` more in this process than in the
+pool (a worker takes about a second to start: a few dozen small images are detected faster
+without one); a ``jobs`` above 1 always starts it. ``jobs=1`` runs in this process with no pool.
+The results are the same bit for bit whichever runs them. A pool that breaks (a worker killed, a
+script without an ``if __name__ == "__main__":`` guard) is not fatal: the images it did not
+finish are detected in this process, with a warning.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import time
+import warnings
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from handeye.errors import HandEyeWarning, InvalidArgumentError
+from handeye.vision.detect import Detection, detect
+from handeye.vision.detection_cache import DetectionCache
+from handeye.vision.targets import Target
+
+__all__ = ["PREVIEW_WIDTH", "ImageResult", "available_cores", "detect_images", "preview_of"]
+
+#: Width of the previews kept for the report's thumbnails, pixels (narrower images are kept whole).
+PREVIEW_WIDTH = 320
+
+#: What starting the workers costs (spawn and imports, about a second each, in parallel),
+#: seconds: with the default ``jobs`` the pool starts only when it saves more than this.
+POOL_START_S = 1.0
+
+#: The BLAS thread variables set to 1 for the workers (unless already set).
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@dataclass(frozen=True, eq=False)
+class ImageResult:
+    """One image file's outcome.
+
+    Attributes
+    ----------
+    detection : Detection or None
+        The target found (or why not); None when the file cannot be read.
+    unreadable : str
+        Why the file cannot be read (``"<path>: unreadable image (...)"``), else empty.
+    preview : ndarray, shape (h, w), uint8, or None
+        The image scaled to :data:`PREVIEW_WIDTH` pixels wide (INTER_AREA), None when
+        unreadable; marks in full-image pixels scale by ``w / detection.image_size[0]``.
+    cached : bool
+        Whether the detection came from the cache.
+    """
+
+    detection: Detection | None
+    unreadable: str = ""
+    preview: np.ndarray | None = None
+    cached: bool = False
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the system tells it)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # not on every system (macOS, Windows)
+        return max(1, os.cpu_count() or 1)
+
+
+def check_jobs(jobs: int | None) -> int:
+    """The number of worker processes ``jobs`` asks for: None or 0 = every core."""
+    if jobs is None or jobs == 0:
+        return available_cores()
+    if isinstance(jobs, bool) or not isinstance(jobs, int | np.integer) or jobs < 0:
+        raise InvalidArgumentError(
+            f"jobs: expected an int >= 1 (0 or None: all cores), got {jobs!r}"
+        )
+    return int(jobs)
+
+
+def preview_of(gray: np.ndarray, width: int = PREVIEW_WIDTH) -> np.ndarray:
+    """``gray`` scaled to ``width`` pixels wide (a narrower image is kept whole), shape (h, w),
+    uint8: the size and interpolation :func:`handeye.vision.imageio.thumbnail_png` uses, so a
+    thumbnail of that width drawn on the preview equals one drawn on the full image."""
+    h, w = gray.shape[:2]
+    if w <= width:
+        return np.ascontiguousarray(gray, dtype=np.uint8).copy()
+    s = width / float(w)
+    return cv2.resize(gray, (width, max(1, round(h * s))), interpolation=cv2.INTER_AREA)
+
+
+def detect_images(
+    files: Sequence[str | Path],
+    target: Target,
+    options: Mapping[str, Any] | None = None,
+    *,
+    jobs: int | None = None,
+    cache: DetectionCache | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> list[ImageResult]:
+    """Read, detect and preview every image, in file order (see the module docstring).
+
+    Parameters
+    ----------
+    files : sequence of path
+        The image files.
+    target : Target
+        What to detect.
+    options : mapping, optional
+        Keyword arguments of :func:`handeye.vision.detect.detect` (``min_points``,
+        ``blob_params``, ``aruco_params``).
+    jobs : int, optional
+        Worker processes; None or 0: every core (:func:`available_cores`); 1: this process.
+    cache : DetectionCache, optional
+        Where detections are looked up and stored by content; None: no cache.
+    progress : callable, optional
+        ``progress(k, n, file)`` as each image is done, ``k`` = images done so far (1..n), in
+        the order they finish.
+
+    Returns
+    -------
+    list of ImageResult
+        One per file, in the order of ``files``.
+    """
+    paths = [str(f) for f in files]
+    opts = dict(options or {})
+    jobs_n = check_jobs(jobs)
+    context = None if cache is None else DetectionCache.context(target, opts, PREVIEW_WIDTH)
+    task = _Task(target, opts, cache)
+    results: list[ImageResult | None] = [None] * len(paths)
+    done = 0
+
+    def finish(i: int, r: ImageResult) -> None:
+        nonlocal done
+        results[i] = r
+        done += 1
+        if progress is not None:
+            progress(done, len(paths), paths[i])
+
+    runner = _Runner(task, finish, auto=jobs is None or jobs == 0)
+    try:
+        for i, p in enumerate(paths):
+            data, unreadable = _read_bytes(p)
+            if data is None:
+                finish(i, ImageResult(None, unreadable))
+                continue
+            key = None
+            if cache is not None and context is not None:
+                key = DetectionCache.key(context, data)
+                hit = cache.load(key, p)
+                if hit is not None:
+                    finish(i, ImageResult(hit.detection, preview=hit.preview, cached=True))
+                    continue
+            # the pool is sized when the first image to detect appears
+            runner.put(i, p, data, key, min(jobs_n, len(paths) - i), len(paths) - i - 1)
+        runner.drain()
+    finally:
+        runner.close()
+    if cache is not None and any(r is not None and not r.cached for r in results):
+        cache.evict()
+    return [r for r in results if r is not None]
+
+
+@dataclass(frozen=True)
+class _Task:
+    """What every image of a run is detected with (sent to the workers with each image)."""
+
+    target: Target
+    options: dict[str, Any]
+    cache: DetectionCache | None
+
+    def __call__(self, path: str, data: bytes, key: str | None) -> ImageResult:
+        """Decode ``data`` (the bytes of ``path``), detect, preview, store under ``key``."""
+        try:  # imdecode asserts on empty bytes where imread returns None
+            gray = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_GRAYSCALE)
+        except cv2.error:
+            gray = None
+        if gray is None:
+            return ImageResult(None, f"{path}: unreadable image (OpenCV cannot decode it)")
+        det = detect(gray, self.target, name=path, **self.options)
+        preview = preview_of(gray)
+        if self.cache is not None and key is not None:
+            self.cache.store(key, det, preview)
+        return ImageResult(det, preview=preview)
+
+
+def _read_bytes(path: str) -> tuple[bytes | None, str]:
+    """The file's bytes, or None and why it cannot be read (the messages of
+    :func:`handeye.vision.detect.read_image`)."""
+    p = Path(path)
+    if not p.is_file():
+        return None, f"{p}: unreadable image (no such file)"
+    try:
+        return p.read_bytes(), ""
+    except OSError as exc:
+        return None, f"{p}: unreadable image ({exc.strerror or exc})"
+
+
+def _run(task: _Task, path: str, data: bytes, key: str | None) -> ImageResult:
+    """A worker's job: one image."""
+    return task(path, data, key)
+
+
+def _init_worker() -> None:
+    """Each worker runs OpenCV on one thread: the pool already uses every core."""
+    cv2.setNumThreads(1)
+
+
+@contextmanager
+def _one_blas_thread() -> Iterator[None]:
+    """The BLAS thread variables at 1 while a worker starts (it reads them as numpy loads); a
+    value the user exported is kept, and the caller's environment restored after."""
+    saved = {v: os.environ.get(v) for v in _THREAD_VARS}
+    for v in _THREAD_VARS:
+        os.environ.setdefault(v, "1")
+    try:
+        yield
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+
+
+class _Runner:
+    """Detects the images it is given: in this process, or in a pool of worker processes
+    started on the first image, at most two images per worker in flight. A pool that breaks
+    leaves its unfinished images to this process, with a warning."""
+
+    def __init__(
+        self, task: _Task, finish: Callable[[int, ImageResult], None], auto: bool
+    ) -> None:
+        self.task, self.finish = task, finish
+        self.pool: Any = None
+        self.workers = 0
+        # auto: time the first image here and start the pool only if it repays its start
+        self.probe = auto
+        self.serial = False
+        self.in_flight: dict[Any, tuple[int, str, bytes, str | None]] = {}
+
+    def put(
+        self, i: int, path: str, data: bytes, key: str | None, workers: int, after: int
+    ) -> None:
+        """Detect image ``i`` now (one worker) or in the pool (started with ``workers``);
+        ``after``: how many images may follow."""
+        if self.probe and workers > 1:
+            self.probe = False
+            t0 = time.perf_counter()
+            self.finish(i, self.task(path, data, key))
+            saved = after * (time.perf_counter() - t0) * (1.0 - 1.0 / workers)
+            self.serial = saved <= POOL_START_S  # a pool would not repay its start
+            return
+        if self.pool is None and not self.serial and workers > 1:
+            from concurrent.futures import ProcessPoolExecutor
+
+            ctx = multiprocessing.get_context("spawn")
+            self.pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker)
+            self.workers = workers
+        if self.pool is None:
+            self.finish(i, self.task(path, data, key))
+            return
+        while len(self.in_flight) >= 2 * self.workers and self.pool is not None:
+            self._collect()
+        if self.pool is None:  # broke while waiting
+            self.finish(i, self.task(path, data, key))
+            return
+        # Workers start as images are submitted: under the one-thread variables.
+        with _one_blas_thread():
+            fut = self.pool.submit(_run, self.task, path, data, key)
+        self.in_flight[fut] = (i, path, data, key)
+
+    def drain(self) -> None:
+        """Wait for every image in flight."""
+        while self.in_flight and self.pool is not None:
+            self._collect()
+
+    def _collect(self) -> None:
+        """Finish the images done (waiting for one); on a broken pool, detect the images in
+        flight here."""
+        from concurrent.futures import FIRST_COMPLETED, wait
+        from concurrent.futures.process import BrokenProcessPool
+
+        done, _ = wait(self.in_flight, return_when=FIRST_COMPLETED)
+        try:
+            for fut in done:
+                result = fut.result()
+                i = self.in_flight.pop(fut)[0]
+                self.finish(i, result)
+        except BrokenProcessPool as exc:
+            warnings.warn(
+                f"parallel detection stopped ({exc}); detecting the images left in this process",
+                HandEyeWarning,
+                stacklevel=5,
+            )
+            self.close()
+            self.serial = True
+            left, self.in_flight = self.in_flight, {}
+            for i, path, data, key in sorted(left.values(), key=lambda v: v[0]):
+                self.finish(i, self.task(path, data, key))
+
+    def close(self) -> None:
+        """Stop the pool (its unfinished images cancelled)."""
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+            self.pool = None
