@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import cv2
 import numpy as np
 import pytest
 
 from handeye.errors import DatasetError
 from handeye.io.camera_files import read_camera_file
-from handeye.io.pose_folder import read_pose_folder
+from handeye.io.pose_folder import pair_pose_files, read_pose_folder
 
 K = np.array([[910.5, 0.0, 641.2], [0.0, 908.9, 362.7], [0.0, 0.0, 1.0]])
 DIST = np.array([-0.11, 0.09, 0.0012, -0.0007, -0.02])
@@ -111,6 +113,57 @@ def test_pose_folder_txt_csv_npy(tmp_path, rng):
     np.testing.assert_allclose(got_mm[0], T[0], atol=1e-12)
     with pytest.raises(DatasetError, match=r"no pose file for image e.png \(tried e.txt"):
         read_pose_folder(tmp_path, ["e.png"])
+
+
+def _pairs(images, poses):
+    p = pair_pose_files([Path(n) for n in images], [Path(n) for n in poses])
+    names = [(i.name, f.name) for i, f in p.pairs]
+    return p.rule, names, [f.name for f in p.unpaired_images], [f.name for f in p.unpaired_poses]
+
+
+def test_pairing_by_stem_then_by_view_number():
+    """Same stems pair first (one pose file per stem, the .txt before the .csv); otherwise the
+    view number, compared as an integer, with a run every name shares set aside (cam0_)."""
+    assert _pairs(["0.png", "1.png"], ["1.csv", "0.txt", "1.txt"]) == (
+        "same stem",
+        [("0.png", "0.txt"), ("1.png", "1.txt")],
+        [],
+        ["1.csv"],
+    )
+    assert _pairs(["img_01.png", "img_10.png"], ["pose_10.txt", "pose_1.txt"]) == (
+        "view number",
+        [("img_01.png", "pose_1.txt"), ("img_10.png", "pose_10.txt")],
+        [],
+        [],
+    )
+    assert _pairs(["cam0_000.png", "cam0_001.png", "x.png"], ["000.txt", "001.txt"]) == (
+        "view number",
+        [("cam0_000.png", "000.txt"), ("cam0_001.png", "001.txt")],
+        ["x.png"],
+        [],
+    )
+
+
+def test_pairing_refusals_are_one_line_naming_the_files():
+    """Two images of one stem, or no pair at all, are refused naming the files."""
+    with pytest.raises(
+        DatasetError, match=r"0.png, 0.jpg, 0.txt all have stem '0'; .* --exclude '\*.jpg'"
+    ):
+        pair_pose_files([Path("0.png"), Path("0.jpg")], [Path("0.txt")])
+    with pytest.raises(DatasetError, match=r"no image pairs with a pose file.*images a.png"):
+        pair_pose_files([Path("a.png")], [Path("b.txt")])
+
+
+def test_header_image_size_reads_png_and_jpeg_headers(tmp_path):
+    """PNG and JPEG sizes come from the headers (width, height); other files give None."""
+    from handeye.io._common import header_image_size
+
+    img = np.zeros((30, 50), np.uint8)
+    for suffix, size in ((".png", (50, 30)), (".jpg", (50, 30)), (".bmp", None)):
+        cv2.imwrite(str(tmp_path / f"a{suffix}"), img)
+        assert header_image_size(tmp_path / f"a{suffix}") == size
+    (tmp_path / "e.jpg").write_bytes(b"\xff\xd8\xff")
+    assert header_image_size(tmp_path / "e.jpg") is None
 
 
 def test_write_pose_table_default_is_read_by_the_native_loader(tmp_path):

@@ -1,22 +1,49 @@
 """``handeye dataset init``: write a native ``dataset.yaml`` for a folder of images and poses.
 
-    handeye dataset init FOLDER --poses POSES --camera CAMERA --target TARGET
+    handeye dataset init FOLDER --target TARGET [--poses POSES] [--camera CAMERA | estimate]
+        [--exclude PATTERN ...]
 
-POSES is a folder of per-view 4 x 4 matrices named like the images (``0.txt`` / ``0.csv`` /
-``0.npy`` for ``0.png``; ``--unit mm`` for millimetres). CAMERA is a ROS ``camera_info.yaml``,
-an OpenCV ``FileStorage`` YAML / XML or a Kalibr camchain YAML. TARGET is a YAML mapping, inline
-(``'{type: chessboard, rows: 9, cols: 11, square_m: 0.0202}'``) or a file. The images are the
-PNG / JPEG files of ``FOLDER/images`` (or of FOLDER itself). Writes ``FOLDER/dataset.yaml`` and
-``FOLDER/poses.csv`` (native convention) and prints what it inferred. Whether the matrices are
-``T_base_flange`` or its inverse is checked by ``handeye calibrate``'s setup check.
+The images are the PNG / JPEG / BMP / TIFF files of ``FOLDER/images`` (or of FOLDER itself).
+POSES (default: the images' folder) holds one 4 x 4 matrix file per view (``.txt`` / ``.csv`` /
+``.npy``, ``T_base_flange``; ``--unit mm`` for millimetres), paired with the images by the same
+stem (``0.png`` + ``0.txt``), else by the view number in the names (``000_image.jpg`` +
+``000_pose.csv`` or ``000.csv``, ``img_01.png`` + ``pose_1.txt``); the rule used and the pairs
+are printed, and files without a partner are named and left out. ``--exclude PATTERN`` (a
+case-sensitive glob on file names, repeatable) leaves files out before pairing, e.g. overlays
+beside the images: ``--exclude '*_charuco*'``. Hidden files are ignored, and so are
+``poses.csv`` and ``cam_target.csv`` in FOLDER (tables of a native data set, not matrices).
+CAMERA is a ROS ``camera_info.yaml``, an OpenCV ``FileStorage`` YAML / XML or a Kalibr camchain
+YAML, whose image size must be the images'; ``estimate`` (also without ``--camera``) leaves the
+intrinsics to ``handeye calibrate`` to estimate from the views. TARGET is a YAML mapping, inline
+(``'{type: chessboard, rows: 9, cols: 11, square_m: 0.0202}'``) or a file.
+
+Everything is checked before anything is written; then ``FOLDER/dataset.yaml`` and
+``FOLDER/poses.csv`` (native convention) are written, never replacing existing ones without
+``--force``. The data set's notes record the pairing rule, every file left out and the camera
+assumption (``handeye calibrate`` copies them into ``result.json`` and the report). Whether the
+matrices are ``T_base_flange`` or its inverse is checked by ``handeye calibrate``'s setup check.
 """
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
+
+    from handeye.io.pose_folder import Pairing
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+#: The files ``dataset init`` writes into FOLDER (never read as per-view pose files there).
+WRITTEN = ("dataset.yaml", "poses.csv")
+#: Native pose tables in FOLDER that are not per-view matrices.
+TABLES = ("poses.csv", "cam_target.csv")
+#: File names listed in the output and the notes, at most (first ones, then the count).
+LISTED = 4
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -27,73 +54,345 @@ def add_parser(sub) -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     actions = p.add_subparsers(dest="action", metavar="ACTION", required=True)
-    init = actions.add_parser("init", help="write FOLDER/dataset.yaml", description=__doc__)
+    init = actions.add_parser(
+        "init",
+        help="write FOLDER/dataset.yaml",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     init.add_argument("folder", type=Path, help="folder of the data set (images in images/)")
-    init.add_argument("--poses", type=Path, required=True, help="folder of 4 x 4 pose files")
-    init.add_argument("--camera", type=Path, required=True, help="ROS / OpenCV / Kalibr file")
+    init.add_argument(
+        "--poses",
+        type=Path,
+        default=None,
+        help="folder of 4 x 4 pose files (default: the images' folder)",
+    )
+    init.add_argument(
+        "--camera",
+        default=None,
+        help="ROS / OpenCV / Kalibr camera file, or 'estimate' (the default): intrinsics "
+        "estimated from the views by handeye calibrate",
+    )
     init.add_argument("--target", required=True, help="target mapping (inline YAML or a file)")
+    init.add_argument(
+        "--exclude",
+        action="append",
+        default=[],
+        metavar="PATTERN",
+        help="leave out the image and pose files whose name matches this glob (repeatable)",
+    )
     init.add_argument("--setup", choices=("eye_in_hand", "eye_to_hand"), default="eye_in_hand")
     init.add_argument("--unit", choices=("m", "mm"), default="m", help="pose translation unit")
     init.add_argument("--kalibr-camera", default=None, help="camera of a Kalibr chain (cam0)")
-    init.add_argument("--force", action="store_true", help="replace an existing dataset.yaml")
+    init.add_argument(
+        "--force", action="store_true", help="replace an existing dataset.yaml and poses.csv"
+    )
     return p
 
 
+@dataclass(frozen=True)
+class _Found:
+    """What ``dataset init`` read and checked, before anything is written.
+
+    ``T_base_flange`` (N, 4, 4) is in metres, one per pair; ``camera`` is None when the
+    intrinsics are to be estimated; ``size`` is the images' (width, height) in pixels.
+    """
+
+    folder: Path
+    image_dir: Path
+    pose_dir: Path
+    pairing: Pairing
+    excluded: list[Path]
+    T_base_flange: NDArray
+    camera: dict[str, Any] | None
+    camera_arg: str | None
+    size: tuple[int, int]
+
+
 def run(args: argparse.Namespace) -> int:
-    """Write the data set; print what was inferred."""
-    import yaml
-
-    from handeye.errors import DatasetError
-    from handeye.io.camera_files import read_camera_file
-    from handeye.io.native import FORMAT_NAME, FORMAT_VERSION, load_native
-    from handeye.io.pose_folder import read_pose_folder
-    from handeye.io.poses import PRESETS, write_pose_table
-
+    """Check everything, then write the data set; print what was inferred."""
     target = _target(args.target)
+    found = _find(args)
+    cfg = _config(found, target, args.setup)
+    out = _write(found, cfg)
+    _print(found, out, target, args)
+    return 0
+
+
+def _find(args: argparse.Namespace) -> _Found:
+    """Images, pose files, their pairing, the poses, the camera and the images' size, checked."""
+    from handeye.errors import DatasetError
+    from handeye.io.pose_folder import POSE_SUFFIXES, pair_pose_files, read_pose_files
+
     folder = Path(args.folder)
-    out = folder / "dataset.yaml"
-    if out.exists() and not args.force:
-        raise DatasetError(f"{out}: already exists (pass --force to replace it)")
+    _refuse_existing(folder, args.force)
     image_dir = folder / "images" if (folder / "images").is_dir() else folder
-    images = sorted(
-        (f for f in image_dir.iterdir() if f.suffix.lower() in IMAGE_SUFFIXES),
+    pose_dir = Path(args.poses) if args.poses is not None else image_dir
+    if not image_dir.is_dir():
+        raise DatasetError(f"{image_dir}: folder not found")
+    if not pose_dir.is_dir():
+        raise DatasetError(f"{pose_dir}: poses folder not found")
+    images, left_images = _files(image_dir, IMAGE_SUFFIXES, args.exclude)
+    if not images:
+        raise DatasetError(
+            f"{image_dir}: no images ({', '.join(IMAGE_SUFFIXES)}){_but(left_images)}"
+        )
+    own = TABLES if pose_dir.resolve() == folder.resolve() else ()
+    poses, left_poses = _files(pose_dir, POSE_SUFFIXES, args.exclude, own)
+    if not poses:
+        raise DatasetError(
+            f"{pose_dir}: no pose files ({', '.join(POSE_SUFFIXES)}){_but(left_poses)}"
+        )
+    pairing = pair_pose_files(images, poses)
+    T = read_pose_files(pairing.pose_files, args.unit)
+    camera = _camera(args.camera, args.kalibr_camera)
+    size = _image_size(pairing.images)
+    _check_camera_size(camera, size, args.camera, pairing.images[0])
+    excluded = list(dict.fromkeys(left_images + left_poses))  # one folder may hold both
+    return _Found(folder, image_dir, pose_dir, pairing, excluded, T, camera, args.camera, size)
+
+
+def _but(excluded: list[Path]) -> str:
+    """`` (N left out by --exclude)`` when the patterns left out every candidate, else ''."""
+    return f" ({len(excluded)} left out by --exclude)" if excluded else ""
+
+
+def _refuse_existing(folder: Path, force: bool) -> None:
+    """Refuse to replace a ``dataset.yaml`` or ``poses.csv`` in ``folder`` without ``force``."""
+    from handeye.errors import DatasetError
+
+    for name in WRITTEN:
+        if (folder / name).exists() and not force:
+            raise DatasetError(f"{folder / name}: already exists (pass --force to replace it)")
+
+
+def _files(
+    folder: Path, suffixes: Sequence[str], patterns: Sequence[str], skip: Sequence[str] = ()
+) -> tuple[list[Path], list[Path]]:
+    """The files of ``folder`` with one of ``suffixes`` (not hidden, not in ``skip``), sorted 2
+    before 10, split into those kept and those an ``--exclude`` pattern matches."""
+    from fnmatch import fnmatchcase
+
+    files = sorted(
+        (
+            f
+            for f in folder.iterdir()
+            if f.suffix.lower() in suffixes
+            and not f.name.startswith(".")
+            and f.name not in skip
+            and f.is_file()
+        ),
         key=_natural_key,
     )
-    if not images:
-        raise DatasetError(f"{image_dir}: no images ({', '.join(IMAGE_SUFFIXES)})")
-    T, pose_files = read_pose_folder(args.poses, [f.name for f in images], args.unit)
-    camera = read_camera_file(args.camera, args.kalibr_camera)
-    write_pose_table(folder / "poses.csv", T, PRESETS["native"], [f.name for f in images], "image")
-    cfg = {
+    left = [f for f in files if any(fnmatchcase(f.name, p) for p in patterns)]
+    return [f for f in files if f not in left], left
+
+
+def _camera(arg: str | None, kalibr_camera: str | None) -> dict[str, Any] | None:
+    """The camera file's intrinsics, or None for ``estimate`` (and without ``--camera``)."""
+    from handeye.errors import DatasetError
+    from handeye.io.camera_files import read_camera_file
+
+    if arg is None or arg == "estimate":
+        if kalibr_camera is not None:
+            raise DatasetError("--kalibr-camera: needs a Kalibr --camera file")
+        return None
+    return read_camera_file(arg, kalibr_camera)
+
+
+def _image_size(paths: Sequence[Path]) -> tuple[int, int]:
+    """The images' (width, height) in pixels: from every PNG / JPEG header, the first and last
+    image decoded when their header does not say; images of two sizes are refused."""
+    from handeye.errors import DatasetError
+    from handeye.io._common import header_image_size
+
+    sizes: dict[tuple[int, int], Path] = {}
+    for k, p in enumerate(paths):
+        size = header_image_size(p)
+        if size is None and k in (0, len(paths) - 1):
+            from handeye.vision import read_image
+
+            h, w = read_image(p).shape[:2]
+            size = (int(w), int(h))
+        if size is not None:
+            sizes.setdefault(size, p)
+    if len(sizes) > 1:
+        listing = ", ".join(f"{w} x {h} ({p.name})" for (w, h), p in sizes.items())
+        raise DatasetError(f"{paths[0].parent}: images differ in size: {listing}")
+    return next(iter(sizes))
+
+
+def _check_camera_size(
+    camera: dict[str, Any] | None, size: tuple[int, int], arg: str | None, image: Path
+) -> None:
+    """Refuse a camera calibrated at another resolution than the images' ``size`` (width,
+    height, pixels): its stated image size differs, or its principal point lies outside."""
+    from handeye.errors import DatasetError
+
+    if camera is None:
+        return
+    w, h = size
+    advice = "give the camera file of this resolution, or --camera estimate"
+    stated = camera["image_size"]
+    if stated is not None and tuple(stated) != (w, h):
+        raise DatasetError(
+            f"--camera {arg}: calibrated for {stated[0]} x {stated[1]} images, but the images "
+            f"are {w} x {h} ({image.name}): {advice}"
+        )
+    cx, cy = float(camera["K"][0, 2]), float(camera["K"][1, 2])
+    if not (0 <= cx <= w and 0 <= cy <= h):
+        raise DatasetError(
+            f"--camera {arg}: principal point ({cx:.1f}, {cy:.1f}) px lies outside the {w} x "
+            f"{h} images ({image.name}): {advice}"
+        )
+
+
+def _listing(names: Sequence[str]) -> str:
+    """At most :data:`LISTED` names, then the count: ``a, b, c, d, ... (15 in all)``."""
+    shown = ", ".join(names[:LISTED])
+    return shown if len(names) <= LISTED else f"{shown}, ... ({len(names)} in all)"
+
+
+def _pair_listing(found: _Found) -> str:
+    """The pairs, ``image + pose file``: the first ones, the last and the count."""
+    pairs = [f"{i.name} + {p.name}" for i, p in found.pairing.pairs]
+    if len(pairs) <= LISTED + 1:
+        return ", ".join(pairs)
+    return f"{', '.join(pairs[:LISTED])}, ..., {pairs[-1]} ({len(pairs)} pairs)"
+
+
+def _left_out(found: _Found) -> list[str]:
+    """What was left out and why, one line each (bounded)."""
+    p = found.pairing
+    lines = []
+    if found.excluded:
+        lines.append(f"left out by --exclude: {_listing([f.name for f in found.excluded])}")
+    if p.unpaired_images:
+        names = _listing([f.name for f in p.unpaired_images])
+        lines.append(f"images without a pose file, left out: {names}")
+    if p.unpaired_poses:
+        names = _listing([f.name for f in p.unpaired_poses])
+        lines.append(f"pose files without an image, left out: {names}")
+    return lines
+
+
+def _camera_note(found: _Found) -> str | None:
+    """The camera's assumption, for the data set's notes; None for a camera of stated size."""
+    w, h = found.size
+    if found.camera is None:
+        how = "--camera estimate" if found.camera_arg else "no --camera given"
+        return (
+            f"camera: none ({how}): handeye calibrate estimates the intrinsics from the "
+            f"{w} x {h} images"
+        )
+    if found.camera["image_size"] is None:
+        return f"camera: {found.camera_arg} states no image size; the images are {w} x {h}"
+    return None
+
+
+def _config(found: _Found, target: dict, setup: str) -> dict[str, Any]:
+    """The ``dataset.yaml`` mapping, its notes stating every pairing, file left out and guess."""
+    from handeye.io.native import FORMAT_NAME, FORMAT_VERSION
+    from handeye.io.pose_folder import PAIRING_RULES
+    from handeye.io.poses import PRESETS
+
+    cam = found.camera
+    camera_note = _camera_note(found)
+    source = found.camera_arg if cam is not None else "no camera file"
+    notes = [
+        f"made by handeye dataset init from {found.pose_dir} and {source}",
+        f"pairing of images and pose files: {PAIRING_RULES[found.pairing.rule]}: "
+        f"{_pair_listing(found)}",
+        *_left_out(found),
+        *([camera_note] if camera_note else []),
+    ]
+    folder, image_dir = found.folder, found.image_dir
+    return {
         "format": FORMAT_NAME,
         "version": FORMAT_VERSION,
         "name": folder.resolve().name,
-        "setup": args.setup,
+        "setup": setup,
         "robot_poses": {"file": "poses.csv", "convention": PRESETS["native"].to_dict()},
         "images": str(image_dir.relative_to(folder)) if image_dir != folder else ".",
-        "camera": {
-            "K": camera["K"].tolist(),
-            "dist": camera["dist"].tolist(),
-            "image_size": None if camera["image_size"] is None else list(camera["image_size"]),
+        "camera": None
+        if cam is None
+        else {
+            "K": cam["K"].tolist(),
+            "dist": cam["dist"].tolist(),
+            "image_size": None if cam["image_size"] is None else list(cam["image_size"]),
         },
         "target": target,
-        "notes": [f"made by handeye dataset init from {args.poses} and {args.camera}"],
+        "notes": notes,
     }
-    out.write_text(yaml.safe_dump(cfg, sort_keys=False), encoding="utf-8")
-    load_native(out)  # what was written reads back
-    size = camera["image_size"]
-    print(f"{out}: {len(images)} views ({images[0].name} .. {images[-1].name}) in {image_dir}")
+
+
+def _write(found: _Found, cfg: dict[str, Any]) -> Path:
+    """Write ``poses.csv`` and ``dataset.yaml`` once they read back as a data set from
+    temporary files beside them; on any error neither is written and nothing is left behind."""
+    import os
+    import tempfile
+
+    import yaml
+
+    from handeye.errors import DatasetError
+    from handeye.io.native import load_native
+    from handeye.io.poses import PRESETS, write_pose_table
+
+    folder = found.folder
+    names = [i.name for i in found.pairing.images]
+    tmp = []
+    try:
+        for suffix in (".csv", ".yaml"):
+            fd, name = tempfile.mkstemp(prefix=".handeye-init-", suffix=suffix, dir=folder)
+            tmp.append(Path(name))
+            os.close(fd)
+        poses, probe = tmp
+        write_pose_table(poses, found.T_base_flange, PRESETS["native"], names, "image")
+        trial = {**cfg, "robot_poses": {**cfg["robot_poses"], "file": poses.name}}
+        probe.write_text(yaml.safe_dump(trial, sort_keys=False), encoding="utf-8")
+        load_native(probe)  # what is written reads back
+        probe.write_text(yaml.safe_dump(cfg, sort_keys=False), encoding="utf-8")
+        poses.replace(folder / "poses.csv")
+        probe.replace(folder / "dataset.yaml")
+    except OSError as exc:
+        raise DatasetError(f"{folder}: cannot write the data set ({exc.strerror})") from None
+    finally:
+        for t in tmp:
+            t.unlink(missing_ok=True)
+    return folder / "dataset.yaml"
+
+
+def _print(found: _Found, out: Path, target: dict, args: argparse.Namespace) -> None:
+    """What was inferred: views, pairing rule and pairs, files left out, poses, camera, target."""
+    from handeye.io.pose_folder import PAIRING_RULES
+
+    p = found.pairing
+    ims = p.images
+    print(f"{out}: {len(ims)} views ({ims[0].name} .. {ims[-1].name}) in {found.image_dir}")
+    print(f"  pairing: {PAIRING_RULES[p.rule]}")
+    print(f"  pairs: {_pair_listing(found)}")
+    for line in _left_out(found):
+        print(f"  {line}")
+    suffixes = ", ".join(sorted({f.suffix for f in p.pose_files}))
     print(
-        f"  poses: {len(pose_files)} files from {args.poses} ({pose_files[0].suffix}), unit "
+        f"  poses: {len(p.pairs)} files from {found.pose_dir} ({suffixes}), unit "
         f"{args.unit}, read as T_base_flange ({args.setup}; direction checked by calibrate)"
     )
-    print(
-        f"  camera: {args.camera}: fx {camera['K'][0, 0]:.1f} fy {camera['K'][1, 1]:.1f} px, "
-        f"{len(camera['dist'])} distortion coefficients, image size "
-        f"{'not given' if size is None else f'{size[0]} x {size[1]}'}"
-    )
+    w, h = found.size
+    cam = found.camera
+    if cam is None:
+        print(f"  {_camera_note(found)}")
+    else:
+        size = (
+            f"not given (the images are {w} x {h})"
+            if cam["image_size"] is None
+            else f"{w} x {h}, the images'"
+        )
+        print(
+            f"  camera: {args.camera}: fx {cam['K'][0, 0]:.1f} fy {cam['K'][1, 1]:.1f} px, "
+            f"{len(cam['dist'])} distortion coefficients, image size {size}"
+        )
     print(f"  target: {target}")
-    return 0
 
 
 def _natural_key(p: Path) -> tuple:

@@ -147,6 +147,38 @@ def png_size(path: Path) -> tuple[int, int] | None:
     return int(width), int(height)
 
 
+#: JPEG start-of-frame markers (SOF0-SOF15 but DHT, JPG and DAC), whose segment holds the size.
+_JPEG_SOF = frozenset(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
+#: Segments read before a JPEG's start of frame (EXIF, ICC, thumbnails: a handful in practice).
+_JPEG_MAX_SEGMENTS = 64
+
+
+def jpeg_size(path: Path) -> tuple[int, int] | None:
+    """(width, height) of a JPEG file from its start-of-frame segment, or None if it is not a
+    JPEG whose header reads plainly (the segments before the frame are skipped by their
+    lengths, at most :data:`_JPEG_MAX_SEGMENTS` of them)."""
+    with path.open("rb") as fh:
+        if fh.read(2) != b"\xff\xd8":
+            return None
+        for _ in range(_JPEG_MAX_SEGMENTS):
+            head = fh.read(4)
+            if len(head) < 4 or head[0] != 0xFF:
+                return None
+            if head[1] in _JPEG_SOF:
+                body = fh.read(5)  # precision, height, width
+                if len(body) < 5:
+                    return None
+                height, width = struct.unpack(">HH", body[1:5])
+                return int(width), int(height)
+            fh.seek(struct.unpack(">H", head[2:4])[0] - 2, 1)
+    return None
+
+
+def header_image_size(path: Path) -> tuple[int, int] | None:
+    """(width, height) of a PNG or JPEG file from its header alone (no decoding), else None."""
+    return png_size(path) or jpeg_size(path)
+
+
 def check_image_file(path: Path, where: str) -> None:
     """Refuse a missing image, or a PNG cut short (no ``IEND`` chunk at its end), before a
     decoder reads it: a truncated PNG otherwise fails deep inside the decoder."""

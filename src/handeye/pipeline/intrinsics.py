@@ -33,7 +33,9 @@ def intrinsics_request(
     dist = cam["dist"] if cam is not None else None
     if mode in ("given", "refine") and K is None:
         raise DatasetError(
-            f"{dataset.name}: intrinsics {mode!r} needs a camera matrix (none given)"
+            f"{dataset.name}: intrinsics {mode!r} needs a camera matrix, and the data set gives "
+            "none (its intrinsics are to be estimated): use --intrinsics auto or estimate, or "
+            "add the camera to the data set"
         )
     return mode, K, dist
 
