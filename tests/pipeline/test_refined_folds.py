@@ -40,3 +40,55 @@ def test_refiner_folds_match_re_solving_each_fold():
     slow = heldout_errors(F, C, setup, lambda f, c, t: fit(f, c, t))
     np.testing.assert_allclose(fast.trans_err_mm, slow.trans_err_mm, atol=1e-6)
     np.testing.assert_allclose(fast.rot_err_deg, slow.rot_err_deg, atol=1e-7)
+
+
+@pytest.mark.parametrize("refiner", ["lsq-pose", "ml"])
+def test_warm_started_folds_reach_the_cold_folds_optimum(refiner):
+    """A local refiner's folds started at its all-views optimum converge to the fold's own
+    optimum, the one the fold reaches from its best closed form: the held-out errors agree to
+    the refiners' tolerance."""
+    from handeye.refine import run_refiner
+
+    setup = Setup.EYE_IN_HAND
+    F, C = _capture(setup, seed=5, n=12)
+    start = best_closed_form(F, C, setup, NAMES)
+    full = run_refiner(refiner, F, C, start.X, start.Y, setup, RefineContext())
+    ctx = RefineContext(noise=full.noise.values if full.noise else None)
+    cold = heldout_errors(F, C, setup, refined_fit(refiner, setup, NAMES, ctx))
+    warm = heldout_errors(
+        F, C, setup, refined_fit(refiner, setup, NAMES, ctx, warm=(full.X, full.Y))
+    )
+    np.testing.assert_allclose(warm.trans_err_mm, cold.trans_err_mm, rtol=1e-4, atol=1e-6)
+    np.testing.assert_allclose(warm.rot_err_deg, cold.rot_err_deg, rtol=1e-4, atol=1e-7)
+
+
+def test_a_metaheuristic_is_never_warm_started():
+    """A population search depends on its start: its folds keep the fold's closed form."""
+    fit = refined_fit("de", Setup.EYE_IN_HAND, NAMES, RefineContext(), warm=(np.eye(4), np.eye(4)))
+    assert fit.warm is None
+
+
+def test_each_closed_form_sweep_runs_once_per_pipeline_run(monkeypatch):
+    """The closed forms' held-out errors and the refiners' fold starts share one leave-one-out
+    sweep per closed form, and the sweep reports progress fold by fold."""
+    import handeye.pipeline.closed_forms as cf
+    from handeye.pipeline.closed_forms import ClosedFormSweeps
+
+    calls: list[str] = []
+    real = cf.calibrate_leave_one_out
+
+    def counted(F, C, setup, method, progress=None):
+        calls.append(method)
+        return real(F, C, setup, method, progress)
+
+    monkeypatch.setattr(cf, "calibrate_leave_one_out", counted)
+    setup = Setup.EYE_IN_HAND
+    F, C = _capture(setup, seed=2, n=9)
+    sweeps = ClosedFormSweeps(setup)
+    ticks: list[tuple[int, int]] = []
+    for name in NAMES:
+        heldout_errors(F, C, setup, sweeps.fit(name), progress=lambda i, n: ticks.append((i, n)))
+    for r in ("lsq-pose", "lsq"):
+        heldout_errors(F, C, setup, refined_fit(r, setup, NAMES, RefineContext(), sweeps=sweeps))
+    assert sorted(calls) == sorted(NAMES)
+    assert ticks == [(i, len(F)) for _ in NAMES for i in range(len(F))]

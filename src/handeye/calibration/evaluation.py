@@ -181,12 +181,18 @@ class ClosedFormFit:
         sol = solve_closed_form(F, C, self.setup, self.method, self.pairs)
         return sol.X, sol.Y
 
-    def all_folds(self, F: NDArray[np.float64], C: NDArray[np.float64]) -> list[FoldResult] | None:
+    def all_folds(
+        self,
+        F: NDArray[np.float64],
+        C: NDArray[np.float64],
+        progress: Callable[[int, int], None] | None = None,
+    ) -> list[FoldResult] | None:
         """Per view i of F, C: (X, Y) calibrated without view i, or the error; None when the
-        pairing does not allow it (only ``"all"`` keeps a fold's pairs a subset of all)."""
+        pairing does not allow it (only ``"all"`` keeps a fold's pairs a subset of all).
+        ``progress(i, n)`` is called before fold i of n."""
         if self.pairs != "all":
             return None
-        return calibrate_leave_one_out(F, C, self.setup, self.method)
+        return calibrate_leave_one_out(F, C, self.setup, self.method, progress)
 
 
 def closed_form_fit(method: str, setup: Setup | str, pairs: str = "all") -> ClosedFormFit:
@@ -241,12 +247,12 @@ def heldout_errors(
     failed: list[tuple[int, str]] = []
     X_folds = np.full((n, 4, 4), np.nan)
     idx = np.arange(n)
-    # A closed form gives every fold at once from the all-pairs moments; others fit each fold.
-    # A fit that gives every fold at once (closed forms and refiners from the moments).
+    # A fit that gives every fold at once (closed forms from the all-pairs moments, refiners
+    # from shared starts) reports its own progress; others fit each fold here.
     all_folds = getattr(fit, "all_folds", None)
-    folds = all_folds(F, C) if all_folds is not None else None
+    folds = all_folds(F, C, progress) if all_folds is not None else None
     for i in range(n):
-        if progress is not None:
+        if progress is not None and folds is None:
             progress(i, n)
         train = idx != i
         try:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -27,6 +29,7 @@ def calibrate_leave_one_out(
     T_cam_target: ArrayLike,
     setup: Setup | str = Setup.EYE_IN_HAND,
     method: str = "park",
+    progress: Callable[[int, int], None] | None = None,
 ) -> list[FoldResult]:
     """:func:`calibrate` with ``pairs="all"`` on every leave-one-view-out fold, at O(N) per fold.
 
@@ -48,6 +51,8 @@ def calibrate_leave_one_out(
     setup : Setup or {"eye_in_hand", "eye_to_hand"}
     method : str
         A closed form of :data:`~handeye.solvers.CLOSED_FORMS`.
+    progress : callable, optional
+        Called as ``progress(i, n)`` before fold i of n is solved.
 
     Returns
     -------
@@ -71,6 +76,8 @@ def calibrate_leave_one_out(
     folds = leave_one_out(motions.stacked, n, funcs, form is not None and form.signs)
     out: list[FoldResult] = []
     for i in range(n):
+        if progress is not None:
+            progress(i, n)
         keep = np.arange(n) != i
         try:
             if folds.exact[i]:

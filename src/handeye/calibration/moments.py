@@ -61,8 +61,8 @@ def solve_from_moments(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], MotionDiagnostics, tuple[str, ...]]:
     """calibrate's steps (pairs="all") from the all-pairs moments ``mo`` (one set) of the views
     F, C: X, Y (metres), the diagnostics and the notes, every warning issued in calibrate's
-    order; ``checks``: also the checks of the result (:func:`result_checks`), which a
-    held-out fold does without (its result serves one prediction, not the user)."""
+    order; ``checks``: also the checks of the result (the scale test and :func:`result_checks`),
+    which a held-out fold does without (its result serves one prediction, not the user)."""
     diag = diagnostics_from_sums(
         len(F),
         int(round(mo["count"][0])),
@@ -83,7 +83,8 @@ def solve_from_moments(
         H = setup.hand_poses(F)
         U, V = cast(PoseSolver, get_solver(method).func)(C, invert(H))
         X, Y = invert(V), invert(U)
-    note = scale_inconsistency(mo, X)
+    # The scale test judges X as the checks do; a fold's or a resample's would repeat the run's.
+    note = scale_inconsistency(mo, X) if checks else None
     if note:
         warnings.warn(note, ScaleWarning, stacklevel=4)
         diag = replace(diag, warnings=diag.warnings + (note,))

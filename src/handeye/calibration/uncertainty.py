@@ -129,6 +129,7 @@ def bootstrap_uncertainty(
     n_views: int,
     rng: np.random.Generator,
     n_samples: int = 100,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Uncertainty:
     """Covariance of X by a bootstrap over views (resampling with replacement).
 
@@ -145,6 +146,8 @@ def bootstrap_uncertainty(
     rng : numpy.random.Generator
     n_samples : int
         Resamples (at least 10).
+    progress : callable, optional
+        ``progress(i, n_samples)`` before each resample is solved (i: those solved so far).
 
     Returns
     -------
@@ -154,11 +157,13 @@ def bootstrap_uncertainty(
     from handeye.errors import HandEyeError
 
     _check_sizes(n_views, n_samples)
-    twists = []
+    twists: list[NDArray[np.float64]] = []
     for _ in range(4 * n_samples):
         idx = rng.integers(0, n_views, n_views)
         if len(np.unique(idx)) < 3:
             continue
+        if progress is not None:
+            progress(len(twists), n_samples)
         try:
             twists.append(x_error_twist(X_hat, solve(idx)))
         except HandEyeError:

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
+from handeye.calibration.evaluation import ClosedFormFit
 from handeye.calibration.leave_one_out import FoldResult, calibrate_leave_one_out
 from handeye.calibration.moments import solve_xy
 from handeye.calibration.solve import closing_spread
@@ -20,12 +21,16 @@ from handeye.solvers.registry import CLOSED_FORMS, get_solver
 
 __all__ = [
     "CLOSED_FORMS",
+    "ClosedFormSweeps",
     "SPREAD_PAIRS_VIEWS",
     "best_closed_form",
     "best_closed_form_folds",
     "closed_form_methods",
     "pairing",
 ]
+
+#: ``progress(i, n)``, called before fold i of n of a leave-one-out sweep.
+FoldProgress = Callable[[int, int], None]
 
 #: From this many views on, the closed forms pair the views by ``pairs="spread"`` (about
 #: N log2 N pairs) instead of all N(N-1)/2: see :func:`pairing` for the measured trade-off.
@@ -84,23 +89,80 @@ def best_closed_form(
     return res[min(score, key=score.__getitem__)]
 
 
+class ClosedFormSweeps:
+    """Every closed form's leave-one-view-out folds of one run's views (all pairs), each
+    method's sweep computed once (:func:`handeye.calibration.calibrate_leave_one_out`) and shared
+    by the stages that need it: the closed forms' held-out errors and the refiners' fold starts.
+
+    It is a :data:`~handeye.calibration.evaluation.FitFunction` factory: :meth:`fit` gives the
+    closed form ``method`` whose :meth:`all_folds` reads the shared sweep.
+    """
+
+    def __init__(self, setup: Setup) -> None:
+        self.setup = setup
+        self._folds: dict[str, list[FoldResult]] = {}
+
+    def folds(
+        self, F: NDArray, C: NDArray, method: str, progress: FoldProgress | None = None
+    ) -> list[FoldResult]:
+        """Per view i of F, C (N, 4, 4), metres: the closed form ``method`` on every view but i,
+        or its error; computed on the first call for ``method`` (F, C are the run's views),
+        calling ``progress(i, n)`` before fold i of n."""
+        if method not in self._folds:
+            self._folds[method] = calibrate_leave_one_out(F, C, self.setup, method, progress)
+        return self._folds[method]
+
+    def best(self, F: NDArray, C: NDArray, names: Sequence[str]) -> list[FoldResult]:
+        """:func:`best_closed_form_folds` of ``names`` on F, C from this sweep, computed once."""
+        key = "best:" + ",".join(names)
+        if key not in self._folds:
+            self._folds[key] = best_closed_form_folds(F, C, self.setup, names, self)
+        return self._folds[key]
+
+    def fit(self, method: str, pairs: str = "all") -> ClosedFormFit:
+        """The closed form ``method`` as a fit whose folds come from this sweep (all pairs)."""
+        return _SweptFit(method, self, pairs)
+
+
+class _SweptFit(ClosedFormFit):
+    """A :class:`ClosedFormFit` whose leave-one-out folds come from a shared sweep."""
+
+    def __init__(self, method: str, sweeps: ClosedFormSweeps, pairs: str) -> None:
+        super().__init__(method, sweeps.setup, pairs)
+        self.sweeps = sweeps
+
+    def all_folds(
+        self, F: NDArray, C: NDArray, progress: FoldProgress | None = None
+    ) -> list[FoldResult] | None:
+        """The shared sweep's folds of this method; None unless all pairs."""
+        if self.pairs != "all":
+            return None
+        return self.sweeps.folds(F, C, self.method, progress)
+
+
 def best_closed_form_folds(
-    T_base_flange: NDArray, T_cam_target: NDArray, setup: Setup, names: Sequence[str]
+    T_base_flange: NDArray,
+    T_cam_target: NDArray,
+    setup: Setup,
+    names: Sequence[str],
+    sweeps: ClosedFormSweeps | None = None,
 ) -> list[FoldResult]:
     """Per leave-one-view-out fold i: the (X, Y) of :func:`best_closed_form` (all pairs) on every
     view but i, or the error it raises, at O(N) closed-form work per fold.
 
     Each closed form's folds come from :func:`handeye.calibration.calibrate_leave_one_out`
-    (equal to solving the fold alone up to rounding), and the best is chosen by the same spread
-    score on the fold's views. As :func:`handeye.calibrate_all` does, a fold fails with the first
-    method's error, and only the first method's soft warnings are issued.
+    (equal to solving the fold alone up to rounding), read from ``sweeps`` where the run has
+    computed them, and the best is chosen by the same spread score on the fold's views. As
+    :func:`handeye.calibrate_all` does, a fold fails with the first method's error, and only the
+    first method's soft warnings are issued.
     """
+    sweeps = ClosedFormSweeps(setup) if sweeps is None else sweeps
     per_method = []
     for k, name in enumerate(names):
         with warnings.catch_warnings():
             if k:
                 warnings.simplefilter("ignore", HandEyeWarning)
-            per_method.append(calibrate_leave_one_out(T_base_flange, T_cam_target, setup, name))
+            per_method.append(sweeps.folds(T_base_flange, T_cam_target, name))
     idx = np.arange(len(T_base_flange))
     out: list[FoldResult] = []
     for i in idx:

@@ -18,7 +18,7 @@ from handeye.calibration import FoldResult
 from handeye.calibration.evaluation import FitFunction, spread_mm_deg
 from handeye.calibration.uncertainty import Uncertainty
 from handeye.errors import HandEyeError, InvalidArgumentError
-from handeye.pipeline.closed_forms import best_closed_form, best_closed_form_folds
+from handeye.pipeline.closed_forms import ClosedFormSweeps, FoldProgress, best_closed_form
 from handeye.pipeline.records import MethodResult
 from handeye.refine import REFINERS, RefineContext, RefineResult, run_refiner
 from handeye.setup import Setup
@@ -86,8 +86,12 @@ class RefinedFit:
     fold's best closed form of ``names`` (the whole method re-run on the fold, its start included).
 
     With ``pairs="all"``, :meth:`all_folds` gives every leave-one-view-out fold at once: the
-    starts from :func:`best_closed_form_folds` (O(N) closed-form work per fold, shared through
-    ``starts`` by every refiner of one run), then the refiner on each fold.
+    starts from :func:`best_closed_form_folds` (O(N) closed-form work per fold, read from the
+    run's ``sweeps``, which the closed forms' held-out errors and every refiner share), then the
+    refiner on each fold. With ``warm`` (the refiner's (X, Y) on all views), a local refiner's
+    folds start there instead: each converges to its own fold's optimum (the one nearest, which
+    removing one view moves little) in a few iterations instead of from a closed form, and the
+    start leaks nothing of the held-out view that the fold's optimum does not drop.
     """
 
     def __init__(
@@ -97,12 +101,14 @@ class RefinedFit:
         names: Sequence[str],
         context: RefineContext,
         pairs: str = "all",
-        starts: dict[str, list[FoldResult]] | None = None,
+        sweeps: ClosedFormSweeps | None = None,
+        warm: tuple[NDArray, NDArray] | None = None,
     ) -> None:
         self.name, self.setup, self.names, self.context, self.pairs = (
             name, setup, tuple(names), context, pairs,
         )  # fmt: skip
-        self.starts = {} if starts is None else starts
+        self.sweeps = ClosedFormSweeps(setup) if sweeps is None else sweeps
+        self.warm = warm if warm is not None and REFINERS[name].local else None
 
     def __call__(self, F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
         """(X, Y), metres, of the refiner on the views F, C (``train``: their indices)."""
@@ -110,16 +116,20 @@ class RefinedFit:
         r = run_refiner(self.name, F, C, r0.X, r0.Y, self.setup, self.context.subset(train))
         return r.X, r.Y
 
-    def all_folds(self, F: NDArray, C: NDArray) -> list[FoldResult] | None:
+    def all_folds(
+        self, F: NDArray, C: NDArray, progress: FoldProgress | None = None
+    ) -> list[FoldResult] | None:
         """Per view i of F, C: (X, Y) refined without view i, or the error; None unless all
-        pairs (only then is a fold's start a subset of the full set's moments)."""
+        pairs (only then is a fold's start a subset of the full set's moments).
+        ``progress(i, n)`` is called before fold i of n is refined."""
         if self.pairs != "all":
             return None
-        if "folds" not in self.starts:
-            self.starts["folds"] = best_closed_form_folds(F, C, self.setup, self.names)
         idx = np.arange(len(F))
         out: list[FoldResult] = []
-        for i, start in enumerate(self.starts["folds"]):
+        starts = [self.warm] * len(F) if self.warm else self.sweeps.best(F, C, self.names)
+        for i, start in enumerate(starts):
+            if progress is not None:
+                progress(i, len(F))
             if isinstance(start, HandEyeError):
                 out.append(start)
                 continue
@@ -142,11 +152,13 @@ def refined_fit(
     names: Sequence[str],
     context: RefineContext,
     pairs: str = "all",
-    starts: dict[str, list[FoldResult]] | None = None,
+    sweeps: ClosedFormSweeps | None = None,
+    warm: tuple[NDArray, NDArray] | None = None,
 ) -> RefinedFit:
-    """The :class:`RefinedFit` of refiner ``name`` (``starts``: a dict shared by the refiners of
-    one run, to compute the folds' closed-form starts once)."""
-    return RefinedFit(name, setup, names, context, pairs, starts)
+    """The :class:`RefinedFit` of refiner ``name`` (``sweeps``: the run's closed-form folds,
+    shared by its stages so that each is computed once; ``warm``: the refiner's (X, Y) on all
+    views, where a local refiner's folds start)."""
+    return RefinedFit(name, setup, names, context, pairs, sweeps, warm)
 
 
 def warm_refined_fit(

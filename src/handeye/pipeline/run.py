@@ -7,7 +7,6 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 
-from handeye.calibration.evaluation import closed_form_fit
 from handeye.errors import DatasetError, HandEyeWarning
 from handeye.io.dataset import Dataset
 from handeye.pipeline.checks import (
@@ -20,7 +19,7 @@ from handeye.pipeline.checks import (
     scale_error,
     warnings_as_notes,
 )
-from handeye.pipeline.closed_forms import closed_form_methods, pairing
+from handeye.pipeline.closed_forms import ClosedFormSweeps, closed_form_methods, pairing
 from handeye.pipeline.evaluate import HeldOutRuns, view_residuals
 from handeye.pipeline.inputs import Inputs, load_inputs
 from handeye.pipeline.records import MethodResult, PipelineResult, Progress
@@ -161,7 +160,7 @@ def run_pipeline(
         alternatives = {n: results[n] for n in credible(results, chosen, inputs.with_px)}
         u = method_uncertainty(
             best, F, C, setup, inputs.context, seed, pairs=pairing(len(F))[0],
-            intrinsics=inputs.intrinsics, alternatives=alternatives,
+            intrinsics=inputs.intrinsics, alternatives=alternatives, progress=progress,
         )  # fmt: skip
     timings["uncertainty"] = time.perf_counter() - t0
     return PipelineResult(
@@ -238,10 +237,10 @@ def _calibrate(
     start = results[min(names, key=closed_score.__getitem__)]
     check_plausible(F, C, setup, start, max_mount_m)
     t0 = time.perf_counter()
+    sweeps = ClosedFormSweeps(setup)  # each closed form's folds, computed once for every stage
     if runs is not None:
         for n in names:
-            results[n].heldout = runs.run(closed_form_fit(n, setup, pairs))
-    fold_starts: dict = {}  # the folds' closed-form starts, computed once for every refiner
+            results[n].heldout = runs.run(sweeps.fit(n, pairs))
     for rname in refiners:
         try:
             m = refine_method(rname, F, C, setup, start, ctx)
@@ -253,7 +252,8 @@ def _calibrate(
             # parameters, and re-estimating them would multiply each fold's cost by the
             # variance-component iterations.
             fold_ctx = replace(ctx, noise=m.info["noise_values"]) if rname == "ml" else ctx
-            m.heldout = runs.run(refined_fit(rname, setup, names, fold_ctx, pairs, fold_starts))
+            fit = refined_fit(rname, setup, names, fold_ctx, pairs, sweeps, (m.X, m.Y))
+            m.heldout = runs.run(fit)
         results[m.name] = m
     timings["refine_and_heldout"] = time.perf_counter() - t0
     return results

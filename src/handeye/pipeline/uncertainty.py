@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping
+from functools import partial
 
 import numpy as np
 
@@ -25,7 +26,7 @@ from handeye.calibration.uncertainty import (
     complete,
 )
 from handeye.errors import HandEyeWarning
-from handeye.pipeline.records import Intrinsics, MethodResult
+from handeye.pipeline.records import Intrinsics, MethodResult, Progress
 from handeye.pipeline.refinement import warm_refined_fit
 from handeye.refine import RefineContext
 from handeye.setup import Setup
@@ -44,6 +45,7 @@ def method_uncertainty(
     pairs: str = "all",
     intrinsics: Intrinsics | None = None,
     alternatives: Mapping[str, MethodResult] | None = None,
+    progress: Progress | None = None,
 ) -> Uncertainty | None:
     """``m``'s uncertainty of X, complete (:func:`handeye.calibration.uncertainty.complete`):
     its model's (the ML covariance, else a bootstrap over views), the camera model's when the
@@ -52,10 +54,10 @@ def method_uncertainty(
     (:func:`handeye.calibration.agreement.agreement`).
 
     ``T_base_flange`` and ``T_cam_target`` are the kept views' (N, 4, 4) poses, metres. None
-    with fewer than 4 views.
+    with fewer than 4 views. ``progress("bootstrap", i, n)`` as a refiner's bootstrap proceeds.
     """
     model = _model_uncertainty(
-        m, T_base_flange, T_cam_target, setup, context, seed, n_samples, pairs
+        m, T_base_flange, T_cam_target, setup, context, seed, n_samples, pairs, progress
     )
     if model is None:
         return None
@@ -111,8 +113,10 @@ def _model_uncertainty(
     seed: int,
     n_samples: int,
     pairs: str,
+    progress: Progress | None = None,
 ) -> Uncertainty | None:
-    """``m``'s model-based uncertainty: its own (the ML covariance), else a bootstrap."""
+    """``m``'s model-based uncertainty: its own (the ML covariance), else a bootstrap (a
+    refiner's, one resample at a time, with ``progress``; the closed forms' is batched)."""
     if m.uncertainty is not None:
         return m.uncertainty
     n = len(T_base_flange)
@@ -128,4 +132,8 @@ def _model_uncertainty(
     def solve(idx: np.ndarray) -> np.ndarray:
         return fit(T_base_flange[idx], T_cam_target[idx], idx)[0]
 
-    return bootstrap_uncertainty(solve, m.X, n, rng, n_samples)
+    tick = None if progress is None else partial(progress, "bootstrap")
+    u = bootstrap_uncertainty(solve, m.X, n, rng, n_samples, tick)
+    if progress is not None:
+        progress("bootstrap", n_samples, n_samples)
+    return u

@@ -107,12 +107,16 @@ RefinerFunc = Callable[[NDArray, NDArray, NDArray, NDArray, Setup, RefineContext
 
 @dataclass(frozen=True)
 class Refiner:
-    """A registered refiner: its name, what it does, whether it needs images, its function."""
+    """A registered refiner: its name, what it does, whether it needs images, its function,
+    and whether it is ``local``: a descent to the optimum of its cost nearest its start (the
+    least-squares and ML refiners), which then does not depend on where near it it starts; a
+    population search (the metaheuristics) is not local."""
 
     name: str
     description: str
     needs_images: bool
     func: RefinerFunc
+    local: bool = True
 
 
 def _lsq(F, C, X0, Y0, setup: Setup, ctx: RefineContext, cost: str | None) -> RefineResult:
@@ -191,6 +195,7 @@ REFINERS: dict[str, Refiner] = {
                 f"X alone by {name} on the paper's objective e1 + e2; Y the mean over views",
                 False,
                 partial(_metaheuristic, optimizer=name),
+                local=False,
             )
             for name in REFINE_OPTIMIZERS
         ),
