@@ -51,3 +51,45 @@ def test_reprojection_needs_points(rng):
         refine_xy(cap.T_base_flange, cap.T_cam_target, np.eye(4), np.eye(4))
     with pytest.raises(HandEyeError, match="cost: expected"):
         refine_xy(cap.T_base_flange, cap.T_cam_target, np.eye(4), np.eye(4), cost="magic")
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_pose_cost_jacobian_is_the_residuals_derivative(seed):
+    """The rotation stage's analytic Jacobian equals central differences of its residuals, at
+    the start and away from it (large residuals and steps, where J_r and J_r^-1 matter)."""
+    from handeye.refine.bundle import _rotation_residuals
+
+    def central(f, z, h=1e-6):
+        cols = [(f(z + h * e) - f(z - h * e)) / (2 * h) for e in np.eye(len(z))]
+        return np.stack(cols, axis=1)
+
+    rng = np.random.default_rng(seed)
+    cap = simulate_capture(
+        random_camera_poses(9, rng), rng, "eye_in_hand", NoiseModel(2, 20, 2, 20)
+    )
+    H, C = cap.T_base_flange, cap.T_cam_target
+    residuals, jacobian = _rotation_residuals(H, C, cap.X_true[:3, :3], cap.Y_true[:3, :3])
+    for z in (np.zeros(6), rng.normal(scale=0.3, size=6), rng.normal(scale=1e-7, size=6)):
+        numeric = central(residuals, z)
+        np.testing.assert_allclose(jacobian(z), numeric, atol=1e-7)
+
+
+@pytest.mark.parametrize("loss", ["linear", "huber"])
+def test_pose_cost_with_the_analytic_jacobian_reaches_the_finite_difference_optimum(rng, loss):
+    """The pose refinement with its Jacobian ends where finite differences end (to the solver's
+    tolerance), in fewer residual evaluations."""
+    import handeye.refine.bundle as bundle
+
+    cap = simulate_capture(random_camera_poses(20, rng), rng, "eye_in_hand", NoiseModel())
+    F, C = cap.T_base_flange, cap.T_cam_target
+    res = calibrate(F, C, "eye_in_hand", "tsai")
+    exact = refine_xy(F, C, res.X, res.Y, "eye_in_hand", "pose", loss=loss)
+    real = bundle._rotation_residuals
+    try:
+        bundle._rotation_residuals = lambda *a: (real(*a)[0], None)  # type: ignore[assignment]
+        fd = refine_xy(F, C, res.X, res.Y, "eye_in_hand", "pose", loss=loss)
+    finally:
+        bundle._rotation_residuals = real
+    ang, dist = pose_distance(exact.X, fd.X)
+    assert ang < 1e-8 and dist < 1e-8
+    assert exact.nfev < fd.nfev

@@ -14,6 +14,9 @@ from numpy.typing import ArrayLike, NDArray
 # Below this angle (radians) the Taylor branches of exp/log are used: the closed forms lose
 # precision as sin(theta)/theta -> 0/0.
 _SMALL_ANGLE = 1e-6
+# Below this angle the Jacobians' third-order coefficients take their series: their closed
+# forms cancel to about 1e-16 / t^2 relative there.
+_SERIES_ANGLE = 1e-4
 
 # The identity, broadcast against stacks of matrices (read-only: shared by every call).
 _EYE3 = np.eye(3)
@@ -82,6 +85,36 @@ def matrix_from_rotvec(rotvec: ArrayLike) -> NDArray[np.float64]:
     a, b = _exp_coefficients(_norm3(w))
     K = hat(w)
     return _rodrigues(a, b, K, K @ K)
+
+
+def right_jacobian(rotvec: ArrayLike) -> NDArray[np.float64]:
+    """SO(3)'s right Jacobian (..., 3, 3) at rotation vectors (..., 3), radians:
+    ``exp(w + d) = exp(w) exp(J_r(w) d)`` to first order in d. ``J_r = I - b K + c K^2``
+    with ``K = hat(w)``, ``b = (1 - cos t) / t^2``, ``c = (t - sin t) / t^3``."""
+    w = np.asarray(rotvec, dtype=float)
+    t = _norm3(w)
+    _, b = _exp_coefficients(t)
+    small = t < _SERIES_ANGLE
+    safe = np.where(small, 1.0, t)
+    c = np.where(small, 1.0 / 6.0 - t**2 / 120.0, (safe - np.sin(safe)) / safe**3)
+    K = hat(w)
+    return _rodrigues(-b, c, K, K @ K)
+
+
+def right_jacobian_inv(rotvec: ArrayLike) -> NDArray[np.float64]:
+    """The inverse of :func:`right_jacobian` (..., 3, 3): ``log(exp(w) exp(e)) = w +
+    J_r^-1(w) e`` to first order in e. ``J_r^-1 = I + K / 2 + d K^2`` with ``d = 1 / t^2 -
+    (1 + cos t) / (2 t sin t)``; unbounded as the angle nears pi, where the log is not smooth."""
+    w = np.asarray(rotvec, dtype=float)
+    t = _norm3(w)
+    small = t < _SERIES_ANGLE
+    safe = np.where(small, 1.0, t)
+    sin = np.maximum(np.sin(safe), 1e-300)
+    d = np.where(
+        small, 1.0 / 12.0 + t**2 / 720.0, 1.0 / safe**2 - (1.0 + np.cos(safe)) / (2.0 * safe * sin)
+    )
+    K = hat(w)
+    return _rodrigues(np.full_like(t, 0.5), d, K, K @ K)
 
 
 def rotvec_from_matrix(R: ArrayLike) -> NDArray[np.float64]:

@@ -31,6 +31,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,7 +40,12 @@ from handeye.errors import InvalidArgumentError
 from handeye.geometry.checks import check_refine_inputs
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import exp_se3, invert, make_transform
-from handeye.geometry.so3 import matrix_from_rotvec, rotvec_from_matrix
+from handeye.geometry.so3 import (
+    matrix_from_rotvec,
+    right_jacobian,
+    right_jacobian_inv,
+    rotvec_from_matrix,
+)
 from handeye.refine.result import RefineResult
 from handeye.refine.robust_loss import (
     MAX_SCALE_ROUNDS,
@@ -123,10 +129,10 @@ def refine_xy(
         residuals = _reprojection_residuals(H, X0, Y0, object_points, uv, K, dist)
         n_per, n_z = 2, 12  # residual components per point (for the RMS), unknowns
     else:
-        residuals = _rotation_residuals(H, C, X0[:3, :3], Y0[:3, :3])
+        residuals, jacobian = _rotation_residuals(H, C, X0[:3, :3], Y0[:3, :3])
         n_per, n_z = 3, 6
     t0 = time.perf_counter()
-    run = _minimise(residuals, n_z, n_per, loss, max_nfev)
+    run = _minimise(residuals, n_z, n_per, loss, max_nfev, jacobian if cost == "pose" else None)
     if cost == "reprojection":
         X = X0 @ exp_se3(run.z[:6])
         Y = Y0 @ exp_se3(run.z[6:])
@@ -179,19 +185,38 @@ def _reprojection_residuals(
     return residuals
 
 
-def _rotation_residuals(H: NDArray, C: NDArray, RX0: NDArray, RY0: NDArray) -> _Residuals:
+def _rotation_residuals(
+    H: NDArray, C: NDArray, RX0: NDArray, RY0: NDArray
+) -> tuple[_Residuals, _Residuals]:
     """Stage 1 of ``"pose"``: the rotation vectors of ``R_E_i`` (radians) as a function of the
-    rotation vectors ``z = [wx, wy]`` (6,) of ``R_X = R_X0 exp(wx)``, ``R_Y = R_Y0 exp(wy)``.
-    The translations do not enter these residuals."""
-    RH, RC = H[:, :3, :3], C[:, :3, :3]
+    rotation vectors ``z = [wx, wy]`` (6,) of ``R_X = R_X0 exp(wx)``, ``R_Y = R_Y0 exp(wy)``,
+    and their Jacobian (3N, 6). The translations do not enter these residuals.
 
-    def residuals(z: NDArray) -> NDArray:
+    With ``E_i = R_Y^T R_H_i R_X R_C_i`` and ``r_i = log(E_i)``: a change d of wx moves E_i to
+    ``E_i exp(R_C_i^T J_r(wx) d)``, one of wy to ``E_i exp(-E_i^T J_r(wy) d)``, so
+    ``dr_i/dwx = J_r^-1(r_i) R_C_i^T J_r(wx)`` and ``dr_i/dwy = -J_r^-1(r_i) E_i^T J_r(wy)``
+    (:func:`~handeye.geometry.so3.right_jacobian`); exact, where finite differences cost six
+    more evaluations of the residuals per Jacobian."""
+    RH, RC = H[:, :3, :3], C[:, :3, :3]
+    RCt = np.swapaxes(RC, -1, -2)
+
+    def rotations(z: NDArray) -> NDArray:
         RX = RX0 @ matrix_from_rotvec(z[:3])
         RY = RY0 @ matrix_from_rotvec(z[3:6])
-        E = np.swapaxes(RY, -1, -2) @ RH @ RX @ RC
-        return rotvec_from_matrix(E).ravel()
+        E: NDArray = np.swapaxes(RY, -1, -2) @ RH @ RX @ RC
+        return E
 
-    return residuals
+    def residuals(z: NDArray) -> NDArray:
+        return rotvec_from_matrix(rotations(z)).ravel()
+
+    def jacobian(z: NDArray) -> NDArray:
+        E = rotations(z)
+        Jinv = right_jacobian_inv(rotvec_from_matrix(E))
+        dx = Jinv @ RCt @ right_jacobian(z[:3])
+        dy = -(Jinv @ np.swapaxes(E, -1, -2)) @ right_jacobian(z[3:6])
+        return np.concatenate([dx, dy], axis=2).reshape(-1, 6)
+
+    return residuals, jacobian
 
 
 def _pose_translations(
@@ -253,11 +278,21 @@ def _rms(r: NDArray, n_per: int) -> float:
     return float(np.sqrt(np.mean(r**2) * n_per))
 
 
-def _minimise(residuals: _Residuals, n_z: int, n_per: int, loss: Loss, max_nfev: int) -> _Run:
+def _minimise(
+    residuals: _Residuals,
+    n_z: int,
+    n_per: int,
+    loss: Loss,
+    max_nfev: int,
+    jacobian: _Residuals | None = None,
+) -> _Run:
     """``least_squares`` (trf) from ``z = 0``, recording the best-so-far RMS per evaluation;
     with a robust loss, re-run with the scale re-estimated at each solution until it settles
-    (the budget is shared by the rounds)."""
+    (the budget is shared by the rounds). ``jacobian(z)``: the residuals' Jacobian, else
+    finite differences (whose evaluations are counted with the others)."""
     from scipy.optimize import least_squares
+
+    jac: Any = "2-point" if jacobian is None else jacobian  # scipy's stubs take either
 
     trace: list[tuple[int, float]] = []
     counter = [0]
@@ -276,7 +311,7 @@ def _minimise(residuals: _Residuals, n_z: int, n_per: int, loss: Loss, max_nfev:
     scale = None
     sigma = 0.0 if loss == "linear" else residual_scale(r0, n_z)
     if not sigma > 0:  # least squares, or a start whose median residual is already zero
-        z = least_squares(tracked, z, method="trf", max_nfev=max_nfev, x_scale="jac").x
+        z = least_squares(tracked, z, jac=jac, method="trf", max_nfev=max_nfev, x_scale="jac").x
     else:
         rounds, converged = 0, False
         while sigma > 0 and rounds < MAX_SCALE_ROUNDS and counter[0] < max_nfev:
@@ -284,6 +319,7 @@ def _minimise(residuals: _Residuals, n_z: int, n_per: int, loss: Loss, max_nfev:
             z = least_squares(
                 tracked,
                 z,
+                jac=jac,
                 method="trf",
                 loss="huber" if loss == "huber" else "cauchy",  # scipy's rho for the two
                 f_scale=TUNING[loss] * sigma,
