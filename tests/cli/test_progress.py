@@ -43,3 +43,39 @@ def test_log_stream_gets_a_line_per_quarter():
     assert "\r" not in out.getvalue()
     bar(1000, 1000)  # finished bars stay quiet
     assert len(out.getvalue().splitlines()) == 5
+
+
+class _Clock:
+    """A clock the test moves by hand."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def test_a_slow_step_keeps_the_clock_and_the_estimate_moving():
+    """A bar that does not move is redrawn with the elapsed time and the time left, so a slow
+    stage never looks hung; the estimate is the time per step times the steps to go."""
+    out, clock = _Tty(), _Clock()
+    bar = ProgressBar("held-out", width=10, stream=out, clock=clock)
+    bar(0, 1000)
+    clock.t = 4.0
+    bar(1, 1000)  # the bar does not move, but 4 s passed
+    assert out.getvalue().count("\r") == 2
+    assert "1/1000   4.0 s, ~3996 s left" in out.getvalue()
+    bar(2, 1000)  # no time passed, the bar did not move: no redraw
+    assert out.getvalue().count("\r") == 2
+
+
+def test_a_log_gets_a_line_every_few_seconds_between_quarters():
+    """In a log a long quarter still shows progress: a line every LOG_TICK_S."""
+    out, clock = io.StringIO(), _Clock()
+    bar = ProgressBar("detect", stream=out, clock=clock)
+    bar(0, 100)
+    for i in range(1, 10):
+        clock.t = 2.5 * i
+        bar(i, 100)
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 10 and lines[-1].startswith("detect    9/100  22.5 s, ~228 s left")

@@ -220,6 +220,17 @@ def test_bag_time_offset_auto_recovers_shift(tmp_path, rng):
     est = ds.extra["time_offset"]
     assert abs(est.offset_s - 0.04) < 2e-3
     assert abs(ds.extra["time_offset_s"] - 0.04) < 2e-3
+    # Each stage its own bar: reading the bag, then the offset search, each ending complete.
+    ticks: list[tuple[str, int, int]] = []
+    load_bag(
+        bag, target_pose_topic="/target_pose", time_offset_s="auto",
+        progress=lambda s, i, n: ticks.append((s, i, n)),
+    )  # fmt: skip
+    stages = [s for k, (s, _, _) in enumerate(ticks) if k == 0 or ticks[k - 1][0] != s]
+    assert stages == ["read bag", "time offset"]
+    for stage in stages:
+        last = [t for t in ticks if t[0] == stage][-1]
+        assert last[1] == last[2] > 0
 
 
 def test_is_bag_and_detect_format(tmp_path, rng):

@@ -53,3 +53,19 @@ def test_offset_errors():
     t = np.arange(5.0)
     with pytest.raises(DatasetError, match="need 10 or more samples per stream, got 5 robot"):
         estimate_time_offset(t, T, t, T)
+
+
+def test_progress_moves_through_every_step(rng):
+    """The estimate reports each of its steps (coarse search, refinement, each jackknife
+    block) in order and ends complete, so a long search never sits on a finished bar."""
+    from handeye.io.time_offset import N_BLOCKS
+
+    t_r, F, t_c, C = streams(rng, "eye_in_hand", 0.02)
+    ticks: list[tuple[int, int]] = []
+    quiet = estimate_time_offset(t_r, F, t_c, C, "eye_in_hand")
+    told = estimate_time_offset(
+        t_r, F, t_c, C, "eye_in_hand", progress=lambda i, n: ticks.append((i, n))
+    )
+    n = N_BLOCKS + 2
+    assert ticks == [(i, n) for i in range(n + 1)]
+    assert told == quiet  # reporting changes nothing

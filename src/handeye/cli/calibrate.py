@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
-from handeye.cli.progress import ProgressBar
+from handeye.cli.progress import make_progress
 from handeye.cli.recordings import add_arguments as add_recording_arguments
 
 if TYPE_CHECKING:
@@ -300,20 +300,6 @@ def print_table(result, file: IO[str] | None = None) -> None:
         print(f"note: {note}", file=file)
     for f, r in result.suspects:
         print(f"suspect {f}: {r}", file=file)
-
-
-def make_progress(quiet: bool):
-    """A ``progress(step, i, n)`` callback drawing one bar per step on stderr (or None)."""
-    if quiet:
-        return None
-    bars: dict[str, ProgressBar] = {}
-
-    def progress(step: str, i: int, n: int) -> None:
-        if step not in bars:
-            bars[step] = ProgressBar(step)
-        bars[step](i, n)
-
-    return progress
 
 
 def _camera_link_to_optical(args: argparse.Namespace) -> tuple[Any, str | None]:

@@ -92,7 +92,7 @@ def check_arguments(args: argparse.Namespace) -> None:
 
 def _design(args: argparse.Namespace) -> dict[str, Any]:
     """The design options shared by both runs, as keyword arguments."""
-    from handeye.cli.calibrate import make_progress
+    from handeye.cli.progress import make_progress
     from handeye.planning.candidates import PoseRange
     from handeye.planning.optimal import DesignNoise
 

@@ -108,7 +108,7 @@ def reader_options(args: argparse.Namespace, fmt: str, folder: Path) -> dict[str
     bag images are written into ``folder`` (the staging ``--out``). Options that do not apply
     to ``fmt`` are refused, naming the format."""
     from handeye.cli.dataset import _target
-    from handeye.cli.progress import ProgressBar
+    from handeye.cli.progress import make_progress
     from handeye.errors import InvalidArgumentError
     from handeye.io.still_views import MAX_ANGULAR_DEG_S, MAX_LINEAR_MM_S
 
@@ -146,6 +146,6 @@ def reader_options(args: argparse.Namespace, fmt: str, folder: Path) -> dict[str
         max_angular_deg_s=limits["max_angular_speed"],
         max_linear_mm_s=limits["max_linear_speed"],
         image_dir=folder / BAG_IMAGE_DIR,
-        progress=None if args.quiet else ProgressBar("read bag"),
+        progress=make_progress(args.quiet),
     )
     return options

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -352,7 +353,7 @@ def load_bag(
     max_linear_mm_s: float = MAX_LINEAR_MM_S,
     image_dir: str | Path | None = None,
     streams: BagStreams | None = None,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> Dataset:
     """Load a ROS bag's still views as a data set (see the module docstring).
 
@@ -382,7 +383,8 @@ def load_bag(
     streams : BagStreams, optional
         The bag already read by :func:`read_bag_streams` (not read again).
     progress : callable, optional
-        ``progress(i, n)`` while the bag's messages are read.
+        ``progress(stage, i, n)`` as each stage proceeds: ``"read bag"`` (its messages),
+        ``"detect"`` and ``"time offset"`` (with ``time_offset_s="auto"``), one bar each.
 
     Returns
     -------
@@ -413,7 +415,7 @@ def load_bag(
         image_topic=image_topic,
         camera_info_topic=camera_info_topic,
         target_pose_topic=target_pose_topic,
-        progress=progress,
+        progress=None if progress is None else partial(progress, "read bag"),
     )
     estimate = None
     if auto:
@@ -480,7 +482,7 @@ def _estimate_offset(
     flange: str,
     setup: Setup,
     target: dict[str, Any] | None,
-    progress: Callable[[int, int], None] | None,
+    progress: Callable[[str, int, int], None] | None,
 ) -> TimeOffset:
     """The clock offset from the board's poses (the pose topic's, or detected in every image)
     and the tf chain at its links' stamps."""
@@ -492,10 +494,12 @@ def _estimate_offset(
     else:
         assert target is not None and s.image_topic is not None
         t_cam, C = image_pose_stream(
-            _frames(s), len(s.t_frames), s.camera, target, f"{s.path}: {s.image_topic}", progress
-        )
+            _frames(s), len(s.t_frames), s.camera, target, f"{s.path}: {s.image_topic}",
+            None if progress is None else partial(progress, "detect"),
+        )  # fmt: skip
     t, T = s.tf.sampled(base, flange)
-    return estimate_time_offset(t, T, t_cam, C, setup)
+    tick = None if progress is None else partial(progress, "time offset")
+    return estimate_time_offset(t, T, t_cam, C, setup, progress=tick)
 
 
 def _frames(s: BagStreams) -> Iterator[tuple[float, Any]]:

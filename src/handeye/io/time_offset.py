@@ -23,6 +23,7 @@ ignore.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -193,6 +194,7 @@ def estimate_time_offset(
     T_cam_target: NDArray[np.float64],
     setup: Setup | str = Setup.EYE_IN_HAND,
     max_offset_s: float = 0.5,
+    progress: Callable[[int, int], None] | None = None,
 ) -> TimeOffset:
     """Estimate the robot-camera clock offset and its uncertainty (see the module docstring).
 
@@ -209,6 +211,9 @@ def estimate_time_offset(
     setup : Setup or {"eye_in_hand", "eye_to_hand"}
     max_offset_s : float
         Largest offset searched, seconds.
+    progress : callable, optional
+        ``progress(i, n)`` over the n steps: the coarse search, the refinement, and each of
+        the :data:`N_BLOCKS` jackknife refinements.
 
     Returns
     -------
@@ -228,6 +233,9 @@ def estimate_time_offset(
         )
     if not (np.isfinite(max_offset_s) and max_offset_s > 0):
         raise DatasetError(f"max_offset_s: expected seconds > 0, got {max_offset_s!r}")
+    steps = N_BLOCKS + 2
+    tick = progress if progress is not None else (lambda i, n: None)
+    tick(0, steps)
     coarse, peak = correlate_offset(t_robot, T_base_flange, t_cam, T_cam_target, max_offset_s)
     # Camera samples whose robot time stays inside the robot stream over the whole search.
     half = 2.0 * float(np.median(np.diff(t_cam)))
@@ -242,9 +250,15 @@ def estimate_time_offset(
     res = _Residual(t_robot, T_base_flange, t_cam, T_cam_target, setup)
     r0 = res.residuals(coarse, rows)
     res.scale = np.sqrt([np.mean(r0[:, :3] ** 2), np.mean(r0[:, 3:] ** 2)]) + 1e-15
+    tick(1, steps)
     best = _refine(res, coarse, half, rows)
-    blocks = np.array_split(rows, N_BLOCKS)
-    jack = np.array([_refine(res, best, half, np.setdiff1d(rows, b)) for b in blocks if len(b)])
+    jack_list = []
+    for k, b in enumerate(np.array_split(rows, N_BLOCKS)):
+        tick(2 + k, steps)
+        if len(b):
+            jack_list.append(_refine(res, best, half, np.setdiff1d(rows, b)))
+    tick(steps, steps)
+    jack = np.array(jack_list)
     k = len(jack)
     sigma = float(np.sqrt((k - 1) / k * np.sum((jack - jack.mean()) ** 2)))
     return TimeOffset(best, sigma, coarse, peak, len(rows))
