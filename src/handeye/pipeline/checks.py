@@ -300,18 +300,19 @@ def mark_suspects(
 def check_duplicates(T_base_flange: NDArray, T_cam_target: NDArray, names: Sequence[str]) -> None:
     """Refuse views recorded twice (robot and camera poses equal to within
     :data:`DUPLICATE_TRANS_M` and :data:`DUPLICATE_ROT_RAD`), naming them: a duplicate adds no
-    motion but counts as a view, which overstates what the data determine."""
-    F, C = T_base_flange, T_cam_target
+    motion but counts as a view, which overstates what the data determine. O(N log N): the
+    candidates come from a sort (:func:`_duplicate_pairs`)."""
+    pairs = _duplicate_pairs(T_base_flange, T_cam_target)
+    later: dict[int, list[int]] = {}
+    for i, j in pairs:
+        later.setdefault(int(min(i, j)), []).append(int(max(i, j)))
     groups: list[list[int]] = []
     seen: set[int] = set()
-    for i in range(len(F)):
+    for i in sorted(later):  # each view grouped with the later ones equal to it, in order
         if i in seen:
             continue
-        dup = [i]
-        for j in range(i + 1, len(F)):
-            if j not in seen and _same(F[i], F[j]) and _same(C[i], C[j]):
-                dup.append(j)
-                seen.add(j)
+        dup = [i] + sorted(j for j in set(later[i]) if j not in seen)
+        seen.update(dup[1:])
         if len(dup) > 1:
             groups.append(dup)
     if groups:
@@ -325,12 +326,41 @@ def check_duplicates(T_base_flange: NDArray, T_cam_target: NDArray, names: Seque
         )
 
 
-def _same(T: NDArray, U: NDArray) -> bool:
-    """Whether two poses agree to the duplicate tolerances (the rotation via its chord)."""
-    dt = float(np.linalg.norm(T[:3, 3] - U[:3, 3]))
-    # ||R - Q||_F = 2 sqrt(2) sin(angle / 2) ~ sqrt(2) angle for small angles.
-    dr = float(np.linalg.norm(T[:3, :3] - U[:3, :3])) / np.sqrt(2.0)
-    return dt <= DUPLICATE_TRANS_M and dr <= DUPLICATE_ROT_RAD
+def _duplicate_pairs(F: NDArray, C: NDArray) -> NDArray[np.intp]:
+    """Every pair (i, j) of views whose robot and camera poses agree to the duplicate
+    tolerances (the rotations via their chord, ``||R - Q||_F / sqrt(2)``), shape (P, 2).
+
+    Each view's poses scaled by the tolerances form a vector in which a duplicate lies within
+    distance 2 (four parts, each within 1), so within 2 along any unit direction: the views
+    sorted along one are compared only with the neighbours that close, O(N log N) for poses
+    that are spread out, instead of every pair."""
+    n = len(F)
+    parts = [
+        P[:, :3, 3] / DUPLICATE_TRANS_M if t else P[:, :3, :3].reshape(n, 9) / _CHORD_TOL
+        for P in (F, C)
+        for t in (True, False)
+    ]
+    feat = np.concatenate(parts, axis=1)
+    key = feat @ _SORT_DIRECTION
+    order = np.argsort(key, kind="stable")
+    ks, out = key[order], []
+    for k in range(1, n):
+        close = np.flatnonzero(ks[k:] - ks[:-k] <= 2.0)
+        if not len(close):
+            break  # sorted: no pair farther apart in the order can be closer along the key
+        i, j = order[close], order[close + k]
+        d = feat[i] - feat[j]
+        same = np.ones(len(i), dtype=bool)
+        for a, b in ((0, 3), (3, 12), (12, 15), (15, 24)):
+            same &= np.einsum("ij,ij->i", d[:, a:b], d[:, a:b]) <= 1.0
+        out.append(np.stack([i[same], j[same]], axis=1))
+    return np.concatenate(out) if out else np.empty((0, 2), dtype=np.intp)
+
+
+#: The rotation tolerance as a chord of the rotation matrices (``||R - Q||_F = sqrt(2) angle``).
+_CHORD_TOL = np.sqrt(2.0) * DUPLICATE_ROT_RAD
+#: A fixed unit direction of the 24 scaled pose numbers, none of them weighted zero.
+_SORT_DIRECTION = np.linspace(1.0, 2.0, 24) / np.linalg.norm(np.linspace(1.0, 2.0, 24))
 
 
 #: The pipeline's hint per alternative of :data:`handeye.calibration.plausibility.ALTERNATIVES`.
