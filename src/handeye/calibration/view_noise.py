@@ -250,15 +250,19 @@ def fit_view_noise(
         w = np.einsum("ni,nij,nj->n", D, np.linalg.pinv(Bj), D)
         theta[j] = max(float(np.mean(w)) / 6.0, 1e-30) / len(B)
     floor = _MIN_RELATIVE_SCALE**2 * theta
+    # The bases flattened (components, views x 36): each round's sums over views and matrix
+    # entries are then matrix-vector products instead of four-operand einsums.
+    Bf = B.reshape(len(B), -1)
+
     for _ in range(_VCE_ROUNDS):
-        S = np.einsum("k,knij->nij", theta, B)
-        Si = np.linalg.inv(S)
-        u = Si @ D[..., None]  # (views, 6, 1)
-        e = np.einsum("ni,ni->n", D, u[..., 0])
+        Si = np.linalg.inv((theta @ Bf).reshape(k, 6, 6))
+        u = (Si @ D[..., None])[..., 0]  # (views, 6)
+        e = np.einsum("ni,ni->n", D, u)
         w = (T_DOF + 6.0) / (T_DOF + e) if robust else np.ones(k)
-        # The likelihood's fixed point per component: weighted residual over expected share.
-        num = np.einsum("n,ni,knij,nj->k", w, u[..., 0], B, u[..., 0])
-        den = np.einsum("nij,knji->k", Si, B)
+        # The likelihood's fixed point per component: weighted residual over expected share
+        # (sum_n w_n u_n^T B_kn u_n, and sum_n tr(Si_n B_kn) with B_kn symmetric).
+        num = Bf @ (w[:, None, None] * u[:, :, None] * u[:, None, :]).reshape(-1)
+        den = Bf @ Si.reshape(-1)
         new = np.maximum(theta * num / den, floor)
         done = np.max(np.abs(new - theta) / np.maximum(new, 1e-300)) < 1e-5
         theta = new

@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from handeye.errors import DatasetError
 from handeye.geometry.se3 import invert
@@ -89,6 +88,8 @@ def read_pose_stream(path: str | Path) -> tuple[np.ndarray, np.ndarray, list[int
             f"(previous {float(values[k - 1, 0])!r})"
         )
     T = np.tile(np.eye(4), (len(rows), 1, 1))
+    from scipy.spatial.transform import Rotation  # imported when used (start-up time)
+
     T[:, :3, :3] = Rotation.from_quat(values[:, 4:]).as_matrix()  # scipy default: x, y, z, w
     T[:, :3, 3] = values[:, 1:4]
     return values[:, 0], T, [lineno for lineno, _ in rows]

@@ -33,15 +33,17 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial.transform import Rotation
 
 from handeye.errors import DatasetError, HandEyeWarning, InvalidArgumentError, InvalidPoseError
 from handeye.geometry.checks import check_transforms
 from handeye.geometry.se3 import invert
+
+if TYPE_CHECKING:
+    from scipy.spatial.transform import Rotation
 
 __all__ = [
     "PRESETS",
@@ -265,6 +267,8 @@ def _row_problems(rows: np.ndarray, convention: PoseConvention) -> list[tuple[in
 
 
 def _rotation_from_rows(rot: np.ndarray, convention: PoseConvention) -> Rotation:
+    from scipy.spatial.transform import Rotation  # imported when used: 0.4 s at start-up
+
     if convention.rotation == "quat":
         return Rotation.from_quat(rot, scalar_first=convention.quat_order == "wxyz")
     degrees = convention.angle_unit == "deg"
@@ -390,6 +394,8 @@ def array_from_poses(T: ArrayLike, convention: PoseConvention) -> np.ndarray:
     stack = check_pose_stack(arr[None] if single else arr, "T")
     if convention.inverse:
         stack = invert(stack)
+    from scipy.spatial.transform import Rotation
+
     rot = Rotation.from_matrix(stack[:, :3, :3])
     if convention.rotation == "quat":
         q = rot.as_quat(canonical=True, scalar_first=True)  # canonical: w >= 0

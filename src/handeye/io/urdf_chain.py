@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.se3 import make_transform
@@ -41,6 +40,8 @@ def _origin(joint: ET.Element, where: str) -> NDArray[np.float64]:
                 "on it first and pass the URDF it prints)"
             )
         values.append(v)
+    from scipy.spatial.transform import Rotation  # imported when used (start-up time)
+
     R = Rotation.from_euler("xyz", values[1]).as_matrix()
     return make_transform(R, values[0])
 

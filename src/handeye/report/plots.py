@@ -51,12 +51,28 @@ def _plain_ticks():
         yield
 
 
-def _figure(figsize: tuple[float, float]):
+def _figure(
+    figsize: tuple[float, float],
+    margins: tuple[float, float, float, float],
+    space: tuple[float, float] = (0.2, 0.2),
+):
     """A matplotlib Figure outside pyplot: drawing a report neither needs nor switches the
-    caller's backend, and the figure is freed with its last reference (no pyplot registry)."""
+    caller's backend, and the figure is freed with its last reference (no pyplot registry).
+
+    ``figsize`` (width, height) and ``margins`` (left, right, bottom, top) are in inches,
+    ``space`` (wspace, hspace) in axes' widths and heights. Fixed margins, not a layout
+    engine: constrained layout doubled each figure's drawing time, and the labels these
+    figures hold are of known sizes.
+    """
     from matplotlib.figure import Figure
 
-    return Figure(figsize=figsize, layout="constrained")
+    (w, h), (left, right, bottom, top) = figsize, margins
+    fig = Figure(figsize=figsize)
+    fig.subplots_adjust(
+        left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
+        wspace=space[0], hspace=space[1],
+    )  # fmt: skip
+    return fig
 
 
 def _png(fig) -> str:
@@ -82,7 +98,14 @@ def residuals_figure(result):
     names = [v.name for v in result.views]
     idx = np.arange(len(names))
     with _plain_ticks():
-        fig = _figure((min(14.0, max(11.0, 0.25 * len(names) + 4)), 2.1 * len(tests) + 1.2))
+        # Room for the legends right of the panels and the view names under the last one
+        # (fontsize 7: about 0.06 inch a character).
+        below = 0.35 + 0.06 * max((len(n) for n in names), default=0)
+        fig = _figure(
+            (min(14.0, max(11.0, 0.25 * len(names) + 4)), 2.1 * len(tests) + 0.6 + below),
+            (0.8, 2.4, below, 0.3),
+            (0.2, 0.45),
+        )
         axes = fig.subplots(len(tests), 1, sharex=True, squeeze=False)[:, 0]
         for ax, t in zip(axes, tests, strict=True):
             colours = [_BAD if b else _OK for b in t.beyond()]
@@ -114,7 +137,7 @@ def fig_spread(result) -> str:
     bad = np.array([v.suspect is not None for v in result.views])
     names = [v.name for v in result.views]
     with _plain_ticks():
-        fig = _figure((11, 3.8))
+        fig = _figure((11, 3.8), (0.7, 0.2, 0.6, 0.2), (0.35, 0.2))
         for ax, (a, b) in zip(fig.subplots(1, 3), ((0, 1), (0, 2), (1, 2)), strict=True):
             ax.scatter(t[~bad, a], t[~bad, b], s=16, c=_OK)
             ax.scatter(t[bad, a], t[bad, b], s=22, c=_BAD)
@@ -163,7 +186,7 @@ def convergence_figure(result):
     if not runs:
         return None
     with _plain_ticks():
-        fig = _figure((3.8 * len(runs) + 0.6, 3.2))
+        fig = _figure((3.8 * len(runs) + 0.6, 3.2), (0.8, 0.2, 0.6, 0.35), (0.5, 0.2))
         for ax, (n, info) in zip(fig.subplots(1, len(runs), squeeze=False)[0], runs, strict=True):
             h = np.asarray(info["history"], dtype=float)
             ax.step(h[:, 0], h[:, 1], where="post", marker=".")
