@@ -40,3 +40,24 @@ def test_flipped_view_without_mirror_pose_is_left_out():
     out, note = drop_outlier_views(inputs, Setup.EYE_IN_HAND, "ransac", 0)
     assert out.views.names == [f"v{i}" for i in range(12) if i != 4]
     assert [n for n, _ in out.skipped] == ["v4"] and note is not None and "kept 11 of 12" in note
+
+
+def test_large_sets_judge_views_on_spread_pairs(monkeypatch):
+    """Above the size where the closed forms stream their moments, the robust stage's fits use
+    the spread pairs (N log N motions, not N^2 in memory), and still find the bad view."""
+    import handeye.calibration.moments as moments
+    import handeye.calibration.robust_fit as robust_fit
+
+    seen: list[object] = []
+    real = robust_fit.motions_from_poses
+
+    def spy(F, C, setup, pairs):
+        seen.append(pairs)
+        return real(F, C, setup, pairs)
+
+    monkeypatch.setattr(moments, "STREAM_MOTIONS", 50)  # 12 views: 66 pairs, "large"
+    monkeypatch.setattr(robust_fit, "motions_from_poses", spy)
+    inputs, _ = _inputs(12, 4, with_alt=False)
+    out, note = drop_outlier_views(inputs, Setup.EYE_IN_HAND, "ransac", 0)
+    assert seen and set(seen) == {"spread"}
+    assert [n for n, _ in out.skipped] == ["v4"] and note is not None

@@ -134,3 +134,24 @@ def test_a_wrong_square_size_is_named_end_to_end(tmp_path, capsys, square_factor
     assert any(n.startswith(head) for n in result["notes"])
     assert result["verdict"]["level"] == "do not use" and head in result["verdict"]["reason"]
     assert head.replace("'", "&#x27;") in report or head in report
+
+
+def test_large_sets_test_the_scale_on_spread_pairs(monkeypatch):
+    """Above the size where the closed forms stream their moments the scale test reads the
+    spread pairs, and names the same factor."""
+    import handeye.calibration.moments as moments
+    from handeye.calibration import calibrate
+    from handeye.pipeline.checks import scale_error
+
+    rng = np.random.default_rng(4)
+    cap = simulate_capture(random_camera_poses(30, rng), rng, "eye_in_hand", NoiseModel())
+    C = cap.T_cam_target.copy()
+    C[:, :3, 3] *= 1.25
+    X = calibrate(cap.T_base_flange, C, "eye_in_hand", "park", scale="estimate").X
+    small = scale_error(cap.T_base_flange, C, "eye_in_hand", X, CHESSBOARD)
+    monkeypatch.setattr(moments, "STREAM_MOTIONS", 100)  # 435 pairs: streamed
+    large = scale_error(cap.T_base_flange, C, "eye_in_hand", X, CHESSBOARD)
+    assert small is not None and large is not None
+    assert small.startswith("square size looks 0.80x") and large.startswith(
+        "square size looks 0.80x"
+    )

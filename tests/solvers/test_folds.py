@@ -51,9 +51,15 @@ def test_fast_folds_equal_each_fold_solved_alone(rng, setup, method):
     assert [str(w.message) for w in caught] == expected
 
 
-def test_fold_moments_equal_the_folds_own_moments(rng):
+@pytest.mark.parametrize("chunk", [None, 5])
+def test_fold_moments_equal_the_folds_own_moments(rng, monkeypatch, chunk):
     """The all-pairs moments minus a view's pairs are the moments of the fold's motions (1e-9
-    relative), and the fold's rotation extremes are its own."""
+    relative), and the fold's rotation extremes are its own; also when the sums are taken over
+    chunks of a few motions (as at large N, where the motions' terms are never formed at once)."""
+    import handeye.solvers.folds as folds_module
+
+    if chunk is not None:
+        monkeypatch.setattr(folds_module, "CHUNK_MOTIONS", chunk)
     cap = simulate_capture(random_camera_poses(9, rng), rng, "eye_in_hand", NoiseModel())
     F, C = cap.T_base_flange, cap.T_cam_target
     funcs = {k: v for f in MOMENT_FORMS.values() for k, v in f.moments.items()}

@@ -15,8 +15,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from handeye.calibration.moments import solve_xy, streams
 from handeye.calibration.plausibility import MAX_MOUNT_M, implausible, inversion_fits
-from handeye.calibration.solve import closing_spread, park_fit, solve_closed_form
+from handeye.calibration.solve import closing_spread, park_fit
 from handeye.calibration.view_noise import SUSPECT_ALPHA, SUSPECT_MIN_VIEWS
 from handeye.errors import (
     DatasetError,
@@ -113,7 +114,10 @@ def scale_error(
     message names its size as the robot's motion measures it (the given size times s, with its
     standard error), e.g. ``square size looks 0.8x the given 25 mm: the robot's motion says
     20.0 +- 0.05 mm``, and the other lengths that scale with it."""
-    found = scale_mismatch(motions_from_poses(T_base_flange, T_cam_target, setup, "all"), X)
+    # All pairs; above the size where the closed forms stream their moments, the spread pairs
+    # (about N log N), whose factor and jackknife fix s as well without N^2 motions in memory.
+    pairs = "spread" if streams(len(T_base_flange), "all") else "all"
+    found = scale_mismatch(motions_from_poses(T_base_flange, T_cam_target, setup, pairs), X)
     if found is None:
         return None
     fit = (
@@ -157,7 +161,8 @@ def check_setup_fits(
             # The other setup's soft warnings describe a calibration nobody asked for (e.g. its
             # translations "fit better after scaling"): they must not become the run's notes.
             warnings.simplefilter("ignore", HandEyeWarning)
-            X = solve_closed_form(T_base_flange, T_cam_target, other, "park").X
+            # solve_xy: all pairs in bounded memory on large sets, as the closed-form stage
+            X = solve_xy(T_base_flange, T_cam_target, other, "park")[0]
     except HandEyeError:
         return None
     alt = closing_spread(T_base_flange, T_cam_target, X, other)

@@ -29,6 +29,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from handeye.calibration.moments import streams
 from handeye.calibration.robust_fit import (
     ROBUST_MODES,
     RobustReport,
@@ -81,7 +82,10 @@ def drop_outlier_views(
             warnings.simplefilter("ignore", HandEyeWarning)  # the main stages report them
             shape = check_cam_shapes(v.cov_cam_target, len(v))
             F, C, alt = v.T_base_flange, v.T_cam_target, v.T_cam_target_alt
-            rep = solve_robust(F, C, setup, "park", "all", mode, seed, alt, shape).report
+            # All pairs, or above the size where the closed forms stream their moments the
+            # spread pairs (about N log N): the consensus fits would form N^2 motions each.
+            pairs = "spread" if streams(len(F), "all") else "all"
+            rep = solve_robust(F, C, setup, "park", pairs, mode, seed, alt, shape).report
     except HandEyeError as exc:
         return inputs, f"robust ({mode}) not applied: {exc}"
     if rep.inliers.all() and not rep.flipped.any():

@@ -36,9 +36,7 @@ from handeye.solvers.stacked import (
     gather_motions,
     horaud_from_product,
 )
-
-#: Motions gathered at once when summing the held-out views' pairs (bounds the memory).
-CHUNK_MOTIONS = 200_000
+from handeye.solvers.streamed import CHUNK_MOTIONS
 
 
 @dataclass(frozen=True)
@@ -88,12 +86,29 @@ def leave_one_out(
     """
     n = n_views
     K = view_pairs(n)
-    full = Moments.of(m, funcs)
+    full = _chunked_moments(m, funcs)
     star = Moments.concatenate(
         [Moments.of(gather_motions(m, K[c], m), funcs) for c in _view_chunks(n, n - 1)]
     )
     exact = _signs_kept(m, K) if signs else np.ones(n, dtype=bool)
     return Folds(full - star, _extremes(m, K), exact)
+
+
+def _chunked_moments(m: StackedMotions, funcs: Mapping[str, MomentFunction]) -> Moments:
+    """The moments of the one set m, summed over chunks of :data:`CHUNK_MOTIONS` motions: the
+    per-motion terms of all N(N-1)/2 motions are never formed at once (at 1000 views they held
+    about 200 MB at the peak)."""
+    total = m.n_motions
+    if total <= CHUNK_MOTIONS:
+        return Moments.of(m, funcs)
+    parts = (
+        Moments.of(gather_motions(m, np.arange(a, min(a + CHUNK_MOTIONS, total))[None], m), funcs)
+        for a in range(0, total, CHUNK_MOTIONS)
+    )
+    out = next(parts)
+    for p in parts:
+        out = out + p
+    return out
 
 
 def _touches(views: NDArray[np.intp], motions: NDArray[np.intp], n: int) -> NDArray[np.bool_]:
