@@ -188,9 +188,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
         type=int,
         default=None,
         metavar="N",
-        help="detect the images in N processes (default: all cores this process may use, "
-        "once the images are enough to repay starting the workers; 1: in this process "
-        "alone); the result does not depend on it",
+        help="detect the images and compute the held-out folds in N processes (default: all "
+        "cores this process may use, once the work repays starting the workers: for the "
+        "folds of large sets; 1: in this process alone); the result does not depend on it",
     )
     p.add_argument(
         "--no-cache",

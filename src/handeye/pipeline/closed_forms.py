@@ -13,11 +13,12 @@ from handeye.calibration.leave_one_out import FoldResult, calibrate_leave_one_ou
 from handeye.calibration.moments import solve_xy
 from handeye.calibration.solve import closing_spread
 from handeye.errors import HandEyeError, HandEyeWarning
+from handeye.parallel import map_tasks
 from handeye.pipeline.records import MethodResult
 from handeye.pipeline.selection import score_spread
 from handeye.setup import Setup
 from handeye.solvers.motions import pair_indices
-from handeye.solvers.registry import CLOSED_FORMS, get_solver
+from handeye.solvers.registry import CLOSED_FORMS, MOMENT_FORMS, get_solver
 
 __all__ = [
     "CLOSED_FORMS",
@@ -111,6 +112,25 @@ class ClosedFormSweeps:
         if method not in self._folds:
             self._folds[method] = calibrate_leave_one_out(F, C, self.setup, method, progress)
         return self._folds[method]
+
+    def prepare(
+        self,
+        F: NDArray,
+        C: NDArray,
+        methods: Sequence[str],
+        workers: int,
+        progress: FoldProgress | None = None,
+    ) -> None:
+        """Compute the sweeps of ``methods`` not computed yet, one task per method over
+        ``workers`` processes (:func:`handeye.parallel.map_tasks`; the same folds as
+        :meth:`folds` gives one by one), ``progress(i, n)`` as methods finish."""
+        # The AX = YB forms solve each fold over its views (no moments): the longest tasks,
+        # started first so that no worker is left with one at the end.
+        todo = [m for m in methods if m not in self._folds]
+        todo.sort(key=lambda m: m in MOMENT_FORMS)
+        tasks = [(F, C, self.setup, m) for m in todo]
+        done = map_tasks(calibrate_leave_one_out, tasks, workers, progress)
+        self._folds.update(zip(todo, done, strict=True))
 
     def best(self, F: NDArray, C: NDArray, names: Sequence[str]) -> list[FoldResult]:
         """:func:`best_closed_form_folds` of ``names`` on F, C from this sweep, computed once."""

@@ -20,12 +20,27 @@ from handeye.calibration.evaluation import (
     reprojection_residuals,
 )
 from handeye.calibration.view_noise import SUSPECT_ALPHA, flag_deviations, noise_from_scales
+from handeye.parallel import available_cores, check_jobs
 from handeye.pipeline.inputs import Inputs
 from handeye.pipeline.records import MethodResult, Progress, ViewResidual
 from handeye.refine import RefineContext
 from handeye.setup import Setup
 
-__all__ = ["HeldOutRuns", "view_residuals"]
+__all__ = ["PARALLEL_FOLD_VIEWS", "HeldOutRuns", "fold_workers", "view_residuals"]
+
+#: From this many views on, the held-out folds run over every core by default (``jobs`` None
+#: or 0): each closed form's sweep in its own task, a refiner's folds in one block per worker.
+#: Below it a worker's start (about a second) costs about what it saves: the folds of all eight
+#: methods take about 2 s at 200 views and 12 s at 400 (one core).
+PARALLEL_FOLD_VIEWS = 400
+
+
+def fold_workers(n_views: int, jobs: int | None) -> int:
+    """Processes for the held-out folds of ``n_views`` views: ``jobs`` when given (1: this
+    process alone), else every core from :data:`PARALLEL_FOLD_VIEWS` views on, one below."""
+    if jobs is None or jobs == 0:
+        return available_cores() if n_views >= PARALLEL_FOLD_VIEWS else 1
+    return check_jobs(jobs)
 
 
 @dataclass
@@ -58,6 +73,13 @@ class HeldOutRuns:
         )
         self.done += 1
         return h
+
+    def whole_runs(self, k: int, m: int) -> None:
+        """Progress counted in whole runs: ``k`` of the ``m`` runs computed at once are done
+        (a parallel stage that finishes runs, not folds)."""
+        if self.progress is not None:
+            n = len(self.T_base_flange)
+            self.progress("held-out", (self.done + k) * n, self.n_runs * n)
 
     def finish(self) -> None:
         """Report the progress bar complete."""

@@ -18,6 +18,7 @@ from handeye.calibration import FoldResult
 from handeye.calibration.evaluation import FitFunction, spread_mm_deg
 from handeye.calibration.uncertainty import Uncertainty
 from handeye.errors import HandEyeError, InvalidArgumentError
+from handeye.parallel import map_tasks
 from handeye.pipeline.closed_forms import ClosedFormSweeps, FoldProgress, best_closed_form
 from handeye.pipeline.records import MethodResult
 from handeye.refine import REFINERS, RefineContext, RefineResult, run_refiner
@@ -103,12 +104,14 @@ class RefinedFit:
         pairs: str = "all",
         sweeps: ClosedFormSweeps | None = None,
         warm: tuple[NDArray, NDArray] | None = None,
+        workers: int = 1,
     ) -> None:
         self.name, self.setup, self.names, self.context, self.pairs = (
             name, setup, tuple(names), context, pairs,
         )  # fmt: skip
         self.sweeps = ClosedFormSweeps(setup) if sweeps is None else sweeps
         self.warm = warm if warm is not None and REFINERS[name].local else None
+        self.workers = workers
 
     def __call__(self, F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
         """(X, Y), metres, of the refiner on the views F, C (``train``: their indices)."""
@@ -121,29 +124,56 @@ class RefinedFit:
     ) -> list[FoldResult] | None:
         """Per view i of F, C: (X, Y) refined without view i, or the error; None unless all
         pairs (only then is a fold's start a subset of the full set's moments).
-        ``progress(i, n)`` is called before fold i of n is refined."""
+        ``progress(i, n)`` is called before fold i of n is refined (with ``workers`` above 1,
+        the folds run in that many blocks over as many processes, and progress comes as
+        blocks finish)."""
         if self.pairs != "all":
             return None
-        idx = np.arange(len(F))
-        out: list[FoldResult] = []
         starts = [self.warm] * len(F) if self.warm else self.sweeps.best(F, C, self.names)
-        for i, start in enumerate(starts):
-            if progress is not None:
-                progress(i, len(F))
-            if isinstance(start, HandEyeError):
-                out.append(start)
-                continue
-            keep = idx != i
-            try:
-                r = run_refiner(
-                    self.name, F[keep], C[keep], start[0], start[1], self.setup,
-                    self.context.subset(keep),
-                )  # fmt: skip
-            except HandEyeError as exc:
-                out.append(exc)
-                continue
-            out.append((r.X, r.Y))
-        return out
+        n = len(F)
+        if self.workers <= 1:
+            return _refine_folds(
+                self.name, F, C, self.setup, self.context, starts, np.arange(n), progress
+            )
+        blocks = np.array_split(np.arange(n), self.workers)
+        tasks = [
+            (self.name, F, C, self.setup, self.context, [starts[i] for i in b], b) for b in blocks
+        ]
+        done = np.cumsum([0, *map(len, blocks)])
+        tick = None if progress is None else (lambda k, _: progress(int(done[k]), n))
+        return [f for part in map_tasks(_refine_folds, tasks, self.workers, tick) for f in part]
+
+
+def _refine_folds(
+    name: str,
+    F: NDArray,
+    C: NDArray,
+    setup: Setup,
+    context: RefineContext,
+    starts: Sequence[FoldResult | tuple[NDArray, NDArray]],
+    folds: NDArray,
+    progress: FoldProgress | None = None,
+) -> list[FoldResult]:
+    """The refiner ``name`` on each leave-one-out fold i of ``folds`` (views F, C without view
+    i), from ``starts[k]`` for the k-th fold (an error: that fold fails with it)."""
+    idx = np.arange(len(F))
+    out: list[FoldResult] = []
+    for k, (i, start) in enumerate(zip(folds, starts, strict=True)):
+        if progress is not None:
+            progress(k, len(folds))
+        if isinstance(start, HandEyeError):
+            out.append(start)
+            continue
+        keep = idx != i
+        try:
+            r = run_refiner(
+                name, F[keep], C[keep], start[0], start[1], setup, context.subset(keep)
+            )
+        except HandEyeError as exc:
+            out.append(exc)
+            continue
+        out.append((r.X, r.Y))
+    return out
 
 
 def refined_fit(
@@ -154,11 +184,12 @@ def refined_fit(
     pairs: str = "all",
     sweeps: ClosedFormSweeps | None = None,
     warm: tuple[NDArray, NDArray] | None = None,
+    workers: int = 1,
 ) -> RefinedFit:
     """The :class:`RefinedFit` of refiner ``name`` (``sweeps``: the run's closed-form folds,
     shared by its stages so that each is computed once; ``warm``: the refiner's (X, Y) on all
     views, where a local refiner's folds start)."""
-    return RefinedFit(name, setup, names, context, pairs, sweeps, warm)
+    return RefinedFit(name, setup, names, context, pairs, sweeps, warm, workers)
 
 
 def warm_refined_fit(

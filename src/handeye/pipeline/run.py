@@ -20,7 +20,7 @@ from handeye.pipeline.checks import (
     warnings_as_notes,
 )
 from handeye.pipeline.closed_forms import ClosedFormSweeps, closed_form_methods, pairing
-from handeye.pipeline.evaluate import HeldOutRuns, view_residuals
+from handeye.pipeline.evaluate import HeldOutRuns, fold_workers, view_residuals
 from handeye.pipeline.inputs import Inputs, load_inputs
 from handeye.pipeline.records import MethodResult, PipelineResult, Progress
 from handeye.pipeline.refinement import check_refiners, refine_method, refined_fit
@@ -94,8 +94,9 @@ def run_pipeline(
         or an M-estimator whose scale is estimated, against bad views kept; its own option,
         independent of ``robust``.
     jobs : int, optional
-        Processes detecting the images (None or 0: every core; 1: this process alone); the
-        result does not depend on it.
+        Processes detecting the images and computing the held-out folds (None or 0: every
+        core, for the folds from :data:`~handeye.pipeline.evaluate.PARALLEL_FOLD_VIEWS` views
+        on; 1: this process alone); the result does not depend on it.
     cache : bool
         Look up and store each image's detection by its content (the target and detect options
         in the key) in :func:`handeye.vision.detection_cache.default_cache_dir` (``handeye
@@ -135,7 +136,9 @@ def run_pipeline(
         # arrive once per method and held-out fold: gathered into the result's notes instead.
         warnings.simplefilter("always")
         try:
-            results = _calibrate(inputs, setup, names, refiners, runs, notes, timings, max_mount_m)
+            results = _calibrate(
+                inputs, setup, names, refiners, runs, notes, timings, max_mount_m, jobs
+            )
         except DatasetError as exc:
             # What the reader noticed (a header at odds with the convention, ...) is often the
             # cause of a refusal: it goes with it instead of being lost.
@@ -215,8 +218,10 @@ def _calibrate(
     notes: list[str],
     timings: dict[str, float],
     max_mount_m: float = MAX_MOUNT_M,
+    jobs: int | None = None,
 ) -> dict[str, MethodResult]:
-    """Closed forms, then each refiner from the best of them, each with its held-out errors.
+    """Closed forms, then each refiner from the best of them, each with its held-out errors
+    (their folds over :func:`~handeye.pipeline.evaluate.fold_workers` processes).
 
     Adds the setup check's note at the front of ``notes`` and a note per refiner that does not
     apply at the end.
@@ -238,7 +243,10 @@ def _calibrate(
     check_plausible(F, C, setup, start, max_mount_m)
     t0 = time.perf_counter()
     sweeps = ClosedFormSweeps(setup)  # each closed form's folds, computed once for every stage
+    workers = fold_workers(len(F), jobs)
     if runs is not None:
+        if workers > 1 and pairs == "all":
+            sweeps.prepare(F, C, names, workers, runs.whole_runs)
         for n in names:
             results[n].heldout = runs.run(sweeps.fit(n, pairs))
     for rname in refiners:
@@ -252,7 +260,7 @@ def _calibrate(
             # parameters, and re-estimating them would multiply each fold's cost by the
             # variance-component iterations.
             fold_ctx = replace(ctx, noise=m.info["noise_values"]) if rname == "ml" else ctx
-            fit = refined_fit(rname, setup, names, fold_ctx, pairs, sweeps, (m.X, m.Y))
+            fit = refined_fit(rname, setup, names, fold_ctx, pairs, sweeps, (m.X, m.Y), workers)
             m.heldout = runs.run(fit)
         results[m.name] = m
     timings["refine_and_heldout"] = time.perf_counter() - t0

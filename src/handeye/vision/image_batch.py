@@ -25,11 +25,9 @@ finish are detected in this process, with a warning.
 from __future__ import annotations
 
 import multiprocessing
-import os
 import time
 import warnings
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,7 +35,8 @@ from typing import Any
 import cv2
 import numpy as np
 
-from handeye.errors import HandEyeWarning, InvalidArgumentError
+from handeye.errors import HandEyeWarning
+from handeye.parallel import available_cores, check_jobs, one_blas_thread
 from handeye.vision.detect import Detection, detect
 from handeye.vision.detection_cache import DetectionCache
 from handeye.vision.targets import Target
@@ -50,9 +49,6 @@ PREVIEW_WIDTH = 320
 #: What starting the workers costs (spawn and imports, about a second each, in parallel),
 #: seconds: with the default ``jobs`` the pool starts only when it saves more than this.
 POOL_START_S = 1.0
-
-#: The BLAS thread variables set to 1 for the workers (unless already set).
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,25 +72,6 @@ class ImageResult:
     unreadable: str = ""
     preview: np.ndarray | None = None
     cached: bool = False
-
-
-def available_cores() -> int:
-    """The cores this process may run on (its CPU affinity where the system tells it)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):  # not on every system (macOS, Windows)
-        return max(1, os.cpu_count() or 1)
-
-
-def check_jobs(jobs: int | None) -> int:
-    """The number of worker processes ``jobs`` asks for: None or 0 = every core."""
-    if jobs is None or jobs == 0:
-        return available_cores()
-    if isinstance(jobs, bool) or not isinstance(jobs, int | np.integer) or jobs < 0:
-        raise InvalidArgumentError(
-            f"jobs: expected an int >= 1 (0 or None: all cores), got {jobs!r}"
-        )
-    return int(jobs)
 
 
 def preview_of(gray: np.ndarray, width: int = PREVIEW_WIDTH) -> np.ndarray:
@@ -225,23 +202,6 @@ def _init_worker() -> None:
     cv2.setNumThreads(1)
 
 
-@contextmanager
-def _one_blas_thread() -> Iterator[None]:
-    """The BLAS thread variables at 1 while a worker starts (it reads them as numpy loads); a
-    value the user exported is kept, and the caller's environment restored after."""
-    saved = {v: os.environ.get(v) for v in _THREAD_VARS}
-    for v in _THREAD_VARS:
-        os.environ.setdefault(v, "1")
-    try:
-        yield
-    finally:
-        for v, old in saved.items():
-            if old is None:
-                os.environ.pop(v, None)
-            else:
-                os.environ[v] = old
-
-
 class _Runner:
     """Detects the images it is given: in this process, or in a pool of worker processes
     started on the first image, at most two images per worker in flight. A pool that breaks
@@ -285,7 +245,7 @@ class _Runner:
             self.finish(i, self.task(path, data, key))
             return
         # Workers start as images are submitted: under the one-thread variables.
-        with _one_blas_thread():
+        with one_blas_thread():
             fut = self.pool.submit(_run, self.task, path, data, key)
         self.in_flight[fut] = (i, path, data, key)
 

@@ -1,0 +1,67 @@
+"""Independent tasks over worker processes: the serial results, in order, with their warnings."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from handeye.errors import HandEyeWarning, InvalidArgumentError
+from handeye.parallel import check_jobs, map_tasks
+
+
+def _square_and_warn(x: float) -> float:
+    """A task that warns: its warning must reach the caller as the serial run's would."""
+    warnings.warn(f"task {x:g}", HandEyeWarning, stacklevel=1)
+    return x * x
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_tasks_give_the_serial_results_and_warnings_in_order(workers):
+    ticks: list[tuple[int, int]] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = map_tasks(
+            _square_and_warn,
+            [(float(x),) for x in range(5)],
+            workers,
+            lambda i, n: ticks.append((i, n)),
+        )
+    assert out == [0.0, 1.0, 4.0, 9.0, 16.0]
+    assert [str(w.message) for w in caught] == [f"task {x}" for x in range(5)]
+    assert all(issubclass(w.category, HandEyeWarning) for w in caught)
+    assert len(ticks) == 5 and {n for _, n in ticks} == {5}
+
+
+def test_check_jobs_refuses_what_is_not_a_count():
+    assert check_jobs(3) == 3 and check_jobs(np.int64(2)) == 2 and check_jobs(None) >= 1
+    for bad in (-1, 1.5, True, "2"):
+        with pytest.raises(InvalidArgumentError, match="jobs: expected an int >= 1"):
+            check_jobs(bad)
+
+
+def test_parallel_held_out_folds_equal_the_serial_ones():
+    """The pipeline's folds over two processes (each closed form's sweep a task, the refiner's
+    folds in two blocks) give the same result.json figures, bit for bit."""
+    from handeye.io import Dataset
+    from handeye.pipeline import run_pipeline
+    from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+
+    rng = np.random.default_rng(3)
+    cap = simulate_capture(random_camera_poses(12, rng), rng, "eye_in_hand", NoiseModel())
+    ds = Dataset(
+        name="par", setup="eye_in_hand", T_base_flange=cap.T_base_flange,
+        T_cam_target=cap.T_cam_target, image_paths=None,
+        view_names=[f"v{i}" for i in range(12)], camera=None, target=None, source=".",
+    )  # fmt: skip
+    one = run_pipeline(ds, refiners=("lsq-pose",), jobs=1)
+    two = run_pipeline(ds, refiners=("lsq-pose",), jobs=2)
+    assert one.methods.keys() == two.methods.keys()
+    for name, m in one.methods.items():
+        h1, h2 = m.heldout, two.methods[name].heldout
+        assert h1 is not None and h2 is not None
+        np.testing.assert_array_equal(h1.trans_err_mm, h2.trans_err_mm)
+        np.testing.assert_array_equal(h1.rot_err_deg, h2.rot_err_deg)
+        np.testing.assert_array_equal(h1.X_folds, h2.X_folds)
+    assert one.notes == two.notes
