@@ -30,8 +30,9 @@ __all__ = ["PARALLEL_FOLD_VIEWS", "HeldOutRuns", "fold_workers", "view_residuals
 
 #: From this many views on, the held-out folds run over every core by default (``jobs`` None
 #: or 0): each closed form's sweep in its own task, a refiner's folds in one block per worker.
-#: Below it a worker's start (about a second) costs about what it saves: the folds of all eight
-#: methods take about 2 s at 200 views and 12 s at 400 (one core).
+#: Below it a worker's start (about a second) costs what it saves. Measured on pose tables
+#: (eight methods' folds, 2 shared cores): 4.2 s in one process against 4.0 s over the cores
+#: at 400 views, 38.4 against 24.1 s at 1000.
 PARALLEL_FOLD_VIEWS = 400
 
 
