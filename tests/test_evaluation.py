@@ -103,3 +103,34 @@ def test_spread_is_calibrations_spread(rng):
     mm, deg = spread_mm_deg(cap.T_base_flange, cap.T_cam_target, res.X, "eye_to_hand")
     assert mm == pytest.approx(res.spread_mm, rel=1e-9)
     assert deg == pytest.approx(res.spread_deg, rel=1e-9)
+
+
+def test_large_sets_without_a_sweep_are_held_out_in_blocks(rng, monkeypatch):
+    """From KFOLD_VIEWS views on, a fit without a leave-one-out sweep is held out in KFOLDS
+    blocks (view i in block i % k): each block predicted by the fit on the other views, the
+    X of each block kept for the grouped jackknife."""
+    import handeye.calibration.evaluation as ev
+
+    monkeypatch.setattr(ev, "KFOLD_VIEWS", 8)
+    cap = simulate_capture(random_camera_poses(23, rng), rng, "eye_in_hand", NoiseModel())
+    F, C = cap.T_base_flange, cap.T_cam_target
+    calls: list[np.ndarray] = []
+
+    def fit(f, c, train):
+        calls.append(train)
+        res = calibrate(f, c, "eye_in_hand", "park")
+        return res.X, res.Y
+
+    h = ev.heldout_errors(F, C, "eye_in_hand", fit)
+    assert h.k_folds == ev.KFOLDS == 10 and h.X_folds.shape == (10, 4, 4) and len(calls) == 10
+    for b in (0, 3, 9):
+        held = np.arange(b, 23, 10)
+        np.testing.assert_array_equal(calls[b], np.setdiff1d(np.arange(23), held))
+        res = calibrate(F[calls[b]], C[calls[b]], "eye_in_hand", "park")
+        ang, d = pose_distance(predict_cam_target(F[held], res.X, res.Y, "eye_in_hand"), C[held])
+        np.testing.assert_allclose(h.trans_err_mm[held], 1e3 * d, rtol=1e-12)
+        np.testing.assert_allclose(h.rot_err_deg[held], np.degrees(ang), rtol=1e-12)
+        np.testing.assert_allclose(h.X_folds[b], res.X, atol=1e-15)
+    # Below the size, or with a sweep, each view alone, as before.
+    small = ev.heldout_errors(F[:7], C[:7], "eye_in_hand", fit)
+    assert small.k_folds is None and small.X_folds.shape == (7, 4, 4)

@@ -65,3 +65,40 @@ def test_parallel_held_out_folds_equal_the_serial_ones():
         np.testing.assert_array_equal(h1.rot_err_deg, h2.rot_err_deg)
         np.testing.assert_array_equal(h1.X_folds, h2.X_folds)
     assert one.notes == two.notes
+
+
+def test_a_set_too_large_for_the_sweeps_is_held_out_in_ten_blocks(tmp_path, capsys, monkeypatch):
+    """Where the closed forms pair views by "spread" (no leave-one-out sweep), handeye
+    calibrate holds the views out in 10 blocks and says so in its output, result.json and the
+    report; the bounds and the agreement of the methods use the blocks' grouped jackknife."""
+    import json
+
+    import handeye.calibration.evaluation as ev
+    import handeye.pipeline.closed_forms as cf
+    from handeye.cli.main import main
+    from handeye.io import Dataset, save_native
+    from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+
+    monkeypatch.setattr(cf, "SPREAD_PAIRS_VIEWS", 30)  # 40 views: "spread", no sweep
+    monkeypatch.setattr(ev, "KFOLD_VIEWS", 30)
+    rng = np.random.default_rng(8)
+    cap = simulate_capture(random_camera_poses(40, rng), rng, "eye_in_hand", NoiseModel())
+    ds = Dataset(
+        name="big", setup="eye_in_hand", T_base_flange=cap.T_base_flange,
+        T_cam_target=cap.T_cam_target, image_paths=None,
+        view_names=[f"v{i}" for i in range(40)], camera=None, target=None, source=".",
+    )  # fmt: skip
+    save_native(ds, tmp_path / "big")
+    out = tmp_path / "out"
+    assert (
+        main(["calibrate", str(tmp_path / "big"), "--out", str(out), "--quiet", "--jobs", "1"])
+        == 0
+    )
+    text = capsys.readouterr().out
+    assert (
+        "fitted without its block (10-fold: view i in block i mod 10), on 40 of 40 views" in text
+    )
+    result = json.loads((out / "result.json").read_text(encoding="utf-8"))
+    assert {m["heldout_folds"] for m in result["methods"].values()} == {10}
+    assert "10-fold on a set this large" in (out / "report.html").read_text(encoding="utf-8")
+    assert result["uncertainty"]["trans_mm_95"] > 0

@@ -69,7 +69,7 @@ def _check_outputs(out: Path) -> dict:
     d = json.loads((out / "result.json").read_text())
     for key in ("setup", "method", "hand_eye", "methods", "views", "skipped", "suspects"):
         assert key in d, key
-    assert "verdict" in d and d["schema_version"] == SCHEMA_VERSION == "1.1"
+    assert "verdict" in d and d["schema_version"] == SCHEMA_VERSION == "1.2"
     u = d["uncertainty"]
     assert np.shape(u["cov_X"]) == (6, 6) and "parametrisation" in u
     assert len(u["sigma_trans_mm"]) == 3 and len(u["sigma_rot_deg"]) == 3

@@ -37,6 +37,8 @@ from handeye.geometry.se3 import invert, pose_distance, transform_points
 from handeye.setup import Setup
 
 __all__ = [
+    "KFOLDS",
+    "KFOLD_VIEWS",
     "ClosedFormFit",
     "FitFunction",
     "HeldOut",
@@ -122,9 +124,13 @@ class HeldOut:
         :attr:`pooled_rmse_px`; None without image points).
     failed : list of (int, str)
         Views whose training subset could not be calibrated, and why (left out of the figures).
-    X_folds : ndarray, shape (N, 4, 4)
-        Per held-out view: X calibrated without it, metres (NaN where that fold failed): the
-        jackknife of the method's X (:func:`handeye.calibration.uncertainty.jackknife`).
+    X_folds : ndarray, shape (N, 4, 4) or (k, 4, 4)
+        Per fold: X calibrated without its views, metres (NaN where that fold failed): the
+        jackknife of the method's X (:func:`handeye.calibration.uncertainty.jackknife`); per
+        held-out view, or with ``k_folds`` per block (their grouped jackknife).
+    k_folds : int or None
+        None: leave one view out; k: the views held out in k blocks (view i in block
+        ``i % k``), above :data:`KFOLD_VIEWS` views where no leave-one-out sweep is available.
     """
 
     rot_err_deg: NDArray[np.float64]
@@ -133,6 +139,7 @@ class HeldOut:
     n_points: NDArray[np.int64] | None
     failed: list[tuple[int, str]]
     X_folds: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 4, 4)))
+    k_folds: int | None = None
 
     @property
     def n_views(self) -> int:
@@ -200,6 +207,14 @@ def closed_form_fit(method: str, setup: Setup | str, pairs: str = "all") -> Clos
     return ClosedFormFit(method, setup, pairs)
 
 
+#: From this many views on, a fit without a leave-one-out sweep is held out in :data:`KFOLDS`
+#: blocks: N fits of N - 1 views each would cost O(N^2) fits' worth of work (at 2000 views,
+#: where the pipeline's closed forms pair views by "spread", about an hour on one core).
+KFOLD_VIEWS = 500
+#: The blocks of that k-fold evaluation.
+KFOLDS = 10
+
+
 def heldout_errors(
     T_base_flange: NDArray[np.float64],
     T_cam_target: NDArray[np.float64],
@@ -213,6 +228,12 @@ def heldout_errors(
     progress: Callable[[int, int], None] | None = None,
 ) -> HeldOut:
     """Leave-one-view-out prediction of each view's board pose (and image points).
+
+    A fit with an ``all_folds`` sweep (the closed forms and refiners of all pairs) gives every
+    fold at once. Without one, each fold is fitted here: from :data:`KFOLD_VIEWS` views on in
+    :data:`KFOLDS` blocks instead (view i in block ``i % KFOLDS``, each block predicted by the
+    fit on the others: ``KFOLDS`` fits instead of N, each on nine tenths of the views), as
+    ``HeldOut.k_folds`` says.
 
     Parameters
     ----------
@@ -228,7 +249,7 @@ def heldout_errors(
     K, dist : ndarray, optional
         Camera matrix (3, 3) and distortion coefficients.
     progress : callable, optional
-        Called as ``progress(i, n)`` before view i of n is held out.
+        Called as ``progress(i, n)`` before fold i of n is held out.
 
     Returns
     -------
@@ -240,37 +261,63 @@ def heldout_errors(
     if n < 4:
         raise HandEyeError(f"held-out error: need at least 4 views (3 to calibrate), got {n}")
     images = None if object_points is None or uv is None or K is None else (object_points, uv, K)
-    rot = np.full(n, np.nan)
-    trans = np.full(n, np.nan)
-    px = np.full(n, np.nan)  # returned only with images
     npts = None if images is None else np.array([len(q) for q in images[1]], dtype=np.int64)
-    failed: list[tuple[int, str]] = []
-    X_folds = np.full((n, 4, 4), np.nan)
-    idx = np.arange(n)
     # A fit that gives every fold at once (closed forms from the all-pairs moments, refiners
     # from shared starts) reports its own progress; others fit each fold here.
     all_folds = getattr(fit, "all_folds", None)
     folds = all_folds(F, C, progress) if all_folds is not None else None
-    for i in range(n):
+    k = KFOLDS if folds is None and n >= KFOLD_VIEWS else None
+    blocks = (
+        [np.array([i]) for i in range(n)] if k is None else [np.arange(b, n, k) for b in range(k)]
+    )
+    errs = np.full((3, n), np.nan)  # rotation, translation, pixels (returned only with images)
+    failed: list[tuple[int, str]] = []
+    X_folds = np.full((len(blocks), 4, 4), np.nan)
+    for b, held in enumerate(blocks):
         if progress is not None and folds is None:
-            progress(i, n)
-        train = idx != i
+            progress(int(held[0]) if k is None else b, n if k is None else k)
         try:
-            fold = fit(F[train], C[train], idx[train]) if folds is None else folds[i]
+            if folds is not None:
+                fold = folds[b]
+            else:
+                train = np.setdiff1d(np.arange(n), held)
+                fold = fit(F[train], C[train], train)
             if isinstance(fold, HandEyeError):
                 raise fold
             X, Y = fold
-            X_folds[i] = X
+            X_folds[b] = X
         except HandEyeError as exc:
-            failed.append((i, str(exc)))
+            failed.extend((int(i), str(exc)) for i in held)
             continue
-        C_pred = predict_cam_target(F[i : i + 1], X, Y, setup)[0]
-        ang, d = pose_distance(C_pred, C[i])
-        rot[i], trans[i] = np.degrees(ang), 1e3 * d
-        if images is not None:
-            P, q, K_px = images
-            r = reprojection_residuals([C_pred], [P[i]], [q[i]], K_px, dist)[0]
-            px[i] = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
+        errs[:, held] = _predicted_errors(F[held], C[held], X, Y, setup, images, held, dist)
     if len(failed) == n:
         raise HandEyeError(f"held-out error: no training subset could be calibrated: {failed[0]}")
-    return HeldOut(rot, trans, None if images is None else px, npts, failed, X_folds)
+    px = None if images is None else errs[2]
+    return HeldOut(errs[0], errs[1], px, npts, failed, X_folds, k)
+
+
+def _predicted_errors(
+    F: NDArray[np.float64],
+    C: NDArray[np.float64],
+    X: NDArray[np.float64],
+    Y: NDArray[np.float64],
+    setup: Setup | str,
+    images: tuple[
+        Sequence[NDArray[np.float64]], Sequence[NDArray[np.float64]], NDArray[np.float64]
+    ]
+    | None,
+    views: NDArray[np.intp],
+    dist: NDArray[np.float64] | None,
+) -> NDArray[np.float64]:
+    """(3, len(views)): each held-out view's rotation (deg) and translation (mm) error of the
+    board pose predicted through X, Y, and its reprojection RMSE (px; NaN without images)."""
+    C_pred = predict_cam_target(F, X, Y, setup)
+    ang, d = pose_distance(C_pred, C)
+    px = np.full(len(views), np.nan)
+    if images is not None:
+        P, q, K_px = images
+        res = reprojection_residuals(
+            C_pred, [P[i] for i in views], [q[i] for i in views], K_px, dist
+        )
+        px = np.array([np.sqrt(np.mean(np.sum(r**2, axis=1))) for r in res])
+    return np.stack([np.degrees(ang), 1e3 * d, px])

@@ -291,8 +291,10 @@ def print_table(result, file: IO[str] | None = None) -> None:
     counts = sorted({m.heldout.n_views for m in result.methods.values() if m.heldout is not None})
     if counts:
         n = str(counts[0]) if len(counts) == 1 else f"{counts[0]} to {counts[-1]}"
+        k = max(m.heldout.k_folds or 0 for m in result.methods.values() if m.heldout)
+        how = "without it" if not k else f"without its block ({k}-fold: view i in block i mod {k})"
         print(
-            f"held-out columns: each view predicted by the method fitted without it, on {n} "
+            f"held-out columns: each view predicted by the method fitted {how}, on {n} "
             f"of {len(result.view_names)} views",
             file=file,
         )

@@ -41,7 +41,7 @@ __all__ = [
 ]
 
 #: The version of the ``result.json`` format this module writes and reads (``MAJOR.MINOR``).
-SCHEMA_VERSION = "1.1"
+SCHEMA_VERSION = "1.2"
 
 #: The rotation conventions, as ``result.json`` states them in its ``conventions`` block.
 CONVENTIONS = {

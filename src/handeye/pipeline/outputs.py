@@ -47,6 +47,7 @@ def _method_dict(m: MethodResult, frames: tuple[str, str]) -> dict[str, Any]:
         "heldout_mm": None if h is None else _num(h.trans_rms_mm),
         "heldout_deg": None if h is None else _num(h.rot_rms_deg),
         "heldout_views": None if h is None else h.n_views,
+        "heldout_folds": None if h is None else h.k_folds,
         "refined_from": m.refined_from,
     }
     if m.uncertainty is not None:

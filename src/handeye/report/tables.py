@@ -48,13 +48,19 @@ def methods_html(result) -> str:
             f"<td>{_fmt(h.rot_rms_deg if h else None)}</td></tr>"
         )
     y_name = esc(result.frames[1])
+    k = max((m.heldout.k_folds or 0 for m in result.methods.values() if m.heldout), default=0)
+    others = (
+        "other views"
+        if not k
+        else f"views outside its block ({k}-fold on a set this large: view i in block i mod {k})"
+    )
     return (
         "<table><tr><th class=l>method</th><th>spread mm</th><th>spread deg</th>"
         "<th>held-out px</th><th>held-out mm</th><th>held-out deg</th></tr>"
         + "".join(rows)
         + f"</table><p>Spread: RMS deviation of the per-view estimates of {y_name} about their "
-        "mean. Held-out: each view predicted from its robot pose by a calibration on the other "
-        "views (pixels: reprojection RMSE of the board's points; mm / deg: predicted against "
+        f"mean. Held-out: each view predicted from its robot pose by a calibration on the "
+        f"{others} (pixels: reprojection RMSE of the board's points; mm / deg: predicted against "
         "measured board pose). n/a: not computed (no images, or --no-heldout).</p>"
     )
 
