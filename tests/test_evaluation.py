@@ -134,3 +134,12 @@ def test_large_sets_without_a_sweep_are_held_out_in_blocks(rng, monkeypatch):
     # Below the size, or with a sweep, each view alone, as before.
     small = ev.heldout_errors(F[:7], C[:7], "eye_in_hand", fit)
     assert small.k_folds is None and small.X_folds.shape == (7, 4, 4)
+
+
+def test_kfold_starts_where_all_pairs_stream():
+    """The k-fold evaluation starts at the first size whose all pairs the closed forms stream
+    (too many motions to form at once), one rule for both."""
+    from handeye.calibration.evaluation import KFOLD_VIEWS
+    from handeye.calibration.moments import streams
+
+    assert streams(KFOLD_VIEWS, "all") and not streams(KFOLD_VIEWS - 1, "all")

@@ -146,3 +146,23 @@ def test_scale_estimate_rejects_pure_rotation_about_a_point():
     C[:, :3, 3] = 0.0
     with pytest.raises(DegenerateMotionError, match="do not determine translation and scale"):
         handeye.calibrate(cap.T_base_flange, C, method="park", scale="estimate")
+
+
+def test_hypotheses_scored_in_chunks_give_the_same_answer(monkeypatch):
+    """The hypotheses' deviations taken a few poses at a time (bounded memory on large sets)
+    give the same X and inliers, bit for bit, as all at once."""
+    import handeye.calibration.robust_fit as rf
+    from handeye.setup import Setup
+
+    rng = np.random.default_rng(12)
+    cap = simulate_capture(random_camera_poses(30, rng), rng, "eye_in_hand", NoiseModel())
+    C = cap.T_cam_target.copy()
+    C[[4, 17], :3, 3] += 0.04
+    runs = []
+    for limit in (10**12, 200):
+        monkeypatch.setattr(rf, "_DEVIATION_POSES", limit)
+        s = rf.solve_robust(cap.T_base_flange, C, Setup.EYE_IN_HAND, "park", "all", "ransac", 0)
+        runs.append(s)
+    np.testing.assert_array_equal(runs[0].X, runs[1].X)
+    np.testing.assert_array_equal(runs[0].report.inliers, runs[1].report.inliers)
+    assert not runs[0].report.inliers[[4, 17]].any()

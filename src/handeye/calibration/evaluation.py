@@ -30,7 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.calibration.leave_one_out import FoldResult, calibrate_leave_one_out
-from handeye.calibration.solve import closing_spread, solve_closed_form
+from handeye.calibration.moments import solve_xy, streams
+from handeye.calibration.solve import closing_spread
 from handeye.errors import HandEyeError
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import invert, pose_distance, transform_points
@@ -130,7 +131,7 @@ class HeldOut:
         held-out view, or with ``k_folds`` per block (their grouped jackknife).
     k_folds : int or None
         None: leave one view out; k: the views held out in k blocks (view i in block
-        ``i % k``), above :data:`KFOLD_VIEWS` views where no leave-one-out sweep is available.
+        ``i % k``), from :data:`KFOLD_VIEWS` views on.
     """
 
     rot_err_deg: NDArray[np.float64]
@@ -185,8 +186,8 @@ class ClosedFormFit:
         self, F: NDArray[np.float64], C: NDArray[np.float64], train: NDArray[np.int64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(X, Y), metres, of the closed form on the views F, C (``train`` unused)."""
-        sol = solve_closed_form(F, C, self.setup, self.method, self.pairs)
-        return sol.X, sol.Y
+        # solve_xy: all pairs streamed where they are too many to form (a large set's folds)
+        return solve_xy(F, C, self.setup, self.method, self.pairs)
 
     def all_folds(
         self,
@@ -207,10 +208,12 @@ def closed_form_fit(method: str, setup: Setup | str, pairs: str = "all") -> Clos
     return ClosedFormFit(method, setup, pairs)
 
 
-#: From this many views on, a fit without a leave-one-out sweep is held out in :data:`KFOLDS`
-#: blocks: N fits of N - 1 views each would cost O(N^2) fits' worth of work (at 2000 views,
-#: where the pipeline's closed forms pair views by "spread", about an hour on one core).
-KFOLD_VIEWS = 500
+#: From this many views on (where all pairs are too many motions to form at once: the closed
+#: forms stream their moments, :func:`handeye.calibration.moments.streams`), the views are held
+#: out in :data:`KFOLDS` blocks: a leave-one-out sweep from the all-pairs moments would form
+#: them all (at 1000 views 64 MB held, 350 MB at the run's peak) and N fits of N - 1 views
+#: without one would cost O(N^2) fits (at 2000 views about an hour on one core).
+KFOLD_VIEWS = next(n for n in range(4, 10**6) if streams(n, "all"))
 #: The blocks of that k-fold evaluation.
 KFOLDS = 10
 
@@ -230,10 +233,10 @@ def heldout_errors(
     """Leave-one-view-out prediction of each view's board pose (and image points).
 
     A fit with an ``all_folds`` sweep (the closed forms and refiners of all pairs) gives every
-    fold at once. Without one, each fold is fitted here: from :data:`KFOLD_VIEWS` views on in
-    :data:`KFOLDS` blocks instead (view i in block ``i % KFOLDS``, each block predicted by the
-    fit on the others: ``KFOLDS`` fits instead of N, each on nine tenths of the views), as
-    ``HeldOut.k_folds`` says.
+    fold at once; without one, each fold is fitted here. From :data:`KFOLD_VIEWS` views on the
+    views are held out in :data:`KFOLDS` blocks instead (view i in block ``i % KFOLDS``, each
+    block predicted by the fit on the others: ``KFOLDS`` fits instead of N, each on nine tenths
+    of the views), as ``HeldOut.k_folds`` says.
 
     Parameters
     ----------
@@ -264,9 +267,9 @@ def heldout_errors(
     npts = None if images is None else np.array([len(q) for q in images[1]], dtype=np.int64)
     # A fit that gives every fold at once (closed forms from the all-pairs moments, refiners
     # from shared starts) reports its own progress; others fit each fold here.
-    all_folds = getattr(fit, "all_folds", None)
+    k = KFOLDS if n >= KFOLD_VIEWS else None
+    all_folds = None if k else getattr(fit, "all_folds", None)
     folds = all_folds(F, C, progress) if all_folds is not None else None
-    k = KFOLDS if folds is None and n >= KFOLD_VIEWS else None
     blocks = (
         [np.array([i]) for i in range(n)] if k is None else [np.arange(b, n, k) for b in range(k)]
     )

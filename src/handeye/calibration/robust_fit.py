@@ -146,10 +146,23 @@ def _deviations(
     H: NDArray[np.float64], X: NDArray[np.float64], C: NDArray[np.float64], Y: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Rotation (rad) and translation (m) deviations (..., N) of ``H_i X C_i`` from Y, for
-    X, Y of shape (..., 4, 4) and views H, C (N, 4, 4)."""
+    X, Y of shape (..., 4, 4) and views H, C (N, 4, 4). Many hypotheses (X of shape (h, 4, 4))
+    are taken :data:`_DEVIATION_POSES` poses at a time: all of them at once would hold h x N
+    poses and their temporaries (475 MB for the draw's hypotheses at 2000 views)."""
+    if X.ndim == 3 and len(X) * len(H) > _DEVIATION_POSES:
+        step = max(1, _DEVIATION_POSES // len(H))
+        parts = [
+            _deviations(H, X[a : a + step], C, Y[a : a + step]) for a in range(0, len(X), step)
+        ]
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
     Yv = H @ X[..., None, :, :] @ C
     r, d = pose_distance(Yv, Y[..., None, :, :])
     return r, d
+
+
+#: Poses formed at once by :func:`_deviations` (each 128 bytes, a few times that with the
+#: distance's temporaries).
+_DEVIATION_POSES = 100_000
 
 
 def _draw_subsets(

@@ -114,9 +114,13 @@ class RefinedFit:
         self.workers = workers
 
     def __call__(self, F: NDArray, C: NDArray, train: NDArray) -> tuple[NDArray, NDArray]:
-        """(X, Y), metres, of the refiner on the views F, C (``train``: their indices)."""
-        r0 = best_closed_form(F, C, self.setup, self.names, self.pairs)
-        r = run_refiner(self.name, F, C, r0.X, r0.Y, self.setup, self.context.subset(train))
+        """(X, Y), metres, of the refiner on the views F, C (``train``: their indices), from
+        ``warm`` where given (a local refiner), else from the best closed form on them."""
+        start = self.warm
+        if start is None:
+            r0 = best_closed_form(F, C, self.setup, self.names, self.pairs)
+            start = (r0.X, r0.Y)
+        r = run_refiner(self.name, F, C, *start, self.setup, self.context.subset(train))
         return r.X, r.Y
 
     def all_folds(

@@ -29,14 +29,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.calibration.moments import streams
+from handeye.calibration.moments import solve_xy, streams
 from handeye.calibration.robust_fit import (
     ROBUST_MODES,
     RobustReport,
     check_cam_shapes,
     solve_robust,
 )
-from handeye.calibration.solve import solve_closed_form
 from handeye.calibration.view_noise import (
     closing_deviations,
     noise_from_scales,
@@ -120,8 +119,8 @@ def _ml_fit(inputs: Inputs, setup: Setup, keep: NDArray[np.bool_]):
     """The ML refiner on the views ``keep`` from Park's closed form there (its RefineResult)."""
     sub = replace(inputs, views=inputs.views.take(np.flatnonzero(keep)))
     F, C = sub.views.T_base_flange, sub.views.T_cam_target
-    start = solve_closed_form(F, C, setup, "park")
-    return run_refiner("ml", F, C, start.X, start.Y, setup, sub.context)
+    X0, Y0 = solve_xy(F, C, setup, "park")  # all pairs, streamed on large sets
+    return run_refiner("ml", F, C, X0, Y0, setup, sub.context)
 
 
 def _confirm(inputs: Inputs, setup: Setup, proposed: NDArray[np.bool_]) -> _Confirmed | None:

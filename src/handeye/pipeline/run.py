@@ -7,6 +7,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 
+from handeye.calibration.evaluation import KFOLD_VIEWS
 from handeye.errors import DatasetError, HandEyeWarning
 from handeye.io.dataset import Dataset
 from handeye.pipeline.checks import (
@@ -245,7 +246,7 @@ def _calibrate(
     sweeps = ClosedFormSweeps(setup)  # each closed form's folds, computed once for every stage
     workers = fold_workers(len(F), jobs)
     if runs is not None:
-        if workers > 1 and pairs == "all":
+        if workers > 1 and pairs == "all" and len(F) < KFOLD_VIEWS:  # else held out in blocks
             sweeps.prepare(F, C, names, workers, runs.whole_runs)
         for n in names:
             results[n].heldout = runs.run(sweeps.fit(n, pairs))

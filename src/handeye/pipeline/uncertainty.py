@@ -17,7 +17,7 @@ import numpy as np
 
 from handeye.calibration.agreement import Agreement, agreement, with_agreement
 from handeye.calibration.bootstrap import BOOTSTRAP_SAMPLES, bootstrap_closed_form
-from handeye.calibration.solve import solve_closed_form
+from handeye.calibration.moments import solve_xy
 from handeye.calibration.uncertainty import (
     JACKKNIFE_ALPHA,
     Uncertainty,
@@ -99,7 +99,7 @@ def _camera_term(
     def fit_x(C_moved: np.ndarray) -> np.ndarray:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", HandEyeWarning)
-            return solve_closed_form(F, C_moved, setup, "park").X
+            return solve_xy(F, C_moved, setup, "park")[0]  # streamed on large sets
 
     return camera_covariance(fit_x, C, dC, intrinsics.cov, m.X)
 
