@@ -67,6 +67,20 @@ def test_parallel_held_out_folds_equal_the_serial_ones():
     assert one.notes == two.notes
 
 
+def test_a_pool_travels_as_a_serial_one():
+    """A task that carries the pool (a fit holding it) gets a serial pool in its worker."""
+    import pickle
+
+    from handeye.parallel import TaskPool
+
+    with TaskPool(2) as pool, warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert map_tasks(_square_and_warn, [(2.0,), (3.0,)], pool) == [4.0, 9.0]
+        copy = pickle.loads(pickle.dumps(pool))
+    assert [str(w.message) for w in caught] == ["task 2", "task 3"]
+    assert copy.workers == 1 and copy._executor is None
+
+
 def test_a_set_too_large_for_the_sweeps_is_held_out_in_ten_blocks(tmp_path, capsys, monkeypatch):
     """Where the closed forms pair views by "spread" (no leave-one-out sweep), handeye
     calibrate holds the views out in 10 blocks and says so in its output, result.json and the
@@ -89,11 +103,11 @@ def test_a_set_too_large_for_the_sweeps_is_held_out_in_ten_blocks(tmp_path, caps
         view_names=[f"v{i}" for i in range(40)], camera=None, target=None, source=".",
     )  # fmt: skip
     save_native(ds, tmp_path / "big")
-    out = tmp_path / "out"
-    assert (
-        main(["calibrate", str(tmp_path / "big"), "--out", str(out), "--quiet", "--jobs", "1"])
-        == 0
-    )
+    out, par = tmp_path / "out", tmp_path / "par"
+    args = ["calibrate", str(tmp_path / "big"), "--quiet", "--out"]
+    assert main([*args, str(par), "--jobs", "2"]) == 0
+    capsys.readouterr()
+    assert main([*args, str(out), "--jobs", "1"]) == 0
     text = capsys.readouterr().out
     assert (
         "fitted without its block (10-fold: view i in block i mod 10), on 40 of 40 views" in text
@@ -102,3 +116,7 @@ def test_a_set_too_large_for_the_sweeps_is_held_out_in_ten_blocks(tmp_path, caps
     assert {m["heldout_folds"] for m in result["methods"].values()} == {10}
     assert "10-fold on a set this large" in (out / "report.html").read_text(encoding="utf-8")
     assert result["uncertainty"]["trans_mm_95"] > 0
+    # The blocks over two processes: the same figures.
+    parallel = json.loads((par / "result.json").read_text(encoding="utf-8"))
+    assert parallel["methods"] == result["methods"]
+    assert parallel["uncertainty"] == result["uncertainty"]

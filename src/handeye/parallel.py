@@ -24,7 +24,7 @@ from typing import Any
 
 from handeye.errors import HandEyeWarning, InvalidArgumentError
 
-__all__ = ["available_cores", "check_jobs", "map_tasks", "one_blas_thread"]
+__all__ = ["TaskPool", "available_cores", "check_jobs", "map_tasks", "one_blas_thread"]
 
 #: The BLAS thread variables set to 1 for the workers (unless already set).
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
@@ -74,27 +74,70 @@ def _recorded(func: Callable[..., Any], args: tuple) -> tuple[Any, list[tuple[st
     return out, [(str(w.message), w.category) for w in caught]
 
 
+class TaskPool:
+    """Worker processes kept across the :func:`map_tasks` calls of one stage: started on first
+    use (under :func:`one_blas_thread`), stopped by :meth:`close` or at the end of a ``with``
+    block. A pool that broke runs what follows in this process."""
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self._executor: Any = None
+
+    def __enter__(self) -> TaskPool:
+        return self
+
+    def __getstate__(self) -> dict[str, Any]:
+        # A task that carries the pool (a fit holding it) gets a serial one in its worker:
+        # the running workers cannot be sent, and nested pools would oversubscribe the cores.
+        return {"workers": 1, "_executor": None}
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def executor(self) -> Any:
+        """The running ``ProcessPoolExecutor`` (started here on first use)."""
+        if self._executor is None:
+            from concurrent.futures import ProcessPoolExecutor
+
+            ctx = multiprocessing.get_context("spawn")
+            with one_blas_thread():
+                self._executor = ProcessPoolExecutor(self.workers, mp_context=ctx)
+        return self._executor
+
+    def close(self) -> None:
+        """Stop the workers (what they were given finished first)."""
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
+
+
 def map_tasks(
     func: Callable[..., Any],
     tasks: Sequence[tuple],
-    workers: int,
+    workers: int | TaskPool,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[Any]:
-    """``[func(*t) for t in tasks]``, over ``workers`` processes when that is more than one.
+    """``[func(*t) for t in tasks]``, over ``workers`` processes (a count, or a
+    :class:`TaskPool` kept for several calls) when that is more than one.
 
     ``func`` must be importable by name (a module-level function) and ``tasks`` picklable.
     ``progress(i, n)`` is called as tasks finish (i: how many have). The results are the same
     as the serial ones: each task runs the same code on the same inputs.
     """
     n = len(tasks)
-    if workers <= 1 or n <= 1:
+    count = workers.workers if isinstance(workers, TaskPool) else workers
+    if count <= 1 or n <= 1:
         out = []
         for i, t in enumerate(tasks):
             if progress is not None:
                 progress(i, n)
             out.append(func(*t))
         return out
-    results = _pooled(func, tasks, min(workers, n), progress)
+    if isinstance(workers, TaskPool):
+        results = _pooled(func, tasks, workers, progress)
+    else:
+        with TaskPool(min(count, n)) as pool:
+            results = _pooled(func, tasks, pool, progress)
     out = []
     for value, caught in results:
         for message, category in caught:
@@ -106,24 +149,23 @@ def map_tasks(
 def _pooled(
     func: Callable[..., Any],
     tasks: Sequence[tuple],
-    workers: int,
+    pool: TaskPool,
     progress: Callable[[int, int], None] | None,
 ) -> list[tuple[Any, list[tuple[str, type]]]]:
-    """Each task's result and recorded warnings, in task order, from a pool of ``workers``;
-    what a broken pool did not finish runs here."""
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    """Each task's result and recorded warnings, in task order, from ``pool``; what a broken
+    pool did not finish runs here (and the pool's later calls too)."""
+    from concurrent.futures import as_completed
     from concurrent.futures.process import BrokenProcessPool
 
     n = len(tasks)
     results: dict[int, tuple[Any, list[tuple[str, type]]]] = {}
-    ctx = multiprocessing.get_context("spawn")
     try:
-        with one_blas_thread(), ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-            futures = {pool.submit(_recorded, func, t): i for i, t in enumerate(tasks)}
-            for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                if progress is not None:
-                    progress(len(results), n)
+        ex = pool.executor()
+        futures = {ex.submit(_recorded, func, t): i for i, t in enumerate(tasks)}
+        for fut in as_completed(futures):
+            results[futures[fut]] = fut.result()
+            if progress is not None:
+                progress(len(results), n)
     except BrokenProcessPool as exc:
         warnings.warn(
             f"parallel work stopped ({exc}); running the {n - len(results)} tasks left in "
@@ -131,6 +173,8 @@ def _pooled(
             HandEyeWarning,
             stacklevel=3,
         )
+        pool.close()
+        pool.workers = 1
         for i in range(n):
             if i not in results:
                 results[i] = _recorded(func, tasks[i])

@@ -35,6 +35,7 @@ from handeye.calibration.solve import closing_spread
 from handeye.errors import HandEyeError
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import invert, pose_distance, transform_points
+from handeye.parallel import TaskPool, map_tasks
 from handeye.setup import Setup
 
 __all__ = [
@@ -229,6 +230,7 @@ def heldout_errors(
     K: NDArray[np.float64] | None = None,
     dist: NDArray[np.float64] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    workers: int | TaskPool = 1,
 ) -> HeldOut:
     """Leave-one-view-out prediction of each view's board pose (and image points).
 
@@ -253,6 +255,9 @@ def heldout_errors(
         Camera matrix (3, 3) and distortion coefficients.
     progress : callable, optional
         Called as ``progress(i, n)`` before fold i of n is held out.
+    workers : int
+        Processes for the k-fold blocks (:func:`handeye.parallel.map_tasks`; ``fit`` must then
+        be picklable); the figures do not depend on it.
 
     Returns
     -------
@@ -276,27 +281,55 @@ def heldout_errors(
     errs = np.full((3, n), np.nan)  # rotation, translation, pixels (returned only with images)
     failed: list[tuple[int, str]] = []
     X_folds = np.full((len(blocks), 4, 4), np.nan)
+    if folds is None:
+        folds = _fit_blocks(
+            fit, F, C, blocks, workers if k else 1, progress, n if k is None else k
+        )
     for b, held in enumerate(blocks):
-        if progress is not None and folds is None:
-            progress(int(held[0]) if k is None else b, n if k is None else k)
-        try:
-            if folds is not None:
-                fold = folds[b]
-            else:
-                train = np.setdiff1d(np.arange(n), held)
-                fold = fit(F[train], C[train], train)
-            if isinstance(fold, HandEyeError):
-                raise fold
-            X, Y = fold
-            X_folds[b] = X
-        except HandEyeError as exc:
-            failed.extend((int(i), str(exc)) for i in held)
+        fold = folds[b]
+        if isinstance(fold, HandEyeError):
+            failed.extend((int(i), str(fold)) for i in held)
             continue
+        X, Y = fold
+        X_folds[b] = X
         errs[:, held] = _predicted_errors(F[held], C[held], X, Y, setup, images, held, dist)
     if len(failed) == n:
         raise HandEyeError(f"held-out error: no training subset could be calibrated: {failed[0]}")
     px = None if images is None else errs[2]
     return HeldOut(errs[0], errs[1], px, npts, failed, X_folds, k)
+
+
+def _fit_one(
+    fit: FitFunction, F: NDArray[np.float64], C: NDArray[np.float64], train: NDArray[np.intp]
+) -> FoldResult:
+    """``fit`` on the views ``train``, or the error it raises (a task of :func:`_fit_blocks`)."""
+    try:
+        return fit(F[train], C[train], train)
+    except HandEyeError as exc:
+        return exc
+
+
+def _fit_blocks(
+    fit: FitFunction,
+    F: NDArray[np.float64],
+    C: NDArray[np.float64],
+    blocks: list[NDArray[np.intp]],
+    workers: int | TaskPool,
+    progress: Callable[[int, int], None] | None,
+    total: int,
+) -> list[FoldResult]:
+    """Per block of held-out views, ``fit`` on all the others (or its error), over ``workers``
+    processes; ``progress(i, total)`` before block i (as blocks finish, in parallel)."""
+    n = len(F)
+    trains = [np.setdiff1d(np.arange(n), held) for held in blocks]
+    if (workers.workers if isinstance(workers, TaskPool) else workers) <= 1:
+        out = []
+        for b, train in enumerate(trains):
+            if progress is not None:
+                progress(int(blocks[b][0]) if total == n else b, total)
+            out.append(_fit_one(fit, F, C, train))
+        return out
+    return map_tasks(_fit_one, [(fit, F, C, t) for t in trains], workers, progress)
 
 
 def _predicted_errors(

@@ -13,6 +13,7 @@ import numpy as np
 import yaml
 
 from handeye.errors import DatasetError
+from handeye.geometry.so3 import matrix_from_quat_wxyz
 from handeye.io.poses import QUAT_NORM_TOL, text_lines
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -117,8 +118,6 @@ def number(value: Any, where: str) -> float:
 
 def pose_from_xyz_quat_xyzw(values: dict[str, Any], where: str) -> np.ndarray:
     """T (4, 4) from a mapping with keys x, y, z (metres), qx, qy, qz, qw (Hamilton)."""
-    from scipy.spatial.transform import Rotation
-
     if not isinstance(values, dict):
         raise DatasetError(f"{where}: expected a mapping with x, y, z, qx, qy, qz, qw")
     keys = ("x", "y", "z", "qx", "qy", "qz", "qw")
@@ -132,7 +131,9 @@ def pose_from_xyz_quat_xyzw(values: dict[str, Any], where: str) -> np.ndarray:
             f"{where}: quaternion norm is {norm:.6g}, not 1 (tolerance {QUAT_NORM_TOL:g})"
         )
     T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat(v[3:]).as_matrix()  # scipy's default order is x, y, z, w
+    # Normalised first, as scipy's Rotation.from_quat did (without its 0.4 s import).
+    qx, qy, qz, qw = (c / norm for c in v[3:])
+    T[:3, :3] = matrix_from_quat_wxyz([qw, qx, qy, qz])
     T[:3, 3] = v[:3]
     return T
 

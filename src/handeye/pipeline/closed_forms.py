@@ -13,7 +13,7 @@ from handeye.calibration.leave_one_out import FoldResult, calibrate_leave_one_ou
 from handeye.calibration.moments import solve_xy
 from handeye.calibration.solve import closing_spread
 from handeye.errors import HandEyeError, HandEyeWarning
-from handeye.parallel import map_tasks
+from handeye.parallel import TaskPool, map_tasks
 from handeye.pipeline.records import MethodResult
 from handeye.pipeline.selection import score_spread
 from handeye.setup import Setup
@@ -118,7 +118,7 @@ class ClosedFormSweeps:
         F: NDArray,
         C: NDArray,
         methods: Sequence[str],
-        workers: int,
+        workers: int | TaskPool,
         progress: FoldProgress | None = None,
     ) -> None:
         """Compute the sweeps of ``methods`` not computed yet, one task per method over

@@ -20,7 +20,7 @@ from handeye.calibration.evaluation import (
     reprojection_residuals,
 )
 from handeye.calibration.view_noise import SUSPECT_ALPHA, flag_deviations, noise_from_scales
-from handeye.parallel import available_cores, check_jobs
+from handeye.parallel import TaskPool, available_cores, check_jobs
 from handeye.pipeline.inputs import Inputs
 from handeye.pipeline.records import MethodResult, Progress, ViewResidual
 from handeye.refine import RefineContext
@@ -46,7 +46,8 @@ def fold_workers(n_views: int, jobs: int | None) -> int:
 
 @dataclass
 class HeldOutRuns:
-    """The held-out runs of one pipeline call, ``n_runs`` of them sharing one progress bar."""
+    """The held-out runs of one pipeline call, ``n_runs`` of them sharing one progress bar,
+    their folds over ``workers`` processes (:func:`fold_workers`)."""
 
     T_base_flange: NDArray
     T_cam_target: NDArray
@@ -55,6 +56,12 @@ class HeldOutRuns:
     n_runs: int
     progress: Progress | None = None
     done: int = 0
+    workers: int | TaskPool = 1
+
+    @property
+    def n_workers(self) -> int:
+        """How many processes the folds run over."""
+        return self.workers.workers if isinstance(self.workers, TaskPool) else self.workers
 
     def run(self, fit: FitFunction) -> HeldOut:
         """:func:`handeye.calibration.evaluation.heldout_errors` of ``fit``, with pixel errors if
@@ -71,6 +78,7 @@ class HeldOutRuns:
             K=ctx.K,
             dist=ctx.dist,
             progress=self._step,
+            workers=self.workers,
         )
         self.done += 1
         return h
@@ -81,6 +89,11 @@ class HeldOutRuns:
         if self.progress is not None:
             n = len(self.T_base_flange)
             self.progress("held-out", (self.done + k) * n, self.n_runs * n)
+
+    def close(self) -> None:
+        """Stop the workers (a pool is started again if more folds come)."""
+        if isinstance(self.workers, TaskPool):
+            self.workers.close()
 
     def finish(self) -> None:
         """Report the progress bar complete."""

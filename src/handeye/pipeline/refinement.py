@@ -18,7 +18,7 @@ from handeye.calibration import FoldResult
 from handeye.calibration.evaluation import FitFunction, spread_mm_deg
 from handeye.calibration.uncertainty import Uncertainty
 from handeye.errors import HandEyeError, InvalidArgumentError
-from handeye.parallel import map_tasks
+from handeye.parallel import TaskPool, map_tasks
 from handeye.pipeline.closed_forms import ClosedFormSweeps, FoldProgress, best_closed_form
 from handeye.pipeline.records import MethodResult
 from handeye.refine import REFINERS, RefineContext, RefineResult, run_refiner
@@ -104,7 +104,7 @@ class RefinedFit:
         pairs: str = "all",
         sweeps: ClosedFormSweeps | None = None,
         warm: tuple[NDArray, NDArray] | None = None,
-        workers: int = 1,
+        workers: int | TaskPool = 1,
     ) -> None:
         self.name, self.setup, self.names, self.context, self.pairs = (
             name, setup, tuple(names), context, pairs,
@@ -135,11 +135,12 @@ class RefinedFit:
             return None
         starts = [self.warm] * len(F) if self.warm else self.sweeps.best(F, C, self.names)
         n = len(F)
-        if self.workers <= 1:
+        count = self.workers.workers if isinstance(self.workers, TaskPool) else self.workers
+        if count <= 1:
             return _refine_folds(
                 self.name, F, C, self.setup, self.context, starts, np.arange(n), progress
             )
-        blocks = np.array_split(np.arange(n), self.workers)
+        blocks = np.array_split(np.arange(n), count)
         tasks = [
             (self.name, F, C, self.setup, self.context, [starts[i] for i in b], b) for b in blocks
         ]
@@ -188,7 +189,7 @@ def refined_fit(
     pairs: str = "all",
     sweeps: ClosedFormSweeps | None = None,
     warm: tuple[NDArray, NDArray] | None = None,
-    workers: int = 1,
+    workers: int | TaskPool = 1,
 ) -> RefinedFit:
     """The :class:`RefinedFit` of refiner ``name`` (``sweeps``: the run's closed-form folds,
     shared by its stages so that each is computed once; ``warm``: the refiner's (X, Y) on all

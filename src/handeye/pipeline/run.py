@@ -10,6 +10,7 @@ from dataclasses import replace
 from handeye.calibration.evaluation import KFOLD_VIEWS
 from handeye.errors import DatasetError, HandEyeWarning
 from handeye.io.dataset import Dataset
+from handeye.parallel import TaskPool
 from handeye.pipeline.checks import (
     MAX_MOUNT_M,
     check_duplicates,
@@ -127,25 +128,22 @@ def run_pipeline(
         notes.append(robust_note)
     inputs = replace(inputs, loss=loss)
     F, C = inputs.views.T_base_flange, inputs.views.T_cam_target
-    runs = None
-    if heldout and len(F) >= 4:
-        n_runs = len(names) + len(refiners)
-        n_runs -= 0 if inputs.with_px else sum(REFINERS[r].needs_images for r in refiners)
-        runs = HeldOutRuns(F, C, setup, inputs.context, n_runs, progress)
+    runs = _heldout_runs(inputs, setup, len(names), refiners, progress, jobs) if heldout else None
     with warnings.catch_warnings(record=True) as caught:
         # Soft problems the solvers report (few views, narrow axes, a linear method's repair)
         # arrive once per method and held-out fold: gathered into the result's notes instead.
         warnings.simplefilter("always")
         try:
-            results = _calibrate(
-                inputs, setup, names, refiners, runs, notes, timings, max_mount_m, jobs
-            )
+            results = _calibrate(inputs, setup, names, refiners, runs, notes, timings, max_mount_m)
         except DatasetError as exc:
             # What the reader noticed (a header at odds with the convention, ...) is often the
             # cause of a refusal: it goes with it instead of being lost.
             if not dataset.notes:
                 raise
             raise DatasetError(f"{exc}; note that {'; '.join(dataset.notes)}") from exc
+        finally:
+            if runs is not None:
+                runs.close()  # the workers, also when a stage failed
     notes.extend(warnings_as_notes(caught))
     if runs is not None:
         runs.finish()
@@ -192,6 +190,28 @@ def run_pipeline(
     )
 
 
+def _heldout_runs(
+    inputs: Inputs,
+    setup: Setup,
+    n_closed: int,
+    refiners: Sequence[str],
+    progress: Progress | None,
+    jobs: int | None,
+) -> HeldOutRuns | None:
+    """The held-out stage of ``n_closed`` closed forms and the ``refiners`` that apply, one
+    pool of :func:`~handeye.pipeline.evaluate.fold_workers` processes for all their folds;
+    None with fewer than 4 views."""
+    v = inputs.views
+    if len(v) < 4:
+        return None
+    n_runs = n_closed + len(refiners)
+    n_runs -= 0 if inputs.with_px else sum(REFINERS[r].needs_images for r in refiners)
+    workers = fold_workers(len(v), jobs)
+    pool = TaskPool(workers) if workers > 1 else 1
+    F, C = v.T_base_flange, v.T_cam_target
+    return HeldOutRuns(F, C, setup, inputs.context, n_runs, progress, workers=pool)
+
+
 def _load_inputs(
     dataset: Dataset,
     intrinsics: str,
@@ -219,10 +239,9 @@ def _calibrate(
     notes: list[str],
     timings: dict[str, float],
     max_mount_m: float = MAX_MOUNT_M,
-    jobs: int | None = None,
 ) -> dict[str, MethodResult]:
     """Closed forms, then each refiner from the best of them, each with its held-out errors
-    (their folds over :func:`~handeye.pipeline.evaluate.fold_workers` processes).
+    (their folds over the processes ``runs`` holds).
 
     Adds the setup check's note at the front of ``notes`` and a note per refiner that does not
     apply at the end.
@@ -244,9 +263,9 @@ def _calibrate(
     check_plausible(F, C, setup, start, max_mount_m)
     t0 = time.perf_counter()
     sweeps = ClosedFormSweeps(setup)  # each closed form's folds, computed once for every stage
-    workers = fold_workers(len(F), jobs)
+    workers = 1 if runs is None else runs.workers
     if runs is not None:
-        if workers > 1 and pairs == "all" and len(F) < KFOLD_VIEWS:  # else held out in blocks
+        if runs.n_workers > 1 and pairs == "all" and len(F) < KFOLD_VIEWS:  # else in blocks
             sweeps.prepare(F, C, names, workers, runs.whole_runs)
         for n in names:
             results[n].heldout = runs.run(sweeps.fit(n, pairs))
