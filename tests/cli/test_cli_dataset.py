@@ -260,3 +260,98 @@ def _io_tests_on_path():
     sys.path.insert(0, p)
     yield
     sys.path.remove(p)
+
+
+def _rotated_poses(n: int) -> np.ndarray:
+    """n poses with distinct rotations and translations (metres)."""
+    from handeye.geometry.so3 import matrix_from_rotvec
+
+    rng = np.random.default_rng(7)
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3, :3] = matrix_from_rotvec(rng.normal(scale=1.0, size=(n, 3)))
+    T[:, :3, 3] = rng.uniform(-0.5, 0.5, size=(n, 3))
+    return T
+
+
+def test_a_pose_table_of_euler_rows_pairs_row_i_with_image_i(tmp_path, capsys):
+    """One poses.txt of 'x,y,z,rx,ry,rz' rows (metres, radians, fixed-axis xyz: what many lab
+    scripts write) beside 0.jpg .. 11.jpg: row i pairs with the i-th image in view-number order
+    (10.jpg after 9.jpg), read in the stated convention, the rule printed and in the notes."""
+    from scipy.spatial.transform import Rotation
+
+    n = 12
+    _layout(tmp_path, [f"{i}.jpg" for i in range(n)], [])
+    T = _rotated_poses(n)
+    rows = np.hstack([T[:, :3, 3], Rotation.from_matrix(T[:, :3, :3]).as_euler("xyz")])
+    np.savetxt(tmp_path / "poses.txt", rows, delimiter=",")
+    conv = "{rotation: euler, euler_seq: xyz, angle_unit: rad}"
+    assert (
+        main(_init(tmp_path, "--pose-table", str(tmp_path / "poses.txt"), "--convention", conv))
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "pairing: table rows (row i of the pose table with the i-th image" in out
+    assert "pairs: 0.jpg, 1.jpg, 2.jpg, 3.jpg, ... (12 in all) with the rows of poses.txt" in out
+    ds = load_native(tmp_path)
+    assert ds.view_names == [f"{i}.jpg" for i in range(n)]
+    np.testing.assert_allclose(ds.T_base_flange, T, atol=1e-12)
+    assert any("pose table read in convention" in note for note in ds.notes)
+
+
+def test_a_pose_table_with_an_image_column_pairs_by_name(tmp_path, capsys):
+    """A table whose header has an 'image' column pairs each row with the image it names,
+    whatever the rows' order; a UR-style rotation vector in millimetres via a preset."""
+    n = 5
+    _layout(tmp_path / "images", [f"img_{i}.png" for i in range(n)], [])
+    T = _rotated_poses(n)
+    from handeye.geometry.so3 import rotvec_from_matrix
+
+    order = [3, 0, 4, 1, 2]
+    lines = ["image,x,y,z,rx,ry,rz"] + [
+        f"img_{k}.png,"
+        + ",".join(f"{v:.12g}" for v in (*(1e3 * T[k, :3, 3]), *rotvec_from_matrix(T[k, :3, :3])))
+        for k in order
+    ]
+    (tmp_path / "robot.csv").write_text("\n".join(lines) + "\n")
+    conv = "{preset: ur, length_unit: mm}"
+    assert (
+        main(_init(tmp_path, "--pose-table", str(tmp_path / "robot.csv"), "--convention", conv))
+        == 0
+    )
+    np.testing.assert_allclose(load_native(tmp_path).T_base_flange, T, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--pose-table", "{t}"], "--pose-table needs --convention: a preset (kuka, fanuc"),
+        (
+            ["--poses", "{t}"],
+            "poses.txt: is a file; --poses takes a folder of per-view 4 x 4 matrix files: for a "
+            "table of every view's pose use --pose-table",
+        ),
+        (
+            ["--pose-table", "{t}", "--convention", "ur", "--unit", "mm"],
+            "--unit mm: the preset 'ur' states m; drop --unit or give a mapping",
+        ),
+        (
+            ["--pose-table", "{t}", "--convention", "{rotation: euler, euler_seq: xyz}"],
+            "poses.txt: 2 pose rows but 3 images (0.png, 1.png, 2.png); row i pairs with the "
+            "i-th image",
+        ),
+        (["--convention", "ur"], "--convention: applies to --pose-table only"),
+        (
+            ["--pose-table", "{t}", "--convention", "{rotation: spin}"],
+            "--convention: rotation: expected 'quat', 'rotvec' or 'euler', got 'spin'",
+        ),
+    ],
+)
+def test_pose_table_mistakes_are_one_line_and_write_nothing(tmp_path, capsys, extra, message):
+    _layout(tmp_path, [f"{i}.png" for i in range(3)], [])
+    table = tmp_path / "poses.txt"
+    np.savetxt(table, np.zeros((2, 6)), delimiter=",")
+    argv = _init(tmp_path, *[a.replace("{t}", str(table)) for a in extra])
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1, err
+    assert not (tmp_path / "dataset.yaml").exists() and not (tmp_path / "poses.csv").exists()

@@ -195,3 +195,19 @@ def test_image_size_mismatch_warns_when_refining(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_image_size(_dataset(tmp_path, (640, 480)), "given")
+
+
+def test_many_views_refused_for_one_cause_say_it_once():
+    """Twenty views refused for the same cause (a board of another size): the refusal says the
+    cause once, not twenty times; different causes are grouped with their files."""
+    from handeye.vision.views import grouped_reasons
+
+    cause = "no chessboard with 6x9 inner corners found, but one of 8x11: set rows: 8, cols: 11"
+    same = grouped_reasons([(f"/data/images{i}.jpg", cause) for i in range(20)])
+    assert same == f"every view skipped (20): {cause}"
+    mixed = grouped_reasons(
+        [(f"{i}.png", "blurred") for i in range(5)] + [("9.png", cause)]
+        + [(f"x{i}.png", f"reason {i}") for i in range(6)]
+    )  # fmt: skip
+    assert mixed.startswith("0.png, 1.png, 2.png, ... (5 in all): blurred; 9.png: " + cause)
+    assert mixed.endswith("; and 4 other reason(s)") and len(mixed) < 400

@@ -1,14 +1,18 @@
 """``handeye dataset init``: write a native ``dataset.yaml`` for a folder of images and poses.
 
-    handeye dataset init FOLDER --target TARGET [--poses POSES] [--camera CAMERA | estimate]
-        [--exclude PATTERN ...]
+    handeye dataset init FOLDER --target TARGET [--poses POSES | --pose-table FILE
+        --convention SPEC] [--camera CAMERA | estimate] [--exclude PATTERN ...]
 
 The images are the PNG / JPEG / BMP / TIFF files of ``FOLDER/images`` (or of FOLDER itself).
 POSES (default: the images' folder) holds one 4 x 4 matrix file per view (``.txt`` / ``.csv`` /
 ``.npy``, ``T_base_flange``; ``--unit mm`` for millimetres), paired with the images by the same
 stem (``0.png`` + ``0.txt``), else by the view number in the names (``000_image.jpg`` +
 ``000_pose.csv`` or ``000.csv``, ``img_01.png`` + ``pose_1.txt``); the rule used and the pairs
-are printed, and files without a partner are named and left out. ``--exclude PATTERN`` (a
+are printed, and files without a partner are named and left out. ``--pose-table FILE
+--convention SPEC`` reads one table of every view's pose instead (a row per image, ``x y z`` and
+a rotation as SPEC says: a preset such as ``ur`` or a mapping such as ``'{rotation: euler,
+euler_seq: xyz, angle_unit: rad}'``), row i with the i-th image in view-number order, or by the
+table's ``image`` column where it has one. ``--exclude PATTERN`` (a
 case-sensitive glob on file names, repeatable) leaves files out before pairing, e.g. overlays
 beside the images: ``--exclude '*_charuco*'``. Hidden files are ignored, and so are
 ``poses.csv`` and ``cam_target.csv`` in FOLDER (tables of a native data set, not matrices).
@@ -33,9 +37,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    import numpy as np
     from numpy.typing import NDArray
 
     from handeye.io.pose_folder import Pairing
+    from handeye.io.poses import PoseConvention
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 #: The files ``dataset init`` writes into FOLDER (never read as per-view pose files there).
@@ -68,6 +74,23 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="folder of 4 x 4 pose files (default: the images' folder)",
     )
     init.add_argument(
+        "--pose-table",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="instead of --poses: one table of every view's pose, a row per image (x y z and a "
+        "rotation, in --convention); row i pairs with the i-th image in view-number order, or "
+        "by the table's 'image' column where it has one",
+    )
+    init.add_argument(
+        "--convention",
+        default=None,
+        metavar="SPEC",
+        help="the pose table's convention (required with --pose-table): a preset (kuka, fanuc, "
+        "abb, ur, ros, native) or a mapping, inline YAML or a file, e.g. '{rotation: euler, "
+        "euler_seq: xyz, angle_unit: rad, length_unit: m}' (see docs/formats.md)",
+    )
+    init.add_argument(
         "--camera",
         default=None,
         help="ROS / OpenCV / Kalibr camera file, or 'estimate' (the default): intrinsics "
@@ -82,7 +105,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="leave out the image and pose files whose name matches this glob (repeatable)",
     )
     init.add_argument("--setup", choices=("eye_in_hand", "eye_to_hand"), default="eye_in_hand")
-    init.add_argument("--unit", choices=("m", "mm"), default="m", help="pose translation unit")
+    init.add_argument(
+        "--unit",
+        choices=("m", "mm"),
+        default=None,
+        help="pose translation unit (default m; a --convention mapping may state its own)",
+    )
     init.add_argument("--kalibr-camera", default=None, help="camera of a Kalibr chain (cam0)")
     init.add_argument(
         "--force", action="store_true", help="replace an existing dataset.yaml and poses.csv"
@@ -95,7 +123,8 @@ class _Found:
     """What ``dataset init`` read and checked, before anything is written.
 
     ``T_base_flange`` (N, 4, 4) is in metres, one per pair; ``camera`` is None when the
-    intrinsics are to be estimated; ``size`` is the images' (width, height) in pixels.
+    intrinsics are to be estimated; ``size`` is the images' (width, height) in pixels;
+    ``pose_dir`` is the pose files' folder, or the pose table (then read in ``convention``).
     """
 
     folder: Path
@@ -107,6 +136,7 @@ class _Found:
     camera: dict[str, Any] | None
     camera_arg: str | None
     size: tuple[int, int]
+    convention: dict[str, object] | None = None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -130,26 +160,103 @@ def _find(args: argparse.Namespace) -> _Found:
     pose_dir = Path(args.poses) if args.poses is not None else image_dir
     if not image_dir.is_dir():
         raise DatasetError(f"{image_dir}: folder not found")
-    if not pose_dir.is_dir():
-        raise DatasetError(f"{pose_dir}: poses folder not found")
     images, left_images = _files(image_dir, IMAGE_SUFFIXES, args.exclude)
     if not images:
         raise DatasetError(
             f"{image_dir}: no images ({', '.join(IMAGE_SUFFIXES)}){_but(left_images)}"
         )
-    own = TABLES if pose_dir.resolve() == folder.resolve() else ()
-    poses, left_poses = _files(pose_dir, POSE_SUFFIXES, args.exclude, own)
-    if not poses:
-        raise DatasetError(
-            f"{pose_dir}: no pose files ({', '.join(POSE_SUFFIXES)}){_but(left_poses)}"
-        )
-    pairing = pair_pose_files(images, poses)
-    T = read_pose_files(pairing.pose_files, args.unit)
+    left_poses: list[Path] = []
+    convention = None
+    if args.pose_table is not None:
+        pairing, T, conv = _table_pairing(images, args)
+        pose_dir, convention = Path(args.pose_table), conv.to_dict()
+    else:
+        _check_pose_dir(pose_dir, args)
+        own = TABLES if pose_dir.resolve() == folder.resolve() else ()
+        poses, left_poses = _files(pose_dir, POSE_SUFFIXES, args.exclude, own)
+        if not poses:
+            raise DatasetError(
+                f"{pose_dir}: no pose files ({', '.join(POSE_SUFFIXES)}){_but(left_poses)}"
+            )
+        pairing = pair_pose_files(images, poses)
+        T = read_pose_files(pairing.pose_files, args.unit or "m")
     camera = _camera(args.camera, args.kalibr_camera)
     size = _image_size(pairing.images)
     _check_camera_size(camera, size, args.camera, pairing.images[0])
     excluded = list(dict.fromkeys(left_images + left_poses))  # one folder may hold both
-    return _Found(folder, image_dir, pose_dir, pairing, excluded, T, camera, args.camera, size)
+    return _Found(
+        folder, image_dir, pose_dir, pairing, excluded, T, camera, args.camera, size, convention
+    )
+
+
+def _check_pose_dir(pose_dir: Path, args: argparse.Namespace) -> None:
+    """Refuse a --poses that is not a folder (a table given there says to use --pose-table),
+    and a --convention without --pose-table."""
+    from handeye.errors import DatasetError
+
+    if args.convention is not None:
+        raise DatasetError("--convention: applies to --pose-table only (a pose table's rows)")
+    if pose_dir.is_file():
+        raise DatasetError(
+            f"{pose_dir}: is a file; --poses takes a folder of per-view 4 x 4 matrix files: "
+            f"for a table of every view's pose use --pose-table {pose_dir} --convention SPEC"
+        )
+    if not pose_dir.is_dir():
+        raise DatasetError(f"{pose_dir}: poses folder not found")
+
+
+def _table_pairing(
+    images: list[Path], args: argparse.Namespace
+) -> tuple[Pairing, NDArray[np.float64], PoseConvention]:
+    """The images paired with --pose-table's rows, their poses, and --convention."""
+    from handeye.errors import DatasetError
+    from handeye.io.pose_folder import pair_pose_table
+
+    if args.poses is not None:
+        raise DatasetError("--poses and --pose-table: give one of them")
+    if args.convention is None:
+        raise DatasetError(
+            "--pose-table needs --convention: a preset (kuka, fanuc, abb, ur, ros, native) or "
+            "a mapping such as '{rotation: euler, euler_seq: xyz, angle_unit: rad}'"
+        )
+    if not Path(args.pose_table).is_file():
+        raise DatasetError(f"{args.pose_table}: pose table not found")
+    conv = _convention(args.convention, args.unit)
+    return (*pair_pose_table(images, args.pose_table, conv), conv)
+
+
+def _convention(text: str, unit: str | None) -> PoseConvention:
+    """--convention: a preset name or a mapping (inline YAML or a file); ``--unit`` fills the
+    length unit a mapping does not state, and must agree with a preset's."""
+    import yaml
+
+    from handeye.errors import DatasetError, InvalidArgumentError
+    from handeye.io.poses import PRESETS, PoseConvention
+
+    if text.lower() in PRESETS:
+        conv = PRESETS[text.lower()]
+        if unit is not None and unit != conv.length_unit:
+            raise DatasetError(
+                f"--unit {unit}: the preset {text!r} states {conv.length_unit}; drop --unit or "
+                f"give a mapping, e.g. '{{preset: {text.lower()}, length_unit: {unit}}}'"
+            )
+        return conv
+    p = Path(text)
+    try:
+        data = yaml.safe_load(p.read_text(encoding="utf-8") if p.is_file() else text)
+    except yaml.YAMLError as exc:
+        raise DatasetError(f"--convention: invalid YAML ({exc})") from None
+    if not isinstance(data, dict):
+        raise DatasetError(
+            f"--convention: expected a preset ({', '.join(PRESETS)}) or a mapping such as "
+            f"'{{rotation: euler, euler_seq: xyz, angle_unit: rad}}', got {data!r}"
+        )
+    if unit is not None:
+        data.setdefault("length_unit", unit)
+    try:
+        return PoseConvention.from_dict(data)
+    except (InvalidArgumentError, ValueError, TypeError) as exc:
+        raise DatasetError(f"--convention: {exc}") from None
 
 
 def _but(excluded: list[Path]) -> str:
@@ -255,6 +362,9 @@ def _listing(names: Sequence[str]) -> str:
 
 def _pair_listing(found: _Found) -> str:
     """The pairs, ``image + pose file``: the first ones, the last and the count."""
+    if found.pairing.rule == "table rows":
+        ims = [i.name for i in found.pairing.images]
+        return f"{_listing(ims)} with the rows of {found.pose_dir.name}"
     pairs = [f"{i.name} + {p.name}" for i, p in found.pairing.pairs]
     if len(pairs) <= LISTED + 1:
         return ", ".join(pairs)
@@ -304,6 +414,7 @@ def _config(found: _Found, target: dict, setup: str) -> dict[str, Any]:
         f"pairing of images and pose files: {PAIRING_RULES[found.pairing.rule]}: "
         f"{_pair_listing(found)}",
         *_left_out(found),
+        *([f"pose table read in convention {found.convention}"] if found.convention else []),
         *([camera_note] if camera_note else []),
     ]
     folder, image_dir = found.folder, found.image_dir
@@ -373,11 +484,12 @@ def _print(found: _Found, out: Path, target: dict, args: argparse.Namespace) -> 
     print(f"  pairs: {_pair_listing(found)}")
     for line in _left_out(found):
         print(f"  {line}")
-    suffixes = ", ".join(sorted({f.suffix for f in p.pose_files}))
-    print(
-        f"  poses: {len(p.pairs)} files from {found.pose_dir} ({suffixes}), unit "
-        f"{args.unit}, read as T_base_flange ({args.setup}; direction checked by calibrate)"
-    )
+    if found.convention is not None:
+        what = f"{len(p.pairs)} rows of {found.pose_dir} in convention {found.convention}"
+    else:
+        suffixes = ", ".join(sorted({f.suffix for f in p.pose_files}))
+        what = f"{len(p.pairs)} files from {found.pose_dir} ({suffixes}), unit {args.unit or 'm'}"
+    print(f"  poses: {what}, read as T_base_flange ({args.setup}; direction checked by calibrate)")
     w, h = found.size
     cam = found.camera
     if cam is None:

@@ -31,15 +31,22 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from handeye.errors import DatasetError
-from handeye.io.poses import check_pose_stack
+from handeye.io.poses import (
+    PoseConvention,
+    check_pose_stack,
+    read_named_pose_table,
+    table_header,
+)
 
 __all__ = [
     "PAIRING_RULES",
     "POSE_SUFFIXES",
     "Pairing",
     "pair_pose_files",
+    "pair_pose_table",
     "read_pose_files",
     "read_pose_folder",
     "read_pose_matrix",
@@ -144,6 +151,10 @@ def read_pose_files(files: Sequence[str | Path], unit: str = "m") -> np.ndarray:
 #: The pairing rules of :func:`pair_pose_files`, as the output states them.
 PAIRING_RULES = {
     "same stem": "same stem (the file name without its suffix)",
+    "table rows": (
+        "table rows (row i of the pose table with the i-th image in view-number order, or by "
+        "the table's image column where it has one)"
+    ),
     "view number": (
         "view number (the run of digits in a file name that not every file of its kind holds, "
         "compared as an integer)"
@@ -229,6 +240,70 @@ def pair_pose_files(images: Sequence[str | Path], pose_files: Sequence[str | Pat
         [i for i in ims if i not in paired],
         [p for p in poses if p not in paired] + doubles,
     )
+
+
+#: Header names of a pose table's image column, first match wins (case-insensitive).
+TABLE_NAME_COLUMNS = ("image", "file", "filename", "name", "view")
+
+
+def pair_pose_table(
+    images: Sequence[str | Path], table: str | Path, convention: PoseConvention
+) -> tuple[Pairing, NDArray[np.float64]]:
+    """Pair image files with the rows of one pose table (rule ``"table rows"``).
+
+    Parameters
+    ----------
+    images : sequence of str or Path
+        Image files, in view-number order.
+    table : str or Path
+        A pose table (:func:`handeye.io.poses.read_named_pose_table`: one pose per row, in
+        ``convention``; ``T_base_flange`` unless the convention says ``inverse``).
+    convention : PoseConvention
+        How a row encodes a pose (units, rotation kind and order).
+
+    Returns
+    -------
+    Pairing, ndarray of shape (N, 4, 4)
+        The pairs (each image with the table) and the paired rows' poses, metres. With a header
+        column of :data:`TABLE_NAME_COLUMNS` rows pair with the images of that name (or stem);
+        without one, row i with image i, and the counts must agree.
+
+    Raises
+    ------
+    DatasetError
+        The counts differ (both named), a named image is not among the images, or the table's
+        own errors (file, line, column).
+    """
+    ims, path = [Path(p) for p in images], Path(table)
+    header = [h.lower() for h in table_header(path) or []]
+    column = next((c for c in TABLE_NAME_COLUMNS if c in header), None)
+    names, T = read_named_pose_table(path, convention, name_column=column)
+    if names is None:
+        if len(T) != len(ims):
+            raise DatasetError(
+                f"{path}: {len(T)} pose rows but {len(ims)} images ({_names(ims)}); row i pairs "
+                "with the i-th image in view-number order: give one row per image, leave images "
+                "out with --exclude PATTERN, or add an 'image' column naming each row's image"
+            )
+        return Pairing("table rows", [(i, path) for i in ims], [], []), T
+    by_name = {**{i.stem: i for i in ims}, **{i.name: i for i in ims}}
+    missing = [n for n in names if n not in by_name and Path(n).name not in by_name]
+    if missing:
+        raise DatasetError(
+            f"{path}: {len(missing)} row(s) name an image not in the folder: "
+            f"{', '.join(missing[:_NAMED])}; images: {_names(ims)}"
+        )
+    rows: dict[Path, int] = {}
+    for k, n in enumerate(names):
+        image = by_name.get(n) or by_name[Path(n).name]
+        if image in rows:
+            raise DatasetError(f"{path}: rows {rows[image] + 1} and {k + 1} both name {n}")
+        rows[image] = k
+    paired = [i for i in ims if i in rows]
+    pairing = Pairing(
+        "table rows", [(i, path) for i in paired], [i for i in ims if i not in rows], []
+    )
+    return pairing, T[[rows[i] for i in paired]]
 
 
 def _names(paths: Sequence[Path]) -> str:

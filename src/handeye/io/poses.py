@@ -52,6 +52,7 @@ __all__ = [
     "check_pose_stack",
     "poses_from_array",
     "read_named_pose_table",
+    "table_header",
     "read_pose_table",
     "write_pose_table",
 ]
@@ -610,6 +611,12 @@ def read_named_pose_table(
         raise DatasetError(f"{path}: line {lines[r][0]}: {msg}")
     T = poses_from_array(values, convention)
     return (view_names if name_idx is not None else None), T
+
+
+def table_header(path: str | Path) -> list[str] | None:
+    """The header fields of a pose table (None when its first line holds a number)."""
+    path = Path(path)
+    return _split_header(path, _read_lines(path))[0]
 
 
 def _split_header(

@@ -71,6 +71,24 @@ from handeye.vision.targets import Target
 __all__ = ["ViewSet", "detect_views", "rotation_angle_deg"]
 
 
+def grouped_reasons(skipped: Sequence[tuple[str, str]], shown: int = 4) -> str:
+    """``file: reason`` of skipped views, one entry per distinct reason with the files that
+    share it (``a.png, b.png, ... (20 in all): reason``; ``every view: reason`` when they all
+    share one), at most ``shown`` reasons and then their count: a refusal of many views of one
+    cause stays one short line."""
+    groups: dict[str, list[str]] = {}
+    for f, r in skipped:
+        groups.setdefault(r, []).append(Path(f).name)
+    if len(groups) == 1 and len(skipped) > 1:
+        return f"every view skipped ({len(skipped)}): {next(iter(groups))}"
+    parts = []
+    for r, names in list(groups.items())[:shown]:
+        listed = ", ".join(names[:3]) + (f", ... ({len(names)} in all)" if len(names) > 3 else "")
+        parts.append(f"{listed}: {r}")
+    more = len(groups) - shown
+    return "; ".join(parts) + (f"; and {more} other reason(s)" if more > 0 else "")
+
+
 @dataclass(frozen=True, eq=False)
 class ViewSet:
     """The views kept for calibration, and why the others were left out.
@@ -344,7 +362,7 @@ class _Work:
         estimate intrinsics, else 1."""
         estimating = self.mode == "estimate" or (self.mode == "auto" and self.K is None)
         if len(order) < (3 if estimating else 1):
-            lines = "; ".join(f"{self.files[i]}: {r}" for i, r in sorted(self.skipped.items()))
+            lines = grouped_reasons([(self.files[i], r) for i, r in sorted(self.skipped.items())])
             raise DetectionError(
                 f"{what} ({len(self.dets)} of {len(self.files)} views usable). {lines}"
             )
