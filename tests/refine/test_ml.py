@@ -7,6 +7,7 @@ import handeye
 from handeye.calibration.uncertainty import Uncertainty, x_error_twist
 from handeye.errors import InvalidArgumentError
 from handeye.refine import RefineContext, refine_ml, run_refiner
+from handeye.setup import Setup
 from handeye.simulation import FlangeNoise, NoiseModel, PnPNoise, random_camera_poses
 from handeye.simulation.capture import default_ground_truth, simulate_capture
 from handeye.simulation.points import simulate_point_capture
@@ -104,3 +105,33 @@ def test_fixed_scale_is_validated():
         refine_ml(cap.T_base_flange, cap.T_cam_target, X, Y, fixed={"pixel": 0.2})
     with pytest.raises(InvalidArgumentError, match="robot_rot=0"):
         refine_ml(cap.T_base_flange, cap.T_cam_target, X, Y, fixed={"robot_rot": 0})
+
+
+@pytest.mark.parametrize("with_points", [False, True])
+@pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
+def test_the_camera_rows_of_a_stack_of_unknowns_are_each_ones_rows(setup, with_points, rng):
+    """The finite differences evaluate their steps as one stack: each row of the stack is the
+    rows of that step alone, and the Jacobian blocks are those of one step at a time."""
+    from handeye.refine.arrowhead import jacobian_blocks
+    from handeye.refine.ml import _camera_model, _Points
+
+    cap = simulate_capture(random_camera_poses(6, rng), rng, setup, NoiseModel())
+    F, C = cap.T_base_flange, cap.T_cam_target
+    pts = None
+    if with_points:
+        P = np.array([[0.02 * i, 0.03 * j, 0.0] for i in range(4) for j in range(3)])
+        K = np.array([[800.0, 0, 320], [0, 800.0, 240], [0, 0, 1]])
+        Q = rng.normal(320, 50, size=(6 * len(P), 2))
+        pts = _Points(np.repeat(np.arange(6), len(P)), np.tile(P, (6, 1)), Q, K, np.zeros(5))
+    _, cam_raw = _camera_model(Setup.parse(setup), F, None if with_points else C, cap.X_true,
+                               cap.Y_true, pts)  # fmt: skip
+    Z = rng.normal(scale=1e-3, size=(5, 12 + 6 * 6))
+    stacked = cam_raw(Z)
+    for b in range(5):
+        np.testing.assert_array_equal(stacked[b], cam_raw(Z[b]))
+    z, starts = Z[0], np.arange(6, dtype=np.int64) * (len(stacked[0]) // 6)
+    f0 = cam_raw(z)
+    one = jacobian_blocks(cam_raw, z, f0, 12, 6, np.ones((6, 6)), starts)
+    many = jacobian_blocks(cam_raw, z, f0, 12, 6, np.ones((6, 6)), starts, batched=True)
+    np.testing.assert_array_equal(one.Jg, many.Jg)
+    np.testing.assert_array_equal(one.Jl, many.Jl)

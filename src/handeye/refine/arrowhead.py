@@ -72,25 +72,27 @@ def jacobian_blocks(
     n_views: int,
     w_prior: NDArray,
     starts: NDArray[np.int64],
+    batched: bool = False,
 ) -> ArrowheadBlocks:
     """Forward-difference blocks of the camera rows ``cam_fun(z)`` (M,) at ``z``.
 
     ``z`` is ``[global (n_global), local (n_views x L)]``. Each local direction is stepped in
     every view at once (view i's rows depend on view i's local unknowns only), so
-    ``n_global + L`` evaluations suffice for any number of views.
+    ``n_global + L`` evaluations suffice for any number of views. ``batched``: ``cam_fun``
+    also takes a stack of unknowns (B, nz) and gives their rows (B, M), and the steps are
+    evaluated in one call (on small problems numpy's per-call overhead dominates).
     """
     n_local = (len(z) - n_global) // n_views
-    Jg = np.empty((len(f0), n_global))
-    for k in range(n_global):
-        dz = np.zeros_like(z)
-        dz[k] = STEP
-        Jg[:, k] = (cam_fun(z + dz) - f0) / STEP
-    Jl = np.empty((len(f0), n_local))
+    steps = np.zeros((n_global + n_local, len(z)))
+    steps[np.arange(n_global), np.arange(n_global)] = STEP
     for k in range(n_local):
-        dz = np.zeros_like(z)
-        dz[n_global + k :: n_local] = STEP
-        Jl[:, k] = (cam_fun(z + dz) - f0) / STEP
-    return ArrowheadBlocks(Jg, Jl, w_prior, starts)
+        steps[n_global + k, n_global + k :: n_local] = STEP
+    if batched:
+        rows = np.asarray(cam_fun(z + steps))
+    else:
+        rows = np.array([cam_fun(z + dz) for dz in steps])
+    d = (rows - f0) / STEP  # (n_global + L, M)
+    return ArrowheadBlocks(d[:n_global].T.copy(), d[n_global:].T.copy(), w_prior, starts)
 
 
 def normal_blocks(

@@ -155,15 +155,24 @@ def _camera_model(
         return X, Y, F
 
     def cam_raw(z: NDArray) -> NDArray:
-        """Unwhitened camera rows: image point errors (px) or target pose twists."""
-        X, Y, F = unpack(z)
-        Cp = invert(setup.hand_poses(F) @ X) @ Y
+        """Unwhitened camera rows: image point errors (px) or target pose twists; ``z`` (nz,)
+        or a batch (B, nz) of unknowns (rows (B, M)): the finite differences of the Jacobian
+        evaluate their steps at once."""
+        Z = np.atleast_2d(z)
+        b = len(Z)
+        X = make_transform(X0[:3, :3] @ matrix_from_rotvec(Z[:, :3]), X0[:3, 3] + Z[:, 3:6])
+        Y = make_transform(Y0[:3, :3] @ matrix_from_rotvec(Z[:, 6:9]), Y0[:3, 3] + Z[:, 9:12])
+        F = Fm @ exp_se3(Z[:, 12:].reshape(b, n, 6))
+        Cp = invert(setup.hand_poses(F) @ X[:, None]) @ Y[:, None]  # (B, n, 4, 4)
         if pts is not None:
-            Cv = Cp[pts.view]
-            p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], pts.P) + Cv[:, :3, 3]
-            return (project_pinhole(p_cam, pts.K, pts.dist) - pts.Q).ravel()
-        assert Cm is not None  # without image points the target poses are observed
-        return log_se3(invert(Cp) @ Cm).ravel()
+            Cv = Cp[:, pts.view]
+            p_cam = np.einsum("bpij,pj->bpi", Cv[..., :3, :3], pts.P) + Cv[..., :3, 3]
+            uv = project_pinhole(p_cam.reshape(-1, 3), pts.K, pts.dist).reshape(b, -1, 2)
+            out = (uv - pts.Q).reshape(b, -1)
+        else:
+            assert Cm is not None  # without image points the target poses are observed
+            out = log_se3(invert(Cp) @ Cm).reshape(b, -1)
+        return out if np.ndim(z) == 2 else out[0]
 
     return unpack, cam_raw
 
@@ -336,7 +345,7 @@ class _Problem:
         return np.concatenate([self.cam_raw(zz), -zz[12:]]) * (1.0 / self.sigma_rows())
 
     def cam_fun(self, zz: NDArray) -> NDArray:
-        """The weighted camera rows."""
+        """The weighted camera rows (of a stack of unknowns too: :func:`_camera_model`)."""
         return self.w[: self.n_cam] * self.cam_raw(zz)
 
     def w_prior(self) -> NDArray:
@@ -345,7 +354,9 @@ class _Problem:
 
     def jac_fun(self, zz: NDArray, f0: NDArray) -> ArrowheadBlocks:
         """Forward-difference arrowhead Jacobian of the weighted rows at ``zz``."""
-        return jacobian_blocks(self.cam_fun, zz, f0, 12, self.n, self.w_prior(), self.starts)
+        return jacobian_blocks(
+            self.cam_fun, zz, f0, 12, self.n, self.w_prior(), self.starts, batched=True
+        )
 
 
 @dataclass(frozen=True, eq=False)

@@ -102,7 +102,7 @@ def view_information(
 
     z = np.zeros(12 + 6 * n)
     starts = np.arange(n, dtype=np.int64) * 2 * m
-    J = jacobian_blocks(cam_fun, z, cam_fun(z), 12, n, w_prior, starts)
+    J = jacobian_blocks(cam_fun, z, cam_fun(z), 12, n, w_prior, starts, batched=True)
     _, B, D = normal_blocks(J)  # B (N, 12, 6) coupling, D (N, 6, 6) with the prior
     A = np.add.reduceat(J.Jg[:, :, None] * J.Jg[:, None, :], starts, axis=0)  # per view
     info = A - B @ np.linalg.solve(D, np.swapaxes(B, 1, 2))
