@@ -17,6 +17,20 @@ def _square_and_warn(x: float) -> float:
     return x * x
 
 
+def _pose_set(name: str, n: int, seed: int):
+    """A simulated eye-in-hand pose-only data set of n views (no images)."""
+    from handeye.io import Dataset
+    from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+
+    rng = np.random.default_rng(seed)
+    cap = simulate_capture(random_camera_poses(n, rng), rng, "eye_in_hand", NoiseModel())
+    return Dataset(
+        name=name, setup="eye_in_hand", T_base_flange=cap.T_base_flange,
+        T_cam_target=cap.T_cam_target, image_paths=None,
+        view_names=[f"v{i}" for i in range(n)], camera=None, target=None, source=".",
+    )  # fmt: skip
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 def test_tasks_give_the_serial_results_and_warnings_in_order(workers):
     ticks: list[tuple[int, int]] = []
@@ -44,17 +58,9 @@ def test_check_jobs_refuses_what_is_not_a_count():
 def test_parallel_held_out_folds_equal_the_serial_ones():
     """The pipeline's folds over two processes (each closed form's sweep a task, the refiner's
     folds in two blocks) give the same result.json figures, bit for bit."""
-    from handeye.io import Dataset
     from handeye.pipeline import run_pipeline
-    from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
 
-    rng = np.random.default_rng(3)
-    cap = simulate_capture(random_camera_poses(12, rng), rng, "eye_in_hand", NoiseModel())
-    ds = Dataset(
-        name="par", setup="eye_in_hand", T_base_flange=cap.T_base_flange,
-        T_cam_target=cap.T_cam_target, image_paths=None,
-        view_names=[f"v{i}" for i in range(12)], camera=None, target=None, source=".",
-    )  # fmt: skip
+    ds = _pose_set("par", 12, seed=3)
     one = run_pipeline(ds, refiners=("lsq-pose",), jobs=1)
     two = run_pipeline(ds, refiners=("lsq-pose",), jobs=2)
     assert one.methods.keys() == two.methods.keys()
@@ -90,19 +96,11 @@ def test_a_set_too_large_for_the_sweeps_is_held_out_in_ten_blocks(tmp_path, caps
     import handeye.calibration.evaluation as ev
     import handeye.pipeline.closed_forms as cf
     from handeye.cli.main import main
-    from handeye.io import Dataset, save_native
-    from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
+    from handeye.io import save_native
 
     monkeypatch.setattr(cf, "SPREAD_PAIRS_VIEWS", 30)  # 40 views: "spread", no sweep
     monkeypatch.setattr(ev, "KFOLD_VIEWS", 30)
-    rng = np.random.default_rng(8)
-    cap = simulate_capture(random_camera_poses(40, rng), rng, "eye_in_hand", NoiseModel())
-    ds = Dataset(
-        name="big", setup="eye_in_hand", T_base_flange=cap.T_base_flange,
-        T_cam_target=cap.T_cam_target, image_paths=None,
-        view_names=[f"v{i}" for i in range(40)], camera=None, target=None, source=".",
-    )  # fmt: skip
-    save_native(ds, tmp_path / "big")
+    save_native(_pose_set("big", 40, seed=8), tmp_path / "big")
     out, par = tmp_path / "out", tmp_path / "par"
     args = ["calibrate", str(tmp_path / "big"), "--quiet", "--out"]
     assert main([*args, str(par), "--jobs", "2"]) == 0

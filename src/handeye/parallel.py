@@ -24,7 +24,14 @@ from typing import Any
 
 from handeye.errors import HandEyeWarning, InvalidArgumentError
 
-__all__ = ["TaskPool", "available_cores", "check_jobs", "map_tasks", "one_blas_thread"]
+__all__ = [
+    "TaskPool",
+    "available_cores",
+    "check_jobs",
+    "map_tasks",
+    "one_blas_thread",
+    "worker_count",
+]
 
 #: The BLAS thread variables set to 1 for the workers (unless already set).
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
@@ -111,6 +118,11 @@ class TaskPool:
             self._executor = None
 
 
+def worker_count(workers: int | TaskPool) -> int:
+    """How many processes ``workers`` (a count or a :class:`TaskPool`) runs tasks over."""
+    return workers.workers if isinstance(workers, TaskPool) else workers
+
+
 def map_tasks(
     func: Callable[..., Any],
     tasks: Sequence[tuple],
@@ -125,7 +137,7 @@ def map_tasks(
     as the serial ones: each task runs the same code on the same inputs.
     """
     n = len(tasks)
-    count = workers.workers if isinstance(workers, TaskPool) else workers
+    count = worker_count(workers)
     if count <= 1 or n <= 1:
         out = []
         for i, t in enumerate(tasks):

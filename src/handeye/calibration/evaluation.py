@@ -282,9 +282,7 @@ def heldout_errors(
     failed: list[tuple[int, str]] = []
     X_folds = np.full((len(blocks), 4, 4), np.nan)
     if folds is None:
-        folds = _fit_blocks(
-            fit, F, C, blocks, workers if k else 1, progress, n if k is None else k
-        )
+        folds = _fit_blocks(fit, F, C, blocks, workers if k else 1, progress)
     for b, held in enumerate(blocks):
         fold = folds[b]
         if isinstance(fold, HandEyeError):
@@ -316,19 +314,11 @@ def _fit_blocks(
     blocks: list[NDArray[np.intp]],
     workers: int | TaskPool,
     progress: Callable[[int, int], None] | None,
-    total: int,
 ) -> list[FoldResult]:
     """Per block of held-out views, ``fit`` on all the others (or its error), over ``workers``
-    processes; ``progress(i, total)`` before block i (as blocks finish, in parallel)."""
-    n = len(F)
-    trains = [np.setdiff1d(np.arange(n), held) for held in blocks]
-    if (workers.workers if isinstance(workers, TaskPool) else workers) <= 1:
-        out = []
-        for b, train in enumerate(trains):
-            if progress is not None:
-                progress(int(blocks[b][0]) if total == n else b, total)
-            out.append(_fit_one(fit, F, C, train))
-        return out
+    processes; ``progress(b, len(blocks))`` by block (before it in one process, as blocks
+    finish in parallel)."""
+    trains = [np.setdiff1d(np.arange(len(F)), held) for held in blocks]
     return map_tasks(_fit_one, [(fit, F, C, t) for t in trains], workers, progress)
 
 

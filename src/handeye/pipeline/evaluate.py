@@ -20,7 +20,7 @@ from handeye.calibration.evaluation import (
     reprojection_residuals,
 )
 from handeye.calibration.view_noise import SUSPECT_ALPHA, flag_deviations, noise_from_scales
-from handeye.parallel import TaskPool, available_cores, check_jobs
+from handeye.parallel import TaskPool, available_cores, check_jobs, worker_count
 from handeye.pipeline.inputs import Inputs
 from handeye.pipeline.records import MethodResult, Progress, ViewResidual
 from handeye.refine import RefineContext
@@ -61,7 +61,7 @@ class HeldOutRuns:
     @property
     def n_workers(self) -> int:
         """How many processes the folds run over."""
-        return self.workers.workers if isinstance(self.workers, TaskPool) else self.workers
+        return worker_count(self.workers)
 
     def run(self, fit: FitFunction) -> HeldOut:
         """:func:`handeye.calibration.evaluation.heldout_errors` of ``fit``, with pixel errors if

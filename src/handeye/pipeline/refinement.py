@@ -18,7 +18,7 @@ from handeye.calibration import FoldResult
 from handeye.calibration.evaluation import FitFunction, spread_mm_deg
 from handeye.calibration.uncertainty import Uncertainty
 from handeye.errors import HandEyeError, InvalidArgumentError
-from handeye.parallel import TaskPool, map_tasks
+from handeye.parallel import TaskPool, map_tasks, worker_count
 from handeye.pipeline.closed_forms import ClosedFormSweeps, FoldProgress, best_closed_form
 from handeye.pipeline.records import MethodResult
 from handeye.refine import REFINERS, RefineContext, RefineResult, run_refiner
@@ -135,7 +135,7 @@ class RefinedFit:
             return None
         starts = [self.warm] * len(F) if self.warm else self.sweeps.best(F, C, self.names)
         n = len(F)
-        count = self.workers.workers if isinstance(self.workers, TaskPool) else self.workers
+        count = worker_count(self.workers)
         if count <= 1:
             return _refine_folds(
                 self.name, F, C, self.setup, self.context, starts, np.arange(n), progress
