@@ -42,6 +42,7 @@ from handeye.setup import Setup
 
 __all__ = [
     "FRAME_NAME_PATTERN",
+    "frame_name_error",
     "RosExport",
     "RosFrames",
     "default_namespace",
@@ -56,11 +57,27 @@ __all__ = [
 ]
 
 
-#: A ROS frame name: segments of letters, digits and ``_`` (not starting with a digit) separated
-#: by ``/``, optionally with a leading ``/`` (the ROS graph resource name rules, without the
-#: ``~`` private prefix, which is not a frame). Anything else (quotes, spaces, newlines) could
-#: break or inject code into the generated launch file, and tf2 would refuse it anyway.
-FRAME_NAME_PATTERN = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
+#: A frame name as tf2 and the generated files take it: segments of letters, digits and ``_``
+#: (not starting with a digit) separated by ``/``, and no leading ``/`` (tf2's
+#: ``BufferCore::validateFrameId`` refuses an empty frame id and one starting with ``/``: a
+#: ``/tool0`` published by the launch file never joins the robot's ``tool0``). Anything else
+#: (quotes, spaces, newlines) could break or inject code into the generated launch file.
+FRAME_NAME_PATTERN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+def frame_name_error(value: object, what: str) -> str | None:
+    """Why ``value`` is not a tf2 frame name (:data:`FRAME_NAME_PATTERN`), as one line starting
+    with ``what`` and ending with the fix (the name tf2 takes when one is near); None: it is."""
+    if isinstance(value, str) and FRAME_NAME_PATTERN.fullmatch(value):
+        return None
+    shown = repr(value) if len(repr(value)) <= 80 else repr(value)[:77] + "..."
+    head = f"{what}: {shown} is not a ROS frame name"
+    near = re.sub(r"[\s.\-]+", "_", value.strip().strip("/")) if isinstance(value, str) else ""
+    near_ok = len(near) <= 80 and FRAME_NAME_PATTERN.fullmatch(near) is not None
+    if near_ok and isinstance(value, str) and value.startswith("/"):
+        return f"{head}: tf2 refuses a leading '/' (ROS 1 style); give {near!r}"
+    rule = "use letters, digits and '_' (not starting with a digit), segments separated by '/'"
+    return f"{head}: {rule}" + (f"; e.g. {near!r}" if near_ok else "")
 
 
 @dataclass(frozen=True)
@@ -86,13 +103,10 @@ class RosFrames:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            if not isinstance(value, str) or not FRAME_NAME_PATTERN.fullmatch(value):
-                flag = "" if f.name == "target" else f" (--{f.name}-frame)"
-                raise InvalidArgumentError(
-                    f"{f.name} frame{flag}: {value!r} is not a ROS frame name: use letters, "
-                    "digits and '_' (not starting with a digit), segments separated by '/'"
-                )
+            flag = "" if f.name == "target" else f" (--{f.name}-frame)"
+            error = frame_name_error(getattr(self, f.name), f"{f.name} frame{flag}")
+            if error is not None:
+                raise InvalidArgumentError(error)
 
     def parent(self, setup: Setup | str) -> str:
         """The frame X is expressed in: flange (eye-in-hand) or base (eye-to-hand)."""
