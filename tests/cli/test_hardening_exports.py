@@ -1,14 +1,29 @@
-"""Hostile and careless inputs, round 2 (issue 24): broken or wrong outputs and URDFs. Each case
-reproduced as found, its refusal or handling checked, and that nothing of the user's was touched."""
+"""Hostile and careless inputs, round 2 (issue 24): broken or wrong outputs and URDFs. Each
+case reproduced as found, its refusal or handling checked, and that nothing of the user's was
+touched."""
 
 from __future__ import annotations
 
+import csv
+import json
+import re
+from pathlib import Path
+
+import lxml.html
+import numpy as np
 import pytest
+import yaml
+from test_hardening import FAST, _fail, _native
 
 from handeye.cli.main import main
 from handeye.errors import InvalidArgumentError
+from handeye.io.dataset import Dataset
 from handeye.io.ros import RosFrames
-from test_hardening import FAST, _fail, _native
+from handeye.pipeline import run_pipeline
+from handeye.report.html import render_html
+from handeye.report.names import script_json, view_anchor
+from handeye.simulation import random_camera_poses, simulate_capture
+from report.test_report_chromium import CHROMIUM, _chromium
 
 # ------------------------------------------------------------------ frame names as tf2 takes them
 
@@ -45,3 +60,121 @@ def test_frame_names_in_the_api() -> None:
     with pytest.raises(InvalidArgumentError, match=r"^camera .{,250}$"):
         RosFrames(camera="x" * 10_000 + " ")
     assert RosFrames("robot1/base_link", "_tool0", "cam/optical_frame").flange == "_tool0"
+
+
+# ------------------------------------------------------------------ hostile names in the report
+
+#: View (image file) names an attacker tried ("/" cannot be in a file name: the data set's name
+#: and a note carry "</script>", the data set's name U+2028 and U+2029).
+HOSTILE = [
+    "<!--<script>.png",
+    "<script>alert(1)<\\script>&lt;.png",
+    "]]>&amp;<![CDATA[.png",
+    "\"quoted\" 'single' $\\frac{$.png",
+    "a&b <img src=x onerror=alert(1)>.png",
+]
+
+
+def test_script_json_of_hostile_strings() -> None:
+    """The 3-D view's data holds no ``<``, ``>``, ``&``, U+2028 or U+2029 as itself, and reads
+    back as the same strings."""
+    data = {"views": [{"name": s} for s in [*HOSTILE, "</script>", "<script", "]]>", "\u2028"]]}
+    blob = script_json(data)
+    assert not set("<>&\u2028\u2029") & set(blob)
+    assert json.loads(blob) == data
+    assert view_anchor("a b") != view_anchor("a_b") and view_anchor("v1.png") == "view-v1.png"
+    assert re.fullmatch(r"view-[A-Za-z0-9_.-]+", view_anchor(HOSTILE[0]))
+
+
+def _hostile_data_set(tmp_path: Path) -> Path:
+    """The demo's 5-view eye-in-hand data set with its images (and poses.csv's image column)
+    renamed to the first five :data:`HOSTILE` names, and the data set's name and a note hostile
+    too."""
+    demo = tmp_path / "demo"
+    argv = ["demo", "--out", str(demo), "--quiet", "--setup", "eye_in_hand", "--views", "5"]
+    assert main(argv) == 0
+    data = demo / "dataset"
+    with (data / "poses.csv").open(newline="", encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    for row, name in zip(rows[1:], HOSTILE, strict=False):
+        (data / "images" / row[0]).rename(data / "images" / name)
+        row[0] = name
+    with (data / "poses.csv").open("w", newline="", encoding="utf-8") as f:
+        csv.writer(f).writerows(rows)
+    cfg = yaml.safe_load((data / "dataset.yaml").read_text(encoding="utf-8"))
+    cfg["name"] = "<!--<script>\u2028\u2029"
+    cfg["notes"] = ["</script><!--<script>"]
+    (data / "dataset.yaml").write_text(yaml.safe_dump(cfg), encoding="utf-8")
+    return data
+
+
+#: Every section of the report, in order (the convergence section is drawn when a refiner moved).
+SECTIONS = [
+    "Notes",
+    "Views that disagree with the others",
+    "Per-view residuals",
+    "Frames in 3-D (base frame)",
+    "Spread of T_base_target",
+    "Methods",
+    "Refinement convergence",
+    "Intrinsics",
+    "Views left out",
+    "Every view: detected and reprojected corners",
+]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (Debian package 'chromium')")
+def test_hostile_view_names_keep_every_section_of_the_report(tmp_path) -> None:
+    """Views named ``<!--<script>.png``, ``</script><b>...``, ``]]>...``, quotes, U+2028 and
+    a data set and note named so too: headless Chromium's DOM of the report holds every
+    section after the 3-D view, every view's thumbnail, the 3-D view drawn by its script (which
+    sets data-drawn) with every view's name as the user gave it, and no console error; the data
+    set's files are untouched."""
+    data = _hostile_data_set(tmp_path)
+    before = {p: p.read_bytes() for p in data.rglob("*") if p.is_file()}
+    out = tmp_path / "out"
+    argv = ["calibrate", str(data), "--out", str(out), "--quiet", "--no-heldout"]
+    assert main([*argv, "--refiner", "lsq-pose"]) == 0
+    assert {p: p.read_bytes() for p in data.rglob("*") if p.is_file()} == before
+    dom, console = _chromium((out / "report.html").resolve().as_uri(), "--dump-dom")
+    assert console == [], console
+    root = lxml.html.fromstring(dom)
+    titles = [h.text_content() for h in root.iter("h2")]
+    assert [t for t in titles if t in SECTIONS] == [t for t in SECTIONS if t in titles]
+    assert set(SECTIONS) - set(titles) <= {"Refinement convergence"}, titles
+    thumbs = root.xpath("//figure[@class='thumb']")
+    assert [f.find("img").get("alt") for f in thumbs] == HOSTILE
+    scene = root.get_element_by_id("scene3d")
+    assert int(scene.get("data-drawn")) > 5 * 6
+    options = [o.text_content() for o in scene.iter("option")][1:]
+    assert sorted(options) == sorted(HOSTILE)
+    assert root.find(".//h1").text_content() == "Hand-eye calibration: <!--<script>\u2028\u2029"
+    assert "</script><!--<script>" in [li.text_content() for li in root.iter("li")]
+
+
+def test_hostile_and_long_view_names_in_a_pose_only_report() -> None:
+    """Without a browser: a pose-only report of views named hostile, one 10,000 characters of
+    ``$x$``, renders (matplotlib takes no name as mathtext, and a figure makes room for 40
+    characters at most); its 3-D data reads back as the names and every section is there."""
+    rng = np.random.default_rng(3)
+    cap = simulate_capture(random_camera_poses(8, rng), rng)
+    names = [*HOSTILE, "</script><!--", "$x$" * 3000, "v7"]
+    ds = Dataset(
+        name="</script>",
+        setup=cap.setup,
+        T_base_flange=cap.T_base_flange,
+        T_cam_target=cap.T_cam_target,
+        image_paths=None,
+        view_names=names,
+        camera=None,
+        target=None,
+        source=Path("sim"),
+    )
+    page = render_html(run_pipeline(ds, heldout=False, robust="none"))
+    root = lxml.html.fromstring(page)
+    blob = root.get_element_by_id("scene3d-data").text
+    assert [v["name"] for v in json.loads(blob)["views"]] == names
+    titles = [h.text_content() for h in root.iter("h2")]
+    assert {"Methods", "Intrinsics", "Views left out"} <= set(titles)
+    assert len(page) < 2_000_000

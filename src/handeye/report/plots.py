@@ -19,6 +19,7 @@ import numpy as np
 from handeye.calibration import constant_transform_estimates
 from handeye.geometry.averaging import mean_transform
 from handeye.geometry.se3 import invert
+from handeye.report.names import plot_label
 from handeye.report.suspects import residual_tests
 
 __all__ = [
@@ -95,7 +96,7 @@ def residuals_figure(result):
     reference.
     """
     tests = residual_tests(result)
-    names = [v.name for v in result.views]
+    names = [plot_label(v.name) for v in result.views]
     idx = np.arange(len(names))
     with _plain_ticks():
         # Room for the legends right of the panels and the view names under the last one
@@ -123,7 +124,7 @@ def residuals_figure(result):
             ax.set_title(t.what, fontsize=9, loc="left")
             ax.grid(axis="y", alpha=0.3)
         axes[-1].set_xticks(idx)
-        axes[-1].set_xticklabels(names, rotation=90, fontsize=7)
+        axes[-1].set_xticklabels(names, rotation=90, fontsize=7, parse_math=False)
     return fig
 
 
@@ -135,14 +136,14 @@ def fig_spread(result) -> str:
     )
     t = 1e3 * (invert(mean_transform(Yv)) @ Yv)[:, :3, 3]
     bad = np.array([v.suspect is not None for v in result.views])
-    names = [v.name for v in result.views]
+    names = [plot_label(v.name) for v in result.views]
     with _plain_ticks():
         fig = _figure((11, 3.8), (0.7, 0.2, 0.6, 0.2), (0.35, 0.2))
         for ax, (a, b) in zip(fig.subplots(1, 3), ((0, 1), (0, 2), (1, 2)), strict=True):
             ax.scatter(t[~bad, a], t[~bad, b], s=16, c=_OK)
             ax.scatter(t[bad, a], t[bad, b], s=22, c=_BAD)
             for k in np.flatnonzero(bad):
-                ax.annotate(names[k], (t[k, a], t[k, b]), fontsize=7, color=_BAD)
+                ax.annotate(names[k], (t[k, a], t[k, b]), fontsize=7, color=_BAD, parse_math=False)
             ax.axhline(0, c="0.7", lw=0.8)
             ax.axvline(0, c="0.7", lw=0.8)
             ax.set_xlabel(f"{'xyz'[a]} [mm]")

@@ -12,11 +12,11 @@ on hover fit in about 220 lines of plain JavaScript with no third-party licence 
 from __future__ import annotations
 
 import html
-import json
 from importlib.resources import files
 
 import numpy as np
 
+from handeye.report.names import script_json
 from handeye.setup import Setup
 
 __all__ = ["grid_step", "scene_data", "scene_html"]
@@ -137,8 +137,7 @@ def scene_html(result) -> str:
     script, all inline."""
     data = scene_data(result)
     in_hand = Setup.parse(result.setup) is Setup.EYE_IN_HAND
-    # "</" inside a script element would end it: JSON allows the escaped form "<\/".
-    blob = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
+    blob = script_json(data)
     script = files("handeye.report").joinpath("scene3d.js").read_text(encoding="utf-8")
     options = "".join(
         f'<option value="{k}">{html.escape(v["name"])}</option>'
