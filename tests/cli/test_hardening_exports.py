@@ -19,11 +19,14 @@ from handeye.cli.main import main
 from handeye.errors import InvalidArgumentError
 from handeye.io.dataset import Dataset
 from handeye.io.ros import RosFrames
+from handeye.kinematics import PANDA, UR5E, forward_kinematics, geometric_jacobian, solve_ik
+from handeye.kinematics.urdf import load_urdf
 from handeye.pipeline import run_pipeline
 from handeye.report.html import render_html
 from handeye.report.names import script_json, view_anchor
 from handeye.simulation import random_camera_poses, simulate_capture
 from report.test_report_chromium import CHROMIUM, _chromium
+from urdf_samples import model_urdf
 
 # ------------------------------------------------------------------ frame names as tf2 takes them
 
@@ -178,3 +181,117 @@ def test_hostile_and_long_view_names_in_a_pose_only_report() -> None:
     titles = [h.text_content() for h in root.iter("h2")]
     assert {"Methods", "Intrinsics", "Views left out"} <= set(titles)
     assert len(page) < 2_000_000
+
+
+# ------------------------------------------------------------------ URDFs: mimic joints, C++ noise
+
+
+def _mimic_urdf(tmp_path: Path, robot, name: str, joint: str, mimic: str) -> tuple[Path, Path]:
+    """``robot``'s URDF as written (tests/urdf_samples.py) and a copy with ``<mimic mimic/>`` in
+    ``joint``."""
+    text = model_urdf(robot, name)
+    plain, coupled = tmp_path / f"{name}.urdf", tmp_path / f"{name}_mimic.urdf"
+    plain.write_text(text)
+    end = text.index("</joint>", text.index(f'<joint name="{joint}"'))
+    coupled.write_text(text[:end] + f"<mimic {mimic}/>" + text[end:])
+    return plain, coupled
+
+
+def test_mimic_joint_follows_its_master(tmp_path) -> None:
+    """A UR5e whose joint_6 mimics joint_5 (-1 * q5 + 0.3): five joints in q, the forward
+    kinematics that of the six-joint chain with q6 = -q5 + 0.3, the Jacobian that of finite
+    differences, and the IK of a reachable pose a solution that reproduces it."""
+    pytest.importorskip("pinocchio", reason="the urdf extra (pip install 'handeye[urdf]')")
+    plain, coupled = _mimic_urdf(
+        tmp_path, UR5E, "arm", "joint_6", 'joint="joint_5" multiplier="-1" offset="0.3"'
+    )
+    free, full = load_urdf(coupled, "base_link", "tool0"), load_urdf(plain, "base_link", "tool0")
+    assert free.n_joints == 5 and free.joint_names == tuple(f"joint_{i}" for i in range(1, 6))
+    assert "joint_6 = -1 * joint_5 + 0.3 rad, mimic" in free.description
+    q = np.random.default_rng(0).uniform(-2, 2, (4, 5))
+    q6 = np.column_stack([q, 0.3 - q[:, 4]])
+    np.testing.assert_allclose(
+        forward_kinematics(free, q), forward_kinematics(full, q6), atol=1e-12
+    )
+    J, h = geometric_jacobian(free, q[0]), 1e-6
+    for k in range(5):
+        dq = np.zeros(5)
+        dq[k] = h
+        T1, T0 = forward_kinematics(free, q[0] + dq), forward_kinematics(free, q[0] - dq)
+        np.testing.assert_allclose(J[3:, k], (T1[:3, 3] - T0[:3, 3]) / (2 * h), atol=1e-7)
+    sol = solve_ik(free, forward_kinematics(free, q[1]))
+    assert sol.reachable and sol.q is not None and sol.q.shape == (5,)
+    np.testing.assert_allclose(
+        forward_kinematics(free, sol.q), forward_kinematics(free, q[1]), atol=1e-6
+    )
+
+
+def test_plan_honours_a_mimic_joint(tmp_path, capsys) -> None:
+    """``plan --urdf`` of a Panda whose joint_3 mimics joint_1 (0.5 * q1 + 0.1) says so, plans
+    six joints per view, and every reachable view's joints put the seven-joint chain (joint_3
+    from the rule) at the view's flange pose: not the unconstrained plan."""
+    pytest.importorskip("pinocchio", reason="the urdf extra (pip install 'handeye[urdf]')")
+    plain, coupled = _mimic_urdf(
+        tmp_path, PANDA, "panda", "joint_3", 'joint="joint_1" multiplier="0.5" offset="0.1"'
+    )
+    out = tmp_path / "plan.json"
+    argv = ["plan", "--urdf", str(coupled), "--base-link", "base_link", "--tip-link", "tool0"]
+    # Exit 1: one view's pose is out of the coupled arm's reach (plan's code for "not every
+    # view reachable"); the seven-joint Panda of the plain file reaches all six.
+    assert main([*argv, "--views", "6", "--trials", "20", "-o", str(out)]) == 1
+    assert "joint_3 = 0.5 * joint_1 + 0.1 rad, mimic" in capsys.readouterr().out
+    plan = json.loads(out.read_text())
+    views = [v for v in plan["views"] if v["reachable"]]
+    assert plan["n_joints"] == 6 and len(views) == 5
+    full = load_urdf(plain, "base_link", "tool0")
+    for v in views:
+        q = np.asarray(v["joints_rad"])
+        q7 = np.r_[q[:2], 0.5 * q[0] + 0.1, q[2:]]
+        np.testing.assert_allclose(
+            forward_kinematics(full, q7)[:3, 3], v["flange_position_m"], atol=1e-5
+        )
+
+
+def test_mimic_joint_that_cannot_be_honoured_is_refused(tmp_path, capsys) -> None:
+    """A mimic joint on the chain whose master is off it: one line naming both, nothing
+    written."""
+    pytest.importorskip("pinocchio", reason="the urdf extra (pip install 'handeye[urdf]')")
+    _, coupled = _mimic_urdf(tmp_path, UR5E, "arm", "joint_6", 'joint="camera_mount_fixed"')
+    out = tmp_path / "plan.json"
+    argv = ["plan", "--urdf", str(coupled), "--base-link", "base_link", "--tip-link", "tool0"]
+    _fail(
+        capsys,
+        [*argv, "-o", str(out)],
+        r"joint 'joint_6' on the chain mimics 'camera_mount_fixed', not on the chain base_link "
+        r"-> tool0: not supported",
+    )
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "text, reason",
+    [
+        (
+            '<robot name="x"><link name="a"/><link name="b"/><joint name="j" type="revolute">'
+            '<parent link="a"/><child link="b"/></joint></robot>',
+            r"Joint \[j\] is of type REVOLUTE but it does not specify limits",
+        ),
+        ('<robot name="x"><link name="a"', r"is not XML \(unclosed token"),
+        ("<sdf/>", r"has root <sdf>, a URDF has <robot>"),
+    ],
+)
+def test_bad_urdf_is_one_line_without_the_parsers_own_output(
+    tmp_path, capfd, text, reason
+) -> None:
+    """A URDF that urdfdom refuses (it prints its errors from C++ on the process's stderr) or
+    that is not XML: only our line on stderr (the file descriptor, not just sys.stderr), with
+    the reason in it; nothing written."""
+    pytest.importorskip("pinocchio", reason="the urdf extra (pip install 'handeye[urdf]')")
+    urdf, out = tmp_path / "bad.urdf", tmp_path / "plan.json"
+    urdf.write_text(text)
+    argv = ["plan", "--urdf", str(urdf), "--base-link", "a", "--tip-link", "b", "-o", str(out)]
+    assert main(argv) == 1
+    err = capfd.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("handeye plan: error: "), err
+    assert re.search(reason, err), err
+    assert not out.exists() and urdf.read_text() == text

@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.errors import InvalidArgumentError
+from handeye.errors import HandEyeError, InvalidArgumentError
 from handeye.geometry.se3 import make_transform
 from handeye.io._common import did_you_mean
 
-__all__ = ["link_transform"]
+__all__ = ["URDF_MAX_BYTES", "link_transform", "urdf_root"]
 
 #: Largest URDF file read (a robot's description is a few hundred kB; meshes are separate files).
 URDF_MAX_BYTES = 20_000_000
@@ -46,24 +46,26 @@ def _origin(joint: ET.Element, where: str) -> NDArray[np.float64]:
     return make_transform(R, values[0])
 
 
-def _parse(path: Path) -> ET.Element:
-    """The ``<robot>`` element of a URDF file, or one line saying what is wrong."""
+def urdf_root(
+    path: Path, prefix: str = "", error: type[HandEyeError] = InvalidArgumentError
+) -> ET.Element:
+    """The ``<robot>`` element of a URDF file read by Python's XML parser (bounded size), or an
+    ``error`` of one line starting with ``prefix`` saying what is wrong: the one check of a
+    URDF's text, before any C++ parser sees it."""
     try:
         size = path.stat().st_size
     except OSError as exc:
-        raise InvalidArgumentError(f"--camera-urdf: cannot read {path} ({exc.strerror})") from None
+        raise error(f"{prefix}cannot read {path} ({exc.strerror})") from None
     if size > URDF_MAX_BYTES:
-        raise InvalidArgumentError(
-            f"--camera-urdf: {path} is {size} bytes, more than a URDF ({URDF_MAX_BYTES})"
-        )
+        raise error(f"{prefix}{path} is {size} bytes, more than a URDF ({URDF_MAX_BYTES})")
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
-        raise InvalidArgumentError(f"--camera-urdf: {path} is not XML ({exc})") from None
+        raise error(f"{prefix}{path} is not XML ({exc}): not a valid URDF") from None
+    except OSError as exc:
+        raise error(f"{prefix}cannot read {path} ({exc.strerror})") from None
     if root.tag != "robot":
-        raise InvalidArgumentError(
-            f"--camera-urdf: {path} has root <{root.tag}>, a URDF has <robot>"
-        )
+        raise error(f"{prefix}{path} has root <{root.tag}>, a URDF has <robot>")
     return root
 
 
@@ -89,7 +91,7 @@ def link_transform(path: str | Path, parent: str, child: str) -> NDArray[np.floa
         on the way moves (not ``fixed``).
     """
     path = Path(path)
-    root = _parse(path)
+    root = urdf_root(path, "--camera-urdf: ")
     links = {e.get("name", "") for e in root.iter("link")}
     joints = {}  # child link -> its joint
     for j in root.iter("joint"):

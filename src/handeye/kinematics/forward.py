@@ -108,8 +108,9 @@ def _jacobian_and_fk(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarra
     z = axes[..., :3, 2]
     o = axes[..., :3, 3]
     p = T_flange[..., None, :3, 3]
-    J = np.concatenate([z, np.cross(z, p - o)], axis=-1)  # (..., n, 6)
-    return np.swapaxes(J, -1, -2), T_flange
+    J = np.swapaxes(np.concatenate([z, np.cross(z, p - o)], axis=-1), -1, -2)  # (..., 6, m)
+    E = robot.joint_coupling
+    return (J if E is None else J @ E), T_flange
 
 
 def forward_kinematics(robot: Robot | str, q: ArrayLike) -> np.ndarray:

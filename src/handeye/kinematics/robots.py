@@ -103,6 +103,13 @@ class Robot:
         base frame. A DH model's are computed by :mod:`handeye.kinematics.forward`."""
         raise NotImplementedError(type(self).__name__)
 
+    @property
+    def joint_coupling(self) -> np.ndarray | None:
+        """None when :meth:`joint_frames` gives one frame per joint of q, turned by that joint;
+        else ``E`` (m, n): the m frames turn by ``E @ q`` plus constants (a URDF's mimic joints),
+        and the Jacobian is the frames' (6, m) times E."""
+        return None
+
     def reach_bound(self) -> tuple[np.ndarray, float]:
         """A point fixed in the base (metres) and an upper bound on the flange's distance to
         it over all joint angles, metres."""

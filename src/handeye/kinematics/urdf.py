@@ -27,7 +27,17 @@ solver.
 
 Supported joints on the path: revolute and continuous (a continuous joint gets the range
 +-2 pi, the Universal Robots controllers' own); fixed joints are folded into the transforms. A
-prismatic, floating or planar joint on the path is refused with its name.
+prismatic, floating or planar joint on the path is refused with its name. A ``<mimic>`` joint
+on the path follows its master, ``q_mimic = multiplier * q_master + offset``: it is no variable
+of the IK or the planners (``q`` holds the other joints; :attr:`UrdfRobot.joint_names` names
+them), its angle turns its frame in the forward kinematics and its column of the Jacobian adds
+to the master's, and its limits narrow the master's. A mimic joint whose master is not on the
+path, or is itself a mimic joint, is refused with its name. (Pinocchio reads the file with the
+mimic joints as free ones; the compiled chain couples them.)
+
+The file is read by Python's XML parser first (:func:`handeye.io.urdf_chain.urdf_root`), and
+urdfdom's own messages, which its C++ code prints on the process's stderr, are caught while it
+parses: a bad file gives one line, with urdfdom's reason in it.
 
 Frames and units: ``T_base_flange`` is the pose of ``tip_link`` in ``base_link``, metres; joint
 angles in radians, in the order of the path from the base.
@@ -35,6 +45,12 @@ angles in radians, in the order of the path from the base.
 
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -44,6 +60,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from handeye.errors import DatasetError, InvalidArgumentError, MissingDependencyError
 from handeye.geometry.se3 import invert, pose_distance
+from handeye.io.urdf_chain import urdf_root
 from handeye.kinematics.robots import Robot, RobotModel, builtin_models
 
 __all__ = ["UrdfMatch", "UrdfRobot", "load_urdf"]
@@ -53,6 +70,8 @@ CONTINUOUS_RANGE = 2.0 * np.pi
 #: Largest difference (m, rad) between the compiled chain and Pinocchio, or a built-in model.
 MATCH_TOL = 1e-9
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
+#: Most characters of urdfdom's reason quoted in an error.
+_REASON_CHARS = 200
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,14 +98,18 @@ class UrdfRobot(Robot):
         ``"<robot name>:<base_link>-><tip_link>"``.
     base_link, tip_link : str
         The URDF links whose relative pose is ``T_base_flange``.
-    path_joints : tuple of str, length n
-        The joints of the path, from the base (also :attr:`joint_names`).
+    path_joints : tuple of str, length m
+        The joints of the path, from the base, mimic joints included.
     joint_lower, joint_upper : ndarray, shape (n,)
-        Joint limits in radians.
-    origins : ndarray, shape (n + 1, 4, 4)
-        ``O_1 .. O_n`` and ``O_tip`` of the chain (metres).
-    axes : ndarray, shape (n, 3)
+        Limits of the joints of ``q`` (the path's joints but its mimic ones) in radians, the
+        mimic joints' limits included.
+    origins : ndarray, shape (m + 1, 4, 4)
+        ``O_1 .. O_m`` and ``O_tip`` of the chain (metres).
+    axes : ndarray, shape (m, 3)
         Unit joint axes in their joint frames.
+    mimic : tuple of (int, int, float, float)
+        Each mimic joint on the path as ``(its index in path_joints, its master's index,
+        multiplier, offset)``: its angle is ``multiplier * master + offset`` radians.
     match : UrdfMatch or None
         The built-in model whose closed form solves the IK, if the chain equals one.
     source : str
@@ -101,17 +124,43 @@ class UrdfRobot(Robot):
     joint_upper: NDArray[np.float64]
     origins: NDArray[np.float64]
     axes: NDArray[np.float64]
+    mimic: tuple[tuple[int, int, float, float], ...] = ()
     match: UrdfMatch | None = None
     source: str = field(default="", repr=False)
     _axis_frames: NDArray[np.float64] = field(init=False, repr=False)
+    _coupling: NDArray[np.float64] | None = field(init=False, repr=False)
+    _offset: NDArray[np.float64] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_axis_frames", _frozen(_z_to_axis(self.axes)))
+        m = len(self.path_joints)
+        free = [i for i in range(m) if i not in {k for k, *_ in self.mimic}]
+        E, c = np.zeros((m, len(free))), np.zeros(m)
+        E[free, np.arange(len(free))] = 1.0
+        for k, master, mult, off in self.mimic:
+            E[k] = mult * E[master]
+            c[k] = off
+        object.__setattr__(self, "_coupling", _frozen(E) if self.mimic else None)
+        object.__setattr__(self, "_offset", _frozen(c))
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        """The URDF's names of the path's joints, from the base."""
-        return self.path_joints
+        """The URDF's names of the joints of ``q``: the path's, from the base, but its mimic
+        joints."""
+        mimic = {k for k, *_ in self.mimic}
+        return tuple(n for i, n in enumerate(self.path_joints) if i not in mimic)
+
+    @property
+    def joint_coupling(self) -> NDArray[np.float64] | None:
+        """``E`` (m, n) with the path's joint angles ``E @ q + offset`` (its mimic joints), or
+        None when the path has none (:meth:`Robot.joint_coupling`)."""
+        return self._coupling
+
+    def path_angles(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The angles (..., m) of every joint of the path, radians, at q (..., n)."""
+        if self._coupling is None:
+            return q
+        return q @ self._coupling.T + self._offset
 
     @property
     def ik_method(self) -> str:
@@ -122,11 +171,19 @@ class UrdfRobot(Robot):
     def description(self) -> str:
         """Where the model comes from, and which IK solves it."""
         via = "numerical IK" if self.match is None else f"closed form of {self.match.model.name}"
-        return f"{self.source}: {self.base_link} -> {self.tip_link}, {self.n_joints} joints, {via}"
+        mimic = "".join(
+            f" ({self.path_joints[k]} = {mult:g} * {self.path_joints[j]} + {off:g} rad, mimic)"
+            for k, j, mult, off in self.mimic
+        )
+        return (
+            f"{self.source}: {self.base_link} -> {self.tip_link}, {self.n_joints} joints{mimic}, "
+            f"{via}"
+        )
 
     def joint_frames(self, q: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-        """Joint-axis frames (..., n, 4, 4) and ``T_base_flange`` (:meth:`Robot.joint_frames`)."""
-        return _chain_frames(self.origins, self.axes, self._axis_frames, q)
+        """Joint-axis frames (..., m, 4, 4), one per joint of the path (mimic ones included),
+        and ``T_base_flange`` (:meth:`Robot.joint_frames`)."""
+        return _chain_frames(self.origins, self.axes, self._axis_frames, self.path_angles(q))
 
     def reach_bound(self) -> tuple[NDArray[np.float64], float]:
         """The first joint's origin (fixed in the base) and a bound on the tip's distance to it:
@@ -222,24 +279,24 @@ def load_urdf(
     path = Path(path)
     if not path.is_file():
         raise DatasetError(f"{path}: URDF file not found")
-    try:
-        model = pin.buildModelFromUrdf(str(path))
-    except (ValueError, RuntimeError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise DatasetError(f"{path}: not a valid URDF ({first})") from None
+    mimics = _mimic_elements(urdf_root(path, error=DatasetError), path)
+    model = _build_model(pin, path)
     base, tip = (_frame_id(pin, model, link, path) for link in (base_link, tip_link))
     path_joints = _joint_path(model, base, tip, base_link, tip_link)
     origins, axes, lower, upper = _compile(pin, model, base, tip, path_joints)
-    name = f"{model.name}:{base_link}->{tip_link}"
+    names = tuple(str(model.names[j]) for j in path_joints)
+    mimic = _path_mimic(names, mimics, f"{base_link} -> {tip_link}")
+    lower, upper = _free_limits(names, mimic, lower, upper)
     robot = UrdfRobot(
-        name=name,
+        name=f"{model.name}:{base_link}->{tip_link}",
         base_link=base_link,
         tip_link=tip_link,
-        path_joints=tuple(str(model.names[j]) for j in path_joints),
+        path_joints=names,
         joint_lower=_frozen(lower),
         joint_upper=_frozen(upper),
         origins=_frozen(origins),
         axes=_frozen(axes),
+        mimic=mimic,
         source=str(path),
     )
     _check_against_pinocchio(pin, model, robot, base, tip, path_joints)
@@ -248,6 +305,110 @@ def load_urdf(
         if match is not None:
             robot = replace(robot, match=match)
     return robot
+
+
+@contextmanager
+def _caught_stderr() -> Iterator[list[str]]:
+    """The process's stderr (file descriptor 2, where C++ code prints) sent to a temporary file
+    for the block; the lines written there are in the list yielded once the block ends."""
+    lines: list[str] = []
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with tempfile.TemporaryFile() as tmp:
+            os.dup2(tmp.fileno(), 2)
+            try:
+                yield lines
+            finally:
+                os.dup2(saved, 2)
+                tmp.seek(0)
+                lines += tmp.read(1 << 16).decode("utf-8", "replace").splitlines()
+    finally:
+        os.close(saved)
+
+
+def _build_model(pin: Any, path: Path) -> Any:
+    """Pinocchio's model of the file, urdfdom's messages kept off the terminal: a file it
+    refuses is a DatasetError of one line holding urdfdom's first reason."""
+    failure: Exception | None = None
+    with _caught_stderr() as printed:
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (ValueError, RuntimeError) as exc:
+            failure = exc
+    if failure is None:
+        return model
+    reasons = [ln.split(":", 1)[1].strip() for ln in printed if ln.startswith("Error:")]
+    text = str(failure).strip()
+    first = reasons[0] if reasons else (text.splitlines()[0] if text else type(failure).__name__)
+    if len(first) > _REASON_CHARS:
+        first = first[: _REASON_CHARS - 3] + "..."
+    raise DatasetError(f"{path}: not a valid URDF ({first})") from None
+
+
+def _mimic_elements(root: ET.Element, path: Path) -> dict[str, tuple[str, float, float]]:
+    """``{joint: (master joint, multiplier, offset)}`` of every joint with a ``<mimic>``."""
+    out = {}
+    for joint in root.iter("joint"):
+        m = joint.find("mimic")
+        if m is None:
+            continue
+        name = joint.get("name", "")
+        try:
+            mult, off = float(m.get("multiplier", "1")), float(m.get("offset", "0"))
+        except ValueError:
+            mult = off = float("nan")
+        if not (np.isfinite(mult) and np.isfinite(off)):
+            raise DatasetError(
+                f"{path}: joint {name!r}: <mimic> multiplier {m.get('multiplier')!r} and offset "
+                f"{m.get('offset')!r}: give numbers (defaults 1 and 0)"
+            )
+        out[name] = (m.get("joint", ""), mult, off)
+    return out
+
+
+def _path_mimic(
+    names: tuple[str, ...], mimics: dict[str, tuple[str, float, float]], chain: str
+) -> tuple[tuple[int, int, float, float], ...]:
+    """The path's mimic joints as ``(index, master's index, multiplier, offset)``; a master off
+    the path or itself a mimic joint refused with the joint's name."""
+    out = []
+    for k, name in enumerate(names):
+        if name not in mimics:
+            continue
+        master, mult, off = mimics[name]
+        if master not in names or master in mimics:
+            where = "itself a mimic joint" if master in mimics else f"not on the chain {chain}"
+            raise InvalidArgumentError(
+                f"joint {name!r} on the chain mimics {master!r}, {where}: not supported; give a "
+                "chain whose mimic joints follow a joint of the chain"
+            )
+        out.append((k, names.index(master), mult, off))
+    return tuple(out)
+
+
+def _free_limits(
+    names: tuple[str, ...],
+    mimic: tuple[tuple[int, int, float, float], ...],
+    lo: NDArray,
+    hi: NDArray,
+) -> tuple[NDArray, NDArray]:
+    """The limits of the joints of q: each master's narrowed by its mimic joints' limits
+    (``lo_k <= multiplier * q + offset <= hi_k``), the mimic joints' rows dropped."""
+    lo, hi = lo.copy(), hi.copy()
+    for k, j, mult, off in mimic:
+        if mult == 0.0:
+            ends = (-np.inf, np.inf) if lo[k] <= off <= hi[k] else (np.inf, -np.inf)
+        else:
+            ends = tuple(sorted(((lo[k] - off) / mult, (hi[k] - off) / mult)))
+        lo[j], hi[j] = max(lo[j], ends[0]), min(hi[j], ends[1])
+        if not lo[j] < hi[j]:
+            raise InvalidArgumentError(
+                f"joint {names[k]!r} mimics {names[j]!r} ({mult:g} * q + {off:g} rad): no angle "
+                f"of {names[j]!r} keeps both within their limits; fix the <limit> or <mimic>"
+            )
+    keep = [i for i in range(len(names)) if i not in {k for k, *_ in mimic}]
+    return lo[keep], hi[keep]
 
 
 def _frozen(a: ArrayLike) -> NDArray[np.float64]:
@@ -344,9 +505,9 @@ def _check_against_pinocchio(
 ) -> None:
     """The compiled chain reproduces Pinocchio's forward kinematics (a guard on the compiler)."""
     data = model.createData()
-    Q = np.random.default_rng(0).uniform(robot.joint_lower, robot.joint_upper, (8, len(joints)))
+    Q = np.random.default_rng(0).uniform(robot.joint_lower, robot.joint_upper, (8, robot.n_joints))
     ours = robot.joint_frames(Q)[1]
-    for q, T in zip(Q, ours, strict=True):
+    for q, T in zip(robot.path_angles(Q), ours, strict=True):
         pin.framesForwardKinematics(model, data, _pin_config(pin, model, joints, q))
         ref = np.asarray((data.oMf[base].inverse() * data.oMf[tip]).homogeneous)
         rot, pos = pose_distance(T, ref)
