@@ -17,6 +17,8 @@ from test_hardening import FAST, _fail, _native
 
 from handeye.cli.main import main
 from handeye.errors import InvalidArgumentError
+from handeye.geometry.se3 import invert
+from handeye.io.bag import load_bag
 from handeye.io.dataset import Dataset
 from handeye.io.ros import RosFrames
 from handeye.kinematics import PANDA, UR5E, forward_kinematics, geometric_jacobian, solve_ik
@@ -24,7 +26,8 @@ from handeye.kinematics.urdf import load_urdf
 from handeye.pipeline import run_pipeline
 from handeye.report.html import render_html
 from handeye.report.names import script_json, view_anchor
-from handeye.simulation import random_camera_poses, simulate_capture
+from handeye.simulation import default_ground_truth, random_camera_poses, simulate_capture
+from handeye.simulation.streams import stop_and_go
 from report.test_report_chromium import CHROMIUM, _chromium
 from urdf_samples import model_urdf
 
@@ -295,3 +298,38 @@ def test_bad_urdf_is_one_line_without_the_parsers_own_output(
     assert err.count("\n") == 1 and err.startswith("handeye plan: error: "), err
     assert re.search(reason, err), err
     assert not out.exists() and urdf.read_text() == text
+
+
+# ------------------------------------------------------------------ bags: one pose per stop
+
+
+def test_bag_with_one_tracker_pose_per_stop_gives_one_view_per_stop(tmp_path, capsys) -> None:
+    """A tracker that publishes the board's pose once per robot stop (tf at 50 Hz, the robot
+    moving between stops): every stop is a view (it was 1 view in all, no reason given: the
+    still frames were one run), each paired with its stop's robot pose; the bag untouched."""
+    pytest.importorskip("rosbags")
+    from handeye.io.bag_write import BagContent, write_bag
+
+    rng = np.random.default_rng(14)
+    X, Y = default_ground_truth("eye_in_hand")
+    stops = Y @ random_camera_poses(8, rng) @ invert(X)
+    motion = stop_and_go(stops, 0.4, 0.3)
+    t_r = np.arange(0.0, motion.duration_s, 0.02)
+    t_c = 0.2 + 0.7 * np.arange(8)  # each stop's middle
+    content = BagContent(
+        tf=[
+            (float(t), "base_link", "tool0", T)
+            for t, T in zip(t_r, motion.pose_at(t_r), strict=True)
+        ],
+        target_poses=list(zip(t_c, invert(motion.pose_at(t_c) @ X) @ Y, strict=True)),
+    )
+    bag = write_bag(tmp_path / "capture", content)
+    before = {p: p.read_bytes() for p in bag.rglob("*") if p.is_file()}
+    ds = load_bag(bag, target_pose_topic="/target_pose")
+    assert len(ds.view_names) == 8 and "8 stops, one view each" in ds.notes[0]
+    np.testing.assert_allclose(ds.T_base_flange, stops, atol=1e-9)
+    out = tmp_path / "out"
+    argv = ["calibrate", str(bag), "--target-pose-topic", "/target_pose", "--out", str(out)]
+    assert main([*argv, *FAST]) == 0
+    assert "capture: eye_in_hand, 8 views used" in capsys.readouterr().out
+    assert {p: p.read_bytes() for p in bag.rglob("*") if p.is_file()} == before

@@ -11,8 +11,10 @@ bag of a calibration holds ``/tf`` and ``/tf_static`` (the robot's links), the c
   ``t + time_offset_s`` (:class:`~handeye.io.tf_tree.TfTree`: each sampled link interpolated,
   slerp and linear, never extrapolated: frames outside the chain's span are left out, counted);
 - the frame is kept only where the robot was still (:mod:`handeye.io.still_views`: the model,
-  the limits); consecutive still frames are one stop of the robot, and each stop gives one view,
-  its middle frame (the farthest from the motion on either side);
+  the limits); consecutive still frames are one stop of the robot unless its poses at the two
+  differ (:func:`~handeye.io.still_views.stop_middles`: one pose per stop gives one view per
+  stop), and each stop gives one view, its middle frame (the farthest from the motion on either
+  side);
 - kept images are written to ``image_dir`` (compressed ones as they are, raw ones as PNG) and
   detected later by the pipeline, with the camera from camera_info (``plumb_bob`` and
   ``rational_polynomial`` are OpenCV's order; ``K`` pixels).
@@ -41,6 +43,7 @@ from handeye.io.still_views import (
     MAX_LINEAR_MM_S,
     TIMING_ERROR_S,
     select_still,
+    stop_middles,
 )
 from handeye.io.tf_tree import TfTree
 from handeye.setup import Setup
@@ -434,8 +437,10 @@ def load_bag(
     idx = np.flatnonzero(inside)
     w, v = s.tf.speeds(base_frame, flange_frame, t_rob[idx], TIMING_ERROR_S)
     still = select_still(w, v, max_angular_deg_s, max_linear_mm_s, what=str(path))
-    chosen = idx[_stop_middles(still.keep)]
-    T_base_flange = s.tf.lookup(base_frame, flange_frame, t_rob[chosen])
+    T_still = s.tf.lookup(base_frame, flange_frame, t_rob[idx[still.keep]])
+    middles = stop_middles(still, T_still)
+    chosen = idx[middles]
+    T_base_flange = T_still[np.searchsorted(np.flatnonzero(still.keep), middles)]
     names = _frame_names(s.t_frames[chosen])
     image_paths = None
     if s.image_topic is not None:
@@ -509,14 +514,6 @@ def _frames(s: BagStreams) -> Iterator[tuple[float, Any]]:
     with reader:
         for _, msg in _messages(reader, (s.image_topic,)):
             yield _stamp(msg), msg
-
-
-def _stop_middles(keep: NDArray[np.bool_]) -> NDArray[np.int64]:
-    """The middle index of each run of consecutive True values."""
-    k = np.concatenate([[False], keep, [False]]).astype(np.int8)
-    starts = np.flatnonzero(np.diff(k) == 1)
-    ends = np.flatnonzero(np.diff(k) == -1)  # exclusive
-    return (starts + (ends - 1 - starts) // 2).astype(np.int64)
 
 
 def _write_images(

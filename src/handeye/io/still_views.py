@@ -12,6 +12,13 @@ camera measurement of the board, :data:`POSE_NOISE_DEG` = 0.05 deg and :data:`PO
 blur below about half a pixel for a 10 ms exposure with a 1100 px focal length at 0.4 m
 (0.015 deg and 0.15 mm during the exposure).
 
+Frames are grouped into stops: consecutive still frames are one stop unless the robot's poses
+at the two differ by more than the pose error the limits tolerate (``max_angular_deg_s *
+TIMING_ERROR_S``, ``max_linear_mm_s * TIMING_ERROR_S``: 0.05 deg, 0.5 mm by default), which at
+30 Hz a still robot never does between neighbouring frames. So a recording that holds frames only
+at the stops (a tracker publishing one pose per stop, a camera triggered there) gives one view
+per stop, not one view in all; each stop's view is its middle frame (:func:`stop_middles`).
+
 The speeds are the larger of the robot's mean speeds over ``[t - tau, t]`` and ``[t, t + tau]``
 (:meth:`handeye.io.tf_tree.TfTree.speeds`), so that wherever in ``[t - tau, t + tau]`` the image
 was really taken the pose moved by at most speed times ``tau``; of the flange in the base;
@@ -27,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.errors import DatasetError
+from handeye.geometry.se3 import pose_distance
 
 __all__ = [
     "MAX_ANGULAR_DEG_S",
@@ -36,6 +44,7 @@ __all__ = [
     "TIMING_ERROR_S",
     "StillSelection",
     "select_still",
+    "stop_middles",
 ]
 
 #: Largest error between an image's stamp and its true time (one frame at 30 Hz), seconds.
@@ -128,3 +137,33 @@ def select_still(
             "stopping at each view, or raise --max-angular-speed / --max-linear-speed"
         )
     return sel
+
+
+def stop_middles(sel: StillSelection, T_base_flange: NDArray[np.float64]) -> NDArray[np.int64]:
+    """The middle frame of each stop (see the module docstring), as indices into the frames.
+
+    Parameters
+    ----------
+    sel : StillSelection
+        The still frames (:func:`select_still`) of N frames.
+    T_base_flange : ndarray, shape (K, 4, 4)
+        The robot's pose at each of the K still frames (``sel.keep``'s True ones, in order),
+        metres.
+
+    Returns
+    -------
+    ndarray of int, shape (stops,)
+        A stop is a run of still frames with no moving frame between neighbours and the robot's
+        poses at neighbours apart by at most the limits times :data:`TIMING_ERROR_S`.
+    """
+    k = np.flatnonzero(sel.keep)
+    rot, pos = pose_distance(T_base_flange[:-1], T_base_flange[1:])
+    new = np.ones(len(k), dtype=bool)
+    new[1:] = (
+        (np.diff(k) > 1)
+        | (np.degrees(rot) > sel.max_angular_deg_s * TIMING_ERROR_S)
+        | (1e3 * pos > sel.max_linear_mm_s * TIMING_ERROR_S)
+    )
+    starts = np.flatnonzero(new)
+    ends = np.r_[starts[1:], len(k)]  # exclusive
+    return k[starts + (ends - 1 - starts) // 2].astype(np.int64)
