@@ -7,17 +7,19 @@ from __future__ import annotations
 import csv
 import json
 import re
+from contextlib import nullcontext
 from pathlib import Path
 
 import lxml.html
 import numpy as np
 import pytest
 import yaml
-from test_hardening import FAST, _fail, _native
+from test_hardening import FAST, NOISE, _fail, _native
 
+import handeye
 from handeye.cli.main import main
-from handeye.errors import InvalidArgumentError
-from handeye.geometry.se3 import invert
+from handeye.errors import HandEyeWarning, InvalidArgumentError
+from handeye.geometry.se3 import invert, pose_distance
 from handeye.io.bag import load_bag
 from handeye.io.dataset import Dataset
 from handeye.io.ros import RosFrames
@@ -333,3 +335,30 @@ def test_bag_with_one_tracker_pose_per_stop_gives_one_view_per_stop(tmp_path, ca
     assert main([*argv, *FAST]) == 0
     assert "capture: eye_in_hand, 8 views used" in capsys.readouterr().out
     assert {p: p.read_bytes() for p in bag.rglob("*") if p.is_file()} == before
+
+
+# ------------------------------------------------------------------ API: unknown scale, robust
+
+
+@pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
+@pytest.mark.parametrize("factor", [0.5, 1000.0])
+def test_estimated_scale_with_ransac_recovers_x(setup, factor) -> None:
+    """``calibrate(scale="estimate", robust="ransac")`` on board poses whose translations are
+    off by one factor (x0.5: a board size; x1000: millimetres) and one view 50 mm off: the
+    factor found (result.scale = 1 / factor to 0.5 %), X within 3 mm and 0.2 deg of the truth,
+    the bad view left out (it returned scale 1.0 and X 335 mm instead of 80 mm in an attack
+    report; already handled on main since issue 11: this test shows it)."""
+    rng = np.random.default_rng(7)
+    cap = simulate_capture(random_camera_poses(15, rng), rng, setup, NOISE)
+    C = cap.T_cam_target.copy()
+    C[:, :3, 3] *= factor
+    C[3, :3, 3] += 0.05 * factor
+    mm = pytest.warns(HandEyeWarning, match="millimetres") if factor > 1 else nullcontext()
+    with mm:
+        res = handeye.calibrate(
+            cap.T_base_flange, C, setup=setup, method="park", robust="ransac", scale="estimate"
+        )
+    assert res.scale * factor == pytest.approx(1.0, rel=5e-3)
+    rot, pos = pose_distance(res.X, cap.X_true)
+    assert pos < 3e-3 and np.degrees(rot) < 0.2
+    assert not res.inliers[3] and res.inliers.sum() == 14
