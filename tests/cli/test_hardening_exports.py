@@ -337,6 +337,31 @@ def test_bag_with_one_tracker_pose_per_stop_gives_one_view_per_stop(tmp_path, ca
     assert {p: p.read_bytes() for p in bag.rglob("*") if p.is_file()} == before
 
 
+def test_bag_with_fewer_than_three_stops_says_why(tmp_path, capsys) -> None:
+    """A pose bag whose robot stays at one pose (30 frames, all still): one line saying how
+    many frames were still and how many stops they make, and what to do (it said "1 usable
+    views, need at least 3"); nothing written."""
+    pytest.importorskip("rosbags")
+    from handeye.io.bag_write import BagContent, write_bag
+
+    X, Y = default_ground_truth("eye_in_hand")
+    T = Y @ random_camera_poses(1, np.random.default_rng(1))[0] @ invert(X)
+    content = BagContent(
+        tf=[(0.02 * k, "base_link", "tool0", T) for k in range(150)],
+        target_poses=[(0.1 * k, invert(T @ X) @ Y) for k in range(1, 30)],
+    )
+    bag, out = write_bag(tmp_path / "capture", content), tmp_path / "out"
+    argv = ["calibrate", str(bag), "--target-pose-topic", "/target_pose", "--out", str(out)]
+    _fail(
+        capsys,
+        [*argv, *FAST],
+        r"capture: /target_pose: 29 frames considered, 29 kept as still, .*; these make 1 "
+        r"stop\(s\) of the robot \(base_link -> tool0 in tf\), one view each: a calibration "
+        r"needs the robot still at 3 or more poses",
+    )
+    assert not out.exists()
+
+
 # ------------------------------------------------------------------ API: unknown scale, robust
 
 

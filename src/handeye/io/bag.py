@@ -54,6 +54,9 @@ if TYPE_CHECKING:
 __all__ = ["BAG_SUFFIXES", "BagStreams", "is_bag", "load_bag", "read_bag_streams"]
 
 
+#: Fewest stops (views) a bag must hold: a hand-eye calibration needs 3 views.
+MIN_STOPS = 3
+
 #: Suffixes of a bag given as one file (a ROS 2 bag may also be its folder).
 BAG_SUFFIXES = (".bag", ".db3", ".mcap")
 
@@ -400,7 +403,9 @@ def load_bag(
     ------
     DatasetError
         See :func:`read_bag_streams`; also no frame inside the tf span, every frame in motion,
-        images without ``target`` or ``image_dir``, an image encoding that is not supported.
+        fewer than :data:`MIN_STOPS` stops (the frames kept as still and the stops they make
+        said), images without ``target`` or ``image_dir``, an image encoding that is not
+        supported.
     """
     path = Path(path)
     setup = Setup.parse(setup)
@@ -439,6 +444,13 @@ def load_bag(
     still = select_still(w, v, max_angular_deg_s, max_linear_mm_s, what=str(path))
     T_still = s.tf.lookup(base_frame, flange_frame, t_rob[idx[still.keep]])
     middles = stop_middles(still, T_still)
+    if len(middles) < MIN_STOPS:
+        raise DatasetError(
+            f"{path}: {s.image_topic or target_pose_topic}: {still.describe()}; these make "
+            f"{len(middles)} stop(s) of the robot ({base_frame} -> {flange_frame} in tf), one "
+            f"view each: a calibration needs the robot still at {MIN_STOPS} or more poses; "
+            "record a frame at each stop, or check the frames (does the chain move?)"
+        )
     chosen = idx[middles]
     T_base_flange = T_still[np.searchsorted(np.flatnonzero(still.keep), middles)]
     names = _frame_names(s.t_frames[chosen])

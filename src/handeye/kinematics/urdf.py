@@ -313,7 +313,11 @@ def _caught_stderr() -> Iterator[list[str]]:
     for the block; the lines written there are in the list yielded once the block ends."""
     lines: list[str] = []
     sys.stderr.flush()
-    saved = os.dup(2)
+    try:
+        saved = os.dup(2)
+    except OSError:  # no stderr to keep clean (a closed fd 2)
+        yield lines
+        return
     try:
         with tempfile.TemporaryFile() as tmp:
             os.dup2(tmp.fileno(), 2)

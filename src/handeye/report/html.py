@@ -60,7 +60,7 @@ def figures(result) -> dict[str, str | None]:
 
 
 def _img(alt: str, b64: str) -> str:
-    return f'<img alt="{alt}" src="data:image/png;base64,{b64}">'
+    return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{b64}">'
 
 
 def _convergence(result, png: str | None) -> list[str]:
