@@ -134,16 +134,18 @@ def test_write_failure_leaves_nothing(tmp_path, capsys, monkeypatch) -> None:
 def test_existing_out_refused_then_replaced_as_a_whole(tmp_path, capsys) -> None:
     """--out with files is refused without --overwrite; with it, the old files all go (an old
     report.html does not survive a --no-html run)."""
+    from handeye.io.output_folder import MARKER, OutputFolder
+
     data, out = str(_native(tmp_path / "d")), tmp_path / "out"
-    out.mkdir()
-    (out / "report.html").write_text("old")
+    with OutputFolder(out) as tmp:  # an earlier run's output
+        (tmp / "report.html").write_text("old")
     _fail(
         capsys,
         ["calibrate", data, "--out", str(out), *FAST],
-        r"--out: .* already holds files \(report\.html\); pass --overwrite",
+        r"--out: .* already holds files \(\.handeye-output\.json, report\.html\); pass --overw",
     )
     assert main(["calibrate", data, "--out", str(out), "--overwrite", *FAST]) == 0
-    assert {p.name for p in out.iterdir()} == OUTPUTS
+    assert {p.name for p in out.iterdir()} == OUTPUTS | {MARKER}
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
@@ -151,21 +153,21 @@ def test_output_folder_is_written_all_at_once_or_not_at_all(tmp_path) -> None:
     """The quick loop's check of the outputs' atomicity (no pipeline run): a folder with files
     is refused without overwrite; a failure while writing leaves it as it was; a success
     replaces it as a whole; no temporary folder is left either way."""
-    from handeye.io.output_folder import OutputFolder
+    from handeye.io.output_folder import MARKER, OutputFolder
 
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "report.html").write_text("old")
-    with pytest.raises(InvalidArgumentError, match=r"already holds files \(report\.html\); pass"):
+    with OutputFolder(out) as tmp:  # an earlier run's output
+        (tmp / "report.html").write_text("old")
+    with pytest.raises(InvalidArgumentError, match=r"already holds files \(.*report\.html\); pa"):
         OutputFolder(out, option="--out")
     with pytest.raises(OSError, match="No space left"), OutputFolder(out, overwrite=True) as tmp:
         (tmp / "result.json").write_text("{}")
         raise OSError(errno.ENOSPC, "No space left on device", "result.yaml")
-    assert [p.name for p in out.iterdir()] == ["report.html"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "report.html"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
     with OutputFolder(out, overwrite=True) as tmp:
         (tmp / "result.json").write_text("{}")
-    assert [p.name for p in out.iterdir()] == ["result.json"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "result.json"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 

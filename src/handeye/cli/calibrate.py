@@ -528,7 +528,7 @@ def run(args: argparse.Namespace) -> int:
     from handeye.errors import InvalidArgumentError
     from handeye.io import load_dataset
     from handeye.io.loaders import detect_format
-    from handeye.io.output_folder import OutputFolder
+    from handeye.io.output_folder import OutputFolder, check_clear_of_inputs
 
     calibrate_options = CalibrateOptions.from_args(args)
     options = {}
@@ -543,10 +543,26 @@ def run(args: argparse.Namespace) -> int:
         options["every"] = args.every
     if args.setup is not None:  # a bag's is among reader_options'
         options["setup"] = args.setup
-    with OutputFolder(args.out, overwrite=args.overwrite) as folder:
+    with OutputFolder(args.out, args.overwrite, inputs=_named_inputs(args)) as folder:
         # After --out's checks (OutputFolder), as the data set's own errors come after them.
         options.update(reader_options(args, detect_format(args.dataset), folder))
         dataset = load_dataset(
             args.dataset, allow_outside_paths=args.allow_outside_paths, **options
         )
+        check_clear_of_inputs(args.out, dataset_inputs(dataset, folder))
         return calibrate_and_write(dataset, calibrate_options, folder)
+
+
+def _named_inputs(args: argparse.Namespace) -> list[tuple[str, Path]]:
+    """The files and folders the command line names as inputs (``--out`` may not hold one)."""
+    named = [("the data set", Path(args.dataset)), ("--camera-urdf", args.camera_urdf)]
+    if args.target is not None and Path(args.target).is_file():
+        named.append(("--target", Path(args.target)))
+    return [(what, p) for what, p in named if p is not None]
+
+
+def dataset_inputs(dataset, staging: Path) -> list[tuple[str, Path]]:
+    """The files a loaded data set reads beyond its folder: its source and images (a bag's
+    images extracted into the ``staging`` folder are not the user's)."""
+    images = [p for p in dataset.image_paths or () if not Path(p).is_relative_to(staging)]
+    return [("the data set", Path(dataset.source)), *(("the image", p) for p in images)]

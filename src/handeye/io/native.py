@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from handeye.errors import DatasetError, HandEyeWarning
+from handeye.errors import DatasetError, HandEyeWarning, InvalidArgumentError
 from handeye.io._common import (
     check_image_file,
     check_keys,
@@ -57,6 +57,7 @@ from handeye.io._common import (
     load_yaml,
 )
 from handeye.io.dataset import Dataset
+from handeye.io.output_folder import OutputFiles
 from handeye.io.poses import PRESETS, PoseConvention, read_named_pose_table, write_pose_table
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "load_native", "save_native"]
@@ -270,7 +271,8 @@ def save_native(
     convention: PoseConvention | None = None,
     overwrite: bool = False,
 ) -> Path:
-    """Write a data set in the native format (images are copied into ``images/``).
+    """Write a data set in the native format (images are copied into ``images/``); poses in
+    metres, in ``convention``'s frames and units.
 
     Parameters
     ----------
@@ -281,7 +283,7 @@ def save_native(
     convention : PoseConvention, optional
         Convention of the written pose tables; default the native one (metres, quaternion wxyz).
     overwrite : bool
-        Allow writing into a folder that already holds a ``dataset.yaml``.
+        Allow replacing the files of an earlier data set (else nothing is replaced).
 
     Returns
     -------
@@ -291,23 +293,20 @@ def save_native(
     Raises
     ------
     DatasetError
-        The folder already holds a data set and ``overwrite`` is False, or two images share a file
-        name.
+        Two images share a file name, or a file to write (``dataset.yaml``, a pose table, an
+        image) exists and ``overwrite`` is False: checked before anything is written; the
+        files are then placed all at once (``dataset.yaml`` last).
 
     ``Dataset.extra`` is not written; everything else round-trips through :func:`load_native`.
     """
     out = Path(path)
     conv = convention if convention is not None else PRESETS["native"]
-    yaml_path = out / "dataset.yaml"
-    if yaml_path.exists() and not overwrite:
-        raise DatasetError(f"{yaml_path}: already exists (pass overwrite=True to replace it)")
     names = list(dataset.view_names)
     if dataset.image_paths is not None:
         names = [p.name for p in dataset.image_paths]
         if len(set(names)) != len(names):
             dup = sorted({n for n in names if names.count(n) > 1})
             raise DatasetError(f"{dataset.name}: images share file names {dup}")
-    out.mkdir(parents=True, exist_ok=True)
     name_column = "image" if dataset.image_paths is not None else "view"
     cfg: dict[str, Any] = {
         "format": FORMAT_NAME,
@@ -316,19 +315,41 @@ def save_native(
         "setup": str(dataset.setup),  # a plain str: yaml.safe_dump refuses str subclasses
         "robot_poses": {"file": "poses.csv", "convention": conv.to_dict()},
     }
-    write_pose_table(out / "poses.csv", dataset.T_base_flange, conv, names, name_column)
+    tables = {"poses.csv": dataset.T_base_flange, "cam_target.csv": dataset.T_cam_target}
+    tables = {k: v for k, v in tables.items() if v is not None}
     if dataset.T_cam_target is not None:
         cfg["cam_target_poses"] = {"file": "cam_target.csv", "convention": conv.to_dict()}
-        write_pose_table(out / "cam_target.csv", dataset.T_cam_target, conv, names, name_column)
+    copies = []
     if dataset.image_paths is not None:
         cfg["images"] = "images"
-        (out / "images").mkdir(exist_ok=True)
-        for src, name in zip(dataset.image_paths, names, strict=True):
-            dst = out / "images" / name
-            if src.resolve() != dst.resolve():
-                shutil.copy2(src, dst)
+        pairs = zip(dataset.image_paths, names, strict=True)
+        copies = [(src, out / "images" / n) for src, n in pairs]
+        copies = [(src, dst) for src, dst in copies if src.resolve() != dst.resolve()]
     cfg["camera"] = _plain(dataset.camera)
     cfg["target"] = _plain(dataset.target)
     cfg["notes"] = list(dataset.notes)
-    yaml_path.write_text(yaml.safe_dump(cfg, sort_keys=False), encoding="utf-8")
-    return yaml_path
+    # dataset.yaml last: a reader finds a data set only once every file it names is in place.
+    dests = [out / n for n in tables] + [d for _, d in copies] + [out / "dataset.yaml"]
+    with _output_files(out, dests, bool(copies), overwrite) as staged:
+        for tmp, T in zip(staged, tables.values(), strict=False):
+            write_pose_table(tmp, T, conv, names, name_column)
+        for tmp, (src, _) in zip(staged[len(tables) :], copies, strict=False):
+            shutil.copy2(src, tmp)
+        staged[-1].write_text(yaml.safe_dump(cfg, sort_keys=False), encoding="utf-8")
+    return out / "dataset.yaml"
+
+
+def _output_files(out: Path, dests: list[Path], images: bool, overwrite: bool) -> OutputFiles:
+    """The files of :func:`save_native` checked (before anything is written) and staged; the
+    folders they go into are created, and removed again when the check refuses them."""
+    made = [d for d in (out, out / "images")[: 1 + images] if not d.exists()]
+    for d in made:
+        d.mkdir(parents=True)
+    try:
+        return OutputFiles([(d, None) for d in dests], overwrite)
+    except BaseException as exc:
+        for d in reversed(made):
+            d.rmdir()
+        if isinstance(exc, InvalidArgumentError):
+            raise DatasetError(str(exc)) from None
+        raise
