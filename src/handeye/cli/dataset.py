@@ -144,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
     target = _target(args.target)
     found = _find(args)
     cfg = _config(found, target, args.setup)
-    out = _write(found, cfg)
+    out = _write(found, cfg, args.force)
     _print(found, out, target, args)
     return 0
 
@@ -304,7 +304,9 @@ def _camera(arg: str | None, kalibr_camera: str | None) -> dict[str, Any] | None
         if kalibr_camera is not None:
             raise DatasetError("--kalibr-camera: needs a Kalibr --camera file")
         return None
-    return read_camera_file(arg, kalibr_camera)
+    from handeye.io.dataset import _check_camera  # the reader's own check, before any write
+
+    return _check_camera(read_camera_file(arg, kalibr_camera), f"--camera {arg}")
 
 
 def _image_size(paths: Sequence[Path]) -> tuple[int, int]:
@@ -437,39 +439,30 @@ def _config(found: _Found, target: dict, setup: str) -> dict[str, Any]:
     }
 
 
-def _write(found: _Found, cfg: dict[str, Any]) -> Path:
-    """Write ``poses.csv`` and ``dataset.yaml`` once they read back as a data set from
-    temporary files beside them; on any error neither is written and nothing is left behind."""
-    import os
-    import tempfile
-
+def _write(found: _Found, cfg: dict[str, Any], force: bool) -> Path:
+    """Write ``poses.csv`` and ``dataset.yaml`` all at once, once they read back as a data set
+    from the staged files beside them; on any error neither is written and nothing is left
+    behind (:class:`~handeye.io.output_folder.OutputFiles`)."""
     import yaml
 
     from handeye.errors import DatasetError
     from handeye.io.native import load_native
+    from handeye.io.output_folder import OutputFiles
     from handeye.io.poses import PRESETS, write_pose_table
 
     folder = found.folder
     names = [i.name for i in found.pairing.images]
-    tmp = []
+    # dataset.yaml last: a reader finds a data set only once the table it names is in place.
+    files = OutputFiles([(folder / n, None) for n in WRITTEN[::-1]], overwrite=force)
     try:
-        for suffix in (".csv", ".yaml"):
-            fd, name = tempfile.mkstemp(prefix=".handeye-init-", suffix=suffix, dir=folder)
-            tmp.append(Path(name))
-            os.close(fd)
-        poses, probe = tmp
-        write_pose_table(poses, found.T_base_flange, PRESETS["native"], names, "image")
-        trial = {**cfg, "robot_poses": {**cfg["robot_poses"], "file": poses.name}}
-        probe.write_text(yaml.safe_dump(trial, sort_keys=False), encoding="utf-8")
-        load_native(probe)  # what is written reads back
-        probe.write_text(yaml.safe_dump(cfg, sort_keys=False), encoding="utf-8")
-        poses.replace(folder / "poses.csv")
-        probe.replace(folder / "dataset.yaml")
+        with files as (poses, yaml_tmp):
+            write_pose_table(poses, found.T_base_flange, PRESETS["native"], names, "image")
+            trial = {**cfg, "robot_poses": {**cfg["robot_poses"], "file": poses.name}}
+            yaml_tmp.write_text(yaml.safe_dump(trial, sort_keys=False), encoding="utf-8")
+            load_native(yaml_tmp)  # what is written reads back
+            yaml_tmp.write_text(yaml.safe_dump(cfg, sort_keys=False), encoding="utf-8")
     except OSError as exc:
         raise DatasetError(f"{folder}: cannot write the data set ({exc.strerror})") from None
-    finally:
-        for t in tmp:
-            t.unlink(missing_ok=True)
     return folder / "dataset.yaml"
 
 

@@ -12,8 +12,6 @@ written either way, with null joint angles for those views)."""
 from __future__ import annotations
 
 import argparse
-import os
-from pathlib import Path
 
 from handeye.cli import plan_optimal
 from handeye.cli.plan_export import add_output_arguments, output_format, write_output
@@ -294,9 +292,7 @@ def run(args: argparse.Namespace) -> int:
     plan_optimal.check_arguments(args)
     fmt = output_format(args)
     args.robot = _robot(args)
-    outputs = [_check_output(args.output, "-o/--output")]
-    if args.csv:
-        outputs.append(_check_output(args.csv, "--csv"))
+    outputs = _output_files(args)
 
     def write(F, T, q, robot, parameters, prediction, setup=None):
         _write_outputs(outputs, fmt, args, F, T, q, robot, parameters, prediction, setup)
@@ -346,28 +342,34 @@ def run(args: argparse.Namespace) -> int:
 def _write_outputs(
     outputs, fmt, args, T_base_flange, T_target_cam, q, robot, parameters, prediction, setup=None
 ) -> None:
-    """Write the plan in ``fmt`` (and the CSV) all at once: staged files renamed into place."""
+    """Write the plan in ``fmt`` (and the CSV) all at once: the files of ``outputs``
+    (:class:`~handeye.io.output_folder.OutputFiles`, checked before the work) placed together."""
     from handeye.planning import write_plan_csv
 
-    staged = [_staged(p) for p in outputs]
     try:
-        json_fields = dict(
-            T_target_cam=T_target_cam, q=q, setup=setup or args.setup, robot=robot,
-            parameters=parameters, prediction=prediction,
-        )  # fmt: skip
-        write_output(staged[0], fmt, args, T_base_flange, q, json_fields)
-        if args.csv:
-            write_plan_csv(staged[1], T_base_flange, q)
-        for tmp, final in zip(staged, outputs, strict=True):
-            os.replace(tmp, final)
+        with outputs as staged:
+            json_fields = dict(
+                T_target_cam=T_target_cam, q=q, setup=setup or args.setup, robot=robot,
+                parameters=parameters, prediction=prediction,
+            )  # fmt: skip
+            write_output(staged[0], fmt, args, T_base_flange, q, json_fields)
+            if args.csv:
+                write_plan_csv(staged[1], T_base_flange, q)
     except OSError as exc:
         raise HandEyeError(f"writing the plan failed ({exc.strerror or exc})") from None
-    finally:
-        for tmp in staged:
-            tmp.unlink(missing_ok=True)
-    print(f"\nwrote {outputs[0]} ({fmt})")
+    print(f"\nwrote {args.output} ({fmt})")
     if args.csv:
-        print(f"wrote {outputs[1]}")
+        print(f"wrote {args.csv}")
+
+
+def _output_files(args: argparse.Namespace):
+    """-o and --csv checked before any work: writable, absent unless --overwrite, not an input
+    (--dataset, --urdf) even with it."""
+    from handeye.io.output_folder import OutputFiles
+
+    paths = [(args.output, "-o/--output")] + ([(args.csv, "--csv")] if args.csv else [])
+    named = (("--dataset", args.dataset), ("--urdf", args.urdf))
+    return OutputFiles(paths, args.overwrite, inputs=[(k, v) for k, v in named if v])
 
 
 #: Float options and whether they must be > 0 (True) or >= 0 (False); all must be finite.
@@ -421,22 +423,3 @@ def _robot(args: argparse.Namespace):
     robot = load_urdf(args.urdf, args.base_link, args.tip_link)
     print(f"robot from URDF: {robot.description}")
     return robot
-
-
-def _check_output(path: str, option: str) -> Path:
-    """An output file path that can be written, checked before any work."""
-    out = Path(path)
-    if out.is_dir():
-        raise InvalidArgumentError(f"{option}: {out} is a folder; give a file name")
-    if not out.parent.is_dir():
-        raise InvalidArgumentError(f"{option}: folder {out.parent} does not exist")
-    if not os.access(out.parent, os.W_OK):
-        raise InvalidArgumentError(f"{option}: folder {out.parent} is not writable")
-    if len(os.fsencode(out.name)) > 255:
-        raise InvalidArgumentError(f"{option}: the file name is longer than 255 bytes")
-    return out
-
-
-def _staged(final: Path) -> Path:
-    """A temporary file beside ``final``, renamed onto it once every output is written."""
-    return final.with_name(f".{final.name[:100]}.partial-{os.getpid()}")

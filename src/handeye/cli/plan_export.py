@@ -39,6 +39,11 @@ def add_output_arguments(p: argparse.ArgumentParser) -> None:
         "--csv", default=None, help="also write the flange poses (and joints) as CSV to this path"
     )
     g.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing -o / --csv file (else it is refused before any work)",
+    )
+    g.add_argument(
         "--joint-speed",
         type=float,
         default=0.5,

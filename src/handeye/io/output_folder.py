@@ -311,8 +311,7 @@ class OutputFolder:
                 old = None
             self.discard()
             raise InvalidArgumentError(
-                f"{self.option}: cannot move the results into {self.given} "
-                f"({exc.strerror or exc})"
+                f"{self.option}: cannot move the results into {self.given} ({exc.strerror or exc})"
             ) from None
         finally:
             if old is not None:
@@ -340,7 +339,9 @@ def _check_file(path: Path, option: str | None, overwrite: bool) -> None:
         raise InvalidArgumentError(f"{name}: folder {path.parent} is not writable")
     if (path.exists() or path.is_symlink()) and not overwrite:
         if option is None:
-            raise InvalidArgumentError(f"{path}: already exists (pass overwrite=True to replace it)")
+            raise InvalidArgumentError(
+                f"{path}: already exists (pass overwrite=True to replace it)"
+            )
         raise InvalidArgumentError(
             f"{option}: {path} already exists; pass --overwrite to replace it, or choose "
             "another name"

@@ -26,6 +26,7 @@ Besides these two, a plan is written as a program a robot runs
 from __future__ import annotations
 
 import csv
+import io
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -162,12 +163,17 @@ def write_plan_json(
     robot: str | None = None,
     parameters: dict[str, Any] | None = None,
     prediction: dict[str, Any] | None = None,
+    overwrite: bool = False,
 ) -> Path:
     """Write a plan as JSON (layout in the module docstring); returns the path.
 
     Parameters
     ----------
     path : str or Path
+        The file, written all at once (through a file beside it).
+    overwrite : bool
+        Replace an existing file (else it is refused with an InvalidArgumentError, before
+        anything is written).
     T_base_flange : array_like, shape (N, 4, 4)
         Flange poses in the robot base, metres.
     T_target_cam : array_like, shape (N, 4, 4), optional
@@ -214,9 +220,9 @@ def write_plan_json(
         "prediction": prediction or {},
         "views": views,
     }
-    path = Path(path)
-    path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    return path
+    from handeye.io.output_folder import write_file
+
+    return write_file(path, json.dumps(doc, indent=2, allow_nan=False) + "\n", overwrite)
 
 
 def read_plan_json(path: str | Path) -> PlanFile:
@@ -299,24 +305,32 @@ def _joint_array(Q: list[Any], n_joints: Any) -> NDArray[np.float64]:
 _POSE_COLUMNS = ("x_m", "y_m", "z_m", "qw", "qx", "qy", "qz")
 
 
-def write_plan_csv(path: str | Path, T_base_flange: ArrayLike, q: ArrayLike | None = None) -> Path:
-    """Write the flange poses (and joint angles) as CSV, columns in the module docstring."""
+def write_plan_csv(
+    path: str | Path,
+    T_base_flange: ArrayLike,
+    q: ArrayLike | None = None,
+    *,
+    overwrite: bool = False,
+) -> Path:
+    """Write the flange poses in the robot base (metres) and joint angles (radians) as CSV,
+    columns in the module docstring; all at once, an existing file only with ``overwrite``."""
     F = check_transforms(T_base_flange, "T_base_flange")
     qa = _check_q(q, F.shape[0])
     pf, qf = _pose_parts(F)
     header = ["index", *_POSE_COLUMNS]
     if qa is not None:
         header += [f"q{j + 1}_rad" for j in range(qa.shape[1])]
-    path = Path(path)
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        for i in range(F.shape[0]):
-            row = [str(i)] + [repr(float(x)) for x in (*pf[i], *qf[i])]
-            if qa is not None:
-                row += ["" if not np.isfinite(x) else repr(float(x)) for x in qa[i]]
-            w.writerow(row)
-    return path
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(header)
+    for i in range(F.shape[0]):
+        row = [str(i)] + [repr(float(x)) for x in (*pf[i], *qf[i])]
+        if qa is not None:
+            row += ["" if not np.isfinite(x) else repr(float(x)) for x in qa[i]]
+        w.writerow(row)
+    from handeye.io.output_folder import write_file
+
+    return write_file(path, buf.getvalue(), overwrite)
 
 
 def read_plan_csv(path: str | Path) -> PlanFile:

@@ -86,12 +86,17 @@ def write_plan_urscript(
     pause: str = "popup",
     dwell_s: float = 2.0,
     robot: str | None = None,
+    overwrite: bool = False,
 ) -> Path:
     """Write the plan as a URScript program (module docstring); returns the path.
 
     Parameters
     ----------
     path : str or Path
+        The file, written all at once (through a file beside it).
+    overwrite : bool
+        Replace an existing file (else it is refused with an InvalidArgumentError, before
+        anything is written).
     q : array_like, shape (N, 6)
         Joint angles in radians, in the controller's order (base, shoulder, elbow, wrist 1-3).
     joint_speed : float
@@ -130,9 +135,9 @@ def write_plan_urscript(
             else f"  sleep({_num(dwell)})",
         ]
     lines += ['  textmsg("handeye: all views captured")', "end", "handeye_capture()", ""]
-    path = Path(path)
-    path.write_text("\n".join(lines), encoding="utf-8")
-    return path
+    from handeye.io.output_folder import write_file
+
+    return write_file(path, "\n".join(lines), overwrite)
 
 
 def _yaml_dump(doc: dict[str, Any], header: str) -> str:
@@ -148,12 +153,17 @@ def write_plan_moveit(
     *,
     planning_group: str = "manipulator",
     robot: str | None = None,
+    overwrite: bool = False,
 ) -> Path:
     """Write the plan as MoveIt joint waypoints (YAML, module docstring); returns the path.
 
     Parameters
     ----------
     path : str or Path
+        The file, written all at once (through a file beside it).
+    overwrite : bool
+        Replace an existing file (else it is refused with an InvalidArgumentError, before
+        anything is written).
     q : array_like, shape (N, n)
         Joint angles in radians.
     joint_names : sequence of str, length n
@@ -183,9 +193,9 @@ def write_plan_moveit(
         ],
     }
     header = "# handeye capture plan as MoveIt joint waypoints, in visiting order (radians).\n"
-    path = Path(path)
-    path.write_text(_yaml_dump(doc, header), encoding="utf-8")
-    return path
+    from handeye.io.output_folder import write_file
+
+    return write_file(path, _yaml_dump(doc, header), overwrite)
 
 
 def trajectory_times(
@@ -227,6 +237,7 @@ def write_plan_trajectory(
     dwell_s: float = 2.0,
     lead_in_s: float = 5.0,
     frame_id: str = "",
+    overwrite: bool = False,
 ) -> Path:
     """Write the plan as a ROS 2 ``trajectory_msgs/msg/JointTrajectory`` in YAML (module
     docstring); returns the path.
@@ -234,6 +245,10 @@ def write_plan_trajectory(
     Parameters
     ----------
     path : str or Path
+        The file, written all at once (through a file beside it).
+    overwrite : bool
+        Replace an existing file (else it is refused with an InvalidArgumentError, before
+        anything is written).
     q : array_like, shape (N, n)
         Joint angles in radians.
     joint_names : sequence of str, length n
@@ -264,6 +279,6 @@ def write_plan_trajectory(
         "# handeye capture plan as a ROS 2 trajectory_msgs/msg/JointTrajectory: two points per\n"
         f"# view (arrive, leave after {dwell_s:g} s), joint speed limit {joint_speed:g} rad/s.\n"
     )
-    path = Path(path)
-    path.write_text(_yaml_dump(doc, header), encoding="utf-8")
-    return path
+    from handeye.io.output_folder import write_file
+
+    return write_file(path, _yaml_dump(doc, header), overwrite)
