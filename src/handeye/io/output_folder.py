@@ -81,9 +81,9 @@ def check_clear_of_inputs(out: str | Path, inputs: Sequence[Input], option: str 
             )
 
 
-def _fresh_name(path: Path, kind: str) -> Path:
-    """A name beside ``path`` that is not in use, hidden: ``.<name>.<kind>-<random>``."""
-    return path.with_name(f".{path.name[:_PREFIX_CHARS]}.{kind}-{secrets.token_hex(6)}")
+def _fresh_name(path: Path, kind: str, suffix: str = "") -> Path:
+    """A name beside ``path`` that is not in use, hidden: ``.<name>.<kind>-<random><suffix>``."""
+    return path.with_name(f".{path.name[:_PREFIX_CHARS]}.{kind}-{secrets.token_hex(6)}{suffix}")
 
 
 class _Lock:
@@ -388,7 +388,8 @@ class OutputFiles:
             if key in seen:
                 raise InvalidArgumentError(f"{o or p}: {p} is also {seen[key]}; give two files")
             seen[key] = o or str(p)
-        self.staged = [_fresh_name(p, "partial") for p, _ in self.paths]
+        # ".tmp": what a cleaner of stale temporary files (the detection cache's) recognises.
+        self.staged = [_fresh_name(p, "partial", ".tmp") for p, _ in self.paths]
 
     def __enter__(self) -> list[Path]:
         return list(self.staged)

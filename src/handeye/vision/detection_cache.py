@@ -20,9 +20,9 @@ a detection; it never fails a run.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
-import tempfile
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -140,28 +140,22 @@ class DetectionCache:
             "n_orientations": int(detection.n_orientations),
             "note": detection.note,
         }
-        directory = Path(self.directory)
-        tmp = None
+        from handeye.io.output_folder import write_file
+
+        buf = io.BytesIO()
         try:
-            directory.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=directory, prefix=".", suffix=".tmp")
-            with os.fdopen(fd, "wb") as fh:
-                np.savez_compressed(
-                    fh,
-                    meta=np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8),
-                    ids=np.asarray(detection.ids, dtype=np.int64),
-                    uv=np.asarray(detection.uv, dtype=np.float64),
-                    object_points=np.asarray(detection.object_points, dtype=np.float64),
-                    preview=np.asarray(preview, dtype=np.uint8),
-                )
-            os.replace(tmp, self._path(key))
+            np.savez_compressed(
+                buf,
+                meta=np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8),
+                ids=np.asarray(detection.ids, dtype=np.int64),
+                uv=np.asarray(detection.uv, dtype=np.float64),
+                object_points=np.asarray(detection.object_points, dtype=np.float64),
+                preview=np.asarray(preview, dtype=np.uint8),
+            )
+            Path(self.directory).mkdir(parents=True, exist_ok=True)
+            write_file(self._path(key), buf.getvalue(), overwrite=True)  # all at once
             return True
         except Exception:  # noqa: BLE001 - a read-only or full disk costs the next run only
-            if tmp is not None:
-                try:
-                    os.unlink(tmp)
-                except OSError:
-                    pass
             return False
 
     def evict(self) -> int:
