@@ -140,7 +140,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument(
         "--overwrite",
         action="store_true",
-        help="replace an --out folder that already holds files (as a whole)",
+        help="replace the output folder of an earlier handeye run (as a whole); a folder "
+        "holding files no handeye run wrote is refused, naming them",
     )
     p.add_argument(
         "--allow-outside-paths",
