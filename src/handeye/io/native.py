@@ -315,9 +315,9 @@ def save_native(
         "setup": str(dataset.setup),  # a plain str: yaml.safe_dump refuses str subclasses
         "robot_poses": {"file": "poses.csv", "convention": conv.to_dict()},
     }
-    tables = {"poses.csv": dataset.T_base_flange, "cam_target.csv": dataset.T_cam_target}
-    tables = {k: v for k, v in tables.items() if v is not None}
+    tables = {"poses.csv": dataset.T_base_flange}
     if dataset.T_cam_target is not None:
+        tables["cam_target.csv"] = dataset.T_cam_target
         cfg["cam_target_poses"] = {"file": "cam_target.csv", "convention": conv.to_dict()}
     copies = []
     if dataset.image_paths is not None:
