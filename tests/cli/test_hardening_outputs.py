@@ -358,3 +358,21 @@ def test_dataset_init_with_a_bad_camera_writes_nothing(tmp_path, capsys, K) -> N
         r"--camera .*cam\.yaml: camera: K must have fx, fy > 0",
     )
     assert _tree(ds) == before
+
+
+def test_planted_lock_and_marker_cannot_break_anything(tmp_path) -> None:
+    """A link planted as the lock file would have the lock truncate its target, and a FIFO as
+    the marker hang the check: the link is refused, the FIFO read as no marker (foreign)."""
+    mine = tmp_path / "bashrc"
+    mine.write_text("mine")
+    (tmp_path / ".out.lock").symlink_to(mine)
+    with pytest.raises(InvalidArgumentError, match=r"\.out\.lock is a symbolic link, not a lock"):
+        OutputFolder(tmp_path / "out")
+    assert mine.read_text() == "mine" and not (tmp_path / "out").exists()
+    (tmp_path / ".out.lock").unlink()
+    out = tmp_path / "out"
+    out.mkdir()
+    os.mkfifo(out / MARKER)
+    with pytest.raises(InvalidArgumentError, match=r"no handeye run wrote \(\.handeye-output"):
+        OutputFolder(out, overwrite=True)
+    assert [p.name for p in out.iterdir()] == [MARKER]

@@ -40,6 +40,9 @@ _PREFIX_CHARS = 100
 #: The file of an output folder listing what the run wrote (what ``overwrite`` may replace).
 MARKER = ".handeye-output.json"
 
+#: Largest marker read (a hostile one is not read at all: the folder counts as foreign).
+_MARKER_BYTES = 1 << 26
+
 #: Files named in a refusal, at most.
 _SHOWN = 5
 
@@ -101,14 +104,16 @@ class _Lock:
         except ImportError:  # pragma: no cover - Windows
             return
         for _ in range(3):  # another run may remove the file between our open and our flock
-            fd = os.open(self.file, os.O_RDWR | os.O_CREAT, 0o666)
+            fd = self._open(option)
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError:
+                holder = os.pread(fd, 20, 0).decode("ascii", "replace").strip()
                 os.close(fd)
+                pid = f"process {holder}, " if holder.isdigit() else ""
                 raise InvalidArgumentError(
-                    f"{option}: {path} is being written by another handeye run "
-                    f"({self._holder()}); wait for it to end, or choose another folder"
+                    f"{option}: {path} is being written by another handeye run ({pid}lock "
+                    f"{self.file}); wait for it to end, or choose another folder"
                 ) from None
             if self._same(fd):
                 os.ftruncate(fd, 0)
@@ -118,6 +123,26 @@ class _Lock:
             os.close(fd)
         raise InvalidArgumentError(f"{option}: cannot lock {self.file}; try again")
 
+    def _open(self, option: str) -> int:
+        """The lock file opened, never through a link nor onto anything but a plain file (a
+        planted link would have the lock truncate its target)."""
+        import stat
+
+        try:
+            fd = os.open(self.file, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK, 0o666)
+        except OSError as exc:
+            if not self.file.is_symlink():
+                raise
+            raise InvalidArgumentError(
+                f"{option}: {self.file} is a symbolic link, not a lock of handeye; remove it"
+            ) from exc
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise InvalidArgumentError(
+                f"{option}: {self.file} is not a plain file, not a lock of handeye; remove it"
+            )
+        return fd
+
     def _same(self, fd: int) -> bool:
         """Whether ``fd`` is still the file at :attr:`file` (not one removed meanwhile)."""
         try:
@@ -125,11 +150,6 @@ class _Lock:
         except OSError:
             return False
         return os.path.samestat(st, os.fstat(fd))
-
-    def _holder(self) -> str:
-        with contextlib.suppress(OSError, ValueError):
-            return f"process {int(self.file.read_text(encoding='ascii')[:20])}, lock {self.file}"
-        return f"lock {self.file}"
 
     def release(self) -> None:
         if self.fd is not None:
@@ -151,10 +171,11 @@ def _written_files(folder: Path) -> list[str]:
 def _foreign_entries(folder: Path) -> list[str]:
     """The entries of ``folder`` that its :data:`MARKER` does not list as a handeye run's
     (all of them without a readable marker); at most ``_SHOWN + 1``."""
+    marker, recorded = folder / MARKER, set()
     try:
-        text = (folder / MARKER).read_text(encoding="utf-8")[: 1 << 26]
-        recorded = set(json.loads(text)["files"])
-    except (OSError, ValueError, KeyError, TypeError):
+        if marker.is_file() and marker.stat().st_size <= _MARKER_BYTES:  # no FIFO, no device
+            recorded = set(json.loads(marker.read_bytes()[:_MARKER_BYTES])["files"])
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
         recorded = set()
     recorded.add(MARKER)
     foreign: list[str] = []
