@@ -373,6 +373,7 @@ def test_planted_lock_and_marker_cannot_break_anything(tmp_path) -> None:
     out = tmp_path / "out"
     out.mkdir()
     os.mkfifo(out / MARKER)
-    with pytest.raises(InvalidArgumentError, match=r"no handeye run wrote \(\.handeye-output"):
+    (out / "data.bin").write_bytes(b"mine")
+    with pytest.raises(InvalidArgumentError, match=r"no handeye run wrote \(data\.bin\)"):
         OutputFolder(out, overwrite=True)
-    assert [p.name for p in out.iterdir()] == [MARKER]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "data.bin"]
