@@ -26,6 +26,7 @@ from hypothesis import strategies as st
 
 from handeye.cli.main import main
 from handeye.io import Dataset, save_native
+from handeye.io.output_folder import MARKER
 from handeye.simulation import NoiseModel, random_camera_poses, simulate_capture
 from helpers import png_bytes
 
@@ -190,7 +191,7 @@ def _check_contract(code: int, err: str, out: Path) -> None:
     leftovers = [p.name for p in out.parent.iterdir() if p.name.startswith(".")]
     assert not leftovers, leftovers
     if code == 0:
-        assert {p.name for p in out.iterdir()} == OUTPUTS
+        assert {p.name for p in out.iterdir()} == OUTPUTS | {MARKER}
     else:
         assert code == 1, (code, err)
         assert err.count("\n") == 1 and err.startswith("handeye calibrate: error: "), err

@@ -21,6 +21,7 @@ and 0o666 less the umask), as any tool writing into a project folder.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 import secrets
@@ -98,6 +99,9 @@ class _Lock:
 
     def __init__(self, path: Path, option: str) -> None:
         self.file = path.with_name(f".{path.name[:_PREFIX_CHARS]}.lock")
+        if len(path.name) > _PREFIX_CHARS:  # two long names of one prefix: two locks
+            digest = hashlib.sha256(os.fsencode(path.name)).hexdigest()[:12]
+            self.file = path.with_name(f".{path.name[:_PREFIX_CHARS]}.{digest}.lock")
         self.fd: int | None = None
         try:
             import fcntl
