@@ -147,7 +147,6 @@ def test_overwrite_of_a_foreign_folder_is_refused(tmp_path, capsys, command) -> 
     out.mkdir()
     (out / "chapter1.tex").write_text("mine")
     (out / "result.json").write_text("{}")  # a file of that name is not a mark of ours
-    before = _tree(tmp_path)
     data = [str(_native(tmp_path / "d"))] if command == "calibrate" else []
     before = _tree(tmp_path)
     _fail(
