@@ -203,7 +203,16 @@ def _check_alt(alt: ArrayLike | None, shape: tuple[int, ...]) -> NDArray[np.floa
     """``T_cam_target_alt`` as an array of the board poses' shape (NaN allowed), or None."""
     if alt is None:
         return None
-    out = np.asarray(alt, dtype=float)
+    try:
+        raw = np.asarray(alt)
+    except ValueError as exc:  # ragged nesting
+        raise InvalidArgumentError(f"T_cam_target_alt: not an array ({exc})") from None
+    if raw.dtype.kind not in "fiu":  # a cast to float would drop an imaginary part, read text
+        raise InvalidArgumentError(
+            f"T_cam_target_alt: expected real numbers (NaN where none), got an array of "
+            f"{raw.dtype}"
+        )
+    out = raw.astype(float)
     if out.shape != shape:
         raise InvalidArgumentError(f"T_cam_target_alt: expected shape {shape}, got {out.shape}")
     return out

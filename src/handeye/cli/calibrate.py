@@ -321,8 +321,14 @@ def _camera_link_to_optical(args: argparse.Namespace) -> tuple[Any, str | None]:
             raise InvalidArgumentError(f"{given[0]} applies with --camera-urdf only")
         if values is None:
             return None, None
+        for label, v in zip(("X", "Y", "Z", "QX", "QY", "QZ", "QW"), values, strict=True):
+            if not np.isfinite(v):
+                raise InvalidArgumentError(
+                    f"--camera-link-to-optical: {label} = {v} is not a finite number: give x y z "
+                    "(m) qx qy qz qw"
+                )
         q = np.asarray(values[3:])
-        norm = float(np.linalg.norm(q)) if np.all(np.isfinite(values)) else float("nan")
+        norm = float(np.linalg.norm(q))
         if not abs(norm - 1.0) <= QUAT_NORM_TOL:
             raise InvalidArgumentError(
                 f"--camera-link-to-optical: quaternion (qx, qy, qz, qw) = {values[3:]} has norm "

@@ -133,6 +133,21 @@ def _unrounded(
     return np.where(fix[:, None, None], project_to_so3(R), R), np.where(fix, 0.0, dev)
 
 
+def _real_array(T: ArrayLike, name: str) -> NDArray[np.generic]:
+    """``T`` as an array of real numbers (integer or float), or an InvalidPoseError naming
+    ``name``: ragged nesting, complex numbers (whose imaginary part a cast to float drops),
+    booleans, strings (``"0.5_0"`` would read as 0.5) and objects are refused."""
+    try:
+        arr = np.asarray(T)
+    except (TypeError, ValueError) as exc:
+        raise InvalidPoseError(f"{name}: cannot be read as a numeric array ({exc})") from None
+    if arr.dtype.kind not in "fiu":
+        raise InvalidPoseError(
+            f"{name}: expected real numbers (float or integer), got an array of {arr.dtype}"
+        )
+    return arr
+
+
 def check_transforms(
     T: ArrayLike,
     name: str,
@@ -168,12 +183,10 @@ def check_transforms(
     Raises
     ------
     InvalidPoseError
-        Wrong shape, non-finite entries, last row not [0, 0, 0, 1], det < 0, not orthonormal.
+        Not real numbers (complex, boolean, string, object, ragged), wrong shape, non-finite
+        entries, last row not [0, 0, 0, 1], det < 0, not orthonormal.
     """
-    try:
-        T = np.array(T, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidPoseError(f"{name}: cannot be read as a numeric array ({exc})") from None
+    T = np.array(_real_array(T, name), dtype=float)
     if T.ndim != 3 or T.shape[1:] != (4, 4):
         raise InvalidPoseError(f"{name}: expected shape (N, 4, 4), got {T.shape}")
     if T.shape[0] < min_count:
@@ -209,7 +222,7 @@ def check_transform(
     T: ArrayLike, name: str, **kwargs: Unpack[_CheckOptions]
 ) -> NDArray[np.float64]:
     """Check one rigid transform (4, 4); the keywords are those of :func:`check_transforms`."""
-    arr = np.asarray(T)
+    arr = _real_array(T, name)
     if arr.shape != (4, 4):
         raise InvalidPoseError(f"{name}: expected shape (4, 4), got {arr.shape}")
     checked: NDArray[np.float64] = check_transforms(arr[None], name, _single=True, **kwargs)[0]

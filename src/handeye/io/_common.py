@@ -14,7 +14,7 @@ import yaml
 
 from handeye.errors import DatasetError
 from handeye.geometry.so3 import matrix_from_quat_wxyz
-from handeye.io.poses import QUAT_NORM_TOL, text_lines
+from handeye.io.poses import QUAT_NORM_TOL, parse_number, text_lines
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -104,11 +104,13 @@ def contained_path(root: Path, relative: Any, where: str, allow_outside: bool) -
 
 
 def number(value: Any, where: str) -> float:
-    """A finite float from a YAML/CSV value, or a DatasetError naming ``where``."""
+    """A finite float from a YAML/CSV value, or a DatasetError naming ``where``: a YAML number,
+    or text that :func:`~handeye.io.poses.parse_number` reads (``1e-05``, which YAML 1.1 leaves
+    a string), the same rule for every reader."""
     if isinstance(value, bool):
         raise DatasetError(f"{where}: expected a number, got {value!r}")
     try:
-        out = float(value)
+        out = parse_number(value.strip()) if isinstance(value, str) else float(value)
     except (TypeError, ValueError):
         raise DatasetError(f"{where}: expected a number, got {value!r}") from None
     if not math.isfinite(out):

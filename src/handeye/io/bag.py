@@ -23,6 +23,7 @@ Quaternions in the messages are ``(x, y, z, w)``; translations metres; stamps se
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -31,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.errors import DatasetError
+from handeye.errors import DatasetError, HandEyeError
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import matrix_from_quat_wxyz, quat_wxyz_from_xyzw
 from handeye.io.dataset import Dataset
@@ -74,8 +75,30 @@ def is_bag(path: str | Path) -> bool:
     )
 
 
-def _open_reader(path: Path) -> Any:
-    """An opened-later ``rosbags`` AnyReader of the bag, or a one-line error naming the extra."""
+#: Longest part of a bag library's own message quoted in an error (a damaged bag's can be long).
+_DETAIL_CHARS = 160
+
+
+@contextmanager
+def _bag_errors(path: Path) -> Iterator[None]:
+    """Every exception the bag library raises on a bag's structure (``rosbags``' own errors,
+    and the ``UnicodeDecodeError``, ``struct.error``, ``KeyError``, ``MemoryError``, ... that
+    random or truncated bytes provoke deep in it) as one DatasetError naming the file."""
+    try:
+        yield
+    except HandEyeError:
+        raise
+    except Exception as exc:
+        detail = " ".join(str(exc).split())[:_DETAIL_CHARS]
+        raise DatasetError(
+            f"{path}: not a readable ROS 1 or ROS 2 bag ({type(exc).__name__}: {detail}); a "
+            "recording cut short can be repaired with rosbag reindex (ROS 1) or ros2 bag reindex"
+        ) from None
+
+
+def _open_reader(stack: ExitStack, path: Path) -> Any:
+    """The bag opened (its headers and index read) as a ``rosbags`` AnyReader closed with
+    ``stack``, or a one-line error: the extra missing, or not a readable bag."""
     try:
         from rosbags.highlevel import AnyReader
         from rosbags.typesys import Stores, get_typestore
@@ -85,7 +108,9 @@ def _open_reader(path: Path) -> Any:
         ) from None
     # Bags without embedded message definitions (older ROS 2 ones) are read with Humble's.
     store = Stores.ROS1_NOETIC if path.suffix == ".bag" else Stores.ROS2_HUMBLE
-    return AnyReader([path], default_typestore=get_typestore(store))
+    with _bag_errors(path):
+        reader = AnyReader([path], default_typestore=get_typestore(store))
+        return stack.enter_context(reader)
 
 
 def _stamp(msg: Any) -> float:
@@ -144,10 +169,13 @@ def _check_topic(topics: dict[str, str], topic: str, types: tuple[str, ...], wha
         )
 
 
-def _messages(reader: Any, topics: tuple[str, ...]) -> Iterator[tuple[str, Any]]:
-    conns = [c for c in reader.connections if c.topic in topics]
-    for conn, _, raw in reader.messages(connections=conns):
-        yield conn.topic, reader.deserialize(raw, conn.msgtype)
+def _messages(reader: Any, path: Path, topics: tuple[str, ...]) -> Iterator[tuple[str, Any]]:
+    """``(topic, message)`` of every message on ``topics``, read and deserialised under
+    :func:`_bag_errors` (what the caller does with a message is not)."""
+    with _bag_errors(path):
+        conns = [c for c in reader.connections if c.topic in topics]
+        for conn, _, raw in reader.messages(connections=conns):
+            yield conn.topic, reader.deserialize(raw, conn.msgtype)
 
 
 def read_bag_streams(
@@ -174,48 +202,38 @@ def read_bag_streams(
         raise DatasetError(
             f"{path}: give --image-topic (with --camera-info-topic) or --target-pose-topic"
         )
-    reader = _open_reader(path)
-    try:
-        with reader:
+    with ExitStack() as stack:
+        reader = _open_reader(stack, path)
+        with _bag_errors(path):
             topics = {k: v.msgtype or "" for k, v in reader.topics.items()}
-            tf_topics = tuple(
-                t
-                for t, ty in topics.items()
-                if ty == TF_TYPE and t.strip("/") in ("tf", "tf_static")
+            counts = {k: int(v.msgcount) for k, v in reader.topics.items()}
+        tf_topics = tuple(
+            t for t, ty in topics.items() if ty == TF_TYPE and t.strip("/") in ("tf", "tf_static")
+        )
+        if not tf_topics:
+            raise DatasetError(
+                f"{path}: no /tf or /tf_static topic; the robot's poses are read from tf"
             )
-            if not tf_topics:
-                raise DatasetError(
-                    f"{path}: no /tf or /tf_static topic; the robot's poses are read from tf"
-                )
-            frame_topic = image_topic if image_topic is not None else target_pose_topic
-            assert frame_topic is not None
-            if image_topic is not None:
-                _check_topic(topics, image_topic, IMAGE_TYPES, "image-topic")
-            else:
-                _check_topic(topics, frame_topic, POSE_TYPES, "target-pose-topic")
-            if camera_info_topic is not None:
-                _check_topic(topics, camera_info_topic, (CAMERA_INFO_TYPE,), "camera-info-topic")
-            wanted = (
-                tf_topics + (frame_topic,) + ((camera_info_topic,) if camera_info_topic else ())
-            )
-            total = sum(reader.topics[t].msgcount for t in wanted)
-            return _read(
-                reader,
-                path,
-                topics,
-                tf_topics,
-                frame_topic,
-                image_topic is not None,
-                camera_info_topic,
-                total,
-                progress,
-            )
-    except DatasetError:
-        raise
-    except Exception as exc:  # rosbags' own errors: a damaged or unsupported bag
-        if type(exc).__module__.startswith("rosbags"):
-            raise DatasetError(f"{path}: cannot read the bag ({exc})") from None
-        raise
+        frame_topic = image_topic if image_topic is not None else target_pose_topic
+        assert frame_topic is not None
+        if image_topic is not None:
+            _check_topic(topics, image_topic, IMAGE_TYPES, "image-topic")
+        else:
+            _check_topic(topics, frame_topic, POSE_TYPES, "target-pose-topic")
+        if camera_info_topic is not None:
+            _check_topic(topics, camera_info_topic, (CAMERA_INFO_TYPE,), "camera-info-topic")
+        wanted = tf_topics + (frame_topic,) + ((camera_info_topic,) if camera_info_topic else ())
+        return _read(
+            reader,
+            path,
+            topics,
+            tf_topics,
+            frame_topic,
+            image_topic is not None,
+            camera_info_topic,
+            sum(counts[t] for t in wanted),
+            progress,
+        )
 
 
 def _read(
@@ -232,7 +250,7 @@ def _read(
     """The streams of an open bag: its tf, frame and camera_info messages, in one pass."""
     acc = _Collected(path, tf_topics, frame_topic, images)
     wanted = tf_topics + (frame_topic,) + ((camera_info_topic,) if camera_info_topic else ())
-    for k, (topic, msg) in enumerate(_messages(reader, wanted)):
+    for k, (topic, msg) in enumerate(_messages(reader, path, wanted)):
         if progress is not None and k % 200 == 0:
             progress(k, total)
         try:
@@ -505,9 +523,9 @@ def _estimate_offset(
 def _frames(s: BagStreams) -> Iterator[tuple[float, Any]]:
     """``(stamp, message)`` of every message on the bag's image topic, read again."""
     assert s.image_topic is not None
-    reader = _open_reader(s.path)
-    with reader:
-        for _, msg in _messages(reader, (s.image_topic,)):
+    with ExitStack() as stack:
+        reader = _open_reader(stack, s.path)
+        for _, msg in _messages(reader, s.path, (s.image_topic,)):
             yield _stamp(msg), msg
 
 

@@ -20,7 +20,7 @@ from handeye.errors import DatasetError
 from handeye.geometry.se3 import invert
 from handeye.io.dataset import Dataset
 from handeye.io.pose_stream import interpolate_pose_stream
-from handeye.io.poses import QUAT_NORM_TOL, _is_number, _read_lines
+from handeye.io.poses import QUAT_NORM_TOL, _is_number, _read_lines, parse_number
 from handeye.setup import Setup
 
 __all__ = ["interpolate_pose_stream", "load_ethz", "read_pose_stream"]
@@ -67,7 +67,7 @@ def read_pose_stream(path: str | Path) -> tuple[np.ndarray, np.ndarray, list[int
             )
         for j, f in enumerate(fields):
             try:
-                values[r, j] = float(f)
+                values[r, j] = parse_number(f)
             except ValueError:
                 raise DatasetError(
                     f"{path}: line {lineno}: column {names[j]}: {f!r} is not a number"

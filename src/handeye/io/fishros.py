@@ -16,7 +16,7 @@ import numpy as np
 
 from handeye.errors import DatasetError
 from handeye.io.dataset import Dataset
-from handeye.io.poses import PoseConvention, _split, poses_from_array, text_lines
+from handeye.io.poses import PoseConvention, _split, parse_number, poses_from_array, text_lines
 from handeye.setup import Setup
 
 __all__ = ["FISHROS_CONVENTION", "is_fishros_csv", "load_fishros"]
@@ -137,7 +137,7 @@ def _line_values(path: Path, lineno: int, kind: str, fields: list[str]) -> list[
     values = []
     for name, f in zip(("x", "y", "z", "rx", "ry", "rz"), fields[1:], strict=True):
         try:
-            v = float(f)
+            v = parse_number(f)
         except ValueError:
             raise DatasetError(
                 f"{path}: line {lineno}: column {name}: {f!r} is not a number"

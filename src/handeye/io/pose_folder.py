@@ -37,8 +37,10 @@ from handeye.errors import DatasetError
 from handeye.io.poses import (
     PoseConvention,
     check_pose_stack,
+    parse_number,
     read_named_pose_table,
     table_header,
+    text_lines,
 )
 
 __all__ = [
@@ -72,10 +74,13 @@ def read_pose_matrix(path: str | Path, unit: str = "m") -> np.ndarray:
         if p.suffix.lower() == ".npy":
             M = np.load(p, allow_pickle=False)
         else:
-            lines = [ln.split("#", 1)[0] for ln in p.read_text(encoding="utf-8").splitlines()]
-            M = np.array(" ".join(lines).replace(",", " ").replace(";", " ").split(), dtype=float)
+            lines = [ln.split("#", 1)[0] for ln in text_lines(p)]
+            fields = " ".join(lines).replace(",", " ").replace(";", " ").split()
+            M = np.array([parse_number(f) for f in fields], dtype=float)
     except (OSError, ValueError) as exc:
         raise DatasetError(f"{p}: cannot read a 4 x 4 matrix ({exc})") from None
+    if M.dtype.kind not in "fiu":
+        raise DatasetError(f"{p}: expected real numbers, got an array of {M.dtype}")
     M = np.asarray(M, dtype=float)
     if M.size != 16:
         raise DatasetError(f"{p}: expected a 4 x 4 matrix (16 numbers), got {M.size}")

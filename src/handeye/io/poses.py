@@ -29,6 +29,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -51,6 +52,7 @@ __all__ = [
     "array_from_poses",
     "check_pose_stack",
     "poses_from_array",
+    "parse_number",
     "read_named_pose_table",
     "table_header",
     "read_pose_table",
@@ -413,9 +415,34 @@ def array_from_poses(T: ArrayLike, convention: PoseConvention) -> np.ndarray:
 # files
 
 
+#: A number as text files write it: ASCII digits, an optional sign, point and exponent, or
+#: nan / inf / infinity (read, then refused as non-finite by the callers). Python's ``float``
+#: also takes ``0.5_0`` (0.50), other scripts' digits and surrounding whitespace.
+_NUMBER = re.compile(
+    r"[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|nan|inf|infinity)", re.IGNORECASE
+)
+
+
+def parse_number(text: str) -> float:
+    """The number a text field writes, for every text reader of :mod:`handeye.io`.
+
+    Stricter than ``float``: plain ASCII decimal notation only (``1``, ``-0.25``, ``.5``,
+    ``1e-05``; ``nan`` and ``inf`` are read for the caller to refuse as non-finite), the field
+    already stripped. Units are the caller's (the value is returned as written).
+
+    Raises
+    ------
+    ValueError
+        Anything else: ``0.5_0``, ``1,5``, ``0x10``, non-ASCII digits, blanks, a NUL.
+    """
+    if not _NUMBER.fullmatch(text):
+        raise ValueError(f"{text!r} is not a number")
+    return float(text)
+
+
 def _is_number(text: str) -> bool:
     try:
-        float(text)
+        parse_number(text)
     except ValueError:
         return False
     return True
@@ -443,8 +470,9 @@ def _read_lines(path: Path) -> list[tuple[int, list[str]]]:
 
 
 def text_lines(path: Path) -> list[str]:
-    """The lines of a UTF-8 text file (a leading byte-order mark dropped), or a DatasetError
-    naming the file, the line and the byte offset of the first byte that is not UTF-8."""
+    """The lines of a UTF-8 text file (a leading byte-order mark dropped, as Excel's "CSV UTF-8"
+    writes it), or a DatasetError naming the file, the line and the byte offset of the first
+    byte that is not UTF-8, or of a NUL byte."""
     data = path.read_bytes()
     try:
         text = data.decode("utf-8-sig")
@@ -454,6 +482,13 @@ def text_lines(path: Path) -> list[str]:
             f"{path}: line {line}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
             f"{exc.start}); save the file as UTF-8"
         ) from None
+    nul = data.find(b"\x00")
+    if nul >= 0:  # text has none; a field would read it as part of a number or a name
+        line = data[:nul].count(b"\n") + 1
+        raise DatasetError(
+            f"{path}: line {line}: a NUL byte (offset {nul}): not a text file, or one damaged; "
+            "save it as UTF-8 text"
+        )
     return text.splitlines()
 
 
@@ -720,7 +755,7 @@ def _fill_row(
         if c >= len(fields) or c < -len(fields):
             raise DatasetError(f"{path}: line {lineno}: no column {c} (row has {len(fields)})")
         try:
-            out[j] = float(fields[c])
+            out[j] = parse_number(fields[c])
         except ValueError:
             raise DatasetError(
                 f"{path}: line {lineno}: column {names[j]}: {fields[c]!r} is not a number"

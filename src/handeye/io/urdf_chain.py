@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.se3 import make_transform
 from handeye.io._common import did_you_mean
+from handeye.io.poses import parse_number
 
 __all__ = ["link_transform"]
 
@@ -31,7 +32,7 @@ def _origin(joint: ET.Element, where: str) -> NDArray[np.float64]:
     for key in ("xyz", "rpy"):
         text = "0 0 0" if origin is None else origin.get(key, "0 0 0")
         try:
-            v = [float(s) for s in text.split()]
+            v = [parse_number(s) for s in text.split()]
         except ValueError:
             v = []
         if len(v) != 3 or not np.all(np.isfinite(v)):
