@@ -18,6 +18,7 @@ from handeye.errors import DatasetError, InvalidPoseError, ResultFileError
 from handeye.geometry.so3 import quat_wxyz_from_matrix
 from handeye.io import load_dataset
 from handeye.io.result_file import SCHEMA_VERSION, load_result, pose_entry
+from helpers import png_bytes
 
 
 def _snapshot(root: Path) -> dict[str, bytes]:
@@ -382,3 +383,102 @@ def test_camera_link_to_optical_names_the_non_finite_number(
         rf"--camera-link-to-optical: {named} is not a finite number",
     )
     _no_partial(tmp_path, out)
+
+
+# ------------------------------------------------------------------ no temporary names
+
+
+def _damaged_image_bag(path: Path, monkeypatch) -> Path:
+    """A ROS 2 bag of 4 robot stops whose compressed frames (PNG) are cut short at 40 bytes."""
+    pytest.importorskip("rosbags")
+    import cv2
+
+    from handeye.geometry.se3 import invert
+    from handeye.io.bag_write import BagContent, write_bag
+    from handeye.simulation import default_ground_truth, random_camera_poses
+    from handeye.simulation.streams import stop_and_go
+
+    X, Y = default_ground_truth("eye_in_hand")
+    motion = stop_and_go(
+        Y @ random_camera_poses(4, np.random.default_rng(14)) @ invert(X), 0.4, 0.3
+    )
+    t_r = np.arange(0.0, motion.duration_s, 0.02)
+    t_c = np.arange(0.02, motion.duration_s - 0.05, 0.1)
+    content = BagContent(
+        tf=[
+            (float(t), "base_link", "tool0", T)
+            for t, T in zip(t_r, motion.pose_at(t_r), strict=True)
+        ],
+        images=[(float(t), np.full((48, 64), 128, np.uint8)) for t in t_c],
+        compressed=True,
+        camera={
+            "K": np.array([[50.0, 0, 32], [0, 50, 24], [0, 0, 1]]),
+            "dist": np.zeros(5),
+            "image_size": (64, 48),
+        },
+    )
+    encode = cv2.imencode
+    with monkeypatch.context() as m:
+        m.setattr(cv2, "imencode", lambda ext, img, *a: (True, encode(ext, img)[1][:40]))
+        return write_bag(path, content)
+
+
+def test_errors_name_the_bag_not_the_staging_folder(tmp_path, capsys, monkeypatch) -> None:
+    """A bag's frames are written into the staging --out, which goes with the error: the error
+    names the bag and the frame, not a file in that removed folder; the bag untouched."""
+    bag = _damaged_image_bag(tmp_path / "capture", monkeypatch)
+    before = _snapshot(bag)
+    out = tmp_path / "out"
+    argv = [
+        "calibrate",
+        str(bag),
+        "--out",
+        str(out),
+        "--image-topic",
+        "/camera/image_raw/compressed",
+        "--camera-info-topic",
+        "/camera/camera_info",
+        "--target",
+        "{type: chessboard, rows: 4, cols: 5, square_m: 0.02}",
+        *FAST,
+    ]
+    err = _fail(capsys, argv, rf"unreadable: {bag}: frame t\d+\.png: unreadable image")
+    assert ".partial-" not in err and "bag_images" not in err
+    assert _snapshot(bag) == before
+    _no_partial(tmp_path, out)
+
+
+def test_dataset_init_error_names_the_files_it_would_write(tmp_path, capsys, monkeypatch) -> None:
+    """dataset init reads its files back from temporary ones before writing them: an error
+    there names dataset.yaml / poses.csv, not the removed temporary files; nothing written."""
+    import handeye.io.native
+
+    folder = tmp_path / "set"
+    (folder / "images").mkdir(parents=True)
+    (folder / "poses").mkdir()
+    for i in range(3):
+        (folder / "images" / f"{i}.png").write_bytes(png_bytes(64, 48))
+        T = np.eye(4)
+        T[:3, 3] = [0.1 * i, 0.2, 0.3]
+        np.savetxt(folder / "poses" / f"{i}.txt", T)
+    before = _snapshot(folder)
+
+    def refuses(probe: Path):
+        table = probe.parent / yaml.safe_load(probe.read_text())["robot_poses"]["file"]
+        raise DatasetError(f"{table}: line 2: column x: '1,5' is not a number (via {probe})")
+
+    monkeypatch.setattr(handeye.io.native, "load_native", refuses)
+    argv = [
+        "dataset",
+        "init",
+        str(folder),
+        "--poses",
+        str(folder / "poses"),
+        "--target",
+        "{type: chessboard, rows: 4, cols: 5, square_m: 0.02}",
+    ]
+    err = _fail(
+        capsys, argv, rf"{folder / 'poses.csv'}: line 2: .* \(via {folder / 'dataset.yaml'}\)"
+    )
+    assert ".handeye-init-" not in err and "nothing was" in err
+    assert _snapshot(folder) == before

@@ -530,7 +530,7 @@ def _print_summary(result, name: str, verbose: bool, stream: IO[str]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from handeye.cli.recordings import reader_options
+    from handeye.cli.recordings import bag_frames_named, reader_options
     from handeye.errors import InvalidArgumentError
     from handeye.io import load_dataset
     from handeye.io.loaders import detect_format
@@ -549,7 +549,10 @@ def run(args: argparse.Namespace) -> int:
         options["every"] = args.every
     if args.setup is not None:  # a bag's is among reader_options'
         options["setup"] = args.setup
-    with OutputFolder(args.out, overwrite=args.overwrite) as folder:
+    with (
+        OutputFolder(args.out, overwrite=args.overwrite) as folder,
+        bag_frames_named(folder, args.dataset),
+    ):
         # After --out's checks (OutputFolder), as the data set's own errors come after them.
         options.update(reader_options(args, detect_format(args.dataset), folder))
         dataset = load_dataset(

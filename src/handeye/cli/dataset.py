@@ -461,7 +461,12 @@ def _write(found: _Found, cfg: dict[str, Any]) -> Path:
         write_pose_table(poses, found.T_base_flange, PRESETS["native"], names, "image")
         trial = {**cfg, "robot_poses": {**cfg["robot_poses"], "file": poses.name}}
         probe.write_text(yaml.safe_dump(trial, sort_keys=False), encoding="utf-8")
-        load_native(probe)  # what is written reads back
+        try:
+            load_native(probe)  # what is written reads back
+        except DatasetError as exc:  # named by the files it would have been, not the probes
+            message = str(exc).replace(str(probe), str(folder / "dataset.yaml"))
+            message = message.replace(str(poses), str(folder / "poses.csv"))
+            raise DatasetError(f"{message} (as it would be written; nothing was)") from None
         probe.write_text(yaml.safe_dump(cfg, sort_keys=False), encoding="utf-8")
         poses.replace(folder / "poses.csv")
         probe.replace(folder / "dataset.yaml")

@@ -12,6 +12,9 @@ The bag's images (or board poses) are paired with the tf chain from --base-frame
 from __future__ import annotations
 
 import argparse
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -149,3 +152,21 @@ def reader_options(args: argparse.Namespace, fmt: str, folder: Path) -> dict[str
         progress=make_progress(args.quiet),
     )
     return options
+
+
+@contextmanager
+def bag_frames_named(folder: Path, bag: str | Path) -> Iterator[None]:
+    """Errors raised inside as the same error naming a bag's frame by the bag, not by the file
+    it was written to in ``folder`` (the staging ``--out``, removed with the error): a frame
+    ``FOLDER/bag_images/t12.png`` is named ``BAG: frame t12.png`` (its stamp in nanoseconds)."""
+    from handeye.errors import HandEyeError
+
+    try:
+        yield
+    except HandEyeError as exc:
+        message = str(exc)
+        for staged in {str(folder / BAG_IMAGE_DIR), os.path.abspath(folder / BAG_IMAGE_DIR)}:
+            message = message.replace(staged + os.sep, f"{bag}: frame ")
+        if message == str(exc):
+            raise
+        raise type(exc)(message) from None
