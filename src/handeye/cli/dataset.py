@@ -524,14 +524,17 @@ def _target(text: str) -> dict:
     import yaml
 
     from handeye.errors import DatasetError
+    from handeye.io._common import NoAliasLoader, load_yaml
     from handeye.vision import target_from_dict
 
     p = Path(text)
-    src = p.read_text(encoding="utf-8") if p.is_file() else text
-    try:
-        d = yaml.safe_load(src)
-    except yaml.YAMLError as exc:
-        raise DatasetError(f"--target: invalid YAML ({exc})") from None
+    if p.is_file():  # the data set readers' YAML: size, encoding, NUL, aliases refused
+        d = load_yaml(p)
+    else:
+        try:
+            d = yaml.load(text, Loader=NoAliasLoader)  # noqa: S506 (a SafeLoader subclass)
+        except yaml.YAMLError as exc:
+            raise DatasetError(f"--target: invalid YAML ({exc})") from None
     if not isinstance(d, dict):
         raise DatasetError(
             f"--target: expected a mapping such as '{{type: chessboard, ...}}', got {d!r}"

@@ -52,6 +52,9 @@ __all__ = ["UrdfMatch", "UrdfRobot", "load_urdf"]
 CONTINUOUS_RANGE = 2.0 * np.pi
 #: Largest difference (m, rad) between the compiled chain and Pinocchio, or a built-in model.
 MATCH_TOL = 1e-9
+#: Farthest a joint's origin may lie from its parent link (metres): no robot arm's link is
+#: longer, and composing far larger offsets overflows.
+MAX_LINK_M = 100.0
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
 
@@ -324,7 +327,19 @@ def _compile(
             f"joint {model.names[joints[i]]!r}: limits [{lo[i]:.6g}, {hi[i]:.6g}] rad are not a "
             "finite range (lower < upper); fix the <limit> element"
         )
-    return np.array(origins), w, lo, hi
+    O = np.array(origins)
+    far = np.abs(O[:, :3, 3]).max(axis=1)
+    bad = np.flatnonzero(~(far <= MAX_LINK_M) | ~np.isfinite(O).all(axis=(1, 2)))
+    if bad.size:
+        i = int(bad[0])
+        where = f"joint {model.names[joints[i]]!r}" if i < len(joints) else "the tip link"
+        raise InvalidArgumentError(
+            f"{where}: origin {far[i]:.6g} m from its parent, beyond the {MAX_LINK_M:g} m of a "
+            "robot arm's link (or not finite); fix its <origin xyz>"
+        )
+    if not np.isfinite(w).all():
+        raise InvalidArgumentError("a joint axis on the chain is zero or not finite; fix <axis>")
+    return O, w, lo, hi
 
 
 def _pin_config(pin: Any, model: Any, joints: list[int], q: NDArray) -> NDArray:

@@ -294,7 +294,7 @@ class Charuco(Target):
                     f"dictionary: unknown OpenCV dictionary id {self.dictionary}"
                 )
             object.__setattr__(self, "dictionary", names[int(self.dictionary)])
-        if self.dictionary not in ARUCO_DICTIONARIES:
+        if not isinstance(self.dictionary, str) or self.dictionary not in ARUCO_DICTIONARIES:
             raise InvalidArgumentError(
                 f"dictionary: expected one of {sorted(ARUCO_DICTIONARIES)}, "
                 f"got {self.dictionary!r}"
@@ -432,7 +432,7 @@ class ArucoGrid(Target):
         object.__setattr__(self, "marker_m", _check_length("marker_m", self.marker_m))
         object.__setattr__(self, "gap_m", _check_length("gap_m", self.gap_m))
         object.__setattr__(self, "first_id", _check_count("first_id", self.first_id, 0))
-        if self.dictionary not in ARUCO_DICTIONARIES:
+        if not isinstance(self.dictionary, str) or self.dictionary not in ARUCO_DICTIONARIES:
             raise InvalidArgumentError(
                 f"dictionary: expected one of {sorted(ARUCO_DICTIONARIES)}, "
                 f"got {self.dictionary!r}"
@@ -556,7 +556,7 @@ def target_from_dict(d: dict[str, Any]) -> Chessboard | Charuco | CircleGrid | A
     kind = d["type"]
     if kind == "aprilgrid":
         return _aprilgrid(d)
-    if kind not in _TYPES:
+    if not isinstance(kind, str) or kind not in _TYPES:
         raise InvalidArgumentError(f"target type: expected one of {sorted(_TYPES)}, got {kind!r}")
     cls = _TYPES[kind]
     names = {f.name for f in fields(cls)}
