@@ -482,3 +482,50 @@ def test_dataset_init_error_names_the_files_it_would_write(tmp_path, capsys, mon
     )
     assert ".handeye-init-" not in err and "nothing was" in err
     assert _snapshot(folder) == before
+
+
+# ------------------------------------------------------------------ what the fuzz suite found
+
+
+@pytest.mark.parametrize(
+    ("content", "match"),
+    [
+        ("type: chessb\xe4rd\n".encode("latin-1"), r"target\.yaml: line 1: not UTF-8 text"),
+        (b"type: [chessboard]\nrows: 4\n", r"--target: target type: expected one of"),
+        (
+            b"{type: charuco, squares_x: 5, squares_y: 4, square_m: 0.03, marker_m: 0.02, "
+            b"dictionary: [DICT_5X5_100]}",
+            r"--target: dictionary: expected one of",
+        ),
+        (b"a: &x [1]\nb: *x\n", r"target\.yaml: invalid YAML \(line 1: YAML anchors and aliases"),
+    ],
+)
+def test_target_file_refusals(tmp_path, content, match) -> None:
+    """A --target file in Latin-1, with a list for its type or dictionary, or with YAML
+    aliases: a one-line error naming the file or the key (the fuzz suite found a
+    UnicodeDecodeError and a TypeError); the file untouched."""
+    from handeye.cli.dataset import _target
+
+    f = tmp_path / "target.yaml"
+    f.write_bytes(content)
+    with pytest.raises(handeye.HandEyeError, match=match):
+        _target(str(f))
+    assert f.read_bytes() == content
+
+
+def test_urdf_joint_origin_beyond_any_arm(tmp_path) -> None:
+    """plan --urdf's reader on a joint origin of 1e308 m (the fuzz suite found a RuntimeError
+    from the compiler's self-check): refused naming the joint."""
+    pytest.importorskip("pinocchio")
+    from handeye.errors import InvalidArgumentError
+    from handeye.kinematics import get_robot
+    from handeye.kinematics.urdf import load_urdf
+    from urdf_samples import model_urdf
+
+    text = model_urdf(get_robot("ur5e"))
+    start = text.index('<origin xyz="', text.index('name="joint_5"')) + len('<origin xyz="')
+    end = text.index('"', start)
+    f = tmp_path / "robot.urdf"
+    f.write_text(text[:start] + "1e308 1e308 1e308" + text[end:])
+    with pytest.raises(InvalidArgumentError, match=r"joint 'joint_5': origin 1e\+308 m"):
+        load_urdf(f, "base_link", "tool0")
