@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from test_hardening import FAST, _capture, _fail, _native, _no_partial
+from test_hardening import FAST, _capture, _edit_yaml, _fail, _native, _no_partial
 
 import handeye
 from handeye.errors import DatasetError, InvalidPoseError, ResultFileError
@@ -529,3 +529,21 @@ def test_urdf_joint_origin_beyond_any_arm(tmp_path) -> None:
     f.write_text(text[:start] + "1e308 1e308 1e308" + text[end:])
     with pytest.raises(InvalidArgumentError, match=r"joint 'joint_5': origin 1e\+308 m"):
         load_urdf(f, "base_link", "tool0")
+
+
+def test_yaml_numbers_as_text_follow_the_same_rule(tmp_path) -> None:
+    """A dataset.yaml whose camera matrix holds numbers as text reads them by the text readers'
+    rule: '600' reads, '6_00' (which numpy's cast reads as 600) and true are refused, naming
+    the key; the file untouched."""
+    root = _native(tmp_path / "d")
+    K = [["600", 0, 4], [0, 600, 3], [0, 0, 1]]
+    cam = {"K": K, "dist": [0, 0, 0, 0, 0], "image_size": [8, 6]}
+    _edit_yaml(root, lambda cfg: cfg.update(camera=cam))
+    assert load_dataset(root).camera["K"][0][0] == 600
+    for bad in ("6_00", True):
+        K[0][0] = bad
+        _edit_yaml(root, lambda cfg: cfg.update(camera=cam))
+        before = _snapshot(root)
+        with pytest.raises(DatasetError, match=r"camera: K: expected numbers"):
+            load_dataset(root)
+        assert _snapshot(root) == before

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from handeye.errors import DatasetError
-from handeye.io.poses import check_pose_stack
+from handeye.io.poses import check_pose_stack, parse_number
 from handeye.setup import Setup
 
 __all__ = ["SETUPS", "TARGET_TYPES", "Dataset"]
@@ -166,15 +166,28 @@ class Dataset:
         )
 
 
+def _holds_bool(value: Any) -> bool:
+    """Whether ``value`` is or nests a boolean (numpy would cast ``[true, 0]`` to ``[1, 0]``)."""
+    if isinstance(value, list | tuple):
+        return any(_holds_bool(v) for v in value)
+    return isinstance(value, bool | np.bool_)
+
+
 def _float_array(value: Any, where: str) -> np.ndarray:
-    """``value`` as a float array, or a DatasetError naming ``where`` and the value."""
+    """``value`` as a float array, or a DatasetError naming ``where`` and the value: numbers,
+    or text :func:`~handeye.io.poses.parse_number` reads (the rule of every reader; numpy's
+    cast would read ``"0.5_0"`` as 0.5); booleans refused."""
+    if isinstance(value, str) or value is None or _holds_bool(value):
+        raise DatasetError(f"{where}: expected numbers, got {value!r:.80}")
     try:
-        out = np.asarray(value, dtype=float)
+        raw = np.asarray(value)
+        if raw.dtype.kind == "U":
+            return np.vectorize(parse_number, otypes=[float])(raw)
+        if raw.dtype.kind not in "fiu":
+            raise ValueError(raw.dtype)
+        return raw.astype(float)
     except (TypeError, ValueError):
-        raise DatasetError(f"{where}: expected numbers, got {value!r}") from None
-    if isinstance(value, str) or value is None:
-        raise DatasetError(f"{where}: expected numbers, got {value!r}")
-    return out
+        raise DatasetError(f"{where}: expected numbers, got {value!r:.80}") from None
 
 
 def _check_camera(camera: dict[str, Any], name: str) -> dict[str, Any]:
