@@ -351,7 +351,8 @@ def test_api_refuses_arrays_of_other_kinds(kind, dtype) -> None:
         F = F + 1e-3j
     copy = F.copy()
     with pytest.raises(
-        InvalidPoseError, match=rf"^T_base_flange: expected real numbers .*{dtype}"
+        InvalidPoseError,
+        match=rf"^T_base_flange: cannot be read as a numeric array: expected real .*{dtype}",
     ):
         handeye.calibrate(F, cap.T_cam_target, "eye_in_hand", method="park")
     assert (F == copy).all()

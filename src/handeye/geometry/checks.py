@@ -143,7 +143,8 @@ def _real_array(T: ArrayLike, name: str) -> NDArray[np.generic]:
         raise InvalidPoseError(f"{name}: cannot be read as a numeric array ({exc})") from None
     if arr.dtype.kind not in "fiu":
         raise InvalidPoseError(
-            f"{name}: expected real numbers (float or integer), got an array of {arr.dtype}"
+            f"{name}: cannot be read as a numeric array: expected real numbers (float or "
+            f"integer), got an array of {arr.dtype}"
         )
     return arr
 

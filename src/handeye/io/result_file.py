@@ -105,7 +105,7 @@ def rpy_from_matrix(R: ArrayLike) -> NDArray[np.float64]:
     return np.array([np.arctan2(M[2, 1], M[1, 1]), pitch, yaw])
 
 
-def matrix_from_rpy(rpy: ArrayLike) -> NDArray[np.float64]:
+def _matrix_from_rpy(rpy: ArrayLike) -> NDArray[np.float64]:
     """The rotation (3, 3) ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` of roll, pitch, yaw (radians),
     the inverse of :func:`rpy_from_matrix`."""
     r, p, y = np.asarray(rpy, dtype=float)
@@ -378,7 +378,7 @@ def _pose_block(block: Any, name: str) -> NDArray[np.float64]:
         if off > AGREE_TOL:
             raise _disagree(f"{name}.{key}", "rotation, matrix entries", off)
     rpy = np.radians(_numbers(block.get("rpy_deg"), (3,), f"{name}.rpy_deg"))
-    off = float(np.abs(matrix_from_rpy(rpy) - R).max())
+    off = float(np.abs(_matrix_from_rpy(rpy) - R).max())
     if off > AGREE_TOL:
         raise _disagree(f"{name}.rpy_deg", "rotation, matrix entries", off)
     return T
