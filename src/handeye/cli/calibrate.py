@@ -322,8 +322,14 @@ def _camera_link_to_optical(args: argparse.Namespace) -> tuple[Any, str | None]:
             raise InvalidArgumentError(f"{given[0]} applies with --camera-urdf only")
         if values is None:
             return None, None
+        for label, v in zip(("X", "Y", "Z", "QX", "QY", "QZ", "QW"), values, strict=True):
+            if not np.isfinite(v):
+                raise InvalidArgumentError(
+                    f"--camera-link-to-optical: {label} = {v} is not a finite number: give x y z "
+                    "(m) qx qy qz qw"
+                )
         q = np.asarray(values[3:])
-        norm = float(np.linalg.norm(q)) if np.all(np.isfinite(values)) else float("nan")
+        norm = float(np.linalg.norm(q))
         if not abs(norm - 1.0) <= QUAT_NORM_TOL:
             raise InvalidArgumentError(
                 f"--camera-link-to-optical: quaternion (qx, qy, qz, qw) = {values[3:]} has norm "
@@ -525,7 +531,7 @@ def _print_summary(result, name: str, verbose: bool, stream: IO[str]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from handeye.cli.recordings import reader_options
+    from handeye.cli.recordings import bag_frames_named, reader_options
     from handeye.errors import InvalidArgumentError
     from handeye.io import load_dataset
     from handeye.io.loaders import detect_format
@@ -544,7 +550,10 @@ def run(args: argparse.Namespace) -> int:
         options["every"] = args.every
     if args.setup is not None:  # a bag's is among reader_options'
         options["setup"] = args.setup
-    with OutputFolder(args.out, args.overwrite, inputs=_named_inputs(args)) as folder:
+    with (
+        OutputFolder(args.out, args.overwrite, inputs=_named_inputs(args)) as folder,
+        bag_frames_named(folder, args.dataset),
+    ):
         # After --out's checks (OutputFolder), as the data set's own errors come after them.
         options.update(reader_options(args, detect_format(args.dataset), folder))
         dataset = load_dataset(

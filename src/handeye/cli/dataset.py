@@ -459,7 +459,12 @@ def _write(found: _Found, cfg: dict[str, Any], force: bool) -> Path:
             write_pose_table(poses, found.T_base_flange, PRESETS["native"], names, "image")
             trial = {**cfg, "robot_poses": {**cfg["robot_poses"], "file": poses.name}}
             yaml_tmp.write_text(yaml.safe_dump(trial, sort_keys=False), encoding="utf-8")
-            load_native(yaml_tmp)  # what is written reads back
+            try:
+                load_native(yaml_tmp)  # what is written reads back
+            except DatasetError as exc:  # named by the files it would be, not the staged ones
+                message = str(exc).replace(str(yaml_tmp), str(folder / "dataset.yaml"))
+                message = message.replace(str(poses), str(folder / "poses.csv"))
+                raise DatasetError(f"{message} (as it would be written; nothing was)") from None
             yaml_tmp.write_text(yaml.safe_dump(cfg, sort_keys=False), encoding="utf-8")
     except OSError as exc:
         raise DatasetError(f"{folder}: cannot write the data set ({exc.strerror})") from None
@@ -512,14 +517,17 @@ def _target(text: str) -> dict:
     import yaml
 
     from handeye.errors import DatasetError
+    from handeye.io._common import NoAliasLoader, load_yaml
     from handeye.vision import target_from_dict
 
     p = Path(text)
-    src = p.read_text(encoding="utf-8") if p.is_file() else text
-    try:
-        d = yaml.safe_load(src)
-    except yaml.YAMLError as exc:
-        raise DatasetError(f"--target: invalid YAML ({exc})") from None
+    if p.is_file():  # the data set readers' YAML: size, encoding, NUL, aliases refused
+        d = load_yaml(p)
+    else:
+        try:
+            d = yaml.load(text, Loader=NoAliasLoader)  # noqa: S506 (a SafeLoader subclass)
+        except yaml.YAMLError as exc:
+            raise DatasetError(f"--target: invalid YAML ({exc})") from None
     if not isinstance(d, dict):
         raise DatasetError(
             f"--target: expected a mapping such as '{{type: chessboard, ...}}', got {d!r}"
