@@ -122,15 +122,26 @@ def write_moveit(path: Path, cap: dict) -> Path:
     return path
 
 
+def write_moveit_pairs(path: Path, cap: dict) -> Path:
+    """The layout of MoveIt Calibration's solver test file (test/pose_samples.json): a JSON
+    list of [effector_wrt_world, object_wrt_sensor] pairs of nested 4 x 4 lists, which its
+    handeye_solver_test.cpp reads as root[i][0][m][n] and root[i][1][m][n]."""
+    pairs = [[F.tolist(), C.tolist()] for F, C in zip(cap["F"], cap["C"], strict=True)]
+    path.write_text(json.dumps(pairs))
+    return path
+
+
+#: Each sample file kind: (the format detect_format names, its writer).
 WRITERS = {
-    "easy_handeye": lambda p, cap, s: write_easy_handeye(p / "samples.yaml", cap, s),
-    "easy_handeye2": lambda p, cap, s: write_easy_handeye2(p / "my_calib.samples", cap, s),
-    "moveit_calibration": lambda p, cap, s: write_moveit(p / "samples.yaml", cap),
+    "easy_handeye": ("easy_handeye", lambda p, c, s: write_easy_handeye(p / "s.yaml", c, s)),
+    "easy_handeye2": ("easy_handeye2", lambda p, c, s: write_easy_handeye2(p / "a.samples", c, s)),
+    "moveit": ("moveit_calibration", lambda p, c, s: write_moveit(p / "samples.yaml", c)),
+    "moveit_json": ("moveit_calibration", lambda p, c, s: write_moveit_pairs(p / "p.json", c)),
 }
 
 
 def _given(tool: str, setup: Setup) -> dict:
-    """The setup option: easy_handeye2 stores it, the other two need it."""
+    """The setup option: easy_handeye2 stores it, the others need it."""
     return {} if tool == "easy_handeye2" else {"setup": setup}
 
 
@@ -140,8 +151,9 @@ def test_sample_files_read_as_the_true_capture(tmp_path, tool, setup):
     """Each tool's file is detected, read as the true T_base_flange / T_cam_target, and
     calibrates to the true X."""
     cap = capture(setup)
-    path = WRITERS[tool](tmp_path, cap, setup)
-    assert detect_format(path) == tool
+    kind, write = WRITERS[tool]
+    path = write(tmp_path, cap, setup)
+    assert detect_format(path) == kind
     data = load_dataset(path, **_given(tool, setup))
     assert data.setup is setup and data.view_names[:2] == ["sample01", "sample02"]
     np.testing.assert_allclose(data.T_base_flange, cap["F"], atol=EXACT)
@@ -281,3 +293,25 @@ def test_cli_calibrates_a_sample_file(tmp_path, capsys):
     np.testing.assert_allclose(result["T_base_cam"]["matrix"], cap["X"], atol=1e-6)
     assert main([*args, "--overwrite"]) == 1
     assert "does not store the setup" in capsys.readouterr().err
+
+
+def test_moveit_pairs_errors_name_what_the_file_holds(tmp_path):
+    """A pairs file with a 3 x 4 matrix, or a list of something else, is refused with a line
+    that says what the entry is, not a key the file never had."""
+    cap = capture(Setup.EYE_TO_HAND, n=3)
+    path = write_moveit_pairs(tmp_path / "p.json", cap)
+    pairs = json.loads(path.read_text())
+    pairs[1][1] = pairs[1][1][:3]
+    path.write_text(json.dumps(pairs))
+    with pytest.raises(DatasetError, match=r"p\.json: \[1\]: expected a pair .* a list of 2 "):
+        load_dataset(path, setup="eye_to_hand")
+    path.write_text(json.dumps([[1, 2, 3]]))
+    with pytest.raises(DatasetError, match="not a recognised data-set file"):
+        load_dataset(path, setup="eye_to_hand")
+    from handeye.io.capture_tools import load_moveit_samples
+
+    with pytest.raises(DatasetError, match=r"its first entry is a list of 3 item\(s\)"):
+        load_moveit_samples(path, setup="eye_to_hand")
+    path.write_text(json.dumps({"poses": []}))
+    with pytest.raises(DatasetError, match="a mapping of poses"):
+        load_moveit_samples(path, setup="eye_to_hand")

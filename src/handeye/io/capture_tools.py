@@ -35,7 +35,11 @@ MoveIt Calibration
     [16 numbers]}``, each a 4 x 4 matrix in row-major order: ``effector_wrt_world`` =
     ``lookupTransform(base, eef)`` = ``T_base_flange`` for both sensor mounts, and
     ``object_wrt_sensor`` = ``lookupTransform(sensor, object)`` = ``T_cam_target``. The file
-    does not store the sensor mount: the setup must be given.
+    does not store the sensor mount: the setup must be given. The solver's own test file
+    (``handeye_calibration_solver/test/pose_samples.json``) holds the same two transforms as a
+    JSON list of pairs ``[effector_wrt_world, object_wrt_sensor]``, each a nested 4 x 4 list
+    (its ``handeye_solver_test.cpp`` reads ``root[i][0]`` and ``root[i][1]`` that way); it is
+    read too.
 
 View names are ``sample01``, ``sample02``, ... in file order (the tools number samples from 1).
 """
@@ -67,7 +71,7 @@ __all__ = [
 #: The format names :func:`capture_tool_format` returns.
 CAPTURE_TOOL_FORMATS = ("easy_handeye", "easy_handeye2", "moveit_calibration")
 
-_SUFFIXES = (".yaml", ".yml", ".samples")
+_SUFFIXES = (".yaml", ".yml", ".samples", ".json")
 _EH2_TYPES = {"eye_in_hand": Setup.EYE_IN_HAND, "eye_on_base": Setup.EYE_TO_HAND}
 _MOVEIT_KEYS = ("effector_wrt_world", "object_wrt_sensor")
 
@@ -82,9 +86,7 @@ def capture_tool_format(path: Path) -> str | None:
     except DatasetError:
         return None
     if isinstance(doc, list):
-        first = doc[0] if doc else None
-        moveit = isinstance(first, dict) and any(k in first for k in _MOVEIT_KEYS)
-        return "moveit_calibration" if moveit else None
+        return "moveit_calibration" if _moveit_layout(doc) is not None else None
     if not isinstance(doc, dict):
         return None
     if _ros1_sample_list(doc) is not None:
@@ -314,15 +316,60 @@ def load_easy_handeye2_samples(path: str | Path, setup: Setup | str | None = Non
     return _dataset(path, kind, _robot_poses(robot, kind), cam, notes, frames=frames)
 
 
-def _matrices(items: list[Any], key: str, path: Path) -> np.ndarray:
-    """A stack (N, 4, 4) from MoveIt's row-major lists of 16 numbers under ``key``."""
-    rows = []
-    for i, item in enumerate(items):
-        where = f"{path}: [{i}].{key}"
+def _is_pair(item: Any) -> bool:
+    """True for ``[[4 rows], [4 rows]]``: a pair of nested 4 x 4 lists (the JSON layout)."""
+    return (
+        isinstance(item, list)
+        and len(item) == 2
+        and all(isinstance(m, list) and len(m) == 4 for m in item)
+    )
+
+
+def _moveit_layout(doc: list[Any]) -> str | None:
+    """``"samples"`` (the saved YAML's mappings), ``"pairs"`` (the solver test's JSON pairs)
+    or None, from the first entry of a list."""
+    first = doc[0] if doc else None
+    if isinstance(first, dict) and any(k in first for k in _MOVEIT_KEYS):
+        return "samples"
+    return "pairs" if _is_pair(first) else None
+
+
+def _described(value: Any) -> str:
+    """What an entry is, for a message about what the file holds instead."""
+    if isinstance(value, dict):
+        keys = ", ".join(map(str, list(value)[:4])) + (", ..." if len(value) > 4 else "")
+        return f"a mapping of {keys or 'no keys'}"
+    if isinstance(value, list):
+        return f"a list of {len(value)} item(s)"
+    return f"{type(value).__name__} {value!r:.40}"
+
+
+def _flat16(item: Any, key: str, layout: str, where: str) -> list[float]:
+    """The 16 numbers of one matrix, row-major, in either layout."""
+    if layout == "samples":
         values = item.get(key) if isinstance(item, dict) else None
         if not isinstance(values, list) or len(values) != 16:
-            raise DatasetError(f"{where}: expected a list of 16 numbers (4 x 4, row-major)")
-        rows.append([number(v, f"{where}[{j}]") for j, v in enumerate(values)])
+            found = _described(values if isinstance(item, dict) else item)
+            raise DatasetError(
+                f"{where}: expected a list of 16 numbers (4 x 4, row-major), found {found}"
+            )
+    else:
+        rows = item[_MOVEIT_KEYS.index(key)] if _is_pair(item) else None
+        if rows is None or not all(isinstance(r, list) and len(r) == 4 for r in rows):
+            raise DatasetError(
+                f"{where}: expected a pair [effector_wrt_world, object_wrt_sensor] of 4 x 4 "
+                f"nested lists, found {_described(item)}"
+            )
+        values = [v for r in rows for v in r]
+    return [number(v, f"{where}[{j}]") for j, v in enumerate(values)]
+
+
+def _matrices(items: list[Any], key: str, path: Path, layout: str) -> np.ndarray:
+    """A stack (N, 4, 4) of MoveIt's ``key`` transforms from either layout."""
+    rows = []
+    for i, item in enumerate(items):
+        where = f"{path}: [{i}].{key}" if layout == "samples" else f"{path}: [{i}]"
+        rows.append(_flat16(item, key, layout, where))
     try:
         return check_pose_stack(np.array(rows).reshape(-1, 4, 4), key)
     except InvalidPoseError as exc:
@@ -335,7 +382,8 @@ def load_moveit_samples(path: str | Path, setup: Setup | str | None = None) -> D
     Parameters
     ----------
     path : str or Path
-        The YAML list of ``effector_wrt_world`` / ``object_wrt_sensor`` matrices.
+        The YAML list of ``effector_wrt_world`` / ``object_wrt_sensor`` matrices, or the JSON
+        list of ``[effector_wrt_world, object_wrt_sensor]`` nested 4 x 4 pairs.
     setup : Setup or {"eye_in_hand", "eye_to_hand"}
         Required: the file does not store the sensor mount. The transforms are the same for
         both (``T_base_flange``, ``T_cam_target``); the setup says which X is sought.
@@ -353,12 +401,16 @@ def load_moveit_samples(path: str | Path, setup: Setup | str | None = None) -> D
     """
     path = Path(path)
     doc = load_yaml(path)
-    if not isinstance(doc, list):
+    layout = _moveit_layout(doc) if isinstance(doc, list) else None
+    if layout is None:
+        listed = isinstance(doc, list) and doc
+        found = f"its first entry is {_described(doc[0])}" if listed else _described(doc)
         raise DatasetError(
-            f"{path}: expected a YAML list of samples (effector_wrt_world, object_wrt_sensor)"
+            f"{path}: expected a list of samples (mappings of effector_wrt_world and "
+            f"object_wrt_sensor, or [4 x 4, 4 x 4] pairs); {found}"
         )
-    robot = _matrices(doc, "effector_wrt_world", path)
-    cam = _matrices(doc, "object_wrt_sensor", path)
+    robot = _matrices(doc, "effector_wrt_world", path, layout)
+    cam = _matrices(doc, "object_wrt_sensor", path, layout)
     kind = _resolve_setup(path, None, setup, "MoveIt Calibration saves no sensor mount type")
     notes = [
         "MoveIt Calibration samples: effector_wrt_world = T_base_flange, "
