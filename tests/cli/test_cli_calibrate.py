@@ -21,7 +21,8 @@ FILES = (
     "result.yaml",
     "result_easy_handeye2.yaml",
     "handeye_calibration.launch.py",
-    "handeye_joint.urdf",
+    "handeye_calibration.urdf",
+    "handeye_calibration.urdf.xacro",
     "report.html",
 )
 

@@ -82,7 +82,7 @@ def test_exit_code_follows_the_verdict(tmp_path, capsys, served, quality, extra,
     assert result.verdict.level == ("good" if quality == "good" else "do not use")
     out = tmp_path / "o"
     assert main(["calibrate", str(main_file), "--out", str(out), *ARGS, *extra]) == code
-    assert (out / "result.json").is_file() and (out / "handeye_joint.urdf").is_file()
+    assert (out / "result.json").is_file() and (out / "handeye_calibration.urdf").is_file()
 
 
 def test_exit_codes_1_and_2_and_the_help(tmp_path, capsys):

@@ -41,7 +41,8 @@ OUTPUTS = {
     "result.yaml",
     "result_easy_handeye2.yaml",
     "handeye_calibration.launch.py",
-    "handeye_joint.urdf",
+    "handeye_calibration.urdf",
+    "handeye_calibration.urdf.xacro",
 }
 
 

@@ -37,7 +37,8 @@ OUTPUTS = {
     "result.yaml",
     "result_easy_handeye2.yaml",
     "handeye_calibration.launch.py",
-    "handeye_joint.urdf",
+    "handeye_calibration.urdf",
+    "handeye_calibration.urdf.xacro",
 }
 # The cheap run: one refiner, and a closed form reported, whose bootstrap is one batched solve;
 # FAST_REFINED reports the method of the lowest spread, here the refined one, whose bootstrap

@@ -90,28 +90,39 @@ def test_urdf_file_is_well_formed_and_rebuilds_x(tmp_path, X, setup):
     (joint,) = robot.joints
     assert joint.type == "fixed" and joint.child == "camera_optical_frame"
     assert joint.parent == ("tool0" if setup == "eye_in_hand" else "base_link")
+    # Standalone: both links are there, and the tree's root is the parent.
+    assert sorted(link.name for link in robot.links) == sorted([joint.parent, joint.child])
+    assert robot.get_root() == joint.parent
     xyz = " ".join(map(repr, joint.origin.xyz))
     rpy = " ".join(map(repr, joint.origin.rpy))
     np.testing.assert_allclose(_origin_matrix(xyz, rpy), X, atol=1e-12)
     np.testing.assert_allclose(rpy_from_transform(X), joint.origin.rpy, atol=0)
 
 
-def test_urdf_file_joins_a_robot_through_xacro_include(tmp_path, X):
-    """xacro:include of the file adds its joint to the including robot (xacro inserts the
-    children of the included root), and the processed robot parses with urdf_parser_py."""
+@pytest.mark.parametrize(
+    ("call", "parent", "child"),
+    [
+        ('<xacro:handeye_camera_mount parent="flange" child="cam_link"/>', "flange", "cam_link"),
+        ("<xacro:handeye_camera_mount/>", "tool0", "cam"),
+    ],
+)
+def test_xacro_macro_joins_a_robot(tmp_path, X, call, parent, child):
+    """xacro:include of the macro file, then a call with parent / child (or their defaults,
+    the calibration's frames), adds one fixed joint at X to the including robot; the processed
+    robot parses with urdf_parser_py."""
     import xacro
     from urdf_parser_py.urdf import URDF
 
-    write_ros_files(X, "eye_in_hand", tmp_path, RosFrames(flange="tool0", camera="cam"))
+    paths = write_ros_files(X, "eye_in_hand", tmp_path, RosFrames(flange="tool0", camera="cam"))
     main = tmp_path / "robot.urdf.xacro"
     main.write_text(
         '<?xml version="1.0"?>\n<robot name="cell" xmlns:xacro="http://www.ros.org/wiki/xacro">'
-        '<link name="tool0"/><link name="cam"/>'
-        f'<xacro:include filename="{tmp_path / "handeye_joint.urdf"}"/></robot>'
+        f'<link name="{parent}"/><link name="{child}"/>'
+        f'<xacro:include filename="{paths["xacro"]}"/>{call}</robot>'
     )
     robot = URDF.from_xml_string(xacro.process_file(str(main)).toxml())
-    assert [j.name for j in robot.joints] == ["handeye_camera_joint"]
-    assert robot.get_chain("tool0", "cam", links=False) == ["handeye_camera_joint"]
+    assert [j.name for j in robot.joints] == [f"{child}_handeye_joint"]
+    assert robot.get_chain(parent, child, links=False) == [f"{child}_handeye_joint"]
     o = robot.joints[0].origin
     T = _origin_matrix(" ".join(map(repr, o.xyz)), " ".join(map(repr, o.rpy)))
     np.testing.assert_allclose(T, X, atol=1e-12)

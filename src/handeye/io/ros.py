@@ -18,8 +18,9 @@ External conventions translated here (and nowhere else):
   publisher looks for ``~/.ros/easy_handeye/<name>.yaml``, ``<name>`` being
   ``<namespace_prefix>_eye_on_hand`` or ``_eye_on_base``); easy_handeye2 (ROS 2) stores
   ``parameters`` and ``transform: {translation: {x, y, z}, rotation: {x, y, z, w}}``;
-- the URDF file is a ``<robot>`` holding one fixed joint, so that ``xacro:include`` (which
-  inserts the children of the included file's root) adds the joint to the user's robot.
+- the URDF file is a standalone ``<robot>`` (both links and the fixed joint); the xacro file
+  defines a macro with ``parent`` / ``child`` parameters that adds the joint to the user's
+  robot (``xacro:include`` then a call of the macro).
 """
 
 from __future__ import annotations
@@ -42,18 +43,20 @@ from handeye.setup import Setup
 
 __all__ = [
     "FRAME_NAME_PATTERN",
-    "frame_name_error",
+    "XACRO_MACRO",
     "RosExport",
     "RosFrames",
     "default_namespace",
     "easy_handeye2_dict",
     "easy_handeye_dict",
+    "frame_name_error",
     "launch_file_text",
     "published_transform",
     "quat_xyzw_from_transform",
     "rpy_from_transform",
     "urdf_joint_text",
     "write_ros_files",
+    "xacro_macro_text",
 ]
 
 
@@ -297,6 +300,23 @@ _URDF_LINK_NOTE = (
 )
 
 
+def _origin(X: np.ndarray) -> str:
+    """A URDF ``<origin>`` of X: translation (metres) and fixed-axis roll, pitch, yaw (radians),
+    each number as ``repr`` prints it (round-trips to the last bit)."""
+    xyz = " ".join(f"{float(v)!r}" for v in X[:3, 3])
+    rpy = " ".join(f"{v!r}" for v in rpy_from_transform(X))
+    return f'<origin xyz="{xyz}" rpy="{rpy}"/>'
+
+
+def _urdf_comment(setup: Setup, parent: str, child: str, use: str, child_is_link: bool) -> str:
+    """The leading comment of the URDF files (well-formed: it holds no ``--``)."""
+    return (
+        f"<!-- Hand-eye calibration ({setup}) written by handeye: the pose of {child} in "
+        f"{parent}.\n     {use}\n"
+        f"{_URDF_LINK_NOTE if child_is_link else _URDF_OPTICAL_NOTE} -->\n"
+    )
+
+
 def urdf_joint_text(
     X: ArrayLike,
     setup: Setup | str,
@@ -304,32 +324,75 @@ def urdf_joint_text(
     name: str = "handeye",
     child_is_link: bool = False,
 ) -> str:
-    """A URDF ``<robot>`` holding one fixed joint that places the camera frame at X.
+    """A standalone URDF ``<robot>``: the two links and one fixed joint placing the camera frame
+    at X in its parent (flange eye-in-hand, base eye-to-hand).
 
-    ``xacro:include`` adds the joint to the including robot (xacro inserts the children of the
-    included root); the joint's ``origin`` holds X's translation (metres) and fixed-axis roll,
-    pitch, yaw (radians). The file is well-formed XML: its comment holds no ``--``.
-    ``child_is_link``: X is already the camera link's pose (:func:`published_transform`).
+    It loads by itself (``robot_state_publisher``, RViz, ``urdf_parser_py``) to show or publish
+    the calibrated mount; to add the mount to a robot that already has both links, use the
+    macro of :func:`xacro_macro_text`. The joint's ``origin`` holds X's translation (metres) and
+    fixed-axis roll, pitch, yaw (radians). ``child_is_link``: X is already the camera link's
+    pose (:func:`published_transform`).
     """
     setup = Setup.parse(setup)
     X = check_transform(X, "X")
-    xyz = " ".join(f"{float(v)!r}" for v in X[:3, 3])
-    rpy = " ".join(f"{v!r}" for v in rpy_from_transform(X))
-    joint = quoteattr(f"{name}_camera_joint")
     parent, child = frames.parent(setup), frames.camera
+    use = (
+        "Load it by itself (robot_state_publisher, RViz); to add the mount to your robot, use\n"
+        "     handeye_calibration.urdf.xacro."
+    )
     return (
         '<?xml version="1.0"?>\n'
-        f"<!-- Hand-eye calibration ({setup}) written by handeye: the pose of {child} in "
-        f"{parent}.\n"
-        '     Use: <xacro:include filename="handeye_joint.urdf"/> inside your robot\'s xacro\n'
-        f'     (both links must exist there: add <link name="{child}"/> if it lacks it).\n'
-        f"{_URDF_LINK_NOTE if child_is_link else _URDF_OPTICAL_NOTE} -->\n"
-        '<robot name="handeye_calibration">\n'
-        f'  <joint name={joint} type="fixed">\n'
+        + _urdf_comment(setup, parent, child, use, child_is_link)
+        + '<robot name="handeye_calibration">\n'
+        f"  <link name={quoteattr(parent)}/>\n"
+        f"  <link name={quoteattr(child)}/>\n"
+        f'  <joint name={quoteattr(f"{name}_camera_joint")} type="fixed">\n'
         f"    <parent link={quoteattr(parent)}/>\n"
         f"    <child link={quoteattr(child)}/>\n"
-        f'    <origin xyz="{xyz}" rpy="{rpy}"/>\n'
+        f"    {_origin(X)}\n"
         "  </joint>\n"
+        "</robot>\n"
+    )
+
+
+#: The name of the macro in ``handeye_calibration.urdf.xacro``.
+XACRO_MACRO = "handeye_camera_mount"
+
+
+def xacro_macro_text(
+    X: ArrayLike,
+    setup: Setup | str,
+    frames: RosFrames,
+    child_is_link: bool = False,
+) -> str:
+    """A xacro file defining the macro :data:`XACRO_MACRO` with parameters ``parent`` and
+    ``child`` (defaults: the calibration's frames): one fixed joint ``${child}_handeye_joint``
+    placing ``child`` at X in ``parent`` (metres, fixed-axis rpy in radians).
+
+    Use: ``<xacro:include filename=".../handeye_calibration.urdf.xacro"/>`` then
+    ``<xacro:handeye_camera_mount parent="tool0" child="camera_link"/>`` in a robot that has
+    both links. ``child_is_link``: X is already the camera link's pose.
+    """
+    setup = Setup.parse(setup)
+    X = check_transform(X, "X")
+    parent, child = frames.parent(setup), frames.camera
+    use = (
+        '<xacro:include filename=".../handeye_calibration.urdf.xacro"/>, then\n'
+        f'     <xacro:{XACRO_MACRO} parent="{parent}" child="{child}"/> in a robot that has both '
+        "links."
+    )
+    params = quoteattr(f"parent:={parent} child:={child}")
+    return (
+        '<?xml version="1.0"?>\n'
+        + _urdf_comment(setup, parent, child, use, child_is_link)
+        + '<robot xmlns:xacro="http://www.ros.org/wiki/xacro">\n'
+        f'  <xacro:macro name="{XACRO_MACRO}" params={params}>\n'
+        '    <joint name="${child}_handeye_joint" type="fixed">\n'
+        '      <parent link="${parent}"/>\n'
+        '      <child link="${child}"/>\n'
+        f"      {_origin(X)}\n"
+        "    </joint>\n"
+        "  </xacro:macro>\n"
         "</robot>\n"
     )
 
@@ -345,7 +408,8 @@ def write_ros_files(
     namespace: str | None = None,
 ) -> dict[str, Path]:
     """Write ``result.yaml`` (easy_handeye), ``result_easy_handeye2.yaml``,
-    ``handeye_calibration.launch.py`` and ``handeye_joint.urdf`` into ``out_dir``.
+    ``handeye_calibration.launch.py``, ``handeye_calibration.urdf`` (standalone) and
+    ``handeye_calibration.urdf.xacro`` (a macro) into ``out_dir``.
 
     Each file publishes ``frames.camera`` at :func:`published_transform` of X (metres): X itself,
     or the camera link's pose ``X @ inv(T_camlink_cam)`` when ``T_camlink_cam`` (the optical
@@ -355,7 +419,8 @@ def write_ros_files(
     Returns
     -------
     dict of str to Path
-        The written files by kind (``"yaml"``, ``"yaml2"``, ``"launch"``, ``"urdf"``).
+        The written files by kind (``"yaml"``, ``"yaml2"``, ``"launch"``, ``"urdf"``,
+        ``"xacro"``).
     """
     setup = Setup.parse(setup)
     frames = frames or RosFrames()
@@ -366,7 +431,8 @@ def write_ros_files(
         "yaml": out / "result.yaml",
         "yaml2": out / "result_easy_handeye2.yaml",
         "launch": out / "handeye_calibration.launch.py",
-        "urdf": out / "handeye_joint.urdf",
+        "urdf": out / "handeye_calibration.urdf",
+        "xacro": out / "handeye_calibration.urdf.xacro",
     }
     paths["yaml"].write_text(
         yaml.safe_dump(easy_handeye_dict(X, setup, frames, namespace), sort_keys=False),
@@ -377,6 +443,7 @@ def write_ros_files(
         encoding="utf-8",
     )
     paths["launch"].write_text(launch_file_text(X, setup, frames), encoding="utf-8")
-    urdf = urdf_joint_text(X, setup, frames, child_is_link=T_camlink_cam is not None)
-    paths["urdf"].write_text(urdf, encoding="utf-8")
+    link = T_camlink_cam is not None
+    paths["urdf"].write_text(urdf_joint_text(X, setup, frames, child_is_link=link), "utf-8")
+    paths["xacro"].write_text(xacro_macro_text(X, setup, frames, child_is_link=link), "utf-8")
     return paths
