@@ -131,12 +131,28 @@ def write_moveit_pairs(path: Path, cap: dict) -> Path:
     return path
 
 
+def write_camodocal(path: Path, cap: dict, count: int | None = None) -> Path:
+    """handeye_calib_camodocal's TransformPairsInput.yml, written as its node writes it: with
+    OpenCV's FileStorage, frameCount then T1_i (lookup(base, EE)) and T2_i (lookup(camera,
+    marker)) as 4 x 4 double matrices."""
+    import cv2
+
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_WRITE)
+    fs.write("frameCount", len(cap["F"]) if count is None else count)
+    for i, (F, C) in enumerate(zip(cap["F"], cap["C"], strict=True)):
+        fs.write(f"T1_{i}", F)
+        fs.write(f"T2_{i}", C)
+    fs.release()
+    return path
+
+
 #: Each sample file kind: (the format detect_format names, its writer).
 WRITERS = {
     "easy_handeye": ("easy_handeye", lambda p, c, s: write_easy_handeye(p / "s.yaml", c, s)),
     "easy_handeye2": ("easy_handeye2", lambda p, c, s: write_easy_handeye2(p / "a.samples", c, s)),
     "moveit": ("moveit_calibration", lambda p, c, s: write_moveit(p / "samples.yaml", c)),
     "moveit_json": ("moveit_calibration", lambda p, c, s: write_moveit_pairs(p / "p.json", c)),
+    "camodocal": ("camodocal", lambda p, c, s: write_camodocal(p / "TransformPairsInput.yml", c)),
 }
 
 
@@ -315,3 +331,40 @@ def test_moveit_pairs_errors_name_what_the_file_holds(tmp_path):
     path.write_text(json.dumps({"poses": []}))
     with pytest.raises(DatasetError, match="a mapping of poses"):
         load_moveit_samples(path, setup="eye_to_hand")
+
+
+def test_camodocal_errors_name_what_the_file_holds(tmp_path):
+    """A frameCount above the pairs written, a file without frameCount and a missing setup are
+    one-line errors naming the key and what the file has; another FileStorage file (a camera
+    file) is not taken for a pairs file."""
+    import cv2
+
+    from handeye.io.capture_tools import load_camodocal_pairs
+
+    cap = capture(Setup.EYE_TO_HAND, n=3)
+    path = write_camodocal(tmp_path / "pairs.yml", cap, count=4)
+    with pytest.raises(DatasetError, match=r"pairs\.yml: T1_3: expected .* found missing; the "):
+        load_dataset(path, setup="eye_to_hand")
+    with pytest.raises(DatasetError, match="handeye_calib_camodocal saves no setup.*--setup"):
+        load_dataset(write_camodocal(path, cap))
+    fs = cv2.FileStorage(str(tmp_path / "camera.yml"), cv2.FILE_STORAGE_WRITE)
+    fs.write("camera_matrix", np.eye(3))
+    fs.release()
+    with pytest.raises(DatasetError, match="not a recognised data-set file"):
+        detect_format(tmp_path / "camera.yml")
+    with pytest.raises(DatasetError, match="expected frameCount .* the file has camera_matrix"):
+        load_camodocal_pairs(tmp_path / "camera.yml", setup="eye_to_hand")
+
+
+def test_camodocal_opencv3_header(tmp_path):
+    """The ``%YAML:1.0`` header without ``---`` that OpenCV 2 and 3 wrote (the tool's own
+    example file holds it) reads as the same pairs."""
+    cap = capture(Setup.EYE_IN_HAND, n=4)
+    path = write_camodocal(tmp_path / "TransformPairsInput.yml", cap)
+    text = path.read_text()
+    assert text.startswith("%YAML 1.2\n---\n")
+    path.write_text("%YAML:1.0\n" + text.split("---\n", 1)[1])
+    assert detect_format(path) == "camodocal"
+    data = load_dataset(path, setup="eye_in_hand")
+    np.testing.assert_allclose(data.T_base_flange, cap["F"], atol=EXACT)
+    np.testing.assert_allclose(data.T_cam_target, cap["C"], atol=EXACT)

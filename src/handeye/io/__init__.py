@@ -5,6 +5,7 @@ inverted transforms, other tools' folder layouts) is translated here and nowhere
 """
 
 from handeye.io.capture_tools import (
+    load_camodocal_pairs,
     load_easy_handeye2_samples,
     load_easy_handeye_samples,
     load_moveit_samples,
@@ -36,6 +37,7 @@ __all__ = [
     "check_pose_stack",
     "detect_format",
     "interpolate_pose_stream",
+    "load_camodocal_pairs",
     "load_dataset",
     "load_easy_handeye2_samples",
     "load_easy_handeye_samples",

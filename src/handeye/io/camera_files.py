@@ -33,7 +33,7 @@ import yaml
 from handeye.errors import DatasetError
 from handeye.io._common import NoAliasLoader, check_yaml_size, number
 
-__all__ = ["read_camera_file"]
+__all__ = ["read_camera_file", "read_opencv_yaml"]
 
 _K_KEYS = ("camera_matrix", "cameraMatrix", "K")
 _DIST_KEYS = ("distortion_coefficients", "dist_coeffs", "distCoeffs", "D")
@@ -130,6 +130,27 @@ def _matrix(value: Any, where: str) -> np.ndarray:
         return np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise DatasetError(f"{where}: expected a matrix of numbers, got {value!r}") from None
+
+
+def read_opencv_yaml(path: Path, what: str) -> dict[str, Any]:
+    """The top-level mapping of an OpenCV ``FileStorage`` YAML file (``%YAML:1.0``), each
+    ``!!opencv-matrix`` node as a (rows, cols) float array; other values as YAML reads them.
+
+    Raises
+    ------
+    DatasetError
+        A missing or oversized file, YAML the loader refuses, a top level that is no mapping, a
+        matrix whose ``data`` does not fill ``rows`` x ``cols``; the message names the file
+        (and the key). ``what`` names the kind of file in the size message.
+    """
+    check_yaml_size(path, what)
+    cfg = _parse_yaml(path.read_text(encoding="utf-8", errors="replace"), path)
+    if not isinstance(cfg, dict):
+        raise DatasetError(f"{path}: expected a mapping (OpenCV FileStorage YAML)")
+    return {
+        str(k): _matrix(v, f"{path}: {k}") if isinstance(v, dict) and "data" in v else v
+        for k, v in cfg.items()
+    }
 
 
 def _first(cfg: dict[str, Any], keys: tuple[str, ...]) -> str | None:

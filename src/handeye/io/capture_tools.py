@@ -1,5 +1,5 @@
 """Readers of the sample files that ROS hand-eye capture tools save: easy_handeye (ROS 1),
-easy_handeye2 (ROS 2) and MoveIt Calibration.
+easy_handeye2 (ROS 2), MoveIt Calibration and handeye_calib_camodocal.
 
 Each sample pairs a robot transform and a tracking transform that the tool looked up in tf.
 ``tf2`` ``lookup_transform(a, b)`` returns frame b's pose in frame a, our ``T_a_b``. A
@@ -40,6 +40,15 @@ MoveIt Calibration
     JSON list of pairs ``[effector_wrt_world, object_wrt_sensor]``, each a nested 4 x 4 list
     (its ``handeye_solver_test.cpp`` reads ``root[i][0]`` and ``root[i][1]`` that way); it is
     read too.
+handeye_calib_camodocal
+    Its node writes ``TransformPairsInput.yml`` with OpenCV's ``FileStorage`` (``%YAML:1.0``,
+    or ``%YAML 1.2`` from OpenCV 4):
+    ``frameCount`` and, for each pair ``i`` from 0, ``T1_i`` and ``T2_i``, 4 x 4
+    ``!!opencv-matrix`` nodes. ``T1_i`` = tf ``lookupTransform(baseTF, EETF)`` =
+    ``T_base_flange``; ``T2_i`` = ``lookupTransform(cameraTF, ARTagTF)`` = ``T_cam_target``
+    (its ``handeye_calibration.cpp``, ``addFrame``). The file does not store the setup: it must
+    be given (the tool's own example, a marker on the arm tip, is eye-to-hand, and its result
+    ``ArmTipToMarkerTagTransform`` is our ``T_flange_target``).
 
 View names are ``sample01``, ``sample02``, ... in file order (the tools number samples from 1).
 """
@@ -56,6 +65,7 @@ from handeye.errors import DatasetError, InvalidPoseError
 from handeye.geometry.se3 import invert, make_transform
 from handeye.geometry.so3 import matrix_from_quat_wxyz
 from handeye.io._common import load_yaml, number
+from handeye.io.camera_files import read_opencv_yaml
 from handeye.io.dataset import Dataset
 from handeye.io.poses import QUAT_NORM_TOL, check_pose_stack
 from handeye.setup import Setup
@@ -64,12 +74,13 @@ __all__ = [
     "CAPTURE_TOOL_FORMATS",
     "capture_tool_format",
     "load_easy_handeye2_samples",
+    "load_camodocal_pairs",
     "load_easy_handeye_samples",
     "load_moveit_samples",
 ]
 
 #: The format names :func:`capture_tool_format` returns.
-CAPTURE_TOOL_FORMATS = ("easy_handeye", "easy_handeye2", "moveit_calibration")
+CAPTURE_TOOL_FORMATS = ("easy_handeye", "easy_handeye2", "moveit_calibration", "camodocal")
 
 _SUFFIXES = (".yaml", ".yml", ".samples", ".json")
 _EH2_TYPES = {"eye_in_hand": Setup.EYE_IN_HAND, "eye_on_base": Setup.EYE_TO_HAND}
@@ -81,6 +92,8 @@ def capture_tool_format(path: Path) -> str | None:
     from its content, or None (also for a file that is no YAML)."""
     if path.suffix not in _SUFFIXES:
         return None
+    if _is_opencv_yaml(path) and _camodocal_count(path) is not None:
+        return "camodocal"
     try:
         doc = load_yaml(path)
     except DatasetError:
@@ -416,4 +429,84 @@ def load_moveit_samples(path: str | Path, setup: Setup | str | None = None) -> D
         "MoveIt Calibration samples: effector_wrt_world = T_base_flange, "
         "object_wrt_sensor = T_cam_target"
     ]
+    return _dataset(path, kind, robot, cam, notes)
+
+
+#: The first bytes of an OpenCV FileStorage YAML file: ``%YAML:1.0`` (OpenCV 2 and 3, what
+#: handeye_calib_camodocal's own example holds) or ``%YAML 1.2`` (OpenCV 4).
+_OPENCV_YAML = (b"%YAML:1.0", b"%YAML 1.2")
+
+
+def _is_opencv_yaml(path: Path) -> bool:
+    try:
+        with path.open("rb") as fh:
+            return fh.read(9).startswith(_OPENCV_YAML)
+    except OSError:
+        return False
+
+
+def _camodocal_count(path: Path) -> int | None:
+    """``frameCount`` of a camodocal pairs file, or None for another FileStorage file."""
+    try:
+        doc = read_opencv_yaml(path, "a camodocal pairs file")
+    except DatasetError:
+        return None
+    count = doc.get("frameCount")
+    return count if isinstance(count, int) and "T1_0" in doc else None
+
+
+def _camodocal_stack(doc: dict[str, Any], prefix: str, n: int, path: Path) -> np.ndarray:
+    """``T1_0 .. T1_{n-1}`` (or T2_...) as a stack (n, 4, 4), each checked as a rigid transform."""
+    stack = []
+    for i in range(n):
+        key = f"{prefix}_{i}"
+        value = doc.get(key)
+        if not isinstance(value, np.ndarray) or value.shape != (4, 4):
+            found = "missing" if value is None else f"{value!r:.60}"
+            keys = sorted(k for k in doc if k.startswith(prefix))
+            raise DatasetError(
+                f"{path}: {key}: expected a 4 x 4 opencv-matrix ({n} pairs by frameCount), "
+                f"found {found}; the file has {len(keys)} {prefix}_ entries"
+            )
+        stack.append(value)
+    try:
+        return check_pose_stack(np.array(stack).reshape(-1, 4, 4), prefix)
+    except InvalidPoseError as exc:
+        raise DatasetError(f"{path}: {exc}") from None
+
+
+def load_camodocal_pairs(path: str | Path, setup: Setup | str | None = None) -> Dataset:
+    """Load handeye_calib_camodocal's ``TransformPairsInput.yml`` (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+        The OpenCV FileStorage YAML file of ``frameCount`` and ``T1_i`` / ``T2_i`` pairs.
+    setup : Setup or {"eye_in_hand", "eye_to_hand"}
+        Required: the file does not store it. ``T1_i`` is ``T_base_flange`` and ``T2_i``
+        ``T_cam_target`` for both.
+
+    Returns
+    -------
+    Dataset
+        ``T_base_flange`` and ``T_cam_target`` (metres), one view per pair, no images.
+
+    Raises
+    ------
+    DatasetError
+        No setup given, no ``frameCount`` or fewer pairs than it says, a matrix that is no 4 x 4
+        rigid transform; the message names the key and what the file holds.
+    """
+    path = Path(path)
+    doc = read_opencv_yaml(path, "a camodocal pairs file")
+    count = doc.get("frameCount")
+    if not isinstance(count, int) or isinstance(count, bool) or count < 0:
+        keys = ", ".join(list(doc)[:5]) or "nothing"
+        raise DatasetError(
+            f"{path}: expected frameCount (the number of T1_i / T2_i pairs); the file has {keys}"
+        )
+    robot = _camodocal_stack(doc, "T1", count, path)
+    cam = _camodocal_stack(doc, "T2", count, path)
+    kind = _resolve_setup(path, None, setup, "handeye_calib_camodocal saves no setup")
+    notes = ["handeye_calib_camodocal pairs: T1 = T_base_flange, T2 = T_cam_target"]
     return _dataset(path, kind, robot, cam, notes)

@@ -12,6 +12,7 @@ from handeye.io.bag import is_bag, load_bag
 from handeye.io.capture_tools import (
     CAPTURE_TOOL_FORMATS,
     capture_tool_format,
+    load_camodocal_pairs,
     load_easy_handeye2_samples,
     load_easy_handeye_samples,
     load_moveit_samples,
@@ -30,7 +31,8 @@ _EXPECTED = (
     "(cal_data.yaml with poses/ and images/), an ETH pose-stream pair (two CSVs of "
     "t,x,y,z,qx,qy,qz,qw, the camera one named *_target_*.csv), one fishros CSV (hand/eye "
     "lines), a ROS bag (.bag, .db3, .mcap or a ROS 2 bag folder) or a capture tool's sample file "
-    "(easy_handeye SampleList YAML, easy_handeye2 *.samples, MoveIt Calibration samples YAML)"
+    "(easy_handeye SampleList YAML, easy_handeye2 *.samples, MoveIt Calibration samples YAML or "
+    "pose_samples.json, handeye_calib_camodocal TransformPairsInput.yml)"
 )
 
 
@@ -73,7 +75,7 @@ def detect_format(path: str | Path) -> str:
     str
         ``"native"``, ``"ros_industrial"``, ``"ethz"``, ``"fishros"``, ``"rosbag"``, or one of
         :data:`~handeye.io.capture_tools.CAPTURE_TOOL_FORMATS` (``"easy_handeye"``,
-        ``"easy_handeye2"``, ``"moveit_calibration"``).
+        ``"easy_handeye2"``, ``"moveit_calibration"``, ``"camodocal"``).
 
     Raises
     ------
@@ -224,6 +226,7 @@ def load_dataset(path: str | Path, allow_outside_paths: bool = False, **options:
         "easy_handeye": load_easy_handeye_samples,
         "easy_handeye2": load_easy_handeye2_samples,
         "moveit_calibration": load_moveit_samples,
+        "camodocal": load_camodocal_pairs,
     }
     if options.get("setup") is None:
         options.pop("setup", None)
