@@ -482,10 +482,10 @@ def calibrate_and_write(dataset, options: CalibrateOptions, folder: Path) -> int
             f"nothing was written to {o.out}"
         ) from None
     published = f"{ros.frames.parent(result.setup)} -> {ros.frames.camera}"
+    ros_files = ", ".join(p.name for kind, p in paths.items() if kind not in ("json", "html"))
     say(
         f"{result.frames[0]} written to {o.out / paths['json'].name} (and, publishing "
-        f"{published}, {paths['yaml'].name}, {paths['yaml2'].name}, {paths['launch'].name}, "
-        f"{paths['urdf'].name})"
+        f"{published}, {ros_files})"
     )
     if "html" in paths:
         say(f"report: {o.out / paths['html'].name}")
