@@ -206,7 +206,6 @@ def test_mimic_joint_follows_its_master(tmp_path) -> None:
     """A UR5e whose joint_6 mimics joint_5 (-1 * q5 + 0.3): five joints in q, the forward
     kinematics that of the six-joint chain with q6 = -q5 + 0.3, the Jacobian that of finite
     differences, and the IK of a reachable pose a solution that reproduces it."""
-    pytest.importorskip("pinocchio", reason="the urdf extra (pip install 'handeye[urdf]')")
     plain, coupled = _mimic_urdf(
         tmp_path, UR5E, "arm", "joint_6", 'joint="joint_5" multiplier="-1" offset="0.3"'
     )
@@ -235,7 +234,6 @@ def test_plan_honours_a_mimic_joint(tmp_path, capsys) -> None:
     """``plan --urdf`` of a Panda whose joint_3 mimics joint_1 (0.5 * q1 + 0.1) says so, plans
     six joints per view, and every reachable view's joints put the seven-joint chain (joint_3
     from the rule) at the view's flange pose: not the unconstrained plan."""
-    pytest.importorskip("pinocchio", reason="the urdf extra (pip install 'handeye[urdf]')")
     plain, coupled = _mimic_urdf(
         tmp_path, PANDA, "panda", "joint_3", 'joint="joint_1" multiplier="0.5" offset="0.1"'
     )
@@ -260,7 +258,6 @@ def test_plan_honours_a_mimic_joint(tmp_path, capsys) -> None:
 def test_mimic_joint_that_cannot_be_honoured_is_refused(tmp_path, capsys) -> None:
     """A mimic joint on the chain whose master is off it: one line naming both, nothing
     written."""
-    pytest.importorskip("pinocchio", reason="the urdf extra (pip install 'handeye[urdf]')")
     _, coupled = _mimic_urdf(tmp_path, UR5E, "arm", "joint_6", 'joint="camera_mount_fixed"')
     out = tmp_path / "plan.json"
     argv = ["plan", "--urdf", str(coupled), "--base-link", "base_link", "--tip-link", "tool0"]
@@ -279,7 +276,7 @@ def test_mimic_joint_that_cannot_be_honoured_is_refused(tmp_path, capsys) -> Non
         (
             '<robot name="x"><link name="a"/><link name="b"/><joint name="j" type="revolute">'
             '<parent link="a"/><child link="b"/></joint></robot>',
-            r"Joint \[j\] is of type REVOLUTE but it does not specify limits",
+            r"joint 'j': a revolute joint needs a <limit>: not a valid URDF",
         ),
         ('<robot name="x"><link name="a"', r"is not XML \(unclosed token"),
         ("<sdf/>", r"has root <sdf>, a URDF has <robot>"),
@@ -291,7 +288,6 @@ def test_bad_urdf_is_one_line_without_the_parsers_own_output(
     """A URDF that urdfdom refuses (it prints its errors from C++ on the process's stderr) or
     that is not XML: only our line on stderr (the file descriptor, not just sys.stderr), with
     the reason in it; nothing written."""
-    pytest.importorskip("pinocchio", reason="the urdf extra (pip install 'handeye[urdf]')")
     urdf, out = tmp_path / "bad.urdf", tmp_path / "plan.json"
     urdf.write_text(text)
     argv = ["plan", "--urdf", str(urdf), "--base-link", "a", "--tip-link", "b", "-o", str(out)]

@@ -79,7 +79,6 @@ def test_plan_with_a_urdf_arm_end_to_end(tmp_path, capsys):
     """`handeye plan --urdf` with the UR5e's URDF (written from its DH table): every view is
     reachable, the stored joints reproduce the stored flange poses through the URDF chain, and
     they equal the plan of the built-in model (the closed form runs on both)."""
-    pytest.importorskip("pinocchio", reason="the urdf extra (pip install 'handeye[urdf]')")
     from handeye.kinematics import UR5E, load_urdf
     from urdf_samples import model_urdf
 

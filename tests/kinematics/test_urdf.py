@@ -1,5 +1,7 @@
 """URDF arms (handeye.kinematics.urdf): the same arm from its URDF and from its DH table agrees;
-IK round trips; the closed form is kept where the chain is a built-in UR model; errors."""
+IK round trips; the closed form is kept where the chain is a built-in UR model; errors; the
+package's own URDF reader against urdfdom (ROS's reference parser, through Pinocchio, when it
+is installed)."""
 
 from __future__ import annotations
 
@@ -8,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from handeye.errors import DatasetError, InvalidArgumentError, MissingDependencyError
+from handeye.errors import DatasetError, InvalidArgumentError
 from handeye.kinematics import (
     PANDA,
     UR5E,
@@ -21,7 +23,10 @@ from handeye.kinematics import (
 from handeye.kinematics.urdf import load_urdf
 from urdf_samples import model_urdf
 
-pin = pytest.importorskip("pinocchio", reason="the urdf extra (pip install 'handeye[urdf]')")
+
+def _pinocchio():
+    """Pinocchio (urdfdom inside), the independent reference: installed with the test extra."""
+    return pytest.importorskip("pinocchio", reason="the reference parser (pip install pin)")
 
 EXACT = 1e-9  # metres and radians, exact data
 
@@ -134,6 +139,7 @@ def test_unaligned_and_continuous_axes_match_pinocchio(tmp_path, rng, kind1):
     robot = load_urdf(path, "base", "tip")
     lo = -2.0 if kind1 == "revolute" else -2 * np.pi
     np.testing.assert_allclose(robot.joint_lower, [lo, -1.0])
+    pin = _pinocchio()
     model = pin.buildModelFromUrdf(str(path))
     data = model.createData()
     for q in rng.uniform(-1, 1, (10, 2)):
@@ -165,12 +171,57 @@ def test_bad_urdf_input_is_a_one_line_error(tmp_path):
     with pytest.raises(InvalidArgumentError, match="no joint moves between"):
         load_urdf(path, "l2", "tip")
     prismatic = _two_link(tmp_path, "prismatic")
-    with pytest.raises(InvalidArgumentError, match="joint 'j1' on the chain is P"):
+    with pytest.raises(InvalidArgumentError, match="joint 'j1' on the chain is prismatic"):
         load_urdf(prismatic, "base", "tip")
 
 
-def test_missing_pinocchio_names_the_extra(monkeypatch, tmp_path):
-    """Without Pinocchio, load_urdf says which extra to install, in one line."""
+@pytest.mark.parametrize("robot", [UR5E, PANDA], ids=lambda r: r.name)
+def test_reader_equals_urdfdom_and_needs_no_pinocchio(monkeypatch, tmp_path, rng, robot):
+    """A whole arm's URDF (fixed joints at both ends): the chain the package's reader compiles
+    gives the poses urdfdom's model gives (Pinocchio's forward kinematics) to 1e-9, with its
+    limits; and it loads with Pinocchio unimportable."""
+    path = tmp_path / f"{robot.name}.urdf"
+    path.write_text(model_urdf(robot, robot.name))
+    ours = load_urdf(path, "base_link", "tool0")
+    pin = _pinocchio()
+    model = pin.buildModelFromUrdf(str(path))
+    data = model.createData()
+    base, tip = (model.getFrameId(n, pin.FrameType.BODY) for n in ("base_link", "tool0"))
+    np.testing.assert_allclose(ours.joint_lower, model.lowerPositionLimit, atol=0)
+    np.testing.assert_allclose(ours.joint_upper, model.upperPositionLimit, atol=0)
+    for q in _q(rng, ours, 10):
+        pin.framesForwardKinematics(model, data, q)
+        ref = (data.oMf[base].inverse() * data.oMf[tip]).homogeneous
+        np.testing.assert_allclose(forward_kinematics(ours, q), ref, atol=EXACT)
     monkeypatch.setitem(sys.modules, "pinocchio", None)
-    with pytest.raises(MissingDependencyError, match=r"pip install 'handeye\[urdf\]'"):
-        load_urdf(tmp_path / "any.urdf", "base", "tip")
+    again = load_urdf(path, "base_link", "tool0")
+    np.testing.assert_array_equal(again.origins, ours.origins)
+
+
+@pytest.mark.parametrize(
+    ("joint", "match"),
+    [
+        ('<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/></joint>',
+         r"joint 'j1': a revolute joint needs a <limit>: not a valid URDF"),
+        ('<joint name="j1" type="hinge"><parent link="base"/><child link="l1"/></joint>',
+         r"joint 'j1': type 'hinge' is not one of revolute"),
+        ('<joint name="j1" type="fixed"><child link="l1"/></joint>',
+         r"joint 'j1': no <parent link=...>"),
+        ('<joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>'
+         '<axis xyz="0 0 0"/></joint>', r"axis xyz='0 0 0' is not a non-zero 3-vector"),
+        ('<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>'
+         '<limit lower="-1" upper="nan" effort="1" velocity="1"/></joint>',
+         r"limit: upper='nan' is not a finite number"),
+        ('<joint name="j1" type="fixed"><parent link="base"/><child link="l1"/></joint>'
+         '<joint name="j2" type="fixed"><parent link="base"/><child link="l1"/></joint>',
+         r"joint 'j2': a second joint with this child link 'l1'"),
+    ],
+)  # fmt: skip
+def test_joints_urdfdom_refuses_are_refused(tmp_path, joint, match):
+    """The joints urdfdom refuses (no limit on a revolute joint, an unknown type, no parent, a
+    zero axis, a NaN limit, two parents of one link) are one-line DatasetErrors naming the
+    joint."""
+    path = tmp_path / "bad.urdf"
+    path.write_text(f'<robot name="r"><link name="base"/><link name="l1"/>{joint}</robot>')
+    with pytest.raises(DatasetError, match=match):
+        load_urdf(path, "base", "l1")

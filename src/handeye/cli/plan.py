@@ -120,7 +120,7 @@ def _reach_arguments(p: argparse.ArgumentParser) -> None:
         "--urdf",
         default=None,
         metavar="FILE",
-        help="the robot from its URDF instead of --robot (needs pip install 'handeye[urdf]'); "
+        help="the robot from its URDF instead of --robot; "
         "with --base-link and --tip-link. A chain equal to the built-in UR5e uses its closed-form "
         "IK, any other the numerical IK",
     )

@@ -3,8 +3,8 @@
 The kinematics are pure numpy. The built-in arms are described completely by their
 manufacturers' published Denavit-Hartenberg tables (:mod:`.robots`), and the two solvers needed
 are short: the Universal Robots closed form (:mod:`.ur_analytic`) and a damped least-squares
-solver (:mod:`.numeric_ik`). Any other arm comes from its URDF (:mod:`.urdf`, the optional
-extra ``handeye[urdf]``): Pinocchio parses the file, and the chain it describes runs through
+solver (:mod:`.numeric_ik`). Any other arm comes from its URDF (:mod:`.urdf`, read by the
+package's own URDF reader, no extra), and the chain it describes runs through
 the same numpy kinematics and solvers (the UR closed form where the chain equals a built-in UR
 model).
 

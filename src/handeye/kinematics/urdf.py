@@ -2,18 +2,17 @@
 function of :mod:`handeye.kinematics` (and so the planners) accepts wherever a built-in model
 goes.
 
-The URDF is parsed by Pinocchio (``pip install 'handeye[urdf]'``, imported only here, inside
-:func:`load_urdf`): urdfdom, its parser, is the reference parser of ROS, so a file that loads in
-ROS loads here. The joints on the path from ``base_link`` to ``tip_link`` are compiled into a
-chain of fixed transforms and joint axes,
+The URDF is read by the package's own reader (:func:`handeye.io.urdf_chain.urdf_joints`:
+Python's XML parser and urdfdom's rules, no extra to install); the tests check it against
+urdfdom, ROS's reference parser, through Pinocchio. The joints on the path from ``base_link`` to
+``tip_link`` are compiled into a chain of fixed transforms and joint axes,
 
     ``T_base_tip(q) = O_1 R(w_1, q_1) O_2 R(w_2, q_2) ... O_n R(w_n, q_n) O_tip``,
 
-(``O_i`` the placement of joint i in the frame of the joint before it, ``R(w, q)`` the rotation
-by ``q`` radians about the unit axis ``w``), checked against Pinocchio's own forward kinematics
-at random configurations when loaded, and then evaluated in numpy, vectorised over any batch of
-configurations like the built-in models; the damped least-squares IK of
-:mod:`handeye.kinematics.numeric_ik` runs on it unchanged.
+(``O_i`` the placement of joint i in the frame of the joint before it, fixed joints folded in,
+``R(w, q)`` the rotation by ``q`` radians about the unit axis ``w``), evaluated in numpy,
+vectorised over any batch of configurations like the built-in models; the damped
+least-squares IK of :mod:`handeye.kinematics.numeric_ik` runs on it unchanged.
 
 Where the closed form is better it is kept: if the chain equals a built-in model with the UR
 closed form (:data:`handeye.kinematics.UR5E`) up to fixed base and tip transforms
@@ -32,12 +31,7 @@ on the path follows its master, ``q_mimic = multiplier * q_master + offset``: it
 of the IK or the planners (``q`` holds the other joints; :attr:`UrdfRobot.joint_names` names
 them), its angle turns its frame in the forward kinematics and its column of the Jacobian adds
 to the master's, and its limits narrow the master's. A mimic joint whose master is not on the
-path, or is itself a mimic joint, is refused with its name. (Pinocchio reads the file with the
-mimic joints as free ones; the compiled chain couples them.)
-
-The file is read by Python's XML parser first (:func:`handeye.io.urdf_chain.urdf_root`), and
-urdfdom's own messages, which its C++ code prints on the process's stderr, are caught while it
-parses: a bad file gives one line, with urdfdom's reason in it.
+path, or is itself a mimic joint, is refused with its name.
 
 Frames and units: ``T_base_flange`` is the pose of ``tip_link`` in ``base_link``, metres; joint
 angles in radians, in the order of the path from the base.
@@ -45,36 +39,27 @@ angles in radians, in the order of the path from the base.
 
 from __future__ import annotations
 
-import os
-import sys
-import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import DatasetError, InvalidArgumentError, MissingDependencyError
+from handeye.errors import DatasetError, InvalidArgumentError
 from handeye.geometry.se3 import invert, pose_distance
-from handeye.io.urdf_chain import urdf_root
+from handeye.io.urdf_chain import UrdfJoint, chain_joints, urdf_joints, urdf_links, urdf_root
 from handeye.kinematics.robots import Robot, RobotModel, builtin_models
 
 __all__ = ["UrdfMatch", "UrdfRobot", "load_urdf"]
 
 #: A continuous joint's range, radians.
 CONTINUOUS_RANGE = 2.0 * np.pi
-#: Largest difference (m, rad) between the compiled chain and Pinocchio, or a built-in model.
+#: Largest difference (m, rad) between the chain and a built-in model for a match.
 MATCH_TOL = 1e-9
 #: Farthest a joint's origin may lie from its parent link (metres): no robot arm's link is
 #: longer, and composing far larger offsets overflows.
 MAX_LINK_M = 100.0
-_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
-#: Most characters of urdfdom's reason quoted in an error.
-_REASON_CHARS = 200
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,16 +218,6 @@ def _z_to_axis(axes: NDArray) -> NDArray[np.float64]:
     return out
 
 
-def _import_pinocchio() -> Any:
-    try:
-        import pinocchio
-    except ImportError:
-        raise MissingDependencyError(
-            "reading a URDF needs Pinocchio: pip install 'handeye[urdf]' (the package 'pin')"
-        ) from None
-    return pinocchio
-
-
 def load_urdf(
     path: str | Path,
     base_link: str,
@@ -270,28 +245,36 @@ def load_urdf(
 
     Raises
     ------
-    MissingDependencyError
-        Pinocchio is not installed (``pip install 'handeye[urdf]'``).
     DatasetError
         The file is missing or not a URDF.
     InvalidArgumentError
         A link is unknown (the message lists the links), ``base_link`` is not an ancestor of
         ``tip_link``, or a joint on the path is not revolute or continuous.
     """
-    pin = _import_pinocchio()
     path = Path(path)
     if not path.is_file():
         raise DatasetError(f"{path}: URDF file not found")
-    mimics = _mimic_elements(urdf_root(path, error=DatasetError), path)
-    model = _build_model(pin, path)
-    base, tip = (_frame_id(pin, model, link, path) for link in (base_link, tip_link))
-    path_joints = _joint_path(model, base, tip, base_link, tip_link)
-    origins, axes, lower, upper = _compile(pin, model, base, tip, path_joints)
-    names = tuple(str(model.names[j]) for j in path_joints)
+    root = urdf_root(path, error=DatasetError)
+    joints = urdf_joints(root, path)
+    _check_links(root, joints, (base_link, tip_link), path)
+    chain = chain_joints(joints, base_link, tip_link)
+    if chain is None:
+        raise InvalidArgumentError(
+            f"base link {base_link!r} is not an ancestor of tip link {tip_link!r} in the URDF "
+            "tree; give the robot's base and its flange link"
+        )
+    moving, origins, axes, lower, upper = _compile(chain)
+    if not moving:
+        raise InvalidArgumentError(
+            f"no joint moves between {base_link!r} and {tip_link!r}; give the robot's base and "
+            "its flange link"
+        )
+    names = tuple(j.name for j in moving)
+    mimics = {j.name: j.mimic for j in joints.values() if j.mimic is not None}
     mimic = _path_mimic(names, mimics, f"{base_link} -> {tip_link}")
     lower, upper = _free_limits(names, mimic, lower, upper)
     robot = UrdfRobot(
-        name=f"{model.name}:{base_link}->{tip_link}",
+        name=f"{root.get('name', 'robot')}:{base_link}->{tip_link}",
         base_link=base_link,
         tip_link=tip_link,
         path_joints=names,
@@ -302,7 +285,6 @@ def load_urdf(
         mimic=mimic,
         source=str(path),
     )
-    _check_against_pinocchio(pin, model, robot, base, tip, path_joints)
     if match_builtin:
         match = _match_builtin(robot)
         if match is not None:
@@ -310,68 +292,16 @@ def load_urdf(
     return robot
 
 
-@contextmanager
-def _caught_stderr() -> Iterator[list[str]]:
-    """The process's stderr (file descriptor 2, where C++ code prints) sent to a temporary file
-    for the block; the lines written there are in the list yielded once the block ends."""
-    lines: list[str] = []
-    sys.stderr.flush()
-    try:
-        saved = os.dup(2)
-    except OSError:  # no stderr to keep clean (a closed fd 2)
-        yield lines
-        return
-    try:
-        with tempfile.TemporaryFile() as tmp:
-            os.dup2(tmp.fileno(), 2)
-            try:
-                yield lines
-            finally:
-                os.dup2(saved, 2)
-                tmp.seek(0)
-                lines += tmp.read(1 << 16).decode("utf-8", "replace").splitlines()
-    finally:
-        os.close(saved)
-
-
-def _build_model(pin: Any, path: Path) -> Any:
-    """Pinocchio's model of the file, urdfdom's messages kept off the terminal: a file it
-    refuses is a DatasetError of one line holding urdfdom's first reason."""
-    failure: Exception | None = None
-    with _caught_stderr() as printed:
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except (ValueError, RuntimeError) as exc:
-            failure = exc
-    if failure is None:
-        return model
-    reasons = [ln.split(":", 1)[1].strip() for ln in printed if ln.startswith("Error:")]
-    text = str(failure).strip()
-    first = reasons[0] if reasons else (text.splitlines()[0] if text else type(failure).__name__)
-    if len(first) > _REASON_CHARS:
-        first = first[: _REASON_CHARS - 3] + "..."
-    raise DatasetError(f"{path}: not a valid URDF ({first})") from None
-
-
-def _mimic_elements(root: ET.Element, path: Path) -> dict[str, tuple[str, float, float]]:
-    """``{joint: (master joint, multiplier, offset)}`` of every joint with a ``<mimic>``."""
-    out = {}
-    for joint in root.iter("joint"):
-        m = joint.find("mimic")
-        if m is None:
-            continue
-        name = joint.get("name", "")
-        try:
-            mult, off = float(m.get("multiplier", "1")), float(m.get("offset", "0"))
-        except ValueError:
-            mult = off = float("nan")
-        if not (np.isfinite(mult) and np.isfinite(off)):
-            raise DatasetError(
-                f"{path}: joint {name!r}: <mimic> multiplier {m.get('multiplier')!r} and offset "
-                f"{m.get('offset')!r}: give numbers (defaults 1 and 0)"
+def _check_links(
+    root: ET.Element, joints: dict[str, UrdfJoint], wanted: tuple[str, ...], path: Path
+) -> None:
+    """Refuse a link name the file does not hold, listing the ones it does."""
+    links = set(urdf_links(root)) | set(joints) | {j.parent for j in joints.values()}
+    for link in wanted:
+        if link not in links:
+            raise InvalidArgumentError(
+                f"{path}: no link named {link!r}; links: {', '.join(sorted(links))}"
             )
-        out[name] = (m.get("joint", ""), mult, off)
-    return out
 
 
 def _path_mimic(
@@ -424,116 +354,49 @@ def _frozen(a: ArrayLike) -> NDArray[np.float64]:
     return arr
 
 
-def _frame_id(pin: Any, model: Any, link: str, path: Path) -> int:
-    if not model.existFrame(link, pin.FrameType.BODY):
-        links = sorted(str(f.name) for f in model.frames if f.type == pin.FrameType.BODY)
-        raise InvalidArgumentError(f"{path}: no link named {link!r}; links: {', '.join(links)}")
-    return int(model.getFrameId(link, pin.FrameType.BODY))
-
-
-def _joint_path(model: Any, base: int, tip: int, base_link: str, tip_link: str) -> list[int]:
-    """Joint ids from the base link's joint (exclusive) down to the tip link's (inclusive)."""
-    jb, j = int(model.frames[base].parentJoint), int(model.frames[tip].parentJoint)
-    path: list[int] = []
-    while j != jb:
-        if j == 0:
-            raise InvalidArgumentError(
-                f"base link {base_link!r} is not an ancestor of tip link {tip_link!r} in the "
-                "URDF tree; give the robot's base and its flange link"
-            )
-        path.append(j)
-        j = int(model.parents[j])
-    if not path:
-        raise InvalidArgumentError(
-            f"no joint moves between {base_link!r} and {tip_link!r}; give the robot's base and "
-            "its flange link"
-        )
-    return path[::-1]
-
-
 def _compile(
-    pin: Any, model: Any, base: int, tip: int, joints: list[int]
-) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """Origins (n + 1, 4, 4), axes (n, 3) and joint limits (n,) of the path's joints."""
-    origins = [np.asarray(model.jointPlacements[j].homogeneous, dtype=float) for j in joints]
-    origins[0] = invert(np.asarray(model.frames[base].placement.homogeneous)) @ origins[0]
-    origins.append(np.asarray(model.frames[tip].placement.homogeneous, dtype=float))
-    axes, lower, upper = [], [], []
-    for j in joints:
-        short = str(model.joints[j].shortname())
-        kind = short.removeprefix("JointModel")
-        if kind in ("RX", "RY", "RZ"):
-            axes.append(_AXES[kind[1]])
-        elif kind == "RevoluteUnaligned":
-            axes.append(tuple(np.asarray(model.joints[j].extract().axis, dtype=float)))
-        elif kind in ("RUBX", "RUBY", "RUBZ"):  # continuous
-            axes.append(_AXES[kind[3]])
-        elif kind == "RevoluteUnboundedUnaligned":
-            axes.append(tuple(np.asarray(model.joints[j].extract().axis, dtype=float)))
-        else:
+    chain: list[UrdfJoint],
+) -> tuple[list[UrdfJoint], NDArray, NDArray, NDArray, NDArray]:
+    """The chain's moving joints, origins (n + 1, 4, 4) with the fixed joints folded in, axes
+    (n, 3) and joint limits (n,) in radians."""
+    moving, origins, axes, lower, upper = [], [], [], [], []
+    T = np.eye(4)
+    for joint in chain:
+        T = T @ joint.origin
+        if joint.type == "fixed":
+            continue
+        if joint.type not in ("revolute", "continuous"):
             raise InvalidArgumentError(
-                f"joint {model.names[j]!r} on the chain is {kind} (not revolute or continuous); "
-                "only revolute and continuous joints are supported"
+                f"joint {joint.name!r} on the chain is {joint.type} (not revolute or "
+                "continuous); only revolute and continuous joints are supported"
             )
-        iq = int(model.joints[j].idx_q)
-        if model.joints[j].nq == 1:
-            lower.append(float(model.lowerPositionLimit[iq]))
-            upper.append(float(model.upperPositionLimit[iq]))
-        else:
-            lower.append(-CONTINUOUS_RANGE)
-            upper.append(CONTINUOUS_RANGE)
-    w = np.array(axes, dtype=float)
-    w /= np.linalg.norm(w, axis=1, keepdims=True)
-    lo, hi = np.array(lower), np.array(upper)
-    bad = np.flatnonzero(~(lo < hi) | ~np.isfinite(lo) | ~np.isfinite(hi))
+        moving.append(joint)
+        origins.append(T)
+        T = np.eye(4)
+        axes.append(joint.axis)
+        continuous = joint.type == "continuous"
+        lower.append(-CONTINUOUS_RANGE if continuous else joint.lower)
+        upper.append(CONTINUOUS_RANGE if continuous else joint.upper)
+    origins.append(T)
+    lo, hi = np.array(lower, dtype=float), np.array(upper, dtype=float)
+    bad = np.flatnonzero(~(lo < hi))
     if bad.size:
         i = int(bad[0])
         raise InvalidArgumentError(
-            f"joint {model.names[joints[i]]!r}: limits [{lo[i]:.6g}, {hi[i]:.6g}] rad are not a "
-            "finite range (lower < upper); fix the <limit> element"
+            f"joint {moving[i].name!r}: limits [{lo[i]:.6g}, {hi[i]:.6g}] rad are not a range "
+            "(lower < upper); fix the <limit> element"
         )
     O = np.array(origins)
     far = np.abs(O[:, :3, 3]).max(axis=1)
     bad = np.flatnonzero(~(far <= MAX_LINK_M) | ~np.isfinite(O).all(axis=(1, 2)))
     if bad.size:
         i = int(bad[0])
-        where = f"joint {model.names[joints[i]]!r}" if i < len(joints) else "the tip link"
+        where = f"joint {moving[i].name!r}" if i < len(moving) else "the tip link"
         raise InvalidArgumentError(
             f"{where}: origin {far[i]:.6g} m from its parent, beyond the {MAX_LINK_M:g} m of a "
             "robot arm's link (or not finite); fix its <origin xyz>"
         )
-    if not np.isfinite(w).all():
-        raise InvalidArgumentError("a joint axis on the chain is zero or not finite; fix <axis>")
-    return O, w, lo, hi
-
-
-def _pin_config(pin: Any, model: Any, joints: list[int], q: NDArray) -> NDArray:
-    """Pinocchio's configuration vector with the path's joints at q (continuous: cos, sin)."""
-    x = np.array(pin.neutral(model), dtype=float)
-    for j, qi in zip(joints, q, strict=True):
-        iq = int(model.joints[j].idx_q)
-        if model.joints[j].nq == 1:
-            x[iq] = qi
-        else:
-            x[iq : iq + 2] = np.cos(qi), np.sin(qi)
-    return x
-
-
-def _check_against_pinocchio(
-    pin: Any, model: Any, robot: UrdfRobot, base: int, tip: int, joints: list[int]
-) -> None:
-    """The compiled chain reproduces Pinocchio's forward kinematics (a guard on the compiler)."""
-    data = model.createData()
-    Q = np.random.default_rng(0).uniform(robot.joint_lower, robot.joint_upper, (8, robot.n_joints))
-    ours = robot.joint_frames(Q)[1]
-    for q, T in zip(robot.path_angles(Q), ours, strict=True):
-        pin.framesForwardKinematics(model, data, _pin_config(pin, model, joints, q))
-        ref = np.asarray((data.oMf[base].inverse() * data.oMf[tip]).homogeneous)
-        rot, pos = pose_distance(T, ref)
-        if max(rot, pos) > MATCH_TOL:  # pragma: no cover - a compiler bug, not bad input
-            raise RuntimeError(
-                f"URDF chain compiled wrongly: {pos:.3g} m / {rot:.3g} rad off Pinocchio"
-            )
+    return moving, O, np.array(axes, dtype=float).reshape(-1, 3), lo, hi
 
 
 def _match_builtin(robot: UrdfRobot) -> UrdfMatch | None:
