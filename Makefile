@@ -20,7 +20,7 @@ $(BIN)/python:
 # Reinstall when the project's dependencies or their pins change.
 $(STAMP): pyproject.toml $(CONSTRAINTS) | $(BIN)/python
 	$(PIP_INSTALL) --upgrade pip
-	$(PIP_INSTALL) -e '.[test,urdf,bags]'
+	$(PIP_INSTALL) -e '.[test,reference]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -57,7 +57,7 @@ test-latest: browser
 	rm -rf $(LATEST_VENV)
 	$(PYTHON) -m venv $(LATEST_VENV)
 	$(LATEST_VENV)/bin/python -m pip install --quiet --upgrade pip
-	$(LATEST_VENV)/bin/python -m pip install --quiet --upgrade -e '.[test,urdf,bags]'
+	$(LATEST_VENV)/bin/python -m pip install --quiet --upgrade -e '.[test,reference]'
 	$(LATEST_VENV)/bin/python -m pip freeze --all --exclude-editable > $(LATEST_VENV)/freeze.txt
 	$(LATEST_VENV)/bin/python requirements/lock.py moved $(LATEST_VENV)/freeze.txt
 	$(LATEST_VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup; status=$$?; \
@@ -66,7 +66,7 @@ test-latest: browser
 # The suite with the lowest releases of the runtime dependencies that pyproject.toml admits
 # (requirements/oldest.txt) on the oldest supported Python: the lower bounds are tested. The
 # other packages are resolved freely (today's pins would contradict the old releases'). Then
-# the urdf extra's lowest release (requirements/oldest-urdf.txt; it needs a newer numpy) and
+# the reference extra's lowest release (requirements/oldest-urdf.txt; it needs a newer numpy) and
 # the tests that use it.
 OLDEST_PYTHON ?= 3.10
 OLDEST_VENV ?= .venv-oldest
@@ -76,7 +76,7 @@ test-oldest: browser
 	  [ -n "$$py" ] || { echo "test-oldest: no Python $(OLDEST_PYTHON) found" >&2; exit 1; }; \
 	  rm -rf $(OLDEST_VENV) && $$py -m venv $(OLDEST_VENV)
 	$(OLDEST_VENV)/bin/python -m pip install --quiet --upgrade pip
-	$(OLDEST_VENV)/bin/python -m pip install --quiet -c requirements/oldest.txt -e '.[test,bags]'
+	$(OLDEST_VENV)/bin/python -m pip install --quiet -c requirements/oldest.txt -e '.[test]'
 	$(OLDEST_VENV)/bin/python -m pip freeze | grep -iE "^($$(sed -n 's/==.*//p' requirements/oldest.txt | paste -sd'|'))=="
 	$(OLDEST_VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 	$(OLDEST_VENV)/bin/python -m pip install --quiet -c requirements/oldest-urdf.txt pin
@@ -93,7 +93,7 @@ lock:
 	  [ -n "$$py" ] || { echo "lock: no Python $$v found" >&2; exit 1; }; \
 	  echo "== Python $$v: $$py"; $$py -m venv $(LOCK_DIR)/$$v; \
 	  $(LOCK_DIR)/$$v/bin/python -m pip install --quiet --upgrade pip; \
-	  $(LOCK_DIR)/$$v/bin/python -m pip install --quiet -e '.[test,urdf,bags,docs,bench]'; \
+	  $(LOCK_DIR)/$$v/bin/python -m pip install --quiet -e '.[test,reference,docs,bench]'; \
 	  $(LOCK_DIR)/$$v/bin/python -m pip freeze --all --exclude-editable > $(LOCK_DIR)/$$v.txt; \
 	  args="$$args $$v=$(LOCK_DIR)/$$v.txt"; done; \
 	  $(PYTHON) requirements/lock.py write $$args; rm -rf $(LOCK_DIR)

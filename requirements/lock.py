@@ -1,7 +1,7 @@
 """The pinned tool and library versions CI installs, and which of them a new release moved.
 
 ``constraints.txt`` (beside this file) pins every package a development install pulls in
-(``pip install -c requirements/constraints.txt -e '.[test,urdf,bags,docs]'``, as the Makefile
+(``pip install -c requirements/constraints.txt -e '.[test,reference,docs]'``, as the Makefile
 does), so that ``make lint typecheck test`` gives the same result on any day. It is written by
 ``make lock``: one fresh, unconstrained install per supported Python, each frozen, merged here
 into one file with a ``python_version`` marker wherever the Pythons resolved differently.

@@ -190,7 +190,7 @@ def test_bag_errors(tmp_path, rng, monkeypatch):
     with pytest.raises(DatasetError, match="images need a target description"):
         load_bag(bag, image_topic="/target_pose", image_dir=tmp_path)
     monkeypatch.setitem(sys.modules, "rosbags.highlevel", None)
-    with pytest.raises(DatasetError, match=r"pip install 'handeye\[bags\]'"):
+    with pytest.raises(DatasetError, match=r"needs the rosbags library: pip install rosbags"):
         load_bag(bag, target_pose_topic="/target_pose")
 
 

@@ -1,6 +1,6 @@
 """Reader of ROS bags (ROS 1 ``.bag``; ROS 2 folders or ``.db3`` / ``.mcap`` files) as data sets.
 
-Read with the pure-Python ``rosbags`` library (the ``handeye[bags]`` extra; no ROS install). A
+Read with the pure-Python ``rosbags`` library (a dependency of the package; no ROS install). A
 bag of a calibration holds ``/tf`` and ``/tf_static`` (the robot's links), the camera's images
 (``sensor_msgs/Image`` or ``sensor_msgs/CompressedImage``) and its model
 (``sensor_msgs/CameraInfo``), or instead the board poses of a tracker or marker node
@@ -110,7 +110,7 @@ def _open_reader(stack: ExitStack, path: Path) -> Any:
         from rosbags.typesys import Stores, get_typestore
     except ImportError:
         raise DatasetError(
-            f"{path}: reading ROS bags needs the rosbags library: pip install 'handeye[bags]'"
+            f"{path}: reading ROS bags needs the rosbags library: pip install rosbags"
         ) from None
     # Bags without embedded message definitions (older ROS 2 ones) are read with Humble's.
     store = Stores.ROS1_NOETIC if path.suffix == ".bag" else Stores.ROS2_HUMBLE

@@ -3,8 +3,8 @@
 What :func:`handeye.io.bag.load_bag` reads: ``/tf`` (sampled links), ``/tf_static``, images
 (``sensor_msgs/Image``, ``mono8`` or ``bgr8``), ``sensor_msgs/CameraInfo`` (``plumb_bob``) and
 board poses (``geometry_msgs/PoseStamped``). ``handeye demo`` writes its simulated capture
-with it; the tests write their bags with it. Needs the ``handeye[bags]`` extra. Seconds,
-metres; quaternions written ``(x, y, z, w)``.
+with it; the tests write their bags with it. Needs ``rosbags`` (a dependency of the package).
+Seconds, metres; quaternions written ``(x, y, z, w)``.
 """
 
 from __future__ import annotations
@@ -216,7 +216,7 @@ def _import_writers(path: Path) -> tuple[Any, Any, Any]:
         from rosbags.rosbag2 import Writer as Writer2
     except ImportError:
         raise DatasetError(
-            f"{path}: writing ROS bags needs the rosbags library: pip install 'handeye[bags]'"
+            f"{path}: writing ROS bags needs the rosbags library: pip install rosbags"
         ) from None
     return Writer1, Writer2, StoragePlugin
 
