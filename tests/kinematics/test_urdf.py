@@ -28,6 +28,7 @@ def _pinocchio():
     """Pinocchio (urdfdom inside), the independent reference: installed with the test extra."""
     return pytest.importorskip("pinocchio", reason="the reference parser (pip install pin)")
 
+
 EXACT = 1e-9  # metres and radians, exact data
 
 

@@ -5,6 +5,7 @@ easy_handeye YAML, a ROS 2 launch file, a URDF joint snippet and an HTML report 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -69,6 +70,10 @@ class CalibrateOptions:
         ``--jobs``: processes detecting the images (None: every core).
     cache : bool
         Detections cached by image content (``--no-cache``: False).
+    mount : CameraMount or None
+        Where the camera went in the data set's tf tree (a bag's;
+        :func:`handeye.io.ros_frames.tf_export`): its lines are added to the notes once X is
+        known (the CAD mount's distance from X).
     """
 
     out: Path
@@ -88,6 +93,7 @@ class CalibrateOptions:
     fail_on_poor: bool = False
     jobs: int | None = None
     cache: bool = True
+    mount: Any = None
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> CalibrateOptions:
@@ -378,8 +384,6 @@ def _relocated(result, folder: Path, out: Path):
     """The result with file names inside the staging ``folder`` given at their final place in
     ``out`` (``handeye demo`` writes its data set there): what is printed and written names
     files that will exist. The view set (the images read by the report) keeps the real paths."""
-    import dataclasses
-
     stage = str(folder)
 
     def moved(f):
@@ -471,6 +475,8 @@ def calibrate_and_write(dataset, options: CalibrateOptions, folder: Path) -> int
         cache=o.cache,
     )
     result = _relocated(result, folder, o.out)
+    if o.mount is not None:
+        result = dataclasses.replace(result, notes=[*result.notes, *o.mount.describe(result.X)])
     _print_summary(result, dataset.name, o.verbose, stream)
     try:
         paths = write_outputs(result, folder, ros, place=o.out)
@@ -560,7 +566,30 @@ def run(args: argparse.Namespace) -> int:
             args.dataset, allow_outside_paths=args.allow_outside_paths, **options
         )
         check_clear_of_inputs(args.out, dataset_inputs(dataset, folder))
-        return calibrate_and_write(dataset, calibrate_options, folder)
+        return calibrate_and_write(dataset, _with_tf(calibrate_options, dataset, args), folder)
+
+
+def _with_tf(options: CalibrateOptions, dataset, args: argparse.Namespace) -> CalibrateOptions:
+    """The options with the ROS export placed in the data set's tf tree (a bag's), checked
+    before any work: the camera frame from the images' headers, no second parent."""
+    from handeye.io.ros import RosExport
+    from handeye.io.ros_frames import tf_export
+
+    tree = dataset.extra.get("tf")
+    if tree is None:
+        return options
+    chosen = any(
+        v is not None for v in (args.camera_frame, args.camera_link_to_optical, args.camera_urdf)
+    )
+    ros, mount = tf_export(
+        options.ros or RosExport(),
+        dataset.setup,
+        tree,
+        dataset.extra.get("camera_frame"),
+        dataset.extra["t_tf_s"],
+        chosen=chosen,
+    )
+    return dataclasses.replace(options, ros=ros, mount=mount)
 
 
 def _named_inputs(args: argparse.Namespace) -> list[tuple[str, Path]]:

@@ -46,7 +46,7 @@ from handeye.io.still_views import (
     select_still,
     stop_middles,
 )
-from handeye.io.tf_tree import TfTree
+from handeye.io.tf_tree import TfTree, frame_name
 from handeye.setup import Setup
 
 if TYPE_CHECKING:
@@ -154,6 +154,9 @@ class BagStreams:
         From camera_info (see :class:`~handeye.io.dataset.Dataset`).
     topics : dict of str to str
         Every topic of the bag and its message type.
+    camera_frame : str or None
+        The frame the images (or board poses) are in: their headers' ``frame_id`` (the first
+        non-empty one), without ROS 1's leading ``/``.
     """
 
     path: Path
@@ -163,6 +166,7 @@ class BagStreams:
     image_topic: str | None
     camera: dict[str, Any] | None
     topics: dict[str, str]
+    camera_frame: str | None = None
 
 
 def _check_topic(topics: dict[str, str], topic: str, types: tuple[str, ...], what: str) -> None:
@@ -276,6 +280,7 @@ def _read(
         image_topic=frame_topic if images else None,
         camera=acc.camera,
         topics=topics,
+        camera_frame=acc.frame_id,
     )
 
 
@@ -292,6 +297,7 @@ class _Collected:
     stamps: list[float] = field(default_factory=list)
     poses: list[NDArray[np.float64]] = field(default_factory=list)
     camera: dict[str, Any] | None = None
+    frame_id: str | None = None
 
     def add(self, topic: str, msg: Any) -> None:
         """Take one message of a tf topic, the frame topic or camera_info (the first only)."""
@@ -299,6 +305,9 @@ class _Collected:
             self._add_tf(msg, topic.strip("/") == "tf_static")
         elif topic == self.frame_topic:
             self.stamps.append(_stamp(msg))
+            frame_id = frame_name(str(msg.header.frame_id or ""))
+            if self.frame_id is None and frame_id:
+                self.frame_id = frame_id
             if not self.images:
                 self.poses.append(_target_pose(msg))
         elif self.camera is None:
@@ -415,7 +424,10 @@ def load_bag(
     Dataset
         ``extra``: ``t_frame_s`` (the kept frames' stamps), ``time_offset_s``, ``still``
         (:class:`~handeye.io.still_views.StillSelection` of every frame inside the tf span),
-        ``n_frames``, ``n_outside_tf``, ``n_stops``.
+        ``n_frames``, ``n_outside_tf``, ``n_stops``; ``camera_frame`` (the images' frame id, or
+        None), ``tf`` (the bag's :class:`~handeye.io.tf_tree.TfTree`) and ``t_tf_s`` (a time
+        inside its span, s), for where the ROS files publish the camera
+        (:func:`handeye.io.ros_frames.camera_mount`).
 
     Raises
     ------
@@ -507,6 +519,9 @@ def load_bag(
             "n_frames": len(s.t_frames),
             "n_outside_tf": n_out,
             "n_stops": len(chosen),
+            "camera_frame": s.camera_frame,
+            "tf": s.tf,
+            "t_tf_s": float(np.clip(t_rob[chosen[0]], lo, hi)),
         },
     )
 

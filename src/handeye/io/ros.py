@@ -148,30 +148,50 @@ class RosExport:
         as the camera's driver or URDF publishes it; None: the child is the optical frame.
     namespace : str or None
         easy_handeye's calibration namespace (``/name/``); None: :func:`default_namespace`.
+    T_parent_xparent : ndarray, shape (4, 4), or None
+        Pose of X's own parent frame (flange or base) in the published parent frame
+        (``frames.flange`` or ``frames.base``), when that is another frame above it in the
+        robot's tf tree (where an existing camera mount hangs,
+        :func:`handeye.io.ros_frames.camera_mount`); None: the same frame.
     """
 
     frames: RosFrames = field(default_factory=RosFrames)
     T_camlink_cam: NDArray[np.float64] | None = None
     namespace: str | None = None
+    T_parent_xparent: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         if self.T_camlink_cam is not None:
             T = check_transform(self.T_camlink_cam, "T_camlink_cam (--camera-link-to-optical)")
             object.__setattr__(self, "T_camlink_cam", T)
+        if self.T_parent_xparent is not None:
+            T = check_transform(self.T_parent_xparent, "T_parent_xparent")
+            object.__setattr__(self, "T_parent_xparent", T)
         if self.namespace is not None:
             object.__setattr__(self, "namespace", _namespace(self.namespace))
 
+    def published(self, X: ArrayLike) -> np.ndarray:
+        """The published link's transform for X (:func:`published_transform`), metres."""
+        return published_transform(X, self.T_camlink_cam, self.T_parent_xparent)
 
-def published_transform(X: ArrayLike, T_camlink_cam: ArrayLike | None = None) -> np.ndarray:
-    """The pose of the published camera frame in X's parent frame (flange or base), metres.
 
-    ``X @ inv(T_camlink_cam)``: the camera link's pose, so that tf's ``parent -> camera_link ->
-    optical`` chain composes back to X; X itself when ``T_camlink_cam`` is None.
+def published_transform(
+    X: ArrayLike,
+    T_camlink_cam: ArrayLike | None = None,
+    T_parent_xparent: ArrayLike | None = None,
+) -> np.ndarray:
+    """The pose of the published camera frame in the published parent frame, metres.
+
+    ``T_parent_xparent @ X @ inv(T_camlink_cam)``: the camera link's pose, so that tf's
+    ``parent -> camera_link -> optical`` chain composes back to X; X itself when both are None
+    (the parent is X's own, flange or base, and the child is the optical frame).
     """
     X = check_transform(X, "X")
-    if T_camlink_cam is None:
-        return X
-    return X @ invert(check_transform(T_camlink_cam, "T_camlink_cam"))
+    if T_camlink_cam is not None:
+        X = X @ invert(check_transform(T_camlink_cam, "T_camlink_cam"))
+    if T_parent_xparent is not None:
+        X = check_transform(T_parent_xparent, "T_parent_xparent") @ X
+    return X
 
 
 def quat_xyzw_from_transform(X: ArrayLike) -> list[float]:
@@ -406,6 +426,7 @@ def write_ros_files(
     *,
     T_camlink_cam: ArrayLike | None = None,
     namespace: str | None = None,
+    T_parent_xparent: ArrayLike | None = None,
 ) -> dict[str, Path]:
     """Write ``result.yaml`` (easy_handeye), ``result_easy_handeye2.yaml``,
     ``handeye_calibration.launch.py``, ``handeye_calibration.urdf`` (standalone) and
@@ -426,7 +447,7 @@ def write_ros_files(
     frames = frames or RosFrames()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    X = published_transform(X, T_camlink_cam)
+    X = published_transform(X, T_camlink_cam, T_parent_xparent)
     paths = {
         "yaml": out / "result.yaml",
         "yaml2": out / "result_easy_handeye2.yaml",

@@ -115,8 +115,9 @@ class TfTree:
         """Every frame named in the tree, sorted."""
         return sorted({f for k in self.links.values() for f in (k.parent, k.child)})
 
-    def _ancestors(self, frame: str) -> list[str]:
-        """``frame``, its parent, ..., the root."""
+    def ancestors(self, frame: str) -> list[str]:
+        """``frame``, its parent, ..., the root (``frame`` alone when the tree lacks it)."""
+        frame = frame_name(frame)
         out = [frame]
         while out[-1] in self.links:
             out.append(self.links[out[-1]].parent)
@@ -138,7 +139,7 @@ class TfTree:
             if name not in known:
                 shown = ", ".join(known[:30]) + (", ..." if len(known) > 30 else "")
                 raise DatasetError(f"tf: no frame {name!r}; frames in the bag: {shown or 'none'}")
-        up_a, up_b = self._ancestors(a), self._ancestors(b)
+        up_a, up_b = self.ancestors(a), self.ancestors(b)
         common = next((f for f in up_a if f in up_b), None)
         if common is None:
             raise DatasetError(

@@ -19,7 +19,7 @@ import numpy as np
 
 from handeye._version import __version__
 from handeye.io.result_file import CONVENTIONS, SCHEMA_VERSION, pose_entry, relative_path
-from handeye.io.ros import RosExport, default_namespace, published_transform
+from handeye.io.ros import RosExport, default_namespace
 from handeye.pipeline.records import Intrinsics, MethodResult, PipelineResult, ViewResidual
 
 __all__ = ["result_json_text", "result_to_dict", "write_outputs"]
@@ -124,7 +124,7 @@ def _ros_dict(result: PipelineResult, ros: RosExport) -> dict[str, Any]:
     return {
         "parent_frame": ros.frames.parent(result.setup),
         "child_frame": ros.frames.camera,
-        "T_parent_child": pose_entry(published_transform(result.X, T)),
+        "T_parent_child": pose_entry(ros.published(result.X)),
         "T_camlink_cam": None if T is None else pose_entry(T, "T_camlink_cam"),
         "easy_handeye_namespace": ros.namespace or default_namespace(result.setup),
     }
@@ -238,6 +238,7 @@ def write_outputs(
             result.dataset.name,
             T_camlink_cam=ros.T_camlink_cam,
             namespace=ros.namespace,
+            T_parent_xparent=ros.T_parent_xparent,
         )
     )
     return paths
