@@ -85,6 +85,12 @@ def _check_outputs(out: Path) -> dict:
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") >= 2
     assert not re.search(r"(src|href)=\"?https?:", html)
+    # The report names every file written beside it and the link the ROS files publish.
+    files = html[html.index('id="files"') : html.index("</table>", html.index('id="files"'))]
+    for f in FILES[:-1]:
+        assert f"<code>{f}</code>" in files, f
+    ros = d["ros"]
+    assert f"publish <b>{ros['parent_frame']} -&gt; {ros['child_frame']}</b>" in files
     return d
 
 

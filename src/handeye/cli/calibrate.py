@@ -380,6 +380,17 @@ def check_common_args(args: argparse.Namespace):
     )
 
 
+def _written(paths: dict[str, Path]) -> list[tuple[str, str]]:
+    """The files of a run and how to load each, for the report."""
+    from handeye.io.ros import ROS_FILES
+
+    how = {
+        "json": "the result: handeye.load_result(<this folder>), or any JSON reader",
+        **{kind: text for kind, (_, text) in ROS_FILES.items()},
+    }
+    return [(p.name, how[kind]) for kind, p in paths.items() if kind in how]
+
+
 def _relocated(result, folder: Path, out: Path):
     """The result with file names inside the staging ``folder`` given at their final place in
     ``out`` (``handeye demo`` writes its data set there): what is printed and written names
@@ -478,16 +489,17 @@ def calibrate_and_write(dataset, options: CalibrateOptions, folder: Path) -> int
     if o.mount is not None:
         result = dataclasses.replace(result, notes=[*result.notes, *o.mount.describe(result.X)])
     _print_summary(result, dataset.name, o.verbose, stream)
+    published = f"{ros.frames.parent(result.setup)} -> {ros.frames.camera}"
     try:
         paths = write_outputs(result, folder, ros, place=o.out)
         if o.html:
-            paths["html"] = write_html(result, folder / "report.html")
+            written = _written(paths)
+            paths["html"] = write_html(result, folder / "report.html", written, published)
     except OSError as exc:
         raise HandEyeError(
             f"--out: writing {Path(exc.filename or folder).name} failed ({exc.strerror or exc}); "
             f"nothing was written to {o.out}"
         ) from None
-    published = f"{ros.frames.parent(result.setup)} -> {ros.frames.camera}"
     ros_files = ", ".join(p.name for kind, p in paths.items() if kind not in ("json", "html"))
     say(
         f"{result.frames[0]} written to {o.out / paths['json'].name} (and, publishing "

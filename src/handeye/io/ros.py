@@ -43,6 +43,7 @@ from handeye.setup import Setup
 
 __all__ = [
     "FRAME_NAME_PATTERN",
+    "ROS_FILES",
     "XACRO_MACRO",
     "RosExport",
     "RosFrames",
@@ -375,6 +376,33 @@ def urdf_joint_text(
     )
 
 
+#: The ROS files :func:`write_ros_files` writes, by kind: (file name, how a user loads it).
+ROS_FILES = {
+    "yaml": (
+        "result.yaml",
+        "easy_handeye (ROS 1): copy to ~/.ros/easy_handeye/<namespace>.yaml, then roslaunch "
+        "easy_handeye publish.launch (or pass calibration_file:=<this file>)",
+    ),
+    "yaml2": (
+        "result_easy_handeye2.yaml",
+        "easy_handeye2 (ROS 2): copy to ~/.ros2/easy_handeye2/calibrations/<name>.calib, then "
+        "ros2 launch easy_handeye2 publish.launch.py name:=<name>",
+    ),
+    "launch": (
+        "handeye_calibration.launch.py",
+        "ROS 2: ros2 launch handeye_calibration.launch.py (a tf2_ros static_transform_publisher)",
+    ),
+    "urdf": (
+        "handeye_calibration.urdf",
+        "a standalone URDF of the two frames: robot_state_publisher or RViz",
+    ),
+    "xacro": (
+        "handeye_calibration.urdf.xacro",
+        'in your robot\'s xacro: <xacro:include filename=".../handeye_calibration.urdf.xacro"/>'
+        ' then <xacro:handeye_camera_mount parent="..." child="..."/>',
+    ),
+}
+
 #: The name of the macro in ``handeye_calibration.urdf.xacro``.
 XACRO_MACRO = "handeye_camera_mount"
 
@@ -448,13 +476,7 @@ def write_ros_files(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     X = published_transform(X, T_camlink_cam, T_parent_xparent)
-    paths = {
-        "yaml": out / "result.yaml",
-        "yaml2": out / "result_easy_handeye2.yaml",
-        "launch": out / "handeye_calibration.launch.py",
-        "urdf": out / "handeye_calibration.urdf",
-        "xacro": out / "handeye_calibration.urdf.xacro",
-    }
+    paths = {kind: out / name for kind, (name, _) in ROS_FILES.items()}
     paths["yaml"].write_text(
         yaml.safe_dump(easy_handeye_dict(X, setup, frames, namespace), sort_keys=False),
         encoding="utf-8",

@@ -76,7 +76,30 @@ def _convergence(result, png: str | None) -> list[str]:
     return out
 
 
-def _sections(result, figs: dict[str, str | None], views_html: str) -> list[str]:
+def _written(written: list[tuple[str, str]] | None, published: str | None) -> list[str]:
+    """The files written beside the report and how to load each, and the published link."""
+    if not written:
+        return []
+    esc = html.escape
+    rows = "".join(
+        f"<tr><td class=l><code>{esc(name)}</code></td><td class=l>{esc(how)}</td></tr>"
+        for name, how in written
+    )
+    link = f"<p>The ROS files publish <b>{esc(published)}</b>.</p>" if published else ""
+    return [
+        '<h2 id="files">Files written, and how to load them</h2>',
+        link,
+        f"<table><tr><th class=l>file</th><th class=l>how to load it</th></tr>{rows}</table>",
+    ]
+
+
+def _sections(
+    result,
+    figs: dict[str, str | None],
+    views_html: str,
+    written: list[tuple[str, str]] | None = None,
+    published: str | None = None,
+) -> list[str]:
     esc = html.escape
     ds, (_, y_name) = result.dataset, result.frames
     return [
@@ -85,6 +108,7 @@ def _sections(result, figs: dict[str, str | None], views_html: str) -> list[str]
         f"<b>{esc(result.setup)}</b>; {len(result.view_names)} views used, "
         f"{len(result.skipped)} left out.</p>",
         headline_html(result),
+        *_written(written, published),
         notes_html(result),
         '<h2 id="suspects">Views that disagree with the others</h2>',
         suspects_html(result),
@@ -110,17 +134,22 @@ def _sections(result, figs: dict[str, str | None], views_html: str) -> list[str]
 
 
 def render_html(
-    result, figs: dict[str, str | None] | None = None, views_html: str | None = None
+    result,
+    figs: dict[str, str | None] | None = None,
+    views_html: str | None = None,
+    written: list[tuple[str, str]] | None = None,
+    published: str | None = None,
 ) -> str:
     """The report as one HTML string (figures, script and data embedded); ``views_html`` is
     the per-view thumbnail section (default :func:`handeye.report.thumbnails.thumbnails_html`
-    of the result's images)."""
+    of the result's images); ``written`` the files written beside it as ``(name, how to load
+    it)`` and ``published`` the link the ROS files publish (``"tool0 -> camera_link"``)."""
     from handeye.report.thumbnails import thumbnails_html, view_thumbnails
 
     figs = figs if figs is not None else figures(result)
     if views_html is None:
         views_html = thumbnails_html(view_thumbnails(result))
-    body = "\n".join(s for s in _sections(result, figs, views_html) if s)
+    body = "\n".join(s for s in _sections(result, figs, views_html, written, published) if s)
     name = html.escape(result.dataset.name)
     return (
         '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
@@ -130,9 +159,15 @@ def render_html(
     )
 
 
-def write_html(result, path: str | Path) -> Path:
-    """Write :func:`render_html` to ``path``; returns the path."""
+def write_html(
+    result,
+    path: str | Path,
+    written: list[tuple[str, str]] | None = None,
+    published: str | None = None,
+) -> Path:
+    """Write :func:`render_html` to ``path`` (``written``, ``published``: as there); returns
+    the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(render_html(result), encoding="utf-8")
+    path.write_text(render_html(result, written=written, published=published), encoding="utf-8")
     return path
