@@ -258,3 +258,21 @@ def test_camera_of_another_image_size_is_a_note_in_result_and_report(
     assert any(note in n for n in result["notes"])
     assert note.replace("'", "&#x27;") in (tmp_path / "out" / "report.html").read_text("utf-8")
     assert note in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_demo_without_rosbags_skips_the_bag_step(tmp_path, capsys, monkeypatch):
+    """Installed without rosbags (pip --no-deps): the demo calibrates the native data set,
+    says that the bag step was skipped and why, and keeps its report (exit 0)."""
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "rosbags" else real(name, *a)
+    )
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--quiet", "--views", "5"]) == 0
+    text = capsys.readouterr().out
+    assert "the ROS 2 bag step skipped: rosbags is missing (pip install rosbags)" in text
+    assert "ROS 2 bag" not in text.split("error against the ground truth")[1]
+    assert (out / "report.html").is_file() and not (out / "demo_bag").exists()

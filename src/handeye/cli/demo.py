@@ -160,6 +160,7 @@ def _end_to_end(
     """Render a capture, write it as a native data set, calibrate it like ``handeye calibrate``
     (into ``folder``, the staging folder of ``args.out``)."""
     import dataclasses
+    import importlib.util
     import tempfile
 
     import numpy as np
@@ -219,12 +220,17 @@ def _end_to_end(
     # The data set's source is where it will be once the folder is in place.
     dataset = dataclasses.replace(load_native(yaml_path), source=out / "dataset")
     code = calibrate_and_write(dataset, options, folder)
-    bag = write_demo_bag(
-        folder / "demo_bag", setup, F_true, F_meas, X_true, Y_true, images, measure, rng
-    )
-    bag_code, bag_json = calibrate_bag(bag, ds.target or {}, setup, options, folder)
+    runs, bag_code = [("native data set", folder / "result.json")], 0
+    if importlib.util.find_spec("rosbags") is None:  # installed without its dependencies
+        print(f"\n{setup}: the ROS 2 bag step skipped: rosbags is missing (pip install rosbags)")
+    else:
+        bag = write_demo_bag(
+            folder / "demo_bag", setup, F_true, F_meas, X_true, Y_true, images, measure, rng
+        )
+        bag_code, bag_json = calibrate_bag(bag, ds.target or {}, setup, options, folder)
+        runs.append(("ROS 2 bag", bag_json))
     print(f"\n{setup}: the chosen method's error against the ground truth")
-    for what, path in (("native data set", folder / "result.json"), ("ROS 2 bag", bag_json)):
+    for what, path in runs:
         X = load_result(path).X
         ang, dist = pose_distance(X, X_true)
         print(f"  {what:<16} {np.degrees(ang):.4f} deg, {1e3 * dist:.3f} mm")
