@@ -457,8 +457,7 @@ def xml_edit(draw, text: str) -> str:
 @given(data=st.data())
 def test_mutated_urdfs_load_or_refuse(data) -> None:
     """A mutated URDF is read or refused with a HandEyeError both by the camera chain of
-    --camera-urdf (link_transform) and, with Pinocchio installed, by the robot of plan --urdf
-    (load_urdf)."""
+    --camera-urdf (link_transform) and by the robot of plan --urdf (load_urdf)."""
     from handeye.io.urdf_chain import link_transform
     from handeye.kinematics import get_robot
     from urdf_samples import model_urdf
@@ -468,10 +467,6 @@ def test_mutated_urdfs_load_or_refuse(data) -> None:
         f = Path(tmp) / "robot.urdf"
         f.write_text(text, encoding="utf-8")
         _loads_or_refuses(lambda: link_transform(f, "flange", "tool0"))
-        try:
-            import pinocchio  # noqa: F401
-        except ImportError:
-            return
         from handeye.kinematics.urdf import load_urdf
 
         _loads_or_refuses(lambda: load_urdf(f, "base_link", "tool0"))

@@ -25,8 +25,6 @@ from handeye.geometry.se3 import make_transform
 from handeye.io._common import did_you_mean
 from handeye.io.poses import parse_number
 
-parse_number = float  # replaced by io.poses.parse_number once the readers' number rule lands
-
 __all__ = [
     "JOINT_TYPES",
     "URDF_MAX_BYTES",
