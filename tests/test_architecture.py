@@ -18,7 +18,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 #: Each name is the first component under ``handeye`` (a subpackage or a module); ``handeye``
 #: alone is the package root, whose ``__init__`` re-exports the public API.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("_version", "errors", "geometry", "parallel", "setup", "stats"),
+    ("_version", "errors", "geometry", "limits", "parallel", "setup", "stats"),
     ("solvers", "kinematics", "vision", "io"),
     ("calibration", "opencv_compat", "optimizers"),
     ("refine",),

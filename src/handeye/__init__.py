@@ -39,6 +39,7 @@ from handeye.errors import (
     InvalidArgumentError,
     InvalidPoseError,
     MissingDependencyError,
+    ResourceLimitError,
     ResultFileError,
 )
 
@@ -78,6 +79,7 @@ __all__ = [
     "InvalidArgumentError",
     "InvalidPoseError",
     "MissingDependencyError",
+    "ResourceLimitError",
     "RefineResult",
     "ResultFileError",
     "SavedResult",

@@ -8,6 +8,11 @@ built-in meaning where one exists (``InvalidPoseError`` and ``InvalidArgumentErr
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
+#: Items a message lists before it says "... and N more" (:func:`listing`).
+LISTED_ITEMS = 5
+
 
 class HandEyeError(Exception):
     """Root of every error raised by ``handeye`` on bad input or an unsolvable problem."""
@@ -39,6 +44,24 @@ class ResultFileError(HandEyeError):
 
 class MissingDependencyError(HandEyeError, ImportError):
     """An optional feature's package is not installed; the message names the extra to install."""
+
+
+class ResourceLimitError(HandEyeError, ValueError):
+    """An input exceeds a resource limit of :mod:`handeye.limits` (pixels per image, views);
+    the message names the input, its size, the limit and how to raise it."""
+
+
+def listing(items: Iterable[object], most: int = LISTED_ITEMS, sep: str = ", ") -> str:
+    """The first ``most`` of ``items`` joined by ``sep``, then ``... and N more`` when there are
+    more: the one way a message lists views, files, rows or keys, so none grows with its input."""
+    shown: list[str] = []
+    rest = 0
+    for item in items:
+        if len(shown) < most:
+            shown.append(str(item))
+        else:
+            rest += 1
+    return sep.join(shown) + (f"{sep}... and {rest} more" if rest else "")
 
 
 class HandEyeWarning(UserWarning):

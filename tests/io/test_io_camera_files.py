@@ -155,11 +155,12 @@ def test_pairing_refusals_are_one_line_naming_the_files():
 
 
 def test_header_image_size_reads_png_and_jpeg_headers(tmp_path):
-    """PNG and JPEG sizes come from the headers (width, height); other files give None."""
-    from handeye.io._common import header_image_size
+    """PNG, JPEG and BMP sizes come from the headers (width, height); a cut header gives None
+    (every format: tests/cli/test_hardening_limits.py)."""
+    from handeye.io.image_header import image_size as header_image_size
 
     img = np.zeros((30, 50), np.uint8)
-    for suffix, size in ((".png", (50, 30)), (".jpg", (50, 30)), (".bmp", None)):
+    for suffix, size in ((".png", (50, 30)), (".jpg", (50, 30)), (".bmp", (50, 30))):
         cv2.imwrite(str(tmp_path / f"a{suffix}"), img)
         assert header_image_size(tmp_path / f"a{suffix}") == size
     (tmp_path / "e.jpg").write_bytes(b"\xff\xd8\xff")

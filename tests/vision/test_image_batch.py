@@ -78,8 +78,8 @@ def test_serial_batch_matches_detect_on_each_file(image_files):
         assert r.preview.dtype == np.uint8 and r.preview.shape == (240, PREVIEW_WIDTH)
         assert not r.cached
     assert not res[5].detection.success  # blank
-    assert res[6].detection is None and "OpenCV cannot decode it" in res[6].unreadable
-    assert res[7].detection is None and "OpenCV cannot decode it" in res[7].unreadable
+    assert res[6].detection is None and "unreadable image (not a PNG, JPEG" in res[6].unreadable
+    assert res[7].detection is None and "unreadable image (not a PNG, JPEG" in res[7].unreadable
     assert res[8].detection is None and "no such file" in res[8].unreadable
 
 

@@ -32,6 +32,7 @@ from handeye.errors import HandEyeWarning, InvalidArgumentError
 from handeye.geometry.averaging import pose_spread
 from handeye.geometry.checks import check_pose_pairs, check_transforms
 from handeye.geometry.se3 import pose_distance
+from handeye.limits import check_view_count
 from handeye.setup import Setup
 from handeye.solvers.diagnostics import MotionDiagnostics, diagnose_motions, require_solvable
 from handeye.solvers.motions import Motions, motions_from_poses
@@ -122,6 +123,9 @@ def calibrate(
     ------
     InvalidPoseError
         Malformed poses, mismatched lengths, fewer than 3 views.
+    ResourceLimitError
+        More views than :func:`handeye.limits.max_views` (:data:`handeye.limits.MAX_VIEWS`,
+        raised by ``with handeye.limits.raised_limits(views=N):``), before any solve.
     DegenerateMotionError
         Rotations too small or about a single axis: X is not determined.
 
@@ -151,6 +155,7 @@ def calibrate(
     F = check_transforms(T_base_flange, "T_base_flange", normalize=normalize)
     C = check_transforms(T_cam_target, "T_cam_target", normalize=normalize)
     check_pose_pairs(F, C, "T_base_flange", "T_cam_target")
+    check_view_count(len(F), "T_base_flange")
     method = get_solver(method).name
     if robust not in ROBUST_MODES:
         raise InvalidArgumentError(f"robust: expected one of {ROBUST_MODES}, got {robust!r}")

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
+from handeye.cli.limit_options import add_limit_arguments
 from handeye.cli.progress import make_progress
 from handeye.cli.recordings import add_arguments as add_recording_arguments
 
@@ -251,6 +252,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "inversion of the pose tables that fits",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_limit_arguments(p)
     add_recording_arguments(p)
     p.add_argument(
         "--json",

@@ -36,6 +36,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from handeye.cli.limit_options import add_limit_arguments
+
 if TYPE_CHECKING:
     import numpy as np
     from numpy.typing import NDArray
@@ -115,6 +117,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     init.add_argument(
         "--force", action="store_true", help="replace an existing dataset.yaml and poses.csv"
     )
+    add_limit_arguments(init, views=False)
     return p
 
 
@@ -228,9 +231,8 @@ def _table_pairing(
 def _convention(text: str, unit: str | None) -> PoseConvention:
     """--convention: a preset name or a mapping (inline YAML or a file); ``--unit`` fills the
     length unit a mapping does not state, and must agree with a preset's."""
-    import yaml
-
     from handeye.errors import DatasetError, InvalidArgumentError
+    from handeye.io._common import yaml_argument
     from handeye.io.poses import PRESETS, PoseConvention
 
     if text.lower() in PRESETS:
@@ -241,11 +243,7 @@ def _convention(text: str, unit: str | None) -> PoseConvention:
                 f"give a mapping, e.g. '{{preset: {text.lower()}, length_unit: {unit}}}'"
             )
         return conv
-    p = Path(text)
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8") if p.is_file() else text)
-    except yaml.YAMLError as exc:
-        raise DatasetError(f"--convention: invalid YAML ({exc})") from None
+    data = yaml_argument(text, "--convention")
     if not isinstance(data, dict):
         raise DatasetError(
             f"--convention: expected a preset ({', '.join(PRESETS)}) or a mapping such as "
@@ -308,24 +306,27 @@ def _camera(arg: str | None, kalibr_camera: str | None) -> dict[str, Any] | None
 
 
 def _image_size(paths: Sequence[Path]) -> tuple[int, int]:
-    """The images' (width, height) in pixels: from every PNG / JPEG header, the first and last
-    image decoded when their header does not say; images of two sizes are refused."""
-    from handeye.errors import DatasetError
-    from handeye.io._common import header_image_size
+    """The images' (width, height) in pixels from their headers, each within the pixel limit
+    (:func:`handeye.limits.check_image_pixels`); the first and last image are read (and so
+    refused) when their header does not say; images of two sizes are refused."""
+    from handeye.errors import DatasetError, listing
+    from handeye.io.image_header import image_size
+    from handeye.limits import check_image_pixels
 
     sizes: dict[tuple[int, int], Path] = {}
     for k, p in enumerate(paths):
-        size = header_image_size(p)
+        size = image_size(p)
         if size is None and k in (0, len(paths) - 1):
             from handeye.vision import read_image
 
             h, w = read_image(p).shape[:2]
             size = (int(w), int(h))
         if size is not None:
+            check_image_pixels(str(p), *size)
             sizes.setdefault(size, p)
     if len(sizes) > 1:
-        listing = ", ".join(f"{w} x {h} ({p.name})" for (w, h), p in sizes.items())
-        raise DatasetError(f"{paths[0].parent}: images differ in size: {listing}")
+        shown = listing(f"{w} x {h} ({p.name})" for (w, h), p in sizes.items())
+        raise DatasetError(f"{paths[0].parent}: images differ in size: {shown}")
     return next(iter(sizes))
 
 
@@ -516,17 +517,11 @@ def _natural_key(p: Path) -> tuple:
 
 def _target(text: str) -> dict:
     """The target mapping from inline YAML or a YAML file, checked."""
-    import yaml
-
     from handeye.errors import DatasetError
+    from handeye.io._common import yaml_argument
     from handeye.vision import target_from_dict
 
-    p = Path(text)
-    src = p.read_text(encoding="utf-8") if p.is_file() else text
-    try:
-        d = yaml.safe_load(src)
-    except yaml.YAMLError as exc:
-        raise DatasetError(f"--target: invalid YAML ({exc})") from None
+    d = yaml_argument(text, "--target")
     if not isinstance(d, dict):
         raise DatasetError(
             f"--target: expected a mapping such as '{{type: chessboard, ...}}', got {d!r}"

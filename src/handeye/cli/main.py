@@ -22,6 +22,7 @@ from typing import NoReturn
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+from handeye.cli.limit_options import limits_of  # noqa: E402
 from handeye.errors import HandEyeError  # noqa: E402
 
 #: The exit codes of every subcommand, as ``handeye --help`` prints them.
@@ -31,6 +32,10 @@ EXIT_CODES = """exit codes:
   2    usage: the command line cannot be parsed, or no command given
   3    handeye calibrate --fail-on-poor: the verdict is not 'good' (outputs still written)
   130  interrupted (Ctrl-C), nothing written"""
+
+#: Longest error line printed, characters: the messages list a few items and "... and N more"
+#: (:func:`handeye.errors.listing`); this is the last guard, so no line is ever megabytes.
+MAX_MESSAGE_CHARS = 2000
 
 #: Subcommand modules under handeye.cli, imported lazily so that --help stays fast.
 SUBCOMMANDS = ("demo", "calibrate", "plan", "reproduce", "dataset")
@@ -58,6 +63,17 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
+def one_line(message: str, most: int = MAX_MESSAGE_CHARS) -> str:
+    """``message`` as one line (newlines and runs of blanks become one space: a parser's
+    excerpt may span lines) of at most ``most`` characters, cut in the middle where longer."""
+    line = " ".join(message.split())
+    if len(line) <= most:
+        return line
+    cut = f" ... [{len(line) - most} characters left out] ... "
+    keep = max(most - len(cut), 0)
+    return line[: keep - keep // 4] + cut + line[len(line) - keep // 4 :]
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand registered."""
     parser = argparse.ArgumentParser(
@@ -83,11 +99,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args._run(args) or 0)
+        with limits_of(args):
+            return int(args._run(args) or 0)
     except HandEyeError as exc:
-        # One line whatever the message holds (a parser's excerpt may span lines).
-        message = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
-        print(f"handeye {args.command}: error: {message}", file=sys.stderr)
+        print(f"handeye {args.command}: error: {one_line(str(exc))}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         # The output folders are written all at once (OutputFolder): nothing was left half-done.

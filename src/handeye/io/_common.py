@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import difflib
 import math
-import struct
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -12,12 +11,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from handeye.errors import DatasetError
+from handeye.errors import DatasetError, listing
 from handeye.geometry.so3 import matrix_from_quat_wxyz
+from handeye.io.image_header import PNG_SIGNATURE, image_size
 from handeye.io.poses import QUAT_NORM_TOL, text_lines
-
-_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-
 
 #: Largest YAML file read (bytes). A data set's YAML describes the capture, not the poses (a
 #: ROS-Industrial ``cal_data.yaml`` lists ~60 bytes per view): 8 MiB is over 100 000 views, and
@@ -49,22 +46,47 @@ def check_yaml_size(path: Path, what: str) -> None:
         raise DatasetError(f"{path}: {size} bytes, more than the {YAML_MAX_BYTES} {what} may hold")
 
 
-def load_yaml(path: Path) -> Any:
+def load_yaml(
+    path: Path, what: str = "a data set's YAML", loader: type[NoAliasLoader] | None = None
+) -> Any:
     """Parse a YAML file, turning every failure into a DatasetError that names the file.
 
     Refused: files over :data:`YAML_MAX_BYTES`, text that is not UTF-8, anchors and aliases.
+    ``what`` names the kind of file in the size message; ``loader`` is :class:`NoAliasLoader`
+    or a subclass adding tags (OpenCV's matrices).
     """
-    check_yaml_size(path, "a data set's YAML")
-    text = "\n".join(text_lines(path))
+    check_yaml_size(path, what)
+    return parse_yaml("\n".join(text_lines(path)), str(path), loader)
+
+
+def parse_yaml(text: str, where: str, loader: type[NoAliasLoader] | None = None) -> Any:
+    """Parse YAML ``text`` (from ``where``, named in the messages) with :class:`NoAliasLoader`
+    (or ``loader``, a subclass): the package's one YAML parser. Text over
+    :data:`YAML_MAX_BYTES`, anchors and aliases and malformed YAML raise DatasetError."""
+    if len(text) > YAML_MAX_BYTES:
+        raise DatasetError(
+            f"{where}: {len(text)} characters of YAML, more than the {YAML_MAX_BYTES} accepted"
+        )
     try:
-        return yaml.load(text, Loader=NoAliasLoader)  # noqa: S506 (a SafeLoader subclass)
+        return yaml.load(text, Loader=loader or NoAliasLoader)  # noqa: S506 (a SafeLoader)
     except RecursionError:
-        raise DatasetError(f"{path}: invalid YAML (nested too deeply)") from None
+        raise DatasetError(f"{where}: invalid YAML (nested too deeply)") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}: " if mark is not None else ""
+        at = f"line {mark.line + 1}: " if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc)
-        raise DatasetError(f"{path}: {where}invalid YAML ({problem})") from None
+        raise DatasetError(f"{where}: {at}invalid YAML ({problem})") from None
+
+
+def yaml_argument(text: str, option: str) -> Any:
+    """A command-line option's YAML: the file ``text`` names when it is one, else ``text``
+    itself (inline YAML), parsed by :func:`parse_yaml`; errors name the file or ``option``."""
+    path = Path(text)
+    try:
+        is_file = path.is_file()
+    except OSError:  # inline YAML longer than a file name may be (ENAMETOOLONG)
+        is_file = False
+    return load_yaml(path) if is_file else parse_yaml(text, option)
 
 
 def did_you_mean(word: str, choices: Iterable[str]) -> str:
@@ -138,48 +160,6 @@ def pose_from_xyz_quat_xyzw(values: dict[str, Any], where: str) -> np.ndarray:
     return T
 
 
-def png_size(path: Path) -> tuple[int, int] | None:
-    """(width, height) of a PNG file from its header, or None if it is not a PNG."""
-    with path.open("rb") as fh:
-        head = fh.read(24)
-    if len(head) < 24 or head[:8] != _PNG_SIGNATURE or head[12:16] != b"IHDR":
-        return None
-    width, height = struct.unpack(">II", head[16:24])
-    return int(width), int(height)
-
-
-#: JPEG start-of-frame markers (SOF0-SOF15 but DHT, JPG and DAC), whose segment holds the size.
-_JPEG_SOF = frozenset(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
-#: Segments read before a JPEG's start of frame (EXIF, ICC, thumbnails: a handful in practice).
-_JPEG_MAX_SEGMENTS = 64
-
-
-def jpeg_size(path: Path) -> tuple[int, int] | None:
-    """(width, height) of a JPEG file from its start-of-frame segment, or None if it is not a
-    JPEG whose header reads plainly (the segments before the frame are skipped by their
-    lengths, at most :data:`_JPEG_MAX_SEGMENTS` of them)."""
-    with path.open("rb") as fh:
-        if fh.read(2) != b"\xff\xd8":
-            return None
-        for _ in range(_JPEG_MAX_SEGMENTS):
-            head = fh.read(4)
-            if len(head) < 4 or head[0] != 0xFF:
-                return None
-            if head[1] in _JPEG_SOF:
-                body = fh.read(5)  # precision, height, width
-                if len(body) < 5:
-                    return None
-                height, width = struct.unpack(">HH", body[1:5])
-                return int(width), int(height)
-            fh.seek(struct.unpack(">H", head[2:4])[0] - 2, 1)
-    return None
-
-
-def header_image_size(path: Path) -> tuple[int, int] | None:
-    """(width, height) of a PNG or JPEG file from its header alone (no decoding), else None."""
-    return png_size(path) or jpeg_size(path)
-
-
 def check_image_file(path: Path, where: str) -> None:
     """Refuse a missing image, or a PNG cut short (no ``IEND`` chunk at its end), before a
     decoder reads it: a truncated PNG otherwise fails deep inside the decoder."""
@@ -190,21 +170,22 @@ def check_image_file(path: Path, where: str) -> None:
             head = fh.read(8)
             fh.seek(max(path.stat().st_size - 12, 0))
             tail = fh.read()
-        if head == _PNG_SIGNATURE and b"IEND" not in tail:
+        if head == PNG_SIGNATURE and b"IEND" not in tail:
             raise DatasetError(
                 f"{where}: {path.name} is a truncated PNG (no IEND chunk at its end)"
             )
 
 
 def image_size_of(paths: list[Path], where: str) -> tuple[tuple[int, int] | None, str | None]:
-    """Common (width, height) of PNG images, and a note if it could not be read."""
+    """Common (width, height) of the images from their headers, and a note if it could not be
+    read."""
     sizes: dict[tuple[int, int], Path] = {}
     for p in paths:
-        size = png_size(p)
+        size = image_size(p)
         if size is None:
-            return None, f"image size not read: {p.name} is not a PNG"
+            return None, f"image size not read: {p.name} has no header this package reads"
         sizes.setdefault(size, p)
     if len(sizes) > 1:
-        listing = ", ".join(f"{w}x{h} ({p.name})" for (w, h), p in sizes.items())
-        raise DatasetError(f"{where}: images differ in size: {listing}")
+        shown = listing(f"{w}x{h} ({p.name})" for (w, h), p in sizes.items())
+        raise DatasetError(f"{where}: images differ in size: {shown}")
     return next(iter(sizes)), None

@@ -31,7 +31,7 @@ import numpy as np
 import yaml
 
 from handeye.errors import DatasetError
-from handeye.io._common import NoAliasLoader, check_yaml_size, number
+from handeye.io._common import NoAliasLoader, check_yaml_size, number, parse_yaml
 
 __all__ = ["read_camera_file"]
 
@@ -75,10 +75,10 @@ def read_camera_file(path: str | Path, camera: str | None = None) -> dict[str, A
 
 
 class _OpenCVLoader(NoAliasLoader):
-    """SafeLoader that reads OpenCV's ``!!opencv-matrix`` nodes as mappings."""
+    """The package's YAML loader, also reading OpenCV's ``!!opencv-matrix`` nodes as mappings."""
 
 
-def _opencv_matrix(loader: yaml.SafeLoader, node: yaml.Node) -> dict[str, Any]:
+def _opencv_matrix(loader: NoAliasLoader, node: yaml.Node) -> dict[str, Any]:
     assert isinstance(node, yaml.MappingNode)
     return {str(k): v for k, v in loader.construct_mapping(node, deep=True).items()}
 
@@ -88,13 +88,7 @@ _OpenCVLoader.add_constructor("tag:yaml.org,2002:opencv-matrix", _opencv_matrix)
 
 def _parse_yaml(text: str, p: Path) -> Any:
     # OpenCV writes a YAML 1.0 directive PyYAML refuses, and "key:value" pairs without a space.
-    text = re.sub(r"^%YAML:1\.0", "", text.lstrip())
-    try:
-        return yaml.load(text, Loader=_OpenCVLoader)  # noqa: S506 (a SafeLoader subclass)
-    except RecursionError:
-        raise DatasetError(f"{p}: invalid YAML (nested too deeply)") from None
-    except yaml.YAMLError as exc:
-        raise DatasetError(f"{p}: invalid YAML ({getattr(exc, 'problem', None) or exc})") from None
+    return parse_yaml(re.sub(r"^%YAML:1\.0", "", text.lstrip()), str(p), _OpenCVLoader)
 
 
 def _parse_opencv_xml(text: str, p: Path) -> dict[str, Any]:

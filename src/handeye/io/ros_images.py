@@ -9,16 +9,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handeye.errors import DatasetError
+from handeye.io.image_header import check_image_header
+from handeye.limits import check_image_pixels
 
 __all__ = ["image_array", "message_image", "write_image_message"]
 
 
 def write_image_message(msg: Any, stem: Path, topic: str) -> Path:
-    """One image message written as a file named ``stem`` plus its suffix."""
+    """One image message written as a file named ``stem`` plus its suffix, once its size
+    (width * height pixels, from the message or the compressed data's header) is within
+    :func:`handeye.limits.max_image_pixels`; a ResourceLimitError before anything is written
+    otherwise."""
     from handeye.vision.imageio import write_image
 
     if hasattr(msg, "format"):  # CompressedImage: the bytes are a PNG or JPEG file already
         data = bytes(msg.data)
+        check_image_header(data, f"{topic}: {stem.name}")
         suffix = (
             ".png"
             if data[:8] == b"\x89PNG\r\n\x1a\n"
@@ -61,8 +67,11 @@ def image_array(msg: Any, topic: str = "image") -> NDArray[np.uint8]:
     ------
     DatasetError
         Another encoding (Bayer, floating point, YUV), or data shorter than ``height * step``.
+    ResourceLimitError
+        ``width * height`` over :func:`handeye.limits.max_image_pixels`, before the data is read.
     """
     enc, h, w, step = str(msg.encoding), int(msg.height), int(msg.width), int(msg.step)
+    check_image_pixels(topic, w, h)
     if enc not in _ENCODINGS:
         raise DatasetError(
             f"{topic}: image encoding {enc!r} is not supported ({', '.join(_ENCODINGS)})"
@@ -88,7 +97,9 @@ def image_array(msg: Any, topic: str = "image") -> NDArray[np.uint8]:
 
 
 def message_image(msg: Any, topic: str = "image") -> NDArray[np.uint8]:
-    """An Image or CompressedImage message as an 8-bit array (grey, or BGR for raw colour)."""
+    """An Image or CompressedImage message as an 8-bit array (grey, or BGR for raw colour),
+    (H, W) or (H, W, 3) pixels; its size is checked against
+    :func:`handeye.limits.max_image_pixels` before decoding (ResourceLimitError)."""
     if hasattr(msg, "format"):
         from handeye.vision.imageio import decode_image
 

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from handeye.errors import DatasetError
 from handeye.io.dataset import Dataset
+from handeye.limits import check_view_count
 from handeye.pipeline.detection import detect
 from handeye.pipeline.intrinsics import intrinsics_used
 from handeye.pipeline.records import Intrinsics, Progress
@@ -85,8 +86,11 @@ def load_inputs(
     ``cache`` of detections by image content: see :func:`handeye.pipeline.detection.detect`),
     else the data set's poses.
 
-    Raises :class:`DatasetError` when the data set has neither.
+    Raises :class:`DatasetError` when the data set has neither, and
+    :class:`~handeye.errors.ResourceLimitError` before any work when it has more views than
+    :func:`handeye.limits.max_views`.
     """
+    check_view_count(len(dataset.view_names), dataset.name)
     if dataset.image_paths is not None and dataset.target is not None:
         vs = detect(dataset, intrinsics, progress, jobs=jobs, cache=cache)
         return _from_images(dataset, dataset.image_paths, vs, seed)

@@ -139,16 +139,24 @@ class Detection:
 
 
 def read_image(path: str | Path) -> np.ndarray:
-    """Read an image file as 8-bit grayscale, shape (H, W).
+    """Read an image file as 8-bit grayscale, shape (H, W) pixels, once its header's size is
+    within :func:`handeye.limits.max_image_pixels`.
 
     Raises
     ------
     DetectionError
-        ``"<path>: unreadable image (...)"`` if the file is missing or not an image.
+        ``"<path>: unreadable image (...)"`` if the file is missing, not an image, or of a
+        format whose size cannot be read from its header
+        (:func:`handeye.io.image_header.check_image_header`).
+    ResourceLimitError
+        More pixels than the limit (before decoding).
     """
+    from handeye.io.image_header import check_image_header
+
     p = Path(path)
     if not p.is_file():
         raise DetectionError(f"{p}: unreadable image (no such file)")
+    check_image_header(p, str(p), DetectionError)
     img = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE)
     if img is None:
         raise DetectionError(f"{p}: unreadable image (OpenCV cannot decode it)")

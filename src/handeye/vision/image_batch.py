@@ -35,7 +35,9 @@ from typing import Any
 import cv2
 import numpy as np
 
-from handeye.errors import HandEyeWarning
+from handeye.errors import DatasetError, HandEyeWarning
+from handeye.io.image_header import check_image_header, image_size
+from handeye.limits import check_image_pixels
 from handeye.parallel import available_cores, check_jobs, one_blas_thread
 from handeye.vision.detect import Detection, detect
 from handeye.vision.detection_cache import DetectionCache
@@ -116,11 +118,19 @@ def detect_images(
     Returns
     -------
     list of ImageResult
-        One per file, in the order of ``files``.
+        One per file, in the order of ``files``; a file whose header's size cannot be read is
+        unreadable (:func:`handeye.io.image_header.check_image_header`), never decoded.
+
+    Raises
+    ------
+    ResourceLimitError
+        An image of more pixels than :func:`handeye.limits.max_image_pixels`, from its header,
+        before any image is decoded.
     """
     paths = [str(f) for f in files]
     opts = dict(options or {})
     jobs_n = check_jobs(jobs)
+    _check_pixels(paths)
     context = None if cache is None else DetectionCache.context(target, opts, PREVIEW_WIDTH)
     task = _Task(target, opts, cache)
     results: list[ImageResult | None] = [None] * len(paths)
@@ -180,16 +190,30 @@ class _Task:
         return ImageResult(det, preview=preview)
 
 
+def _check_pixels(paths: list[str]) -> None:
+    """Refuse, before any image is decoded, one whose header states more pixels than the limit
+    (the headers that cannot be read make their image unreadable later, in :func:`_read_bytes`)."""
+    for p in paths:
+        size = image_size(p) if Path(p).is_file() else None
+        if size is not None:
+            check_image_pixels(p, *size)
+
+
 def _read_bytes(path: str) -> tuple[bytes | None, str]:
-    """The file's bytes, or None and why it cannot be read (the messages of
-    :func:`handeye.vision.detect.read_image`)."""
+    """The file's bytes once their header's size is within the limit, or None and why they
+    cannot be read (the messages of :func:`handeye.vision.detect.read_image`)."""
     p = Path(path)
     if not p.is_file():
         return None, f"{p}: unreadable image (no such file)"
     try:
-        return p.read_bytes(), ""
+        data = p.read_bytes()
     except OSError as exc:
         return None, f"{p}: unreadable image ({exc.strerror or exc})"
+    try:
+        check_image_header(data, str(p))
+    except DatasetError as exc:
+        return None, str(exc)
+    return data, ""
 
 
 def _run(task: _Task, path: str, data: bytes, key: str | None) -> ImageResult:

@@ -90,13 +90,20 @@ def encode_png(image: np.ndarray) -> bytes:
 
 
 def decode_image(data: bytes, name: str = "image") -> np.ndarray:
-    """An encoded image file's bytes (PNG, JPEG, ...) as 8-bit grayscale, shape (H, W).
+    """An encoded image file's bytes (PNG, JPEG, ...) as 8-bit grayscale, shape (H, W) pixels,
+    once the header's size is within :func:`handeye.limits.max_image_pixels`.
 
     Raises
     ------
     DatasetError
-        When OpenCV cannot decode the bytes.
+        When the header's size cannot be read
+        (:func:`handeye.io.image_header.check_image_header`) or OpenCV cannot decode the bytes.
+    ResourceLimitError
+        More pixels than the limit (before decoding).
     """
+    from handeye.io.image_header import check_image_header
+
+    check_image_header(data, name)
     img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_GRAYSCALE)
     if img is None:
         raise DatasetError(f"{name}: cannot decode the image bytes")
