@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.errors import DatasetError
+from handeye.errors import DatasetError, listing
 from handeye.geometry.se3 import make_transform
 from handeye.geometry.so3 import matrix_from_quat_wxyz, quat_wxyz_from_xyzw
 from handeye.io.dataset import Dataset
@@ -136,7 +136,7 @@ class BagStreams:
 
 def _check_topic(topics: dict[str, str], topic: str, types: tuple[str, ...], what: str) -> None:
     if topic not in topics:
-        listed = ", ".join(f"{k} ({v})" for k, v in sorted(topics.items())) or "none"
+        listed = listing(f"{k} ({v})" for k, v in sorted(topics.items())) or "none"
         raise DatasetError(f"--{what}: no topic {topic!r} in the bag; topics: {listed}")
     if topics[topic] not in types:
         raise DatasetError(

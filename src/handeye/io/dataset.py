@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from handeye.errors import DatasetError
+from handeye.errors import DatasetError, listing
 from handeye.io.poses import check_pose_stack
 from handeye.setup import Setup
 
@@ -134,7 +134,7 @@ class Dataset:
             raise DatasetError(f"{self.name}: {n} views but {len(self.view_names)} view names")
         if len(set(self.view_names)) != n:
             dup = sorted({v for v in self.view_names if self.view_names.count(v) > 1})
-            raise DatasetError(f"{self.name}: duplicate view names {dup}")
+            raise DatasetError(f"{self.name}: duplicate view names [{listing(map(repr, dup))}]")
 
     def __len__(self) -> int:
         return len(self.T_base_flange)

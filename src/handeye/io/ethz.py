@@ -16,7 +16,7 @@ from typing import Literal
 
 import numpy as np
 
-from handeye.errors import DatasetError
+from handeye.errors import DatasetError, listing
 from handeye.geometry.se3 import invert
 from handeye.io.dataset import Dataset
 from handeye.io.pose_stream import interpolate_pose_stream
@@ -100,7 +100,7 @@ def _find_pair(folder: Path) -> tuple[Path, Path]:
     cams = [p for p in csvs if "_target_" in p.name]
     robots = [p for p in csvs if "_target_" not in p.name]
     if len(cams) != 1 or len(robots) != 1:
-        found = ", ".join(p.name for p in csvs) or "no CSV files"
+        found = listing(p.name for p in csvs) or "no CSV files"
         raise DatasetError(
             f"{folder}: expected exactly two CSV streams, one robot stream and one camera stream "
             f"whose name contains '_target_' (e.g. ..._base_link_<hand>.csv and "

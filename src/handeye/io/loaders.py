@@ -6,7 +6,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from handeye.errors import DatasetError, InvalidArgumentError
+from handeye.errors import DatasetError, InvalidArgumentError, listing
 from handeye.io._common import load_yaml
 from handeye.io.bag import is_bag, load_bag
 from handeye.io.capture_tools import (
@@ -139,11 +139,11 @@ def _unrecognised_folder(path: Path, fishros: list[Path], streams: list[Path]) -
     """The message for a folder without a data set: its first 20 entries and, for CSV files
     that nearly make one, what is wrong with them."""
     entries = sorted(p.name + ("/" if p.is_dir() else "") for p in path.iterdir())
-    found = ", ".join(entries[:20]) + (", ..." if len(entries) > 20 else "") or "nothing"
+    found = listing(entries, 20) or "nothing"
     detail = ""
     if len(fishros) > 1:
         detail = (
-            f" ({len(fishros)} fishros CSV files: {', '.join(p.name for p in fishros)}; pass one "
+            f" ({len(fishros)} fishros CSV files: {listing(p.name for p in fishros)}; pass one "
             "file)"
         )
     elif streams:

@@ -38,7 +38,13 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from handeye.errors import DatasetError, HandEyeWarning, InvalidArgumentError, InvalidPoseError
+from handeye.errors import (
+    DatasetError,
+    HandEyeWarning,
+    InvalidArgumentError,
+    InvalidPoseError,
+    listing,
+)
 from handeye.geometry.checks import check_transforms
 from handeye.geometry.se3 import invert
 
@@ -212,8 +218,8 @@ class PoseConvention:
         unknown = set(data) - known
         if unknown:
             raise InvalidArgumentError(
-                f"pose convention: unknown key(s) {sorted(unknown)}; known: preset, "
-                + ", ".join(sorted(known))
+                f"pose convention: unknown key(s) {listing(map(repr, sorted(unknown)))}; known: "
+                "preset, " + ", ".join(sorted(known))
             )
         if "angle_names" in data and data["angle_names"] is not None:
             data["angle_names"] = tuple(data["angle_names"])  # type: ignore[arg-type]

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import DatasetError
+from handeye.errors import DatasetError, listing
 from handeye.geometry.se3 import invert, pose_distance
 from handeye.io.pose_stream import interpolate_pose_stream
 
@@ -136,7 +136,7 @@ class TfTree:
         known = self.frames
         for name in (a, b):
             if name not in known:
-                shown = ", ".join(known[:30]) + (", ..." if len(known) > 30 else "")
+                shown = listing(known, 30)
                 raise DatasetError(f"tf: no frame {name!r}; frames in the bag: {shown or 'none'}")
         up_a, up_b = self._ancestors(a), self._ancestors(b)
         common = next((f for f in up_a if f in up_b), None)

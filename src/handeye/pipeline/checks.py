@@ -25,6 +25,7 @@ from handeye.errors import (
     HandEyeWarning,
     ResultCheckWarning,
     ScaleWarning,
+    listing,
 )
 from handeye.geometry.checks import MM_SUSPECT_M
 from handeye.pipeline.records import MethodResult, ViewResidual
@@ -321,11 +322,12 @@ def check_duplicates(T_base_flange: NDArray, T_cam_target: NDArray, names: Seque
         if len(dup) > 1:
             groups.append(dup)
     if groups:
-        shown = "; ".join(" = ".join(repr(names[k]) for k in g) for g in groups[:5])
-        more = f" (and {len(groups) - 5} more groups)" if len(groups) > 5 else ""
+        shown = listing(
+            (listing((repr(names[k]) for k in g), sep=" = ") for g in groups), sep="; "
+        )
         n_dup = sum(len(g) - 1 for g in groups)
         raise DatasetError(
-            f"{n_dup} duplicated view(s): {shown}{more} have the same robot and camera poses "
+            f"{n_dup} duplicated view(s): {shown} have the same robot and camera poses "
             f"(to {1e6 * DUPLICATE_TRANS_M:g} um and {1e6 * DUPLICATE_ROT_RAD:g} urad); keep one "
             "of each"
         )

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import InvalidArgumentError
+from handeye.errors import InvalidArgumentError, listing
 
 __all__ = ["write_plan_moveit", "write_plan_trajectory", "write_plan_urscript"]
 
@@ -55,7 +55,7 @@ def _joints(q: ArrayLike | None, joint_names: Sequence[str] | None) -> NDArray[n
         raise InvalidArgumentError(f"q: expected shape (N, n_joints), got {arr.shape}")
     bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
     if bad.size:
-        views = ", ".join(str(int(i)) for i in bad)
+        views = listing(int(i) for i in bad)
         raise InvalidArgumentError(
             f"views {views} are unreachable (no joint angles): a robot program needs every "
             "view; adapt the plan (handeye plan --adapt) or write it as JSON"
