@@ -46,17 +46,14 @@ def check_yaml_size(path: Path, what: str) -> None:
         raise DatasetError(f"{path}: {size} bytes, more than the {YAML_MAX_BYTES} {what} may hold")
 
 
-def load_yaml(
-    path: Path, what: str = "a data set's YAML", loader: type[NoAliasLoader] | None = None
-) -> Any:
+def load_yaml(path: Path) -> Any:
     """Parse a YAML file, turning every failure into a DatasetError that names the file.
 
-    Refused: files over :data:`YAML_MAX_BYTES`, text that is not UTF-8, anchors and aliases.
-    ``what`` names the kind of file in the size message; ``loader`` is :class:`NoAliasLoader`
-    or a subclass adding tags (OpenCV's matrices).
+    Refused: files over :data:`YAML_MAX_BYTES`, text that is not UTF-8, anchors and aliases
+    (:func:`parse_yaml`).
     """
-    check_yaml_size(path, what)
-    return parse_yaml("\n".join(text_lines(path)), str(path), loader)
+    check_yaml_size(path, "a data set's YAML")
+    return parse_yaml("\n".join(text_lines(path)), str(path))
 
 
 def parse_yaml(text: str, where: str, loader: type[NoAliasLoader] | None = None) -> Any:

@@ -218,7 +218,7 @@ class PoseConvention:
         unknown = set(data) - known
         if unknown:
             raise InvalidArgumentError(
-                f"pose convention: unknown key(s) {listing(map(repr, sorted(unknown)))}; known: "
+                f"pose convention: unknown key(s) [{listing(map(repr, sorted(unknown)))}]; known: "
                 "preset, " + ", ".join(sorted(known))
             )
         if "angle_names" in data and data["angle_names"] is not None:
