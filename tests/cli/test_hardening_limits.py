@@ -346,6 +346,9 @@ def test_cli_refuses_too_many_views_before_any_work(tmp_path, capsys) -> None:
     small = _native(tmp_path / "s")
     argv = ["calibrate", str(small), "--out", str(out), *FAST, "--max-views", "9"]
     _fail(capsys, argv, r"10 views, more than the limit of 9")
+    plan = ["plan", "--next", "--dataset", str(small), "--k", "2", "--max-views", "9"]
+    _fail(capsys, plan, r"handeye plan: error: case: 10 views, more than the limit of 9")
+    _no_partial(tmp_path, out)
 
 
 # ------------------------------------------------------------------ 4. bounded messages

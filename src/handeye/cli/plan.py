@@ -16,6 +16,7 @@ import os
 from pathlib import Path
 
 from handeye.cli import plan_optimal
+from handeye.cli.limit_options import add_limit_arguments
 from handeye.cli.plan_export import add_output_arguments, output_format, write_output
 from handeye.errors import HandEyeError, InvalidArgumentError
 
@@ -53,6 +54,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     _prediction_arguments(p)
     add_output_arguments(p)
     plan_optimal.add_arguments(p)
+    add_limit_arguments(p)  # --next --dataset reads a data set's images and views
     return p
 
 
