@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 
 from handeye.cli import plan_optimal
+from handeye.cli.limit_options import add_limit_arguments
 from handeye.cli.plan_export import add_output_arguments, output_format, write_output
 from handeye.errors import HandEyeError, InvalidArgumentError
 
@@ -51,6 +52,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     _prediction_arguments(p)
     add_output_arguments(p)
     plan_optimal.add_arguments(p)
+    add_limit_arguments(p)  # --next --dataset reads a data set's images and views
     return p
 
 
