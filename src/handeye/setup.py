@@ -23,7 +23,12 @@ if TYPE_CHECKING:
     import numpy as np
     from numpy.typing import NDArray
 
-__all__ = ["Setup"]
+__all__ = ["SETUP_ALIASES", "Setup"]
+
+#: Other tools' names of the setups, which the command line's ``--setup`` takes too
+#: (:meth:`Setup.from_name`): easy_handeye's (ROS 1 and 2) ``eye_on_hand`` and ``eye_on_base``.
+#: The API and the data-set files keep to the two values.
+SETUP_ALIASES = {"eye_on_hand": "eye_in_hand", "eye_on_base": "eye_to_hand"}
 
 
 class Setup(str, Enum):
@@ -79,6 +84,22 @@ class Setup(str, Enum):
             return cls(value)
         except ValueError:
             allowed = tuple(s.value for s in cls)
+            raise InvalidArgumentError(
+                f"{name}: expected one of {allowed}, got {value!r}"
+            ) from None
+
+    @classmethod
+    def from_name(cls, value: str, name: str = "--setup") -> Setup:
+        """The setup named by ``value`` or by an alias of :data:`SETUP_ALIASES` (what a user
+        types after ``--setup``; easy_handeye users type ``eye_on_base``).
+
+        >>> print(Setup.from_name("eye_on_base"), Setup.from_name("eye_in_hand"))
+        eye_to_hand eye_in_hand
+        """
+        try:
+            return cls.parse(SETUP_ALIASES.get(value, value), name)
+        except InvalidArgumentError:
+            allowed = (*(s.value for s in cls), *SETUP_ALIASES)
             raise InvalidArgumentError(
                 f"{name}: expected one of {allowed}, got {value!r}"
             ) from None

@@ -296,7 +296,7 @@ def test_oversized_yaml_is_refused(tmp_path, monkeypatch) -> None:
             r"the Monte Carlo would solve 15960000 motion pairs, more "
             r"than the limit 2000000; use --trials 25 or fewer, or --pairs consecutive",
         ),
-        (["plan", "-o", "."], r"-o/--output: \. is a folder; give a file name"),
+        (["plan", "-o", "."], r"-o/--out: \. is a folder; give a file name"),
         (["plan", "--csv", "nowhere/x.csv"], r"--csv: folder nowhere does not exist"),
         (
             ["calibrate", "D", "--out", "O", "--max-mount-distance", "0"],

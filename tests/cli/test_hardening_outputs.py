@@ -288,14 +288,14 @@ def test_plan_does_not_replace_an_existing_file(tmp_path, capsys) -> None:
         _fail(
             capsys,
             [*base, flag, str(ds / "poses.csv")],
-            rf"{'-o/--output' if flag == '-o' else '--csv'}: .*poses\.csv already exists; pass "
+            rf"{'-o/--out' if flag == '-o' else '--csv'}: .*poses\.csv already exists; pass "
             r"--overwrite to replace it",
         )
     _fail(
         capsys,
         ["plan", "--next", "--dataset", str(ds / "poses.csv"), "--overwrite", "-o",
          str(ds / "poses.csv")],
-        r"-o/--output: .*poses\.csv is --dataset .*poses\.csv, an input of this run",
+        r"-o/--out: .*poses\.csv is --dataset .*poses\.csv, an input of this run",
     )  # fmt: skip
     assert (ds / "poses.csv").read_bytes() == poses
     out = tmp_path / "plan.json"

@@ -48,7 +48,7 @@ def test_unreachable_plan_exits_1_and_still_writes(tmp_path, capsys):
     """A board out of reach gives exit code 1, one line per unreachable view, and a file."""
     out = tmp_path / "p.json"
     argv = ["plan", "--views", "5", "--robot", "ur5e", "--trials", "0",
-            "--board-pose", "1.5 0 0 1 0 0 0", "-o", str(out)]  # fmt: skip
+            "--board-pose", *"1.5 0 0 0 0 0 1".split(), "-o", str(out)]  # fmt: skip
     assert main(argv) == 1
     text = capsys.readouterr().out
     assert "0 of 5 views reachable" in text and "view 0: out of workspace" in text
@@ -102,7 +102,7 @@ def test_plan_with_a_urdf_arm_end_to_end(tmp_path, capsys):
 def test_urdf_options_are_checked_before_any_work(tmp_path, capsys):
     """--urdf needs both links and excludes --robot; links without --urdf are refused."""
     cases = [
-        (["--urdf", "a.urdf"], "--base-link and --tip-link"),
+        (["--urdf", "a.urdf"], "--base-frame and --flange-frame"),
         (["--urdf", "a.urdf", "--robot", "ur5e"], "either --robot or --urdf"),
         (["--tip-link", "tool0"], "go with --urdf FILE"),
     ]

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
+from handeye.cli.args import add_pose_argument, add_quat_order_argument, pose_from_text
 from handeye.cli.limit_options import add_limit_arguments
 from handeye.cli.progress import make_progress
 from handeye.cli.recordings import add_arguments as add_recording_arguments
@@ -37,10 +38,6 @@ EXIT_CODES = f"""exit codes:
 
 #: Default published camera frame: the optical frame, or the camera link when one is given.
 OPTICAL_FRAME, CAMERA_LINK = "camera_optical_frame", "camera_link"
-
-#: Largest accepted |1 - |q|| of --camera-link-to-optical's quaternion (typed with 4 decimals,
-#: a unit quaternion is off by about 1e-4); it is then normalised.
-QUAT_NORM_TOL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -219,16 +216,14 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help=f"ROS name of the published camera frame (default {OPTICAL_FRAME}, or "
         f"{CAMERA_LINK} with --camera-link-to-optical, the --camera-link name with --camera-urdf)",
     )
-    p.add_argument(
+    add_pose_argument(
+        p,
         "--camera-link-to-optical",
-        nargs=7,
-        type=float,
-        default=None,
-        metavar=("X", "Y", "Z", "QX", "QY", "QZ", "QW"),
-        help="the camera driver's camera_link -> optical frame transform (metres, quaternion "
-        f"normalised if within {QUAT_NORM_TOL:g} of unit): the ROS files then publish the camera "
-        "link, X @ inv(link->optical), so the optical frame keeps its one parent",
+        "the camera driver's camera_link -> optical frame transform (metres; the quaternion "
+        "normalised if nearly unit): the ROS files then publish the camera link, X @ "
+        "inv(link->optical), so the optical frame keeps its one parent",
     )
+    add_quat_order_argument(p)
     p.add_argument(
         "--camera-urdf",
         type=Path,
@@ -315,11 +310,8 @@ def print_table(result, file: IO[str] | None = None) -> None:
 
 def _camera_link_to_optical(args: argparse.Namespace) -> tuple[Any, str | None]:
     """``(T_camlink_cam or None, the camera link's name or None)`` from the camera options."""
-    import numpy as np
 
     from handeye.errors import InvalidArgumentError
-    from handeye.geometry.se3 import make_transform
-    from handeye.geometry.so3 import matrix_from_quat_wxyz
     from handeye.io.urdf_chain import link_transform
 
     values, urdf = args.camera_link_to_optical, args.camera_urdf
@@ -328,23 +320,8 @@ def _camera_link_to_optical(args: argparse.Namespace) -> tuple[Any, str | None]:
         given = [k for k, v in names.items() if v is not None]
         if given:
             raise InvalidArgumentError(f"{given[0]} applies with --camera-urdf only")
-        if values is None:
-            return None, None
-        for label, v in zip(("X", "Y", "Z", "QX", "QY", "QZ", "QW"), values, strict=True):
-            if not np.isfinite(v):
-                raise InvalidArgumentError(
-                    f"--camera-link-to-optical: {label} = {v} is not a finite number: give x y z "
-                    "(m) qx qy qz qw"
-                )
-        q = np.asarray(values[3:])
-        norm = float(np.linalg.norm(q))
-        if not abs(norm - 1.0) <= QUAT_NORM_TOL:
-            raise InvalidArgumentError(
-                f"--camera-link-to-optical: quaternion (qx, qy, qz, qw) = {values[3:]} has norm "
-                f"{norm:.6g}, not 1 within {QUAT_NORM_TOL:g}: give x y z (m) qx qy qz qw"
-            )
-        R = matrix_from_quat_wxyz(np.r_[q[3], q[:3]] / norm)
-        return make_transform(R, values[:3]), None
+        T = pose_from_text(values, args.quat_order, "--camera-link-to-optical")
+        return T, None
     if values is not None:
         raise InvalidArgumentError("--camera-link-to-optical and --camera-urdf: give one of them")
     missing = [k for k, v in names.items() if v is None]

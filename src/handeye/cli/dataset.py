@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from handeye.cli.args import add_setup_argument
 from handeye.cli.limit_options import add_limit_arguments
 
 if TYPE_CHECKING:
@@ -106,7 +107,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         metavar="PATTERN",
         help="leave out the image and pose files whose name matches this glob (repeatable)",
     )
-    init.add_argument("--setup", choices=("eye_in_hand", "eye_to_hand"), default="eye_in_hand")
+    add_setup_argument(init, "eye_in_hand", "where the camera is")
     init.add_argument(
         "--unit",
         choices=("m", "mm"),

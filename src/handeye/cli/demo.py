@@ -16,6 +16,7 @@ import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from handeye.cli.args import add_setup_argument
 from handeye.errors import HandEyeError, InvalidArgumentError, ResultCheckWarning
 from handeye.setup import Setup
 
@@ -30,11 +31,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
         description=__doc__,
     )
     p.add_argument("--views", type=int, default=15, help="number of views (default 15)")
-    p.add_argument(
-        "--setup",
-        choices=(*(s.value for s in Setup), "both"),
-        default="both",
-        help="which setup to simulate (default both; the first is calibrated end to end)",
+    add_setup_argument(
+        p,
+        "both",
+        "which setup to simulate (default both; the first is calibrated end to end)",
+        extra=("both",),
     )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument(

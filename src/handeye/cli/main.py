@@ -22,6 +22,7 @@ from typing import NoReturn
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+from handeye.cli.args import use_help_formatter  # noqa: E402
 from handeye.cli.limit_options import limits_of  # noqa: E402
 from handeye.errors import HandEyeError  # noqa: E402
 
@@ -38,7 +39,7 @@ EXIT_CODES = """exit codes:
 MAX_MESSAGE_CHARS = 2000
 
 #: Subcommand modules under handeye.cli, imported lazily so that --help stays fast.
-SUBCOMMANDS = ("demo", "calibrate", "plan", "reproduce", "dataset")
+SUBCOMMANDS = ("demo", "calibrate", "plan", "reproduce", "dataset", "completion")
 
 
 class _VersionAction(argparse.Action):
@@ -82,12 +83,13 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EXIT_CODES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--version", action=_VersionAction)
+    parser.add_argument("-V", "--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in SUBCOMMANDS:
         module = importlib.import_module(f"handeye.cli.{name}")
         p = module.add_parser(sub)
         p.set_defaults(_run=module.run)
+    use_help_formatter(parser)
     return parser
 
 

@@ -5,7 +5,8 @@ views that minimise the predicted uncertainty of X for the robot (default ur5e);
 --dataset DIR: the next views to capture after those of a data set.
 
 Frames: the board frame has its origin at the board centre and z along the board normal towards
-the camera; poses are given as 'x y z qw qx qy qz' (metres, unit quaternion scalar first).
+the camera; poses are given as x y z qx qy qz qw (metres, unit quaternion in ROS's order;
+--quat-order wxyz for scalar first).
 Exit code 0, or 1 when a robot is given and some view stays unreachable (the plan file is
 written either way, with null joint angles for those views)."""
 
@@ -14,29 +15,15 @@ from __future__ import annotations
 import argparse
 
 from handeye.cli import plan_optimal
+from handeye.cli.args import (
+    add_pose_argument,
+    add_quat_order_argument,
+    add_setup_argument,
+    pose_from_text,
+)
 from handeye.cli.limit_options import add_limit_arguments
 from handeye.cli.plan_export import add_output_arguments, output_format, write_output
 from handeye.errors import HandEyeError, InvalidArgumentError
-
-
-def _pose(text: str):
-    import numpy as np
-
-    from handeye.geometry.se3 import make_transform
-    from handeye.geometry.so3 import matrix_from_quat_wxyz
-
-    try:
-        v = np.array([float(x) for x in text.replace(",", " ").split()])
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not numbers: {text!r}") from None
-    if v.shape != (7,):
-        raise argparse.ArgumentTypeError(
-            f"expected 7 numbers 'x y z qw qx qy qz' (metres, wxyz), got {v.size}"
-        )
-    n = np.linalg.norm(v[3:])
-    if abs(n - 1.0) > 1e-6:
-        raise argparse.ArgumentTypeError(f"quaternion norm is {n:.6g}, expected 1 (order wxyz)")
-    return make_transform(matrix_from_quat_wxyz(v[3:] / n), v[:3])
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -84,30 +71,23 @@ def _star_arguments(p: argparse.ArgumentParser) -> None:
 def _setup_arguments(p: argparse.ArgumentParser) -> None:
     """The option group "the setup (rough values, e.g. from CAD)"."""
     g = p.add_argument_group("the setup (rough values, e.g. from CAD)")
-    g.add_argument(
-        "--setup",
-        choices=("eye_in_hand", "eye_to_hand"),
-        default="eye_in_hand",
-        help="camera on the flange, or fixed camera and board on the flange (default eye_in_hand)",
+    add_setup_argument(
+        g, "eye_in_hand", "camera on the flange, or fixed camera and board on the flange"
     )
-    g.add_argument(
+    add_pose_argument(
+        g,
         "--board-pose",
-        type=_pose,
-        default=None,
-        metavar="'x y z qw qx qy qz'",
-        help="eye-in-hand: board pose in the robot base T_base_target; eye-to-hand: board pose "
-        "on the flange T_flange_target; metres and a unit wxyz quaternion. Default eye-in-hand: "
-        "the board flat on the table 0.5 m in front of the base (0.5 0 0 1 0 0 0); eye-to-hand: "
-        "the simulator's default",
+        "eye-in-hand: board pose in the robot base T_base_target; eye-to-hand: board pose on the "
+        "flange T_flange_target. Default eye-in-hand: the board flat on the table 0.5 m in front "
+        "of the base (0.5 0 0 0 0 0 1); eye-to-hand: the simulator's default",
     )
-    g.add_argument(
+    add_pose_argument(
+        g,
         "--hand-eye",
-        type=_pose,
-        default=None,
-        metavar="'x y z qw qx qy qz'",
-        help="rough hand-eye transform: T_flange_cam (eye-in-hand) or T_base_cam (eye-to-hand), "
-        "metres and a unit wxyz quaternion. Default: the simulator's default ground truth",
+        "rough hand-eye transform: T_flange_cam (eye-in-hand) or T_base_cam (eye-to-hand). "
+        "Default: the simulator's default ground truth",
     )
+    add_quat_order_argument(g)
 
 
 def _reach_arguments(p: argparse.ArgumentParser) -> None:
@@ -122,19 +102,26 @@ def _reach_arguments(p: argparse.ArgumentParser) -> None:
         "--urdf",
         default=None,
         metavar="FILE",
-        help="the robot from its URDF instead of --robot; "
-        "with --base-link and --tip-link. A chain equal to the built-in UR5e uses its closed-form "
-        "IK, any other the numerical IK",
+        help="the robot from its URDF instead of --robot, with --base-frame and --flange-frame. "
+        "A chain equal to the built-in UR5e uses its closed-form IK, any other the numerical IK",
     )
     g.add_argument(
+        "--base-frame",
         "--base-link",
+        dest="base_link",
+        metavar="FRAME",
         default=None,
-        help="--urdf: the link the flange poses are given in (e.g. base_link)",
+        help="--urdf: the link the flange poses are given in (e.g. base_link; --base-link is the "
+        "same option)",
     )
     g.add_argument(
+        "--flange-frame",
         "--tip-link",
+        dest="tip_link",
+        metavar="FRAME",
         default=None,
-        help="--urdf: the flange link (e.g. tool0 for a Universal Robots arm)",
+        help="--urdf: the flange link (e.g. tool0 for a Universal Robots arm; --tip-link is the "
+        "same option)",
     )
     g.add_argument(
         "--adapt",
@@ -290,6 +277,9 @@ def run(args: argparse.Namespace) -> int:
     )
     from handeye.simulation import NoiseModel
 
+    for flag in ("board_pose", "hand_eye"):
+        option = "--" + flag.replace("_", "-")
+        setattr(args, flag, pose_from_text(getattr(args, flag), args.quat_order, option))
     _check_args(args)
     plan_optimal.check_arguments(args)
     fmt = output_format(args)
@@ -369,7 +359,7 @@ def _output_files(args: argparse.Namespace):
     (--dataset, --urdf) even with it."""
     from handeye.io.output_folder import OutputFiles
 
-    paths = [(args.output, "-o/--output")] + ([(args.csv, "--csv")] if args.csv else [])
+    paths = [(args.output, "-o/--out")] + ([(args.csv, "--csv")] if args.csv else [])
     named = (("--dataset", args.dataset), ("--urdf", args.urdf))
     return OutputFiles(paths, args.overwrite, inputs=[(k, v) for k, v in named if v])
 
@@ -409,16 +399,16 @@ def _check_args(args: argparse.Namespace) -> None:
 
 
 def _robot(args: argparse.Namespace):
-    """The robot of --robot, or the chain of --urdf between --base-link and --tip-link."""
+    """The robot of --robot, or the chain of --urdf between --base-frame and --flange-frame."""
     if args.urdf is None:
         if args.base_link is not None or args.tip_link is not None:
-            raise InvalidArgumentError("--base-link and --tip-link go with --urdf FILE")
+            raise InvalidArgumentError("--base-frame and --flange-frame go with --urdf FILE")
         return args.robot
     if args.robot is not None:
         raise InvalidArgumentError("give either --robot or --urdf, not both")
     if args.base_link is None or args.tip_link is None:
         raise InvalidArgumentError(
-            "--urdf: name the chain with --base-link and --tip-link (e.g. base_link, tool0)"
+            "--urdf: name the chain with --base-frame and --flange-frame (e.g. base_link, tool0)"
         )
     from handeye.kinematics import load_urdf
 

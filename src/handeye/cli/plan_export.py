@@ -21,9 +21,13 @@ def add_output_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("output")
     g.add_argument(
         "-o",
+        "--out",
         "--output",
+        dest="output",
+        metavar="FILE",
         default="plan.json",
-        help="plan file (default plan.json); its format from --format or the name: .json "
+        help="plan file (default plan.json; --output is the same option); its format from "
+        "--format or the name: .json "
         "(flange poses in the robot base, metres, wxyz quaternion; camera poses in the board "
         "frame; joint angles in radians), .csv, .script (URScript), .moveit.yaml (MoveIt joint "
         "waypoints), .trajectory.yaml (ROS 2 trajectory_msgs/JointTrajectory)",
@@ -32,7 +36,7 @@ def add_output_arguments(p: argparse.ArgumentParser) -> None:
         "--format",
         choices=("json", "csv", "urscript", "moveit", "trajectory"),
         default=None,
-        help="format of -o/--output, overriding its name's ending; urscript, moveit and "
+        help="format of -o/--out, overriding its name's ending; urscript, moveit and "
         "trajectory need a robot (--robot or --urdf) and every view reachable",
     )
     g.add_argument(
@@ -41,7 +45,7 @@ def add_output_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--overwrite",
         action="store_true",
-        help="replace an existing -o / --csv file (else it is refused before any work)",
+        help="replace an existing -o/--out / --csv file (else it is refused before any work)",
     )
     g.add_argument(
         "--joint-speed",

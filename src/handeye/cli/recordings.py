@@ -18,6 +18,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from handeye.cli.args import add_setup_argument
+
 #: Where the kept frames of a bag's image topic are written inside ``--out``.
 BAG_IMAGE_DIR = "bag_images"
 
@@ -52,13 +54,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="bag images: the board, inline YAML ('{type: chessboard, rows: 9, cols: 11, "
         "square_m: 0.02}') or a YAML file",
     )
-    g.add_argument(
-        "--setup",
-        choices=("eye_in_hand", "eye_to_hand"),
-        default=None,
-        help="bag, and the capture tools' sample files that do not store it (easy_handeye, "
-        "MoveIt Calibration, easy_handeye2 without calibration_type): where the camera is (bag "
-        "default eye_in_hand)",
+    add_setup_argument(
+        g,
+        None,
+        "bag, and the capture tools' sample files that do not store it (easy_handeye, MoveIt "
+        "Calibration, easy_handeye2 without calibration_type, camodocal): where the camera is "
+        "(bag default eye_in_hand)",
     )
     g.add_argument(
         "--max-angular-speed",
