@@ -56,8 +56,35 @@ def test_the_sweep_finds_the_pairs_every_comparison_finds(seed):
     C.append(_nudged(C[3], rng, 50.0))
     F, C = np.array(F), np.array(C)
     got = {tuple(sorted(map(int, p))) for p in _duplicate_pairs(F, C)}
-    assert got == _brute(F, C)
+    brute = _brute(F, C)
+    # True duplicates only, linking the same views as every comparison does.
+    assert got <= brute and _components(got) == _components(brute)
     assert got  # the copies of size 0 are always there
+
+
+def _components(pairs: set[tuple[int, int]]) -> set[frozenset[int]]:
+    """The groups of views the pairs link (connected components)."""
+    groups: dict[int, set[int]] = {}
+    for i, j in pairs:
+        merged = groups.get(i, {i}) | groups.get(j, {j})
+        for k in merged:
+            groups[k] = merged
+    return {frozenset(g) for g in groups.values()}
+
+
+def test_equal_rows_give_one_pair_per_copy():
+    """20 000 copies of one view (a hostile or broken file) give 19 999 pairs, each copy with
+    the first, not the 2e8 pairs of every comparison; the message counts and bounds them."""
+    rng = np.random.default_rng(2)
+    cap = simulate_capture(random_camera_poses(2, rng), rng, "eye_in_hand", NoiseModel())
+    F = np.concatenate([np.tile(cap.T_base_flange[:1], (20000, 1, 1)), cap.T_base_flange[1:]])
+    C = np.concatenate([np.tile(cap.T_cam_target[:1], (20000, 1, 1)), cap.T_cam_target[1:]])
+    pairs = _duplicate_pairs(F, C)
+    assert len(pairs) == 19999 and set(pairs[:, 0].tolist()) == {0}
+    names = [f"v{i}" for i in range(len(F))]
+    with pytest.raises(DatasetError, match=r"^19999 duplicated view\(s\): 'v0' = 'v1' = ") as e:
+        check_duplicates(F, C, names)
+    assert len(str(e.value)) < 400
 
 
 def test_groups_and_message_name_each_duplicate_once():

@@ -334,13 +334,13 @@ def check_duplicates(T_base_flange: NDArray, T_cam_target: NDArray, names: Seque
 
 
 def _duplicate_pairs(F: NDArray, C: NDArray) -> NDArray[np.intp]:
-    """Every pair (i, j) of views whose robot and camera poses agree to the duplicate
-    tolerances (the rotations via their chord, ``||R - Q||_F / sqrt(2)``), shape (P, 2).
+    """Pairs (i, j) of views whose robot and camera poses agree to the duplicate tolerances
+    (the rotations via their chord, ``||R - Q||_F / sqrt(2)``), shape (P, 2): enough pairs to
+    link every duplicate to the first view it equals.
 
-    Each view's poses scaled by the tolerances form a vector in which a duplicate lies within
-    distance 2 (four parts, each within 1), so within 2 along any unit direction: the views
-    sorted along one are compared only with the neighbours that close, O(N log N) for poses
-    that are spread out, instead of every pair."""
+    Views whose poses are equal bit for bit are one row of a ``np.unique`` first, each copy
+    paired with the first only (a file of N equal rows gives N - 1 pairs, not N^2 / 2); the
+    distinct rows are then searched by :func:`_close_rows`."""
     n = len(F)
     parts = [
         P[:, :3, 3] / DUPLICATE_TRANS_M if t else P[:, :3, :3].reshape(n, 9) / _CHORD_TOL
@@ -348,6 +348,24 @@ def _duplicate_pairs(F: NDArray, C: NDArray) -> NDArray[np.intp]:
         for t in (True, False)
     ]
     feat = np.concatenate(parts, axis=1)
+    rows, first, inverse = np.unique(feat, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    copies = np.flatnonzero(np.arange(n) != first[inverse])
+    out = [np.stack([first[inverse[copies]], copies], axis=1)]
+    for u, v in _close_rows(rows):
+        members = np.flatnonzero(inverse == v)
+        out.append(np.stack([np.full(len(members), first[u]), members], axis=1))
+    return np.concatenate(out).astype(np.intp)
+
+
+def _close_rows(feat: NDArray) -> NDArray[np.intp]:
+    """Every pair (i, j) of rows of ``feat`` (poses scaled by the tolerances) within the
+    duplicate tolerances, shape (P, 2).
+
+    A duplicate lies within distance 2 (four parts, each within 1), so within 2 along any unit
+    direction: the rows sorted along one are compared only with the neighbours that close,
+    O(N log N) for poses that are spread out, instead of every pair."""
+    n = len(feat)
     key = feat @ _SORT_DIRECTION
     order = np.argsort(key, kind="stable")
     ks, out = key[order], []
