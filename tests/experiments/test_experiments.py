@@ -145,6 +145,27 @@ def test_reproduce_cli(tmp_path, capsys):
     assert "--noise: unknown model(s) nope" in capsys.readouterr().err
 
 
+def test_reproduce_never_replaces_an_earlier_run_unless_asked(tmp_path, capsys):
+    """A second run of an experiment into the same --out is refused before any work (the
+    earlier files kept, byte for byte); --overwrite replaces them all at once; a file of the
+    user's beside them is never touched, nor another experiment's."""
+    from handeye.cli.main import main
+
+    argv = ["reproduce", "table1", "--trials", "1", "--noise", "gaussian", "--quiet"]
+    (tmp_path / "notes.txt").write_text("mine")
+    assert main([*argv, "--out", str(tmp_path)]) == 0
+    before = (tmp_path / "table1.csv").read_bytes()
+    capsys.readouterr()
+    assert main([*argv, "--seed", "5", "--out", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "table1.csv already exists" in err and "--overwrite" in err
+    assert (tmp_path / "table1.csv").read_bytes() == before
+    assert main([*argv, "--seed", "5", "--out", str(tmp_path), "--overwrite"]) == 0
+    assert (tmp_path / "table1.csv").read_bytes() != before
+    assert (tmp_path / "notes.txt").read_text() == "mine"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "table1.csv", "table1.md"]
+
+
 def test_table1_options_add_schemes_without_changing_the_default_rows(tmp_path):
     """Narrow baselines, all pairs and a second star step add rows; the default schemes' rows
     with consecutive pairs are the default run's, bit for bit; the comparison table is written."""

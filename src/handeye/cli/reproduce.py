@@ -10,6 +10,8 @@ docs/reproduction.md for the results and verdicts."""
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 EXPERIMENTS = ("table1", "fig4", "fig5", "fig6", "fig7")
@@ -35,7 +37,17 @@ def add_parser(sub) -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     p.add_argument(
-        "--out", type=Path, default=Path("reproduce"), help="output folder (default ./reproduce)"
+        "--out",
+        type=Path,
+        default=Path("reproduce"),
+        help="output folder (default ./reproduce; created; the experiments' files sit side by "
+        "side in it)",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace this experiment's files from an earlier run (else they are refused before "
+        "any work)",
     )
     p.add_argument(
         "--noise",
@@ -83,34 +95,75 @@ def run(args: argparse.Namespace) -> int:
     trials = DEFAULT_TRIALS[args.experiment] if args.trials is None else args.trials
     if trials < 1:
         raise InvalidArgumentError(f"--trials: expected a positive integer, got {trials}")
+    if args.experiment == "fig7" and args.budget < 100:
+        raise InvalidArgumentError(
+            f"--budget: expected at least 100 evaluations, got {args.budget}"
+        )
     progress = None
     if not args.quiet:
         from handeye.cli.progress import ProgressBar
 
         progress = ProgressBar(args.experiment)
     out = args.out
+    files = _files(args.experiment)
+    options = _table1_options(args) if args.experiment == "table1" else {}
+    with _staged(out, files, args.overwrite) as tmp:
+        _run_experiment(args, trials, noise, progress, tmp, options)
+    for f in files:
+        print(out / f)
+    return 0
+
+
+def _files(experiment: str) -> list[str]:
+    """The files an experiment writes into --out."""
+    if experiment == "table1":
+        return ["table1.csv", "table1.md"]
+    if experiment == "fig7":
+        return ["fig7.csv", "fig7_curves.csv", "fig7.md", "fig7.png"]
+    return [f"{experiment}.{ext}" for ext in ("csv", "md", "png")]
+
+
+@contextmanager
+def _staged(out: Path, files: list[str], overwrite: bool) -> Iterator[Path]:
+    """A temporary folder in ``out`` for the experiment to write into; its files placed in
+    ``out`` all at once at the end (:class:`~handeye.io.output_folder.OutputFiles`: checked
+    before any work, an earlier run's files replaced only with ``overwrite``), none on failure."""
+    import shutil
+    import tempfile
+
+    from handeye.errors import InvalidArgumentError
+    from handeye.io.output_folder import OutputFiles
+
+    if out.exists() and not out.is_dir():
+        raise InvalidArgumentError(f"--out: {out} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InvalidArgumentError(f"--out: cannot create {out} ({exc.strerror})") from None
+    outputs = OutputFiles([(out / f, "--out") for f in files], overwrite=overwrite)
+    with outputs as staged, tempfile.TemporaryDirectory(prefix=".reproduce-", dir=out) as tmp:
+        yield Path(tmp)
+        for f, dest in zip(files, staged, strict=True):
+            shutil.move(Path(tmp) / f, dest)
+
+
+def _run_experiment(
+    args: argparse.Namespace, trials: int, noise, progress, out: Path, options: dict
+) -> None:
+    """Run the experiment of ``args``, writing its files into ``out``; ``options``: table1's
+    (:func:`_table1_options`, checked before)."""
     if args.experiment == "table1":
         from handeye.experiments.table1 import run_table1
 
-        run_table1(trials, args.seed, out, noise, progress, **_table1_options(args))
-        files = ["table1.csv", "table1.md"]
+        run_table1(trials, args.seed, out, noise, progress, **options)
     elif args.experiment == "fig7":
         from handeye.experiments.fig7 import run_fig7
 
-        if args.budget < 100:
-            raise InvalidArgumentError(
-                f"--budget: expected at least 100 evaluations, got {args.budget}"
-            )
         run_fig7(trials, args.seed, out, noise, args.budget, progress)
-        files = ["fig7.csv", "fig7_curves.csv", "fig7.md", "fig7.png"]
     else:
         from handeye.experiments.sweeps import run_sweep
 
         run_sweep(args.experiment, trials, args.seed, out, noise, progress)
-        files = [f"{args.experiment}.{ext}" for ext in ("csv", "md", "png")]
-    for f in files:
-        print(out / f)
-    return 0
 
 
 def _table1_options(args: argparse.Namespace) -> dict:
