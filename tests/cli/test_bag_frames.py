@@ -213,3 +213,48 @@ def test_a_frame_with_a_parent_is_never_given_a_second(tmp_path, capsys):
     parent, child, T = _published(result)
     assert (parent, child) == ("tool0", "camera_link")
     _close(T, X @ invert(T_LINK_OPT))
+
+
+def _origin(T: np.ndarray) -> str:
+    rpy = Rotation.from_matrix(T[:3, :3]).as_euler("xyz")
+    return (f'<origin xyz="{" ".join(map(repr, T[:3, 3].tolist()))}" '
+            f'rpy="{" ".join(map(repr, rpy.tolist()))}"/>')  # fmt: skip
+
+
+def test_a_urdf_gives_the_same_frames_for_any_data_set(tmp_path):
+    """A pose table (no tf of its own) with --camera-urdf FILE --optical-frame NAME: the URDF's
+    fixed joints are the tree, ruled as a bag's tf is: its CAD mount tool0 -> camera_link is
+    replaced by the calibrated link (the truth) and its distance from the calibration said."""
+    from handeye.io import Dataset, save_native
+    from handeye.kinematics import UR5E
+    from urdf_samples import model_urdf
+
+    rng = np.random.default_rng(5)
+    X, Y = default_ground_truth("eye_in_hand")
+    F = Y @ random_camera_poses(8, rng) @ invert(X)
+    data = Dataset(name="poses", setup="eye_in_hand", T_base_flange=F,
+                   T_cam_target=invert(F @ X) @ Y, image_paths=None,
+                   view_names=[f"v{i}" for i in range(8)], camera=None, target=None,
+                   source=tmp_path / "ds")  # fmt: skip
+    save_native(data, tmp_path / "ds")
+    text = model_urdf(UR5E, "ur5e").replace("</robot>", "")
+    text += '<link name="camera_link"/><link name="camera_color_optical_frame"/>'
+    mount = X @ invert(T_LINK_OPT) @ CAD_ERROR
+    text += (f'<joint name="cam_mount" type="fixed"><parent link="tool0"/>'
+             f'<child link="camera_link"/>{_origin(mount)}</joint>'
+             f'<joint name="cam_opt" type="fixed"><parent link="camera_link"/>'
+             f'<child link="{OPTICAL}"/>{_origin(T_LINK_OPT)}</joint></robot>')  # fmt: skip
+    urdf = tmp_path / "cell.urdf"
+    urdf.write_text(text)
+    out = tmp_path / "out"
+    argv = ["calibrate", str(tmp_path / "ds"), "--out", str(out), "--camera-urdf", str(urdf),
+            "--optical-frame", OPTICAL, "--no-heldout", "--no-html", "--quiet",
+            "--refiner", "lsq-pose"]  # fmt: skip
+    assert main(argv) == 0
+    result = json.loads((out / "result.json").read_text())
+    parent, child, T = _published(result)
+    assert (parent, child) == ("tool0", "camera_link")
+    _close(T, X @ invert(T_LINK_OPT))
+    note = next(n for n in result["notes"] if "CAD mount" in n)
+    mm, deg = (float(v) for v in re.findall(r"([0-9.]+) (?:mm|deg)", note)[-2:])
+    assert abs(mm - 3.0) < 0.05 and abs(deg - 0.5) < 0.01, note

@@ -138,7 +138,7 @@ def test_camera_link_options_publish_the_link(tmp_path, capsys, served, how):
     [
         (["--camera-link-to-optical", "0", "0", "0", "0", "0", "0", "0.9"], "has norm 0.9"),
         (["--camera-link", "cl"], "--camera-link applies with --camera-urdf only"),
-        (["--camera-urdf", "x.urdf"], "--camera-urdf needs --camera-link and --optical-frame"),
+        (["--camera-urdf", "x.urdf"], "--camera-urdf needs --optical-frame"),
         (
             ["--camera-urdf", "x.urdf", "--camera-link-to-optical", *LINK_ARGS],
             "give one of them",

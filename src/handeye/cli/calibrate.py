@@ -324,9 +324,13 @@ def _camera_link_to_optical(args: argparse.Namespace) -> tuple[Any, str | None]:
         return T, None
     if values is not None:
         raise InvalidArgumentError("--camera-link-to-optical and --camera-urdf: give one of them")
-    missing = [k for k, v in names.items() if v is None]
-    if missing:
-        raise InvalidArgumentError(f"--camera-urdf needs {' and '.join(missing)}")
+    if args.optical_frame is None:
+        raise InvalidArgumentError(
+            "--camera-urdf needs --optical-frame (and --camera-link to publish that link; "
+            "without it the URDF's tree decides, as a bag's tf does)"
+        )
+    if args.camera_link is None:  # the URDF's tree places the camera (_with_tf)
+        return None, None
     return link_transform(urdf, args.camera_link, args.optical_frame), args.camera_link
 
 
@@ -561,26 +565,41 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _with_tf(options: CalibrateOptions, dataset, args: argparse.Namespace) -> CalibrateOptions:
-    """The options with the ROS export placed in the data set's tf tree (a bag's), checked
-    before any work: the camera frame from the images' headers, no second parent."""
+    """The options with the ROS export placed in the frame tree the data come with, checked
+    before any work: a bag's tf (the camera frame from the images' headers), or, for any data
+    set, the fixed joints of ``--camera-urdf`` given with ``--optical-frame`` alone; no frame
+    gets a second parent."""
     from handeye.io.ros import RosExport
     from handeye.io.ros_frames import tf_export
 
-    tree = dataset.extra.get("tf")
+    tree, image_frame, t = _frame_tree(dataset, args)
     if tree is None:
         return options
-    chosen = any(
-        v is not None for v in (args.camera_frame, args.camera_link_to_optical, args.camera_urdf)
+    from_urdf = dataset.extra.get("tf") is None
+    chosen = any(v is not None for v in (args.camera_frame, args.camera_link_to_optical)) or (
+        args.camera_urdf is not None and not from_urdf
     )
     ros, mount = tf_export(
-        options.ros or RosExport(),
-        dataset.setup,
-        tree,
-        dataset.extra.get("camera_frame"),
-        dataset.extra["t_tf_s"],
-        chosen=chosen,
+        options.ros or RosExport(), dataset.setup, tree, image_frame, t, chosen=chosen
     )
     return dataclasses.replace(options, ros=ros, mount=mount)
+
+
+def _frame_tree(dataset, args: argparse.Namespace):
+    """``(tree, camera frame, time s)``: the bag's tf, else the URDF's fixed joints (when
+    ``--camera-urdf`` comes with ``--optical-frame`` and no ``--camera-link``), else Nones."""
+    tree = dataset.extra.get("tf")
+    if tree is not None:
+        return tree, dataset.extra.get("camera_frame"), dataset.extra["t_tf_s"]
+    if args.camera_urdf is None or args.camera_link is not None:
+        return None, None, None
+    from handeye.io.tf_tree import TfTree
+    from handeye.io.urdf_chain import urdf_joints, urdf_root
+
+    path = Path(args.camera_urdf)
+    joints = urdf_joints(urdf_root(path, "--camera-urdf: "), path).values()
+    fixed = [(0.0, j.parent, j.child, j.origin, True) for j in joints if j.type == "fixed"]
+    return TfTree(fixed), args.optical_frame, 0.0
 
 
 def _named_inputs(args: argparse.Namespace) -> list[tuple[str, Path]]:
