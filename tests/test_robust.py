@@ -175,9 +175,15 @@ def test_pipeline_notes_a_setup_mix_up(tmp_path: Path):
     """Eye-in-hand poses calibrated as eye-to-hand on all views: a note says the other setup fits
     far better; the right setup gets no such note."""
     for setup, expect in (("eye_in_hand", False), ("eye_to_hand", True)):
-        notes = run_pipeline(_mixed_up(tmp_path, setup), heldout=False, robust="none").notes
-        hits = [n for n in notes if n.startswith("setup check: these poses fit eye_in_hand")]
+        result = run_pipeline(_mixed_up(tmp_path, setup), heldout=False, robust="none")
+        fit = "setup check: these poses fit eye_in_hand"
+        hits = [n for n in result.notes if n.startswith(fit)]
         assert bool(hits) is expect
+        # The verdict says so too: not to use it, and to check the setup (not to add views).
+        if expect:
+            v = result.verdict
+            assert v.level == "do not use" and v.reason.endswith(": check --setup")
+            assert "these poses fit eye_in_hand far better than eye_to_hand" in v.reason
 
 
 @pytest.mark.slow  # a pipeline run end to end

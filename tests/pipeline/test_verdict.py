@@ -83,3 +83,19 @@ def test_too_few_views_names_why_the_others_were_left_out():
     msg = str(e.value)
     assert msg.startswith("doosan: 2 usable views, need at least 3; 28 left out (27 like ")
     assert "img_030.png: pose not determined" in msg and len(msg) < 400 and "\n" not in msg
+
+
+def test_a_setup_mix_up_is_not_to_be_used_and_says_why():
+    """The setup check's note makes the verdict "do not use" however small the bounds, and the
+    advice is to check the setup, not to add views."""
+    note = (
+        "setup check: these poses fit eye_to_hand far better than eye_in_hand (Park's closing "
+        "spread 0.1 mm / 0.01 deg against the best 20 mm / 2 deg here); is the setup right?"
+    )
+    g_mm, g_deg = TOLERANCES["good"]
+    v = judge(_u(0.5 * g_mm, 0.5 * g_deg), wrong_setup=note)
+    assert v.level == "do not use" and "add views" not in v.reason
+    assert v.reason.endswith(
+        "but these poses fit eye_to_hand far better than eye_in_hand (Park's closing spread 0.1 "
+        "mm / 0.01 deg against the best 20 mm / 2 deg here): check --setup"
+    )

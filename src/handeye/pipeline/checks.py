@@ -151,6 +151,11 @@ _SIZE_FIELDS = {
 _ALONG = ("marker_m", "gap_m")
 
 
+#: How the setup check's note begins (the verdict reads it: a run whose poses fit the other
+#: setup far better is not to be used).
+SETUP_CHECK = "setup check:"
+
+
 def check_setup_fits(
     T_base_flange: NDArray, T_cam_target: NDArray, setup: Setup, results: dict[str, MethodResult]
 ) -> str | None:
@@ -171,7 +176,7 @@ def check_setup_fits(
     best_deg = min(r.spread_deg for r in results.values())
     if alt.trans_rms_mm < 0.2 * best_mm and alt.rot_rms_deg < 0.5 * best_deg:
         return (
-            f"setup check: these poses fit {other} far better than {setup} (Park's closing "
+            f"{SETUP_CHECK} these poses fit {other} far better than {setup} (Park's closing "
             f"spread {alt.trans_rms_mm:.3g} mm / {alt.rot_rms_deg:.3g} deg against the best "
             f"{best_mm:.3g} mm / {best_deg:.3g} deg here); is the setup right?"
         )

@@ -13,6 +13,7 @@ from handeye.io.dataset import Dataset
 from handeye.parallel import TaskPool
 from handeye.pipeline.checks import (
     MAX_MOUNT_M,
+    SETUP_CHECK,
     check_duplicates,
     check_plausible,
     check_poses,
@@ -186,7 +187,12 @@ def run_pipeline(
         suspects=suspects,
         viewset_rows=inputs.views.rows,
         uncertainty=u,
-        verdict=judge(u, len(suspects), model_error=scale_msg),
+        verdict=judge(
+            u,
+            len(suspects),
+            model_error=scale_msg,
+            wrong_setup=next((n for n in notes if n.startswith(SETUP_CHECK)), None),
+        ),
     )
 
 

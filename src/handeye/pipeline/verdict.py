@@ -48,6 +48,7 @@ def judge(
     n_suspects: int = 0,
     tolerances: dict[str, tuple[float, float]] | None = None,
     model_error: str | None = None,
+    wrong_setup: str | None = None,
 ) -> Verdict:
     """The verdict for X's uncertainty ``u`` (None: not known) and the number of suspect views.
 
@@ -63,6 +64,9 @@ def judge(
     model_error : str, optional
         A systematic error the run found that no bound holds (a board size or unit off): the
         verdict is "do not use" with this reason.
+    wrong_setup : str, optional
+        The setup check's note (the poses fit the other setup far better): "do not use", and
+        the advice is to check the setup, not to add views.
     """
     tol = tolerances or TOLERANCES
     if u is None:
@@ -73,6 +77,9 @@ def judge(
         return Verdict(
             "do not use", f"{known} only if the data hold no scale error, but {model_error}"
         )
+    if wrong_setup:
+        fit = wrong_setup.split(":", 1)[1].split(";")[0].strip()
+        return Verdict("do not use", f"{known} for the setup given, but {fit}: check --setup")
     g_mm, g_deg = tol["good"]
     u_mm, u_deg = tol["usable"]
     if mm > u_mm or deg > u_deg:
