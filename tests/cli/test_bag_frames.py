@@ -16,6 +16,7 @@ from scipy.spatial.transform import Rotation
 from handeye.cli.main import main
 from handeye.geometry.se3 import invert, make_transform, pose_distance
 from handeye.geometry.so3 import matrix_from_rotvec, quat_wxyz_from_matrix
+from handeye.io.ros import REPLACES_NOTE, ROS_FILES
 from handeye.simulation import default_ground_truth, random_camera_poses
 from handeye.simulation.streams import stop_and_go
 
@@ -180,6 +181,9 @@ def test_driver_frames_publish_camera_link(tmp_path, ros1):
     assert (parent, child) == ("tool0", "camera_link")
     _close(T, X @ invert(T_LINK_OPT))
     assert any("publishing tool0 -> camera_link" in n for n in result["notes"])
+    assert not any(
+        REPLACES_NOTE in (tmp_path / "out" / f).read_text() for f, _ in ROS_FILES.values()
+    )
 
 
 @pytest.mark.parametrize("mount", ["tool0", "wrist_3_link"])
@@ -197,6 +201,10 @@ def test_cad_mount_is_replaced_and_compared(tmp_path, mount, capsys):
     note = next(n for n in result["notes"] if "CAD mount" in n)
     mm, deg = (float(v) for v in re.findall(r"([0-9.]+) (?:mm|deg)", note)[-2:])
     assert abs(mm - 3.0) < 0.05 and abs(deg - 0.5) < 0.01, note
+    # Every ROS file says to remove the CAD mount it replaces (xacro'd into a robot that keeps
+    # it, camera_link would get two parents).
+    for kind, (name, _) in ROS_FILES.items():
+        assert REPLACES_NOTE in (tmp_path / "out" / name).read_text(), kind
 
 
 def test_a_frame_with_a_parent_is_never_given_a_second(tmp_path, capsys):

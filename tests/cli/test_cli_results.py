@@ -130,7 +130,26 @@ def test_camera_link_options_publish_the_link(tmp_path, capsys, served, how):
     ros = json.loads((out / "result.json").read_text())["ros"]
     assert ros["child_frame"] == link
     np.testing.assert_allclose(ros["T_camlink_cam"]["matrix"], T_LINK_CAM, atol=1e-12)
-    assert f"publishing tool0 -> {link}" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    # The published link's own numbers are printed (they are not X's), for a check against CAD.
+    xyz = " ".join(f"{1e3 * v:.2f}" for v in published[:3, 3])
+    assert f"publishing tool0 -> {link} at xyz {xyz} mm, rpy " in text
+    assert not any("REP 103" in n for n in json.loads((out / "result.json").read_text())["notes"])
+
+
+@pytest.mark.slow
+def test_an_inverted_camera_link_transform_is_noted(tmp_path, served):
+    """--camera-link-to-optical typed the other way (optical -> link, as tf2_echo prints with
+    its frames swapped): the run says that the optical frame does not look forward along
+    camera_link's x (REP 103) and how to fix it."""
+    main_file, _ = served("eye_in_hand")
+    inverted = ["0", "0.015", "0", "0.5", "-0.5", "0.5", "0.5"]
+    out = tmp_path / "o"
+    argv = ["calibrate", str(main_file), "--out", str(out), *ARGS]
+    assert main([*argv, "--camera-link-to-optical", *inverted]) == 0
+    notes = json.loads((out / "result.json").read_text())["notes"]
+    note = next(n for n in notes if "REP 103" in n)
+    assert "(0, -1, 0) in camera_link" in note and "give its inverse" in note
 
 
 @pytest.mark.parametrize(

@@ -72,6 +72,9 @@ class CalibrateOptions:
         Where the camera went in the data set's tf tree (a bag's;
         :func:`handeye.io.ros_frames.tf_export`): its lines are added to the notes once X is
         known (the CAD mount's distance from X).
+    notes : tuple of str
+        Notes about the options themselves, added to the run's (``--camera-link-to-optical``
+        that does not look like a camera link's optical frame).
     """
 
     out: Path
@@ -92,6 +95,7 @@ class CalibrateOptions:
     jobs: int | None = None
     cache: bool = True
     mount: Any = None
+    notes: tuple[str, ...] = ()
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> CalibrateOptions:
@@ -108,6 +112,7 @@ class CalibrateOptions:
             seed=args.seed,
             max_mount_m=args.max_mount_distance,
             ros=check_common_args(args),
+            notes=_option_notes(args),
             json=args.json,
             verbose=args.verbose,
             quiet=args.quiet,
@@ -334,6 +339,27 @@ def _camera_link_to_optical(args: argparse.Namespace) -> tuple[Any, str | None]:
     return link_transform(urdf, args.camera_link, args.optical_frame), args.camera_link
 
 
+#: Smallest cosine between the optical frame's z axis (its view direction) and camera_link's x
+#: axis (forward in ROS's REP 103) of a typed link -> optical transform: 45 degrees.
+_FORWARD_COS = 0.7
+
+
+def _option_notes(args: argparse.Namespace) -> tuple[str, ...]:
+    """Notes on options that parse but look wrong: a --camera-link-to-optical whose optical
+    frame does not look forward along camera_link's x (REP 103), as when the transform typed
+    is optical -> link."""
+    T = pose_from_text(args.camera_link_to_optical, args.quat_order, "--camera-link-to-optical")
+    if T is None or T[0, 2] >= _FORWARD_COS:
+        return ()
+    z = ", ".join(f"{v:.3g}" for v in T[:3, 2])
+    return (
+        f"--camera-link-to-optical: the optical frame's view direction (its z axis) is ({z}) in "
+        "camera_link, not camera_link's forward x axis as ROS camera drivers have it (REP 103): "
+        "if you typed the optical frame -> link transform, give its inverse (tf2_echo camera_link "
+        "<optical frame> prints link -> optical)",
+    )
+
+
 def check_common_args(args: argparse.Namespace):
     """Validate the arguments ``calibrate`` and ``demo`` share before any work; returns the
     :class:`~handeye.io.ros.RosExport` of the frame, camera-link and namespace arguments."""
@@ -425,13 +451,19 @@ def _print_verbose(result, file: IO[str]) -> None:
 
 def _headline(result) -> str:
     """X in the units of a tape measure and a CAD model: xyz mm, rpy deg, quaternion."""
+    return f"{result.frames[0]}: {pose_text(result.X)}"
+
+
+def pose_text(T) -> str:
+    """A pose (4, 4, metres) as a tape measure and a CAD model read it: xyz mm, fixed-axis rpy
+    deg, ROS quaternion."""
     from handeye.io.result_file import pose_entry
 
-    e = pose_entry(result.X, result.frames[0])
+    e = pose_entry(T, "T")
     xyz = " ".join(f"{1e3 * v:.2f}" for v in e["xyz_m"])
     rpy = " ".join(f"{v:.3f}" for v in e["rpy_deg"])
     q = " ".join(f"{v:.6f}" for v in e["quat_xyzw"])
-    return f"{result.frames[0]}: xyz {xyz} mm, rpy {rpy} deg (fixed-axis x-y-z), quat_xyzw {q}"
+    return f"xyz {xyz} mm, rpy {rpy} deg (fixed-axis x-y-z), quat_xyzw {q}"
 
 
 def calibrate_and_write(dataset, options: CalibrateOptions, folder: Path) -> int:
@@ -469,10 +501,14 @@ def calibrate_and_write(dataset, options: CalibrateOptions, folder: Path) -> int
         cache=o.cache,
     )
     result = _relocated(result, folder, o.out)
-    if o.mount is not None:
-        result = dataclasses.replace(result, notes=[*result.notes, *o.mount.describe(result.X)])
+    extra = [*o.notes, *([] if o.mount is None else o.mount.describe(result.X))]
+    if extra:
+        result = dataclasses.replace(result, notes=[*result.notes, *extra])
     _print_summary(result, dataset.name, o.verbose, stream)
     published = f"{ros.frames.parent(result.setup)} -> {ros.frames.camera}"
+    if ros.T_camlink_cam is not None or ros.T_parent_xparent is not None:
+        # The files publish another link than X: its numbers, for a check against CAD.
+        published += f" at {pose_text(ros.published(result.X))}"
     try:
         paths = write_outputs(result, folder, ros, place=o.out)
         if o.html:

@@ -43,6 +43,7 @@ from handeye.setup import Setup
 
 __all__ = [
     "FRAME_NAME_PATTERN",
+    "REPLACES_NOTE",
     "ROS_FILES",
     "XACRO_MACRO",
     "RosExport",
@@ -154,12 +155,16 @@ class RosExport:
         (``frames.flange`` or ``frames.base``), when that is another frame above it in the
         robot's tf tree (where an existing camera mount hangs,
         :func:`handeye.io.ros_frames.camera_mount`); None: the same frame.
+    replaces : bool
+        The published link exists already in the robot's tree (a CAD mount): every file says
+        to remove or stop publishing that one (:data:`REPLACES_NOTE`).
     """
 
     frames: RosFrames = field(default_factory=RosFrames)
     T_camlink_cam: NDArray[np.float64] | None = None
     namespace: str | None = None
     T_parent_xparent: NDArray[np.float64] | None = None
+    replaces: bool = False
 
     def __post_init__(self) -> None:
         if self.T_camlink_cam is not None:
@@ -268,8 +273,18 @@ def easy_handeye2_dict(X: ArrayLike, setup: Setup | str, frames: RosFrames, name
     }
 
 
-def launch_file_text(X: ArrayLike, setup: Setup | str, frames: RosFrames) -> str:
-    """A ROS 2 Python launch file publishing X with ``tf2_ros static_transform_publisher``."""
+#: What each ROS file says when its link replaces one the robot publishes already.
+REPLACES_NOTE = (
+    "This link replaces the one your robot already publishes between these frames (a CAD "
+    "mount): remove that joint, or stop publishing it; tf takes one parent per frame."
+)
+
+
+def launch_file_text(
+    X: ArrayLike, setup: Setup | str, frames: RosFrames, replaces: bool = False
+) -> str:
+    """A ROS 2 Python launch file publishing X with ``tf2_ros static_transform_publisher``;
+    ``replaces``: its comment says :data:`REPLACES_NOTE`."""
     setup = Setup.parse(setup)
     X = check_transform(X, "X")
     qx, qy, qz, qw = quat_xyzw_from_transform(X)
@@ -288,9 +303,10 @@ def launch_file_text(X: ArrayLike, setup: Setup | str, frames: RosFrames) -> str
     pairs = [(k, repr(v)) for k, v in args]
     pairs += [("--frame-id", parent), ("--child-frame-id", frames.camera)]
     lines = "\n".join(f"                {k!r}, {v!r}," for k, v in pairs)
+    note = f"# {REPLACES_NOTE}\n" if replaces else ""
     return f"""# Publish the hand-eye calibration written by handeye ({setup.value}):
 # {parent!r} -> {frames.camera!r}. Run: ros2 launch handeye_calibration.launch.py
-
+{note}
 from launch import LaunchDescription
 from launch_ros.actions import Node
 
@@ -329,12 +345,15 @@ def _origin(X: np.ndarray) -> str:
     return f'<origin xyz="{xyz}" rpy="{rpy}"/>'
 
 
-def _urdf_comment(setup: Setup, parent: str, child: str, use: str, child_is_link: bool) -> str:
+def _urdf_comment(
+    setup: Setup, parent: str, child: str, use: str, child_is_link: bool, replaces: bool = False
+) -> str:
     """The leading comment of the URDF files (well-formed: it holds no ``--``)."""
+    note = f"\n     {REPLACES_NOTE}" if replaces else ""
     return (
         f"<!-- Hand-eye calibration ({setup}) written by handeye: the pose of {child} in "
         f"{parent}.\n     {use}\n"
-        f"{_URDF_LINK_NOTE if child_is_link else _URDF_OPTICAL_NOTE} -->\n"
+        f"{_URDF_LINK_NOTE if child_is_link else _URDF_OPTICAL_NOTE}{note} -->\n"
     )
 
 
@@ -344,6 +363,7 @@ def urdf_joint_text(
     frames: RosFrames,
     name: str = "handeye",
     child_is_link: bool = False,
+    replaces: bool = False,
 ) -> str:
     """A standalone URDF ``<robot>``: the two links and one fixed joint placing the camera frame
     at X in its parent (flange eye-in-hand, base eye-to-hand).
@@ -363,7 +383,7 @@ def urdf_joint_text(
     )
     return (
         '<?xml version="1.0"?>\n'
-        + _urdf_comment(setup, parent, child, use, child_is_link)
+        + _urdf_comment(setup, parent, child, use, child_is_link, replaces)
         + '<robot name="handeye_calibration">\n'
         f"  <link name={quoteattr(parent)}/>\n"
         f"  <link name={quoteattr(child)}/>\n"
@@ -412,6 +432,7 @@ def xacro_macro_text(
     setup: Setup | str,
     frames: RosFrames,
     child_is_link: bool = False,
+    replaces: bool = False,
 ) -> str:
     """A xacro file defining the macro :data:`XACRO_MACRO` with parameters ``parent`` and
     ``child`` (defaults: the calibration's frames): one fixed joint ``${child}_handeye_joint``
@@ -432,7 +453,7 @@ def xacro_macro_text(
     params = quoteattr(f"parent:={parent} child:={child}")
     return (
         '<?xml version="1.0"?>\n'
-        + _urdf_comment(setup, parent, child, use, child_is_link)
+        + _urdf_comment(setup, parent, child, use, child_is_link, replaces)
         + '<robot xmlns:xacro="http://www.ros.org/wiki/xacro">\n'
         f'  <xacro:macro name="{XACRO_MACRO}" params={params}>\n'
         '    <joint name="${child}_handeye_joint" type="fixed">\n'
@@ -455,6 +476,7 @@ def write_ros_files(
     T_camlink_cam: ArrayLike | None = None,
     namespace: str | None = None,
     T_parent_xparent: ArrayLike | None = None,
+    replaces: bool = False,
 ) -> dict[str, Path]:
     """Write ``result.yaml`` (easy_handeye), ``result_easy_handeye2.yaml``,
     ``handeye_calibration.launch.py``, ``handeye_calibration.urdf`` (standalone) and
@@ -463,7 +485,8 @@ def write_ros_files(
     Each file publishes ``frames.camera`` at :func:`published_transform` of X (metres): X itself,
     or the camera link's pose ``X @ inv(T_camlink_cam)`` when ``T_camlink_cam`` (the optical
     frame's pose in the camera link) is given. ``namespace``: easy_handeye's, see
-    :func:`easy_handeye_dict`; ``name``: easy_handeye2's calibration name.
+    :func:`easy_handeye_dict`; ``name``: easy_handeye2's calibration name; ``replaces``: the
+    link exists already in the robot's tree, and every file says :data:`REPLACES_NOTE`.
 
     Returns
     -------
@@ -476,17 +499,20 @@ def write_ros_files(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     X = published_transform(X, T_camlink_cam, T_parent_xparent)
-    paths = {kind: out / name for kind, (name, _) in ROS_FILES.items()}
+    paths = {kind: out / file for kind, (file, _) in ROS_FILES.items()}
+    head = f"# {REPLACES_NOTE}\n" if replaces else ""
     paths["yaml"].write_text(
-        yaml.safe_dump(easy_handeye_dict(X, setup, frames, namespace), sort_keys=False),
+        head + yaml.safe_dump(easy_handeye_dict(X, setup, frames, namespace), sort_keys=False),
         encoding="utf-8",
     )
-    paths["yaml2"].write_text(
-        yaml.safe_dump(easy_handeye2_dict(X, setup, frames, name or "handeye"), sort_keys=False),
-        encoding="utf-8",
-    )
-    paths["launch"].write_text(launch_file_text(X, setup, frames), encoding="utf-8")
+    eh2 = easy_handeye2_dict(X, setup, frames, name or "handeye")
+    paths["yaml2"].write_text(head + yaml.safe_dump(eh2, sort_keys=False), encoding="utf-8")
+    paths["launch"].write_text(launch_file_text(X, setup, frames, replaces), encoding="utf-8")
     link = T_camlink_cam is not None
-    paths["urdf"].write_text(urdf_joint_text(X, setup, frames, child_is_link=link), "utf-8")
-    paths["xacro"].write_text(xacro_macro_text(X, setup, frames, child_is_link=link), "utf-8")
+    paths["urdf"].write_text(
+        urdf_joint_text(X, setup, frames, child_is_link=link, replaces=replaces), "utf-8"
+    )
+    paths["xacro"].write_text(
+        xacro_macro_text(X, setup, frames, child_is_link=link, replaces=replaces), "utf-8"
+    )
     return paths

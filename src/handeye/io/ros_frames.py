@@ -167,7 +167,9 @@ def tf_export(
     mount = camera_mount(tree, image_frame or ros.frames.camera, x_parent, t)
     role = "flange" if setup is Setup.EYE_IN_HAND else "base"
     frames = replace(ros.frames, camera=mount.child, **{role: mount.parent})
-    return RosExport(frames, mount.T_child_cam, ros.namespace, mount.T_parent_xparent), mount
+    replaces = mount.T_xparent_cam_cad is not None
+    export = RosExport(frames, mount.T_child_cam, ros.namespace, mount.T_parent_xparent, replaces)
+    return export, mount
 
 
 def _checked(

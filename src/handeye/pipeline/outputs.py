@@ -239,6 +239,7 @@ def write_outputs(
             T_camlink_cam=ros.T_camlink_cam,
             namespace=ros.namespace,
             T_parent_xparent=ros.T_parent_xparent,
+            replaces=ros.replaces,
         )
     )
     return paths
