@@ -148,3 +148,20 @@ def test_completion_command_prints_the_script(capsys):
     assert text.startswith("# bash completion of handeye") and "complete -o filenames" in text
     assert main(["completion", "zsh"]) == 0
     assert capsys.readouterr().out.startswith("autoload -U bashcompinit && bashcompinit\n")
+
+
+@pytest.mark.skipif(shutil.which("bash") is None, reason="bash not installed")
+def test_output_piped_into_head_is_no_traceback(tmp_path):
+    """``handeye plan ... | head -2``: the reader leaves after two lines; the command finishes
+    quietly (no BrokenPipeError traceback) and still writes its plan."""
+    import sys
+
+    import handeye
+
+    src = str(Path(handeye.__file__).parents[1])
+    out = tmp_path / "p.json"
+    cmd = f"{sys.executable} -m handeye plan --views 8 --trials 0 -o {out} | head -2"
+    env = {**os.environ, "PYTHONPATH": src}
+    run = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, env=env)
+    assert run.stdout.count("\n") == 2 and run.stderr == "", run.stderr
+    assert out.is_file()

@@ -109,3 +109,18 @@ def test_urdf_options_are_checked_before_any_work(tmp_path, capsys):
     for extra, message in cases:
         assert main(["plan", "--trials", "0", "-o", str(tmp_path / "p.json"), *extra]) == 1
         assert message in capsys.readouterr().err
+
+
+def test_board_pose_in_the_other_quaternion_order_is_warned(tmp_path, capsys):
+    """The scalar-first identity typed where x y z qx qy qz qw is expected turns the board
+    upside down: the plan is written, and a warning says its flange poses lie under the base
+    plane and which order the quaternion is read in; the board flat on the table has none."""
+    out = tmp_path / "p.json"
+    argv = ["plan", "--views", "8", "--trials", "0", "-o", str(out)]
+    assert main([*argv, "--board-pose", "0.5", "0", "0", "1", "0", "0", "0"]) == 0
+    text = capsys.readouterr().out
+    assert "warning: 8 of 8 flange poses lie below the robot base's xy plane" in text
+    assert "--quat-order xyzw" in text and out.is_file()
+    out.unlink()
+    assert main([*argv, "--board-pose", "0.5", "0", "0", "0", "0", "0", "1"]) == 0
+    assert "warning" not in capsys.readouterr().out

@@ -12,8 +12,9 @@ import argparse
 import importlib
 import os
 import sys
-from collections.abc import Sequence
-from typing import NoReturn
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any, NoReturn
 
 # The command's matrices are small (a few hundred unknowns at most), where multi-threaded BLAS
 # gains nothing and loses much on a busy machine: the ML refiner on a 68-view set took 113 s
@@ -93,6 +94,56 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _PipeSafe:
+    """A text stream that, once the reader of its pipe has gone (``handeye plan | head``),
+    drops what is written instead of raising BrokenPipeError: the command still finishes and
+    writes its files. The pipe's descriptor is pointed at /dev/null then, so that Python's own
+    flush at exit is quiet too."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+        self._gone = False
+
+    def write(self, text: str) -> int:
+        if not self._gone:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self._close()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self._gone:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._close()
+
+    def _close(self) -> None:
+        self._gone = True
+        try:
+            fd = self._stream.fileno()
+        except (AttributeError, OSError, ValueError):  # not a file (a test's capture)
+            return
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, fd)
+        os.close(devnull)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+@contextmanager
+def _pipe_safe_stdout() -> Iterator[None]:
+    """sys.stdout as a :class:`_PipeSafe` while a command runs."""
+    saved = sys.stdout
+    sys.stdout = _PipeSafe(saved)  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        sys.stdout = saved
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
     parser = build_parser()
@@ -101,7 +152,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        with limits_of(args):
+        with limits_of(args), _pipe_safe_stdout():
             return int(args._run(args) or 0)
     except HandEyeError as exc:
         print(f"handeye {args.command}: error: {one_line(str(exc))}", file=sys.stderr)

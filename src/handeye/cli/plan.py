@@ -352,6 +352,24 @@ def _write_outputs(
     print(f"\nwrote {args.output} ({fmt})")
     if args.csv:
         print(f"wrote {args.csv}")
+    _warn_below_base(T_base_flange, setup or args.setup, args.quat_order)
+
+
+def _warn_below_base(T_base_flange, setup: str, quat_order: str) -> None:
+    """Eye-in-hand: say when flange poses lie below the robot base's xy plane (z < 0, metres):
+    under the table for a robot standing on one, as when the board pose's quaternion was typed
+    in the other order (a board facing down puts the camera beneath it)."""
+    import numpy as np
+
+    if setup != "eye_in_hand":
+        return
+    below = int(np.count_nonzero(np.asarray(T_base_flange)[:, 2, 3] < 0.0))
+    if below:
+        print(
+            f"warning: {below} of {len(T_base_flange)} flange poses lie below the robot base's "
+            "xy plane (z < 0): under the table for a robot standing on one; check --board-pose "
+            f"and --hand-eye (x y z qx qy qz qw, --quat-order {quat_order})"
+        )
 
 
 def _output_files(args: argparse.Namespace):
