@@ -165,3 +165,27 @@ def test_output_piped_into_head_is_no_traceback(tmp_path):
     run = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, env=env)
     assert run.stdout.count("\n") == 2 and run.stderr == "", run.stderr
     assert out.is_file()
+
+
+def test_warnings_are_one_line_each_once(capsys):
+    """A HandEyeWarning inside a command prints as 'handeye CMD: warning: ...', one line, each
+    text once however often it is raised."""
+    import warnings
+
+    from handeye.cli.main import _warnings_as_lines
+    from handeye.errors import HandEyeWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        with _warnings_as_lines("demo"):
+            for _ in range(3):
+                warnings.warn("only 3 views:\ncapture at least 5", HandEyeWarning, stacklevel=1)
+    err = capsys.readouterr().err
+    assert err == "handeye demo: warning: only 3 views: capture at least 5\n"
+
+
+@pytest.mark.slow
+def test_demo_of_five_views_does_not_say_four(demo_eye_to_hand):
+    """The held-out folds hold one view less: their view-count advice is not the user's."""
+    _, _, stdout = demo_eye_to_hand
+    assert "only 4 views" not in stdout

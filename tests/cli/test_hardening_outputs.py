@@ -152,8 +152,9 @@ def test_overwrite_of_a_foreign_folder_is_refused(tmp_path, capsys, command) -> 
     _fail(
         capsys,
         [command, *data, "--out", str(out), "--overwrite", "--quiet"],
-        r"--out: .*thesis holds files no handeye run wrote \(chapter1\.tex, result\.json\); "
-        r"--overwrite replaces only an earlier output folder",
+        r"--out: .*thesis holds files no handeye run wrote \(chapter1\.tex, result\.json; an "
+        r"earlier run lists what it wrote in \.handeye-output\.json\); --overwrite replaces only "
+        r"an earlier output folder",
     )
     assert _tree(tmp_path) == before
 
@@ -373,6 +374,6 @@ def test_planted_lock_and_marker_cannot_break_anything(tmp_path) -> None:
     out.mkdir()
     os.mkfifo(out / MARKER)
     (out / "data.bin").write_bytes(b"mine")
-    with pytest.raises(InvalidArgumentError, match=r"no handeye run wrote \(data\.bin\)"):
+    with pytest.raises(InvalidArgumentError, match=r"no handeye run wrote \(data\.bin; "):
         OutputFolder(out, overwrite=True)
     assert sorted(p.name for p in out.iterdir()) == [MARKER, "data.bin"]

@@ -144,6 +144,33 @@ def _pipe_safe_stdout() -> Iterator[None]:
         sys.stdout = saved
 
 
+@contextmanager
+def _warnings_as_lines(command: str) -> Iterator[None]:
+    """The package's warnings (HandEyeWarning) printed as ``handeye CMD: warning: ...``, one
+    line each on stderr and each text once, instead of Python's file:line form; others as
+    Python prints them."""
+    import warnings
+
+    from handeye.errors import HandEyeWarning
+
+    shown, said = warnings.showwarning, set()
+
+    def show(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
+        if not issubclass(category, HandEyeWarning):
+            shown(message, category, filename, lineno, file, line)
+            return
+        text = f"handeye {command}: warning: {one_line(str(message))}"
+        if text not in said:
+            said.add(text)
+            print(text, file=file or sys.stderr)
+
+    warnings.showwarning = show
+    try:
+        yield
+    finally:
+        warnings.showwarning = shown
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
     parser = build_parser()
@@ -152,7 +179,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        with limits_of(args), _pipe_safe_stdout():
+        with limits_of(args), _pipe_safe_stdout(), _warnings_as_lines(args.command):
             return int(args._run(args) or 0)
     except HandEyeError as exc:
         print(f"handeye {args.command}: error: {one_line(str(exc))}", file=sys.stderr)

@@ -299,9 +299,9 @@ class OutputFolder:
             )
         if foreign:
             raise InvalidArgumentError(
-                f"{option}: {self.given} holds files no handeye run wrote ({_listing(foreign)}); "
-                "--overwrite replaces only an earlier output folder: move them, or choose "
-                "another folder"
+                f"{option}: {self.given} holds files no handeye run wrote ({_listing(foreign)}; "
+                f"an earlier run lists what it wrote in {MARKER}); --overwrite replaces only an "
+                "earlier output folder: move them, or choose another folder"
             )
 
     def __enter__(self) -> Path:

@@ -126,11 +126,12 @@ def diagnostics_from_sums(
     ev: NDArray[np.float64] = eig[0, ::-1] if n_use else np.zeros(3)
     ew = eig[1]
     cond = float(ew[-1] / ew[0]) if ew[0] > 1e-12 * max(ew[-1], 1e-300) else float("inf")
+    fold = extremes is not None  # a fold holds one view less than the user captured
     if extremes is None:
         extremes = (float(angles.min()), float(angles.max())) if angles.size else (0.0, 0.0)
     lo, hi = extremes
     notes = []
-    if n_views < WARN_MIN_VIEWS:
+    if n_views < WARN_MIN_VIEWS and not fold:
         notes.append(f"only {n_views} views: capture at least {WARN_MIN_VIEWS}, better 10 to 20")
     if n_motions and hi < WARN_MAX_ROTATION_RAD:
         notes.append(
