@@ -194,8 +194,11 @@ def test_pipeline_refuses_an_implausible_x_naming_the_setup(tmp_path: Path):
     with pytest.raises(DatasetError) as info:
         run_pipeline(_mixed_up(tmp_path, "eye_to_hand"), heldout=False, robust="ransac")
     message = str(info.value)
-    assert "the setup looks wrong: these poses fit eye_in_hand: as eye_in_hand" in message
-    assert "the camera pose table looks inverted: inverted" in message
+    setup = message.index("the setup looks wrong: these poses fit eye_in_hand: as eye_in_hand")
+    # Both readings fit as well (the same model): the setup, the commoner mix-up, comes first,
+    # and the inversion's hint says what it means for files without pose tables.
+    assert setup < message.index("the camera pose table looks inverted: inverted")
+    assert "a capture tool's file or a bag: its transforms looked up the other way" in message
     assert "\n" not in message
 
 

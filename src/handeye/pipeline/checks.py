@@ -431,12 +431,22 @@ def check_plausible(
     # Every alternative that fits is named, best first: some are the same model read another
     # way (eye-in-hand poses equal eye-to-hand ones with the camera table inverted, target and
     # camera swapping roles), which the data cannot tell apart.
+    # Among readings that fit about as well (within 10 %: the same model read two ways, apart
+    # by noise only), the other setup first: a --setup mix-up is the commoner mistake, and the
+    # one a file without pose tables can fix.
+    least = min(f.spread_mm for f in fits)
+    fits = sorted(fits, key=lambda f: (f.spread_mm > 1.1 * least, f.setup is setup))
     clauses = []
     for f in fits:
         swapped = f.setup is not setup
         hint = f"state setup: {f.setup}" if swapped else _HINTS[f.text]
         how = f"as {f.setup}" if swapped else "inverted"
-        native = "" if swapped else " ('inverse: true' for the native format)"
+        native = (
+            ""
+            if swapped
+            else " ('inverse: true' for the native format; a capture tool's file or a bag: its "
+            "transforms looked up the other way round)"
+        )
         clauses.append(
             f"{f.text}: {how}, the mounted frame is {f.mount_m:.3g} m from "
             f"the flange and Park's closing spread is {f.spread_mm:.3g} mm (against "
