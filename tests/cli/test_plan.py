@@ -124,3 +124,24 @@ def test_board_pose_in_the_other_quaternion_order_is_warned(tmp_path, capsys):
     out.unlink()
     assert main([*argv, "--board-pose", "0.5", "0", "0", "0", "0", "0", "1"]) == 0
     assert "warning" not in capsys.readouterr().out
+
+
+def test_plan_file_records_the_poses_it_was_planned_for(tmp_path):
+    """The plan's parameters hold --hand-eye and --board-pose (the defaults' numbers when not
+    given) as the command line takes them: pasted back, they plan the same star."""
+    import json
+
+    out, again = tmp_path / "p.json", tmp_path / "q.json"
+    assert (
+        main(["plan", "--views", "6", "--trials", "0", "--setup", "eye_on_base", "-o", str(out)])
+        == 0
+    )
+    params = json.loads(out.read_text())["parameters"]
+    X, Y = params["hand_eye_xyz_quat_xyzw"], params["board_pose_xyz_quat_xyzw"]
+    assert len(X) == 7 and len(Y) == 7
+    argv = ["plan", "--views", "6", "--trials", "0", "--setup", "eye_to_hand", "-o", str(again),
+            "--hand-eye", *map(repr, X), "--board-pose", *map(repr, Y)]  # fmt: skip
+    assert main(argv) == 0
+    first, second = (json.loads(p.read_text())["views"] for p in (out, again))
+    np.testing.assert_allclose([v["flange_position_m"] for v in first],
+                               [v["flange_position_m"] for v in second], atol=1e-12)  # fmt: skip

@@ -248,9 +248,19 @@ def _print_prediction(pred, args: argparse.Namespace) -> dict:
     return prediction
 
 
-def _parameters(plan, noise, args: argparse.Namespace) -> dict:
-    """The plan file's ``parameters``: the star as planned and the noise assumed."""
+def _pose_words(T) -> list[float]:
+    """A pose as the command line takes it: x y z (metres) qx qy qz qw."""
+    from handeye.io.ros import quat_xyzw_from_transform
+
+    return [*(float(v) for v in T[:3, 3]), *quat_xyzw_from_transform(T)]
+
+
+def _parameters(plan, noise, args: argparse.Namespace, X, Y) -> dict:
+    """The plan file's ``parameters``: the star as planned, the setup's poses it was planned
+    for (as --hand-eye and --board-pose take them: x y z qx qy qz qw) and the noise assumed."""
     return {
+        "hand_eye_xyz_quat_xyzw": _pose_words(X),
+        "board_pose_xyz_quat_xyzw": _pose_words(Y),
         "views": args.views,
         "radius_m": float(plan.radius),
         "requested_radius_m": args.radius,
@@ -325,7 +335,7 @@ def run(args: argparse.Namespace) -> int:
         print("\n" + plan.reach.describe())
     _write_outputs(
         outputs, fmt, args, plan.T_base_flange, T, plan.q,
-        None if plan.reach is None else plan.reach.robot, _parameters(plan, noise, args),
+        None if plan.reach is None else plan.reach.robot, _parameters(plan, noise, args, X, Y),
         prediction,
     )  # fmt: skip
     return 0 if plan.reachable else 1
