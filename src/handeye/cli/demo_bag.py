@@ -14,10 +14,12 @@ still frame per stop.
 from __future__ import annotations
 
 import dataclasses
+import shlex
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import yaml
 from numpy.typing import NDArray
 
 from handeye.setup import Setup
@@ -98,11 +100,13 @@ def calibrate_bag(
 
     out = options.out
     sub = folder / "from_bag"
+    inline = yaml.safe_dump(target, default_flow_style=True, width=10**6).strip()
     print(
         f"\n{setup}: the same capture as a ROS 2 bag ({_describe()}): {out / bag.name}\n"
         f"handeye calibrate {out / bag.name} --image-topic /camera/image_raw/compressed "
-        "--camera-info-topic /camera/camera_info --target '...' --flange-frame tool0 "
-        f"--setup {setup} --no-heldout --no-html --out {out / 'from_bag'}\n"
+        f"--camera-info-topic /camera/camera_info --target {shlex.quote(inline)} "
+        f"--flange-frame tool0 --setup {setup} --no-heldout --no-html --out "
+        f"{out / 'from_bag'}\n"
     )
     dataset = load_bag(
         bag,
