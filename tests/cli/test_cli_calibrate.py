@@ -91,6 +91,9 @@ def _check_outputs(out: Path) -> dict:
         assert f"<code>{f}</code>" in files, f
     ros = d["ros"]
     assert f"publish <b>{ros['parent_frame']} -&gt; {ros['child_frame']}</b>" in files
+    # This run's easy_handeye namespace and easy_handeye2 name, not placeholders.
+    assert f"~/.ros/easy_handeye/{ros['easy_handeye_namespace'].strip('/')}.yaml" in files
+    assert "&lt;namespace&gt;" not in files and "&lt;name&gt;" not in files
     return d
 
 

@@ -389,13 +389,18 @@ def check_common_args(args: argparse.Namespace):
     )
 
 
-def _written(paths: dict[str, Path]) -> list[tuple[str, str]]:
-    """The files of a run and how to load each, for the report."""
-    from handeye.io.ros import ROS_FILES
+def _written(paths: dict[str, Path], ros, result) -> list[tuple[str, str]]:
+    """The files of a run and how to load each (with this run's namespace and name), for the
+    report."""
+    from handeye.io.ros import ROS_FILES, default_namespace
 
+    names = {
+        "namespace": (ros.namespace or default_namespace(result.setup)).strip("/"),
+        "name": result.dataset.name or "handeye",
+    }
     how = {
         "json": "the result: handeye.load_result(<this folder>), or any JSON reader",
-        **{kind: text for kind, (_, text) in ROS_FILES.items()},
+        **{kind: text.format(**names) for kind, (_, text) in ROS_FILES.items()},
     }
     return [(p.name, how[kind]) for kind, p in paths.items() if kind in how]
 
@@ -512,7 +517,7 @@ def calibrate_and_write(dataset, options: CalibrateOptions, folder: Path) -> int
     try:
         paths = write_outputs(result, folder, ros, place=o.out)
         if o.html:
-            written = _written(paths)
+            written = _written(paths, ros, result)
             paths["html"] = write_html(result, folder / "report.html", written, published)
     except OSError as exc:
         raise HandEyeError(

@@ -171,7 +171,8 @@ def check_image_file(path: Path, where: str) -> None:
             tail = fh.read()
         if head == PNG_SIGNATURE and b"IEND" not in tail:
             raise DatasetError(
-                f"{where}: {path.name} is a truncated PNG (no IEND chunk at its end)"
+                f"{where}: {path.name} is a truncated PNG (no IEND chunk at its end): copy the "
+                "image again, or leave its view out of the data set"
             )
 
 

@@ -396,17 +396,19 @@ def urdf_joint_text(
     )
 
 
-#: The ROS files :func:`write_ros_files` writes, by kind: (file name, how a user loads it).
+#: The ROS files :func:`write_ros_files` writes, by kind: (file name, how a user loads it; with
+#: ``{namespace}``, easy_handeye's namespace without slashes, and ``{name}``, easy_handeye2's
+#: calibration name, to fill in).
 ROS_FILES = {
     "yaml": (
         "result.yaml",
-        "easy_handeye (ROS 1): copy to ~/.ros/easy_handeye/<namespace>.yaml, then roslaunch "
+        "easy_handeye (ROS 1): copy to ~/.ros/easy_handeye/{namespace}.yaml, then roslaunch "
         "easy_handeye publish.launch (or pass calibration_file:=<this file>)",
     ),
     "yaml2": (
         "result_easy_handeye2.yaml",
-        "easy_handeye2 (ROS 2): copy to ~/.ros2/easy_handeye2/calibrations/<name>.calib, then "
-        "ros2 launch easy_handeye2 publish.launch.py name:=<name>",
+        "easy_handeye2 (ROS 2): copy to ~/.ros2/easy_handeye2/calibrations/{name}.calib, then "
+        "ros2 launch easy_handeye2 publish.launch.py name:={name}",
     ),
     "launch": (
         "handeye_calibration.launch.py",

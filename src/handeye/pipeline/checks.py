@@ -30,6 +30,7 @@ from handeye.errors import (
 from handeye.geometry.checks import MM_SUSPECT_M
 from handeye.pipeline.records import MethodResult, ViewResidual
 from handeye.setup import Setup
+from handeye.solvers.diagnostics import few_views_count
 from handeye.solvers.motions import motions_from_poses
 from handeye.solvers.unknown_scale import scale_mismatch
 
@@ -183,13 +184,20 @@ def check_setup_fits(
     return None
 
 
-def warnings_as_notes(caught: Sequence[warnings.WarningMessage]) -> list[str]:
-    """HandEyeWarnings as notes, one per kind with its count; other warnings are re-raised."""
+def warnings_as_notes(
+    caught: Sequence[warnings.WarningMessage], n_views: int | None = None
+) -> list[str]:
+    """HandEyeWarnings as notes, one per kind with its count; other warnings are re-raised.
+    With ``n_views`` (the run's), a held-out fold's "only N views" (N fewer) is left out: it
+    counts the fold's views, not the user's."""
     kinds: dict[str, list[str]] = {}
     for w in caught:
         if issubclass(w.category, (ResultCheckWarning, ScaleWarning)):
             # the pipeline's own checks (suspects, plausibility, the scale on the chosen X)
             # use the user's settings and report once
+            continue
+        count = few_views_count(str(w.message))
+        if n_views is not None and count is not None and count < n_views:
             continue
         if issubclass(w.category, HandEyeWarning):
             kinds.setdefault(str(w.message).split("(")[0].strip(), []).append(str(w.message))

@@ -145,7 +145,7 @@ def run_pipeline(
         finally:
             if runs is not None:
                 runs.close()  # the workers, also when a stage failed
-    notes.extend(warnings_as_notes(caught))
+    notes.extend(warnings_as_notes(caught, len(inputs.views.T_base_flange)))
     if runs is not None:
         runs.finish()
     chosen, reason = choose(results, select, inputs.with_px, runs is not None)

@@ -29,6 +29,18 @@ WARN_AXIS_SPREAD = 1e-2
 WARN_MIN_VIEWS = 5
 
 
+def few_views_note(n_views: int) -> str:
+    """The note on a capture of fewer than :data:`WARN_MIN_VIEWS` views."""
+    return f"only {n_views} views: capture at least {WARN_MIN_VIEWS}, better 10 to 20"
+
+
+def few_views_count(note: str) -> int | None:
+    """The view count of a :func:`few_views_note`, or None for another note."""
+    head, _, rest = note.partition(" views: capture at least ")
+    count = head.removeprefix("only ")
+    return int(count) if head.startswith("only ") and count.isdigit() and rest else None
+
+
 @dataclass(frozen=True)
 class MotionDiagnostics:
     """What the motions say about the solvability of AX = XB.
@@ -126,13 +138,12 @@ def diagnostics_from_sums(
     ev: NDArray[np.float64] = eig[0, ::-1] if n_use else np.zeros(3)
     ew = eig[1]
     cond = float(ew[-1] / ew[0]) if ew[0] > 1e-12 * max(ew[-1], 1e-300) else float("inf")
-    fold = extremes is not None  # a fold holds one view less than the user captured
     if extremes is None:
         extremes = (float(angles.min()), float(angles.max())) if angles.size else (0.0, 0.0)
     lo, hi = extremes
     notes = []
-    if n_views < WARN_MIN_VIEWS and not fold:
-        notes.append(f"only {n_views} views: capture at least {WARN_MIN_VIEWS}, better 10 to 20")
+    if n_views < WARN_MIN_VIEWS:
+        notes.append(few_views_note(n_views))
     if n_motions and hi < WARN_MAX_ROTATION_RAD:
         notes.append(
             f"the largest hand rotation is {np.degrees(hi):.2f} deg: rotations of 20 deg "
