@@ -26,6 +26,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("planning", "experiments"),
     ("pipeline",),
     ("report",),
+    ("capture",),
     ("handeye",),
     ("cli", "__main__"),
 )

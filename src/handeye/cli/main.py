@@ -33,7 +33,7 @@ EXIT_CODES = """exit codes:
   130  interrupted (Ctrl-C), nothing written"""
 
 #: Subcommand modules under handeye.cli, imported lazily so that --help stays fast.
-SUBCOMMANDS = ("demo", "calibrate", "plan", "reproduce", "dataset")
+SUBCOMMANDS = ("demo", "calibrate", "plan", "reproduce", "dataset", "capture")
 
 
 class _VersionAction(argparse.Action):
