@@ -18,12 +18,13 @@ degrees and millimetres as named.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.errors import DegenerateMotionError, InvalidArgumentError
+from handeye.errors import DegenerateMotionError, HandEyeWarning, InvalidArgumentError
 from handeye.geometry.se3 import invert
 from handeye.kinematics import Robot
 from handeye.planning.candidates import PoseRange
@@ -187,11 +188,15 @@ def _next_views(F, C, setup, target, camera, goal, o: PlanOptions, q_now) -> Gui
     from handeye.planning.next_view import next_best_views
     from handeye.planning.optimal import board_model, pool_information
 
-    nv = next_best_views(
-        F, C, o.k, setup=setup, robot=o.robot, target=target, camera=camera,
-        criterion=o.criterion, pool_size=o.pool, poses=o.poses, noise=o.noise,
-        q_home=q_now, rng=o.seed + len(F),
-    )  # fmt: skip
+    with warnings.catch_warnings():
+        # Its closed form's soft warnings (few views, ...): the capture shows the view count
+        # itself, and the calibration reports its own.
+        warnings.simplefilter("ignore", HandEyeWarning)
+        nv = next_best_views(
+            F, C, o.k, setup=setup, robot=o.robot, target=target, camera=camera,
+            criterion=o.criterion, pool_size=o.pool, poses=o.poses, noise=o.noise,
+            q_home=q_now, rng=o.seed + len(F),
+        )  # fmt: skip
     board = board_model(target)
     info0 = pool_information(F, nv.X, nv.Y, board, camera, setup, o.noise).sum(axis=0)
     info = pool_information(nv.T_base_flange, nv.X, nv.Y, board, camera, setup, o.noise)
