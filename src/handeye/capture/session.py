@@ -119,6 +119,7 @@ class CaptureSession:
         self.history = _History()
         self.guidance: Guidance | None = None
         self.calibration: dict | None = None
+        self.calibrating = False
         self.message = ""
         if len(store):
             self._redetect()
@@ -145,6 +146,12 @@ class CaptureSession:
     def latest(self) -> LiveFrame | None:
         """The last poll's frame (None before the first)."""
         return self._last
+
+    def duplicate_of(self, sample: PoseSample) -> str | None:
+        """The view taken where the robot stands in ``sample`` (within
+        :data:`DUPLICATE_MM` and :data:`DUPLICATE_DEG`), or None."""
+        with self._lock:
+            return self._duplicate(sample)
 
     def _duplicate(self, sample: PoseSample) -> str | None:
         from handeye.geometry.se3 import pose_distance
@@ -253,9 +260,19 @@ class CaptureSession:
         with self._lock:
             if len(self.store) < 3:
                 raise HandEyeError(f"calibrate: need at least 3 views, have {len(self.store)}")
+            if self.calibrating:
+                raise HandEyeError("calibrate: a calibration is already running")
+            self.calibrating = True
+            self.message = f"calibrating {len(self.store)} views"
+        try:
+            # Outside the lock: the live frame and the page go on while the pipeline runs on
+            # the views on disk when it started.
             summary = calibrate_capture(
                 self.store, seed=self.seed, truth=self.truth, progress=progress
             )
+        finally:
+            self.calibrating = False
+        with self._lock:
             self.calibration = summary
             self.message = f"calibrated: {summary['verdict']['level']}"
             return summary

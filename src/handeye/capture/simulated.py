@@ -42,7 +42,8 @@ class SimulatedCell:
     robot : str or Robot
         Built-in model name (``"ur5e"``, ``"panda"``) or a robot model.
     rng : numpy.random.Generator
-        Source of the robot's reported-pose noise and the images' sensor noise.
+        Source of the robot's reported-pose noise (one draw per stop) and of the seed of the
+        images' sensor noise (a stream per move, so that the data do not depend on timing).
     X, Y : array_like, shape (4, 4), optional
         The true hand-eye transform and board pose (module docstring), metres; default
         :func:`handeye.planning.default_plan_ground_truth`.
@@ -92,6 +93,10 @@ class SimulatedCell:
         self._from = self._to = np.asarray(q0, float)
         self._t0 = self._t1 = clock()
         self._stop_noise: NDArray[np.float64] | None = None
+        # The images' noise from a stream of their own, one per move: a run's data do not
+        # depend on how many frames were rendered while the arm moved (the poll timing).
+        self._image_seed = int(rng.integers(2**62))
+        self._moves = 0
         self._image_key: tuple | None = None
         self._image: NDArray[np.uint8] | None = None
 
@@ -123,6 +128,7 @@ class SimulatedCell:
         travel = float(np.max(np.abs(q - here))) if q.size else 0.0
         self._t0, self._t1 = now, now + (travel / self.speed if np.isfinite(self.speed) else 0.0)
         self._stop_noise = None
+        self._moves += 1
 
     def joints(self, now: float | None = None) -> NDArray[np.float64]:
         """The arm's joint angles at ``now`` (default the clock's time), radians."""
@@ -165,8 +171,9 @@ class SimulatedCell:
         q = self.joints(now)
         key = tuple(np.round(q, 9))
         if key != self._image_key or self._image is None:
+            rng = np.random.default_rng([self._image_seed, self._moves])
             self._image = render_view(
-                self.board, self.camera, self.T_cam_target(now), self.rng,
+                self.board, self.camera, self.T_cam_target(now), rng,
                 blur=self.blur_px, noise_sigma=self.image_noise,
             )  # fmt: skip
             self._image_key = key

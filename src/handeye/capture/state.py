@@ -55,6 +55,7 @@ def _live(s: CaptureSession) -> dict[str, Any] | None:
         "pose": pose_mm_deg(live.pose.T_base_flange),
         "q_deg": None if q is None else [round(float(v), 3) for v in np.degrees(q)],
         "added": live.added,
+        "duplicate_of": s.duplicate_of(live.pose),
     }
 
 
@@ -137,6 +138,7 @@ def session_state(s: CaptureSession) -> dict[str, Any]:
             },
             "scene": _scene(s),
             "calibration": s.calibration,
+            "calibrating": s.calibrating,
             "message": s.message,
         }
     )
