@@ -232,7 +232,8 @@ def _fake_ros(monkeypatch, transform):
 
     rclpy.ok = lambda: True
     rclpy.create_node = lambda name: Node()
-    rclpy.time = types.SimpleNamespace(Time=lambda: "latest")
+    rtime = types.ModuleType("rclpy.time")
+    rtime.Time = lambda: "latest"
     executors = types.ModuleType("rclpy.executors")
     executors.SingleThreadedExecutor = type(
         "Exec", (), {"add_node": lambda self, n: None, "spin": lambda self: None}
@@ -244,8 +245,8 @@ def _fake_ros(monkeypatch, transform):
     tf2.TransformListener = lambda buffer, node: None
     msgs = types.ModuleType("sensor_msgs.msg")
     msgs.Image, msgs.CompressedImage = type("Image", (), {}), type("CompressedImage", (), {})
-    for name, mod in (("rclpy", rclpy), ("rclpy.executors", executors), ("tf2_ros", tf2),
-                      ("sensor_msgs.msg", msgs)):  # fmt: skip
+    for name, mod in (("rclpy", rclpy), ("rclpy.executors", executors), ("rclpy.time", rtime),
+                      ("tf2_ros", tf2), ("sensor_msgs.msg", msgs)):  # fmt: skip
         monkeypatch.setitem(sys.modules, name, mod)
     from handeye.capture import optional_sources
 
@@ -315,3 +316,26 @@ def test_cli_refusals_are_one_line(tmp_path, capsys):
     assert len(err) == 3 and all(line.startswith("handeye capture: error: ") for line in err)
     assert "one robot source" in err[1] and "--resume" in err[2]
     assert sorted(p.name for p in out.iterdir()) == ["x"]
+
+
+def test_frames_of_another_size_than_the_intrinsics_are_refused(tmp_path, cell):
+    """An image whose size differs from the camera file's is not usable, and says both sizes."""
+    camera = {**cell.camera_dict(), "image_size": [640, 480]}
+    store = open_store(tmp_path / "cap", cell.setup, camera, cell.target_dict())
+    s = CaptureSession(store, cell, cell.image_source(), limits=FrameLimits(still_s=0.0))
+    live = s.poll()
+    assert not live.check.usable
+    assert live.check.reasons[0] == (
+        "image is 1280x1024 px, the camera's intrinsics are for 640x480 px"
+    )
+
+
+def test_auto_capture_takes_a_still_frame_at_a_new_pose_once(tmp_path, cell):
+    """With auto_capture a usable frame is captured by the poll itself, once per pose: the
+    next polls at the same pose add nothing; after a move the next still frame is taken."""
+    s = _session(tmp_path, cell, auto_capture=True)
+    assert s.poll().added == "view_000.png"
+    assert s.poll().added is None and len(s.store) == 1
+    s.move_to_suggestion(0)
+    added = [s.poll().added for _ in range(3)]
+    assert added.count("view_001.png") == 1 and len(s.store) == 2

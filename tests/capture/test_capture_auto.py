@@ -47,3 +47,19 @@ def test_simulate_auto_runs_unattended_and_ends_calibrated(tmp_path, capsys):
     assert raw["verdict"]["level"] == "good"
     assert (out / "calibration" / "report.html").is_file()
     assert "verdict: good" in text and "error against the simulation's truth" in text
+
+
+@pytest.mark.slow
+def test_auto_run_stops_once_the_goal_is_met(tmp_path):
+    """With stop_at_goal the run ends at the first view whose predicted bounds meet the goal
+    (the 4th here: 0.067 deg and 0.33 mm against 0.1 deg and 1 mm) and calibrates those."""
+    from handeye.capture import CaptureSession, FrameLimits, Truth, open_store, run_auto
+
+    cell = SimulatedCell(rng=np.random.default_rng(0))
+    store = open_store(tmp_path / "cap", cell.setup, cell.camera_dict(), cell.target_dict())
+    s = CaptureSession(store, cell, cell.image_source(), mover=cell, limits=FrameLimits(),
+                       truth=Truth(cell.X, cell.Y_chessboard))  # fmt: skip
+    run = run_auto(s, 12, stop_at_goal=True)
+    assert len(store) == 4 and s.guidance.met
+    assert s.history.rot_deg_95[2] > s.goal.rot_deg_95 >= s.history.rot_deg_95[3]
+    assert run.calibration["views_used"] == 4 and run.calibration["error"]["X_trans_mm"] < 1.0

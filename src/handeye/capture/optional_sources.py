@@ -45,6 +45,7 @@ class _Ros2Node:
     def __init__(self) -> None:
         rclpy = require("rclpy", "ROS 2 (source /opt/ros/<distro>/setup.bash)")
         executors = require("rclpy.executors", "ROS 2's rclpy")
+        self.time = require("rclpy.time", "ROS 2's rclpy")
         if not rclpy.ok():
             rclpy.init()
         self.rclpy = rclpy
@@ -90,7 +91,7 @@ class Ros2TfPoseSource:
 
     def _lookup(self) -> Any:
         try:
-            return self.buffer.lookup_transform(self.base, self.flange, self.ros.rclpy.time.Time())
+            return self.buffer.lookup_transform(self.base, self.flange, self.ros.time.Time())
         except (self._tf2.LookupException, self._tf2.ConnectivityException,
                 self._tf2.ExtrapolationException):  # fmt: skip
             return None

@@ -137,11 +137,23 @@ class CaptureSession:
                 frame.image, self.target, self.K, self.dist, self.limits,
                 still_for_s=still, previous_uv=self._previous_uv,
             )  # fmt: skip
+            check = self._size_checked(check)
             self._previous_uv = check.uv if len(check.uv) else None
             self._last = LiveFrame(sample, frame, check)
             if self.auto_capture and check.usable and self._duplicate(sample) is None:
                 self._last = LiveFrame(sample, frame, check, self._add(self._last))
             return self._last
+
+    def _size_checked(self, check: FrameCheck) -> FrameCheck:
+        """The check, unusable when the image is not the size the intrinsics are for."""
+        import dataclasses
+
+        size = self.camera.image_size
+        if tuple(check.image_size) == tuple(size):
+            return check
+        why = (f"image is {check.image_size[0]}x{check.image_size[1]} px, the camera's "
+               f"intrinsics are for {size[0]}x{size[1]} px")  # fmt: skip
+        return dataclasses.replace(check, usable=False, reasons=[why, *check.reasons])
 
     def latest(self) -> LiveFrame | None:
         """The last poll's frame (None before the first)."""

@@ -71,6 +71,10 @@ def _run_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--auto-capture", action="store_true", help="capture when still at a new pose")
     g.add_argument("--auto", action="store_true", help="--simulate: run unattended, calibrate")
     g.add_argument("--views", type=int, default=12, help="--auto: views to capture (default 12)")
+    g.add_argument(
+        "--stop-at-goal", action="store_true",
+        help="--auto: stop before --views once the predicted bounds meet the goal",
+    )  # fmt: skip
     g.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
     g.add_argument("--port", type=int, default=8765, help="port (default 8765; 0: any free)")
     g.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
@@ -188,7 +192,8 @@ def _run_auto(args: argparse.Namespace, session) -> int:
     print(
         f"handeye capture --auto: {session.poses.describe()}; {args.views} views into {args.out}"
     )
-    run = run_auto(session, args.views, say=print, progress=make_progress(args.quiet))
+    run = run_auto(session, args.views, stop_at_goal=args.stop_at_goal, say=print,
+                   progress=make_progress(args.quiet))  # fmt: skip
     _print_calibration(run.calibration, args.out)
     return 0
 
