@@ -227,5 +227,6 @@ def _serve(args: argparse.Namespace, session) -> int:
         pass
     finally:
         server.stop()
-    print(f"handeye capture: {len(session.store)} views in {args.out}", file=sys.stderr)
+    n = len(session.store)
+    print(f"handeye capture: {n} view{'' if n == 1 else 's'} in {args.out}", file=sys.stderr)
     return 0
