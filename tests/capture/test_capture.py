@@ -339,3 +339,22 @@ def test_auto_capture_takes_a_still_frame_at_a_new_pose_once(tmp_path, cell):
     s.move_to_suggestion(0)
     added = [s.poll().added for _ in range(3)]
     assert added.count("view_001.png") == 1 and len(s.store) == 2
+
+
+def test_folder_image_source_reads_the_newest_image(tmp_path):
+    """The newest image file of the folder (by modification time) is the frame; other files
+    are ignored; an empty folder says so."""
+    import os
+
+    from handeye.capture import FolderImageSource
+    from handeye.errors import HandEyeError
+    from handeye.vision.imageio import write_image
+
+    src = FolderImageSource(tmp_path)
+    with pytest.raises(HandEyeError, match="no image in"):
+        src.read()
+    for k, name in enumerate(("b.png", "a.png")):
+        write_image(tmp_path / name, np.full((4, 6), 10 * (k + 1), np.uint8))
+        os.utime(tmp_path / name, ns=(10**18 + k, 10**18 + k))
+    (tmp_path / "notes.txt").write_text("not an image")
+    np.testing.assert_array_equal(src.read().image, np.full((4, 6), 20, np.uint8))
