@@ -120,7 +120,7 @@ def test_version_short_and_long(capsys):
 @pytest.mark.parametrize(
     ("line", "expected"),
     [
-        ("handeye ca", {"calibrate"}),
+        ("handeye ca", {"calibrate", "capture"}),
         ("handeye plan --quat", {"--quat-order"}),
         ("handeye plan --setup eye_o", {"eye_on_hand", "eye_on_base"}),
         ("handeye calibrate --rob", {"--robust"}),

@@ -62,11 +62,12 @@ def bash_script(parser: argparse.ArgumentParser) -> str:
         flags, choices = _options(sub)
         words = flags + [n.split(" ", 1)[1] for n in commands if n.startswith(name + " ")]
         cases.append(f"    {shlex.quote(name)}) opts={shlex.quote(' '.join(words))} ;;")
-        values.update(choices)
+        values.update({f"{name} {flag}": v for flag, v in choices.items()})
+    # Keyed by subcommand and option: one option name may take other values elsewhere.
     value_cases = [
-        f"    {shlex.quote(flag)}) COMPREPLY=($(compgen -W {shlex.quote(' '.join(v))} -- "
+        f"    {shlex.quote(key)}) COMPREPLY=($(compgen -W {shlex.quote(' '.join(v))} -- "
         '"$cur")); return ;;'
-        for flag, v in sorted(values.items())
+        for key, v in sorted(values.items())
     ]
     return "\n".join(
         [
@@ -80,7 +81,7 @@ def bash_script(parser: argparse.ArgumentParser) -> str:
             '  if [ "$COMP_CWORD" -gt 2 ] && [ "$cmd" = dataset ]; then',
             '    cmd="dataset ${COMP_WORDS[2]}"',
             "  fi",
-            '  case "$prev" in',
+            '  case "$cmd $prev" in',
             *value_cases,
             "  esac",
             '  case "$cmd" in',

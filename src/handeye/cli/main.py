@@ -40,7 +40,7 @@ EXIT_CODES = """exit codes:
 MAX_MESSAGE_CHARS = 2000
 
 #: Subcommand modules under handeye.cli, imported lazily so that --help stays fast.
-SUBCOMMANDS = ("demo", "calibrate", "plan", "reproduce", "dataset", "completion")
+SUBCOMMANDS = ("demo", "calibrate", "plan", "reproduce", "dataset", "capture", "completion")
 
 
 class _VersionAction(argparse.Action):
