@@ -189,3 +189,21 @@ def test_demo_of_five_views_does_not_say_four(demo_eye_to_hand):
     """The held-out folds hold one view less: their view-count advice is not the user's."""
     _, _, stdout = demo_eye_to_hand
     assert "only 4 views" not in stdout
+
+
+def test_method_table_columns_align_with_long_names(capsys):
+    """A refiner's name longer than the default column (lsq-reproj(daniilidis)) widens the
+    method column: every row's numbers start under their header."""
+    from types import SimpleNamespace
+
+    from handeye.cli.calibrate import print_table
+
+    m = SimpleNamespace(spread_mm=1.0, spread_deg=0.1, heldout_px=None, heldout=None,
+                        uncertainty=None)  # fmt: skip
+    methods = {"park": m, "lsq-reproj(daniilidis)": m}
+    result = SimpleNamespace(methods=methods, method="park", uncertainty=None, view_names=[],
+                             notes=[], suspects=[])  # fmt: skip
+    print_table(result)
+    lines = capsys.readouterr().out.splitlines()
+    col = lines[0].index("spread_mm") + len("spread_mm")
+    assert all(line[col - 4 : col] == "1.00" for line in lines[1:3]), lines

@@ -20,8 +20,9 @@ if TYPE_CHECKING:
     from handeye.io.ros import RosExport
 
 #: Shared by ``handeye demo``.
-TABLE_HEADER = (
-    f"{'method':<20} {'spread_mm':>9} {'spread_deg':>10} {'heldout_px':>10} "
+#: The per-method table's columns after the method's (whose width follows the longest name).
+TABLE_COLUMNS = (
+    f"{'spread_mm':>9} {'spread_deg':>10} {'heldout_px':>10} "
     f"{'heldout_mm':>10} {'heldout_deg':>11} {'X_mm_95':>8} {'X_deg_95':>8}"
 )
 
@@ -282,7 +283,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
 def print_table(result, file: IO[str] | None = None) -> None:
     """The per-method table, the chosen method marked with ``*`` (on ``file``, default stdout)."""
     file = file or sys.stdout
-    print(TABLE_HEADER, file=file)
+    width = max([19, *(len(n) for n in result.methods)])
+    print(f"{'method':<{width + 1}} {TABLE_COLUMNS}", file=file)
 
     def f(v, nd):
         return "n/a" if v is None else f"{v:.{nd}f}"
@@ -292,7 +294,8 @@ def print_table(result, file: IO[str] | None = None) -> None:
         mark = "*" if n == result.method else " "
         u = result.uncertainty if n == result.method else m.uncertainty
         print(
-            f"{mark}{n:<19} {m.spread_mm:>9.2f} {m.spread_deg:>10.3f} {f(m.heldout_px, 3):>10} "
+            f"{mark}{n:<{width}} {m.spread_mm:>9.2f} {m.spread_deg:>10.3f} "
+            f"{f(m.heldout_px, 3):>10} "
             f"{f(h and h.trans_rms_mm, 2):>10} {f(h and h.rot_rms_deg, 3):>11} "
             f"{f(u and u.trans_mm_95, 2):>8} {f(u and u.rot_deg_95, 3):>8}",
             file=file,
