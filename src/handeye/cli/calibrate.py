@@ -101,6 +101,7 @@ class CalibrateOptions:
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> CalibrateOptions:
         """The options of a parsed ``handeye calibrate`` command line, checked."""
+        ros = check_common_args(args)
         return cls(
             out=Path(args.out),
             intrinsics=args.intrinsics,
@@ -112,8 +113,8 @@ class CalibrateOptions:
             html=not args.no_html,
             seed=args.seed,
             max_mount_m=args.max_mount_distance,
-            ros=check_common_args(args),
-            notes=_option_notes(args),
+            ros=ros,
+            notes=_option_notes(args, ros.T_camlink_cam),
             json=args.json,
             verbose=args.verbose,
             quiet=args.quiet,
@@ -347,12 +348,11 @@ def _camera_link_to_optical(args: argparse.Namespace) -> tuple[Any, str | None]:
 _FORWARD_COS = 0.7
 
 
-def _option_notes(args: argparse.Namespace) -> tuple[str, ...]:
-    """Notes on options that parse but look wrong: a --camera-link-to-optical whose optical
-    frame does not look forward along camera_link's x (REP 103), as when the transform typed
-    is optical -> link."""
-    T = pose_from_text(args.camera_link_to_optical, args.quat_order, "--camera-link-to-optical")
-    if T is None or T[0, 2] >= _FORWARD_COS:
+def _option_notes(args: argparse.Namespace, T) -> tuple[str, ...]:
+    """Notes on options that parse but look wrong: a --camera-link-to-optical (``T``, as read by
+    :func:`check_common_args`) whose optical frame does not look forward along camera_link's x
+    (REP 103), as when the transform typed is optical -> link."""
+    if args.camera_link_to_optical is None or T is None or T[0, 2] >= _FORWARD_COS:
         return ()
     z = ", ".join(f"{v:.3g}" for v in T[:3, 2])
     return (

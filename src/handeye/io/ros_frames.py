@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from handeye.errors import DatasetError, InvalidArgumentError
+from handeye.errors import InvalidArgumentError
 from handeye.geometry.se3 import pose_distance
 from handeye.io.ros import RosExport
 from handeye.io.tf_tree import TfTree, frame_name
@@ -131,10 +131,7 @@ def _static(tree: TfTree, a: str, b: str, t: float, camera: str) -> NDArray[np.f
             f"(through {moving[0].parent} -> {moving[0].child}): the tree's camera is in the "
             "other setup's place; check --setup, or the frames"
         )
-    try:
-        return tree.lookup(a, b, [t])[0]
-    except DatasetError as exc:  # pragma: no cover - static links have no span to leave
-        raise InvalidArgumentError(str(exc)) from None
+    return tree.lookup(a, b, [t])[0]
 
 
 def tf_export(

@@ -232,8 +232,7 @@ def link_transform(path: str | Path, parent: str, child: str) -> NDArray[np.floa
     path = Path(path)
     root = urdf_root(path, "--camera-urdf: ")
     joints = urdf_joints(root, path)
-    known = set(urdf_links(root)) | set(joints)
-    known |= {j.parent for j in joints.values()}
+    known = urdf_links(root, joints)
     for flag, name in (("--camera-link", parent), ("--optical-frame", child)):
         if name not in known:
             raise InvalidArgumentError(
@@ -253,9 +252,11 @@ def link_transform(path: str | Path, parent: str, child: str) -> NDArray[np.floa
     return T
 
 
-def urdf_links(root: ET.Element) -> list[str]:
-    """The names of the ``<link>`` elements of a URDF's ``<robot>``, in file order."""
-    return [e.get("name", "") for e in root.findall("link")]
+def urdf_links(root: ET.Element, joints: dict[str, UrdfJoint]) -> set[str]:
+    """Every link name of a URDF: its ``<link>`` elements' and those its joints (by child
+    link, :func:`urdf_joints`) name, which a link name given by the user is checked against."""
+    names = {e.get("name", "") for e in root.findall("link")}
+    return names | set(joints) | {j.parent for j in joints.values()}
 
 
 def chain_joints(joints: dict[str, UrdfJoint], base: str, tip: str) -> list[UrdfJoint] | None:

@@ -296,7 +296,7 @@ def _check_links(
     root: ET.Element, joints: dict[str, UrdfJoint], wanted: tuple[str, ...], path: Path
 ) -> None:
     """Refuse a link name the file does not hold, listing the ones it does."""
-    links = set(urdf_links(root)) | set(joints) | {j.parent for j in joints.values()}
+    links = urdf_links(root, joints)
     for link in wanted:
         if link not in links:
             raise InvalidArgumentError(
