@@ -29,6 +29,7 @@ __all__ = [
     "PARAMETRISATION",
     "Uncertainty",
     "bootstrap_batch",
+    "bounds_95",
     "bootstrap_uncertainty",
     "camera_covariance",
     "complete",
@@ -87,12 +88,12 @@ class Uncertainty:
     @property
     def rot_deg_95(self) -> float:
         """95 % bound of X's rotation error (the angle), degrees."""
-        return float(np.degrees(norm_quantile(self.cov_X[:3, :3])))
+        return bounds_95(self.cov_X)[0]
 
     @property
     def trans_mm_95(self) -> float:
         """95 % bound of X's translation error (the distance), millimetres."""
-        return 1e3 * norm_quantile(self.cov_X[3:, 3:])
+        return bounds_95(self.cov_X)[1]
 
     def contains(
         self, X_hat: NDArray[np.float64], X_true: NDArray[np.float64]
@@ -243,8 +244,9 @@ def jackknife_scatter(e: NDArray[np.float64]) -> NDArray[np.float64]:
     return cov
 
 
-def _bounds(cov: NDArray[np.float64]) -> tuple[float, float]:
-    """The 95 % bounds (deg, mm) of a covariance of ``[omega, dt]``."""
+def bounds_95(cov: NDArray[np.float64]) -> tuple[float, float]:
+    """The 95 % bounds of the rotation error angle (degrees) and the translation error distance
+    (millimetres) for a (6, 6) covariance of ``[omega, dt]`` (radians, metres)."""
     return float(np.degrees(norm_quantile(cov[:3, :3]))), 1e3 * norm_quantile(cov[3:, 3:])
 
 
@@ -281,13 +283,13 @@ def complete(
     (``jackknife_replaces_rotation``, ...) are kept in ``components``.
     """
     cam = np.zeros((6, 6)) if cov_camera is None else cov_camera
-    comp = dict(zip(("model_rot_deg", "model_trans_mm"), _bounds(model.cov_X), strict=True))
+    comp = dict(zip(("model_rot_deg", "model_trans_mm"), bounds_95(model.cov_X), strict=True))
     if cov_camera is not None:
-        comp.update(zip(("camera_rot_deg", "camera_trans_mm"), _bounds(cam), strict=True))
+        comp.update(zip(("camera_rot_deg", "camera_trans_mm"), bounds_95(cam), strict=True))
     J, n = (np.full((6, 6), np.nan), 0) if X_folds is None else jackknife(X_hat, X_folds)
     cov, source = model.cov_X, model.source
     if n >= JACKKNIFE_MIN_VIEWS and np.isfinite(J).all():
-        comp.update(zip(("jackknife_rot_deg", "jackknife_trans_mm"), _bounds(J), strict=True))
+        comp.update(zip(("jackknife_rot_deg", "jackknife_trans_mm"), bounds_95(J), strict=True))
         comp["jackknife_views"] = float(n)
         cov, used = _tested(model.cov_X, J, n - 1, comp)
         if used:

@@ -129,17 +129,16 @@ class Guidance:
 
 def _bounds(info: NDArray) -> tuple[NDArray, NDArray, float, float]:
     """Sigmas (deg, mm per axis) and 95 % norm bounds (deg, mm) from summed information."""
+    from handeye.calibration.uncertainty import bounds_95
     from handeye.planning.design import x_covariance
     from handeye.planning.optimal import x_sigmas
-    from handeye.stats import norm_quantile
 
     cov = x_covariance(info)
     if not np.all(np.isfinite(cov)):
         inf3 = np.full(3, np.inf)
         return inf3, inf3, np.inf, np.inf
     rot, trans = x_sigmas(cov)
-    rot95 = float(np.degrees(norm_quantile(cov[:3, :3])))
-    return rot, trans, rot95, 1e3 * norm_quantile(cov[3:, 3:])
+    return rot, trans, *bounds_95(cov)
 
 
 def guidance(
