@@ -29,7 +29,7 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from handeye.errors import DatasetError, InvalidArgumentError
+from handeye.errors import DatasetError, InvalidArgumentError, listing
 from handeye.io.native import FORMAT_NAME, FORMAT_VERSION, load_native
 from handeye.io.poses import PRESETS, write_pose_table
 from handeye.setup import Setup
@@ -191,17 +191,16 @@ def open_store(
     if entries and resume:
         return _resumed(path, setup, camera, target)
     if entries and not overwrite:
-        shown = ", ".join(entries[:5]) + (", ..." if len(entries) > 5 else "")
         raise InvalidArgumentError(
-            f"--out: {path} already holds files ({shown}); pass --resume to add views to the "
-            "capture in it, --overwrite to delete them and start again, or choose another folder"
+            f"--out: {path} already holds files ({listing(entries)}); pass --resume to add views "
+            "to the capture in it, --overwrite to delete them and start again, or choose another "
+            "folder"
         )
     foreign = _foreign(path, entries)
     if foreign:
         raise InvalidArgumentError(
-            f"--out: {path} holds files no capture wrote ({', '.join(foreign[:5])}"
-            f"{', ...' if len(foreign) > 5 else ''}); --overwrite replaces only an earlier "
-            "capture: move them, or choose another folder"
+            f"--out: {path} holds files no capture wrote ({listing(foreign)}); --overwrite "
+            "replaces only an earlier capture: move them, or choose another folder"
         )
     if Path.cwd().resolve().is_relative_to(path.resolve()):
         raise InvalidArgumentError(f"--out: {path} is or holds the current folder; choose another")

@@ -61,7 +61,7 @@ from typing import Any
 
 import numpy as np
 
-from handeye.errors import DatasetError, InvalidPoseError
+from handeye.errors import DatasetError, InvalidPoseError, listing
 from handeye.geometry.se3 import invert, make_transform
 from handeye.geometry.so3 import matrix_from_quat_wxyz
 from handeye.io._common import load_yaml, number
@@ -350,7 +350,7 @@ def _moveit_layout(doc: list[Any]) -> str | None:
 def _described(value: Any) -> str:
     """What an entry is, for a message about what the file holds instead."""
     if isinstance(value, dict):
-        keys = ", ".join(map(str, list(value)[:4])) + (", ..." if len(value) > 4 else "")
+        keys = listing(value, most=4)
         return f"a mapping of {keys or 'no keys'}"
     if isinstance(value, list):
         return f"a list of {len(value)} item(s)"
@@ -501,7 +501,7 @@ def load_camodocal_pairs(path: str | Path, setup: Setup | str | None = None) -> 
     doc = read_opencv_yaml(path, "a camodocal pairs file")
     count = doc.get("frameCount")
     if not isinstance(count, int) or isinstance(count, bool) or count < 0:
-        keys = ", ".join(list(doc)[:5]) or "nothing"
+        keys = listing(doc) or "nothing"
         raise DatasetError(
             f"{path}: expected frameCount (the number of T1_i / T2_i pairs); the file has {keys}"
         )

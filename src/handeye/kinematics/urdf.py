@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from handeye.errors import DatasetError, InvalidArgumentError
+from handeye.errors import DatasetError, InvalidArgumentError, listing
 from handeye.geometry.se3 import invert, pose_distance
 from handeye.io.urdf_chain import UrdfJoint, chain_joints, urdf_joints, urdf_links, urdf_root
 from handeye.kinematics.robots import Robot, RobotModel, builtin_models
@@ -300,7 +300,7 @@ def _check_links(
     for link in wanted:
         if link not in links:
             raise InvalidArgumentError(
-                f"{path}: no link named {link!r}; links: {', '.join(sorted(links))}"
+                f"{path}: no link named {link!r}; links: {listing(sorted(links))}"
             )
 
 
