@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from handeye.errors import InvalidArgumentError
-from handeye.geometry.projection import project_pinhole
+from handeye.geometry.projection import project_pinhole, project_pinhole_jacobian
 from handeye.planning.baseline import PinholeCamera
 from handeye.simulation.camera import CameraModel
 
@@ -63,3 +63,27 @@ def test_thin_prism_terms_are_refused():
     """Non-zero thin-prism coefficients raise InvalidArgumentError naming dist."""
     with pytest.raises(InvalidArgumentError, match="dist: thin-prism/tilt coefficients"):
         project_pinhole(np.array([0.0, 0.0, 1.0]), K, np.r_[np.zeros(8), 1e-3, 0, 0, 0])
+
+
+@pytest.mark.parametrize(
+    "dist",
+    [None, [-0.1, 0.05, 1e-3, -2e-3, 0.01], [-0.1, 0.05, 1e-3, -2e-3, 0.01, 0.002, -0.001, 0.003]],
+    ids=["none", "radial-tangential", "rational"],
+)
+@pytest.mark.parametrize("skew", [0.0, 0.7])
+def test_jacobian_is_the_derivative_of_the_projection(rng, dist, skew):
+    """project_pinhole_jacobian's uv are project_pinhole's, bit for bit, and its d uv / d p_cam
+    equals central differences (relative 1e-7 of the largest entry; a wrong sign or a missing
+    distortion term is of order 1e-2 or more)."""
+    p = rng.normal(0.0, 0.3, (40, 3)) + [0.0, 0.0, 0.8]
+    Ks = K.copy()
+    Ks[0, 1] = skew
+    uv, J = project_pinhole_jacobian(p, Ks, dist)
+    np.testing.assert_array_equal(uv, project_pinhole(p, Ks, dist))
+    h = 1e-7
+    numeric = np.stack(
+        [(project_pinhole(p + h * e, Ks, dist) - project_pinhole(p - h * e, Ks, dist)) / (2 * h)
+         for e in np.eye(3)],
+        axis=-1,
+    )  # fmt: skip
+    np.testing.assert_allclose(J, numeric, rtol=0, atol=1e-7 * np.abs(numeric).max())

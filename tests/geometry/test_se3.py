@@ -25,6 +25,7 @@ from handeye.geometry import (
     transform_from_dualquat,
     transform_points,
 )
+from handeye.geometry.se3 import adjoint, right_jacobian_se3, right_jacobian_se3_inv
 from helpers import examples
 
 
@@ -128,3 +129,55 @@ def test_mean_and_spread(rng):
     Ts = np.stack([T @ make_transform(np.eye(3), d) for d in shifts])
     np.testing.assert_allclose(mean_transform(Ts), T, atol=1e-15)
     np.testing.assert_allclose(pose_spread(Ts).trans_rms_mm, 1.0, atol=1e-9)
+
+
+def _expm_twist(xi):
+    """The reference exponential: scipy's expm of the 4 x 4 twist matrix."""
+    from scipy.linalg import expm
+
+    from handeye.geometry import hat
+
+    M = np.zeros((4, 4))
+    M[:3, :3] = hat(xi[:3])
+    M[:3, 3] = xi[3:]
+    return expm(M)
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_adjoint_moves_a_twist_through_a_transform(rng, shape):
+    """T exp(xi) inv(T) == exp(adjoint(T) xi), batch equals loop."""
+    T = sample_transforms(rng, shape)
+    xi = rng.normal(size=shape + (6,))
+    Ad = adjoint(T)
+    lhs = T @ exp_se3(xi) @ invert(T)
+    np.testing.assert_allclose(lhs, exp_se3((Ad @ xi[..., None])[..., 0]), atol=1e-12)
+    loop = np.stack([adjoint(x) for x in T.reshape(-1, 4, 4)]).reshape(shape + (6, 6))
+    np.testing.assert_array_equal(Ad, loop)
+
+
+@pytest.mark.parametrize(
+    "angle", [0.0, 1e-7, 1e-4, 0.99e-2, 1.01e-2, 0.3, 2.0, 3.0], ids=lambda a: f"{a:g}"
+)
+def test_right_jacobian_se3_is_the_derivative_of_exp(rng, angle):
+    """exp(xi + d) == exp(xi) exp(J_r(xi) d) to first order: central differences of scipy's
+    expm, at angles from zero through the series switch (1e-2) to near pi; its inverse is
+    the matrix inverse."""
+    axis = rng.normal(size=3)
+    xi = np.r_[angle * axis / np.linalg.norm(axis), rng.normal(scale=0.5, size=3)]
+    J = right_jacobian_se3(xi)
+    h = 1e-5
+    for k, e in enumerate(np.eye(6)):
+        numeric = (_expm_twist(xi + h * e) - _expm_twist(xi - h * e)) / (2 * h)
+        analytic = _expm_twist(xi) @ (_expm_twist(h * J @ e) - _expm_twist(-h * J @ e)) / (2 * h)
+        np.testing.assert_allclose(analytic, numeric, atol=1e-8, err_msg=f"column {k}")
+    np.testing.assert_allclose(right_jacobian_se3_inv(xi) @ J, np.eye(6), atol=1e-12)
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_right_jacobian_se3_batch_equals_loop(rng, shape):
+    """A stack of twists gives each one's Jacobian and inverse (small and large angles mixed)."""
+    xi = rng.normal(size=shape + (6,))
+    xi[..., :3] *= rng.choice([1e-3, 1.0], size=shape + (1,))
+    for f in (right_jacobian_se3, right_jacobian_se3_inv):
+        loop = np.stack([f(x) for x in xi.reshape(-1, 6)]).reshape(shape + (6, 6))
+        np.testing.assert_allclose(f(xi), loop, rtol=0, atol=1e-15)

@@ -36,8 +36,8 @@ from scipy.integrate import quad as integrate
 from scipy.optimize import brentq
 
 from handeye.geometry.averaging import mean_transform
-from handeye.geometry.se3 import invert
-from handeye.geometry.so3 import hat, rotvec_from_matrix
+from handeye.geometry.se3 import adjoint, invert
+from handeye.geometry.so3 import rotvec_from_matrix
 from handeye.setup import Setup
 from handeye.stats import chi2_pdf, chi2_ppf, chi2_sf, holm, holm_levels
 
@@ -77,24 +77,13 @@ def closing_deviations(
     return out
 
 
-def _adjoint(T: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Adjoints (..., 6, 6) of transforms (..., 4, 4) for twists ``[omega, v]``:
-    ``T exp(xi) inv(T) = exp(Ad(T) xi)``."""
-    R, t = T[..., :3, :3], T[..., :3, 3]
-    out = np.zeros(T.shape[:-2] + (6, 6))
-    out[..., :3, :3] = R
-    out[..., 3:, 3:] = R
-    out[..., 3:, :3] = hat(t) @ R
-    return out
-
-
 def robot_adjoints(
     H: NDArray[np.float64], X: NDArray[np.float64], C: NDArray[np.float64], setup: Setup
 ) -> NDArray[np.float64]:
     """Per view (N, 6, 6): how a flange-frame twist of the robot's error moves the view's
     deviation twist (see the module docstring); H, C (N, 4, 4), X (4, 4), metres."""
     XC = X @ C
-    return _adjoint(invert(XC if setup is Setup.EYE_IN_HAND else H @ XC))
+    return adjoint(invert(XC if setup is Setup.EYE_IN_HAND else H @ XC))
 
 
 def _unit(part: slice) -> NDArray[np.float64]:

@@ -18,11 +18,16 @@ from handeye.geometry.so3 import (
     _norm3,
     _rodrigues,
     hat,
+    right_jacobian,
+    right_jacobian_inv,
     rotvec_from_matrix,
     slerp_matrix,
 )
 
 _SMALL_ANGLE = 1e-6
+# Below this angle the coupling block of the SE(3) right Jacobian takes its series: its
+# fourth- and fifth-order closed forms cancel to about 1e-16 / t^4 relative.
+_COUPLING_SERIES_ANGLE = 1e-2
 
 
 def make_transform(R: ArrayLike, t: ArrayLike) -> NDArray[np.float64]:
@@ -113,6 +118,77 @@ def log_se3(T: ArrayLike) -> NDArray[np.float64]:
     Vinv = _EYE3 - 0.5 * K + d[..., None, None] * (K @ K)
     v = (Vinv @ T[..., :3, 3:])[..., 0]
     return np.concatenate([w, v], axis=-1)
+
+
+def adjoint(T: ArrayLike) -> NDArray[np.float64]:
+    """Adjoints (..., 6, 6) of transforms (..., 4, 4) for twists ``[omega, v]``:
+    ``T exp(xi) inv(T) = exp(adjoint(T) xi)``; ``[[R, 0], [hat(t) R, R]]``."""
+    T = np.asarray(T, dtype=float)
+    R, t = T[..., :3, :3], T[..., :3, 3]
+    out = np.zeros(T.shape[:-2] + (6, 6))
+    out[..., :3, :3] = R
+    out[..., 3:, 3:] = R
+    out[..., 3:, :3] = hat(t) @ R
+    return out
+
+
+def _coupling(xi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The lower-left block ``Q`` (..., 3, 3) of the SE(3) right Jacobian at twists (..., 6):
+    Barfoot's ``Q(rho, phi)`` (State Estimation for Robotics, 2017, eq. 7.86) of the left
+    Jacobian at ``-xi``, in the rotation-first order."""
+    W, V = hat(xi[..., :3]), hat(xi[..., 3:])
+    t = _norm3(xi[..., :3])
+    small = (t < _COUPLING_SERIES_ANGLE)[..., None, None]
+    safe = np.where(t < _COUPLING_SERIES_ANGLE, 1.0, t)
+    t2, s, c = t * t, np.sin(safe), np.cos(safe)
+    c1 = np.where(small[..., 0, 0], 1 / 6 - t2 / 120 + t2 * t2 / 5040, (safe - s) / safe**3)
+    c2 = np.where(
+        small[..., 0, 0],
+        1 / 24 - t2 / 720 + t2 * t2 / 40320,
+        (safe**2 + 2 * c - 2) / (2 * safe**4),
+    )
+    c3 = np.where(
+        small[..., 0, 0],
+        1 / 120 - t2 / 2520 + t2 * t2 / 120960,
+        (2 * safe - 3 * s + safe * c) / (2 * safe**5),
+    )
+    WV, VW, WW = W @ V, V @ W, W @ W
+    WVW = WV @ W
+    out: NDArray[np.float64] = (
+        -0.5 * V
+        + c1[..., None, None] * (WV + VW - WVW)
+        - c2[..., None, None] * (WW @ V + VW @ W - 3 * WVW)
+        + c3[..., None, None] * (WVW @ W + WW @ VW)
+    )
+    return out
+
+
+def right_jacobian_se3(xi: ArrayLike) -> NDArray[np.float64]:
+    """SE(3)'s right Jacobian (..., 6, 6) at twists ``[omega (rad), v (m)]`` (..., 6):
+    ``exp_se3(xi + d) = exp_se3(xi) exp_se3(J_r(xi) d)`` to first order in d.
+    ``[[J_r(omega), 0], [Q, J_r(omega)]]`` with SO(3)'s
+    :func:`~handeye.geometry.so3.right_jacobian`."""
+    xi = np.asarray(xi, dtype=float)
+    Jr = right_jacobian(xi[..., :3])
+    out = np.zeros(xi.shape[:-1] + (6, 6))
+    out[..., :3, :3] = Jr
+    out[..., 3:, 3:] = Jr
+    out[..., 3:, :3] = _coupling(xi)
+    return out
+
+
+def right_jacobian_se3_inv(xi: ArrayLike) -> NDArray[np.float64]:
+    """The inverse of :func:`right_jacobian_se3` (..., 6, 6): ``log_se3(exp_se3(xi)
+    exp_se3(e)) = xi + J_r^-1(xi) e`` to first order in e. Block triangular: ``[[J^-1, 0],
+    [-J^-1 Q J^-1, J^-1]]`` with ``J^-1`` SO(3)'s
+    :func:`~handeye.geometry.so3.right_jacobian_inv`."""
+    xi = np.asarray(xi, dtype=float)
+    Ji = right_jacobian_inv(xi[..., :3])
+    out = np.zeros(xi.shape[:-1] + (6, 6))
+    out[..., :3, :3] = Ji
+    out[..., 3:, 3:] = Ji
+    out[..., 3:, :3] = -(Ji @ _coupling(xi) @ Ji)
+    return out
 
 
 def interpolate(T0: ArrayLike, T1: ArrayLike, t: ArrayLike) -> NDArray[np.float64]:
