@@ -25,10 +25,12 @@ its redundancy number, re-solved until stable); any of them can be fixed.
 The least squares is Levenberg-Marquardt on the arrowhead normal equations
 (:mod:`handeye.refine.arrowhead`): each view's rows depend on X, Y and that view's flange pose
 only, so the per-view unknowns are eliminated by the Schur complement and an iteration costs
-O(N) small products; forward differences need 18 residual evaluations per Jacobian whatever the
-number of views. It replaced MINPACK's dense Levenberg-Marquardt on the same residuals (equal
-solutions to about 1e-9): on a 68-view pose set one pipeline run took 10.7 s against 54 s, the
-dense QR and the normal matrix's inverse having grown with (12 + 6 N)^2 and worse.
+O(N) small products. The Jacobian is analytic (:mod:`handeye.refine.chain_jacobian`: the
+projection's derivative and the SE(3) right Jacobians), one pass over the rows where forward
+differences took 18 evaluations of them. The solver replaced MINPACK's dense
+Levenberg-Marquardt on the same residuals (equal solutions to about 1e-9): on a 68-view pose
+set one pipeline run took 10.7 s against 54 s, the dense QR and the normal matrix's inverse
+having grown with (12 + 6 N)^2 and worse.
 
 Parametrisation: ``X = make_transform(R_X0 @ expm([omega_X]), t_X0 + dt_X)`` (the covariance's
 parametrisation of :mod:`handeye.calibration.uncertainty`), Y likewise, ``F_i = F~_i @
@@ -56,14 +58,19 @@ from numpy.typing import NDArray
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.checks import check_refine_inputs
 from handeye.geometry.projection import project_pinhole
-from handeye.geometry.se3 import exp_se3, invert, log_se3, make_transform
-from handeye.geometry.so3 import matrix_from_rotvec
+from handeye.geometry.se3 import exp_se3, invert, log_se3, make_transform, right_jacobian_se3
+from handeye.geometry.so3 import matrix_from_rotvec, right_jacobian
 from handeye.refine.arrowhead import (
     ArrowheadBlocks,
     ArrowheadFit,
-    jacobian_blocks,
     levenberg_marquardt,
     leverages,
+)
+from handeye.refine.chain_jacobian import (
+    flange_twist_jacobian,
+    pixel_twist_jacobian,
+    pose_twist_jacobian,
+    xy_twist_jacobian,
 )
 from handeye.refine.result import RefineResult
 from handeye.refine.robust_loss import RobustScale, check_loss, irls_weights, residual_scale
@@ -141,11 +148,18 @@ class _Points:
     dist: NDArray[np.float64]
 
 
+#: The model's unknowns -> (X, Y, F).
+_Unpack = Callable[[NDArray], tuple[NDArray, NDArray, NDArray]]
+#: The model's unknowns -> the camera rows' Jacobian blocks (M, 12) and (M, 6), unwhitened.
+_CamJac = Callable[[NDArray], tuple[NDArray, NDArray]]
+
+
 def _camera_model(
     setup: Setup, Fm: NDArray, Cm: NDArray | None, X0: NDArray, Y0: NDArray, pts: _Points | None
-) -> tuple[Callable[[NDArray], tuple[NDArray, NDArray, NDArray]], Callable[[NDArray], NDArray]]:
-    """The model's unknowns -> (X, Y, F), and its unwhitened camera rows: image point errors
-    (px) with ``pts``, else target pose twists against the measured ``Cm``."""
+) -> tuple[_Unpack, Callable[[NDArray], NDArray], _CamJac]:
+    """The model's unknowns -> (X, Y, F), its unwhitened camera rows (image point errors (px)
+    with ``pts``, else target pose twists against the measured ``Cm``) and their analytic
+    Jacobian blocks against the global unknowns and each row's view's flange unknowns."""
     n = len(Fm)
 
     def unpack(z: NDArray) -> tuple[NDArray, NDArray, NDArray]:
@@ -156,8 +170,8 @@ def _camera_model(
 
     def cam_raw(z: NDArray) -> NDArray:
         """Unwhitened camera rows: image point errors (px) or target pose twists; ``z`` (nz,)
-        or a batch (B, nz) of unknowns (rows (B, M)): the finite differences of the Jacobian
-        evaluate their steps at once."""
+        or a batch (B, nz) of unknowns (rows (B, M)): the finite differences of
+        :mod:`handeye.refine.ml_information` evaluate their steps at once."""
         Z = np.atleast_2d(z)
         b = len(Z)
         X = make_transform(X0[:3, :3] @ matrix_from_rotvec(Z[:, :3]), X0[:3, 3] + Z[:, 3:6])
@@ -174,7 +188,41 @@ def _camera_model(
             out = log_se3(invert(Cp) @ Cm).reshape(b, -1)
         return out if np.ndim(z) == 2 else out[0]
 
-    return unpack, cam_raw
+    def cam_jac(z: NDArray) -> tuple[NDArray, NDArray]:
+        """The camera rows' derivative by the chain rule (:mod:`handeye.refine.chain_jacobian`):
+        the left twist of each predicted ``T_cam_target`` against the unknowns, then the
+        rows' derivative with respect to that twist."""
+        X, Y, F = unpack(z)
+        Cp = invert(setup.hand_poses(F) @ X) @ Y
+        D = np.concatenate(
+            [
+                xy_twist_jacobian(Cp, _twist_map(X, z[:3]), _twist_map(Y, z[6:9])),
+                flange_twist_jacobian(setup, X, F, right_jacobian_se3(z[12:].reshape(n, 6))),
+            ],
+            axis=2,
+        )  # (n, 6, 18)
+        if pts is not None:
+            Cv = Cp[pts.view]
+            p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], pts.P) + Cv[:, :3, 3]
+            J = np.einsum(
+                "pai,pij->paj", pixel_twist_jacobian(p_cam, pts.K, pts.dist), D[pts.view]
+            )
+        else:
+            assert Cm is not None
+            J = pose_twist_jacobian(Cp, Cm)[1] @ D
+        J = J.reshape(-1, 18)
+        return J[:, :12], J[:, 12:]
+
+    return unpack, cam_raw, cam_jac
+
+
+def _twist_map(T: NDArray, w: NDArray) -> NDArray:
+    """(6, 6): how ``[d omega, d t]`` moves ``T = make_transform(R0 @ exp(omega), t0 + t)``
+    (radians, metres): by the right twist ``[J_r(omega) d omega, R^T d t]``."""
+    out = np.zeros((6, 6))
+    out[:3, :3] = right_jacobian(w)
+    out[3:, 3:] = T[:3, :3].T
+    return out
 
 
 def refine_ml(
@@ -256,8 +304,8 @@ def refine_ml(
     else:
         rows = [6] * n
     gid = _group_ids(rows, n, images, groups)
-    unpack, cam_raw = _camera_model(setup, Fm, Cm, X0, Y0, pts)
-    problem = _Problem(cam_raw, groups, sig, gid, rows, n)
+    unpack, cam_raw, cam_jac = _camera_model(setup, Fm, Cm, X0, Y0, pts)
+    problem = _Problem(cam_raw, cam_jac, groups, sig, gid, rows, n)
     z = np.zeros(12 + 6 * n)
     rw = np.ones(len(gid))  # square roots of the robust weights (1 for least squares)
     if loss != "linear":
@@ -320,6 +368,7 @@ class _Problem:
     def __init__(
         self,
         cam_raw: Callable[[NDArray], NDArray],
+        cam_jac: _CamJac,
         groups: tuple[str, ...],
         sig: dict[str, float],
         gid: NDArray,
@@ -327,6 +376,7 @@ class _Problem:
         n: int,
     ) -> None:
         self.cam_raw = cam_raw
+        self.cam_jac = cam_jac
         self.groups = groups
         self.sig = sig  # the current scale of each group, updated in place
         self.gid = gid
@@ -353,10 +403,11 @@ class _Problem:
         return self.w[self.n_cam :].reshape(self.n, 6)
 
     def jac_fun(self, zz: NDArray, f0: NDArray) -> ArrowheadBlocks:
-        """Forward-difference arrowhead Jacobian of the weighted rows at ``zz``."""
-        return jacobian_blocks(
-            self.cam_fun, zz, f0, 12, self.n, self.w_prior(), self.starts, batched=True
-        )
+        """Analytic arrowhead Jacobian of the weighted rows at ``zz`` (``f0``, the rows there,
+        is not needed)."""
+        Jg, Jl = self.cam_jac(zz)
+        w = self.w[: self.n_cam, None]
+        return ArrowheadBlocks(w * Jg, w * Jl, self.w_prior(), self.starts)
 
 
 @dataclass(frozen=True, eq=False)
@@ -415,7 +466,7 @@ def _run_vce(
             )
         fit = levenberg_marquardt(problem.cam_fun, problem.jac_fun, z, 12, problem.w_prior())
         z = fit.z
-        nfev += fit.nfev + 18 * fit.njev
+        nfev += fit.nfev
         e = np.concatenate([fit.cam, fit.prior.ravel()]) if not robust else problem.standardised(z)
         trace.append((nfev, float(np.sqrt(np.mean(e**2)))))
         h_cam, h_prior, _ = leverages(fit.jac)
@@ -436,7 +487,7 @@ def _run_vce(
 def _result(
     problem: _Problem,
     vce: _VCE,
-    unpack: Callable[[NDArray], tuple[NDArray, NDArray, NDArray]],
+    unpack: _Unpack,
     fixed: Mapping[str, float],
     loss: str,
     t0: float,

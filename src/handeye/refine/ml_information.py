@@ -94,7 +94,7 @@ def view_information(
     p_cam = np.einsum("nij,mj->nmi", C[:, :3, :3], P) + C[:, None, :3, 3]
     uv = project_pinhole(p_cam, Kf, dist_f).reshape(-1, 2)
     pts = _Points(view=np.repeat(np.arange(n), m), P=np.tile(P, (n, 1)), Q=uv, K=Kf, dist=dist_f)
-    _, cam_raw = _camera_model(setup, F, None, X, Y, pts)
+    _, cam_raw, _ = _camera_model(setup, F, None, X, Y, pts)
     w_prior = np.tile([1.0 / robot_rot] * 3 + [1.0 / robot_trans] * 3, (n, 1))
 
     def cam_fun(z: NDArray) -> NDArray:
