@@ -86,10 +86,67 @@ def test_pose_cost_with_the_analytic_jacobian_reaches_the_finite_difference_opti
     exact = refine_xy(F, C, res.X, res.Y, "eye_in_hand", "pose", loss=loss)
     real = bundle._rotation_residuals
     try:
-        bundle._rotation_residuals = lambda *a: (real(*a)[0], None)  # type: ignore[assignment]
+        bundle._rotation_residuals = lambda *a: (real(*a)[0], "2-point")  # type: ignore[assignment]
         fd = refine_xy(F, C, res.X, res.Y, "eye_in_hand", "pose", loss=loss)
     finally:
         bundle._rotation_residuals = real
     ang, dist = pose_distance(exact.X, fd.X)
     assert ang < 1e-8 and dist < 1e-8
+    assert exact.nfev < fd.nfev
+
+
+def _reprojection_problem(setup, rng, distorted):
+    """Noisy poses and pixels of an 8-view capture, a start off the truth, and the pixels' K
+    and distortion: the arguments of _reprojection_residuals and refine_xy."""
+    cap = simulate_capture(random_camera_poses(8, rng), rng, setup, NoiseModel())
+    dist = np.array([-0.2, 0.1, 2e-3, -1e-3, 0.02]) if distorted else None
+    uv = [
+        project_pinhole(transform_points(C, GRID), K, dist) + rng.normal(scale=0.3, size=(42, 2))
+        for C in cap.T_cam_target
+    ]
+    X0 = cap.X_true @ exp_se3(np.r_[0.01, -0.01, 0.01, 0.005, -0.003, 0.002])
+    Y0 = cap.Y_true @ exp_se3(np.r_[-0.01, 0.01, 0.0, 0.002, 0.004, -0.005])
+    return cap, X0, Y0, uv, dist
+
+
+@pytest.mark.parametrize("distorted", [False, True])
+@pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
+def test_reprojection_jacobian_is_the_residuals_derivative(rng, setup, distorted):
+    """The pixels' analytic Jacobian equals central differences of the residuals, at the start
+    and at twists of 0.3 rad (where the SE(3) right Jacobians matter): relative 1e-6 of the
+    largest entry."""
+    from handeye.refine.bundle import _reprojection_residuals
+
+    cap, X0, Y0, uv, dist = _reprojection_problem(setup, rng, distorted)
+    H = cap.T_base_flange if setup == "eye_in_hand" else np.linalg.inv(cap.T_base_flange)
+    residuals, jacobian = _reprojection_residuals(H, X0, Y0, [GRID] * 8, uv, K, dist)
+    h = 1e-6
+    for z in (np.zeros(12), rng.normal(scale=0.3 / np.sqrt(3), size=12)):
+        numeric = np.stack(
+            [(residuals(z + h * e) - residuals(z - h * e)) / (2 * h) for e in np.eye(12)], axis=1
+        )
+        np.testing.assert_allclose(jacobian(z), numeric, rtol=0, atol=1e-6 * np.abs(numeric).max())
+
+
+@pytest.mark.parametrize("loss", ["linear", "huber"])
+@pytest.mark.parametrize("setup", ["eye_in_hand", "eye_to_hand"])
+def test_reprojection_with_the_analytic_jacobian_reaches_the_finite_difference_optimum(
+    rng, setup, loss
+):
+    """The reprojection refinement with its Jacobian ends where finite differences end (to
+    the solver's tolerance, 1e-8 rad / m), in fewer residual evaluations."""
+    import handeye.refine.bundle as bundle
+
+    cap, X0, Y0, uv, dist = _reprojection_problem(setup, rng, True)
+    F, C = cap.T_base_flange, cap.T_cam_target
+    kw = dict(object_points=[GRID] * 8, uv=uv, K=K, dist=dist, loss=loss)
+    exact = refine_xy(F, C, X0, Y0, setup, **kw)
+    real = bundle._reprojection_residuals
+    try:
+        bundle._reprojection_residuals = lambda *a: (real(*a)[0], "2-point")  # type: ignore[assignment]
+        fd = refine_xy(F, C, X0, Y0, setup, **kw)
+    finally:
+        bundle._reprojection_residuals = real
+    ang, d = pose_distance(exact.X, fd.X)
+    assert ang < 1e-8 and d < 1e-8
     assert exact.nfev < fd.nfev

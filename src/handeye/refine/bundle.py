@@ -16,7 +16,8 @@ Two costs, both minimised with ``scipy.optimize.least_squares`` from a closed-fo
     rotations. No weight between metres and radians is needed.
 
 Parametrisation: ``X = X0 @ exp(dx)``, ``Y = Y0 @ exp(dy)`` (twists [omega, v]; rotation vectors
-only for the first stage of ``"pose"``).
+only for the first stage of ``"pose"``). Both costs' Jacobians are analytic (SE(3) and SO(3)
+right Jacobians; for the pixels, :mod:`handeye.refine.chain_jacobian`).
 
 Robust loss (``loss="huber"`` or ``"cauchy"``, :mod:`handeye.refine.robust_loss`): each residual
 component (a pixel coordinate, a rotation-vector or a translation component) enters through the
@@ -31,7 +32,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,13 +39,14 @@ from numpy.typing import NDArray
 from handeye.errors import InvalidArgumentError
 from handeye.geometry.checks import check_refine_inputs
 from handeye.geometry.projection import project_pinhole
-from handeye.geometry.se3 import exp_se3, invert, make_transform
+from handeye.geometry.se3 import exp_se3, invert, make_transform, right_jacobian_se3
 from handeye.geometry.so3 import (
     matrix_from_rotvec,
     right_jacobian,
     right_jacobian_inv,
     rotvec_from_matrix,
 )
+from handeye.refine.chain_jacobian import pixel_twist_jacobian, xy_twist_jacobian
 from handeye.refine.result import RefineResult
 from handeye.refine.robust_loss import (
     MAX_SCALE_ROUNDS,
@@ -114,8 +115,9 @@ def refine_xy(
     RefineResult
         X, Y; ``fun0`` and ``fun`` are the RMS residual at the start and at the end (pixels, or
         radians for ``"pose"``'s rotation stage); ``nfev`` and ``history`` count residual
-        evaluations (Jacobian ones included); with a robust loss, ``robust_scale`` holds the
-        final scale (of the pixels, or of the rotation stage in radians).
+        evaluations (the Jacobians are analytic: none is spent on them); with a robust loss,
+        ``robust_scale`` holds the final scale (of the pixels, or of the rotation stage in
+        radians).
     """
     setup = Setup.parse(setup)
     if cost not in BUNDLE_COSTS:
@@ -126,13 +128,13 @@ def refine_xy(
     if cost == "reprojection":
         if object_points is None or uv is None or K is None:
             raise InvalidArgumentError("cost 'reprojection' needs object_points, uv and K")
-        residuals = _reprojection_residuals(H, X0, Y0, object_points, uv, K, dist)
+        residuals, jacobian = _reprojection_residuals(H, X0, Y0, object_points, uv, K, dist)
         n_per, n_z = 2, 12  # residual components per point (for the RMS), unknowns
     else:
         residuals, jacobian = _rotation_residuals(H, C, X0[:3, :3], Y0[:3, :3])
         n_per, n_z = 3, 6
     t0 = time.perf_counter()
-    run = _minimise(residuals, n_z, n_per, loss, max_nfev, jacobian if cost == "pose" else None)
+    run = _minimise(residuals, jacobian, n_z, n_per, loss, max_nfev)
     if cost == "reprojection":
         X = X0 @ exp_se3(run.z[:6])
         Y = Y0 @ exp_se3(run.z[6:])
@@ -165,24 +167,38 @@ def _reprojection_residuals(
     uv: Sequence[NDArray],
     K: NDArray,
     dist: NDArray | None,
-) -> _Residuals:
+) -> tuple[_Residuals, _Residuals]:
     """Detected minus projected image points (pixels) of every view, as a function of the
-    twists ``z = [dx, dy]`` (12,) of ``X = X0 @ exp(dx)``, ``Y = Y0 @ exp(dy)``."""
+    twists ``z = [dx, dy]`` (12,) of ``X = X0 @ exp(dx)``, ``Y = Y0 @ exp(dy)``, and their
+    Jacobian (2M, 12): :mod:`handeye.refine.chain_jacobian`'s derivative of the pixels with
+    respect to the left twist of each predicted ``T_cam_target``, times that twist's against
+    X's and Y's, whose right twists are ``J_r(dx) d`` and ``J_r(dy) d``
+    (:func:`~handeye.geometry.se3.right_jacobian_se3`); exact, where finite differences cost
+    twelve more evaluations of the residuals per Jacobian."""
     view = np.concatenate([np.full(len(q), i) for i, q in enumerate(uv)])
     P = np.concatenate([np.asarray(p, float) for p in object_points])
     Q = np.concatenate([np.asarray(q, float) for q in uv])
     K = np.asarray(K, float)
     dist = np.zeros(5) if dist is None else np.asarray(dist, float)
 
-    def residuals(z: NDArray) -> NDArray:
+    def chain(z: NDArray) -> tuple[NDArray, NDArray]:
+        """The predicted ``T_cam_target`` per view and the model points in the camera (m)."""
         X = X0 @ exp_se3(z[:6])
         Y = Y0 @ exp_se3(z[6:])
-        Cp = invert(H @ X) @ Y  # predicted T_cam_target per view
+        Cp = invert(H @ X) @ Y
         Cv = Cp[view]
-        p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
-        return (Q - project_pinhole(p_cam, K, dist)).ravel()
+        return Cp, np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
 
-    return residuals
+    def residuals(z: NDArray) -> NDArray:
+        return (Q - project_pinhole(chain(z)[1], K, dist)).ravel()
+
+    def jacobian(z: NDArray) -> NDArray:
+        Cp, p_cam = chain(z)
+        D = xy_twist_jacobian(Cp, right_jacobian_se3(z[:6]), right_jacobian_se3(z[6:]))
+        J: NDArray = -np.einsum("pai,pij->paj", pixel_twist_jacobian(p_cam, K, dist), D[view])
+        return J.reshape(-1, 12)
+
+    return residuals, jacobian
 
 
 def _rotation_residuals(
@@ -280,19 +296,16 @@ def _rms(r: NDArray, n_per: int) -> float:
 
 def _minimise(
     residuals: _Residuals,
+    jacobian: _Residuals,
     n_z: int,
     n_per: int,
     loss: Loss,
     max_nfev: int,
-    jacobian: _Residuals | None = None,
 ) -> _Run:
-    """``least_squares`` (trf) from ``z = 0``, recording the best-so-far RMS per evaluation;
-    with a robust loss, re-run with the scale re-estimated at each solution until it settles
-    (the budget is shared by the rounds). ``jacobian(z)``: the residuals' Jacobian, else
-    finite differences (whose evaluations are counted with the others)."""
+    """``least_squares`` (trf) from ``z = 0`` with the residuals' Jacobian ``jacobian(z)``,
+    recording the best-so-far RMS per evaluation; with a robust loss, re-run with the scale
+    re-estimated at each solution until it settles (the budget is shared by the rounds)."""
     from scipy.optimize import least_squares
-
-    jac: Any = "2-point" if jacobian is None else jacobian  # scipy's stubs take either
 
     trace: list[tuple[int, float]] = []
     counter = [0]
@@ -311,7 +324,9 @@ def _minimise(
     scale = None
     sigma = 0.0 if loss == "linear" else residual_scale(r0, n_z)
     if not sigma > 0:  # least squares, or a start whose median residual is already zero
-        z = least_squares(tracked, z, jac=jac, method="trf", max_nfev=max_nfev, x_scale="jac").x
+        z = least_squares(
+            tracked, z, jac=jacobian, method="trf", max_nfev=max_nfev, x_scale="jac"
+        ).x
     else:
         rounds, converged = 0, False
         while sigma > 0 and rounds < MAX_SCALE_ROUNDS and counter[0] < max_nfev:
@@ -319,7 +334,7 @@ def _minimise(
             z = least_squares(
                 tracked,
                 z,
-                jac=jac,
+                jac=jacobian,
                 method="trf",
                 loss="huber" if loss == "huber" else "cauchy",  # scipy's rho for the two
                 f_scale=TUNING[loss] * sigma,
