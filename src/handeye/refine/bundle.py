@@ -195,7 +195,7 @@ def _reprojection_residuals(
     def jacobian(z: NDArray) -> NDArray:
         Cp, p_cam = chain(z)
         D = xy_twist_jacobian(Cp, right_jacobian_se3(z[:6]), right_jacobian_se3(z[6:]))
-        J: NDArray = -np.einsum("pai,pij->paj", pixel_twist_jacobian(p_cam, K, dist), D[view])
+        J: NDArray = -(pixel_twist_jacobian(p_cam, K, dist) @ D[view])
         return J.reshape(-1, 12)
 
     return residuals, jacobian

@@ -204,11 +204,9 @@ def _camera_model(
         if pts is not None:
             Cv = Cp[pts.view]
             p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], pts.P) + Cv[:, :3, 3]
-            J = np.einsum(
-                "pai,pij->paj", pixel_twist_jacobian(p_cam, pts.K, pts.dist), D[pts.view]
-            )
+            J = pixel_twist_jacobian(p_cam, pts.K, pts.dist) @ D[pts.view]
         else:
-            assert Cm is not None
+            assert Cm is not None  # without image points the target poses are observed
             J = pose_twist_jacobian(Cp, Cm)[1] @ D
         J = J.reshape(-1, 18)
         return J[:, :12], J[:, 12:]
