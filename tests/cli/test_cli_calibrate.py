@@ -83,7 +83,7 @@ def _check_outputs(out: Path) -> dict:
     assert X.shape == (4, 4) and np.allclose(X[3], [0, 0, 0, 1])
     np.testing.assert_allclose(X[:3, :3] @ X[:3, :3].T, np.eye(3), atol=1e-9)
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") >= 2
+    assert html.count("<svg ") >= 2
     assert not re.search(r"(src|href)=\"?https?:", html)
     # The report names every file written beside it and the link the ROS files publish.
     files = html[html.index('id="files"') : html.index("</table>", html.index('id="files"'))]

@@ -163,7 +163,7 @@ def test_hostile_view_names_keep_every_section_of_the_report(tmp_path) -> None:
 
 def test_hostile_and_long_view_names_in_a_pose_only_report() -> None:
     """Without a browser: a pose-only report of views named hostile, one 10,000 characters of
-    ``$x$``, renders (matplotlib takes no name as mathtext, and a figure makes room for 40
+    ``$x$``, renders (no name is taken as markup or math, and a figure makes room for 40
     characters at most); its 3-D data reads back as the names and every section is there."""
     rng = np.random.default_rng(3)
     cap = simulate_capture(random_camera_poses(8, rng), rng)

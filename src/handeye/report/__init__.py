@@ -1,1 +1,1 @@
-"""Figures and the HTML report of a calibration (matplotlib imported lazily)."""
+"""Figures (SVG, written directly) and the HTML report of a calibration."""

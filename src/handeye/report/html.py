@@ -1,5 +1,5 @@
-"""A calibration's report as one self-contained HTML file: figures as embedded PNG, the 3-D view's
-script and data inline, no external file and no network fetch.
+"""A calibration's report as one self-contained HTML file: figures as inline SVG, thumbnails as
+embedded PNG, the 3-D view's script and data inline, no external file and no network fetch.
 
 The sections, in the order a user reads them: the verdict and X (:mod:`.headline`), the notes,
 the views that disagree (:mod:`.suspects`) beside the per-view residuals with their limits
@@ -14,7 +14,12 @@ import html
 from pathlib import Path
 
 from handeye.report.headline import headline_html
-from handeye.report.plots import convergence_runs, fig_convergence, fig_residuals, fig_spread
+from handeye.report.plots import (
+    convergence_figure,
+    convergence_runs,
+    residuals_figure,
+    spread_figure,
+)
 from handeye.report.scene3d import scene_html
 from handeye.report.suspects import suspects_html
 from handeye.report.tables import (
@@ -33,7 +38,7 @@ table{border-collapse:collapse;margin:1em 0;font-size:14px}
 td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}
 th{background:#f2f2f2} td.l,th.l{text-align:left} td.bad{background:#fde2d6;font-weight:bold}
 tr.chosen{background:#e8f4e8;font-weight:bold}
-img{max-width:100%} code{background:#f4f4f4;padding:1px 4px}
+img,svg.figure{max-width:100%;height:auto} code{background:#f4f4f4;padding:1px 4px}
 .verdict{font-size:1.15em;padding:.6em 1em;border-left:8px solid #888;background:#f6f6f6}
 .verdict .level{font-weight:bold;text-transform:uppercase;margin-right:.4em}
 .verdict.good{border-color:#1a7f37}.verdict.good .level{color:#1a7f37}
@@ -51,27 +56,23 @@ table.x td{font-variant-numeric:tabular-nums;min-width:7em}
 
 
 def figures(result) -> dict[str, str | None]:
-    """All report figures as base64 PNG strings, by name (None: not drawn)."""
+    """All report figures as SVG text, by name (None: not drawn)."""
     return {
-        "residuals": fig_residuals(result),
-        "spread": fig_spread(result),
-        "convergence": fig_convergence(result),
+        "residuals": residuals_figure(result),
+        "spread": spread_figure(result),
+        "convergence": convergence_figure(result),
     }
 
 
-def _img(alt: str, b64: str) -> str:
-    return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{b64}">'
-
-
-def _convergence(result, png: str | None) -> list[str]:
+def _convergence(result, svg: str | None) -> list[str]:
     """The convergence section: the refiners that moved drawn, the others said in words."""
     _, still = convergence_runs(result)
-    if png is None and not still:
+    if svg is None and not still:
         return []
     out = ["<h2>Refinement convergence</h2>"]
-    if png is not None:
+    if svg is not None:
         out.append("<p>Best objective so far against evaluations, on all views.</p>")
-        out.append(_img("refinement convergence", png))
+        out.append(svg)
     out += [f"<p>{html.escape(s)}.</p>" for s in still]
     return out
 
@@ -113,14 +114,14 @@ def _sections(
         '<h2 id="suspects">Views that disagree with the others</h2>',
         suspects_html(result),
         "<h2>Per-view residuals</h2>",
-        _img("per-view residuals", figs["residuals"] or ""),
+        figs["residuals"] or "",
         per_view_html(result),
         "<h2>Frames in 3-D (base frame)</h2>",
         scene_html(result),
         f"<h2>Spread of {esc(y_name)}</h2>",
         f"<p>Each view's estimate of {esc(y_name)} about their mean: translation in the mean's "
         "frame, millimetres; the views that disagree in red, by name.</p>",
-        _img("spread", figs["spread"] or ""),
+        figs["spread"] or "",
         "<h2>Methods</h2>",
         methods_html(result),
         *_convergence(result, figs.get("convergence")),

@@ -22,7 +22,7 @@ __all__ = [
 ]
 
 #: The longest name a figure draws (longer ones cut, "..." at the end): a figure makes room for
-#: its labels, and a 10,000-character view name would make it thousands of inches tall.
+#: its labels, and a 10,000-character view name would make it tens of thousands of pixels tall.
 PLOT_LABEL_CHARS = 40
 
 #: What JSON inside a ``<script>`` element must not hold as itself: ``<`` (``</script>`` would
@@ -72,6 +72,5 @@ def script_json(data: Any) -> str:
 
 
 def plot_label(name: str) -> str:
-    """A name as a figure draws it: at most :data:`PLOT_LABEL_CHARS` characters (pass
-    ``parse_math=False`` with it: a ``$`` in a name is not matplotlib's mathtext)."""
+    """A name as a figure draws it: at most :data:`PLOT_LABEL_CHARS` characters."""
     return name if len(name) <= PLOT_LABEL_CHARS else name[: PLOT_LABEL_CHARS - 3] + "..."

@@ -1,4 +1,4 @@
-"""The report's figures (matplotlib, imported inside the functions that draw), as base64 PNG.
+"""The report's figures, as SVG text (:mod:`.svg`).
 
 Every figure names views by their view name, draws tick labels in plain notation (no offset such
 as ``1e-15+3.678e-3``), and says what it shows: the per-view residuals with the limits beyond
@@ -9,9 +9,6 @@ in words instead of drawn as a flat line).
 
 from __future__ import annotations
 
-import base64
-import io
-from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -21,15 +18,14 @@ from handeye.geometry.averaging import mean_transform
 from handeye.geometry.se3 import invert
 from handeye.report.names import plot_label
 from handeye.report.suspects import residual_tests
+from handeye.report.svg import SMALL_CHAR_PX, Chart, Panel, padded
 
 __all__ = [
     "MOVED_REL",
     "convergence_figure",
     "convergence_runs",
-    "fig_convergence",
-    "fig_residuals",
-    "fig_spread",
     "residuals_figure",
+    "spread_figure",
 ]
 
 #: A refiner "moved" when its best objective changed by more than this fraction of its start:
@@ -37,119 +33,102 @@ __all__ = [
 #: figures with, and its plot would be a flat line labelled with 9-digit ticks.
 MOVED_REL = 1e-4
 
-_OK, _BAD, _LIMIT = "tab:blue", "tab:red", "tab:red"
+_OK, _BAD, _LIMIT = "#1f77b4", "#d62728", "#d62728"  # matplotlib's tab:blue and tab:red
+_PANEL_PX = 190  #: height of a residual panel, px
+_LEFT, _RIGHT = 72, 216  #: residual figure's margins, px (the legends go right of the panels)
 
 
-@contextmanager
-def _plain_ticks():
-    """Tick labels for every axis drawn inside without an offset (``1e-15+3.67e-3``); values
-    below 1e-4 or from 1e5 on keep a power-of-ten multiplier."""
-    import matplotlib
+def residuals_figure(result) -> str:
+    """Per-view residuals the suspect tests judge, each with its limit (SVG text).
 
-    with matplotlib.rc_context(
-        {"axes.formatter.useoffset": False, "axes.formatter.limits": (-4, 5)}
-    ):
-        yield
-
-
-def _figure(
-    figsize: tuple[float, float],
-    margins: tuple[float, float, float, float],
-    space: tuple[float, float] = (0.2, 0.2),
-):
-    """A matplotlib Figure outside pyplot: drawing a report neither needs nor switches the
-    caller's backend, and the figure is freed with its last reference (no pyplot registry).
-
-    ``figsize`` (width, height) and ``margins`` (left, right, bottom, top) are in inches,
-    ``space`` (wspace, hspace) in axes' widths and heights. Fixed margins, not a layout
-    engine: constrained layout doubled each figure's drawing time, and the labels these
-    figures hold are of known sizes.
-    """
-    from matplotlib.figure import Figure
-
-    (w, h), (left, right, bottom, top) = figsize, margins
-    fig = Figure(figsize=figsize)
-    fig.subplots_adjust(
-        left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
-        wspace=space[0], hspace=space[1],
-    )  # fmt: skip
-    return fig
-
-
-def _png(fig) -> str:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    return base64.b64encode(buf.getvalue()).decode("ascii")
-
-
-def fig_residuals(result) -> str:
-    """:func:`residuals_figure` as base64 PNG."""
-    return _png(residuals_figure(result))
-
-
-def residuals_figure(result):
-    """Per-view residuals the suspect tests judge, each with its limit (a matplotlib Figure).
-
-    One panel per test of :func:`handeye.report.suspects.residual_tests`: bars per view (red:
+    One panel per test of :func:`handeye.report.suspects.residual_tests`: a bar per view (red:
     beyond the limit, i.e. named a suspect), the limit as a dashed line, or as a mark per view
-    where each view has its own; the PnP fit's RMSE is marked on the reprojection panel for
-    reference.
+    where each view has its own; the view names under the last panel.
     """
     tests = residual_tests(result)
     names = [plot_label(v.name) for v in result.views]
-    idx = np.arange(len(names))
-    with _plain_ticks():
-        # Room for the legends right of the panels and the view names under the last one
-        # (fontsize 7: about 0.06 inch a character).
-        below = 0.35 + 0.06 * max((len(n) for n in names), default=0)
-        fig = _figure(
-            (min(14.0, max(11.0, 0.25 * len(names) + 4)), 2.1 * len(tests) + 0.6 + below),
-            (0.8, 2.4, below, 0.3),
-            (0.2, 0.45),
-        )
-        axes = fig.subplots(len(tests), 1, sharex=True, squeeze=False)[:, 0]
-        for ax, t in zip(axes, tests, strict=True):
-            colours = [_BAD if b else _OK for b in t.beyond()]
-            ax.bar(idx, t.values, 0.7, color=colours)
-            if t.limits is not None and np.ptp(t.limits) <= 1e-9 * t.limits.max():
-                ax.axhline(t.limits[0], color=_LIMIT, ls="--", lw=1, label=f"limit: {t.rule}")
-            elif t.limits is not None:
-                ax.plot(idx, t.limits, "_", color=_LIMIT, ms=12, mew=2, label="this view's limit")
-            if t.key == "chain_rmse_px":
-                pnp = [v.pnp_rmse_px for v in result.views]
-                ax.plot(idx, pnp, "k_", ms=10, mew=2, label="PnP fit (reference)")
-            if ax.get_legend_handles_labels()[0]:
-                ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-            ax.set_ylabel(f"[{t.unit}]")
-            ax.set_title(t.what, fontsize=9, loc="left")
-            ax.grid(axis="y", alpha=0.3)
-        axes[-1].set_xticks(idx)
-        axes[-1].set_xticklabels(names, rotation=90, fontsize=7, parse_math=False)
-    return fig
+    n = len(names)
+    below = 20 + SMALL_CHAR_PX * max((len(s) for s in names), default=0)
+    width = min(1260, max(990, 22 * n + 360))
+    step = _PANEL_PX + 85  # a panel and the gap holding the next one's title
+    chart = Chart(width, 27 + step * len(tests) - 85 + below, "per-view residuals")
+    for k, t in enumerate(tests):
+        values = np.asarray(t.values, dtype=float)
+        limit = 0.0 if t.limits is None else float(t.limits.max())
+        top = max(float(values.max(initial=0.0)), limit)
+        p = Panel(
+            _LEFT, 27 + step * k, width - _LEFT - _RIGHT, _PANEL_PX,
+            padded(-0.35, n - 0.65), (min(0.0, float(values.min(initial=0.0))), top * 1.05 or 1.0),
+        )  # fmt: skip
+        with chart.group("panel"):
+            chart.axes(p, ylabel=f"[{t.unit}]", grid="y", xticks=False)
+            chart.bars(p, values, [_BAD if b else _OK for b in t.beyond()], 0.7)
+            _limits(chart, p, t)
+            chart.text(p.left, p.top - 6, t.what, cls="title", font_size="12")
+    if tests:
+        chart.categories(p, names)
+    return chart.svg()
 
 
-def fig_spread(result) -> str:
+def _limits(chart: Chart, p: Panel, t) -> None:
+    """Test ``t``'s limit on panel ``p``: one dashed line when every view has the same, else a
+    mark per view; and its legend entry right of the panel."""
+    if t.limits is None:
+        return
+    if np.ptp(t.limits) <= 1e-9 * t.limits.max():
+        chart.hline(p, float(t.limits[0]), _LIMIT, "limit", dash=True)
+        entry = (f"limit: {t.rule}", _LIMIT, "dashed")
+    else:
+        chart.marks(p, np.arange(len(t.limits)), t.limits, _LIMIT, "limit", "dash", 12.0)
+        entry = ("this view's limit", _LIMIT, "dash")
+    chart.legend(p.right + 10, p.top, [entry])
+
+
+def spread_figure(result) -> str:
     """Each view's estimate of the constant transform about their mean, translation in the
-    mean's frame, millimetres (base64 PNG); the views named as suspects in red, labelled."""
+    mean's frame, millimetres (SVG text); the views named as suspects in red, labelled."""
     Yv = constant_transform_estimates(
         result.T_base_flange, result.T_cam_target, result.X, result.setup
     )
     t = 1e3 * (invert(mean_transform(Yv)) @ Yv)[:, :3, 3]
-    bad = np.array([v.suspect is not None for v in result.views])
+    bad = np.array([v.suspect is not None for v in result.views], dtype=bool)
     names = [plot_label(v.name) for v in result.views]
-    with _plain_ticks():
-        fig = _figure((11, 3.8), (0.7, 0.2, 0.6, 0.2), (0.35, 0.2))
-        for ax, (a, b) in zip(fig.subplots(1, 3), ((0, 1), (0, 2), (1, 2)), strict=True):
-            ax.scatter(t[~bad, a], t[~bad, b], s=16, c=_OK)
-            ax.scatter(t[bad, a], t[bad, b], s=22, c=_BAD)
-            for k in np.flatnonzero(bad):
-                ax.annotate(names[k], (t[k, a], t[k, b]), fontsize=7, color=_BAD, parse_math=False)
-            ax.axhline(0, c="0.7", lw=0.8)
-            ax.axvline(0, c="0.7", lw=0.8)
-            ax.set_xlabel(f"{'xyz'[a]} [mm]")
-            ax.set_ylabel(f"{'xyz'[b]} [mm]")
-            ax.set_aspect("equal", adjustable="datalim")
-        return _png(fig)
+    chart = Chart(990, 342, "spread")
+    size = 245.0  # each panel's width, px; 270 px high, equal scales on both axes
+    for k, (a, b) in enumerate(((0, 1), (0, 2), (1, 2))):
+        xlim, ylim = _equal_scales(t[:, a], t[:, b], size, 270.0)
+        p = Panel(63 + k * 1.35 * size, 18, size, 270, xlim, ylim)
+        with chart.group("panel"):
+            _spread_panel(chart, p, t[:, a], t[:, b], bad, names)
+            chart.axes(p, f"{'xyz'[a]} [mm]", f"{'xyz'[b]} [mm]")
+    return chart.svg()
+
+
+def _spread_panel(chart: Chart, p: Panel, x, y, bad, names: list[str]) -> None:
+    """The points ``(x, y)`` mm on panel ``p`` about the origin's lines; the suspects (``bad``)
+    in red, each labelled by its name."""
+    chart.hline(p, 0.0, "#b3b3b3", "zero")
+    chart.vline(p, 0.0, "#b3b3b3", "zero")
+    chart.marks(p, x[~bad], y[~bad], _OK, "views", size=5.0)
+    chart.marks(p, x[bad], y[bad], _BAD, "suspects", size=6.0)
+    for i in np.flatnonzero(bad):
+        xp, yp = float(p.x(x[i])), float(p.y(y[i]))
+        chart.text(xp + 4, yp - 4, names[i], cls="name", fill=_BAD, font_size="10")
+
+
+def _equal_scales(x, y, width: float, height: float):
+    """Limits showing every point and the origin with one millimetre the same length on both
+    axes of a ``width`` x ``height`` px panel: the range needing more millimetres per pixel
+    padded 5 %, the other widened about its centre to the same scale."""
+    xlim = padded(min(0.0, float(np.min(x))), max(0.0, float(np.max(x))))
+    ylim = padded(min(0.0, float(np.min(y))), max(0.0, float(np.max(y))))
+    scale = max((xlim[1] - xlim[0]) / width, (ylim[1] - ylim[0]) / height)
+
+    def widened(lim, px):
+        mid, half = (lim[0] + lim[1]) / 2, scale * px / 2
+        return mid - half, mid + half
+
+    return widened(xlim, width), widened(ylim, height)
 
 
 def convergence_runs(result) -> tuple[list[tuple[str, dict[str, Any]]], list[str]]:
@@ -174,25 +153,21 @@ def convergence_runs(result) -> tuple[list[tuple[str, dict[str, Any]]], list[str
     return moved, still
 
 
-def fig_convergence(result) -> str | None:
-    """:func:`convergence_figure` as base64 PNG, or None."""
-    fig = convergence_figure(result)
-    return None if fig is None else _png(fig)
-
-
-def convergence_figure(result):
-    """Best-so-far objective against evaluations of every refiner that moved (a matplotlib
-    Figure), or None when none did."""
+def convergence_figure(result) -> str | None:
+    """Best-so-far objective against evaluations of every refiner that moved (SVG text), or
+    None when none did."""
     runs, _ = convergence_runs(result)
     if not runs:
         return None
-    with _plain_ticks():
-        fig = _figure((3.8 * len(runs) + 0.6, 3.2), (0.8, 0.2, 0.6, 0.35), (0.5, 0.2))
-        for ax, (n, info) in zip(fig.subplots(1, len(runs), squeeze=False)[0], runs, strict=True):
-            h = np.asarray(info["history"], dtype=float)
-            ax.step(h[:, 0], h[:, 1], where="post", marker=".")
-            ax.set_xlabel("objective evaluations")
-            ax.set_ylabel(info.get("objective", "objective"), fontsize=8)
-            ax.set_title(n, fontsize=9)
-            ax.grid(alpha=0.3)
-    return fig
+    size = 250.0  # each panel's width, px
+    chart = Chart(342 * len(runs) + 18, 290, "refinement convergence")
+    for k, (name, info) in enumerate(runs):
+        h = np.asarray(info["history"], dtype=float)
+        p = Panel(92 + 342 * k, 30, size, 200, padded(h[:, 0].min(), h[:, 0].max()),
+                  padded(h[:, 1].min(), h[:, 1].max()))  # fmt: skip
+        with chart.group("panel"):
+            chart.axes(p, "objective evaluations", info.get("objective", "objective"), "xy")
+            chart.steps(p, h[:, 0], h[:, 1], _OK)
+            chart.text(p.left + size / 2, p.top - 8, name, cls="title", text_anchor="middle",
+                       font_size="12")  # fmt: skip
+    return chart.svg()
