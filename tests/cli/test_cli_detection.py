@@ -82,7 +82,7 @@ def test_report_thumbnails_need_no_image_file(demo_eye_to_hand, tmp_path, monkey
     counts = _count_decodes(monkeypatch)
     thumbs = view_thumbnails(result)
     assert len(thumbs) == len(result.dataset.image_paths) and sum(counts.values()) == 0
-    assert all(t.png.startswith(b"\x89PNG") for t in thumbs)
+    assert all(t.jpeg.startswith(b"\xff\xd8\xff") for t in thumbs)
 
 
 def test_jobs_must_not_be_negative(tmp_path, capsys):

@@ -1,5 +1,5 @@
 """A calibration's report as one self-contained HTML file: figures as inline SVG, thumbnails as
-embedded PNG, the 3-D view's script and data inline, no external file and no network fetch.
+embedded JPEG, the 3-D view's script and data inline, no external file and no network fetch.
 
 The sections, in the order a user reads them: the verdict and X (:mod:`.headline`), the notes,
 the views that disagree (:mod:`.suspects`) beside the per-view residuals with their limits

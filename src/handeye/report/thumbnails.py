@@ -34,8 +34,8 @@ class ViewThumbnail:
     ----------
     name : str
         The view's name in the data set (usually its image file's name).
-    png : bytes
-        The thumbnail.
+    jpeg : bytes
+        The thumbnail, a JPEG file's content.
     status : {"used", "suspect", "left out"}
         Calibrated on, calibrated on but disagreeing with the others, or not calibrated on.
     caption : str
@@ -44,7 +44,7 @@ class ViewThumbnail:
     """
 
     name: str
-    png: bytes
+    jpeg: bytes
     status: str
     caption: str
 
@@ -76,37 +76,37 @@ def view_thumbnails(result, width: int = 320) -> list[ViewThumbnail]:
         kept = vs.detections[detected[i]] if i in detected else None
         uv_pred = project_points(T_pred[i], P, intr.K, intr.dist)
         marks = [(uv_pred, _REPROJECTED, "circle")]
-        png = _picture(vs, i, path, name, target, kept, marks, width)
+        jpeg = _picture(vs, i, path, name, target, kept, marks, width)
         v = used.get(name)
         if v is not None and v.chain_rmse_px is not None:
             status = "used" if v.suspect is None else "suspect"
             caption = f"PnP {v.pnp_rmse_px:.2f} px, chain {v.chain_rmse_px:.2f} px"
         else:
             status, caption = "left out", skipped.get(name, "left out")
-        out.append(ViewThumbnail(name, png, status, caption))
+        out.append(ViewThumbnail(name, jpeg, status, caption))
     return out
 
 
 def _picture(vs, i, path, name, target, kept, marks, width: int) -> bytes:
-    """The PNG of view ``i``: drawn on its preview with the detection kept in ``vs``; read (and
+    """The JPEG of view ``i``: drawn on its preview with the detection kept in ``vs``; read (and
     detected) from its file only for a view set without previews; the predicted points on grey,
     in the set's aspect ratio, for an unreadable file."""
     import numpy as np
 
     from handeye.vision import detect, read_image
-    from handeye.vision.imageio import thumbnail_png
+    from handeye.vision.imageio import thumbnail_jpeg
 
     if not vs.previews:
         gray = read_image(path)
         det = kept if kept is not None else detect(gray, target, name=name)
-        return thumbnail_png(gray, _with_detected(marks, det), width)
+        return thumbnail_jpeg(gray, _with_detected(marks, det), width)
     det = kept if kept is not None else vs.found[i]
     preview = vs.previews[i]
     if preview is None or det is None:
         w, h = vs.image_size
         blank = np.full((max(1, round(h * width / w)), width), 128, np.uint8)
-        return thumbnail_png(blank, marks, width, (w, h))
-    return thumbnail_png(preview, _with_detected(marks, det), width, det.image_size)
+        return thumbnail_jpeg(blank, marks, width, (w, h))
+    return thumbnail_jpeg(preview, _with_detected(marks, det), width, det.image_size)
 
 
 def _with_detected(marks, det):
@@ -126,12 +126,12 @@ def thumbnails_html(thumbs: list[ViewThumbnail]) -> str:
     esc = html.escape
     cells = []
     for t in thumbs:
-        b64 = base64.b64encode(t.png).decode("ascii")
+        b64 = base64.b64encode(t.jpeg).decode("ascii")
         style = _STYLE.get(t.status, ' style="outline:3px solid #d33"')
         status = _LABEL.get(t.status, "<b>left out</b>: ")
         cells.append(
             f'<figure class=thumb id="{view_anchor(t.name)}"{style}><img alt="{esc(t.name)}" '
-            f'src="data:image/png;base64,{b64}"><figcaption>{esc(t.name)}: {status}'
+            f'src="data:image/jpeg;base64,{b64}"><figcaption>{esc(t.name)}: {status}'
             f"{esc(t.caption)}</figcaption></figure>"
         )
     return (

@@ -78,7 +78,7 @@ class ImageResult:
 
 def preview_of(gray: np.ndarray, width: int = PREVIEW_WIDTH) -> np.ndarray:
     """``gray`` scaled to ``width`` pixels wide (a narrower image is kept whole), shape (h, w),
-    uint8: the size and interpolation :func:`handeye.vision.imageio.thumbnail_png` uses, so a
+    uint8: the size and interpolation :func:`handeye.vision.imageio.thumbnail_jpeg` uses, so a
     thumbnail of that width drawn on the preview equals one drawn on the full image."""
     h, w = gray.shape[:2]
     if w <= width:

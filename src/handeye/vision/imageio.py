@@ -25,13 +25,19 @@ def write_image(path: str | Path, image: np.ndarray) -> Path:
     return p
 
 
-def thumbnail_png(
+#: Thumbnails' JPEG quality, with full-resolution colour (4:4:4): the one-pixel coloured marks
+#: keep their colour, and the pictures differ from lossless by about one grey level (mean), not
+#: visible at any zoom, at a quarter of the bytes and a tenth of the encoding time of a PNG.
+THUMBNAIL_JPEG_QUALITY = 95
+
+
+def thumbnail_jpeg(
     gray: np.ndarray,
     marks: list[tuple[np.ndarray, tuple[int, int, int], str]],
     width: int = 320,
     full_size: tuple[int, int] | None = None,
 ) -> bytes:
-    """A small PNG of an image with points marked, for reports.
+    """A small JPEG of an image with points marked, for reports.
 
     Parameters
     ----------
@@ -49,7 +55,7 @@ def thumbnail_png(
     Returns
     -------
     bytes
-        The PNG file's content.
+        The JPEG file's content (quality :data:`THUMBNAIL_JPEG_QUALITY`, 4:4:4).
     """
     w, h = full_size if full_size is not None else (gray.shape[1], gray.shape[0])
     s = width / float(w)
@@ -60,19 +66,28 @@ def thumbnail_png(
         small = cv2.resize(gray, size, interpolation=cv2.INTER_AREA)
     img = cv2.cvtColor(small, cv2.COLOR_GRAY2BGR)
     for uv, colour, shape in marks:
-        for x, y in np.asarray(uv, dtype=float).reshape(-1, 2):
-            if not (np.isfinite(x) and np.isfinite(y)):
-                continue
-            # pixel centres scale about the centre of the top-left pixel
-            p = (int(round((x + 0.5) * s - 0.5)), int(round((y + 0.5) * s - 0.5)))
+        for p in _thumbnail_pixels(uv, s):
             if shape == "circle":
                 cv2.circle(img, p, 3, colour, 1, cv2.LINE_AA)
             else:
                 cv2.drawMarker(img, p, colour, cv2.MARKER_CROSS, 5, 1)
-    ok, buf = cv2.imencode(".png", img)
+    params = [
+        cv2.IMWRITE_JPEG_QUALITY, THUMBNAIL_JPEG_QUALITY,
+        cv2.IMWRITE_JPEG_SAMPLING_FACTOR, cv2.IMWRITE_JPEG_SAMPLING_FACTOR_444,
+    ]  # fmt: skip
+    ok, buf = cv2.imencode(".jpg", img, params)
     if not ok:
-        raise DatasetError("thumbnail: OpenCV could not encode the PNG")
+        raise DatasetError("thumbnail: OpenCV could not encode the JPEG")
     return bytes(buf)
+
+
+def _thumbnail_pixels(uv, s: float) -> list[tuple[int, int]]:
+    """The finite points of ``uv`` (full-image pixels) as integer thumbnail pixels at scale
+    ``s``: pixel centres scale about the centre of the top-left pixel."""
+    uv = np.asarray(uv, dtype=float).reshape(-1, 2)
+    uv = uv[np.isfinite(uv).all(axis=1)]
+    p = np.rint((uv + 0.5) * s - 0.5).astype(int)
+    return [(int(x), int(y)) for x, y in p]
 
 
 def encode_png(image: np.ndarray) -> bytes:
