@@ -219,33 +219,28 @@ class Chart:
                       transform=f"rotate(-90 {_num(x)} {_num(y)})")  # fmt: skip
 
     def _line(
-        self, x0: float, y0: float, x1: float, y1: float, colour: str, w: float = 0.8, dash=""
-    ) -> None:
-        """A plain line in pixels, ``w`` px wide, dashed by ``dash`` (``stroke-dasharray``)."""
-        extra = f' stroke-dasharray="{dash}"' if dash else ""
+        self, x0: float, y0: float, x1: float, y1: float, colour: str, w: float = 0.8,
+        dash: str = "", attrs: str = "",
+    ) -> None:  # fmt: skip
+        """A line in pixels, ``w`` px wide, dashed by ``dash`` (``stroke-dasharray``);
+        ``attrs``: more attributes, as written."""
+        extra = (f' stroke-dasharray="{dash}"' if dash else "") + (f" {attrs}" if attrs else "")
         self._parts.append(
             f'<line x1="{_num(x0)}" y1="{_num(y0)}" x2="{_num(x1)}" y2="{_num(y1)}" '
             f'stroke="{colour}" stroke-width="{w}"{extra}/>'
         )
 
     def hline(self, p: Panel, y: float, colour: str, cls: str, dash: bool = False) -> None:
-        """A line across panel ``p`` at data ``y``."""
+        """A line across panel ``p`` at data ``y``, its value in ``data-value``."""
         yp = float(p.y(y))
-        pattern = ' stroke-dasharray="5 3"' if dash else ""
-        self._parts.append(
-            f'<line class="{cls}" data-value="{_data([y])}" x1="{_num(p.left)}" '
-            f'y1="{_num(yp)}" x2="{_num(p.right)}" y2="{_num(yp)}" stroke="{colour}" '
-            f'stroke-width="1"{pattern}/>'
-        )
+        attrs = f'class="{cls}" data-value="{_data([y])}"'
+        self._line(p.left, yp, p.right, yp, colour, 1, "5 3" if dash else "", attrs)
 
     def vline(self, p: Panel, x: float, colour: str, cls: str) -> None:
-        """A line down panel ``p`` at data ``x``."""
+        """A line down panel ``p`` at data ``x``, its value in ``data-value``."""
         xp = float(p.x(x))
-        self._parts.append(
-            f'<line class="{cls}" data-value="{_data([x])}" x1="{_num(xp)}" '
-            f'y1="{_num(p.top)}" x2="{_num(xp)}" y2="{_num(p.bottom)}" stroke="{colour}" '
-            'stroke-width="0.8"/>'
-        )
+        attrs = f'class="{cls}" data-value="{_data([x])}"'
+        self._line(xp, p.top, xp, p.bottom, colour, attrs=attrs)
 
     def bars(self, p: Panel, values: np.ndarray, colours: Sequence[str], width: float) -> None:
         """A bar from 0 to each value at x = 0, 1, ..., ``width`` in data units; one element
