@@ -160,7 +160,8 @@ def test_tick_labels_have_no_offset(bad_view_result):
 
 def test_tick_labels_keep_a_power_of_ten_only_beyond_1e_4_and_1e5():
     """Ticks of 2e-5 steps up to 8e-5 read as 0, 2, 4 ... times 1e-05; ticks of 0.25 steps get two
-    decimals; ticks from 1e5 on are written with a multiplier; each label is its value."""
+    decimals; ticks from 1e5 on are written with a multiplier, with the digits that tell
+    them apart; each label is its value."""
     labels, power = tick_labels(ticks(0.0, 8e-5))
     assert power == "1e-05" and labels[:3] == ["0", "2", "4"]
     labels, power = tick_labels(ticks(0.0, 1.0))
@@ -169,3 +170,5 @@ def test_tick_labels_keep_a_power_of_ten_only_beyond_1e_4_and_1e5():
     assert power == "" and labels == ["0.00", "0.25", "0.50"]
     labels, power = tick_labels(ticks(0.0, 3e5))
     assert power == "1e+05" and [float(s) * 1e5 for s in labels] == list(ticks(0.0, 3e5))
+    labels, power = tick_labels(np.array([-1206600.0, -1206575.0, -1206550.0]))
+    assert power == "1e+06" and labels == ["-1.206600", "-1.206575", "-1.206550"]

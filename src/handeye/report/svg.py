@@ -75,8 +75,12 @@ def tick_labels(values: np.ndarray) -> tuple[list[str], str]:
     scaled = values / 10.0**power
     step = float(np.min(np.diff(scaled))) if len(scaled) > 1 else 1.0
     decimals = max(0, -math.floor(math.log10(step) + 1e-9))
-    if decimals and not np.allclose(np.round(scaled, decimals), scaled, atol=1e-9 * step):
-        decimals += 1  # a step of 2.5 times a power of ten has one digit more
+    # More where the step's digits do not suffice: 2.5 times a power of ten, or round ticks
+    # far from zero under a multiplier (-1.206575e6 in steps of 25).
+    while decimals < 17 and not np.allclose(
+        np.round(scaled, decimals), scaled, rtol=0, atol=1e-6 * step
+    ):
+        decimals += 1
     return [f"{v:.{decimals}f}" for v in scaled], (f"1e{power:+03d}" if power else "")
 
 
