@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from handeye.errors import HandEyeWarning, InvalidArgumentError
-from handeye.parallel import check_jobs, map_tasks
+from handeye.parallel import check_jobs, map_tasks, map_threads
 
 
 def _square_and_warn(x: float) -> float:
@@ -118,3 +118,23 @@ def test_a_set_too_large_for_the_sweeps_is_held_out_in_ten_blocks(tmp_path, caps
     parallel = json.loads((par / "result.json").read_text(encoding="utf-8"))
     assert parallel["methods"] == result["methods"]
     assert parallel["uncertainty"] == result["uncertainty"]
+
+
+@pytest.mark.parametrize("workers", [1, 3])
+def test_threads_give_the_serial_results_in_order(workers):
+    """map_threads: the results of [func(*t) for t in tasks], in task order, whatever the count."""
+    tasks = [(float(x), 2.0) for x in range(7)]
+    assert map_threads(pow, tasks, workers) == [x**2 for x in range(7)]
+    assert map_threads(pow, [], workers) == []
+
+
+def test_threads_raise_the_first_failure_in_task_order():
+    """A failing task's exception reaches the caller: the first in task order."""
+
+    def inverse(x: float) -> float:
+        if x in (2.0, 4.0):
+            raise ZeroDivisionError(f"task {x:g}")
+        return 1.0 / x
+
+    with pytest.raises(ZeroDivisionError, match="task 2"):
+        map_threads(inverse, [(float(x),) for x in range(1, 6)], 2)

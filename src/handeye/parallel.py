@@ -11,6 +11,10 @@ order. The warnings a task issues are recorded in its worker and issued again he
 so a parallel stage reports what the serial one does. A pool that breaks (a worker killed, a
 script without an ``if __name__ == "__main__":`` guard) is not fatal: the tasks it did not finish
 run in this process, with a warning.
+
+:func:`map_threads` runs tasks over threads of this process instead: for work that spends its
+time in OpenCV, which releases the GIL, threads start in microseconds and share the inputs
+where a worker process takes a second to start and receives a pickled copy.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ __all__ = [
     "available_cores",
     "check_jobs",
     "map_tasks",
+    "map_threads",
     "one_blas_thread",
     "worker_count",
 ]
@@ -191,3 +196,21 @@ def _pooled(
             if i not in results:
                 results[i] = _recorded(func, tasks[i])
     return [results[i] for i in range(n)]
+
+
+def map_threads(func: Callable[..., Any], tasks: Sequence[tuple], workers: int) -> list[Any]:
+    """``[func(*t) for t in tasks]`` over at most ``workers`` threads of this process (here
+    alone for one worker or one task), the results in task order.
+
+    Only work that releases the GIL gains (OpenCV's functions do; numpy's small operations
+    barely). A task's exception is raised here, the first in task order, once the tasks before
+    it have finished; ``func`` must not rely on warnings filters set around the call (they are
+    not thread-local).
+    """
+    count = min(workers, len(tasks))
+    if count <= 1:
+        return [func(*t) for t in tasks]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(count) as pool:
+        return list(pool.map(lambda t: func(*t), tasks))

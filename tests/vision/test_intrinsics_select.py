@@ -123,3 +123,28 @@ def test_pose_sensitivity_matches_re_solving_pnp():
 
     moved = log_se3(invert(T0) @ T1)
     np.testing.assert_allclose(moved, dC, rtol=0.02, atol=1e-7)
+
+
+def test_the_model_choice_fits_each_camera_once_and_threads_change_no_bit(monkeypatch):
+    """A replaced camera's choice: no camera fit is made twice (the chain test's folds and the
+    final camera reuse the choice's fits), and its fits over two threads give the result of
+    one thread, bit for bit."""
+    import handeye.vision.intrinsics_select as select
+
+    dets, H = _views(12, 2, 0.1)
+    K0 = K_TRUE.copy()
+    K0[0, 0] *= 1.02
+    calls: list[tuple] = []
+    fit = select.fit_camera
+
+    def counted(views, size, flags, K=None, dist=None):
+        calls.append((tuple(d.name for d in views), flags, K.tobytes(), dist.tobytes()))
+        return fit(views, size, flags, K, dist)
+
+    monkeypatch.setattr(select, "fit_camera", counted)
+    one = calibrate_intrinsics(dets, SIZE, mode="auto", K=K0, dist=DIST_TRUE, hand_poses=H, jobs=1)
+    assert one.mode == "refine" and len(calls) == len(set(calls))
+    two = calibrate_intrinsics(dets, SIZE, mode="auto", K=K0, dist=DIST_TRUE, hand_poses=H, jobs=2)
+    for a, b in ((one.K, two.K), (one.dist, two.dist), (one.cov, two.cov)):
+        assert a.tobytes() == b.tobytes()
+    assert one.T_cam_target.tobytes() == two.T_cam_target.tobytes() and one.test == two.test

@@ -28,13 +28,14 @@ import cv2
 import numpy as np
 
 from handeye.errors import DetectionError, HandEyeWarning, InvalidArgumentError
+from handeye.parallel import check_jobs
 from handeye.vision.detect import Detection
 from handeye.vision.intrinsics_select import (
     PARAMETERS,
+    CameraFits,
     IntrinsicsTest,
     _theta,
     candidate_flags,
-    fit_camera,
     intrinsics_covariance,
     select_model,
 )
@@ -124,6 +125,7 @@ def calibrate_intrinsics(
     flags: int = 0,
     choose: bool = True,
     hand_poses: np.ndarray | None = None,
+    jobs: int | None = None,
 ) -> IntrinsicsResult:
     """Intrinsics for a set of detections of one camera.
 
@@ -148,6 +150,10 @@ def calibrate_intrinsics(
     hand_poses : ndarray, shape (N, 4, 4), optional
         The views' hand poses (``T_base_flange`` eye-in-hand, its inverse eye-to-hand),
         metres: ``"auto"`` then tests a given camera through the robot chain.
+    jobs : int, optional
+        Threads fitting the candidate models (:class:`~handeye.vision.intrinsics_select.
+        CameraFits`): None or 0, every core this process may use; 1, this thread alone. The
+        result does not depend on it, bit for bit.
 
     Raises
     ------
@@ -167,16 +173,17 @@ def calibrate_intrinsics(
         return _given(detections, *given)
     if flags or not choose:  # the caller's flags fix the model
         fit_mode = "estimate" if given is None or mode == "estimate" else "refine"
-        return _fitted(detections, size, fit_mode, given, flags)
+        return _fitted(CameraFits(detections, size), fit_mode, given, flags)
     guess = given if mode in ("auto", "refine") else None
-    K0, d0 = guess if guess is not None else (None, None)
-    free, test = select_model(detections, size, K0, d0, mode == "auto", hand_poses)
+    K0, d0 = guess or (None, None)
+    fits = CameraFits(detections, size, K0, d0, workers=check_jobs(jobs))
+    free, test = select_model(fits, mode == "auto", hand_poses)
     if free is None:  # the given camera passed the test
         assert given is not None
         return replace(_given(detections, *given), test=test)
     fit_mode = "estimate" if guess is None else "refine"
     flags = candidate_flags(free, 5 if given is None else max(5, len(given[1])), guess is not None)
-    res = _fitted(detections, size, fit_mode, guess, flags)
+    res = _fitted(fits, fit_mode, guess, flags)
     cov = intrinsics_covariance(detections, res.T_cam_target, res.K, res.dist, free)
     return replace(res, free=tuple(free), cov=cov, test=test)
 
@@ -242,18 +249,18 @@ def _given(detections: Sequence[Detection], K: np.ndarray, dist: np.ndarray) -> 
 
 
 def _fitted(
-    detections: Sequence[Detection],
-    image_size: tuple[int, int],
+    fits: CameraFits,
     mode: str,
     given: tuple[np.ndarray, np.ndarray] | None,
     flags: int,
 ) -> IntrinsicsResult:
-    """The model of ``flags`` fitted to the views, from ``given`` when ``mode`` is refine."""
+    """The model of ``flags`` fitted to all views of ``fits`` (the model choice's fit when it
+    made this one), from ``given`` when ``mode`` is refine."""
     start = given if mode == "refine" else None
     if start is not None:
         flags |= cv2.CALIB_USE_INTRINSIC_GUESS
-    rms, K1, dist1, rvecs, tvecs, std_int, _, per_view = fit_camera(
-        detections, image_size, flags, *(start or (None, None))
+    rms, K1, dist1, rvecs, tvecs, std_int, _, per_view = fits.full(
+        range(len(fits.dets)), flags, *(start or (None, None))
     )
     T = np.array([_pose_from_rt(r, t) for r, t in zip(rvecs, tvecs, strict=True)])
     return IntrinsicsResult(

@@ -42,9 +42,10 @@ variance; the pipeline propagates it into X's uncertainty.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from itertools import product
+from typing import Any
 
 import cv2
 import numpy as np
@@ -53,6 +54,7 @@ from numpy.typing import NDArray
 from handeye.errors import DetectionError, HandEyeError
 from handeye.geometry.projection import project_pinhole
 from handeye.geometry.se3 import exp_se3, invert
+from handeye.parallel import map_threads
 from handeye.solvers.robot_world import solve_shah
 from handeye.stats import chi2_ppf
 from handeye.vision.detect import Detection
@@ -61,6 +63,7 @@ from handeye.vision.pnp import check_intrinsics, estimate_pose
 __all__ = [
     "INTRINSICS_ALPHA",
     "PARAMETERS",
+    "CameraFits",
     "IntrinsicsTest",
     "candidate_flags",
     "chain_errors",
@@ -138,18 +141,79 @@ def fit_camera(
         raise HandEyeError(f"cv2.calibrateCamera failed on {len(obj)} views: {exc}") from exc
 
 
-def _fit(
-    dets: Sequence[Detection],
-    image_size: tuple[int, int],
-    free: Sequence[str],
-    K: NDArray[np.float64] | None,
-    dist: NDArray[np.float64] | None,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """K (3, 3) and dist of the candidate ``free`` fitted to ``dets`` (from K, dist if given)."""
-    n_dist = 5 if dist is None else max(5, len(dist))
-    flags = candidate_flags(free, n_dist, K is not None)
-    out = fit_camera(dets, image_size, flags, K, None if dist is None else _padded(dist, n_dist))
-    return np.asarray(out[1], dtype=np.float64), np.asarray(out[2], dtype=np.float64).ravel()
+class CameraFits:
+    """The camera fits of one model choice, each made once, the independent ones in threads.
+
+    The choice fits every candidate on every fold's training views, then candidates on all
+    views; the test of a given camera refits the chosen candidate on the same folds and the
+    final camera is often the last determined step's fit. A fit is kept under its inputs (the
+    views, the flags, the start), so a repeat is the same call's result, bit for bit; the
+    tasks of one stage run over :func:`handeye.parallel.map_threads` (``cv2.calibrateCamera``
+    and ``cv2.solvePnP`` release the GIL), their results in the serial order.
+
+    Parameters
+    ----------
+    dets : sequence of Detection
+        The views; fits name them by index.
+    image_size : tuple of int
+        ``(width, height)``, pixels.
+    K, dist : ndarray or None
+        The given camera, the start of every candidate's fit (None: estimated from scratch).
+    workers : int
+        Threads of a stage (1: this thread alone).
+    """
+
+    def __init__(
+        self,
+        dets: Sequence[Detection],
+        image_size: tuple[int, int],
+        K: NDArray[np.float64] | None = None,
+        dist: NDArray[np.float64] | None = None,
+        workers: int = 1,
+    ) -> None:
+        self.dets, self.image_size = list(dets), image_size
+        self.K, self.dist, self.workers = K, dist, workers
+        self._done: dict[tuple, tuple | HandEyeError] = {}
+
+    def full(
+        self,
+        views: Iterable[int],
+        flags: int,
+        K: NDArray[np.float64] | None,
+        dist: NDArray[np.float64] | None,
+    ) -> tuple:
+        """:func:`fit_camera` of the views ``views`` (indices), made once per inputs."""
+        key = (tuple(int(i) for i in views), flags, _key(K), _key(dist))
+        if key not in self._done:
+            try:
+                dets = [self.dets[i] for i in key[0]]
+                self._done[key] = fit_camera(dets, self.image_size, flags, K, dist)
+            except HandEyeError as exc:  # kept too: a repeat fails as the first did
+                self._done[key] = exc
+        out = self._done[key]
+        if isinstance(out, HandEyeError):
+            raise out
+        return out
+
+    def candidate(
+        self, views: Iterable[int], free: Sequence[str]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """K (3, 3) and dist of the candidate ``free`` fitted to the views ``views`` from the
+        given camera (when there is one)."""
+        n_dist = 5 if self.dist is None else max(5, len(self.dist))
+        flags = candidate_flags(free, n_dist, self.K is not None)
+        start = None if self.dist is None else _padded(self.dist, n_dist)
+        out = self.full(views, flags, self.K, start)
+        return np.asarray(out[1], dtype=np.float64), np.asarray(out[2], dtype=np.float64).ravel()
+
+    def map(self, func: Callable[..., Any], tasks: Sequence[tuple]) -> list[Any]:
+        """``[func(*t) for t in tasks]`` over :attr:`workers` threads, in task order."""
+        return map_threads(func, tasks, self.workers)
+
+
+def _key(a: NDArray[np.float64] | None) -> tuple | None:
+    """An array as a dictionary key: its shape, type and bytes."""
+    return None if a is None else (a.shape, a.dtype.str, a.tobytes())
 
 
 def _padded(dist: NDArray[np.float64], n: int) -> NDArray[np.float64]:
@@ -171,27 +235,40 @@ def _view_errors(dets: Sequence[Detection], K: NDArray, dist: NDArray) -> NDArra
     return out
 
 
-def cross_validated_errors(
-    dets: Sequence[Detection],
-    image_size: tuple[int, int],
-    candidates: Sequence[Sequence[str]],
-    K: NDArray[np.float64] | None,
-    dist: NDArray[np.float64] | None,
-) -> NDArray[np.float64]:
-    """Held-out error (C, N) of each candidate on each view (see the module docstring), px^2."""
-    n = len(dets)
+def _folds(n: int) -> list[tuple[NDArray[np.intp], NDArray[np.intp]]]:
+    """``(test, train)`` view indices of each fold: k = min(n, MAX_FOLDS), view i in fold
+    i mod k."""
     k = min(n, MAX_FOLDS)
     fold = np.arange(n) % k
-    out = np.full((len(candidates), n), np.inf)
-    for c, free in enumerate(candidates):
-        for f in range(k):
-            test = np.flatnonzero(fold == f)
-            train = [dets[int(i)] for i in np.flatnonzero(fold != f)]
-            try:
-                K_f, d_f = _fit(train, image_size, free, K, dist)
-            except HandEyeError:
-                continue
-            out[c, test] = _view_errors([dets[int(i)] for i in test], K_f, d_f)
+    return [(np.flatnonzero(fold == f), np.flatnonzero(fold != f)) for f in range(k)]
+
+
+def cross_validated_errors(
+    fits: CameraFits, candidates: Sequence[Sequence[str]]
+) -> NDArray[np.float64]:
+    """Held-out error (C, N) of each candidate on each view (see the module docstring), px^2."""
+    folds = _folds(len(fits.dets))
+
+    def held_out(free: Sequence[str], test: NDArray, train: NDArray) -> NDArray | None:
+        try:
+            K_f, d_f = fits.candidate(train, free)
+        except HandEyeError:
+            return None
+        return _view_errors([fits.dets[int(i)] for i in test], K_f, d_f)
+
+    tasks = [(free, test, train) for free in candidates for test, train in folds]
+    return _by_view(len(candidates), len(fits.dets), folds, fits.map(held_out, tasks))
+
+
+def _by_view(
+    rows: int, n: int, folds: list, results: Sequence[NDArray[np.float64] | None]
+) -> NDArray[np.float64]:
+    """The errors (rows, n) from the results of the (row, fold) tasks, row by row: each the
+    errors of its fold's test views, or None (those stay inf)."""
+    out = np.full((rows, n), np.inf)
+    for k, e in enumerate(results):
+        if e is not None:
+            out[k // len(folds), folds[k % len(folds)][0]] = e
     return out
 
 
@@ -205,38 +282,38 @@ def _chain_xy(
 
 
 def chain_errors(
-    dets: Sequence[Detection],
-    image_size: tuple[int, int],
-    models: Sequence[Sequence[str] | None],
-    K: NDArray[np.float64] | None,
-    dist: NDArray[np.float64] | None,
-    H: NDArray[np.float64],
+    fits: CameraFits, models: Sequence[Sequence[str] | None], H: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """Held-out error through the robot chain (M, N) of each model on each view, px^2 (see
-    the module docstring); ``None`` in ``models`` is the given camera K, dist (also every fit's
-    start; None to estimate from scratch), ``H`` the hand poses (N, 4, 4, metres)."""
-    n = len(dets)
-    k = min(n, MAX_FOLDS)
-    fold = np.arange(n) % k
-    out = np.full((len(models), n), np.inf)
-    for c, free in enumerate(models):
-        for f in range(k):
-            test, train = np.flatnonzero(fold == f), np.flatnonzero(fold != f)
-            try:
-                if free is None:
-                    assert K is not None and dist is not None  # the given camera
-                    K_f, d_f = K, dist
-                else:
-                    K_f, d_f = _fit([dets[int(i)] for i in train], image_size, free, K, dist)
-                C = np.array([estimate_pose(dets[int(i)], K_f, d_f).T_cam_target for i in train])
-                X, Y = _chain_xy(C, H[train])
-            except (HandEyeError, DetectionError):
-                continue
-            for i in test:
-                T = invert(H[i] @ X) @ Y
-                P = np.asarray(dets[int(i)].object_points, float)
-                r = dets[int(i)].uv - project_pinhole(P @ T[:3, :3].T + T[:3, 3], K_f, d_f)
-                out[c, i] = float(np.sum(r**2))
+    the module docstring); ``None`` in ``models`` is the given camera (``fits.K``,
+    ``fits.dist``), ``H`` the hand poses (N, 4, 4, metres)."""
+    folds = _folds(len(fits.dets))
+    tasks = [(fits, H, free, test, train) for free in models for test, train in folds]
+    return _by_view(len(models), len(fits.dets), folds, fits.map(_chain_fold, tasks))
+
+
+def _chain_fold(
+    fits: CameraFits, H: NDArray, free: Sequence[str] | None, test: NDArray, train: NDArray
+) -> NDArray[np.float64] | None:
+    """One fold of :func:`chain_errors`: the test views' errors (px^2) of the model ``free``
+    fitted on ``train`` (None: the given camera), None where the fit or a PnP fails."""
+    dets = fits.dets
+    try:
+        if free is None:
+            assert fits.K is not None and fits.dist is not None  # the given camera
+            K_f, d_f = fits.K, fits.dist
+        else:
+            K_f, d_f = fits.candidate(train, free)
+        C = np.array([estimate_pose(dets[int(i)], K_f, d_f).T_cam_target for i in train])
+        X, Y = _chain_xy(C, H[train])
+    except (HandEyeError, DetectionError):
+        return None
+    out = np.empty(len(test))
+    for j, i in enumerate(test):
+        T = invert(H[i] @ X) @ Y
+        P = np.asarray(dets[int(i)].object_points, float)
+        r = dets[int(i)].uv - project_pinhole(P @ T[:3, :3].T + T[:3, 3], K_f, d_f)
+        out[j] = float(np.sum(r**2))
     return out
 
 
@@ -338,62 +415,66 @@ def _rmse(errors: NDArray[np.float64], n_points: NDArray[np.int64]) -> float:
     return float(np.sqrt(errors.sum() / n_points.sum()))
 
 
-def determined(
-    dets: Sequence[Detection],
-    image_size: tuple[int, int],
-    c: int,
-    K: NDArray[np.float64] | None,
-    dist: NDArray[np.float64] | None,
-    alpha: float = INTRINSICS_ALPHA,
-) -> int:
+def determined(fits: CameraFits, c: int, alpha: float = INTRINSICS_ALPHA) -> int:
     """The richest candidate up to ``c`` whose every added parameter group the views
     determine: fitted on all views, the group's values differ from those the simpler candidate
     holds (the given camera's, or zero) by a Wald test at ``alpha``
     (``d^T cov^-1 d > chi2_k(1 - alpha)``, the covariance of :func:`intrinsics_covariance`).
     A held-out error cannot tell a k3 that trades off against k2 inside the image region the
-    views cover from none; this test can."""
-    for step in range(1, c + 1):
-        free, added = CANDIDATES[step], CANDIDATES[step][len(CANDIDATES[step - 1]) :]
-        try:
-            K_s, d_s = _fit(dets, image_size, free, K, dist)
-            T = np.array([estimate_pose(d, K_s, d_s).T_cam_target for d in dets])
-        except (HandEyeError, DetectionError):
-            return step - 1
-        cov = intrinsics_covariance(dets, T, K_s, d_s, free)
-        idx = [free.index(a) for a in added]
-        ref = np.zeros(len(PARAMETERS)) if K is None else _theta(*check_intrinsics(K, dist))
-        cols = [PARAMETERS.index(a) for a in added]
-        d = _theta(K_s, d_s)[cols] - ref[cols]
-        w = float(d @ np.linalg.pinv(cov[np.ix_(idx, idx)]) @ d)
-        if not w > chi2_ppf(1.0 - alpha, len(added)):
-            return step - 1
+    views cover from none; this test can.
+
+    The steps are tested in order; up to ``fits.workers`` of them are fitted at once (a step
+    after one that fails is then fitted for nothing, in a thread that would otherwise wait)."""
+    for first in range(1, c + 1, fits.workers):
+        steps = range(first, min(c, first + fits.workers - 1) + 1)
+        for step, w in zip(steps, fits.map(_wald, [(fits, s) for s in steps]), strict=True):
+            added = len(CANDIDATES[step]) - len(CANDIDATES[step - 1])
+            if w is None or not w > chi2_ppf(1.0 - alpha, added):
+                return step - 1
     return c
 
 
+def _wald(fits: CameraFits, step: int) -> float | None:
+    """The Wald statistic of the parameters candidate ``step`` adds to the one before, fitted
+    on all views (see :func:`determined`); None where the fit or a view's PnP fails."""
+    free, added = CANDIDATES[step], CANDIDATES[step][len(CANDIDATES[step - 1]) :]
+    dets = fits.dets
+    try:
+        K_s, d_s = fits.candidate(range(len(dets)), free)
+        T = np.array([estimate_pose(d, K_s, d_s).T_cam_target for d in dets])
+    except (HandEyeError, DetectionError):
+        return None
+    cov = intrinsics_covariance(dets, T, K_s, d_s, free)
+    idx = [free.index(a) for a in added]
+    ref = np.zeros(9) if fits.K is None else _theta(*check_intrinsics(fits.K, fits.dist))
+    cols = [PARAMETERS.index(a) for a in added]
+    d = _theta(K_s, d_s)[cols] - ref[cols]
+    return float(d @ np.linalg.pinv(cov[np.ix_(idx, idx)]) @ d)
+
+
 def select_model(
-    dets: Sequence[Detection],
-    image_size: tuple[int, int],
-    K: NDArray[np.float64] | None,
-    dist: NDArray[np.float64] | None,
+    fits: CameraFits,
     test_given: bool,
     H: NDArray[np.float64] | None = None,
     alpha: float = INTRINSICS_ALPHA,
 ) -> tuple[tuple[str, ...] | None, IntrinsicsTest]:
     """The parameters to fit (None: keep the given camera) and the record of the choice.
 
-    ``K``, ``dist``: the given camera (the start of every candidate), or None to estimate;
+    ``fits``: the views and the given camera (``fits.K``, ``fits.dist``, the start of every
+    candidate; None to estimate), whose fits the final camera may reuse;
     ``test_given``: test the given camera against the best refinement (``mode="auto"``);
     ``H``: the views' hand poses (N, 4, 4, metres): the views are then predicted through the
     robot chain, for the choice and the test; else by their own PnP poses.
     """
+    dets, K, dist = fits.dets, fits.K, fits.dist
     n_points = np.array([len(d.ids) for d in dets], dtype=np.int64)
     names = [" ".join(f) for f in CANDIDATES]
     # The model: each view's held-out corners by its own PnP pose, which sees a camera model's
     # error at the corners' noise; through the robot chain the robot's noise hides it and Y
     # absorbs it (measured: p1, p2 left at zero from 15 views moved X by 0.13 deg, while the
     # chain's held-out error preferred leaving them out).
-    errors = cross_validated_errors(dets, image_size, CANDIDATES, K, dist)
-    c = determined(dets, image_size, one_se_choice(errors), K, dist, alpha)
+    errors = cross_validated_errors(fits, CANDIDATES)
+    c = determined(fits, one_se_choice(errors), alpha)
     rmse = tuple(_rmse(e, n_points) for e in errors)
     folds = min(len(dets), MAX_FOLDS)
     own = "by their own PnP poses"
@@ -406,7 +487,7 @@ def select_model(
     # The test of the given camera: as X uses it, through the robot chain when the robot
     # poses are known (an inconsistency no view's own pose shows is no reason to replace it).
     if H is not None:
-        given, refined = chain_errors(dets, image_size, [None, CANDIDATES[c]], K, dist, H)
+        given, refined = chain_errors(fits, [None, CANDIDATES[c]], H)
         via = "through the robot chain"
     else:
         given, refined = as_given, errors[c]

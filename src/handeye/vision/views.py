@@ -239,7 +239,9 @@ def detect_views(
     jobs : int, optional
         Processes detecting the images: None or 0, every core this process may use (once the
         images are enough to repay starting them, :mod:`handeye.vision.image_batch`); 1, this
-        process alone (no pool). The result does not depend on it, bit for bit.
+        process alone (no pool). As many threads fit the candidate camera models
+        (:func:`handeye.vision.calibrate_intrinsics`). The result does not depend on it, bit
+        for bit.
     cache : DetectionCache, optional
         Look up each image's detection by its content (and the target and ``detect_options``)
         and store new ones (:mod:`handeye.vision.detection_cache`); None: detect every image.
@@ -258,7 +260,7 @@ def detect_views(
     files = [str(p) for p in image_paths]
     hints = _checked_hints(T_cam_target_hint, len(files))
     robot = None if T_base_flange is None else _checked_hints(T_base_flange, len(files))
-    work = _Work(files, intrinsics, K, dist, calib_flags, choose_model)
+    work = _Work(files, intrinsics, K, dist, calib_flags, choose_model, jobs)
     if robot is not None and setup is not None:
         work.hand_poses = Setup.parse(setup).hand_poses(robot)
     _detect_each(work, target, detect_options, progress, jobs, cache)
@@ -350,6 +352,7 @@ class _Work:
     dist: np.ndarray | None
     calib_flags: int
     choose_model: bool = True
+    jobs: int | None = None
     dets: dict[int, Detection] = field(default_factory=dict)
     skipped: dict[int, str] = field(default_factory=dict)
     found: list[Detection | None] = field(default_factory=list)
@@ -391,6 +394,7 @@ class _Work:
             flags=self.calib_flags,
             choose=final and self.choose_model,
             hand_poses=None if self.hand_poses is None else self.hand_poses[indices],
+            jobs=self.jobs,
         )
         return res, res.K, res.dist
 
