@@ -100,6 +100,29 @@ def test_jobs_are_checked():
             check_jobs(bad)
 
 
+def test_a_small_set_is_detected_over_threads_not_processes(image_files, monkeypatch):
+    """With the default jobs, images too few to repay worker processes are detected over
+    threads of this process (no process pool started), equal to the serial run bit for bit."""
+    import concurrent.futures
+    import threading
+
+    serial = detect_images(image_files, BOARD, jobs=1)
+    threads: set[int] = set()
+
+    def counted(image, target, **kwargs):
+        threads.add(threading.get_ident())
+        return detect(image, target, **kwargs)
+
+    def no_processes(*args, **kwargs):
+        raise AssertionError("a process pool was started")
+
+    monkeypatch.setattr(image_batch, "detect", counted)
+    monkeypatch.setattr(concurrent.futures, "ProcessPoolExecutor", no_processes)
+    _same_image_results(serial, detect_images(image_files, BOARD))
+    # the probe in this thread, then the pool's (none on one core)
+    assert (len(threads) > 1) == (image_batch.available_cores() > 1)
+
+
 @pytest.mark.slow  # starts a pool of worker processes
 def test_parallel_equals_serial_bit_for_bit(image_files, K_synth):
     """Detected in a pool of 2 workers or in this process: the same detections, previews,

@@ -13,10 +13,12 @@ per image) started by ``spawn`` (safe whatever threads the caller runs); each wo
 on one thread, and the BLAS libraries get one thread through ``OMP_NUM_THREADS``,
 ``OPENBLAS_NUM_THREADS`` and ``MKL_NUM_THREADS`` (set for the workers unless the user exported
 them, as ``handeye`` itself sets them; see :mod:`handeye.cli.main`). With the default ``jobs``
-(None or 0) the first image to detect is detected here and timed, and the pool starts only when
-the images left would take longer than :data:`POOL_START_S` more in this process than in the
-pool (a worker takes about a second to start: a few dozen small images are detected faster
-without one); a ``jobs`` above 1 always starts it. ``jobs=1`` runs in this process with no pool.
+(None or 0) the first image to detect is detected here and timed, and the process pool starts
+only when the images left would take longer than :data:`POOL_START_S` more in this process than
+in the pool (a worker takes about a second to start: a few dozen small images are detected
+faster without one); otherwise the images left are detected over as many threads of this
+process (decoding and detection are OpenCV's, which releases the GIL). A ``jobs`` above 1
+always starts the process pool; ``jobs=1`` runs in this thread alone.
 The results are the same bit for bit whichever runs them. A pool that breaks (a worker killed, a
 script without an ``if __name__ == "__main__":`` guard) is not fatal: the images it did not
 finish are detected in this process, with a warning.
@@ -49,7 +51,8 @@ __all__ = ["PREVIEW_WIDTH", "ImageResult", "available_cores", "detect_images", "
 PREVIEW_WIDTH = 320
 
 #: What starting the workers costs (spawn and imports, about a second each, in parallel),
-#: seconds: with the default ``jobs`` the pool starts only when it saves more than this.
+#: seconds: with the default ``jobs`` the process pool starts only when it saves more than
+#: this over detecting in this process (threads are used otherwise).
 POOL_START_S = 1.0
 
 
@@ -227,9 +230,9 @@ def _init_worker() -> None:
 
 
 class _Runner:
-    """Detects the images it is given: in this process, or in a pool of worker processes
-    started on the first image, at most two images per worker in flight. A pool that breaks
-    leaves its unfinished images to this process, with a warning."""
+    """Detects the images it is given: in this process (alone, or over threads), or in a pool
+    of worker processes started on the first image, at most two images per worker in flight.
+    A process pool that breaks leaves its unfinished images to this process, with a warning."""
 
     def __init__(
         self, task: _Task, finish: Callable[[int, ImageResult], None], auto: bool
@@ -237,9 +240,10 @@ class _Runner:
         self.task, self.finish = task, finish
         self.pool: Any = None
         self.workers = 0
-        # auto: time the first image here and start the pool only if it repays its start
+        # auto: time the first image here and start processes only if they repay their start
         self.probe = auto
-        self.serial = False
+        self.threads = False  # the probe found processes too dear: threads of this process
+        self.serial = False  # a process pool broke: this thread alone
         self.in_flight: dict[Any, tuple[int, str, bytes, str | None]] = {}
 
     def put(
@@ -252,14 +256,10 @@ class _Runner:
             t0 = time.perf_counter()
             self.finish(i, self.task(path, data, key))
             saved = after * (time.perf_counter() - t0) * (1.0 - 1.0 / workers)
-            self.serial = saved <= POOL_START_S  # a pool would not repay its start
+            self.threads = saved <= POOL_START_S  # a process pool would not repay its start
             return
         if self.pool is None and not self.serial and workers > 1:
-            from concurrent.futures import ProcessPoolExecutor
-
-            ctx = multiprocessing.get_context("spawn")
-            self.pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker)
-            self.workers = workers
+            self._start(workers)
         if self.pool is None:
             self.finish(i, self.task(path, data, key))
             return
@@ -268,10 +268,27 @@ class _Runner:
         if self.pool is None:  # broke while waiting
             self.finish(i, self.task(path, data, key))
             return
-        # Workers start as images are submitted: under the one-thread variables.
+        # Worker processes start as images are submitted: under the one-thread variables.
         with one_blas_thread():
             fut = self.pool.submit(_run, self.task, path, data, key)
         self.in_flight[fut] = (i, path, data, key)
+
+    def _start(self, workers: int) -> None:
+        """Start the pool: threads after a probe, else spawned processes.
+
+        Threads cost nothing to start and OpenCV's decoders and detectors, where detection
+        spends its time, release the GIL. OpenCV's own thread pool serves one parallel region
+        at a time (a concurrent caller runs its region alone), so the threads do not multiply
+        OpenCV's threads; ``cv2.setNumThreads`` is process-wide, so it is left as it is.
+        """
+        from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+
+        if self.threads:
+            self.pool = ThreadPoolExecutor(workers)
+        else:
+            ctx = multiprocessing.get_context("spawn")
+            self.pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker)
+        self.workers = workers
 
     def drain(self) -> None:
         """Wait for every image in flight."""
