@@ -104,7 +104,12 @@ def project_points(T_cam_target, object_points, K, dist=None) -> np.ndarray:
     T = np.asarray(T_cam_target, dtype=np.float64)
     if T.shape != (4, 4):
         raise InvalidPoseError(f"T_cam_target: expected shape (4, 4), got {T.shape}")
-    P = np.asarray(object_points, dtype=np.float64).reshape(-1, 3)
+    return _project(T, np.asarray(object_points, dtype=np.float64).reshape(-1, 3), K, dist)
+
+
+def _project(T: np.ndarray, P: np.ndarray, K: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """:func:`project_points` of checked input (T (4, 4), P (M, 3), K and dist as
+    :func:`check_intrinsics` returns them): a view's PnP projects several times, checked once."""
     if len(P) == 0:
         return np.zeros((0, 2))
     rvec = cv2.Rodrigues(T[:3, :3])[0]
@@ -149,7 +154,7 @@ def estimate_pose(detection: Detection, K, dist=None) -> PoseEstimate:
     refined = _pose_from_rt(*cv2.solvePnPRefineLM(P, uv, K, dist, rvec, tvec, LM_CRITERIA))
     if _usable(refined, P) and _rmse(refined, P, uv, K, dist) <= _rmse(T, P, uv, K, dist):
         T = refined  # LM can diverge on exact points: keep the start where it does not improve
-    residuals = uv - project_points(T, P, K, dist)
+    residuals = uv - _project(T, P, K, dist)
     rmse = float(np.sqrt(np.mean(np.sum(residuals**2, axis=1))))
     return PoseEstimate(T, rmse, residuals)
 
@@ -171,7 +176,7 @@ def _usable(T: np.ndarray, P: np.ndarray) -> bool:
 
 def _rmse(T: np.ndarray, P: np.ndarray, uv: np.ndarray, K, dist) -> float:
     """Reprojection RMSE of the points P under pose T, pixels (inf where not finite)."""
-    r = uv - project_points(T, P, K, dist)
+    r = uv - _project(T, P, K, dist)
     e = float(np.sqrt(np.mean(np.sum(r**2, axis=1))))
     return e if np.isfinite(e) else float("inf")
 
