@@ -10,7 +10,7 @@ import pytest
 
 import handeye
 
-HEAVY = ("numpy", "scipy", "cv2", "matplotlib")
+HEAVY = ("numpy", "scipy", "cv2", "matplotlib", "rosbags")
 
 
 def loaded_after(code: str) -> set[str]:
@@ -46,7 +46,8 @@ def test_unknown_name_raises_attribute_error():
 
 
 def test_import_handeye_loads_no_numerical_library():
-    """`import handeye` imports only the errors module: no numpy, scipy, OpenCV or matplotlib."""
+    """`import handeye` imports only the errors module: no numpy, scipy, OpenCV, matplotlib or
+    rosbags."""
     loaded = loaded_after("import handeye")
     assert not loaded & set(HEAVY)
     assert {m for m in loaded if m.startswith("handeye")} == {"handeye", "handeye.errors"}

@@ -76,8 +76,9 @@ def one_line(message: str, most: int = MAX_MESSAGE_CHARS) -> str:
     return line[: keep - keep // 4] + cut + line[len(line) - keep // 4 :]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand registered."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser with every subcommand registered, or with the subcommand ``only``
+    alone: a command line that names its command needs no other command's module."""
     parser = argparse.ArgumentParser(
         prog="handeye",
         description="Robot hand-eye calibration: closed forms, refinement, pose planning.",
@@ -86,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("-V", "--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in SUBCOMMANDS:
+    for name in SUBCOMMANDS if only is None else (only,):
         module = importlib.import_module(f"handeye.cli.{name}")
         p = module.add_parser(sub)
         p.set_defaults(_run=module.run)
@@ -173,7 +174,10 @@ def _warnings_as_lines(command: str) -> Iterator[None]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    named = argv[0] if argv and argv[0] in SUBCOMMANDS else None
+    # Only the named command's parser (and module) is built: its usage and errors are the same.
+    parser = build_parser(named)
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help()
