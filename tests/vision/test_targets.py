@@ -146,3 +146,16 @@ def test_from_dict_errors(d, match):
     """Malformed target descriptions raise ValueError naming the key."""
     with pytest.raises(ValueError, match=match):
         target_from_dict(d)
+
+
+def test_layout_automorphisms_are_computed_once_and_read_only():
+    """Each detection asks for its target's layout maps: an equal target gets the same arrays
+    (computed once), which cannot be written, and each map moves the points onto themselves."""
+    grid = CircleGrid(4, 5, 0.02)
+    first, again = grid.layout_automorphisms(), CircleGrid(4, 5, 0.02).layout_automorphisms()
+    assert first is not again and all(a[1] is b[1] for a, b in zip(first, again, strict=True))
+    P = np.column_stack([grid.object_points()[:, :2], np.ones(grid.n_points)])
+    for M, perm, _ in first:
+        np.testing.assert_allclose(P[perm, :2], P @ M[:2].T, atol=1e-12)
+        with pytest.raises(ValueError, match="read-only"):
+            perm[0] = 1

@@ -34,6 +34,7 @@ Targets are described in plain dicts (for YAML) by :func:`target_from_dict` / ``
 from __future__ import annotations
 
 from dataclasses import MISSING, Field, asdict, dataclass, fields
+from functools import lru_cache
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -147,24 +148,10 @@ class Target:
 
         Returns a list of ``(M, perm, proper)``: M (3, 3) acts on homogeneous xy of the target
         plane, ``object_points()[perm[i]] == M @ object_points()[i]``, and ``proper`` is False for
-        reflections. These are the relabellings a grid detector may return.
+        reflections. These are the relabellings a grid detector may return. The arrays are
+        read-only: they are computed once per target (every detection of a run asks).
         """
-        P = self.object_points()[:, :2]
-        centre = 0.5 * (P.min(axis=0) + P.max(axis=0))
-        out = []
-        for reflect in (False, True):
-            for k in range(4):
-                S = _rot_z_about(k, np.zeros(2))[:2, :2]
-                if reflect:
-                    S = S @ np.diag([1.0, -1.0])
-                M = np.eye(3)
-                M[:2, :2] = S
-                M[:2, 2] = centre - S @ centre
-                moved = P @ M[:2, :2].T + M[:2, 2]
-                perm = _match(P, moved, 1e-6 * self._scale())
-                if perm is not None:
-                    out.append((M, perm, not reflect))
-        return out
+        return list(_layout_automorphisms(self))
 
     def symmetries(self) -> np.ndarray:
         """Rotations of the target about its normal under which the printed pattern looks the same.
@@ -195,6 +182,30 @@ class Target:
                 Ss.append(S)
                 perms.append(perm)
         return np.array(Ss), np.array(perms)
+
+
+@lru_cache(maxsize=16)
+def _layout_automorphisms(target: Target) -> tuple[tuple[np.ndarray, np.ndarray, bool], ...]:
+    """:meth:`Target.layout_automorphisms` of ``target`` (a frozen dataclass, so equal targets
+    share one entry), its arrays read-only since every caller shares them."""
+    P = target.object_points()[:, :2]
+    centre = 0.5 * (P.min(axis=0) + P.max(axis=0))
+    out = []
+    for reflect in (False, True):
+        for k in range(4):
+            S = _rot_z_about(k, np.zeros(2))[:2, :2]
+            if reflect:
+                S = S @ np.diag([1.0, -1.0])
+            M = np.eye(3)
+            M[:2, :2] = S
+            M[:2, 2] = centre - S @ centre
+            moved = P @ M[:2, :2].T + M[:2, 2]
+            perm = _match(P, moved, 1e-6 * target._scale())
+            if perm is not None:
+                M.setflags(write=False)
+                perm.setflags(write=False)
+                out.append((M, perm, not reflect))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
