@@ -97,6 +97,16 @@ def test_sign_flip_p_is_exact_for_few_values():
     assert 0.4 < p < 0.8
 
 
+def test_sign_flip_p_enumerates_every_sign_pattern(rng):
+    """Up to EXACT_FLIPS values the p-value is the share of all 2^n sign patterns whose sum
+    reaches the observed one, as a loop over itertools.product counts it."""
+    from itertools import product
+
+    r = rng.normal(0.3, 1.0, 11)
+    patterns = np.array(list(product((1.0, -1.0), repeat=len(r))))
+    assert sign_flip_p(r) == float(np.mean(patterns @ r >= r.sum() - 1e-12))
+
+
 def test_one_se_choice_prefers_the_simpler_model_within_its_noise():
     """Candidate 1 is lowest but within one standard error of candidate 0: 0 is chosen; a
     clear improvement is taken."""
