@@ -118,6 +118,8 @@ def test_a_small_set_is_detected_over_threads_not_processes(image_files, monkeyp
 
     monkeypatch.setattr(image_batch, "detect", counted)
     monkeypatch.setattr(concurrent.futures, "ProcessPoolExecutor", no_processes)
+    # the probe's decision, not the machine's load: processes never repay their start here
+    monkeypatch.setattr(image_batch, "POOL_START_S", float("inf"))
     _same_image_results(serial, detect_images(image_files, BOARD))
     # the probe in this thread, then the pool's (none on one core)
     assert (len(threads) > 1) == (image_batch.available_cores() > 1)
