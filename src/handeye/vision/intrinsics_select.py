@@ -465,7 +465,8 @@ def _wald(fits: CameraFits, step: int) -> float | None:
         return None
     cov = intrinsics_covariance(dets, T, K_s, d_s, free)
     idx = [free.index(a) for a in added]
-    ref = np.zeros(9) if fits.K is None else _theta(*check_intrinsics(fits.K, fits.dist))
+    given = None if fits.K is None else check_intrinsics(fits.K, fits.dist)
+    ref = np.zeros(len(PARAMETERS)) if given is None else _theta(*given)
     cols = [PARAMETERS.index(a) for a in added]
     d = _theta(K_s, d_s)[cols] - ref[cols]
     return float(d @ np.linalg.pinv(cov[np.ix_(idx, idx)]) @ d)
