@@ -1,7 +1,8 @@
 """False-alarm and detection rates of the suspect-view flags, in simulation against the truth.
 
 Clean captures (no outlier) under several noise regimes and view counts: the fraction of views
-:func:`handeye.calibration.view_noise.flag_deviations` flags under Park's X (target: at most 1 %).
+:func:`handeye.calibration.view_noise.flag_deviations` flags under Park's X, and the fraction of
+captures with any view flagged (the family-wise rate; target: at most ``SUSPECT_ALPHA``, 1 %).
 Then one view per capture is moved so that its deviation of the constant transform lies 5 robust
 standard deviations (1.4826 MAD) above the median of the clean capture's deviations, in translation
 or in rotation: the fraction of those views flagged (target: at least 95 %). ``--definition true``
@@ -142,17 +143,18 @@ def main(argv=None):
     ap.add_argument("--definition", choices=("mad", "true"), default="mad")
     args = ap.parse_args(argv)
     print(
-        "| regime | N | false alarms (target <= 1 %) | 5-SD view flagged, translation / "
-        "rotation (target >= 95 %) |"
+        "| regime | N | views flagged | clean captures with any view flagged (family-wise, "
+        "target <= SUSPECT_ALPHA) | 5-SD view flagged, translation / rotation (target >= 95 %) |"
     )
-    print("|---|---:|---:|---|")
+    print("|---|---:|---:|---:|---|")
     for regime in args.regimes:
         for n in args.views:
-            flagged = total = 0
+            flagged = total = captures_hit = 0
             det = {"trans": 0, "rot": 0}
             for s in range(args.captures):
                 F, C, shapes, rng, X = capture(s, n, regime)
-                flagged += len(flags_of(F, C, shapes).reasons())
+                clean = len(flags_of(F, C, shapes).reasons())
+                flagged, captures_hit = flagged + clean, captures_hit + (clean > 0)
                 total += n
                 for which in det:
                     if args.definition == "true" and regime != "student-t":
@@ -162,6 +164,7 @@ def main(argv=None):
                     det[which] += i in f.reasons()
             print(
                 f"| {regime} | {n} | {100 * flagged / total:.2f} % | "
+                f"{100 * captures_hit / args.captures:.1f} % ({captures_hit} / {args.captures}) | "
                 f"{100 * det['trans'] / args.captures:.1f} % / "
                 f"{100 * det['rot'] / args.captures:.1f} % |",
                 flush=True,
