@@ -29,6 +29,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,10 +59,6 @@ __all__ = [
 #: A noise scale below this fraction of its start is treated as absent (the likelihood is flat
 #: there; the bound keeps every covariance positive definite).
 _MIN_RELATIVE_SCALE = 1e-6
-#: Fixed-point rounds of the variance-component fit, at most (it stops when no variance
-#: changes by 1e-5 relative); by then the log-likelihood is within about 1e-3 of its optimum
-#: (measured on 19-view captures), far below what moves a view's score.
-_VCE_ROUNDS = 60
 
 
 def closing_deviations(
@@ -227,15 +224,17 @@ def fit_view_noise(
     of their freedom (12 when both were fitted to those views); ``names`` and ``bases`` from
     :func:`noise_bases`.
 
-    The Gaussian negative log-likelihood ``sum_i log det Sigma_i + delta_i^T Sigma_i^-1
-    delta_i``, with ``Sigma_i = sum_k theta_k B_ki``, is minimised by the fixed-point iteration
-    of its stationarity conditions, ``theta_k <- theta_k sum_i u_i^T B_ki u_i / sum_i tr(
-    Sigma_i^-1 B_ki)`` (``u_i = Sigma_i^-1 delta_i``; the multiplicative form of the
-    variance-component likelihood equations, which keeps every variance positive); each
-    variance is bounded below by 1e-12 of its start so that an absent source (an exact robot)
-    stays representable. The start shares the mean square of the deviations evenly among the
-    components. On 400 views drawn from the model the fitted covariances are within 10 % of
-    the true ones.
+    The Gaussian negative log-likelihood (times 2) ``f = sum_i log det Sigma_i + delta_i^T
+    Sigma_i^-1 delta_i``, with ``Sigma_i = sum_k theta_k B_ki``, is minimised over the
+    variances ``theta_k >= floor_k`` by projected Newton steps (:func:`_newton_step`) with a
+    backtracking line search, until the Newton decrement (the predicted decrease of ``f``) is
+    below :data:`_DECREMENT`. A component the data do not show has its optimum on the bound:
+    ``df/dtheta_k > 0`` there, which the first step that reaches the bound sees, and it stays
+    there (a fixed-point or log-scale iteration only approaches it geometrically). The bound is
+    1e-12 of the start's variance so that an absent source (an exact robot) stays
+    representable. ``f`` is constant along the differences of collinear components (robot
+    translation is camera lateral plus depth), so only their sum is determined. On 400 views
+    drawn from the model the fitted covariances are within 10 % of the true ones.
 
     ``robust``: the likelihood of a multivariate Student-t law with :data:`T_DOF` degrees of
     freedom instead (``(nu + 6) log(1 + e_i / nu)`` in place of ``e_i``), so that a bad view's
@@ -244,34 +243,141 @@ def fit_view_noise(
     """
     k = int(mask.sum())
     D, B = dev[mask], bases[:, mask]
-    # Start: each component alone explains the deviations (mean whitened square / 6).
-    theta = np.empty(len(B))
-    for j, Bj in enumerate(B):
-        w = np.einsum("ni,nij,nj->n", D, np.linalg.pinv(Bj), D)
-        theta[j] = max(float(np.mean(w)) / 6.0, 1e-30) / len(B)
-    floor = _MIN_RELATIVE_SCALE**2 * theta
-    # The bases flattened (components, views x 36): each round's sums over views and matrix
-    # entries are then matrix-vector products instead of four-operand einsums.
-    Bf = B.reshape(len(B), -1)
-
-    for _ in range(_VCE_ROUNDS):
-        Si = np.linalg.inv((theta @ Bf).reshape(k, 6, 6))
-        u = (Si @ D[..., None])[..., 0]  # (views, 6)
-        e = np.einsum("ni,ni->n", D, u)
-        w = (T_DOF + 6.0) / (T_DOF + e) if robust else np.ones(k)
-        # The likelihood's fixed point per component: weighted residual over expected share
-        # (sum_n w_n u_n^T B_kn u_n, and sum_n tr(Si_n B_kn) with B_kn symmetric).
-        num = Bf @ (w[:, None, None] * u[:, :, None] * u[:, None, :]).reshape(-1)
-        den = Bf @ Si.reshape(-1)
-        new = np.maximum(theta * num / den, floor)
-        done = np.max(np.abs(new - theta) / np.maximum(new, 1e-300)) < 1e-5
-        theta = new
-        if done:
+    lik = _Likelihood(D, B, robust)
+    # Start: each component alone fits the deviations' outer products in least squares
+    # (``sum_i delta_i^T B_ki delta_i / sum_i |B_ki|^2``), and has a K-th share of that.
+    DD = (D[:, :, None] * D[:, None, :]).reshape(-1)
+    theta = np.maximum(lik.Bf @ DD / np.einsum("kj,kj->k", lik.Bf, lik.Bf), 1e-30) / len(B)
+    scale, floor = theta, _MIN_RELATIVE_SCALE**2 * theta
+    f, parts = lik.value(theta)
+    for _ in range(_NEWTON_ROUNDS):
+        g, H = lik.derivatives(parts)
+        step = _newton_step(theta, g, H, floor, scale)
+        decrease = -float(g @ step)
+        if decrease < _DECREMENT:
             break
+        found = _line_search(lik, theta, f, g, step, floor)
+        if found is None:  # no decrease left at floating-point precision
+            break
+        theta, f, parts = found
     inflation = 6.0 * k / max(6.0 * k - absorbed, 1.0)
     if robust:
         inflation /= _t_consistency()
     return ViewNoise(names, np.sqrt(theta), bases, inflation)
+
+
+#: The noise fit stops when a Newton step would lower ``f`` (twice the negative log-likelihood)
+#: by less than this: the log-likelihood is then within 1e-6 of its maximum, and the variances
+#: within about 1e-3 of their own standard errors of it.
+_DECREMENT = 1e-6
+#: Newton steps of the noise fit at most (it takes 4-8 on simulated captures).
+_NEWTON_ROUNDS = 50
+
+
+#: What the derivatives of ``f`` reuse from its value: ``Sigma_i^-1`` (k, 6, 6), ``u_i =
+#: Sigma_i^-1 delta_i`` (k, 6) and the whitened squares ``e_i = delta_i^T u_i`` (k,).
+_Parts = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+
+
+class _Likelihood:
+    """``f(theta)`` of :func:`fit_view_noise` and its derivatives, for deviations ``D`` (k, 6)
+    and bases ``B`` (K, k, 6, 6)."""
+
+    def __init__(self, D: NDArray[np.float64], B: NDArray[np.float64], robust: bool) -> None:
+        self.D, self.B, self.robust = D, B, robust
+        # The bases flattened (components, views x 36): sums over views and matrix entries
+        # become matrix-vector products.
+        self.Bf = B.reshape(len(B), -1)
+
+    def value(self, theta: NDArray[np.float64]) -> tuple[float, _Parts]:
+        """``f`` at the variances ``theta`` (K,), and what its derivatives reuse."""
+        S = (theta @ self.Bf).reshape(len(self.D), 6, 6)
+        Si = cast(NDArray[np.float64], np.linalg.inv(S))
+        u: NDArray[np.float64] = (Si @ self.D[..., None])[..., 0]
+        e: NDArray[np.float64] = np.einsum("ni,ni->n", self.D, u)
+        rho = (T_DOF + 6.0) * np.log1p(e / T_DOF) if self.robust else e
+        return float(np.linalg.slogdet(S)[1].sum() + rho.sum()), (Si, u, e)
+
+    def derivatives(self, parts: _Parts) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The gradient (K,) and the Hessian (K, K) of ``f`` in the variances, at the point
+        whose ``parts`` :meth:`value` gave."""
+        Si, u, e = parts
+        K = len(self.B)
+        if self.robust:
+            w, dw = (T_DOF + 6.0) / (T_DOF + e), (T_DOF + 6.0) / (T_DOF + e) ** 2
+        else:
+            w, dw = np.ones(len(e)), np.zeros(len(e))
+        V = (self.B @ u[..., None])[..., 0]  # B_ki u_i, (K, k, 6)
+        a = np.einsum("kni,ni->kn", V, u)  # u_i^T B_ki u_i
+        g = self.Bf @ Si.reshape(-1) - a @ w
+        # tr(Si B_k Si B_l) over the views, and sum_i w_i u_i^T B_k Si B_l u_i.
+        fisher = ((Si @ self.B) @ Si).reshape(K, -1) @ self.Bf.T
+        wV = (V * w[:, None]).reshape(K, -1)
+        H = 2.0 * wV @ (Si @ V[..., None]).reshape(K, -1).T - fisher - (a * dw) @ a.T
+        return g, H
+
+
+def _newton_step(
+    theta: NDArray[np.float64],
+    g: NDArray[np.float64],
+    H: NDArray[np.float64],
+    floor: NDArray[np.float64],
+    scale: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """The projected Newton step (K,) of the variances: components at their floor whose
+    gradient pushes them down stay there (the likelihood's optimum is on the bound); a step
+    that would take a component below its floor puts it on the floor and the others are solved
+    again without it (the next step frees it if the gradient there points up). Solved in units
+    of ``scale`` (the start's variances: ``f`` is badly scaled in raw ones, rad^2 against m^2;
+    not the current ones, which would make a component at its floor unable to leave it)."""
+    Hs, gs = scale[:, None] * H * scale, scale * g
+    lower = (floor - theta) / scale  # the step that reaches the floor
+    fixed = (lower > -1e-9) & (gs > 0)
+    step = lower.copy()
+    while not fixed.all():
+        free = ~fixed
+        step = np.where(fixed, lower, 0.0)
+        rhs = -gs[free] - Hs[free][:, fixed] @ lower[fixed]
+        step[free] = _saddle_free_solve(Hs[free][:, free], rhs)
+        below = free & (step < lower)
+        if not below.any():
+            break
+        fixed |= below
+    out: NDArray[np.float64] = scale * step
+    return out
+
+
+def _saddle_free_solve(H: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``|H|^+ rhs``, H's eigenvalues taken by their magnitude: the Newton step where H is
+    positive definite, a descent direction where it is not (far from the optimum ``f`` need not
+    be convex), and only on the directions the data determine: some components are exactly
+    collinear (robot translation is camera lateral plus depth; a camera scale and its distance
+    twin where the views' distances are equal), and ``f`` is constant along their differences."""
+    w, V = np.linalg.eigh(H)
+    mag = np.abs(w)
+    keep = mag > 1e-10 * mag.max()
+    out: NDArray[np.float64] = V[:, keep] @ ((V[:, keep].T @ rhs) / mag[keep])
+    return out
+
+
+def _line_search(
+    lik: _Likelihood,
+    theta: NDArray[np.float64],
+    f: float,
+    g: NDArray[np.float64],
+    step: NDArray[np.float64],
+    floor: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], float, _Parts] | None:
+    """The first of the step, half of it, a quarter... (kept above the floor) that lowers
+    ``f`` by at least 1e-4 of its linear prediction (Armijo); None when none does."""
+    t = 1.0
+    for _ in range(40):
+        new = np.maximum(theta + t * step, floor)
+        f_new, parts = lik.value(new)
+        if f_new <= f + 1e-4 * float(g @ (new - theta)):
+            return new, f_new, parts
+        t *= 0.5
+    return None
 
 
 #: Degrees of freedom of the Student-t likelihood of the robust noise fit: heavy enough tails
