@@ -9,10 +9,12 @@ import warnings
 import cv2
 import numpy as np
 import pytest
+from scipy.optimize import minimize
 from scipy.stats import chi2
 
 import handeye
 from handeye.calibration.view_noise import (
+    T_DOF,
     _t_consistency,
     closing_deviations,
     fit_view_noise,
@@ -74,6 +76,86 @@ def test_variance_components_recovered_from_model_draws():
     assert np.max(rel) < 0.10, np.max(rel)
     assert fit.sigmas[0] == pytest.approx(true[0], rel=0.10)
     assert np.mean(whitened_scores(dev, fit.covariances())) == pytest.approx(6.0, rel=0.05)
+
+
+def _neg2_loglik(theta, dev, bases, robust):
+    """The noise fit's objective written out: ``sum_i log det Sigma_i + rho(e_i)``."""
+    S = np.einsum("k,knij->nij", theta, bases)
+    e = np.einsum("ni,ni->n", dev, np.linalg.solve(S, dev[..., None])[..., 0])
+    rho = (T_DOF + 6.0) * np.log1p(e / T_DOF) if robust else e
+    return float(np.linalg.slogdet(S)[1].sum() + rho.sum())
+
+
+def _brute_force(dev, bases, robust, rng):
+    """The objective's minimum by scipy's L-BFGS-B on log-theta (each variance between 1e-14
+    and 1e2 of its component's own least-squares size), the best of 8 starts."""
+    Bf = bases.reshape(len(bases), -1)
+    size = Bf @ np.einsum("ni,nj->nij", dev, dev).reshape(-1) / np.einsum("kj,kj->k", Bf, Bf)
+    lo = np.log(size) - 14 * np.log(10)
+    best = None
+    for _ in range(8):
+        x0 = np.log(size / len(bases)) + rng.normal(0.0, 2.0, len(bases))
+        r = minimize(
+            lambda x: _neg2_loglik(np.exp(x), dev, bases, robust),
+            x0,
+            method="L-BFGS-B",
+            bounds=[(a, a + 16 * np.log(10)) for a in lo],
+            options={"maxiter": 5000, "ftol": 1e-15, "gtol": 1e-9},
+        )
+        best = r if best is None or r.fun < best.fun else best
+    return best
+
+
+def _model_draws(kind, n, rng):
+    """Deviations (n, 6) drawn from the noise model with some scales zero (their maximum
+    likelihood lies on the bound), the model's names and bases, and the true scales."""
+    if kind == "pnp":
+        noise = PnPNoise(0.0, robot=FlangeNoise(0.0, 0.0))
+        pc = simulate_point_capture(random_camera_poses(n, rng), rng, "eye_in_hand", noise)
+        cap, shapes = pc.capture, pc.pose_covariances()
+        true = np.array([0.0, 0.2e-3, 0.3])  # no robot rotation noise
+    else:
+        cap = simulate_capture(random_camera_poses(n, rng), rng, noise=NoiseModel(0, 0, 0, 0))
+        shapes = None
+        true = np.array([0.0, 0.1e-3, np.radians(0.03), 0.2e-3, 0.5e-3, 0.0, 0.0, 0.0])
+    F, C, X = cap.T_base_flange, cap.T_cam_target, cap.X_true
+    names, bases = noise_bases(robot_adjoints(F, X, C, Setup.EYE_IN_HAND), C, shapes)
+    S = np.einsum("k,knij->nij", true**2, bases)
+    dev = np.einsum("nij,nj->ni", np.linalg.cholesky(S), rng.normal(size=(len(S), 6)))
+    return dev, names, bases, true
+
+
+@pytest.mark.parametrize("robust", [False, True])
+@pytest.mark.parametrize(("kind", "n", "seed"), [("pose", 10, 0), ("pose", 19, 1), ("pnp", 12, 0)])
+def test_noise_fit_reaches_the_likelihoods_maximum(kind, n, seed, robust):
+    """The fitted scales against a brute-force maximisation of the same likelihood (L-BFGS-B
+    on log-theta, 8 starts) on deviations drawn from the model with zero scales: the fit's
+    objective is not above the brute force's (to its 1e-6 stopping rule), the per-view
+    covariances agree (the scales themselves are not all identified: robot translation is
+    camera lateral plus depth), and every component the fit leaves on its floor has a
+    likelihood that falls as it grows (the optimum is on the bound)."""
+    rng = np.random.default_rng(seed)
+    dev, names, bases, _ = _model_draws(kind, n, rng)
+    fit = fit_view_noise(dev, names, bases, np.ones(len(dev), dtype=bool), 12.0, robust)
+    theta = fit.sigmas**2
+    f_fit = _neg2_loglik(theta, dev, bases, robust)
+    best = _brute_force(dev, bases, robust, rng)
+    assert f_fit <= best.fun + 1e-6, (f_fit, best.fun)
+    S_fit = np.einsum("k,knij->nij", theta, bases)
+    S_brute = np.einsum("k,knij->nij", np.exp(best.x), bases)
+    rel = np.linalg.norm(S_fit - S_brute, axis=(1, 2)) / np.linalg.norm(S_brute, axis=(1, 2))
+    assert np.max(rel) < 1e-2, np.max(rel)
+    # A component's largest share of a view's covariance: 1e-12 on the floor.
+    share = np.max(
+        theta[:, None] * np.linalg.norm(bases, axis=(2, 3)) / np.linalg.norm(S_fit, axis=(1, 2)),
+        axis=1,
+    )
+    floored = np.flatnonzero(share < 1e-9)
+    assert len(floored) > 0  # the bound is exercised
+    for k in floored:
+        up = theta.copy()
+        up[k] *= 1e3
+        assert _neg2_loglik(up, dev, bases, robust) > f_fit, names[k]
 
 
 def test_t_consistency_matches_a_gaussian_sample():
