@@ -141,12 +141,20 @@ def main(argv=None):
     ap.add_argument("--views", type=int, nargs="+", default=[10, 15, 19, 40])
     ap.add_argument("--regimes", nargs="+", default=list(REGIMES) + list(OTHER))
     ap.add_argument("--definition", choices=("mad", "true"), default="mad")
+    ap.add_argument(
+        "--detection-captures",
+        type=int,
+        default=None,
+        help="plant a view in the first this many captures only (default: all); the "
+        "false-alarm rate needs many more captures than the detection rate",
+    )
     args = ap.parse_args(argv)
     print(
         "| regime | N | views flagged | clean captures with any view flagged (family-wise, "
         "target <= SUSPECT_ALPHA) | 5-SD view flagged, translation / rotation (target >= 95 %) |"
     )
     print("|---|---:|---:|---:|---|")
+    n_det = args.captures if args.detection_captures is None else args.detection_captures
     for regime in args.regimes:
         for n in args.views:
             flagged = total = captures_hit = 0
@@ -156,7 +164,7 @@ def main(argv=None):
                 clean = len(flags_of(F, C, shapes).reasons())
                 flagged, captures_hit = flagged + clean, captures_hit + (clean > 0)
                 total += n
-                for which in det:
+                for which in det if s < n_det else ():
                     if args.definition == "true" and regime != "student-t":
                         i, f = planted_true(F, C, shapes, rng, which, regime, X)
                     else:
@@ -165,8 +173,8 @@ def main(argv=None):
             print(
                 f"| {regime} | {n} | {100 * flagged / total:.2f} % | "
                 f"{100 * captures_hit / args.captures:.1f} % ({captures_hit} / {args.captures}) | "
-                f"{100 * det['trans'] / args.captures:.1f} % / "
-                f"{100 * det['rot'] / args.captures:.1f} % |",
+                f"{100 * det['trans'] / n_det:.1f} % / {100 * det['rot'] / n_det:.1f} % "
+                f"({n_det} captures) |",
                 flush=True,
             )
 
