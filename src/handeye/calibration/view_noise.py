@@ -270,7 +270,8 @@ def fit_view_noise(
 #: by less than this: the log-likelihood is then within 1e-6 of its maximum, and the variances
 #: within about 1e-3 of their own standard errors of it.
 _DECREMENT = 1e-6
-#: Newton steps of the noise fit at most (it takes 4-8 on simulated captures).
+#: Newton steps of the noise fit at most (it takes 2-9, mostly 5-8, on simulated captures of
+#: 10-40 views, pose or PnP).
 _NEWTON_ROUNDS = 50
 
 
