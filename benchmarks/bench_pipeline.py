@@ -63,21 +63,32 @@ SECTION = "### handeye calibrate against a plain OpenCV script (benchmarks/bench
 
 
 def commands(
-    data: Path, out: Path, extra: list[str], reference: Path | None
+    data: Path, out: Path, extra: list[str], reference: Path | None, cache: Path
 ) -> dict[str, tuple[list[str], dict[str, str] | None]]:
     """The runs' command lines on data set ``data`` (handeye writing into ``out``), each with
-    its environment (None: this one; the reference runs import ``reference``'s handeye)."""
+    its environment (:func:`bytecode_env` under ``cache``; the reference runs import
+    ``reference``'s handeye)."""
     he = [sys.executable, "-m", "handeye", "calibrate", str(data), "--out", str(out)]
     he += ["--quiet", "--overwrite", "--no-cache", *extra]
+    env = bytecode_env(cache)
     runs: dict[str, tuple[list[str], dict[str, str] | None]] = {
-        BASE: ([sys.executable, str(SCRIPT), str(data)], None),
-        FULL: (he, None),
-        FAST: ([*he, "--no-heldout"], None),
+        BASE: ([sys.executable, str(SCRIPT), str(data)], env),
+        FULL: (he, env),
+        FAST: ([*he, "--no-heldout"], env),
     }
     if reference is not None:
-        env = {**os.environ, "PYTHONPATH": str(reference)}
-        runs[REF], runs[REF_FAST] = (he, env), ([*he, "--no-heldout"], env)
+        ref = {**env, "PYTHONPATH": str(reference)}
+        runs[REF], runs[REF_FAST] = (he, ref), ([*he, "--no-heldout"], ref)
     return runs
+
+
+def bytecode_env(tmp: Path) -> dict[str, str]:
+    """This environment with Python's bytecode cached under ``tmp`` (PYTHONPYCACHEPREFIX) and
+    PYTHONDONTWRITEBYTECODE dropped: an installed package has its modules compiled (pip does
+    it), a source checkout run with that variable set compiles every module at every start
+    (about 0.2 s of CPU here), which no user pays. The untimed first round fills the cache."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {**env, "PYTHONPYCACHEPREFIX": str(tmp / "pycache")}
 
 
 def timed(
@@ -102,12 +113,14 @@ def bench_set(
     """Per run name, its (wall, cpu, rss) samples; the last script log and handeye out folder."""
     samples: dict[str, list[tuple[float, float, float]]] = {}
     last: dict[str, Path] = {}
-    for i in range(repeat):
-        for name in commands(data, tmp, extra, reference):
+    for i in range(-1, repeat):  # round -1: the untimed warm-up that fills the bytecode cache
+        for name in commands(data, tmp, extra, reference, tmp):
             out = Path(tempfile.mkdtemp(dir=tmp)) / "out"  # fresh for every run
             log = out.parent / "log.txt"
-            argv, env = commands(data, out, extra, reference)[name]
+            argv, env = commands(data, out, extra, reference, tmp)[name]
             s = timed(argv, log, env)
+            if i < 0:
+                continue
             samples.setdefault(name, []).append(s)
             last[name] = out if name == FULL else log
             note = f"{data.name} {i + 1}/{repeat} {name}: {s[0]:.2f} s wall, {s[1]:.2f} s CPU"
@@ -189,7 +202,9 @@ def header(
         "",
         f"Runs, interleaved, {repeat} time(s) each, medians: `python benchmarks/opencv_script.py"
         f" DATASET`; `python -m handeye calibrate DATASET --out TMP {cmd}`; the same with "
-        "`--no-heldout`. CPU = user + sys of the process and its children; RSS = largest peak."
+        "`--no-heldout`, after one untimed round that fills a bytecode cache "
+        "(`PYTHONPYCACHEPREFIX`, as an installed package has its modules compiled). "
+        "CPU = user + sys of the process and its children; RSS = largest peak."
         + (
             f" The reference runs: the same commands with the handeye of commit "
             f"{git_commit(reference.parent)}."
