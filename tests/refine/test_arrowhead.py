@@ -3,7 +3,13 @@
 import numpy as np
 from scipy.optimize import least_squares
 
-from handeye.refine.arrowhead import jacobian_blocks, levenberg_marquardt, leverages
+from handeye.refine.arrowhead import (
+    ArrowheadBlocks,
+    jacobian_blocks,
+    levenberg_marquardt,
+    leverages,
+    normal_blocks,
+)
 
 G, L, N = 3, 2, 5
 ROWS = [4, 3, 5, 4, 6]
@@ -62,3 +68,26 @@ def test_leverages_and_covariance_match_the_dense_hat_matrix():
     h = np.sum((J @ Ninv) * J, axis=1)
     assert np.allclose(np.concatenate([h_cam, h_prior.ravel()]), h, atol=1e-10)
     assert np.allclose(P, Ninv[:G, :G], atol=1e-10)
+
+
+def test_normal_blocks_are_the_dense_normal_matrix_for_equal_and_unequal_views():
+    """A, B, D equal the blocks of the dense J^T J (prior rows included), whether every view
+    has the same number of rows (a reshape) or not (zero-padded views)."""
+    rng = np.random.default_rng(4)
+    for rows in ([4, 4, 4, 4, 4], ROWS):
+        m = sum(rows)
+        starts = np.concatenate([[0], np.cumsum(rows)[:-1]]).astype(np.int64)
+        w = rng.uniform(0.5, 2.0, size=(N, L))
+        blocks = ArrowheadBlocks(rng.normal(size=(m, G)), rng.normal(size=(m, L)), w, starts)
+        J = np.zeros((m + N * L, G + N * L))
+        J[:m, :G] = blocks.Jg
+        for i, (s, k) in enumerate(zip(starts, rows, strict=True)):
+            J[s : s + k, G + L * i : G + L * (i + 1)] = blocks.Jl[s : s + k]
+        J[m:, G:] = -np.diag(w.ravel())
+        JtJ = J.T @ J
+        A, B, D = normal_blocks(blocks)
+        assert np.allclose(A, JtJ[:G, :G], rtol=1e-13, atol=1e-13)
+        for i in range(N):
+            cols = slice(G + L * i, G + L * (i + 1))
+            assert np.allclose(B[i], JtJ[:G, cols], rtol=1e-13, atol=1e-13)
+            assert np.allclose(D[i], JtJ[cols, cols], rtol=1e-13, atol=1e-13)

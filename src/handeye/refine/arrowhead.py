@@ -100,11 +100,25 @@ def normal_blocks(
 ) -> tuple[NDArray, NDArray, NDArray]:
     """``A`` (G, G), ``B`` (N, G, L), ``D`` (N, L, L): the normal matrix ``J^T J`` by blocks."""
     A = J.Jg.T @ J.Jg
-    B = np.add.reduceat(J.Jg[:, :, None] * J.Jl[:, None, :], J.starts, axis=0)
-    D = np.add.reduceat(J.Jl[:, :, None] * J.Jl[:, None, :], J.starts, axis=0)
+    G, L = _by_view(J.Jg, J.starts), _by_view(J.Jl, J.starts)
+    B, D = G.transpose(0, 2, 1) @ L, L.transpose(0, 2, 1) @ L
     idx = np.arange(J.Jl.shape[1])
     D[:, idx, idx] += J.w_prior**2
     return A, B, D
+
+
+def _by_view(rows: NDArray, starts: NDArray[np.int64]) -> NDArray:
+    """Rows (M, k) grouped by view as (N, m, k), m the most rows of a view, shorter views
+    padded with zero rows (which add nothing to their products): each view's block products
+    are then one batched matmul, where per-row outer products summed by view cost 4-8x more."""
+    counts = np.diff(np.append(starts, len(rows)))
+    m = int(counts.max(initial=0))
+    if np.all(counts == m):
+        return rows.reshape(len(starts), m, rows.shape[1])
+    out = np.zeros((len(starts), m, rows.shape[1]))
+    view = np.repeat(np.arange(len(starts)), counts)
+    out[view, np.arange(len(rows)) - np.repeat(starts, counts)] = rows
+    return out
 
 
 def _schur(A: NDArray, B: NDArray, D: NDArray) -> tuple[NDArray, NDArray, NDArray]:
