@@ -121,15 +121,13 @@ def log_se3(T: ArrayLike) -> NDArray[np.float64]:
 
 
 def adjoint(T: ArrayLike) -> NDArray[np.float64]:
-    """Adjoints (..., 6, 6) of transforms (..., 4, 4) for twists ``[omega, v]``:
-    ``T exp(xi) inv(T) = exp(adjoint(T) xi)``; ``[[R, 0], [hat(t) R, R]]``."""
+    """Adjoints (..., 6, 6) of transforms ``T_a_b`` (..., 4, 4), translation in metres, for
+    twists ``[omega (rad), v (m)]``: ``T exp(xi) inv(T) = exp(adjoint(T) xi)``, so a twist
+    expressed in frame b maps to the same motion expressed in frame a; ``[[R, 0], [hat(t) R,
+    R]]``."""
     T = np.asarray(T, dtype=float)
     R, t = T[..., :3, :3], T[..., :3, 3]
-    out = np.zeros(T.shape[:-2] + (6, 6))
-    out[..., :3, :3] = R
-    out[..., 3:, 3:] = R
-    out[..., 3:, :3] = hat(t) @ R
-    return out
+    return _block_lower(R, hat(t) @ R)
 
 
 def _coupling(xi: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -169,12 +167,7 @@ def right_jacobian_se3(xi: ArrayLike) -> NDArray[np.float64]:
     ``[[J_r(omega), 0], [Q, J_r(omega)]]`` with SO(3)'s
     :func:`~handeye.geometry.so3.right_jacobian`."""
     xi = np.asarray(xi, dtype=float)
-    Jr = right_jacobian(xi[..., :3])
-    out = np.zeros(xi.shape[:-1] + (6, 6))
-    out[..., :3, :3] = Jr
-    out[..., 3:, 3:] = Jr
-    out[..., 3:, :3] = _coupling(xi)
-    return out
+    return _block_lower(right_jacobian(xi[..., :3]), _coupling(xi))
 
 
 def right_jacobian_se3_inv(xi: ArrayLike) -> NDArray[np.float64]:
@@ -184,10 +177,16 @@ def right_jacobian_se3_inv(xi: ArrayLike) -> NDArray[np.float64]:
     :func:`~handeye.geometry.so3.right_jacobian_inv`."""
     xi = np.asarray(xi, dtype=float)
     Ji = right_jacobian_inv(xi[..., :3])
-    out = np.zeros(xi.shape[:-1] + (6, 6))
-    out[..., :3, :3] = Ji
-    out[..., 3:, 3:] = Ji
-    out[..., 3:, :3] = -(Ji @ _coupling(xi) @ Ji)
+    return _block_lower(Ji, -(Ji @ _coupling(xi) @ Ji))
+
+
+def _block_lower(diag: NDArray[np.float64], lower: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``[[diag, 0], [lower, diag]]`` (..., 6, 6) from (..., 3, 3) blocks: the shape of the
+    adjoint and of the SE(3) right Jacobian and its inverse, in the rotation-first order."""
+    out = np.zeros(diag.shape[:-2] + (6, 6))
+    out[..., :3, :3] = diag
+    out[..., 3:, 3:] = diag
+    out[..., 3:, :3] = lower
     return out
 
 
