@@ -45,8 +45,9 @@ def xy_twist_jacobian(C: NDArray, J_X: NDArray, J_Y: NDArray) -> NDArray:
 def flange_twist_jacobian(setup: Setup, X: NDArray, F: NDArray, J_F: NDArray) -> NDArray:
     """Per view (N, 6, 6): the left twist of ``C_i`` against view i's flange unknowns.
 
-    ``X`` (4, 4) and ``F`` (N, 4, 4) = ``T_base_flange``, metres; ``J_F`` (N, 6, 6) maps view
-    i's unknowns to the right twist of ``F_i``."""
+    ``X`` (4, 4) (``T_flange_cam`` eye-in-hand, ``T_base_cam`` eye-to-hand) and ``F``
+    (N, 4, 4) = ``T_base_flange``, metres; ``J_F`` (N, 6, 6) maps view i's unknowns to the
+    right twist of ``F_i``."""
     X_inv = invert(X)
     if setup is Setup.EYE_IN_HAND:
         out: NDArray = -(adjoint(X_inv) @ J_F)
@@ -64,8 +65,9 @@ def pixel_twist_jacobian(p_cam: NDArray, K: NDArray, dist: NDArray | None) -> ND
 
 
 def pose_twist_jacobian(C: NDArray, C_meas: NDArray) -> tuple[NDArray, NDArray]:
-    """The twists ``log(inv(C_i) @ C_meas_i)`` (N, 6) of the measured target poses against the
-    predicted ones (N, 4, 4), and their derivative (N, 6, 6) with respect to the left twist of
+    """The twists ``log(inv(C_i) @ C_meas_i)`` (N, 6), ``[omega (rad), v (m)]`` in the
+    predicted target frame, of the measured target poses ``T_cam_target`` against the predicted
+    ones (N, 4, 4), metres, and their derivative (N, 6, 6) with respect to the left twist of
     the predicted pose: ``inv(exp(eps) C) C_meas = E exp(-Ad(inv(C_meas)) eps)``."""
     r = log_se3(invert(C) @ C_meas)
     return r, -(right_jacobian_se3_inv(r) @ adjoint(invert(C_meas)))

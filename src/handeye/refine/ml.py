@@ -189,29 +189,42 @@ def _camera_model(
         return out if np.ndim(z) == 2 else out[0]
 
     def cam_jac(z: NDArray) -> tuple[NDArray, NDArray]:
-        """The camera rows' derivative by the chain rule (:mod:`handeye.refine.chain_jacobian`):
-        the left twist of each predicted ``T_cam_target`` against the unknowns, then the
-        rows' derivative with respect to that twist."""
-        X, Y, F = unpack(z)
-        Cp = invert(setup.hand_poses(F) @ X) @ Y
-        D = np.concatenate(
-            [
-                xy_twist_jacobian(Cp, _twist_map(X, z[:3]), _twist_map(Y, z[6:9])),
-                flange_twist_jacobian(setup, X, F, right_jacobian_se3(z[12:].reshape(n, 6))),
-            ],
-            axis=2,
-        )  # (n, 6, 18)
-        if pts is not None:
-            Cv = Cp[pts.view]
-            p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], pts.P) + Cv[:, :3, 3]
-            J = pixel_twist_jacobian(p_cam, pts.K, pts.dist) @ D[pts.view]
-        else:
-            assert Cm is not None  # without image points the target poses are observed
-            J = pose_twist_jacobian(Cp, Cm)[1] @ D
-        J = J.reshape(-1, 18)
-        return J[:, :12], J[:, 12:]
+        return _camera_jacobian(setup, z, *unpack(z), Cm, pts)
 
     return unpack, cam_raw, cam_jac
+
+
+def _camera_jacobian(
+    setup: Setup,
+    z: NDArray,
+    X: NDArray,
+    Y: NDArray,
+    F: NDArray,
+    Cm: NDArray | None,
+    pts: _Points | None,
+) -> tuple[NDArray, NDArray]:
+    """The camera rows' Jacobian blocks (M, 12) and (M, 6) at the unknowns ``z`` (whose X, Y
+    and flange poses F (N, 4, 4) are given, metres) by the chain rule
+    (:mod:`handeye.refine.chain_jacobian`): the left twist of each predicted ``T_cam_target``
+    against the unknowns, then the rows' derivative with respect to that twist (pixels with
+    ``pts``, else the twists against the measured ``Cm``)."""
+    Cp = invert(setup.hand_poses(F) @ X) @ Y
+    D = np.concatenate(
+        [
+            xy_twist_jacobian(Cp, _twist_map(X, z[:3]), _twist_map(Y, z[6:9])),
+            flange_twist_jacobian(setup, X, F, right_jacobian_se3(z[12:].reshape(len(F), 6))),
+        ],
+        axis=2,
+    )  # (n, 6, 18)
+    if pts is not None:
+        Cv = Cp[pts.view]
+        p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], pts.P) + Cv[:, :3, 3]
+        J = pixel_twist_jacobian(p_cam, pts.K, pts.dist) @ D[pts.view]
+    else:
+        assert Cm is not None  # without image points the target poses are observed
+        J = pose_twist_jacobian(Cp, Cm)[1] @ D
+    J = J.reshape(-1, 18)
+    return J[:, :12], J[:, 12:]
 
 
 def _twist_map(T: NDArray, w: NDArray) -> NDArray:
