@@ -44,7 +44,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import cv2
 import numpy as np
@@ -172,8 +172,8 @@ class CameraFits:
     ) -> None:
         self.dets, self.image_size = list(dets), image_size
         self.K, self.dist, self.workers = K, dist, workers
-        self._done: dict[tuple, tuple | HandEyeError] = {}
-        self._poses: dict[tuple, PoseEstimate | DetectionError] = {}
+        self._done: dict[tuple, tuple | HandEyeError] = {}  # camera fits
+        self._poses: dict[tuple, PoseEstimate | HandEyeError] = {}
 
     def full(
         self,
@@ -184,16 +184,9 @@ class CameraFits:
     ) -> tuple:
         """:func:`fit_camera` of the views ``views`` (indices), made once per inputs."""
         key = (tuple(int(i) for i in views), flags, _key(K), _key(dist))
-        if key not in self._done:
-            try:
-                dets = [self.dets[i] for i in key[0]]
-                self._done[key] = fit_camera(dets, self.image_size, flags, K, dist)
-            except HandEyeError as exc:  # kept too: a repeat fails as the first did
-                self._done[key] = exc
-        out = self._done[key]
-        if isinstance(out, HandEyeError):
-            raise out
-        return out
+        dets = [self.dets[i] for i in key[0]]
+        fit = _once(self._done, key, lambda: fit_camera(dets, self.image_size, flags, K, dist))
+        return cast(tuple, fit)
 
     def candidate(
         self, views: Iterable[int], free: Sequence[str]
@@ -210,19 +203,27 @@ class CameraFits:
         """:func:`~handeye.vision.pnp.estimate_pose` of view ``i`` under K, dist, made once
         per camera (the given camera's poses serve its own errors and every chain fold)."""
         key = (int(i), _key(K), _key(dist))
-        if key not in self._poses:
-            try:
-                self._poses[key] = estimate_pose(self.dets[int(i)], K, dist)
-            except DetectionError as exc:
-                self._poses[key] = exc
-        out = self._poses[key]
-        if isinstance(out, DetectionError):
-            raise out
-        return out
+        pose = _once(self._poses, key, lambda: estimate_pose(self.dets[int(i)], K, dist))
+        return cast(PoseEstimate, pose)
 
     def map(self, func: Callable[..., Any], tasks: Sequence[tuple]) -> list[Any]:
         """``[func(*t) for t in tasks]`` over :attr:`workers` threads, in task order."""
         return map_threads(func, tasks, self.workers)
+
+
+def _once(store: dict[tuple, Any], key: tuple, make: Callable[[], Any]) -> Any:
+    """``make()``'s result for ``key``, made the first time ``key`` is asked and kept in
+    ``store``; a failure (a HandEyeError, DetectionError included) is kept too, so that a
+    repeat fails as the first call did."""
+    if key not in store:
+        try:
+            store[key] = make()
+        except HandEyeError as exc:
+            store[key] = exc
+    out = store[key]
+    if isinstance(out, HandEyeError):
+        raise out
+    return out
 
 
 def _key(a: NDArray[np.float64] | None) -> tuple | None:
