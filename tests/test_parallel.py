@@ -122,17 +122,32 @@ def test_a_set_too_large_for_the_sweeps_is_held_out_in_ten_blocks(tmp_path, caps
 
 @pytest.mark.parametrize("workers", [1, 3])
 def test_threads_give_the_serial_results_in_order(workers):
-    """map_threads: the results of [func(*t) for t in tasks], in task order, whatever the count."""
+    """map_threads: the results of [func(*t) for t in tasks], in task order, whatever the count,
+    though the earlier tasks finish last; more than one thread runs them when allowed."""
+    import threading
+    import time
+
+    ran: set[int] = set()
+
+    def slow_pow(x: float, p: float) -> float:
+        ran.add(threading.get_ident())
+        time.sleep(0.005 * (7 - x))  # the later tasks finish first
+        return x**p
+
     tasks = [(float(x), 2.0) for x in range(7)]
-    assert map_threads(pow, tasks, workers) == [x**2 for x in range(7)]
+    assert map_threads(slow_pow, tasks, workers) == [x**2 for x in range(7)]
+    assert (len(ran) > 1) == (workers > 1)
     assert map_threads(pow, [], workers) == []
 
 
 def test_threads_raise_the_first_failure_in_task_order():
-    """A failing task's exception reaches the caller: the first in task order."""
+    """A failing task's exception reaches the caller: the first in task order, though a later
+    one fails first."""
+    import time
 
     def inverse(x: float) -> float:
         if x in (2.0, 4.0):
+            time.sleep(0.05 if x == 2.0 else 0.0)  # task 4 fails before task 2
             raise ZeroDivisionError(f"task {x:g}")
         return 1.0 / x
 
