@@ -154,7 +154,9 @@ def main(argv=None):
         "target <= SUSPECT_ALPHA) | 5-SD view flagged, translation / rotation (target >= 95 %) |"
     )
     print("|---|---:|---:|---:|---|")
+    # At most every capture: the rates below divide by the captures that had a view planted.
     n_det = args.captures if args.detection_captures is None else args.detection_captures
+    n_det = min(n_det, args.captures)
     for regime in args.regimes:
         for n in args.views:
             flagged = total = captures_hit = 0
