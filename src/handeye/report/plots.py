@@ -36,6 +36,8 @@ MOVED_REL = 1e-4
 _OK, _BAD, _LIMIT = "#1f77b4", "#d62728", "#d62728"  # matplotlib's tab:blue and tab:red
 _PANEL_PX = 190  #: height of a residual panel, px
 _LEFT, _RIGHT = 72, 216  #: residual figure's margins, px (the legends go right of the panels)
+_TOP = 27  #: residual figure's top margin, px: room for the first panel's title
+_GAP = 85  #: between two residual panels, px: the next one's title and the multiplier
 
 
 def residuals_figure(result) -> str:
@@ -50,14 +52,14 @@ def residuals_figure(result) -> str:
     n = len(names)
     below = 20 + SMALL_CHAR_PX * max((len(s) for s in names), default=0)
     width = min(1260, max(990, 22 * n + 360))
-    step = _PANEL_PX + 85  # a panel and the gap holding the next one's title
-    chart = Chart(width, 27 + step * len(tests) - 85 + below, "per-view residuals")
+    step = _PANEL_PX + _GAP
+    chart = Chart(width, _TOP + step * len(tests) - _GAP + below, "per-view residuals")
     for k, t in enumerate(tests):
         values = np.asarray(t.values, dtype=float)
         limit = 0.0 if t.limits is None else float(t.limits.max())
         top = max(float(values.max(initial=0.0)), limit)
         p = Panel(
-            _LEFT, 27 + step * k, width - _LEFT - _RIGHT, _PANEL_PX,
+            _LEFT, _TOP + step * k, width - _LEFT - _RIGHT, _PANEL_PX,
             padded(-0.35, n - 0.65), (min(0.0, float(values.min(initial=0.0))), top * 1.05 or 1.0),
         )  # fmt: skip
         with chart.group("panel"):

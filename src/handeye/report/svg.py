@@ -203,6 +203,7 @@ class Chart:
         return max((len(s) for s in labels), default=0)
 
     def _xticks(self, p: Panel, grid: bool) -> None:
+        """The x ticks, their labels under the panel and the multiplier (if any) below them."""
         values = ticks(*p.xlim)
         labels, power = tick_labels(values)
         for v, s in zip(values, labels, strict=True):
