@@ -209,9 +209,10 @@ def fit_view_noise(
     robust: bool = False,
 ) -> ViewNoise:
     """Maximum-likelihood noise scales of the deviations ``dev`` (N, 6) of the views in
-    ``mask``, which were measured against an X and Y that took ``absorbed`` parameters' worth
-    of their freedom (12 when both were fitted to those views); ``names`` and ``bases`` from
-    :func:`noise_bases`.
+    ``mask`` (twists ``[omega (rad), v (m)]`` in the target frame, :func:`closing_deviations`),
+    which were measured against an X and Y that took ``absorbed`` parameters' worth of their
+    freedom (12 when both were fitted to those views); ``names`` and ``bases`` (K, N, 6, 6),
+    per unit scale in the deviations' units, from :func:`noise_bases`.
 
     The Gaussian negative log-likelihood (times 2) ``f = sum_i log det Sigma_i + delta_i^T
     Sigma_i^-1 delta_i``, with ``Sigma_i = sum_k theta_k B_ki``, is minimised over the
