@@ -30,6 +30,7 @@ import multiprocessing
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -268,8 +269,9 @@ class _Runner:
         if self.pool is None:  # broke while waiting
             self.finish(i, self.task(path, data, key))
             return
-        # Worker processes start as images are submitted: under the one-thread variables.
-        with one_blas_thread():
+        # Worker processes start as images are submitted: under the one-thread variables (not
+        # for threads, which start no interpreter and would only see the environment change).
+        with nullcontext() if self.threads else one_blas_thread():
             fut = self.pool.submit(_run, self.task, path, data, key)
         self.in_flight[fut] = (i, path, data, key)
 
