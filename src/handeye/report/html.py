@@ -71,7 +71,12 @@ def _convergence(result, svg: str | None) -> list[str]:
         return []
     out = ["<h2>Refinement convergence</h2>"]
     if svg is not None:
-        out.append("<p>Best objective so far against evaluations, on all views.</p>")
+        out.append(
+            "<p>Each refiner's objective against its evaluations, on all views: the best so "
+            "far for least squares and the searches; for ml, the whitened residual RMS after "
+            "each re-estimate of the noise scales, which settles near 1 rather than falling."
+            "</p>"
+        )
         out.append(svg)
     out += [f"<p>{html.escape(s)}.</p>" for s in still]
     return out
