@@ -196,3 +196,27 @@ def test_reproduce_table1_options_are_checked(capsys):
     ):
         assert main(["reproduce", "table1", "--trials", "1", "--quiet", *extra]) == 1
         assert message in capsys.readouterr().err
+
+
+def test_a_figure_without_matplotlib_is_refused_before_any_trial(tmp_path, capsys, monkeypatch):
+    """matplotlib is the optional `figures` extra: without it, reproduce fig4-fig7 is one
+    error line naming the extra, before any trial runs or any file is written; table1, which
+    draws nothing, still runs."""
+    import importlib.util
+
+    from handeye.cli.main import main
+
+    find_spec = importlib.util.find_spec
+
+    def without_matplotlib(name, *args, **kwargs):
+        return None if name == "matplotlib" else find_spec(name, *args, **kwargs)
+
+    monkeypatch.setattr(importlib.util, "find_spec", without_matplotlib)
+    for fig in ("fig4", "fig7"):
+        assert main(["reproduce", fig, "--trials", "1", "--out", str(tmp_path), "--quiet"]) == 1
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "pip install 'handeye[figures]'" in err
+        assert f"{fig}.png with matplotlib" in err
+    assert list(tmp_path.iterdir()) == []
+    argv = ["reproduce", "table1", "--trials", "1", "--noise", "gaussian", "--quiet"]
+    assert main([*argv, "--out", str(tmp_path)]) == 0

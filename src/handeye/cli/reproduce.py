@@ -99,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidArgumentError(
             f"--budget: expected at least 100 evaluations, got {args.budget}"
         )
+    _check_figures(args.experiment)
     progress = None
     if not args.quiet:
         from handeye.cli.progress import ProgressBar
@@ -112,6 +113,20 @@ def run(args: argparse.Namespace) -> int:
     for f in files:
         print(out / f)
     return 0
+
+
+def _check_figures(experiment: str) -> None:
+    """Refuse, before any trial runs, a figure that cannot be drawn: fig4-fig7 draw their PNG
+    with matplotlib, the optional ``figures`` extra."""
+    import importlib.util
+
+    from handeye.errors import InvalidArgumentError
+
+    if experiment != "table1" and importlib.util.find_spec("matplotlib") is None:
+        raise InvalidArgumentError(
+            f"{experiment} draws {experiment}.png with matplotlib, which is not installed: "
+            "pip install 'handeye[figures]' (table1 needs nothing more)"
+        )
 
 
 def _files(experiment: str) -> list[str]:
