@@ -96,6 +96,28 @@ def test_store_refuses_a_folder_with_files_unless_resume_or_overwrite(tmp_path, 
     assert list(out.iterdir()) == []
 
 
+def test_overwrite_empties_a_capture_whose_calibration_was_killed(tmp_path, cell):
+    """What the calibration's writer leaves beside calibration/ when it is killed (its lock
+    file and staging folder) is the capture's own: --overwrite removes it with the rest; a
+    look-alike name that writer never makes is still the user's."""
+    from handeye.io.output_folder import OutputFolder
+
+    out = tmp_path / "cap"
+    store = _store(tmp_path, cell)
+    store.add(cell.read_image().image, make_transform(np.eye(3), [0.1, 0.2, 0.3]), None)
+    folder = OutputFolder(out / "calibration", overwrite=True, option="calibration")
+    folder.__enter__()  # a run killed inside its calibration: never committed nor released
+    left = sorted(p.name for p in out.iterdir() if p.name.startswith("."))
+    assert left and all(n.startswith(".calibration.") for n in left), left
+    folder.lock.release()
+    (out / ".calibration.partial-notours").write_text("mine")
+    with pytest.raises(InvalidArgumentError, match=r"no capture wrote \(.calibration.partial-no"):
+        _store(tmp_path, cell, overwrite=True)
+    (out / ".calibration.partial-notours").unlink()
+    _store(tmp_path, cell, overwrite=True)
+    assert list(out.iterdir()) == []
+
+
 def _check(cell, T_cam_target, rng, still=1.0, blur=0.8, previous=None):
     img = render_view(cell.board, cell.camera, T_cam_target, rng, blur=blur, noise_sigma=1.0)
     return check_frame(img, cell.board.chessboard(), cell.camera.K, cell.camera.dist_coeffs,

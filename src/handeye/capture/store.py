@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from handeye.errors import DatasetError, InvalidArgumentError, listing
 from handeye.io.native import FORMAT_NAME, FORMAT_VERSION, load_native
+from handeye.io.output_folder import is_leftover
 from handeye.io.poses import PRESETS, write_pose_table
 from handeye.setup import Setup
 
@@ -213,8 +214,9 @@ def open_store(
 
 def _foreign(path: Path, entries: list[str]) -> list[str]:
     """What a folder holds that no capture writes (:data:`CAPTURE_FILES`, view_NNN.png images
-    and their staged copies in images/, a calibration folder): --overwrite deletes none of it."""
-    out = [e for e in entries if e not in CAPTURE_FILES]
+    and their staged copies in images/, a calibration folder and what its writer leaves beside
+    it when a calibration is killed): --overwrite deletes none of it."""
+    out = [e for e in entries if e not in CAPTURE_FILES and not is_leftover(e, "calibration")]
     for sub in ("images", "calibration"):
         if (path / sub).is_symlink() or ((path / sub).exists() and not (path / sub).is_dir()):
             out.append(sub)

@@ -24,6 +24,7 @@ import contextlib
 import hashlib
 import json
 import os
+import re
 import secrets
 import shutil
 from collections.abc import Iterator, Sequence
@@ -88,6 +89,15 @@ def check_clear_of_inputs(out: str | Path, inputs: Sequence[Input], option: str 
 def _fresh_name(path: Path, kind: str, suffix: str = "") -> Path:
     """A name beside ``path`` that is not in use, hidden: ``.<name>.<kind>-<random><suffix>``."""
     return path.with_name(f".{path.name[:_PREFIX_CHARS]}.{kind}-{secrets.token_hex(6)}{suffix}")
+
+
+def is_leftover(entry: str, folder_name: str) -> bool:
+    """Whether ``entry`` (a name in the parent of an :class:`OutputFolder` named
+    ``folder_name``) is what that writer keeps beside it and a killed run leaves behind: its
+    lock file or a staging or old copy (:func:`_fresh_name`)."""
+    name = re.escape(folder_name[:_PREFIX_CHARS])
+    kept = rf"\.{name}(\.[0-9a-f]{{12}})?\.lock|\.{name}\.(partial|old)-[0-9a-f]{{12}}"
+    return re.fullmatch(kept, entry) is not None
 
 
 class _Lock:
