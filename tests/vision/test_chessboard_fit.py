@@ -163,3 +163,28 @@ def test_a_slipped_corner_is_never_kept_where_it_slipped(tilted):
         k = r * 9 + c
         assert (not res.valid[k]) or np.linalg.norm(res.uv[k] - truth[r, c]) < 0.3, (r, c)
         assert res.valid.sum() >= 62
+
+
+def test_a_live_search_leaves_out_only_the_full_resolution_retry(monkeypatch):
+    """On a board the searches miss, find_corners retries findChessboardCorners at full
+    resolution (the slow step on a partly visible board); live=True stops after the
+    downscaled copy; on a board the downscaled search finds, both give the same corners."""
+    import handeye.vision.chessboard as chessboard
+
+    img = np.full((1200, 1600), 128, np.uint8)  # larger than the downscaled search's side
+    sizes: list[tuple[int, ...]] = []
+    classic = cv2.findChessboardCorners
+    monkeypatch.setattr(
+        chessboard.cv2,
+        "findChessboardCorners",
+        lambda gray, *a, **k: sizes.append(gray.shape) or classic(gray, *a, **k),
+    )
+    assert chessboard.find_corners(img, 6, 8).uv is None
+    assert sizes[-1] == img.shape  # the full-resolution retry
+    sizes.clear()
+    assert chessboard.find_corners(img, 6, 8, live=True).uv is None
+    assert sizes and all(s != img.shape for s in sizes)
+    board, _ = _drawn_board(1.0)
+    board = cv2.resize(board, None, fx=4.0, fy=4.0, interpolation=cv2.INTER_CUBIC)
+    full, live = chessboard.find_corners(board, 6, 8), chessboard.find_corners(board, 6, 8, True)
+    assert full.uv is not None and np.array_equal(full.uv, live.uv)

@@ -175,7 +175,7 @@ def check_frame(
     reasons = []
     if still_for_s < limits.still_s:
         reasons.append(f"moving: robot still for {still_for_s:.1f} s of {limits.still_s:g} s")
-    det = detect(gray, target)
+    det = detect(gray, target, live=True)  # a frame's check must not stall the page
     if not det.success:
         # No blur figure: over the whole image it would measure the background as well.
         reasons.append(f"target not found: {det.reason}")

@@ -112,7 +112,7 @@ class CornerResult:
     worst_px: float = 0.0
 
 
-def find_corners(gray: np.ndarray, rows: int, cols: int) -> CornerResult:
+def find_corners(gray: np.ndarray, rows: int, cols: int, live: bool = False) -> CornerResult:
     """Inner corners of a ``rows x cols`` chessboard in a grayscale image, each one checked.
 
     Parameters
@@ -121,6 +121,10 @@ def find_corners(gray: np.ndarray, rows: int, cols: int) -> CornerResult:
         The image.
     rows, cols : int
         Inner corners along y and x (OpenCV's ``patternSize = (cols, rows)``).
+    live : bool
+        A live preview's search: findChessboardCorners is not retried at full resolution
+        after failing on the downscaled copy (on a partly visible board that retry takes
+        seconds: 5.7 s on a 1280 x 1024 frame, against 0.1 s for the rest).
 
     Returns
     -------
@@ -131,7 +135,7 @@ def find_corners(gray: np.ndarray, rows: int, cols: int) -> CornerResult:
     found = _find_sb(gray, pattern)
     detector = "sb"
     if found is None:
-        found = _find_classic(gray, pattern)
+        found = _find_classic(gray, pattern, retry_full=not live)
         detector = "classic"
     if found is None:
         return CornerResult(None, np.zeros(rows * cols, bool), "")
@@ -147,9 +151,12 @@ def _find_sb(gray: np.ndarray, pattern: tuple[int, int]) -> np.ndarray | None:
     return None
 
 
-def _find_classic(gray: np.ndarray, pattern: tuple[int, int]) -> np.ndarray | None:
-    """findChessboardCorners (on a downscaled copy first), brought to within a fraction of a
-    pixel by a small cornerSubPix window at full resolution (the fit starts there)."""
+def _find_classic(
+    gray: np.ndarray, pattern: tuple[int, int], retry_full: bool = True
+) -> np.ndarray | None:
+    """findChessboardCorners (on a downscaled copy first, then, with ``retry_full``, on the
+    image), brought to within a fraction of a pixel by a small cornerSubPix window at full
+    resolution (the fit starts there)."""
     flags = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
     scale, small = 1.0, gray
     while max(small.shape) > _SEARCH_MAX_SIDE:
@@ -163,7 +170,7 @@ def _find_classic(gray: np.ndarray, pattern: tuple[int, int]) -> np.ndarray | No
     if ok and scale > 1.0:
         # INTER_AREA halving maps pixel centres x -> (x + 0.5) / 2 - 0.5.
         corners = (corners + 0.5) * scale - 0.5
-    elif not ok and scale > 1.0:
+    elif not ok and scale > 1.0 and retry_full:
         ok, corners = cv2.findChessboardCorners(gray, pattern, flags=flags)
     if not ok:
         return None

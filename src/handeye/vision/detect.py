@@ -187,6 +187,7 @@ def detect(
     blob_params: Mapping[str, Any] | None = None,
     aruco_params: Mapping[str, Any] | None = None,
     raise_on_failure: bool = False,
+    live: bool = False,
 ) -> Detection:
     """Detect ``target`` in ``image`` and order its points unambiguously where possible.
 
@@ -209,6 +210,10 @@ def detect(
         ``{"errorCorrectionRate": 1.0}`` for blurred markers.
     raise_on_failure : bool
         Raise :class:`DetectionError` instead of returning an unsuccessful detection.
+    live : bool
+        A live preview's detection, bounded in time: a chessboard's slowest search (a
+        full-resolution retry, seconds on a partly visible board) is left out
+        (:func:`handeye.vision.chessboard.find_corners`); other targets are unchanged.
 
     Returns
     -------
@@ -223,7 +228,7 @@ def detect(
     gray = _to_gray(image)
     size = (int(gray.shape[1]), int(gray.shape[0]))
     if isinstance(target, Chessboard):
-        det = _detect_chessboard(gray, target, name, size)
+        det = _detect_chessboard(gray, target, name, size, live)
     elif isinstance(target, Charuco):
         det = _detect_charuco(gray, target, name, size, min_points, aruco_params)
     elif isinstance(target, CircleGrid):
@@ -293,8 +298,8 @@ def _orientations(
     return pick, len(group), ""
 
 
-def _detect_chessboard(gray, target: Chessboard, name, size) -> Detection:
-    found = find_corners(gray, target.rows, target.cols)
+def _detect_chessboard(gray, target: Chessboard, name, size, live: bool = False) -> Detection:
+    found = find_corners(gray, target.rows, target.cols, live)
     if found.uv is None:
         return _fail(
             name,
