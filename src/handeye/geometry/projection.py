@@ -51,7 +51,7 @@ def project_pinhole(
     p = np.asarray(p_cam, dtype=float)
     K = np.asarray(K, dtype=float)
     x, y, r2 = _normalised(p)
-    xd, yd, _ = _distorted(x, y, r2, _coefficients(dist))
+    xd, yd, _, _ = _distorted(x, y, r2, _coefficients(dist))
     return _pixels(K, xd, yd)
 
 
@@ -75,9 +75,8 @@ def project_pinhole_jacobian(
     K = np.asarray(K, dtype=float)
     d = _coefficients(dist)
     x, y, r2 = _normalised(p)
-    xd, yd, radial = _distorted(x, y, r2, d)
+    xd, yd, radial, den = _distorted(x, y, r2, d)
     k1, k2, p1, p2, k3, k4, k5, k6 = d
-    den = 1 + r2 * (k4 + r2 * (k5 + r2 * k6))
     d_num = k1 + r2 * (2 * k2 + 3 * k3 * r2)
     d_den = k4 + r2 * (2 * k5 + 3 * k6 * r2)
     d_radial = (d_num - radial * d_den) / den  # d radial / d r2
@@ -114,13 +113,15 @@ def _normalised(p: NDArray[np.float64]) -> tuple[_F64, _F64, _F64]:
     return x, y, x * x + y * y
 
 
-def _distorted(x: _F64, y: _F64, r2: _F64, d: _F64) -> tuple[_F64, _F64, _F64]:
-    """Distorted normalised coordinates ``xd``, ``yd`` and the radial factor (OpenCV's model)."""
+def _distorted(x: _F64, y: _F64, r2: _F64, d: _F64) -> tuple[_F64, _F64, _F64, _F64]:
+    """Distorted normalised coordinates ``xd``, ``yd``, the radial factor and its rational
+    denominator (OpenCV's model)."""
     k1, k2, p1, p2, k3, k4, k5, k6 = d
-    radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+    den = 1 + r2 * (k4 + r2 * (k5 + r2 * k6))
+    radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / den
     xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
     yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    return xd, yd, radial
+    return xd, yd, radial, den
 
 
 def _pixels(K: _F64, xd: _F64, yd: _F64) -> _F64:
