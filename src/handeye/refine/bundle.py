@@ -46,7 +46,11 @@ from handeye.geometry.so3 import (
     right_jacobian_inv,
     rotvec_from_matrix,
 )
-from handeye.refine.chain_jacobian import pixel_twist_jacobian, xy_twist_jacobian
+from handeye.refine.chain_jacobian import (
+    pixel_twist_jacobian,
+    points_in_camera,
+    xy_twist_jacobian,
+)
 from handeye.refine.result import RefineResult
 from handeye.refine.robust_loss import (
     MAX_SCALE_ROUNDS,
@@ -186,8 +190,7 @@ def _reprojection_residuals(
         X = X0 @ exp_se3(z[:6])
         Y = Y0 @ exp_se3(z[6:])
         Cp = invert(H @ X) @ Y
-        Cv = Cp[view]
-        return Cp, np.einsum("pij,pj->pi", Cv[:, :3, :3], P) + Cv[:, :3, 3]
+        return Cp, points_in_camera(Cp[view], P)
 
     def residuals(z: NDArray) -> NDArray:
         return (Q - project_pinhole(chain(z)[1], K, dist)).ravel()

@@ -28,9 +28,18 @@ from handeye.setup import Setup
 __all__ = [
     "flange_twist_jacobian",
     "pixel_twist_jacobian",
+    "points_in_camera",
     "pose_twist_jacobian",
     "xy_twist_jacobian",
 ]
+
+
+def points_in_camera(C: NDArray, P: NDArray) -> NDArray:
+    """Model points ``P`` (M, 3) in the target frame, metres, mapped into the camera by their
+    own view's ``C`` = ``T_cam_target`` (M, 4, 4): (M, 3), metres; the points whose image
+    :func:`pixel_twist_jacobian` differentiates."""
+    out: NDArray = np.einsum("pij,pj->pi", C[:, :3, :3], P) + C[:, :3, 3]
+    return out
 
 
 def xy_twist_jacobian(C: NDArray, J_X: NDArray, J_Y: NDArray) -> NDArray:

@@ -69,6 +69,7 @@ from handeye.refine.arrowhead import (
 from handeye.refine.chain_jacobian import (
     flange_twist_jacobian,
     pixel_twist_jacobian,
+    points_in_camera,
     pose_twist_jacobian,
     xy_twist_jacobian,
 )
@@ -217,8 +218,7 @@ def _camera_jacobian(
         axis=2,
     )  # (n, 6, 18)
     if pts is not None:
-        Cv = Cp[pts.view]
-        p_cam = np.einsum("pij,pj->pi", Cv[:, :3, :3], pts.P) + Cv[:, :3, 3]
+        p_cam = points_in_camera(Cp[pts.view], pts.P)
         J = pixel_twist_jacobian(p_cam, pts.K, pts.dist) @ D[pts.view]
     else:
         assert Cm is not None  # without image points the target poses are observed
