@@ -72,6 +72,30 @@ def _native(root: Path, F=None, C=None, names=None, seed: int = 5) -> Path:
     return root
 
 
+def _image_set(root: Path, images: list[bytes], target: dict | None = None) -> Path:
+    """A native eye-in-hand data set at root (returned) of the images ``images`` (bytes of
+    image files, written into root's sibling ``src``), with ``target`` (a chessboard's
+    description, or None)."""
+    cap = _capture(n=len(images))
+    (root.parent / "src").mkdir(parents=True)
+    paths = [root.parent / "src" / f"v{i}.png" for i in range(len(images))]
+    for p, data in zip(paths, images, strict=True):
+        p.write_bytes(data)
+    d = Dataset(
+        name="images",
+        setup="eye_in_hand",
+        T_base_flange=cap.T_base_flange,
+        T_cam_target=None,
+        image_paths=paths,
+        view_names=[p.name for p in paths],
+        camera=None,
+        target=target,
+        source=root,
+    )
+    save_native(d, root)
+    return root
+
+
 def _edit_yaml(root: Path, edit) -> None:
     cfg = yaml.safe_load((root / "dataset.yaml").read_text())
     edit(cfg)
@@ -331,24 +355,7 @@ def test_api_argument_errors() -> None:
 
 def test_images_of_different_sizes_are_named(tmp_path) -> None:
     """A first image of another size is named instead of failing every view's calibration."""
-    root = tmp_path / "d"
-    cap = _capture(n=4)
-    (tmp_path / "src").mkdir()
-    paths = [tmp_path / "src" / f"v{i}.png" for i in range(4)]
-    for i, p in enumerate(paths):
-        p.write_bytes(png_bytes(16, 12) if i else png_bytes(8, 6))
-    d = Dataset(
-        name="x",
-        setup="eye_in_hand",
-        T_base_flange=cap.T_base_flange,
-        T_cam_target=None,
-        image_paths=paths,
-        view_names=[p.name for p in paths],
-        camera=None,
-        target=None,
-        source=root,
-    )
-    save_native(d, root)
+    root = _image_set(tmp_path / "d", [png_bytes(8, 6)] + [png_bytes(16, 12)] * 3)
     with pytest.raises(DatasetError, match=r"images differ in size: 8x6 \(v0\.png\), 16x12"):
         load_dataset(root)
 

@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 import pytest
 from test_hardening import FAST, _capture, _fail, _native, _no_partial
+from test_hardening import _image_set as _image_dataset
 
 import handeye
 import handeye.vision.image_batch as image_batch
@@ -27,7 +28,6 @@ from handeye.errors import (
     listing,
 )
 from handeye.geometry import make_transform, matrix_from_rotvec
-from handeye.io import Dataset, save_native
 from handeye.io.image_header import image_size
 from handeye.io.ros_images import image_array, message_image, write_image_message
 from handeye.limits import MAX_IMAGE_PIXELS, MAX_VIEWS, raised_limits
@@ -74,28 +74,15 @@ def no_decoding(monkeypatch):
     monkeypatch.setattr(cv2, "imdecode", refuse)
 
 
+#: The images' target: a 9 x 11 chessboard of 20.2 mm squares.
+CHESSBOARD = {"type": "chessboard", "rows": 9, "cols": 11, "square_m": 0.0202}
+
+
 def _image_set(root: Path, images: list[bytes]) -> tuple[Path, dict[Path, bytes]]:
     """A native data set of ``images`` (bytes of PNG files) with a chessboard target; returns
     its folder and the image files with their bytes."""
-    cap = _capture(n=len(images))
-    (root.parent / "src").mkdir(parents=True)
-    paths = [root.parent / "src" / f"v{i}.png" for i in range(len(images))]
-    for p, data in zip(paths, images, strict=True):
-        p.write_bytes(data)
-    d = Dataset(
-        name="bomb",
-        setup="eye_in_hand",
-        T_base_flange=cap.T_base_flange,
-        T_cam_target=None,
-        image_paths=paths,
-        view_names=[p.name for p in paths],
-        camera=None,
-        target={"type": "chessboard", "rows": 9, "cols": 11, "square_m": 0.0202},
-        source=root,
-    )
-    save_native(d, root)
-    files = {p: p.read_bytes() for p in (root / "images").iterdir()}
-    return root, files
+    root = _image_dataset(root, images, CHESSBOARD)
+    return root, {p: p.read_bytes() for p in (root / "images").iterdir()}
 
 
 def _unchanged(files: dict[Path, bytes]) -> None:
